@@ -1,0 +1,1 @@
+"""Applications: the ``lad`` command line. Nothing imports this layer."""

@@ -1,0 +1,67 @@
+"""The ``lad`` command: one entry point, one sub-command group per topic.
+
+Errors caused by bad input (:class:`lad.core.errors.LadError`) are printed in one line and exit with status 2;
+``lad --debug ...`` shows the full traceback instead.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from lad.core.errors import LadError
+
+app = typer.Typer(
+    name="lad",
+    help="Learning Assistance by Demonstration for smart wheelchairs.\n\nExample: lad world list",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.callback()
+def _root(debug: bool = typer.Option(False, "--debug", help="Show full tracebacks for errors.")) -> None:
+    """Learning Assistance by Demonstration for smart wheelchairs."""
+
+
+def _register_groups() -> None:
+    # Sub-command groups live beside this file, one per topic; imported here so `lad --help` lists them.
+    from lad.apps import bench_cli, demo_cli, wheelchair_cli, world_cli
+
+    app.add_typer(world_cli.app, name="world")
+    app.add_typer(wheelchair_cli.app, name="wheelchair")
+    app.add_typer(bench_cli.app, name="bench")
+    app.command("demo")(demo_cli.demo)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (also used by the console script)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    _register_groups()
+    try:
+        app(args=argv, standalone_mode=False)
+    except LadError as error:
+        if debug:
+            raise
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except typer.Exit as done:
+        return int(done.exit_code or 0)
+    except (typer.Abort, KeyboardInterrupt):
+        print("aborted", file=sys.stderr)
+        return 130
+    except Exception as error:  # click usage errors arrive here in standalone_mode=False
+        import click
+
+        if isinstance(error, click.ClickException):
+            error.show()
+            return error.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
