@@ -1,0 +1,37 @@
+# The two commands of the README: `make demo` and `make test`. Both create .venv on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+OUT    ?= out/demo
+
+.PHONY: demo test test-all lint bench clean
+
+$(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@touch $(STAMP)
+
+## demo: draw every built-in course and run the simulator benchmark (embedded defaults).
+demo: $(STAMP)
+	$(BIN)/lad demo --out $(OUT)
+
+## test: layer contracts, lint, and the fast test suite.
+test: $(STAMP) lint
+	$(BIN)/python -m pytest -q
+
+## test-all: also the slow end-to-end tests.
+test-all: $(STAMP) lint
+	$(BIN)/python -m pytest -q -m ''
+
+lint: $(STAMP)
+	$(BIN)/lint-imports
+	$(BIN)/ruff check src tests
+
+bench: $(STAMP)
+	$(BIN)/lad bench sim
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache
