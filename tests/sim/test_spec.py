@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from lad.core.errors import InputError, NotFoundError, SpecError
-from lad.core.geometry import points_in_polygon
+from lad.core.geometry import point_segment_distance, points_in_polygon, polygon_segments
 from lad.sim.scanner import ScannerSpec
 from lad.sim.spec import WheelchairSpec, get_spec, list_specs, load_spec, spec_to_yaml
 from lad.sim.urdf import ROOT_LINK, scanner_frame, wheelchair_urdf
@@ -46,8 +46,10 @@ def test_presets_are_arta_and_arty_with_the_thesis_scanner_layouts():
         for s in spec.scanners:
             assert s.angle_increment == pytest.approx(math.radians(0.5))
             assert 0 < s.noise_std <= 0.05
-            # Mounted just inside the body, so the body blocks part of the view.
-            assert points_in_polygon(np.array([[s.x, s.y]]), spec.footprint)[0]
+            # Mounted on the outline, a little proud of it, as real scanners are.
+            assert not points_in_polygon(np.array([[s.x, s.y]]), spec.footprint)[0]
+            gap = point_segment_distance(np.array([[s.x, s.y]]), polygon_segments(spec.footprint)).min()
+            assert gap <= 0.03
     rear = max(arta.scanners, key=lambda s: s.range_max)
     assert rear.x < 0 and abs(abs(rear.yaw) - math.pi) < 1e-9 and math.degrees(rear.fov) == pytest.approx(270)
     front = [s for s in arta.scanners if s.range_max == 4.0]

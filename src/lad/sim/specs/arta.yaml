@@ -18,11 +18,12 @@ max_angular_acceleration: 1.5  # [rad/s²], also deceleration
 joystick_deadzone: 0.05  # fraction of each joystick axis that reads as zero
 joystick_exponent: 1.0  # response curve beyond the deadzone, 1 = linear
 scanners:
-  # Just inside the front corners, facing diagonally outwards: the chair's own body blocks the rear part
-  # of each 240° view (those beams start inside the footprint and read nan).
+  # On the front corners, 2 cm proud of the outline and facing diagonally outwards, so each 240° view
+  # sweeps its side and the front. The rear scanner sits just behind the back edge: the chair's own body
+  # blocks the forward part of its 270° view (those beams read nan).
   - name: front_left
-    x: 0.76  # [m]
-    y: 0.30  # [m]
+    x: 0.82  # [m]
+    y: 0.36  # [m]
     yaw_deg: 45.0  # [deg]
     fov_deg: 240.0  # [deg]
     resolution_deg: 0.5  # [deg]
@@ -30,8 +31,8 @@ scanners:
     range_max: 4.0  # [m]
     noise_std: 0.01  # [m]
   - name: front_right
-    x: 0.76
-    y: -0.30
+    x: 0.82
+    y: -0.36
     yaw_deg: -45.0
     fov_deg: 240.0
     resolution_deg: 0.5
@@ -39,7 +40,7 @@ scanners:
     range_max: 4.0
     noise_std: 0.01
   - name: rear
-    x: -0.26
+    x: -0.32
     y: 0.0
     yaw_deg: 180.0
     fov_deg: 270.0

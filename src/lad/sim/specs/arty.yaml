@@ -18,9 +18,10 @@ max_angular_acceleration: 1.2  # [rad/s²], also deceleration
 joystick_deadzone: 0.05  # fraction of each joystick axis that reads as zero
 joystick_exponent: 1.0  # response curve beyond the deadzone, 1 = linear
 scanners:
-  # Just inside the footprint: the body blocks part of each 240° view (those beams read nan).
+  # 2 cm proud of the outline at the front and the back corners: the chair's own body blocks the part of
+  # each 240° view that looks back across it (those beams read nan).
   - name: front
-    x: 0.56  # [m]
+    x: 0.62  # [m]
     y: 0.0  # [m]
     yaw_deg: 0.0  # [deg]
     fov_deg: 240.0  # [deg]
@@ -29,8 +30,8 @@ scanners:
     range_max: 4.0  # [m]
     noise_std: 0.01  # [m]
   - name: back_left
-    x: -0.21
-    y: 0.235
+    x: -0.27
+    y: 0.295
     yaw_deg: 135.0
     fov_deg: 240.0
     resolution_deg: 0.5
@@ -38,8 +39,8 @@ scanners:
     range_max: 4.0
     noise_std: 0.01
   - name: back_right
-    x: -0.21
-    y: -0.235
+    x: -0.27
+    y: -0.295
     yaw_deg: -135.0
     fov_deg: 240.0
     resolution_deg: 0.5

@@ -1,0 +1,301 @@
+"""Exact 2-D ray casting against the course's wall segments: batched numba kernels (the lidar's core).
+
+The caster is an *angular sweep*: instead of testing every beam against every segment, each segment computes
+the interval of beam indices its two endpoints span as seen from the scanner and tests only those beams
+(plus a margin, so a beam on the boundary is never missed). Segments farther than ``range_max`` are skipped,
+and so are segments seen from behind (the obstacle side) when ``cull_back_faces`` is on, which is exact for
+closed outlines oriented with the obstacle on the left (``lad.core.geometry.solid_outline``) as long as the
+scanner is outside every solid.
+
+Per (segment, beam) pair the arithmetic is the one of :mod:`lad.sim.lidar_reference`, so the two agree to
+rounding (bit for bit where numpy's cos/sin are libm's, as on the benchmark machine):
+
+    ray      o + t d,  d = (cos, sin) of the beam, t >= 0
+    segment  a + u e,  e = b - a, u in [0, 1]
+    denom = d x e,  t = ((a - o) x e) / denom,  u = ((a - o) x d) / denom
+
+A beam reads the smallest ``t`` with ``0 < t <= range_max`` and ``-U_TOLERANCE <= u <= 1 + U_TOLERANCE``
+(the tolerance closes the pin-holes a ray through a shared corner would otherwise find in rounding), and
+``+inf`` when there is none (REP 117). A ray that starts exactly on a segment does not see that segment.
+
+Beam directions are the beams' unit vectors in the scanner frame (cos/sin computed once per layout) rotated
+by the scanner's yaw, as the reference computes them. The interval of beams a segment may hit comes from a
+cheap polynomial atan2 (:func:`fast_atan2`) widened by a slack that bounds its error; the inner loop over
+those beams is written to vectorise (see :func:`_test_beams`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from lad.core.errors import InputError
+
+U_TOLERANCE = 1e-12  # slack on the segment parameter u, so a ray through a shared vertex never leaks
+ATAN2_APPROX_ERROR = 1.7e-6  # [rad] bound on the error of fast_atan2 (checked in the tests)
+_TWO_PI = 2.0 * math.pi
+# [rad] slack on the angular interval of a segment: bounds the error of fast_atan2 plus the rounding of the
+# angle arithmetic and the angle the u tolerance adds (see _NEAR_ENDPOINT).
+_ANGLE_SLACK = 1e-5
+# An origin closer to a segment's endpoint than this fraction of the segment's length tests all the beams the
+# segment could reach: there the u tolerance alone can move a hit by more than _ANGLE_SLACK.
+_NEAR_ENDPOINT = 1e-6
+
+
+@nb.njit(cache=True, inline="always")
+def fast_atan2(y: float, x: float) -> float:
+    """atan2 [rad] to within ``ATAN2_APPROX_ERROR``, several times cheaper than libm's.
+
+    Only ever used where an error that small is then settled exactly: picking the beams a segment may hit,
+    and binning hit points into channels away from the channel boundaries.
+
+    Octant reduction to z in [0, 1] and an odd minimax-style polynomial for atan(z) on that interval.
+    """
+    ax = abs(x)
+    ay = abs(y)
+    swap = ay > ax
+    hi = ay if swap else ax
+    lo = ax if swap else ay
+    if hi == 0.0:
+        return 0.0
+    z = lo / hi
+    z2 = z * z
+    # atan(z) ~ z * P(z^2) on [0, 1]: a degree-5 P fitted for lad by iteratively reweighted least squares
+    # towards the minimax fit; max error 1.7e-6 rad (checked in the tests).
+    p = -0.11642647 + z2 * (0.05264734 - z2 * 0.01171913)
+    r = z * (0.99997722 + z2 * (-0.33262283 + z2 * (0.19354037 + z2 * p)))
+    if swap:
+        r = 0.5 * math.pi - r
+    if x < 0.0:
+        r = math.pi - r
+    if y < 0.0:
+        r = -r
+    return r
+
+
+@nb.njit(cache=True, inline="always")
+def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
+    """Exact test of beams ``j0..j1`` (inclusive) against one segment, keeping minima in ``best``.
+
+    Written branch-free over slices (non-negative indices, no wrap-around checks) so LLVM vectorises it:
+    every lane computes its division and a select keeps the smaller range.
+    """
+    u_lo = -U_TOLERANCE
+    u_hi = 1.0 + U_TOLERANCE
+    dxs = dirx[j0:j1 + 1]
+    dys = diry[j0:j1 + 1]
+    bs = best[j0:j1 + 1]
+    for k in range(j1 + 1 - j0):
+        dx = dxs[k]
+        dy = dys[k]
+        denom = dx * ey - dy * ex
+        t = tn / denom
+        u = (wx * dy - wy * dx) / denom
+        b = bs[k]
+        hit = (t > 0.0) & (t <= range_max) & (u >= u_lo) & (u <= u_hi) & (t < b)
+        bs[k] = t if hit else b
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sweep_scan(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
+               best):
+    """Cast one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,), which must be filled with +inf.
+
+    Args:
+        segments: (N, 4) float64 ``[x0, y0, x1, y1]`` [m], map frame.
+        ox, oy: scanner position [m], map frame.
+        yaw: scanner heading [rad]; only used to pick which beams a segment may hit.
+        dirx, diry: (n_beams,) unit beam directions in the map frame, beam ``k`` at
+            ``yaw + angle_min + k * angle_increment``.
+        angle_min, angle_increment: beam layout [rad] in the scanner frame.
+        range_max: [m] farthest hit reported.
+        cull_back_faces: skip segments whose left (obstacle) side faces the scanner.
+        best: (n_beams,) output ranges [m], +inf where nothing is within ``range_max``.
+    """
+    n_beams = best.shape[0]
+    period = _TWO_PI / angle_increment  # [beams] per turn, not an integer for partial scanners
+    margin = _ANGLE_SLACK / angle_increment  # [beams]
+    near2 = _NEAR_ENDPOINT * _NEAR_ENDPOINT
+    base = yaw + angle_min
+    reach2 = range_max * range_max * (1.0 + 1e-12)
+    for i in range(segments.shape[0]):
+        ax = segments[i, 0]
+        ay = segments[i, 1]
+        ex = segments[i, 2] - ax
+        ey = segments[i, 3] - ay
+        wx = ax - ox
+        wy = ay - oy
+        tn = wx * ey - wy * ex  # (a - o) x e: < 0 when o is on the right (the free side) of the segment
+        if tn == 0.0 or (cull_back_faces and tn > 0.0):
+            continue
+        ee = ex * ex + ey * ey
+        if ee == 0.0:
+            continue
+        # Distance from o to the segment, to skip segments out of range.
+        p = -(wx * ex + wy * ey) / ee
+        p = min(max(p, 0.0), 1.0)
+        cx = wx + p * ex
+        cy = wy + p * ey
+        if cx * cx + cy * cy > reach2:
+            continue
+        theta_a = fast_atan2(wy, wx)
+        theta_b = fast_atan2(wy + ey, wx + ex)
+        # Seen from o a front face runs clockwise (b is counter-clockwise-first), a back face the other way.
+        if tn < 0.0:
+            lo = theta_b
+            span = theta_a - theta_b
+        else:
+            lo = theta_a
+            span = theta_b - theta_a
+        span -= _TWO_PI * math.floor(span / _TWO_PI)
+        lo -= base
+        lo -= _TWO_PI * math.floor(lo / _TWO_PI)
+        k_lo = lo / angle_increment - margin
+        k_hi = (lo + span) / angle_increment + margin
+        bx = wx + ex
+        by = wy + ey
+        if min(wx * wx + wy * wy, bx * bx + by * by) < near2 * ee:
+            k_lo -= 0.25 * period  # up to a quarter turn either way: well past any rounding
+            k_hi += 0.25 * period
+        # The interval [k_lo, k_hi] in unwrapped beam units; beams repeat every `period`.
+        for m in range(-1, 2):
+            shift = m * period
+            j0 = max(0, int(math.ceil(k_lo - shift)))
+            j1 = min(n_beams - 1, int(math.floor(k_hi - shift)))
+            if j0 <= j1:
+                _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
+
+
+@nb.njit(cache=True, inline="always")
+def _beam_directions(cos_yaw, sin_yaw, beam_cos, beam_sin, dirx, diry):
+    """Rotate the scanner-frame beam directions by the scanner's yaw (same arithmetic as the reference)."""
+    for k in range(beam_cos.shape[0]):
+        dirx[k] = cos_yaw * beam_cos[k] - sin_yaw * beam_sin[k]
+        diry[k] = sin_yaw * beam_cos[k] + cos_yaw * beam_sin[k]
+
+
+@nb.njit(cache=True)
+def _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                     range_max, cull_back_faces, out, b, dirx, diry):
+    _beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
+    row = out[b]
+    row[:] = np.inf
+    sweep_scan(segments, origins[b, 0], origins[b, 1], origins[b, 2], dirx, diry, angle_min, angle_increment,
+               range_max, cull_back_faces, row)
+
+
+@nb.njit(cache=True)
+def _cast_scans_serial(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                       range_max, cull_back_faces, out):
+    dirx = np.empty(beam_cos.shape[0])
+    diry = np.empty(beam_cos.shape[0])
+    for b in range(origins.shape[0]):
+        _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                         range_max, cull_back_faces, out, b, dirx, diry)
+
+
+@nb.njit(cache=True, parallel=True)
+def _cast_scans_parallel(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                         range_max, cull_back_faces, out):
+    for b in nb.prange(origins.shape[0]):
+        dirx = np.empty(beam_cos.shape[0])
+        diry = np.empty(beam_cos.shape[0])
+        _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                         range_max, cull_back_faces, out, b, dirx, diry)
+
+
+PARALLEL_MIN_BATCH = 4  # below this many scans, thread start-up costs more than it saves
+
+
+def _float_rows(array, columns: int) -> np.ndarray:
+    if (type(array) is np.ndarray and array.dtype == np.float64 and array.ndim == 2
+            and array.shape[1] == columns and array.flags.c_contiguous):
+        return array  # the hot path: nothing to convert
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def as_segments(segments, source: str = "lidar", check_finite: bool = True) -> np.ndarray:
+    """Validate segments: a C-contiguous float64 ``(N, 4)`` array of finite ``[x0, y0, x1, y1]`` [m]."""
+    arr = _float_rows(segments, 4)
+    if arr.ndim != 2 or arr.shape[1] != 4:
+        raise InputError(source, "segments", f"array of shape {arr.shape}", "(N, 4) rows [x0, y0, x1, y1]")
+    if check_finite and not np.isfinite(arr).all():
+        raise InputError(source, "segments", "non-finite coordinates", "finite coordinates in metres")
+    return arr
+
+
+def as_poses(poses, source: str = "lidar", field: str = "poses", check_finite: bool = True) -> np.ndarray:
+    """Validate poses: a C-contiguous float64 ``(B, 3)`` array of finite ``[x, y, yaw]``; (3,) is (1, 3)."""
+    arr = _float_rows(poses, 3)
+    if arr.ndim == 1:
+        arr = arr.reshape(1, -1)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InputError(source, field, f"array of shape {arr.shape}", "a (B, 3) array [x, y, yaw]")
+    if check_finite and not np.isfinite(arr).all():
+        raise InputError(source, field, "non-finite values", "finite [x, y, yaw] in metres and radians")
+    return arr
+
+
+def cast_scans(segments, origins, angle_min: float, angle_increment: float, n_beams: int, range_max: float,
+               cull_back_faces: bool = True) -> np.ndarray:
+    """Exact ranges of a batch of scans against wall segments.
+
+    Args:
+        segments: (N, 4) ``[x0, y0, x1, y1]`` [m] in the map frame; closed obstacle outlines keep the obstacle
+            on the left of each segment.
+        origins: (B, 3) scanner poses ``[x, y, yaw]`` [m, rad] in the map frame (a (3,) pose is a batch of 1).
+        angle_min: [rad] first beam in the scanner frame; beam ``k`` at ``angle_min + k * angle_increment``.
+        angle_increment: [rad] between beams, > 0; ``n_beams * angle_increment`` at most 2 pi.
+        n_beams: beams per scan.
+        range_max: [m] farthest reported hit, > 0.
+        cull_back_faces: skip segments seen from their obstacle side (exact when every origin is outside all
+            solids of closed, correctly oriented outlines; turn off for arbitrary segment soups).
+
+    Returns:
+        (B, n_beams) float64 ranges [m]; ``+inf`` where nothing is hit within ``range_max``.
+
+    Example:
+        >>> from lad.core.geometry import rectangle, polygon_segments
+        >>> room = polygon_segments(rectangle(-1, -1, 1, 1)[::-1])  # clockwise: walls outside, free inside
+        >>> cast_scans(room, [0.0, 0.0, 0.0], 0.0, math.pi / 2, 4, 5.0)
+        array([[1., 1., 1., 1.]])
+    """
+    segments = as_segments(segments)
+    origins = as_poses(origins, field="origins")
+    beam_cos, beam_sin = beam_unit_vectors(angle_min, angle_increment, n_beams, range_max)
+    out = np.empty((origins.shape[0], int(n_beams)))
+    cast_scans_into(segments, origins, beam_cos, beam_sin, float(angle_min), float(angle_increment),
+                    float(range_max), bool(cull_back_faces), out)
+    return out
+
+
+def beam_unit_vectors(angle_min: float, angle_increment: float, n_beams: int,
+                      range_max: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a beam layout; return (cos, sin) of the beam angles in the scanner frame, each (n_beams,)."""
+    named = {"angle_min": angle_min, "angle_increment": angle_increment, "range_max": range_max}
+    for name, value in named.items():
+        if not math.isfinite(value):
+            raise InputError("lidar", name, value, "a finite number")
+    if angle_increment <= 0:
+        raise InputError("lidar", "angle_increment", angle_increment, "a positive angle [rad]")
+    if isinstance(n_beams, bool) or int(n_beams) != n_beams or n_beams < 1:
+        raise InputError("lidar", "n_beams", n_beams, "a positive integer")
+    if n_beams * angle_increment > _TWO_PI + 1e-9:
+        raise InputError("lidar", "angle_increment", angle_increment,
+                         f"at most 2*pi / n_beams = {_TWO_PI / n_beams} rad (the beams may not overlap)")
+    if range_max <= 0:
+        raise InputError("lidar", "range_max", range_max, "a positive range [m]")
+    angles = angle_min + angle_increment * np.arange(int(n_beams), dtype=np.float64)
+    return np.cos(angles), np.sin(angles)
+
+
+def cast_scans_into(segments, origins, beam_cos, beam_sin, angle_min, angle_increment, range_max,
+                    cull_back_faces, out) -> None:
+    """Unchecked core of :func:`cast_scans`: fills ``out`` (B, n_beams); inputs as that function validates."""
+    cos_yaw = np.cos(origins[:, 2])
+    sin_yaw = np.sin(origins[:, 2])
+    kernel = _cast_scans_parallel if origins.shape[0] >= PARALLEL_MIN_BATCH else _cast_scans_serial
+    kernel(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment, range_max,
+           cull_back_faces, out)
