@@ -47,7 +47,7 @@ SUBSTEP = 0.02
 CONTACT_TOLERANCE = 1e-3
 _MAX_BISECTIONS = 60
 _STACK = 128  # intervals pending certification in one substep (depth ~ log2(motion / tolerance))
-_PARALLEL_MIN_BATCH = 64  # below this, thread start-up costs more than the work it shares
+PARALLEL_MIN_BATCH = 64  # below this, thread start-up costs more than the work it shares
 
 
 def dynamics_limits(spec) -> np.ndarray:
@@ -345,7 +345,7 @@ def step_dynamics(poses, velocities, commanded, spec, segments, *, dt: float = 0
     n_substeps = max(1, int(round(dt / substep)))
     b_count = poses.shape[0]
     if parallel is None:
-        parallel = b_count >= _PARALLEL_MIN_BATCH
+        parallel = b_count >= PARALLEL_MIN_BATCH
     out = (np.empty((b_count, 3)), np.empty((b_count, 2)), np.empty(b_count, dtype=np.bool_))
     kernel = step_dynamics_into_parallel if parallel else step_dynamics_into
     kernel(poses, velocities, commanded, spec.footprint, spec.limits, segments, float(dt), n_substeps,

@@ -14,7 +14,14 @@ import numpy as np
 from lad.core.errors import ConfigError, InputError
 from lad.core.rng import SeedLike, make_rng
 from lad.sim.collision import footprint_hits_batch
-from lad.sim.dynamics import SUBSTEP, odometry, step_dynamics
+from lad.sim.dynamics import (
+    CONTACT_TOLERANCE,
+    PARALLEL_MIN_BATCH,
+    SUBSTEP,
+    odometry,
+    step_dynamics_into,
+    step_dynamics_into_parallel,
+)
 from lad.sim.lidar import LidarRig
 from lad.sim.spec import WheelchairSpec
 
@@ -38,6 +45,11 @@ class SimConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError("SimConfig", name, value, "a standard deviation >= 0")
+
+    @property
+    def n_substeps(self) -> int:
+        """Dynamics substeps per tick."""
+        return max(1, int(round(self.dt / self.substep)))
 
 
 @dataclass(frozen=True)
@@ -75,10 +87,18 @@ def simulate_tick(state: SimState, twist: np.ndarray, *, segments: np.ndarray, s
                   ) -> tuple[SimState, SimObservation]:
     """Advance ``state`` by one tick under commanded velocities ``twist (B, 2)`` [m/s, rad/s].
 
-    Pure apart from drawing noise from ``rng`` (``None`` disables every noise source).
+    Pure apart from drawing noise from ``rng`` (``None`` disables every noise source). ``twist`` is clipped to
+    the spec's limits by the dynamics; it must be finite.
     """
-    poses, velocities, contact = step_dynamics(state.poses, state.velocities, twist, spec, segments,
-                                               dt=config.dt, substep=config.substep)
+    n = state.batch_size
+    twist = np.ascontiguousarray(twist, dtype=np.float64)
+    if twist.shape != (n, 2) or not np.isfinite(twist).all():
+        raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
+    poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, dtype=np.bool_)
+    # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done above, once).
+    kernel = step_dynamics_into_parallel if n >= PARALLEL_MIN_BATCH else step_dynamics_into
+    kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits, segments, config.dt,
+           config.n_substeps, CONTACT_TOLERANCE, poses, velocities, contact)
     new_state = SimState(state.time + config.dt, poses, velocities, contact)
     return new_state, observe(new_state, segments=segments, rig=rig, config=config, rng=rng)
 
@@ -87,9 +107,11 @@ def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: Sim
             rng: np.random.Generator | None) -> SimObservation:
     """The sensor readings for ``state``: merged scan, odometry and bumper."""
     scan = rig.scan(segments, state.poses, rng if config.scan_noise else None)
-    odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
-                    angular_noise_std=config.odometry_angular_noise_std) if rng is not None else state.velocities
-    return SimObservation(state.time, scan, odom, state.contact.copy(), state.poses)
+    odom = state.velocities
+    if rng is not None and (config.odometry_linear_noise_std > 0 or config.odometry_angular_noise_std > 0):
+        odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
+                        angular_noise_std=config.odometry_angular_noise_std)
+    return SimObservation(state.time, scan, odom, state.contact, state.poses)
 
 
 class Simulator:
