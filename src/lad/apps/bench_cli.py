@@ -1,0 +1,84 @@
+"""``lad bench``: measure the simulator against its performance budget (DESIGN.md)."""
+
+from __future__ import annotations
+
+import json
+import re
+from datetime import date
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(help="Benchmarks against the performance budget.\n\nExample: lad bench sim --json",
+                  no_args_is_help=True)
+
+_MARK_BEGIN, _MARK_END = "<!-- bench:sim:begin -->", "<!-- bench:sim:end -->"
+
+
+def sim_table(result: dict) -> Table:
+    """A rich table of :func:`lad.evaluate.bench.format_report`'s rows."""
+    from lad.evaluate.bench import format_report
+
+    table = Table(title="lad bench sim", title_justify="left")
+    for column in ("measure", "value", "target", ""):
+        table.add_column(column, justify="left" if column == "measure" else "right")
+    for row in format_report(result):
+        table.add_row(*row)
+    return table
+
+
+def sim_markdown(result: dict, command: str) -> str:
+    """The benchmark as a Markdown section for docs/benchmarks.md."""
+    from lad.evaluate.bench import format_report
+
+    m = result["machine"]
+    lines = [_MARK_BEGIN, f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, "
+             f"{m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", "",
+             f"Scene (a): {result['scene_a']['segments']} segments, {result['scene_a']['robot']}, one 720-beam "
+             f"10 m scanner. Scene (b): ARTA ({result['scene_b']['scanners']} scanners, "
+             f"{result['scene_b']['beams']} beams) on the `test` course ({result['scene_b']['segments']} segments).",
+             "", "| measure | value | target | |", "|---|---:|---:|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in format_report(result)]
+    lines.append(_MARK_END)
+    return "\n".join(lines)
+
+
+def record(markdown: str, path: Path) -> None:
+    """Replace the marked benchmark section of ``path`` (or append it)."""
+    text = path.read_text() if path.exists() else "# Benchmarks\n"
+    pattern = re.compile(re.escape(_MARK_BEGIN) + ".*?" + re.escape(_MARK_END), re.S)
+    text = pattern.sub(lambda _m: markdown, text) if pattern.search(text) else text.rstrip() + "\n\n" + markdown
+    path.write_text(text.rstrip() + "\n")
+
+
+@app.command("sim")
+def sim(
+    json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
+    ticks: int = typer.Option(2000, help="Ticks timed for one wheelchair on one core."),
+    batch: int = typer.Option(64, help="Batch size of the multi-core run."),
+    batch_ticks: int = typer.Option(200, help="Ticks timed for the batch."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file "
+                                   "(e.g. docs/benchmarks.md), replacing the previous run's section."),
+) -> None:
+    """Exact lidar rays/s and simulator ticks/s in the peers' scene (a) and for ARTA on the test course (b).
+
+    Example: lad bench sim --record docs/benchmarks.md
+    """
+    from lad.evaluate.bench import bench_sim
+
+    console = Console(stderr=True)
+    with console.status("benchmarking") as status:
+        result = bench_sim(ticks=ticks, batch=batch, batch_ticks=batch_ticks,
+                           progress=lambda msg: status.update(f"benchmarking: {msg}"))
+    if json_out:
+        print(json.dumps(result, indent=2))
+    else:
+        Console().print(sim_table(result))
+    if record_to is not None:
+        options = [("--ticks", ticks, 2000), ("--batch", batch, 64), ("--batch-ticks", batch_ticks, 200)]
+        command = " ".join(["lad bench sim"] + [f"{flag} {value}" for flag, value, default in options
+                                                 if value != default])
+        record(sim_markdown(result, command), record_to)
+        console.print(f"recorded in {record_to}")

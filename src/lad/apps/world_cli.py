@@ -1,0 +1,148 @@
+"""``lad world``: list, draw, generate, check and export courses.
+
+Errors from bad input (:class:`lad.core.errors.LadError`) propagate to the root command, which prints them in
+one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+import yaml
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(
+    name="world",
+    help="Courses: maps, numbered goals and tracks.\n\nExample: lad world list",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _console() -> Console:
+    return Console(width=200)
+
+
+@app.command("list")
+def list_cmd() -> None:
+    """List the built-in courses (generating each once to count its segments).
+
+    Example: lad world list
+    """
+    from lad.world.catalogue import get_course, list_courses
+
+    table = Table(title="built-in courses")
+    for column in ("name", "role", "generator", "size [m]", "goals", "tracks", "segments", "description"):
+        table.add_column(column, overflow="fold")
+    for entry in list_courses():
+        course = get_course(entry.name)
+        w, h = entry.size_m
+        table.add_row(entry.name, entry.role, f"{entry.generator} (seed {entry.seed})", f"{w:g} x {h:g}",
+                      str(len(course.goals)), str(len(course.tracks)), str(len(course.segments)), entry.description)
+    _console().print(table)
+
+
+@app.command("show")
+def show_cmd(
+    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    out: Path = typer.Option(Path("course.png"), "--out", "-o", help="PNG file to write."),
+    dpi: int = typer.Option(150, help="Resolution of the picture [dots per inch]."),
+    tracks: bool = typer.Option(True, help="Draw the tracks."),
+    labels: bool = typer.Option(True, help="Write the goals' labels."),
+) -> None:
+    """Draw a course (obstacles, goals, tracks, scale) to a PNG and print a summary.
+
+    Example: lad world show test --out test.png
+    """
+    from lad.evaluate.plots import save_course_png
+    from lad.world.catalogue import get_course
+
+    course = get_course(name)
+    path = save_course_png(course, out, dpi=dpi, tracks=tracks, labels=labels)
+    console = _console()
+    w, h = course.grid.size_m
+    console.print(f"[bold]{course.name}[/bold]: {course.description}")
+    console.print(f"  map {w:g} x {h:g} m ({course.map_source.kind}), {len(course.segments)} segments, "
+                  f"{len(course.goals)} goals, {len(course.tracks)} tracks")
+    for tid, track in course.tracks.items():
+        legs = course.leg_lengths(tid)
+        console.print(f"  track {tid}: {list(track)}  ({legs.sum():.0f} m straight-line, {legs.mean():.1f} m per leg)")
+    console.print(f"wrote {path}")
+
+
+@app.command("export")
+def export_cmd(
+    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    directory: Path = typer.Argument(..., help="Directory to write into (created if missing)."),
+    as_name: str = typer.Option(None, "--name", help="File stem to use instead of the course's name."),
+) -> None:
+    """Export a course as a ROS map_server map (NAME.yaml + NAME.pgm) and NAME.course.yaml referencing it.
+
+    Example: lad world export test out/maps
+    """
+    from lad.world.catalogue import get_course
+    from lad.world.course import export_course
+
+    paths = export_course(get_course(name), directory, as_name)
+    console = _console()
+    for kind, path in paths.items():
+        console.print(f"{kind:>6}: {path}")
+
+
+@app.command("generate")
+def generate_cmd(
+    kind: str = typer.Argument(..., help="Generator: corridor_rooms, open_office, hallway_loop, cluttered_room, "
+                                         "apartment."),
+    out: Path = typer.Argument(..., help="Course YAML file to write."),
+    seed: int = typer.Option(0, help="Random seed (same seed, same course)."),
+    name: str = typer.Option(None, help="Course name (default: the file's stem)."),
+    description: str = typer.Option("", help="One line describing the course."),
+    param: list[str] = typer.Option([], "--set", help="Generator parameter as KEY=VALUE (repeatable), "
+                                                       "e.g. --set width=24."),
+) -> None:
+    """Generate a new course file: a procedural map, its goals and one track through every goal.
+
+    Example: lad world generate corridor_rooms my_course.yaml --seed 3 --set width=24
+    """
+    from lad.core.errors import CourseError
+    from lad.world.course import course_from_layout, save_course
+    from lad.world.generator import generate
+
+    params = {}
+    for item in param:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise CourseError("--set", "--set", item, "KEY=VALUE, e.g. width=24")
+        params[key.strip()] = yaml.safe_load(value)
+    start = time.perf_counter()
+    layout = generate(kind, seed, source=f"lad world generate {kind}", **params)
+    course = course_from_layout(layout, name=name or out.name.split(".")[0], description=description)
+    save_course(course, out)
+    _console().print(f"wrote {out}: {len(course.segments)} segments, {len(course.goals)} goals "
+                     f"({time.perf_counter() - start:.1f} s)")
+
+
+@app.command("check")
+def check_cmd(
+    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    wheelchair: str = typer.Option("arta", help="Wheelchair spec (name or YAML file) whose footprint must fit."),
+    headings: int = typer.Option(32, help="Sampled headings of the configuration-space search (multiple of 4)."),
+) -> None:
+    """Check that a wheelchair can drive between all goals of a course (exits 2 naming the first bad goal).
+
+    Example: lad world check test --wheelchair arta
+    """
+    from lad.sim.spec_yaml import get_spec
+    from lad.world.catalogue import get_course
+    from lad.world.reachability import check_goals_reachable
+
+    course = get_course(name)
+    spec = get_spec(wheelchair)
+    start = time.perf_counter()
+    check_goals_reachable(course, spec.footprint, n_headings=headings)
+    _console().print(f"{course.name}: all {len(course.goals)} goals reachable for {spec.name} "
+                     f"({time.perf_counter() - start:.2f} s)")

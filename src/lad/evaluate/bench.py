@@ -1,0 +1,216 @@
+"""Benchmarks of the simulator (``lad bench sim``): exact lidar throughput and simulator ticks per second.
+
+Two scenes, as DESIGN.md's performance budget defines them:
+
+- **(a) the peers' scene**: a round robot (r = 0.3 m) with one 360° scanner of 720 beams and 10 m range at its
+  centre, in the 20 × 20 m ``corridor_rooms`` course (a corridor with side rooms and doorways, about 200 wall
+  segments). IR-SIM, when installed, runs the same scene in the same process for a ratio.
+- **(b) ARTA on the test course**: the adult wheelchair with its three scanners at 0.5° resolution.
+
+One tick is lidar + dynamics + collision (the simulator's ``step``). The robots follow a cheap reactive rule
+on their own scans, computed outside the timed region, so they keep moving and meet walls as real driving
+does. "One core" means numba limited to one thread; the batch of 64 uses every thread.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numba as nb
+import numpy as np
+
+from lad.sim.lidar import LidarRig
+from lad.sim.scanner import ScannerSpec
+from lad.sim.simulator import SimConfig, Simulator
+from lad.sim.spec import WheelchairSpec
+from lad.sim.spec_yaml import get_spec
+from lad.world.generator import generate
+
+PEER_ROBOT_RADIUS = 0.3  # [m]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TickRate:
+    """Simulator throughput for one scene and batch size."""
+
+    scene: str
+    batch: int
+    threads: int
+    ticks: int  # wheelchair-ticks timed
+    seconds: float  # [s] inside Simulator.step
+    contacts: int  # wheelchair-ticks that ended in contact (the robots do meet walls)
+
+    @property
+    def ticks_per_second(self) -> float:
+        """[wheelchair-ticks / s] aggregated over the batch."""
+        return self.ticks / self.seconds
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second at 10 Hz (for the whole batch)."""
+        return self.ticks_per_second * 0.1
+
+
+def peer_robot() -> WheelchairSpec:
+    """The peers' robot: a 0.3 m disc (a 32-gon) with one 720-beam 10 m 360° scanner at its centre."""
+    angles = np.linspace(0.0, 2 * math.pi, 32, endpoint=False)
+    disc = PEER_ROBOT_RADIUS * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    lidar = ScannerSpec(name="lidar", x=0.0, y=0.0, yaw=0.0, angle_min=0.0, angle_increment=2 * math.pi / 720,
+                        n_beams=720, range_min=0.0, range_max=10.0, noise_std=0.0)
+    return WheelchairSpec(name="peer-disc", description="round robot of the peers' benchmark", footprint=disc,
+                          wheel_separation=0.4, wheel_radius=0.1, max_linear_speed=1.0, max_reverse_speed=0.5,
+                          max_angular_speed=1.5, max_linear_acceleration=1.0, max_angular_acceleration=3.0,
+                          scanners=(lidar,))
+
+
+def peer_simulator(segments: np.ndarray) -> Simulator:
+    """The simulator of scene (a): the peer robot, its scanner above the body (no self-occlusion), no noise."""
+    robot = peer_robot()
+    return Simulator(segments, robot, config=SimConfig(scan_noise=False), rig=LidarRig(robot.scanners, None))
+
+
+def peers_scene():
+    """``(segments (N, 4), start poses (G, 3))`` of scene (a): corridor_rooms, seed 0, default size."""
+    layout = generate("corridor_rooms", 0)
+    return layout.segments, np.array([g.as_array() for g in layout.goals.values()])
+
+
+def _reactive_joystick(scan: np.ndarray, n_channels: int) -> np.ndarray:
+    """A wall-avoiding joystick ``(B, 2)`` from merged scans ``(B, C)``: slow down and turn to the freer side."""
+    r = np.where(np.isfinite(scan), scan, 10.0)
+    sector = n_channels // 12  # 30°
+    front = np.minimum(r[:, :sector].min(axis=1), r[:, -sector:].min(axis=1))
+    left = r[:, sector:3 * sector].mean(axis=1)
+    right = r[:, -3 * sector:-sector].mean(axis=1)
+    linear = np.clip((front - 0.6) / 1.5, -0.3, 1.0)
+    angular = np.where(front < 1.5, np.sign(left - right + 1e-9), 0.2 * np.tanh(left - right))
+    return np.stack([linear, angular], axis=1)
+
+
+def measure_ticks(sim: Simulator, starts: np.ndarray, *, batch: int, ticks: int, threads: int, scene: str,
+                  seed: int = 0) -> TickRate:
+    """Time ``ticks`` steps of ``batch`` wheelchairs starting at ``starts`` (cycled), numba on ``threads``."""
+    poses = starts[np.arange(batch) % len(starts)]
+    before = nb.get_num_threads()
+    nb.set_num_threads(threads)
+    try:
+        obs = sim.reset(poses, seed=seed)
+        sim.step_joystick(_reactive_joystick(obs.scan, obs.scan.shape[1]))  # compile / warm up
+        elapsed, contacts = 0.0, 0
+        for _ in range(ticks):
+            twist = sim.spec.joystick_to_twist(_reactive_joystick(obs.scan, obs.scan.shape[1]))
+            start = time.perf_counter()
+            obs = sim.step(twist)
+            elapsed += time.perf_counter() - start
+            contacts += int(obs.contact.sum())
+    finally:
+        nb.set_num_threads(before)
+    return TickRate(scene=scene, batch=batch, threads=threads, ticks=ticks * batch, seconds=elapsed,
+                    contacts=contacts)
+
+
+def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irsim_steps: int = 300,
+              progress: Callable[[str], None] | None = None) -> dict:
+    """Run the whole simulator benchmark; returns a JSON-ready dict (see :func:`format_report`)."""
+    from lad.evaluate.peers.irsim import irsim_available, measure_irsim_steps_per_second
+    from lad.sim.lidar_bench import measure_lidar_rays_per_second
+
+    say = progress or (lambda _msg: None)
+    threads = nb.config.NUMBA_NUM_THREADS
+    segments, starts = peers_scene()
+    say("lidar: exact rays per second (scene a)")
+    lidar = measure_lidar_rays_per_second(segments, origins=_spread(starts, 4096, segments), n_beams=720,
+                                          range_max=10.0, batch=64)
+    peer_sim = peer_simulator(segments)
+    rates = []
+    say("scene (a): one robot, one core")
+    rates.append(measure_ticks(peer_sim, starts, batch=1, ticks=ticks, threads=1, scene="a"))
+    say(f"scene (a): {batch} robots, {threads} threads")
+    rates.append(measure_ticks(peer_sim, starts, batch=batch, ticks=batch_ticks, threads=threads, scene="a"))
+    from lad.world.catalogue import get_course
+
+    test = get_course("test")
+    arta = get_spec("arta")
+    arta_sim = Simulator(test.segments, arta)
+    arta_starts = np.array([g.as_array() for g in test.goals.values()])
+    say("scene (b): ARTA, one core")
+    rates.append(measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1, scene="b"))
+    say(f"scene (b): ARTA x {batch}, {threads} threads")
+    rates.append(measure_ticks(arta_sim, arta_starts, batch=batch, ticks=batch_ticks, threads=threads, scene="b"))
+    peer = None
+    if irsim_available():
+        say("IR-SIM: scene (a)")
+        peer = measure_irsim_steps_per_second(segments, starts[0], n_steps=irsim_steps)
+    arta_rays = sum(s.n_beams for s in arta.scanners)
+    return {
+        "machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
+                    "numpy": np.__version__, "numba": nb.__version__},
+        "scene_a": {"segments": int(len(segments)), "beams": 720, "range_max": 10.0, "robot": "disc r=0.3 m"},
+        "scene_b": {"course": "test", "segments": int(len(test.segments)), "wheelchair": "arta",
+                    "beams": arta_rays, "scanners": len(arta.scanners)},
+        "lidar": asdict(lidar) | {"scans_per_second_single_thread": lidar.scans_per_second_single_thread},
+        "ticks": [asdict(r) | {"ticks_per_second": r.ticks_per_second, "real_time_factor": r.real_time_factor}
+                  for r in rates],
+        "irsim": peer,
+        "targets": {"lidar_rays_per_second": 20e6, "scene_a_ticks_per_second_one_core": 20_000},
+    }
+
+
+def _spread(starts: np.ndarray, n: int, segments: np.ndarray) -> np.ndarray:
+    """``n`` scanner poses: the course's goals with every heading (the scanner sits where people drive)."""
+    yaws = np.linspace(-math.pi, math.pi, n // len(starts) + 1, endpoint=False)
+    poses = np.array([[x, y, yaw] for x, y, _ in starts for yaw in yaws])
+    return poses[:n]
+
+
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def format_report(result: dict) -> list[tuple[str, str, str, str]]:
+    """Rows ``(measure, value, target, verdict)`` for a table."""
+    rows = []
+    lidar = result["lidar"]
+    target = result["targets"]["lidar_rays_per_second"]
+    rows.append(("lidar, exact, 1 core [M rays/s]", f"{lidar['rays_per_second_single_thread'] / 1e6:.1f}",
+                 f"≥ {target / 1e6:.0f}", _verdict(lidar["rays_per_second_single_thread"] >= target)))
+    rows.append((f"lidar, exact, {lidar['threads']} threads [M rays/s]",
+                 f"{lidar['rays_per_second_all_threads'] / 1e6:.1f}", "", ""))
+    one_core_a = None
+    for r in result["ticks"]:
+        label = f"scene ({r['scene']}) B={r['batch']}, {r['threads']} thread{'s' if r['threads'] > 1 else ''}"
+        target_text, verdict = "", ""
+        if r["scene"] == "a" and r["batch"] == 1:
+            one_core_a = r["ticks_per_second"]
+            t = result["targets"]["scene_a_ticks_per_second_one_core"]
+            target_text, verdict = f"≥ {t:,}", _verdict(r["ticks_per_second"] >= t)
+        rows.append((label + " [ticks/s]", f"{r['ticks_per_second']:,.0f}", target_text, verdict))
+        rows.append((label + " [× real time]", f"{r['real_time_factor']:,.0f}", "", ""))
+    peer = result.get("irsim")
+    if peer:
+        rows.append((f"IR-SIM {peer['irsim_version']}, scene (a) [steps/s]", f"{peer['steps_per_second']:,.0f}",
+                     "", ""))
+        if one_core_a:
+            rows.append(("lad / IR-SIM, scene (a), 1 core", f"{one_core_a / peer['steps_per_second']:,.0f}×",
+                         "≈ 200×", _verdict(one_core_a / peer["steps_per_second"] >= 200)))
+    else:
+        rows.append(("IR-SIM, scene (a)", "not installed", "pip install 'lad-toolkit[bench]'", ""))
+    return rows
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
+__all__ = ["TickRate", "bench_sim", "format_report", "measure_ticks", "peer_robot", "peers_scene"]

@@ -1,0 +1,1 @@
+"""Procedural indoor layouts: the floor-plan builder and one module per kind of environment."""
