@@ -21,9 +21,11 @@ def sim_table(result: dict) -> Table:
     """A rich table of :func:`lad.evaluate.bench.format_report`'s rows."""
     from lad.evaluate.bench import format_report
 
-    table = Table(title="lad bench sim", title_justify="left")
-    for column in ("measure", "value", "target", ""):
-        table.add_column(column, justify="left" if column == "measure" else "right")
+    table = Table(title="lad bench sim", title_justify="left",
+                  caption="(a) peers' scene, (b) ARTA on the test course; tick rates: median (range) of the runs",
+                  caption_justify="left")
+    for column in ("measure", "unit", "value", "target", ""):
+        table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
     for row in format_report(result):
         table.add_row(*row)
     return table
@@ -39,8 +41,9 @@ def sim_markdown(result: dict, command: str) -> str:
              f"Scene (a): {result['scene_a']['segments']} segments, {result['scene_a']['robot']}, one 720-beam "
              f"10 m scanner. Scene (b): ARTA ({result['scene_b']['scanners']} scanners, "
              f"{result['scene_b']['beams']} beams) on the `test` course ({result['scene_b']['segments']} segments).",
-             "", "| measure | value | target | |", "|---|---:|---:|---|"]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in format_report(result)]
+             "Tick rates are the median (range) of the runs.",
+             "", "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
+    lines += ["| " + " | ".join(row) + " |" for row in format_report(result)]
     lines.append(_MARK_END)
     return "\n".join(lines)
 
@@ -59,6 +62,7 @@ def sim(
     ticks: int = typer.Option(2000, help="Ticks timed for one wheelchair on one core."),
     batch: int = typer.Option(64, help="Batch size of the multi-core run."),
     batch_ticks: int = typer.Option(200, help="Ticks timed for the batch."),
+    repeats: int = typer.Option(3, help="Runs of each tick measurement; the table shows median (range)."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file "
                                    "(e.g. docs/benchmarks.md), replacing the previous run's section."),
 ) -> None:
@@ -70,14 +74,15 @@ def sim(
 
     console = Console(stderr=True)
     with console.status("benchmarking") as status:
-        result = bench_sim(ticks=ticks, batch=batch, batch_ticks=batch_ticks,
+        result = bench_sim(ticks=ticks, batch=batch, batch_ticks=batch_ticks, repeats=repeats,
                            progress=lambda msg: status.update(f"benchmarking: {msg}"))
     if json_out:
         print(json.dumps(result, indent=2))
     else:
         Console().print(sim_table(result))
     if record_to is not None:
-        options = [("--ticks", ticks, 2000), ("--batch", batch, 64), ("--batch-ticks", batch_ticks, 200)]
+        options = [("--ticks", ticks, 2000), ("--batch", batch, 64), ("--batch-ticks", batch_ticks, 200),
+                   ("--repeats", repeats, 3)]
         command = " ".join(["lad bench sim"] + [f"{flag} {value}" for flag, value, default in options
                                                  if value != default])
         record(sim_markdown(result, command), record_to)

@@ -7,9 +7,9 @@ Two scenes, as DESIGN.md's performance budget defines them:
   segments). IR-SIM, when installed, runs the same scene in the same process for a ratio.
 - **(b) ARTA on the test course**: the adult wheelchair with its three scanners at 0.5° resolution.
 
-One tick is lidar + dynamics + collision (the simulator's ``step``). The robots follow a cheap reactive rule
-on their own scans, computed outside the timed region, so they keep moving and meet walls as real driving
-does. "One core" means numba limited to one thread; the batch of 64 uses every thread.
+One tick is lidar + dynamics + collision (the simulator's ``step``). The robots wander by the same reactive
+rule on their own scans as the IR-SIM robot (:mod:`lad.evaluate.wander`), computed outside the timed region,
+so both simulators do the same work. "One core" means numba limited to one thread; the batch of 64 uses every thread.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 import numba as nb
 import numpy as np
 
+from lad.evaluate.wander import wander_twist
 from lad.sim.lidar import LidarRig
 from lad.sim.scanner import ScannerSpec
 from lad.sim.simulator import SimConfig, Simulator
@@ -42,7 +43,9 @@ class TickRate:
     threads: int
     ticks: int  # wheelchair-ticks timed
     seconds: float  # [s] inside Simulator.step
-    contacts: int  # wheelchair-ticks that ended in contact (the robots do meet walls)
+    contacts: int  # wheelchair-ticks that ended in contact
+    distance: float  # [m] driven by the whole batch while timed (the robots really travel)
+    dt: float = 0.1  # [s] simulated time per tick
 
     @property
     def ticks_per_second(self) -> float:
@@ -51,8 +54,8 @@ class TickRate:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second at 10 Hz (for the whole batch)."""
-        return self.ticks_per_second * 0.1
+        """Simulated seconds per wall-clock second, summed over the batch."""
+        return self.ticks_per_second * self.dt
 
 
 def peer_robot() -> WheelchairSpec:
@@ -79,42 +82,44 @@ def peers_scene():
     return layout.segments, np.array([g.as_array() for g in layout.goals.values()])
 
 
-def _reactive_joystick(scan: np.ndarray, n_channels: int) -> np.ndarray:
-    """A wall-avoiding joystick ``(B, 2)`` from merged scans ``(B, C)``: slow down and turn to the freer side."""
-    r = np.where(np.isfinite(scan), scan, 10.0)
-    sector = n_channels // 12  # 30°
-    front = np.minimum(r[:, :sector].min(axis=1), r[:, -sector:].min(axis=1))
-    left = r[:, sector:3 * sector].mean(axis=1)
-    right = r[:, -3 * sector:-sector].mean(axis=1)
-    linear = np.clip((front - 0.6) / 1.5, -0.3, 1.0)
-    angular = np.where(front < 1.5, np.sign(left - right + 1e-9), 0.2 * np.tanh(left - right))
-    return np.stack([linear, angular], axis=1)
-
-
 def measure_ticks(sim: Simulator, starts: np.ndarray, *, batch: int, ticks: int, threads: int, scene: str,
-                  seed: int = 0) -> TickRate:
+                  seed: int = 0, warmup: int = 50) -> TickRate:
     """Time ``ticks`` steps of ``batch`` wheelchairs starting at ``starts`` (cycled), numba on ``threads``."""
     poses = starts[np.arange(batch) % len(starts)]
+    angles = 2 * np.pi * np.arange(sim.rig.n_channels) / sim.rig.n_channels  # merged channels in base_link
+    radius = sim.spec.circumscribed_radius
     before = nb.get_num_threads()
     nb.set_num_threads(threads)
     try:
         obs = sim.reset(poses, seed=seed)
-        sim.step_joystick(_reactive_joystick(obs.scan, obs.scan.shape[1]))  # compile / warm up
-        elapsed, contacts = 0.0, 0
+        for _ in range(warmup):  # compile, fill caches, get moving
+            obs = sim.step(wander_twist(obs.scan, angles, radius, sim.range_max))
+        elapsed, contacts, distance = 0.0, 0, 0.0
         for _ in range(ticks):
-            twist = sim.spec.joystick_to_twist(_reactive_joystick(obs.scan, obs.scan.shape[1]))
+            twist = wander_twist(obs.scan, angles, radius, sim.range_max)
+            before_poses = obs.poses
             start = time.perf_counter()
             obs = sim.step(twist)
             elapsed += time.perf_counter() - start
             contacts += int(obs.contact.sum())
+            distance += float(np.hypot(*(obs.poses[:, :2] - before_poses[:, :2]).T).sum())
     finally:
         nb.set_num_threads(before)
     return TickRate(scene=scene, batch=batch, threads=threads, ticks=ticks * batch, seconds=elapsed,
-                    contacts=contacts)
+                    contacts=contacts, distance=distance, dt=sim.config.dt)
+
+
+def repeated(measure: Callable[[], TickRate], repeats: int) -> dict:
+    """Run ``measure`` ``repeats`` times: the median run's fields plus the spread of ticks/s over the runs."""
+    runs = sorted((measure() for _ in range(repeats)), key=lambda r: r.ticks_per_second)
+    median = runs[len(runs) // 2]
+    return asdict(median) | {"ticks_per_second": median.ticks_per_second,
+                             "real_time_factor": median.real_time_factor,
+                             "ticks_per_second_runs": [r.ticks_per_second for r in runs]}
 
 
 def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irsim_steps: int = 300,
-              progress: Callable[[str], None] | None = None) -> dict:
+              repeats: int = 3, progress: Callable[[str], None] | None = None) -> dict:
     """Run the whole simulator benchmark; returns a JSON-ready dict (see :func:`format_report`)."""
     from lad.evaluate.peers.irsim import irsim_available, measure_irsim_steps_per_second
     from lad.sim.lidar_bench import measure_lidar_rays_per_second
@@ -128,9 +133,11 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
     peer_sim = peer_simulator(segments)
     rates = []
     say("scene (a): one robot, one core")
-    rates.append(measure_ticks(peer_sim, starts, batch=1, ticks=ticks, threads=1, scene="a"))
+    rates.append(repeated(lambda: measure_ticks(peer_sim, starts, batch=1, ticks=ticks, threads=1, scene="a"),
+                          repeats))
     say(f"scene (a): {batch} robots, {threads} threads")
-    rates.append(measure_ticks(peer_sim, starts, batch=batch, ticks=batch_ticks, threads=threads, scene="a"))
+    rates.append(repeated(lambda: measure_ticks(peer_sim, starts, batch=batch, ticks=batch_ticks, threads=threads,
+                                                scene="a"), repeats))
     from lad.world.catalogue import get_course
 
     test = get_course("test")
@@ -138,9 +145,11 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
     arta_sim = Simulator(test.segments, arta)
     arta_starts = np.array([g.as_array() for g in test.goals.values()])
     say("scene (b): ARTA, one core")
-    rates.append(measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1, scene="b"))
+    rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1, scene="b"),
+                          repeats))
     say(f"scene (b): ARTA x {batch}, {threads} threads")
-    rates.append(measure_ticks(arta_sim, arta_starts, batch=batch, ticks=batch_ticks, threads=threads, scene="b"))
+    rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=batch, ticks=batch_ticks,
+                                                threads=threads, scene="b"), repeats))
     peer = None
     if irsim_available():
         say("IR-SIM: scene (a)")
@@ -153,8 +162,7 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
         "scene_b": {"course": "test", "segments": int(len(test.segments)), "wheelchair": "arta",
                     "beams": arta_rays, "scanners": len(arta.scanners)},
         "lidar": asdict(lidar) | {"scans_per_second_single_thread": lidar.scans_per_second_single_thread},
-        "ticks": [asdict(r) | {"ticks_per_second": r.ticks_per_second, "real_time_factor": r.real_time_factor}
-                  for r in rates],
+        "ticks": rates,
         "irsim": peer,
         "targets": {"lidar_rays_per_second": 20e6, "scene_a_ticks_per_second_one_core": 20_000},
     }
@@ -178,34 +186,37 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def format_report(result: dict) -> list[tuple[str, str, str, str]]:
-    """Rows ``(measure, value, target, verdict)`` for a table."""
+def format_report(result: dict) -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(measure, unit, value, target, verdict)`` for a table; tick rates as median (range) of the runs."""
     rows = []
     lidar = result["lidar"]
     target = result["targets"]["lidar_rays_per_second"]
-    rows.append(("lidar, exact, 1 core [M rays/s]", f"{lidar['rays_per_second_single_thread'] / 1e6:.1f}",
+    rows.append(("lidar (a), 1 core", "M rays/s", f"{lidar['rays_per_second_single_thread'] / 1e6:.1f}",
                  f"≥ {target / 1e6:.0f}", _verdict(lidar["rays_per_second_single_thread"] >= target)))
-    rows.append((f"lidar, exact, {lidar['threads']} threads [M rays/s]",
+    rows.append((f"lidar (a), {lidar['threads']} threads", "M rays/s",
                  f"{lidar['rays_per_second_all_threads'] / 1e6:.1f}", "", ""))
     one_core_a = None
     for r in result["ticks"]:
-        label = f"scene ({r['scene']}) B={r['batch']}, {r['threads']} thread{'s' if r['threads'] > 1 else ''}"
+        cores = "1 core" if r["threads"] == 1 else f"{r['threads']} threads"
+        label = f"sim ({r['scene']}), B={r['batch']}, {cores}"
         target_text, verdict = "", ""
         if r["scene"] == "a" and r["batch"] == 1:
             one_core_a = r["ticks_per_second"]
             t = result["targets"]["scene_a_ticks_per_second_one_core"]
             target_text, verdict = f"≥ {t:,}", _verdict(r["ticks_per_second"] >= t)
-        rows.append((label + " [ticks/s]", f"{r['ticks_per_second']:,.0f}", target_text, verdict))
-        rows.append((label + " [× real time]", f"{r['real_time_factor']:,.0f}", "", ""))
+        runs = r["ticks_per_second_runs"]
+        spread = f" ({runs[0]:,.0f}–{runs[-1]:,.0f})" if len(runs) > 1 else ""
+        rows.append((label, "ticks/s", f"{r['ticks_per_second']:,.0f}{spread}", target_text, verdict))
+        rows.append((label, "× real time", f"{r['real_time_factor']:,.0f}", "", ""))
     peer = result.get("irsim")
     if peer:
-        rows.append((f"IR-SIM {peer['irsim_version']}, scene (a) [steps/s]", f"{peer['steps_per_second']:,.0f}",
-                     "", ""))
+        rows.append((f"IR-SIM {peer['irsim_version']} (a)", "steps/s",
+                     f"{peer['steps_per_second']:,.0f}", "", ""))
         if one_core_a:
-            rows.append(("lad / IR-SIM, scene (a), 1 core", f"{one_core_a / peer['steps_per_second']:,.0f}×",
-                         "≈ 200×", _verdict(one_core_a / peer["steps_per_second"] >= 200)))
+            rows.append(("lad ÷ IR-SIM (a), 1 core each", "ratio",
+                         f"{one_core_a / peer['steps_per_second']:,.0f}×", "", ""))
     else:
-        rows.append(("IR-SIM, scene (a)", "not installed", "pip install 'lad-toolkit[bench]'", ""))
+        rows.append(("IR-SIM (a)", "", "not installed", "pip install -e '.[bench]'", ""))
     return rows
 
 

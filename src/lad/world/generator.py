@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -38,6 +39,7 @@ from lad.world.reachability import ConfigurationSpace, check_goals_reachable
 from lad.world.trace import trace_outlines
 
 MAX_ATTEMPTS = 12
+_FEATURE_NUMBER = re.compile(r"\s+\d+(-\d+)?\b")
 _MIN_GOAL_SPACING = 1.5  # [m] a candidate this close to an earlier goal is a duplicate
 
 
@@ -185,7 +187,8 @@ def _finish(plan: FloorPlan, p: GeneratorParams):
             continue
         gid = len(goals) + 1
         goals[gid] = q
-        labels[gid] = s.label
+        # The layouts number their features internally; beside a numbered goal, that number only confuses.
+        labels[gid] = _FEATURE_NUMBER.sub("", s.label)
     if len(goals) < p.min_goals:
         return f"only {len(goals)} reachable goals (min_goals={p.min_goals})"
     return segments, grid, goals, labels

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from lad.core.geometry import points_in_polygon, polygon_area, rectangle, solid_outline
+from lad.evaluate.wander import CRUISE_SPEED, TURN_RATE, wander_twist
 
 __all__ = [
     "irsim_available",
@@ -54,8 +55,6 @@ ROBOT_RADIUS = 0.3  # [m]
 N_BEAMS = 720
 RANGE_MAX = 10.0  # [m]
 STEP_TIME = 0.1  # [s], one control tick
-CRUISE_SPEED = 0.5  # [m/s] forward speed of the benchmark's reactive driver
-TURN_RATE = 1.0  # [rad/s] its turning rate when the way ahead is blocked
 
 
 def irsim_available() -> bool:
@@ -215,16 +214,8 @@ def make_irsim_env(segments: np.ndarray, start_pose, workdir: str, *, log_level:
 
 
 def _reactive_command(ranges: np.ndarray, angles: np.ndarray, robot_radius: float) -> list[float]:
-    """Head for the most open direction (preferring straight on); drive only when the way ahead is clear."""
-    from scipy.ndimage import minimum_filter1d
-
-    step = 2 * math.pi / len(angles)
-    corridor = minimum_filter1d(ranges, size=2 * int(math.radians(12) / step) + 1, mode="wrap")
-    bearing = np.angle(np.exp(1j * angles))  # in (-pi, pi]
-    best = float(bearing[int(np.argmax(corridor - 0.5 * np.abs(bearing)))])
-    ahead = float(np.min(ranges[np.abs(bearing) < math.radians(30)]))
-    speed = CRUISE_SPEED if ahead > robot_radius + 0.6 and abs(best) < math.pi / 3 else 0.0
-    return [speed, float(np.clip(1.5 * best, -TURN_RATE, TURN_RATE))]
+    """The benchmark's shared wandering rule (:func:`lad.evaluate.wander.wander_twist`) for one IR-SIM scan."""
+    return [float(x) for x in wander_twist(ranges[None], angles, robot_radius, RANGE_MAX)[0]]
 
 
 def measure_irsim_steps_per_second(segments: np.ndarray, start_pose, n_steps: int = 200,

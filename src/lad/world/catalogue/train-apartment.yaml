@@ -12,7 +12,7 @@ goals:
   5: {pose: [4.45, 7.6, 1.570796], label: kitchen}
   6: {pose: [2.45, 9.5, 0.0], label: 'dining table, kitchen'}
   7: {pose: [14.0, 3.4, -1.570796], label: bedroom}
-  8: {pose: [8.95, 3.4, -1.570796], label: bedroom 2}
+  8: {pose: [8.95, 3.4, -1.570796], label: bedroom}
   9: {pose: [6.75, 3.4, -1.570796], label: bathroom}
   10: {pose: [2.1, 3.4, -1.570796], label: study}
 tracks:

@@ -10,11 +10,11 @@ goals:
   3: {pose: [10.65, 16.6, 1.570796], label: kitchenette}
   4: {pose: [10.5, 18.15, 1.570796], label: 'counter, kitchenette'}
   5: {pose: [1.2, 16.6, 1.570796], label: manager's office}
-  6: {pose: [15.1, 3.7, 1.570796], label: open space 1-1}
-  7: {pose: [9.75, 1.8, 1.570796], label: desk island 1}
-  8: {pose: [4.9, 1.8, 1.570796], label: desk island 2}
+  6: {pose: [15.1, 3.7, 1.570796], label: open space}
+  7: {pose: [9.75, 1.8, 1.570796], label: desk island}
+  8: {pose: [4.9, 1.8, 1.570796], label: desk island}
   9: {pose: [17.1, 7.75, -3.141593], label: plant trough}
-  10: {pose: [9.75, 9.65, -1.570796], label: desk island 3}
+  10: {pose: [9.75, 9.65, -1.570796], label: desk island}
   11: {pose: [2.6, 7.75, 0.0], label: project table}
   12: {pose: [15.1, 13.55, -1.570796], label: standing table}
   13: {pose: [4.9, 13.4, -1.570796], label: lounge sofas}
