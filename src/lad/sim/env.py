@@ -104,6 +104,25 @@ class _Task:
                 raise InputError(f"{ENV_ID} reset options", key, gid, f"one of the goal ids {ids}")
         return self.course.goals[start_id].as_array(), self.course.goals[goal_id].as_array()
 
+    def begin(self, rng: np.random.Generator, options: dict[str, Any] | None) -> SimObservation:
+        """Start new episodes for the whole batch: draw starts and goals, reset the simulator."""
+        starts = np.empty((self.batch_size, 3))
+        for b in range(self.batch_size):
+            starts[b], self.goal[b] = self.draw_episode(rng, options)
+        self.steps[:] = 0
+        obs = self.sim.reset(starts, seed=rng)
+        self.distance = self.distance_to_goal(obs.poses)
+        return obs
+
+    def distance_to_goal(self, poses: np.ndarray) -> np.ndarray:
+        """[m] from each wheelchair ``(B, 3)`` to its goal, ``(B,)``."""
+        return np.hypot(*(self.goal[:, :2] - poses[:, :2]).T)
+
+    @staticmethod
+    def joystick(action) -> np.ndarray:
+        """Actions as finite joystick commands in [-1, 1] (NaN reads as 0, the stick at rest)."""
+        return np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64), nan=0.0), -1.0, 1.0)
+
     def goal_in_base(self, poses: np.ndarray) -> np.ndarray:
         """The current goals in each wheelchair's base_link, ``(B, 3)``."""
         d = self.goal[:, :2] - poses[:, :2]
@@ -123,7 +142,7 @@ class _Task:
     def reward(self, obs: SimObservation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(reward, terminated, truncated)`` for every wheelchair, updating the progress bookkeeping."""
         cfg = self.config
-        distance = np.hypot(*(self.goal[:, :2] - obs.poses[:, :2]).T)
+        distance = self.distance_to_goal(obs.poses)
         arrived = distance <= cfg.goal_tolerance
         reward = (cfg.progress * (self.distance - distance) - cfg.time - cfg.contact * obs.contact
                   + cfg.arrival * arrived)
@@ -169,18 +188,12 @@ class WheelchairEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        task = self._task
-        start, goal = task.draw_episode(self.np_random, options)
-        task.goal[0] = goal
-        task.steps[:] = 0
-        obs = task.sim.reset(start[None], seed=self.np_random)
-        task.distance = np.hypot(*(task.goal[:, :2] - obs.poses[:, :2]).T)
-        return _first(task.encode(obs)), task.info(obs, 0)
+        obs = self._task.begin(self.np_random, options)
+        return _first(self._task.encode(obs)), self._task.info(obs, 0)
 
     def step(self, action):
-        action = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64), nan=0.0), -1.0, 1.0)
         task = self._task
-        obs = task.sim.step_joystick(action.reshape(1, 2))
+        obs = task.sim.step_joystick(task.joystick(action).reshape(1, 2))
         reward, terminated, truncated = task.reward(obs)
         return (_first(task.encode(obs)), float(reward[0]), bool(terminated[0]), bool(truncated[0]),
                 task.info(obs, 0))
@@ -215,20 +228,13 @@ class WheelchairVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        task = self._task
-        starts = np.empty((self.num_envs, 3))
-        for b in range(self.num_envs):
-            starts[b], task.goal[b] = task.draw_episode(self.np_random, options)
-        task.steps[:] = 0
-        obs = task.sim.reset(starts, seed=self.np_random)
-        task.distance = np.hypot(*(task.goal[:, :2] - obs.poses[:, :2]).T)
+        obs = self._task.begin(self.np_random, options)
         self._needs_reset[:] = False
-        return task.encode(obs), {}
+        return self._task.encode(obs), {}
 
     def step(self, actions):
         task = self._task
-        actions = np.clip(np.nan_to_num(np.asarray(actions, dtype=np.float64), nan=0.0), -1.0, 1.0)
-        actions = actions.reshape(self.num_envs, 2)
+        actions = task.joystick(actions).reshape(self.num_envs, 2)
         resetting = self._needs_reset.copy()
         if resetting.any():
             poses = task.sim.state.poses.copy()
@@ -240,7 +246,7 @@ class WheelchairVectorEnv(VectorEnv):
         obs = task.sim.step_joystick(actions)
         if resetting.any():
             # A reset wheelchair starts from rest at its new start: its tick is the reset, not a move.
-            task.distance[resetting] = np.hypot(*(task.goal[resetting, :2] - obs.poses[resetting, :2]).T)
+            task.distance[resetting] = task.distance_to_goal(obs.poses)[resetting]
         reward, terminated, truncated = task.reward(obs)
         reward[resetting], terminated[resetting], truncated[resetting] = 0.0, False, False
         task.steps[resetting] = 0
