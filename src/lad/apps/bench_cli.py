@@ -9,6 +9,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 app = typer.Typer(help="Benchmarks against the performance budget.\n\nExample: lad bench sim --json",
@@ -27,7 +28,7 @@ def sim_table(result: dict) -> Table:
     for column in ("measure", "unit", "value", "target", ""):
         table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
     for row in format_report(result):
-        table.add_row(*row)
+        table.add_row(*(escape(cell) for cell in row))
     return table
 
 
