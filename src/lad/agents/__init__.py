@@ -1,0 +1,2 @@
+"""Agents: the optimal driver, disabilities and the disabled driver, gaze, help-request policies, assistants
+(simulated, remote) and the ``Assistant`` protocol a learned model implements."""
