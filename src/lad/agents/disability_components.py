@@ -1,0 +1,265 @@
+"""The components a disability is made of: Perlin distortion, white noise, right-turn weakness and tremor.
+
+Each is a frozen config implementing :class:`lad.agents.disability.DisabilityComponent`; chain them with
+:class:`lad.agents.disability.Composite`. Commands are normalised joystick units, (linear, angular) in [-1, 1],
+angular positive to the left (counter-clockwise). Every amplitude is scaled by the component's *level* (a gain
+kept per wheelchair in the disability's state; 1 = as configured).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from lad.agents.perlin import pnoise2
+from lad.core.errors import ConfigError
+
+
+def _require(ok: bool, owner: str, name: str, value, expected: str) -> None:
+    if not ok:
+        raise ConfigError(owner, name, value, expected)
+
+
+def _finite(value) -> bool:
+    number = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    return number and math.isfinite(value)
+
+
+def _no_params(batch_size: int) -> np.ndarray:
+    return np.zeros((batch_size, 0))
+
+
+@nb.njit(cache=True)
+def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) -> np.ndarray:
+    """Bilinear interpolation of ``table`` ``(n, n)`` sampled on the joystick square at commands ``(B,)``.
+
+    ``table[i, j]`` is the value at ``angular = -1 + 2 i / (n - 1)``, ``linear = -1 + 2 j / (n - 1)``; commands
+    outside [-1, 1] read the nearest edge. Returns ``(B,)``.
+    """
+    n = table.shape[0]
+    scale = 0.5 * (n - 1)
+    out = np.empty(linear.shape[0])
+    for b in range(linear.shape[0]):
+        u = (min(max(linear[b], -1.0), 1.0) + 1.0) * scale
+        v = (min(max(angular[b], -1.0), 1.0) + 1.0) * scale
+        j = min(int(u), n - 2)
+        i = min(int(v), n - 2)
+        fu = u - j
+        fv = v - i
+        low = table[i, j] + fu * (table[i, j + 1] - table[i, j])
+        high = table[i + 1, j] + fu * (table[i + 1, j + 1] - table[i + 1, j])
+        out[b] = low + fv * (high - low)
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class PerlinDistortion:
+    """The thesis' distortion map: an angular offset that is a smooth pseudo-random function of the command.
+
+    ``offset = amplitude · level · pnoise2(linear · input_scale + offset_linear,
+    angular · input_scale + offset_angular, base=base)`` is added to the angular command (one octave,
+    lacunarity 2, persistence 0.5, as in §5.1.1). Perlin noise is 0 on its integer lattice, so with zero
+    offsets the map vanishes at rest and wherever both scaled inputs are integers.
+
+    Args:
+        base: the noise seed that makes this driver's map; any integer (see :mod:`lad.agents.perlin`).
+        amplitude: joystick units of angular offset per unit of noise (noise values lie in about ±0.7).
+        input_scale: noise lattice cells per unit of joystick deflection: larger is a busier map.
+        offset_linear: shift of the linear input in noise space [cells].
+        offset_angular: shift of the angular input in noise space [cells].
+        table_size: samples per axis of the map precomputed over the joystick square and read by bilinear
+            interpolation; 0 evaluates the noise directly every tick (exact, slower).
+        name: the component's level name.
+    """
+
+    base: int = 0
+    amplitude: float = 0.5
+    input_scale: float = 1.0
+    offset_linear: float = 0.0
+    offset_angular: float = 0.0
+    table_size: int = 201
+    name: str = "perlin"
+    table: np.ndarray | None = field(init=False, repr=False, compare=False)  # (n, n) unit noise, rows angular
+
+    def __post_init__(self) -> None:
+        owner = "PerlinDistortion"
+        _require(isinstance(self.base, int | np.integer) and not isinstance(self.base, bool), owner, "base",
+                 self.base, "an integer noise seed")
+        _require(_finite(self.amplitude) and self.amplitude >= 0, owner, "amplitude", self.amplitude,
+                 "a finite gain ≥ 0 (joystick units per unit of noise)")
+        _require(_finite(self.input_scale) and self.input_scale > 0, owner, "input_scale", self.input_scale,
+                 "a positive number of noise cells per unit of deflection")
+        for key in ("offset_linear", "offset_angular"):
+            _require(_finite(getattr(self, key)), owner, key, getattr(self, key), "a finite shift in noise cells")
+        _require(isinstance(self.table_size, int) and (self.table_size == 0 or self.table_size >= 2), owner,
+                 "table_size", self.table_size, "0 (direct evaluation) or an integer ≥ 2")
+        table = None
+        if self.table_size:
+            axis = np.linspace(-1.0, 1.0, self.table_size)
+            linear, angular = np.meshgrid(axis, axis)
+            table = self.noise(linear, angular)
+            table.flags.writeable = False
+        object.__setattr__(self, "table", table)
+
+    def noise(self, linear, angular) -> np.ndarray:
+        """The unit noise (before amplitude) at commands ``linear``, ``angular`` (same shapes), evaluated directly."""
+        return pnoise2(np.asarray(linear, dtype=np.float64) * self.input_scale + self.offset_linear,
+                       np.asarray(angular, dtype=np.float64) * self.input_scale + self.offset_angular,
+                       base=int(self.base))
+
+    def angular_offset(self, commands: np.ndarray) -> np.ndarray:
+        """The angular offset ``(B,)`` at commands ``(B, 2)`` at level 1 (from the table when there is one)."""
+        linear = np.ascontiguousarray(commands[:, 0])
+        angular = np.ascontiguousarray(commands[:, 1])
+        if self.table is None:
+            unit = np.atleast_1d(self.noise(linear, angular))
+        else:
+            unit = lookup_bilinear(self.table, linear, angular)
+        return self.amplitude * unit
+
+    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """No per-wheelchair parameters: ``(B, 0)``."""
+        return _no_params(batch_size)
+
+    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
+        """Add the map's angular offset to the angular command."""
+        return self.apply_mean(commands, levels)
+
+    def apply_mean(self, commands, levels) -> np.ndarray:
+        """The same as :meth:`apply`: the map is deterministic."""
+        out = commands.copy()
+        out[:, 1] += levels * self.angular_offset(commands)
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class WhiteNoise:
+    """Independent Gaussian noise on each axis, drawn afresh every tick (the random part of §5.1.1).
+
+    Args:
+        linear_std: standard deviation of the noise added to the linear command [joystick units].
+        angular_std: standard deviation of the noise added to the angular command [joystick units].
+        name: the component's level name.
+    """
+
+    linear_std: float = 0.0
+    angular_std: float = 0.1
+    name: str = "white_noise"
+
+    def __post_init__(self) -> None:
+        for key in ("linear_std", "angular_std"):
+            value = getattr(self, key)
+            _require(_finite(value) and value >= 0, "WhiteNoise", key, value, "a finite std ≥ 0 [joystick units]")
+
+    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """No per-wheelchair parameters: ``(B, 0)``."""
+        return _no_params(batch_size)
+
+    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
+        """Add ``N(0, std · level)`` per axis; draws ``(B, 2)`` normals from ``rng`` every call."""
+        stds = np.array([self.linear_std, self.angular_std])
+        return commands + rng.standard_normal(commands.shape) * stds * levels[:, None]
+
+    def apply_mean(self, commands, levels) -> np.ndarray:
+        """Zero-mean: the identity."""
+        return commands.copy()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RightTurnWeakness:
+    """Difficulty in turning right (thesis ch. 4, after Soh and Demiris; e.g. Erb's palsy's weak supination).
+
+    A right turn (negative angular command) comes out scaled by ``1 − strength · level`` (clipped to [0, 1]);
+    left turns, straight driving and the linear command are untouched.
+
+    Args:
+        strength: 0 no weakness, 1 no right turn at all.
+        name: the component's level name.
+    """
+
+    strength: float = 0.5
+    name: str = "right_turn"
+
+    def __post_init__(self) -> None:
+        _require(_finite(self.strength) and 0.0 <= self.strength <= 1.0, "RightTurnWeakness", "strength",
+                 self.strength, "a fraction in [0, 1] of the right-turn command lost")
+
+    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """No per-wheelchair parameters: ``(B, 0)``."""
+        return _no_params(batch_size)
+
+    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
+        """Shrink negative angular commands."""
+        return self.apply_mean(commands, levels)
+
+    def apply_mean(self, commands, levels) -> np.ndarray:
+        """The same as :meth:`apply`: deterministic."""
+        out = commands.copy()
+        keep = 1.0 - np.clip(self.strength * levels, 0.0, 1.0)
+        out[:, 1] = np.where(out[:, 1] < 0.0, out[:, 1] * keep, out[:, 1])
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tremor:
+    """A 4–8 Hz hand tremor that is strongest at rest (thesis ch. 3: a circular force offset on the stick).
+
+    The stick is pushed around a circle: ``(linear_fraction · cos θ, sin θ) · A`` is added to the command, with
+    ``θ = 2π · frequency_hz · t + φ`` and a per-wheelchair random phase ``φ``. The intensity falls from
+    ``amplitude · rest_gain`` at rest to ``amplitude`` at full deflection, linearly in the deflection
+    ``d = min(1, |command|)``: ``A = amplitude · level · (rest_gain + (1 − rest_gain) · d)``.
+
+    The tremor is sampled at the times the caller passes. At the 10 Hz control rate a tremor above 5 Hz
+    appears aliased (6 Hz as 4 Hz), as it would on a real 10 Hz joystick topic; exactly 5 Hz is the Nyquist
+    frequency, where each chair's samples only alternate in sign with a phase-dependent size, so the catalogue
+    avoids it.
+
+    Args:
+        frequency_hz: [Hz] the tremor's frequency, in [4, 8].
+        amplitude: [joystick units] of the offset at full deflection.
+        rest_gain: how many times stronger the tremor is at rest (≥ 1).
+        linear_fraction: size of the linear axis' oscillation relative to the angular one (1 = a circle,
+            0 = angular only).
+        name: the component's level name.
+    """
+
+    frequency_hz: float = 5.5
+    amplitude: float = 0.1
+    rest_gain: float = 3.0
+    linear_fraction: float = 0.5
+    name: str = "tremor"
+
+    def __post_init__(self) -> None:
+        _require(_finite(self.frequency_hz) and 4.0 <= self.frequency_hz <= 8.0, "Tremor", "frequency_hz",
+                 self.frequency_hz, "a frequency in [4, 8] Hz (pathological hand tremor)")
+        _require(_finite(self.amplitude) and self.amplitude >= 0, "Tremor", "amplitude", self.amplitude,
+                 "a finite amplitude ≥ 0 [joystick units]")
+        _require(_finite(self.rest_gain) and self.rest_gain >= 1.0, "Tremor", "rest_gain", self.rest_gain,
+                 "a gain ≥ 1 (the tremor is strongest at rest)")
+        _require(_finite(self.linear_fraction) and 0.0 <= self.linear_fraction <= 1.0, "Tremor",
+                 "linear_fraction", self.linear_fraction, "a fraction in [0, 1]")
+
+    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """Each wheelchair's phase φ [rad], uniform in [0, 2π): ``(B, 1)``."""
+        return rng.uniform(0.0, 2.0 * np.pi, size=(batch_size, 1))
+
+    def intensity(self, commands: np.ndarray, levels: np.ndarray) -> np.ndarray:
+        """The tremor's amplitude ``(B,)`` [joystick units] at commands ``(B, 2)``."""
+        deflection = np.minimum(1.0, np.hypot(commands[:, 0], commands[:, 1]))
+        return self.amplitude * levels * (self.rest_gain + (1.0 - self.rest_gain) * deflection)
+
+    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
+        """Add the circular oscillation at ``time`` ``(B,)`` [s]."""
+        theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
+        size = self.intensity(commands, levels)
+        out = commands.copy()
+        out[:, 0] += size * self.linear_fraction * np.cos(theta)
+        out[:, 1] += size * np.sin(theta)
+        return out
+
+    def apply_mean(self, commands, levels) -> np.ndarray:
+        """Zero-mean over time: the identity."""
+        return commands.copy()

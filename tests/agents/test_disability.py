@@ -1,0 +1,218 @@
+"""Disabilities: each component does what its name says, they compose in order, and the catalogue is diverse."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from lad.agents.disabilities import DISABILITIES, component_summary, get_disability, list_disabilities
+from lad.agents.disability import Composite, Disability, distortion_map, joystick_axis
+from lad.agents.disability_components import (
+    PerlinDistortion,
+    RightTurnWeakness,
+    Tremor,
+    WhiteNoise,
+    lookup_bilinear,
+)
+from lad.agents.perlin import pnoise2
+from lad.core.errors import ConfigError, InputError, NotFoundError
+
+
+def random_commands(n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(n, 2))  # (n, 2)
+
+
+def run(disability: Composite, commands: np.ndarray, times: np.ndarray, seed: int) -> np.ndarray:
+    """Executed commands (T, B, 2) for the same intended commands (B, 2) at each time."""
+    rng = np.random.default_rng(seed)
+    state = disability.initial_state(len(commands), rng)
+    out = []
+    for t in times:
+        executed, state = disability.apply(commands, state, time=t, rng=rng)
+        out.append(executed)
+    return np.stack(out)
+
+
+MIXED = Composite(components=(Tremor(frequency_hz=5.5, amplitude=0.1), PerlinDistortion(base=3, amplitude=0.5),
+                              WhiteNoise(linear_std=0.05, angular_std=0.1)))
+
+
+def test_same_seed_same_commands_other_seed_other_commands():
+    commands = random_commands(8)
+    times = np.arange(30) * 0.1
+    first = run(MIXED, commands, times, seed=4)
+    assert np.array_equal(first, run(MIXED, commands, times, seed=4))
+    assert not np.allclose(first, run(MIXED, commands, times, seed=5))
+
+
+def test_outputs_stay_in_the_joystick_square():
+    wild = Composite(components=(WhiteNoise(linear_std=3.0, angular_std=3.0), PerlinDistortion(amplitude=5.0)))
+    executed = run(wild, random_commands(500) * 1.5, np.zeros(3), seed=0)
+    assert np.all(np.abs(executed) <= 1.0) and np.any(np.abs(executed) == 1.0)
+
+
+def test_right_turn_weakness_shrinks_only_right_turns():
+    commands = random_commands(1000)
+    executed = run(Composite(components=(RightTurnWeakness(strength=0.6),)), commands, np.zeros(1), seed=0)[0]
+    right = commands[:, 1] < 0
+    np.testing.assert_array_equal(executed[:, 0], commands[:, 0])
+    np.testing.assert_array_equal(executed[~right, 1], commands[~right, 1])
+    np.testing.assert_allclose(executed[right, 1], 0.4 * commands[right, 1])
+
+
+def test_white_noise_has_its_std_and_no_bias():
+    noise = Composite(components=(WhiteNoise(linear_std=0.03, angular_std=0.08),))
+    executed = run(noise, np.zeros((20_000, 2)), np.zeros(1), seed=1)[0]
+    np.testing.assert_allclose(executed.std(axis=0), [0.03, 0.08], rtol=0.03)
+    assert np.all(np.abs(executed.mean(axis=0)) < 0.002)
+    assert abs(np.corrcoef(executed.T)[0, 1]) < 0.03
+
+
+@pytest.mark.parametrize("frequency", [4.0, 6.0, 7.5])
+def test_tremor_oscillates_at_its_frequency(frequency):
+    tremor = Composite(components=(Tremor(frequency_hz=frequency, amplitude=0.1, rest_gain=2.0),))
+    rate, seconds = 100.0, 10.0  # sampled well above the tremor's Nyquist rate
+    times = np.arange(int(rate * seconds)) / rate
+    angular = run(tremor, np.array([[0.3, 0.2]]), times, seed=2)[:, 0, 1]
+    spectrum = np.abs(np.fft.rfft(angular - angular.mean()))
+    peak = np.fft.rfftfreq(len(times), 1.0 / rate)[np.argmax(spectrum)]
+    assert peak == pytest.approx(frequency, abs=1.0 / seconds)
+
+
+def test_tremor_is_strongest_at_rest_and_each_chair_has_its_own_phase():
+    tremor = Tremor(frequency_hz=5.0, amplitude=0.1, rest_gain=3.0, linear_fraction=0.5)
+    times = np.arange(400) / 100.0
+    at_rest = run(Composite(components=(tremor,)), np.zeros((4, 2)), times, seed=3)  # (T, 4, 2)
+    full = run(Composite(components=(tremor,)), np.tile([[0.9, 0.0]], (4, 1)), times, seed=3)  # unclipped
+    rest_size = np.ptp(at_rest[:, 0, 1]) / 2.0
+    full_size = np.ptp(full[:, 0, 1]) / 2.0
+    assert rest_size == pytest.approx(0.3, rel=0.02)  # amplitude × rest_gain
+    assert full_size == pytest.approx(0.1 * (3.0 - 2.0 * 0.9), rel=0.02)
+    assert rest_size > 2.0 * full_size
+    assert np.ptp(at_rest[:, 0, 0]) / 2.0 == pytest.approx(0.15, rel=0.02)  # linear_fraction of the circle
+    assert len({round(float(v), 6) for v in at_rest[0, :, 1]}) == 4  # four chairs, four phases
+
+
+def test_composition_applies_components_in_order():
+    weak, perlin = RightTurnWeakness(strength=0.8), PerlinDistortion(base=4, amplitude=0.6)
+    commands = random_commands(2000, seed=5)
+    levels = np.ones(len(commands))
+    by_hand = np.clip(perlin.apply_mean(np.clip(weak.apply_mean(commands, levels), -1, 1), levels), -1, 1)
+    weak_first = Composite(components=(weak, perlin)).mean_command(commands)
+    perlin_first = Composite(components=(perlin, weak)).mean_command(commands)
+    np.testing.assert_allclose(weak_first, by_hand)
+    assert np.max(np.abs(weak_first - perlin_first)) > 0.1
+
+
+def test_levels_change_while_driving_without_touching_the_config():
+    perlin = PerlinDistortion(base=5, amplitude=0.5)
+    disability = Composite(components=(perlin, WhiteNoise(angular_std=0.1)))
+    rng = np.random.default_rng(0)
+    state = disability.initial_state(2, rng)
+    commands = np.array([[0.6, 0.3], [0.4, -0.5]])
+    offset = perlin.angular_offset(commands)
+    assert np.all(np.abs(offset) > 0.05)
+    noisy, state = disability.apply(commands, state, time=0.0, rng=rng)
+    assert not np.allclose(noisy[:, 1], commands[:, 1] + offset)
+    quiet = state.with_levels(white_noise=0.0)  # mid-run: the random part off
+    assert np.array_equal(state.level("white_noise"), [1.0, 1.0]) and quiet is not state
+    executed, quiet = disability.apply(commands, quiet, time=0.1, rng=rng)
+    np.testing.assert_allclose(executed[:, 1], commands[:, 1] + offset)
+    per_chair = quiet.with_levels(perlin=np.array([0.0, 2.0]))
+    executed, _ = disability.apply(commands, per_chair, time=0.2, rng=rng)
+    np.testing.assert_allclose(executed[:, 1], commands[:, 1] + [0.0, 2.0 * offset[1]])
+    with pytest.raises(ConfigError, match="tremor"):
+        state.with_levels(tremor=1.0)
+    with pytest.raises(ConfigError):
+        state.with_levels(perlin=-1.0)
+    with pytest.raises(ValueError):
+        state.levels[0, 0] = 3.0  # the state is read-only: changes go through with_levels
+
+
+def test_perlin_table_agrees_with_direct_evaluation():
+    commands = random_commands(5000, seed=6)
+    for base, scale in ((1, 1.0), (9, 2.0)):
+        tabled = PerlinDistortion(base=base, amplitude=0.7, input_scale=scale)
+        direct = PerlinDistortion(base=base, amplitude=0.7, input_scale=scale, table_size=0)
+        assert tabled.table.shape == (201, 201) and direct.table is None
+        exact = 0.7 * pnoise2(commands[:, 0] * scale, commands[:, 1] * scale, base=base)
+        np.testing.assert_allclose(direct.angular_offset(commands), exact, atol=1e-12)
+        np.testing.assert_allclose(tabled.angular_offset(commands), exact, atol=2e-3 * scale**2)
+
+
+def test_bilinear_lookup_is_exact_on_the_samples_and_on_planes():
+    axis = joystick_axis(11)
+    linear, angular = np.meshgrid(axis, axis)
+    plane = 0.3 * linear - 0.7 * angular + 0.1  # (11, 11), rows angular
+    points = random_commands(300, seed=7)
+    np.testing.assert_allclose(lookup_bilinear(plane, points[:, 0].copy(), points[:, 1].copy()),
+                               0.3 * points[:, 0] - 0.7 * points[:, 1] + 0.1, atol=1e-12)
+    np.testing.assert_allclose(lookup_bilinear(plane, linear.ravel(), angular.ravel()), plane.ravel(), atol=1e-12)
+
+
+def test_distortion_map_rows_are_angular_and_columns_linear():
+    weak = Composite(components=(RightTurnWeakness(strength=0.5), WhiteNoise(angular_std=0.3)))
+    offsets = distortion_map(weak, 21)
+    axis = joystick_axis(21)
+    assert offsets.shape == (21, 21)
+    np.testing.assert_allclose(offsets, np.where(axis < 0, -0.5 * axis, 0.0)[:, None] * np.ones((1, 21)))
+    np.testing.assert_allclose(distortion_map(weak, 21, levels={"right_turn": 0.0}), 0.0)
+
+
+def test_the_catalogue_has_five_clearly_different_drivers():
+    names = list_disabilities()
+    assert names == ["driver-1", "driver-2", "driver-3", "driver-4", "driver-5"]
+    maps = {}
+    for name in names:
+        disability = get_disability(name)
+        assert isinstance(disability, Disability) and disability.name == name and disability.description
+        maps[name] = distortion_map(disability, 61)
+        assert 0.2 <= np.max(np.abs(maps[name])) <= 0.75, name  # a marked but drivable distortion
+        assert all(component_summary(c).startswith(type(c).__name__) for c in disability.components)
+    for a, b in itertools.combinations(names, 2):
+        assert np.sqrt(np.mean((maps[a] - maps[b]) ** 2)) > 0.1, (a, b)
+    with pytest.raises(NotFoundError, match="driver-1"):
+        get_disability("driver-9")
+    assert len(DISABILITIES) == 5
+
+
+def test_the_catalogue_drivers_do_what_their_descriptions_say():
+    axis = joystick_axis(61)
+    forward, left = axis[None, :] > 0.2, axis[:, None] > 0.2  # columns linear, rows angular
+    straight = np.abs(axis[:, None]) < 0.05
+    one, two, three = (distortion_map(get_disability(f"driver-{k}"), 61) for k in (1, 2, 3))
+    assert one[forward & left].mean() > 0.25  # overshoots forward-left turns
+    assert two[forward & straight].mean() < -0.2  # pulls right when driving straight
+    assert np.all(three[axis < 0] > -1e-12) and np.all(three[axis >= 0] == 0.0)  # right turns only, weakened
+    kinds = {name: {type(c) for c in get_disability(name).components} for name in list_disabilities()}
+    assert Tremor in kinds["driver-4"] and RightTurnWeakness in kinds["driver-3"]
+    assert WhiteNoise in kinds["driver-5"] and PerlinDistortion in kinds["driver-5"]
+
+
+@pytest.mark.parametrize("make, value", [
+    (lambda: Tremor(frequency_hz=3.0), "3.0"),
+    (lambda: Tremor(rest_gain=0.5), "0.5"),
+    (lambda: RightTurnWeakness(strength=1.5), "1.5"),
+    (lambda: WhiteNoise(angular_std=-0.1), "-0.1"),
+    (lambda: PerlinDistortion(input_scale=0.0), "0.0"),
+    (lambda: PerlinDistortion(base=1.5), "1.5"),
+    (lambda: PerlinDistortion(table_size=1), "1"),
+    (lambda: Composite(components=(WhiteNoise(), WhiteNoise())), "white_noise"),
+])
+def test_bad_configs_are_rejected_quoting_the_value(make, value):
+    with pytest.raises(ConfigError, match=value):
+        make()
+
+
+def test_bad_commands_and_states_are_typed_errors():
+    rng = np.random.default_rng(0)
+    disability = get_disability("driver-1")
+    state = disability.initial_state(2, rng)
+    with pytest.raises(InputError, match="nan"):
+        disability.apply(np.array([[np.nan, 0.0], [0.0, 0.0]]), state, time=0.0, rng=rng)
+    with pytest.raises(InputError, match="shape"):
+        disability.apply(np.zeros((2, 3)), state, time=0.0, rng=rng)
+    with pytest.raises(ConfigError, match="state"):
+        disability.apply(np.zeros((3, 2)), state, time=0.0, rng=rng)
