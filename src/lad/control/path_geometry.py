@@ -1,0 +1,125 @@
+"""Geometry of planned paths: polylines ``(K, 2)`` [m] in the map frame, first point near the robot.
+
+These serve the driver (where along the plan am I), the instructor (move a stuck wheelchair to the closest
+point on the plan past the obstacle) and the evaluation (mean distance from the current planned path).
+
+Example:
+    >>> path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]])
+    >>> float(path_length(path))
+    3.0
+    >>> distance_to_path(np.array([[1.0, 0.5], [3.0, 1.0]]), path).tolist()
+    [0.5, 1.0]
+    >>> point_along_path(path, 2.5).tolist()
+    [2.0, 0.5]
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from lad.core.errors import ConfigError
+
+
+def _checked_path(path) -> np.ndarray:
+    path = np.asarray(path, dtype=np.float64)
+    if path.ndim != 2 or path.shape[1] != 2 or len(path) == 0:
+        raise ConfigError("path", "shape", path.shape, "a polyline (K, 2) of K >= 1 map-frame points [m]")
+    return path
+
+
+def path_length(path: np.ndarray) -> float:
+    """[m] length of a polyline ``(K, 2)``."""
+    path = _checked_path(path)
+    return float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if len(path) > 1 else 0.0
+
+
+def cumulative_length(path: np.ndarray) -> np.ndarray:
+    """[m] arc length at each vertex of a polyline ``(K, 2)``, shape ``(K,)``, starting at 0."""
+    path = _checked_path(path)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+
+
+@nb.njit(cache=True)
+def _closest_on_polyline(points: np.ndarray, path: np.ndarray):
+    """For each point ``(N, 2)``: distance [m], segment index and parameter ``t`` in [0, 1] of its closest point."""
+    n, k = points.shape[0], path.shape[0]
+    distance = np.empty(n)
+    segment = np.zeros(n, dtype=np.int64)
+    param = np.zeros(n)
+    for p in range(n):
+        px, py = points[p, 0], points[p, 1]
+        best = np.hypot(px - path[0, 0], py - path[0, 1])
+        best_i, best_t = 0, 0.0
+        for i in range(k - 1):
+            ax, ay = path[i, 0], path[i, 1]
+            ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+            ee = ex * ex + ey * ey
+            t = 0.0
+            if ee > 0.0:
+                t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
+            d = np.hypot(px - ax - t * ex, py - ay - t * ey)
+            if d < best:
+                best, best_i, best_t = d, i, t
+        distance[p], segment[p], param[p] = best, best_i, best_t
+    return distance, segment, param
+
+
+def distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Exact Euclidean distance [m] from each point ``(N, 2)`` to a polyline ``(K, 2)``, shape ``(N,)``.
+
+    A single-point path is a point. ``O(N K)`` in a compiled loop, without ``(N, K)`` temporaries.
+    """
+    path = _checked_path(path)
+    points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    if points.shape[1] != 2:
+        raise ConfigError("distance_to_path", "points", points.shape, "map-frame points (N, 2) [m]")
+    return _closest_on_polyline(np.ascontiguousarray(points), np.ascontiguousarray(path))[0]
+
+
+def closest_point_on_path(point: np.ndarray, path: np.ndarray) -> tuple[int, np.ndarray, float]:
+    """The point of a polyline ``(K, 2)`` closest to ``point`` ``(2,)``.
+
+    Returns:
+        ``(index, closest, arc_length)``: the closest point lies on the segment from ``path[index]`` to
+        ``path[index + 1]`` (index 0 for a single-point path), ``closest`` ``(2,)`` [m] is that point and
+        ``arc_length`` [m] its distance along the path from ``path[0]``. Ties go to the earliest segment.
+    """
+    path = _checked_path(path)
+    point = np.asarray(point, dtype=np.float64).reshape(1, 2)
+    _, segment, param = _closest_on_polyline(point, np.ascontiguousarray(path))
+    i, t = int(segment[0]), float(param[0])
+    if len(path) == 1:
+        return 0, path[0].copy(), 0.0
+    closest = path[i] + t * (path[i + 1] - path[i])
+    arc = float(cumulative_length(path)[i] + t * np.hypot(*(path[i + 1] - path[i])))
+    return i, closest, arc
+
+
+def point_along_path(path: np.ndarray, arc_length: float) -> np.ndarray:
+    """The point ``(2,)`` [m] at ``arc_length`` [m] along a polyline ``(K, 2)``, clamped to its ends."""
+    path = _checked_path(path)
+    along = cumulative_length(path)
+    s = float(np.clip(arc_length, 0.0, along[-1]))
+    i = int(np.clip(np.searchsorted(along, s, side="right") - 1, 0, max(len(path) - 2, 0)))
+    if len(path) == 1 or along[i + 1] <= along[i]:
+        return path[i].copy()
+    t = (s - along[i]) / (along[i + 1] - along[i])
+    return path[i] + t * (path[i + 1] - path[i])
+
+
+def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Insert points so that consecutive points of ``path`` ``(K, 2)`` are at most ``spacing`` [m] apart.
+
+    Every vertex is kept and each segment is cut into equal pieces, so the polyline's shape is unchanged.
+    """
+    path = _checked_path(path)
+    if not spacing > 0.0:
+        raise ConfigError("resample_path", "spacing", spacing, "a positive distance in metres")
+    if len(path) < 2:
+        return path.copy()
+    lengths = np.hypot(*np.diff(path, axis=0).T)  # (K - 1,)
+    pieces = np.maximum(1, np.ceil(lengths / spacing - 1e-9).astype(np.int64))
+    parts = [path[i] + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (path[i + 1] - path[i])
+             for i, n in enumerate(pieces)]
+    return np.concatenate([*parts, path[-1:]], axis=0)
