@@ -16,6 +16,7 @@ app = typer.Typer(help="Benchmarks against the performance budget.\n\nExample: l
                   no_args_is_help=True)
 
 _MARK_BEGIN, _MARK_END = "<!-- bench:sim:begin -->", "<!-- bench:sim:end -->"
+_MARK_BEGIN_TRIAD, _MARK_END_TRIAD = "<!-- bench:triad:begin -->", "<!-- bench:triad:end -->"
 
 
 def sim_table(result: dict) -> Table:
@@ -49,10 +50,10 @@ def sim_markdown(result: dict, command: str) -> str:
     return "\n".join(lines)
 
 
-def record(markdown: str, path: Path) -> None:
-    """Replace the marked benchmark section of ``path`` (or append it)."""
+def record(markdown: str, path: Path, marks: tuple[str, str] = (_MARK_BEGIN, _MARK_END)) -> None:
+    """Replace the section of ``path`` between ``marks`` with ``markdown`` (or append it)."""
     text = path.read_text() if path.exists() else "# Benchmarks\n"
-    pattern = re.compile(re.escape(_MARK_BEGIN) + ".*?" + re.escape(_MARK_END), re.S)
+    pattern = re.compile(re.escape(marks[0]) + ".*?" + re.escape(marks[1]), re.S)
     text = pattern.sub(lambda _m: markdown, text) if pattern.search(text) else text.rstrip() + "\n\n" + markdown
     path.write_text(text.rstrip() + "\n")
 
@@ -87,4 +88,44 @@ def sim(
         command = " ".join(["lad bench sim"] + [f"{flag} {value}" for flag, value, default in options
                                                  if value != default])
         record(sim_markdown(result, command), record_to)
+        console.print(f"recorded in {record_to}")
+
+
+@app.command("triad")
+def triad(
+    json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
+    batch: int = typer.Option(64, help="Batch size of the multi-core run."),
+    lap_time: float = typer.Option(60.0, help="[s] of simulated driving timed per run."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """Closed-loop ticks/s: lidar, the disabled driver's planner and DWA, the simulated assistant, arbitration,
+    safety and dynamics, for ARTA on the test course — one wheelchair on one core and a batch on all cores.
+
+    Example: lad bench triad --record docs/benchmarks.md
+    """
+    from lad.evaluate.bench import bench_triad, format_triad_report
+
+    console = Console(stderr=True)
+    with console.status("benchmarking") as status:
+        result = bench_triad(batch=batch, lap_time=lap_time, progress=lambda m: status.update(f"benchmarking: {m}"))
+    rows = format_triad_report(result)
+    if json_out:
+        print(json.dumps(result, indent=2))
+    else:
+        table = Table(title="lad bench triad", title_justify="left")
+        for column in ("measure", "unit", "value", "target", ""):
+            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
+        for row in rows:
+            table.add_row(*(escape(cell) for cell in row))
+        Console().print(table)
+    if record_to is not None:
+        m = result["machine"]
+        options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0)]
+        command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d])
+        lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
+                 f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", "",
+                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        record(_MARK_BEGIN_TRIAD + "\n" + "\n".join(lines) + "\n" + _MARK_END_TRIAD, record_to,
+               (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))
         console.print(f"recorded in {record_to}")

@@ -28,13 +28,14 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show full traceback
 
 def _register_groups() -> None:
     # Sub-command groups live beside this file, one per topic; imported here so `lad --help` lists them.
-    from lad.apps import bench_cli, demo_cli, disability_cli, wheelchair_cli, world_cli
+    from lad.apps import bench_cli, demo_cli, disability_cli, drive_cli, wheelchair_cli, world_cli
 
     app.add_typer(world_cli.app, name="world")
     app.add_typer(wheelchair_cli.app, name="wheelchair")
     app.add_typer(bench_cli.app, name="bench")
     app.add_typer(disability_cli.app, name="disability")
     app.command("demo")(demo_cli.demo)
+    app.command("drive")(drive_cli.drive)
 
 
 def main(argv: list[str] | None = None) -> int:

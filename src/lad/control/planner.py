@@ -300,7 +300,10 @@ class Replanner:
         """Whether a replan is due at ``time`` [s]: the period has passed, there is no plan, or ``goal`` changed."""
         if self.path is None or time - self.last_time >= self.period - 1e-9:
             return True
-        return goal is not None and not np.allclose(_xy(goal), self.goal, atol=1e-9)
+        if goal is None:
+            return False
+        # Plain float comparisons: this runs every tick for every wheelchair (np.allclose costs ~70 µs).
+        return abs(float(goal[0]) - self.goal[0]) > 1e-9 or abs(float(goal[1]) - self.goal[1]) > 1e-9
 
     def update(self, time: float, pose, goal) -> np.ndarray:
         """The current path ``(K, 2)``, replanned from ``pose`` first if :meth:`due`."""

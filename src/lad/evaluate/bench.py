@@ -225,3 +225,59 @@ def _verdict(ok: bool) -> str:
 
 
 __all__ = ["TickRate", "bench_sim", "format_report", "measure_ticks", "peer_robot", "peers_scene"]
+
+
+def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0,
+                  driver: str = "driver-3", course: str = "test") -> dict:
+    """Closed-loop ticks per second of the triad: ``batch`` ARTAs with ``driver`` helped by the simulated
+    assistant on request (ask-for-help, always), safety on, on ``course``'s track 1, for ``lap_time`` seconds
+    of simulated time (the whole loop is timed: sensing, planning, DWA, disability, arbitration, safety,
+    dynamics, instructor and the trace)."""
+    from lad.agents.help_policy import HelpPolicy
+    from lad.triad.loop import Seat, Triad, TriadConfig
+    from lad.world.catalogue import get_course
+
+    the_course = get_course(course)
+    seats = [Seat(driver=driver, assistant="simulated", help_policy=HelpPolicy(kind="always"))] * batch
+    triad = Triad(the_course, get_spec("arta"), seats, TriadConfig(max_lap_time=lap_time))
+    track = the_course.tracks[1]
+    before = nb.get_num_threads()
+    nb.set_num_threads(threads)
+    try:
+        triad.run_lap(track[:2], seed=seed)  # warm up: compile, fill the planner's cache
+        start = time.perf_counter()
+        trace = triad.run_lap(track, seed=seed)
+        elapsed = time.perf_counter() - start
+    finally:
+        nb.set_num_threads(before)
+    ticks = int(trace.active.sum()) if trace.n_ticks else 0
+    return {"batch": batch, "threads": threads, "ticks": ticks, "seconds": elapsed,
+            "ticks_per_second": ticks / elapsed, "real_time_factor": ticks / elapsed * trace.dt}
+
+
+def bench_triad(*, batch: int = 64, lap_time: float = 60.0, progress: Callable[[str], None] | None = None) -> dict:
+    """The closed-loop benchmark (``lad bench triad``): one wheelchair on one core, ``batch`` on all cores."""
+    say = progress or (lambda _msg: None)
+    threads = nb.config.NUMBA_NUM_THREADS
+    say("triad: one wheelchair, one core")
+    single = measure_triad(batch=1, threads=1, lap_time=lap_time)
+    say(f"triad: {batch} wheelchairs, {threads} threads")
+    many = measure_triad(batch=batch, threads=threads, lap_time=lap_time)
+    return {"machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
+                        "numpy": np.__version__, "numba": nb.__version__},
+            "single": single, "batch": many, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
+
+
+def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(measure, unit, value, target, verdict)``."""
+    single, many, targets = result["single"], result["batch"], result["targets"]
+    speedup = many["ticks_per_second"] / single["ticks_per_second"]
+    return [
+        ("triad, B=1, 1 core", "ticks/s", f"{single['ticks_per_second']:,.0f}",
+         f"≥ {targets['single_ticks_per_second']:,}", _verdict(single["ticks_per_second"]
+                                                                >= targets["single_ticks_per_second"])),
+        ("triad, B=1, 1 core", "× real time", f"{single['real_time_factor']:,.0f}", "≥ 500", ""),
+        (f"triad, B={many['batch']}, {many['threads']} threads", "ticks/s", f"{many['ticks_per_second']:,.0f}", "", ""),
+        (f"triad, B={many['batch']} ÷ B=1", "ratio", f"{speedup:.2f}×", f"≥ {targets['batch_speedup']}×",
+         _verdict(speedup >= targets["batch_speedup"])),
+    ]

@@ -43,7 +43,7 @@ def _scale_length(extent: float) -> float:
 
 
 def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, goals: bool = True,
-                scale_bar: bool = True, labels: bool = True) -> Axes:
+                scale_bar: bool = True, labels: bool = True, title: bool = True) -> Axes:
     """Draw ``course`` into ``ax`` (a new figure when None) and return the axes.
 
     Obstacles are filled from the grid (unknown cells light grey) and outlined by the exact segments; goals
@@ -57,6 +57,7 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
         goals: draw the goals.
         scale_bar: draw a scale bar in metres.
         labels: write each goal's label next to it.
+        title: write the course's name and description above the map.
     """
     grid = course.grid
     width, height = grid.size_m
@@ -95,6 +96,8 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
                               fontproperties={"size": 8}, bbox_to_anchor=(1.0, -0.075),
                               bbox_transform=ax.transAxes)
         ax.add_artist(bar)
+    if not title:
+        return ax
     lines = textwrap.wrap(course.description, 100) if course.description else []
     ax.set_title(course.name, fontsize=13, fontweight="bold", pad=6 + 12 * len(lines))
     if lines:

@@ -188,6 +188,10 @@ class Simulator:
         """Advance one tick with normalised joystick commands ``(B, 2)`` in [-1, 1] (linear, angular)."""
         return self.step(self.spec.joystick_to_twist(np.asarray(joystick, dtype=np.float64).reshape(-1, 2)))
 
+    def observe(self) -> SimObservation:
+        """Sense the current state again (e.g. after :meth:`teleport`), noise from the run's Generator."""
+        return observe(self.state, segments=self.segments, rig=self.rig, config=self.config, rng=self._rng)
+
     def teleport(self, index: int, pose) -> None:
         """Move wheelchair ``index`` to ``pose`` at rest (used by an instructor after the wheelchair is stuck)."""
         state = self.state

@@ -1,0 +1,96 @@
+"""The driver's gaze: mostly towards where they are heading, with glances at near obstacles (thesis §3.2.5).
+
+The gaze is a yaw [rad] in base_link (0 straight ahead, counter-clockwise positive), as a head-pose estimator
+facing the driver would report it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from lad.core.errors import ConfigError
+
+
+@dataclass(frozen=True, kw_only=True)
+class GazeConfig:
+    """How the simulated gaze moves."""
+
+    lookahead: float = 1.5  # [m] along the planned path: the point the driver looks at
+    glance_distance: float = 1.5  # [m] obstacles nearer than this draw glances
+    glance_rate: float = 0.4  # [1/s] expected glances per second while an obstacle is near
+    glance_duration: float = 0.5  # [s]
+    time_constant: float = 0.15  # [s] how quickly the head turns to its target
+    noise_std: float = 0.03  # [rad] estimator noise
+    max_yaw: float = 1.6  # [rad] the head turns at most this far from straight ahead
+
+    def __post_init__(self) -> None:
+        for name in ("lookahead", "glance_distance", "glance_rate", "glance_duration", "time_constant",
+                     "noise_std", "max_yaw"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ConfigError("GazeConfig", name, value, "a non-negative number")
+
+
+@dataclass(frozen=True)
+class GazeState:
+    """Per-wheelchair gaze state, ``(B,)`` arrays."""
+
+    yaw: np.ndarray  # [rad] current gaze in base_link
+    glance_until: np.ndarray  # [s] end of the current glance (past = none)
+    glance_yaw: np.ndarray  # [rad] where the current glance looks
+
+    @classmethod
+    def initial(cls, batch_size: int) -> GazeState:
+        """Looking straight ahead, no glance."""
+        z = np.zeros(batch_size)
+        return cls(z.copy(), np.full(batch_size, -np.inf), z.copy())
+
+
+def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, target_yaw: np.ndarray,
+              scans: np.ndarray, rng: np.random.Generator) -> GazeState:
+    """Advance the gaze one tick.
+
+    Args:
+        state: the previous state.
+        config: gaze behaviour.
+        time: [s] now.
+        dt: [s] the tick.
+        target_yaw: ``(B,)`` [rad] direction of the lookahead point (or the goal) in base_link.
+        scans: ``(B, C)`` [m] merged scans (channel k at k·2π/C), for the nearest obstacle.
+        rng: source of glances and estimator noise.
+    """
+    draws = rng.random(len(scans))
+    alpha = 1.0 - np.exp(-dt / config.time_constant) if config.time_constant > 0 else 1.0
+    yaw, glance_until, glance_yaw = _gaze_kernel(
+        state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
+        np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
+        config.glance_duration, config.max_yaw, alpha)
+    return GazeState(yaw, glance_until, glance_yaw)
+
+
+@nb.njit(cache=True)
+def _gaze_kernel(yaw0, until0, glance0, target, scans, draws, time, glance_distance, glance_chance,
+                 glance_duration, max_yaw, alpha):
+    n, channels = scans.shape
+    yaw, until, glance = np.empty(n), until0.copy(), glance0.copy()
+    for b in range(n):
+        nearest, k_near = np.inf, 0
+        for k in range(channels):
+            r = scans[b, k]
+            if r < nearest:  # nan and inf never win
+                nearest, k_near = r, k
+        if nearest < glance_distance and time >= until[b] and draws[b] < glance_chance:
+            until[b] = time + glance_duration
+            glance[b] = (2 * np.pi * k_near / channels + np.pi) % (2 * np.pi) - np.pi
+        goal = glance[b] if time < until[b] else target[b]
+        goal = min(max((goal + np.pi) % (2 * np.pi) - np.pi, -max_yaw), max_yaw)
+        yaw[b] = yaw0[b] + alpha * (goal - yaw0[b])
+    return yaw, until, glance
+
+
+def observed_gaze(state: GazeState, config: GazeConfig, rng: np.random.Generator) -> np.ndarray:
+    """The gaze yaw ``(B,)`` [rad] as an estimator reports it (with noise)."""
+    return state.yaw + rng.normal(0.0, config.noise_std, size=state.yaw.shape) if config.noise_std else state.yaw

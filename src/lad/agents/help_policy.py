@@ -1,0 +1,61 @@
+"""When a simulated driver asks for help (thesis §4.1.3): always, never, or past a threshold."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lad.core.errors import ConfigError
+from lad.core.registry import Registry
+
+
+@dataclass(frozen=True, kw_only=True)
+class HelpPolicy:
+    """A help-request policy; ``kind`` is ``always``, ``never`` or ``threshold``.
+
+    ``threshold``: help is on while the tracking error (distance from the planned path) exceeds
+    ``path_distance`` or the nearest scan reading is closer than ``obstacle_distance``; it stays on for at
+    least ``hold`` seconds once pressed, as a person keeps the button down rather than tapping it.
+    """
+
+    kind: str = "always"
+    path_distance: float = 0.3  # [m]
+    obstacle_distance: float = 0.6  # [m]
+    hold: float = 1.0  # [s]
+
+    def __post_init__(self) -> None:
+        if self.kind not in POLICIES:
+            raise ConfigError("HelpPolicy", "kind", self.kind, "one of " + ", ".join(POLICIES.names()))
+        for name in ("path_distance", "obstacle_distance", "hold"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ConfigError("HelpPolicy", name, value, "a non-negative number")
+
+
+POLICIES: Registry[str] = Registry("help policy")
+for _kind, _summary in (("always", "the driver holds the help button all the time"),
+                        ("never", "the driver never asks for help"),
+                        ("threshold", "help while off the path or close to an obstacle")):
+    POLICIES.register(_kind, _summary)
+
+
+def request_help(policy: HelpPolicy, path_distance: np.ndarray, obstacle_distance: np.ndarray,
+                 held_until: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
+    """The help flags ``(B,)`` for this tick and the updated ``held_until`` times ``(B,)`` [s].
+
+    Args:
+        policy: the policy.
+        path_distance: ``(B,)`` [m] from the current planned path.
+        obstacle_distance: ``(B,)`` [m] to the nearest valid scan reading.
+        held_until: ``(B,)`` [s] until when the button stays pressed (from earlier ticks).
+        time: [s] now.
+    """
+    n = len(path_distance)
+    if policy.kind == "always":
+        return np.ones(n, dtype=bool), held_until
+    if policy.kind == "never":
+        return np.zeros(n, dtype=bool), held_until
+    trigger = (path_distance > policy.path_distance) | (obstacle_distance < policy.obstacle_distance)
+    held_until = np.where(trigger, time + policy.hold, held_until)
+    return trigger | (time < held_until), held_until

@@ -1,0 +1,112 @@
+"""The instructor (thesis §5.4.1): when a wheelchair has been stuck too long, it is moved past the obstacle.
+
+Stuck means it has stayed within ``min_progress`` of one spot for the last ``patience`` seconds (10 s by
+default), judged from positions sampled every ``check_period`` seconds (a person glances, not stares). The
+instructor then puts it on the current planned path, ``beyond`` metres past the point of the path closest to
+it, facing along the path, where the map leaves room for the footprint; each such move counts one
+intervention.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lad.control.path_geometry import closest_point_on_path, cumulative_length, point_along_path
+from lad.core.errors import ConfigError
+from lad.core.types import Pose2D
+from lad.world.reachability import ConfigurationSpace
+
+
+@dataclass(frozen=True, kw_only=True)
+class InstructorConfig:
+    """When the instructor steps in and where it puts the wheelchair."""
+
+    patience: float = 10.0  # [s] stuck for longer than this triggers an intervention
+    min_progress: float = 0.3  # [m] moving less than this within `patience` counts as stuck
+    beyond: float = 1.0  # [m] along the path past the closest point
+    search_step: float = 0.1  # [m] further along the path until the footprint fits
+    check_period: float = 1.0  # [s] between two looks at the wheelchairs
+
+    def __post_init__(self) -> None:
+        if not 0 < self.check_period <= self.patience:
+            raise ConfigError("InstructorConfig", "check_period", self.check_period,
+                              f"a time in (0, patience = {self.patience}] seconds")
+        for name in ("patience", "min_progress", "beyond", "search_step"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError("InstructorConfig", name, value, "a positive number")
+
+
+class Instructor:
+    """Watches B wheelchairs for being stuck and tells where to move them.
+
+    Args:
+        space: the course's configuration space for the wheelchair's footprint (where the footprint fits, at
+            which heading): ``ConfigurationSpace.build(course.grid, footprint)``.
+        config: patience and placement.
+        dt: [s] the control tick.
+    """
+
+    def __init__(self, space: ConfigurationSpace, config: InstructorConfig, dt: float):
+        self.space = space
+        self.config = config
+        self.every = max(1, int(round(config.check_period / dt)))  # ticks between looks
+        self.window = max(1, int(round(config.patience / config.check_period)))  # looks spanning the patience
+        self._history: np.ndarray | None = None  # (window, B, 2) ring buffer of positions
+        self._count = 0  # looks recorded
+        self._ticks = 0  # ticks seen
+        self._watched = np.zeros(0, dtype=np.int64)  # (B,) ticks since each wheelchair was (re)placed
+
+    def reset(self, positions: np.ndarray) -> None:
+        """Start watching wheelchairs at ``positions (B, 2)`` [m]."""
+        positions = np.asarray(positions, dtype=np.float64)[:, :2]
+        self._history = np.repeat(positions[None], self.window, axis=0)
+        self._count = 0
+        self._ticks = 0
+        self._watched = np.zeros(len(positions), dtype=np.int64)
+
+    def stuck(self, positions: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Record this tick's ``positions (B, 2)``; ``(B,)`` True where an active wheelchair is stuck."""
+        assert self._history is not None, "Instructor.reset(positions) first"
+        self._ticks += 1
+        if self._ticks % self.every:
+            return np.zeros(len(positions), dtype=bool)
+        positions = np.asarray(positions, dtype=np.float64)[:, :2]
+        oldest = self._history[self._count % self.window].copy()
+        self._history[self._count % self.window] = positions
+        self._count += 1
+        self._watched += 1
+        full = self._watched > self.window
+        moved = np.hypot(*(positions - oldest).T)
+        # Stuck means the whole window stayed within `min_progress` of where it started.
+        spread = np.max(np.hypot(*(self._history - oldest[None]).transpose(2, 0, 1)), axis=0)
+        return full & active & (moved < self.config.min_progress) & (spread < self.config.min_progress)
+
+    def forget(self, b: int, position: np.ndarray) -> None:
+        """Wheelchair ``b`` was moved to ``position``: restart its patience there."""
+        assert self._history is not None
+        self._history[:, b] = np.asarray(position, dtype=np.float64)[:2]
+        self._watched[b] = 0
+
+    def placement(self, position: np.ndarray, path: np.ndarray) -> np.ndarray:
+        """The pose ``(3,)`` to move a stuck wheelchair at ``position`` to, on ``path (K, 2)``."""
+        path = np.asarray(path, dtype=np.float64)
+        _, _, arc = closest_point_on_path(np.asarray(position, dtype=np.float64)[:2], path)
+        lengths = cumulative_length(path)
+        s = arc + self.config.beyond
+        while s < lengths[-1]:
+            point = point_along_path(path, s)
+            pose = Pose2D(float(point[0]), float(point[1]), self._heading(path, lengths, s))
+            if not self.space.pose_collides(pose):
+                return pose.as_array()
+            s += self.config.search_step
+        end = path[-1]
+        return np.array([end[0], end[1], self._heading(path, lengths, lengths[-1])])
+
+    @staticmethod
+    def _heading(path: np.ndarray, lengths: np.ndarray, s: float) -> float:
+        i = int(np.clip(np.searchsorted(lengths, s, side="right") - 1, 0, len(path) - 2))
+        d = path[i + 1] - path[i]
+        return float(np.arctan2(d[1], d[0]))

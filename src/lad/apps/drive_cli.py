@@ -1,0 +1,73 @@
+"""``lad drive``: laps of the triadic interaction on a course, with metrics, the trace and a picture."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+
+def drive(
+    course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
+    track: int = typer.Option(1, help="The course's track number."),
+    driver: str = typer.Option("driver-3", help="'optimal' or a disability (lad disability list)."),
+    assistant: str = typer.Option("none", help="none | simulated | remote"),
+    help_policy: str = typer.Option("always", help="When the driver asks for help: always | never | threshold."),
+    arbitration: str = typer.Option("ask_for_help", help="ask_for_help | takeover | blend"),
+    safety: str = typer.Option("collision_avoidance", help="collision_avoidance | obstacle_avoidance | off"),
+    wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
+    laps: int = typer.Option(5, min=1, help="Laps, driven side by side in one batched run."),
+    seed: int = typer.Option(0, help="Seed of the run: the same seed gives the same laps."),
+    max_lap_time: float = typer.Option(600.0, help="[s] a lap not finished by then counts as not finished."),
+    out: Path = typer.Option(Path("out/drive"), help="Directory for the trace and the lap pictures."),
+) -> None:
+    """Drive laps of a track and report lap time, path distance, escape time and interventions.
+
+    Example: lad drive --course test --track 1 --driver driver-3 --assistant simulated --help-policy always --laps 5
+    """
+    from lad.agents.help_policy import HelpPolicy
+    from lad.control.arbitration import ArbitrationConfig
+    from lad.control.safety import SafetyConfig
+    from lad.core.errors import InputError
+    from lad.evaluate.lap_plots import save_lap_png
+    from lad.evaluate.metrics import METRICS, UNITS, lap_metrics, summarise
+    from lad.sim.spec_yaml import get_spec
+    from lad.triad.loop import Seat, Triad, TriadConfig
+    from lad.world.catalogue import get_course
+
+    the_course = get_course(course)
+    if track not in the_course.tracks:
+        raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
+    config = TriadConfig(arbitration=ArbitrationConfig(mode=arbitration), safety=SafetyConfig(mode=safety),
+                         max_lap_time=max_lap_time)
+    seat = Seat(driver=driver, assistant=assistant, help_policy=HelpPolicy(kind=help_policy))
+    make_remote = None
+    if assistant == "remote":
+        from lad.agents.remote_assistant import remote_assistant_factory
+
+        make_remote = remote_assistant_factory(the_course, get_spec(wheelchair))
+    triad = Triad(the_course, get_spec(wheelchair), [seat] * laps, config, make_remote=make_remote)
+    goals = the_course.tracks[track]
+    console = Console()
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
+        trace = triad.run_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done))
+    out.mkdir(parents=True, exist_ok=True)
+    trace_path = trace.save(out / "trace.npz")
+    metrics = lap_metrics(trace)
+    table = Table(title=f"{the_course.name}, track {track}: {driver}, assistant {seat.assistant_name}, "
+                  f"help {help_policy} — mean (std) over {laps} lap(s)", title_justify="left")
+    for name in METRICS:
+        table.add_column(f"{name} [{UNITS[name]}]" if UNITS[name] else name, justify="right")
+    table.add_column("finished", justify="right")
+    finished = int(np.isfinite(trace.finish_time).sum())
+    table.add_row(*(str(summarise(metrics[name])) for name in METRICS), f"{finished}/{laps}")
+    console.print(table)
+    pictures = [save_lap_png(the_course, trace, out / f"lap-{b + 1}.png", b) for b in range(min(laps, 5))]
+    console.print(f"trace: {trace_path}\nlaps:  {', '.join(str(p) for p in pictures)}")
+

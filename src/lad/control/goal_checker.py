@@ -1,0 +1,125 @@
+"""Arrival and progress: when a wheelchair is at its goal, and when it has stopped getting closer.
+
+:class:`GoalChecker` is pure (Navigation2's StoppedGoalChecker: position and heading within tolerance, and
+stopped). :class:`ProgressChecker` keeps per-wheelchair state over ticks (SimpleProgressChecker, measured as
+distance to go along the path rather than displacement, so driving in circles is no progress).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from lad.core.errors import ConfigError
+
+
+def _check(owner: str, name: str, value, expected: str = "a finite number > 0") -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not (
+            math.isfinite(value) and value > 0):
+        raise ConfigError(owner, name, value, expected)
+
+
+@nb.njit(cache=True, inline="always")
+def goal_reached_one(x, y, yaw, v, w, gx, gy, gyaw, xy_tolerance, yaw_tolerance, stopped_speed,
+                     stopped_angular_speed) -> bool:
+    """One wheelchair's arrival test (the kernel of :meth:`GoalChecker.reached`, shared with the DWA)."""
+    if (x - gx) ** 2 + (y - gy) ** 2 > xy_tolerance * xy_tolerance:
+        return False
+    if abs((yaw - gyaw + math.pi) % (2.0 * math.pi) - math.pi) > yaw_tolerance:
+        return False
+    return abs(v) <= stopped_speed and abs(w) <= stopped_angular_speed
+
+
+@nb.njit(cache=True)
+def _reached(poses, velocities, goals, xy_tolerance, yaw_tolerance, stopped_speed, stopped_angular_speed):
+    out = np.empty(poses.shape[0], dtype=np.bool_)
+    for b in range(poses.shape[0]):
+        out[b] = goal_reached_one(poses[b, 0], poses[b, 1], poses[b, 2], velocities[b, 0], velocities[b, 1],
+                                  goals[b, 0], goals[b, 1], goals[b, 2], xy_tolerance, yaw_tolerance,
+                                  stopped_speed, stopped_angular_speed)
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalChecker:
+    """Arrival: within ``xy_tolerance`` of the goal's position and ``yaw_tolerance`` of its heading, stopped.
+
+    Example:
+        >>> import numpy as np
+        >>> GoalChecker().reached(np.array([[0.1, 0.0, 0.2]]), np.zeros((1, 2)), np.zeros((1, 3))).tolist()
+        [True]
+    """
+
+    xy_tolerance: float = 0.25  # [m]
+    yaw_tolerance: float = 0.35  # [rad]
+    stopped_speed: float = 0.05  # [m/s] |v| at or below this is stopped
+    stopped_angular_speed: float = 0.1  # [rad/s] |ω| at or below this is stopped
+
+    def __post_init__(self) -> None:
+        for name in ("xy_tolerance", "stopped_speed", "stopped_angular_speed"):
+            _check("GoalChecker", name, getattr(self, name))
+        _check("GoalChecker", "yaw_tolerance", self.yaw_tolerance, "a number in (0, pi] [rad]")
+        if self.yaw_tolerance > math.pi:
+            raise ConfigError("GoalChecker", "yaw_tolerance", self.yaw_tolerance, "a number in (0, pi] [rad]")
+
+    def reached(self, poses, velocities, goals) -> np.ndarray:
+        """``(B,)`` bool: which of ``poses (B, 3)`` moving at ``velocities (B, 2)`` have reached ``goals (B, 3)``."""
+        poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+        velocities = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 2)
+        goals = np.ascontiguousarray(goals, dtype=np.float64).reshape(-1, 3)
+        return _reached(poses, velocities, goals, float(self.xy_tolerance), float(self.yaw_tolerance),
+                        float(self.stopped_speed), float(self.stopped_angular_speed))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProgressConfig:
+    """What counts as progress for :class:`ProgressChecker`."""
+
+    min_progress: float = 0.3  # [m] the distance to go must shrink by this ...
+    time_allowance: float = 5.0  # [s] ... within this long
+
+    def __post_init__(self) -> None:
+        _check("ProgressConfig", "min_progress", self.min_progress)
+        _check("ProgressConfig", "time_allowance", self.time_allowance)
+
+
+class ProgressChecker:
+    """Flags wheelchairs whose distance to go (``DWAResult.distance_to_goal``) stopped shrinking.
+
+    State per wheelchair: the best distance to go so far and the time since it last improved by
+    ``min_progress``. Call :meth:`restart` for the wheelchairs given a new goal (their distance to go jumps).
+
+    Args:
+        batch_size: B.
+        config: thresholds; defaults to :class:`ProgressConfig`'s.
+    """
+
+    def __init__(self, batch_size: int, config: ProgressConfig | None = None):
+        self.config = config or ProgressConfig()
+        self.best = np.full(int(batch_size), np.inf)  # (B,) [m] smallest distance to go since the last progress
+        self.waited = np.zeros(int(batch_size))  # (B,) [s] since the last progress
+
+    def restart(self, mask=None) -> None:
+        """Forget the history of the wheelchairs in ``mask (B,)`` (all when omitted)."""
+        mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        self.best[mask] = np.inf
+        self.waited[mask] = 0.0
+
+    def update(self, distance_to_goal, dt: float, turning=None) -> np.ndarray:
+        """Account ``dt`` [s] more with the current ``distance_to_goal (B,)`` [m]; ``(B,)`` True where stalled.
+
+        Wheelchairs ``turning (B,)`` on the spot (``DWAResult.mode`` 1 or 2) are making progress of their own
+        kind: their clocks restart.
+        """
+        d = np.asarray(distance_to_goal, dtype=np.float64)
+        improved = d <= self.best - self.config.min_progress
+        if turning is not None:
+            improved = improved | np.asarray(turning, dtype=bool)
+        first = ~np.isfinite(self.best)
+        reset = improved | first
+        self.best = np.where(reset, d, self.best)
+        self.waited = np.where(reset, 0.0, self.waited + dt)
+        return self.waited >= self.config.time_allowance - 1e-9

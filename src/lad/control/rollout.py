@@ -1,0 +1,423 @@
+"""The DWA's numba kernel: dynamic window, rollouts, admissibility and critic scoring for a batch.
+
+:class:`lad.control.dwa.DWAController` validates its inputs and calls :func:`dwa_batch`; the function reads
+top to bottom like the controller's lifecycle (prepare → score → debrief), one wheelchair at a time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from lad.control.critics import (
+    CRITICS,
+    FOOTPRINT_CLEARANCE,
+    GOAL_ALIGN,
+    GOAL_DIST,
+    OSCILLATION,
+    OSCILLATION_ANGULAR_DEADBAND,
+    PATH_ALIGN,
+    PATH_ANGLE,
+    PATH_DIST,
+    PREFER_FORWARD,
+    ROTATE_TO_GOAL,
+    field_at,
+    footprint_clearance_at,
+    footprint_clearance_cost,
+    goal_align_cost,
+    goal_dist_cost,
+    local_path_segments,
+    nearest_on_local_path,
+    oscillation_cost,
+    path_align_cost,
+    path_angle_cost,
+    path_dist_cost,
+    point_at_arc,
+    prefer_forward_cost,
+    prepare_local_path,
+    rotate_to_goal_cost,
+)
+from lad.control.failures import ControlStatus
+from lad.control.goal_checker import goal_reached_one
+from lad.core.kinematics import approach, diff_drive_step_one
+
+N_CRITICS = len(CRITICS)
+
+#: Layout of the ``params`` array the kernel takes (see :func:`pack_params`).
+PARAMS = ("control_period", "sim_dt", "n_steps", "linear_samples", "angular_samples", "clearance_margin",
+          "clearance_influence", "forward_point_distance", "path_lookahead", "path_resolution",
+          "rotate_to_goal_distance", "approach_deceleration", "path_angle_lookahead", "extension", "n_local",
+          "corner_angular_speed", "rotate_to_path_angle",
+          "xy_tolerance", "yaw_tolerance", "stopped_speed", "stopped_angular_speed")  # the last 4: GoalChecker
+(_PERIOD, _SIM_DT, _N_STEPS, _N_V, _N_W, _MARGIN, _INFLUENCE, _FORWARD, _LOOKAHEAD, _SPACING, _ROTATE, _DECEL,
+ _ANGLE_LOOKAHEAD, _EXTENSION, _N_LOCAL, _CORNER_W, _ROTATE_ANGLE, _XY_TOL, _YAW_TOL, _STOP_V,
+ _STOP_W) = range(len(PARAMS))
+_OK = int(ControlStatus.OK)
+_ARRIVED = int(ControlStatus.ARRIVED)
+_NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
+
+_MAX_BRAKING_STEPS = 1000  # a turn on the spot brakes to a stop in far fewer steps (inputs are finite)
+
+#: ``DWAResult.mode`` codes: what the controller was doing.
+MODE_FOLLOW, MODE_TURN_TO_PATH, MODE_TURN_TO_GOAL, MODE_STOPPED = 0, 1, 2, 3
+
+
+def pack_params(config, goal_checker, max_speed: float) -> np.ndarray:
+    """The ``(P,)`` float array of :data:`PARAMS` from a ``DWAConfig``, a ``GoalChecker`` and the largest speed
+    [m/s] (forward or reverse), with the derived rollout step count and local-path buffer size."""
+    values = {name: getattr(config, name) for name in PARAMS if hasattr(config, name)}
+    values.update({name: getattr(goal_checker, name) for name in PARAMS[-4:]})
+    values["n_steps"] = math.ceil((config.sim_time - config.control_period) / config.sim_dt - 1e-9)
+    # Past the goal the local path extends as far as any rollout's look-ahead points can reach.
+    values["extension"] = max_speed * config.sim_time + max(config.forward_point_distance,
+                                                            config.path_angle_lookahead)
+    values["n_local"] = (math.ceil(config.path_lookahead / config.path_resolution)
+                         + math.ceil(values["extension"] / config.path_resolution) + 3)
+    return np.array([float(values[name]) for name in PARAMS])
+
+
+@nb.njit(cache=True, inline="always")
+def dynamic_window(v_now, w_now, limits, period):
+    """``(v_lo, v_hi, w_lo, w_hi)``: velocities reachable within ``period`` [s], inside the speed limits.
+
+    A measured velocity already beyond a limit gives the limit itself (the dynamics clip commands there).
+    """
+    v_lo = max(v_now - limits[3] * period, -limits[1])
+    v_hi = min(v_now + limits[3] * period, limits[0])
+    if v_lo > v_hi:
+        v_lo = v_hi = min(max(v_now, -limits[1]), limits[0])
+    w_lo = max(w_now - limits[4] * period, -limits[2])
+    w_hi = min(w_now + limits[4] * period, limits[2])
+    if w_lo > w_hi:
+        w_lo = w_hi = min(max(w_now, -limits[2]), limits[2])
+    return v_lo, v_hi, w_lo, w_hi
+
+
+@nb.njit(cache=True)
+def path_speed_limit(local_xy, local_s, n, goal_arc, to_go, stop_before, max_speed, deceleration,
+                     corner_angular_speed):
+    """[m/s] the highest speed from which braking at ``deceleration`` [m/s²] still meets every speed limit
+    of the local path ahead: stopping ``stop_before`` [m] short of the goal, ``to_go`` [m] away, and taking
+    each bend before ``goal_arc`` slowly enough to turn at ``corner_angular_speed`` [rad/s].
+
+    A bend's curvature is its heading change over two resampled segments divided by their length, so a sharp
+    polyline corner asks for a near stop and a turn on the spot, which a long wheelchair driven from its rear
+    axle needs to clear a door frame; constant-velocity rollouts cannot foresee that on their own.
+    """
+    cap = min(max_speed, math.sqrt(2.0 * deceleration * max(to_go - stop_before, 0.0)))
+    last = -1.0
+    previous = 0.0
+    for k in range(n - 1):
+        if local_s[k] >= goal_arc:
+            break
+        dx, dy = local_xy[k + 1, 0] - local_xy[k, 0], local_xy[k + 1, 1] - local_xy[k, 1]
+        if dx * dx + dy * dy < 1e-12:
+            continue
+        heading = math.atan2(dy, dx)
+        if last >= 0.0:
+            turn = abs((heading - previous + math.pi) % (2.0 * math.pi) - math.pi)
+            bend = turn + last  # over the two segments around vertex k
+            length = local_s[k + 1] - local_s[k - 1] if k >= 1 else local_s[k + 1] - local_s[k]
+            if bend > 1e-3 and length > 0.0:
+                v_bend = corner_angular_speed * length / bend
+                cap = min(cap, math.sqrt(v_bend * v_bend + 2.0 * deceleration * local_s[k]))
+            last = turn
+        else:
+            last = 0.0
+        previous = heading
+    return cap
+
+
+@nb.njit(cache=True, inline="always")
+def sample(lo, hi, i, n):
+    """The ``i``-th of ``n`` evenly spaced values from ``lo`` to ``hi`` (the middle one when ``n == 1``)."""
+    if n == 1:
+        return 0.5 * (lo + hi)
+    return lo + (hi - lo) * i / (n - 1)
+
+
+@nb.njit(cache=True, inline="always")
+def ramp_mean(now, target, acceleration, period):
+    """Mean velocity over ``period`` [s] of a ramp from ``now`` to ``target`` at ``acceleration``, then holding."""
+    ramp = min(abs(target - now) / acceleration, period)
+    return target - (target - now) * ramp / (2.0 * period)
+
+
+@nb.njit(cache=True)
+def arc_rollout(x, y, c, s, dx, dy, cd, sd, period, sim_dt, n_steps, field, inv_res, offset, circles, moves,
+                margin, influence, threshold, between, bound):
+    """Check the footprint along an arc that starts at ``(x, y)`` heading ``(c, s)`` (the pose after the first
+    control period) and moves, every ``sim_dt``, by the body-frame increment ``(dx, dy)`` while turning by the
+    rotation ``(cd, sd)``.
+
+    A covering circle's clearance drops by at most its motion ``moves[i]`` [m] per step, so only circles no
+    longer proven ``far`` (``margin + influence``, where the clearance costs nothing) are looked up again, and
+    a pose counts as in contact when a circle comes within ``threshold`` plus ``between`` (0.5, or 0 when
+    only getting closer is forbidden) times its step's motion: the poses between steps are within half a
+    step of a checked one.
+
+    Returns ``(hit_time [s], clearance_cost, x, y, cos, sin, x_mid, y_mid)``: when the footprint first came
+    too close (inf if never), the mean ``footprint_clearance`` cost of the poses before that (exact: a skipped
+    circle costs 0), and the last and middle poses before it.
+    """
+    for i in range(circles.shape[0]):
+        bound[i] = -np.inf  # unknown: every circle is looked up at the first pose
+    xf, yf, cf, sf = x, y, c, s
+    xm, ym = x, y
+    far = margin + influence
+    total_cost = 0.0
+    for k in range(n_steps + 1):
+        d = np.inf
+        contact = False
+        for i in range(circles.shape[0]):
+            if bound[i] < far:
+                cx = x + c * circles[i, 0] - s * circles[i, 1]
+                cy = y + s * circles[i, 0] + c * circles[i, 1]
+                bound[i] = field_at(field, cx, cy, inv_res) - offset - circles[i, 2]
+                if bound[i] - between * moves[i] < threshold:
+                    contact = True
+            d = min(d, bound[i])
+            bound[i] -= moves[i]
+        if contact:
+            return period + k * sim_dt, total_cost / max(k, 1), xf, yf, cf, sf, xm, ym
+        if d < far:
+            total_cost += footprint_clearance_cost(d, margin, influence)
+        xf, yf, cf, sf = x, y, c, s
+        if k == n_steps // 2:
+            xm, ym = x, y
+        x, y = x + c * dx - s * dy, y + s * dx + c * dy
+        c, s = c * cd - s * sd, s * cd + c * sd
+    return np.inf, total_cost / (n_steps + 1), xf, yf, cf, sf, xm, ym
+
+
+@nb.njit(cache=True)
+def rotation_rollout(x0, y0, yaw0, v_now, w_now, v, w, limits, period, sim_dt, field, inv_res, offset, circles,
+                     threshold):
+    """Turn on the spot: ramp to ``(v, w)`` for one control period, then brake to a stop at the limits.
+
+    Checking the whole braking turn makes every admissible rotation one the wheelchair can stop; the heading
+    where it stops is what ``rotate_to_goal`` scores, so turning accelerates while the stopping heading falls
+    short of the target and brakes as it would pass it.
+
+    Returns ``(admissible, stop_yaw [rad])``.
+    """
+    x, y, yaw = diff_drive_step_one(x0, y0, yaw0, ramp_mean(v_now, v, limits[3], period),
+                                    ramp_mean(w_now, w, limits[4], period), period)
+    v_k, w_k = v, w
+    for _ in range(_MAX_BRAKING_STEPS):
+        if footprint_clearance_at(field, inv_res, offset, circles, x, y, math.cos(yaw), math.sin(yaw)) < threshold:
+            return False, yaw
+        if v_k == 0.0 and w_k == 0.0:
+            return True, yaw
+        v_next = approach(v_k, 0.0, limits[3] * sim_dt)
+        w_next = approach(w_k, 0.0, limits[4] * sim_dt)
+        x, y, yaw = diff_drive_step_one(x, y, yaw, 0.5 * (v_k + v_next), 0.5 * (w_k + w_next), sim_dt)
+        v_k, w_k = v_next, w_next
+    return False, yaw
+
+
+@nb.njit(cache=True)
+def first_non_finite(*arrays):
+    """Index of the first row holding a non-finite value in any of the ``(B, k)`` arrays, or -1."""
+    for b in range(arrays[0].shape[0]):
+        for a in arrays:
+            for j in range(a.shape[1]):
+                if not np.isfinite(a[b, j]):
+                    return b
+    return -1
+
+
+@nb.njit(cache=True)
+def straight_line_clearance(poses, distance, step, field, frame, grid_params, circles):
+    """``(B,)`` [m]: the footprint's smallest clearance over the poses of a straight move of ``distance`` [m]
+    (negative: backwards) from each of ``poses (B, 3)``, checked every ``step`` [m] after the start."""
+    ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
+    n = max(1, int(math.ceil(abs(distance) / step)))
+    out = np.empty(poses.shape[0])
+    for b in range(poses.shape[0]):
+        rx, ry = poses[b, 0] - ox, poses[b, 1] - oy
+        x, y, yaw = oc * rx + os_ * ry, -os_ * rx + oc * ry, poses[b, 2] - oyaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        best = np.inf
+        for k in range(1, n + 1):
+            d = distance * k / n
+            best = min(best, footprint_clearance_at(field, grid_params[0], grid_params[1], circles, x + d * c,
+                                                    y + d * s, c, s))
+        out[b] = best
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _brake(v_now, w_now, limits, period, commands, b):
+    commands[b, 0] = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
+    commands[b, 1] = min(max(approach(w_now, 0.0, limits[4] * period), -limits[2]), limits[2])
+
+
+@nb.njit(cache=True)
+def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
+              params, weights, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
+    """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
+    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``."""
+    period, sim_dt, n_steps = params[_PERIOD], params[_SIM_DT], int(params[_N_STEPS])
+    n_v, n_w = int(params[_N_V]), int(params[_N_W])
+    margin, influence, forward = params[_MARGIN], params[_INFLUENCE], params[_FORWARD]
+    lookahead, spacing, rotate_distance = params[_LOOKAHEAD], params[_SPACING], params[_ROTATE]
+    angle_lookahead, extension = params[_ANGLE_LOOKAHEAD], params[_EXTENSION]
+    deceleration = limits[3] * params[_DECEL]  # [m/s²] planned for bends and the goal
+    corner_angular_speed, rotate_to_path_angle = params[_CORNER_W], params[_ROTATE_ANGLE]
+    arc_slack = params[_SPACING]  # [m] how much farther along the path than travelled a pose may match
+    ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
+    inv_res, offset = grid_params[0], grid_params[1]
+    circle_reach = np.sqrt(circles[:, 0] ** 2 + circles[:, 1] ** 2)  # (n,) [m] from base_link's origin
+    bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
+    moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
+    local_xy = np.empty((int(params[_N_LOCAL]), 2))
+    local_s = np.empty(int(params[_N_LOCAL]))
+    segments = np.zeros((int(params[_N_LOCAL]), 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
+    raw = np.empty(N_CRITICS)
+    for b in range(poses.shape[0]):
+        v_now, w_now = velocities[b, 0], velocities[b, 1]
+        # 1. prepare: the local path, then everything in the grid frame.
+        n_path, goal_arc, to_go = prepare_local_path(path_xy, path_start[b], path_start[b + 1], poses[b, 0],
+                                                     poses[b, 1], lookahead, spacing, extension, local_xy,
+                                                     local_s)
+        for k in range(n_path):
+            px, py = local_xy[k, 0] - ox, local_xy[k, 1] - oy
+            local_xy[k, 0], local_xy[k, 1] = oc * px + os_ * py, -os_ * px + oc * py
+        local_path_segments(local_xy, n_path, segments)
+        rx, ry = poses[b, 0] - ox, poses[b, 1] - oy
+        x0, y0, yaw0 = oc * rx + os_ * ry, -os_ * rx + oc * ry, poses[b, 2] - oyaw
+        rx, ry = goals[b, 0] - ox, goals[b, 1] - oy
+        gx, gy, gyaw = oc * rx + os_ * ry, -os_ * rx + oc * ry, goals[b, 2] - oyaw
+        remaining[b] = to_go
+        c0, s0 = math.cos(yaw0), math.sin(yaw0)
+        clearance_now = footprint_clearance_at(field, inv_res, offset, circles, x0, y0, c0, s0)
+        clearance[b] = clearance_now
+        cost[b] = np.inf
+        critic_costs[b, :] = np.nan
+        admissible[b] = 0
+        if goal_reached_one(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, params[_XY_TOL], params[_YAW_TOL],
+                            params[_STOP_V], params[_STOP_W]):
+            status[b] = _ARRIVED
+            mode[b] = MODE_STOPPED
+            _brake(v_now, w_now, limits, period, commands, b)
+            continue
+        # The mode: at the goal's position turn to its heading; facing too far from the path ahead, turn on the
+        # spot towards it first (Navigation2's RotationShim); otherwise follow the path.
+        # (Stopped anywhere within the goal checker's tolerance, only the heading is left to fix.)
+        goal_distance = math.hypot(x0 - gx, y0 - gy)
+        rotate = goal_distance < rotate_distance or (goal_distance < params[_XY_TOL]
+                                                     and abs(v_now) <= params[_STOP_V])
+        mode[b] = MODE_TURN_TO_GOAL if rotate else MODE_FOLLOW
+        target_yaw = gyaw
+        if not rotate and to_go > angle_lookahead:  # close to the goal, the path ahead is no guide
+            tx, ty = point_at_arc(local_xy, local_s, n_path, min(angle_lookahead, goal_arc))
+            toward = math.atan2(ty - y0, tx - x0)
+            error = (toward - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+            # Once turning towards it, keep turning until nearly facing it (the measured angular velocity is
+            # the hysteresis), so the turn is not cut short into a diagonal approach.
+            settling = (w_now * error > 0.0 and abs(w_now) > OSCILLATION_ANGULAR_DEADBAND
+                        and abs(error) > 0.25 * rotate_to_path_angle)
+            if (tx - x0) ** 2 + (ty - y0) ** 2 > 1e-4 and (abs(error) > rotate_to_path_angle or settling):
+                rotate = True
+                mode[b] = MODE_TURN_TO_PATH
+                target_yaw = toward
+        # Starting closer than the margin, a rollout may move but must not get any closer (a recovery's cue).
+        threshold = min(margin, clearance_now)
+        between = 0.5 if clearance_now >= margin else 0.0
+        # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
+        # drive instead.
+        heading_error = rotate_to_goal_cost(yaw0, target_yaw)
+        for _attempt in range(2):
+            v_lo, v_hi, w_lo, w_hi = dynamic_window(v_now, w_now, limits, period)
+            n_v_b = n_v
+            if rotate:  # brake the linear velocity, turn on the spot
+                v_lo = v_hi = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
+                n_v_b = 1
+            else:  # slow down in time for the bends ahead and the goal
+                v_cap = path_speed_limit(local_xy, local_s, n_path, goal_arc, to_go,
+                                         0.5 * rotate_distance, limits[0], deceleration, corner_angular_speed)
+                v_hi = max(min(v_hi, v_cap), v_lo)
+                v_lo = min(max(v_lo, -v_cap), v_hi)
+            # 2. score every sample of the window. An arc's displacement is linear in v for a given w, so the
+            # trigonometry is done once per angular sample, for a unit linear velocity.
+            best = np.inf
+            for iw in range(n_w):
+                w = sample(w_lo, w_hi, iw, n_w)
+                w_mean = ramp_mean(w_now, w, limits[4], period)
+                ux, uy, yaw_ramp = diff_drive_step_one(0.0, 0.0, yaw0, 1.0, w_mean, period)
+                c_ramp, s_ramp = math.cos(yaw_ramp), math.sin(yaw_ramp)
+                ix, iy, dyaw = diff_drive_step_one(0.0, 0.0, 0.0, 1.0, w, sim_dt)
+                cd, sd = math.cos(dyaw), math.sin(dyaw)
+                for iv in range(n_v_b):
+                    v = sample(v_lo, v_hi, iv, n_v_b)
+                    if rotate:
+                        ok, stop_yaw = rotation_rollout(x0, y0, yaw0, v_now, w_now, v, w, limits, period, sim_dt,
+                                                        field, inv_res, offset, circles, threshold)
+                        if not ok:
+                            continue
+                        # Only the heading counts: near obstacles a clearance cost would outweigh the small turn one
+                        # period adds and stall the turn; admissibility keeps it safe.
+                        raw[PATH_DIST] = raw[PATH_ALIGN] = raw[GOAL_DIST] = raw[GOAL_ALIGN] = raw[PATH_ANGLE] = 0.0
+                        raw[FOOTPRINT_CLEARANCE] = 0.0
+                        raw[ROTATE_TO_GOAL] = rotate_to_goal_cost(stop_yaw, target_yaw)
+                    else:
+                        v_mean = ramp_mean(v_now, v, limits[3], period)
+                        step_length = abs(v) * math.hypot(ix, iy)
+                        for i in range(circles.shape[0]):
+                            moves[i] = step_length + abs(dyaw) * circle_reach[i]
+                        hit_time, clearance_cost, xf, yf, cf, sf, xm, ym = arc_rollout(
+                            x0 + v_mean * ux, y0 + v_mean * uy, c_ramp, s_ramp, v * ix, v * iy, cd, sd, period,
+                            sim_dt, n_steps, field, inv_res, offset, circles, moves, margin, influence, threshold,
+                            between, bound)
+                        # Admissible when the wheelchair could still stop before the first contact (Fox et al.):
+                        # the constant-velocity arc up to one period plus the braking time covers the braking path.
+                        if hit_time <= period + max(abs(v) / limits[3], abs(w) / limits[4]):
+                            continue
+                        # Score the last pose before any contact, each pose against the path it could have
+                        # driven by then (a little slack for the lateral offset).
+                        last_time = period + n_steps * sim_dt if hit_time == np.inf else hit_time - sim_dt
+                        travelled = abs(v_mean) * period + abs(v) * (last_time - period)
+                        mid_steps = n_steps // 2 if last_time - period >= (n_steps // 2) * sim_dt - 1e-9 else 0
+                        mid_travelled = abs(v_mean) * period + abs(v) * sim_dt * mid_steps
+                        arc, lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xf, yf,
+                                                             travelled + arc_slack)
+                        _, mid_lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xm, ym,
+                                                               mid_travelled + arc_slack)
+                        farc, flateral = nearest_on_local_path(local_xy, local_s, segments, n_path,
+                                                               xf + forward * cf, yf + forward * sf,
+                                                               travelled + forward + arc_slack)
+                        tx, ty = point_at_arc(local_xy, local_s, n_path, arc + angle_lookahead)
+                        raw[PATH_DIST] = path_dist_cost(mid_lateral, lateral)
+                        raw[GOAL_DIST] = goal_dist_cost(arc, lateral, travelled, goal_arc)
+                        raw[PATH_ALIGN] = path_align_cost(flateral)
+                        raw[GOAL_ALIGN] = goal_align_cost(farc, flateral, travelled + forward, goal_arc)
+                        raw[PATH_ANGLE] = path_angle_cost(xf, yf, cf, sf, tx, ty)
+                        raw[FOOTPRINT_CLEARANCE] = clearance_cost
+                        raw[ROTATE_TO_GOAL] = 0.0
+                    admissible[b] += 1
+                    raw[OSCILLATION] = oscillation_cost(v, w, v_now, w_now)
+                    raw[PREFER_FORWARD] = prefer_forward_cost(v, limits[1])
+                    total = 0.0
+                    for i in range(N_CRITICS):
+                        total += weights[i] * raw[i]
+                    # 3. debrief: keep the cheapest sample and its critics' costs.
+                    if total < best:
+                        best = total
+                        commands[b, 0], commands[b, 1] = v, w
+                        critic_costs[b, :] = raw
+            if not rotate or (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
+                break
+            rotate = False  # no turn on the spot gets closer to the target heading
+            mode[b] = MODE_FOLLOW
+            best = np.inf
+            admissible[b] = 0
+        if best < np.inf:
+            status[b] = _OK
+            cost[b] = best
+        else:
+            status[b] = _NO_VALID_CONTROL
+            mode[b] = MODE_STOPPED
+            _brake(v_now, w_now, limits, period, commands, b)

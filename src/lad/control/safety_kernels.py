@@ -1,0 +1,447 @@
+"""Numba kernels of the safety layer (:mod:`lad.control.safety` explains the method).
+
+Per wheelchair and tick: readings to points in base_link, the corridor's free distance and the speed caps,
+obstacle avoidance's bending, the predicted trajectory (one control period towards the command, then braking,
+integrated as the dynamics do) sampled so that no footprint point moves more than ``SAMPLE_SPACING`` between
+two samples, and its check: relative to the footprint each reading moves along the chords between samples,
+and each chord is clipped exactly against the footprint's convex hull inflated by the margin (plus the
+chord's bow, well under a millimetre). Bounding boxes of the footprint over groups of samples keep readings
+away from the trajectory out of the exact test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from lad.control.safety_memory import MIN_SHADOW_STEP, SHADOW_DEPTH, recall_one, remember_one
+
+PREDICTION_SUBSTEP = 0.02  # [s] integration step of predicted trajectories (the simulator's default)
+SAMPLE_SPACING = 0.02  # [m] the most any footprint point moves between two checked poses
+PARALLEL_MIN_BATCH = 64  # below this, thread start-up costs more than the work it shares
+_CREEP = 1e-9  # [m] rounding allowance: inside the margin, no move may bring a reading closer
+_CHUNK = 8  # checked poses per bounding box
+_BISECTIONS = 8
+
+# Layout of the parameter vector (see parameter_vector).
+_STOP, _SLOW, _MARGIN, _PERIOD, _LIN_DEC, _ANG_DEC, _GAIN, _RHO, _SPACING, _N_SUB = range(10)
+_MODE, _N_SAMPLES, _MEMORY, _MEMORY_RADIUS, _BOX, _LIMITS = 10, 11, 12, 13, 14, 18
+N_PARAMS = 23
+# Modes and action flags (SafetyMode / SafetyAction).
+_CA, _OA, _OFF = 0, 1, 2
+_LINEAR_LIMITED, _ANGULAR_LIMITED, _STOPPED, _BENT, _UNAVOIDABLE, _MEMORY_FULL = 1, 2, 4, 8, 16, 32
+
+
+def parameter_vector(*, stop, slow, margin, period, lin_dec, ang_dec, gain, rho, mode, box, limits,
+                     memory_radius, memory) -> np.ndarray:
+    """Everything the kernels need to know about the filter, as one float64 vector (fewer kernel arguments)."""
+    n_sub = max(1, int(round(period / PREDICTION_SUBSTEP)))
+    params = np.zeros(N_PARAMS)
+    params[:_MODE] = [stop, slow, margin, period, lin_dec, ang_dec, gain, rho, SAMPLE_SPACING, n_sub]
+    params[_MODE] = mode
+    params[_N_SAMPLES] = _sample_capacity(limits, lin_dec, ang_dec, period, n_sub, rho)
+    params[_MEMORY] = 1.0 if memory else 0.0
+    params[_MEMORY_RADIUS] = memory_radius
+    params[_BOX:_BOX + 4] = box
+    params[_LIMITS:_LIMITS + 5] = limits
+    params.flags.writeable = False
+    return params
+
+
+def _sample_capacity(limits, lin_dec: float, ang_dec: float, period: float, n_sub: int, rho: float) -> int:
+    """Poses a predicted trajectory can need, for velocities up to twice the limits (noisy odometry)."""
+    v, w = 2.0 * max(limits[0], limits[1]), 2.0 * limits[2]
+    h = period / n_sub
+    brake_steps = math.ceil(max(v / (lin_dec * h), w / (ang_dec * h))) + 2
+    travel = v * period + v * v / (2 * lin_dec) + (w * period + w * w / (2 * ang_dec)) * rho
+    return int(math.ceil(travel / SAMPLE_SPACING)) + n_sub + brake_steps + 4
+
+
+@nb.njit(cache=True, inline="always")
+def _ramp_mean(current, target, max_delta):
+    """Velocity after a step of bounded acceleration, and its mean over the step (ramp, then constant)."""
+    gap = target - current
+    if abs(gap) <= max_delta:
+        f = abs(gap) / max_delta if max_delta > 0.0 else 0.0
+        return target, 0.5 * (current + target) * f + target * (1.0 - f)
+    new = current + max_delta if gap > 0.0 else current - max_delta
+    return new, 0.5 * (current + new)
+
+
+@nb.njit(cache=True, inline="always")
+def _arc(v, w, t):
+    """Motion at constant ``(v, w)`` for ``t``: displacement ``(dx, dy)`` in the start frame, cos and sin of
+    the rotation. Series for small angles (every substep's), exact to ~1e-11 and free of trigonometry."""
+    a = w * t
+    if abs(a) < 0.05:
+        a2 = a * a
+        sinc = 1.0 - a2 / 6.0 + a2 * a2 / 120.0  # sin(a) / a
+        cosc = a * (0.5 - a2 / 24.0 + a2 * a2 / 720.0)  # (1 - cos(a)) / a
+        s, c = a * sinc, 1.0 - a * cosc
+    else:
+        s, c = math.sin(a), math.cos(a)
+        sinc, cosc = s / a, (1.0 - c) / a
+    d = v * t
+    return d * sinc, d * cosc, c, s
+
+
+@nb.njit(cache=True)
+def _predict(v0, w0, vc, wc, limits, params, samples) -> int:
+    """Sample the trajectory from rest pose 0: ramp from ``(v0, w0)`` towards ``(vc, wc)`` at the acceleration
+    limits for one period, then brake to rest at the filter's decelerations (as the dynamics integrate it).
+
+    Writes ``samples[k] = [x, y, cos(yaw), sin(yaw)]`` and returns their number (-1: the buffer is too small).
+    Consecutive samples (and pose 0 and the first) are at most ``spacing`` of footprint motion apart.
+    """
+    n_sub = int(params[_N_SUB])
+    h = params[_PERIOD] / n_sub
+    spacing, rho = params[_SPACING], params[_RHO]
+    x, y, c, s = 0.0, 0.0, 1.0, 0.0
+    v, w = v0, w0
+    travelled = 0.0
+    k = 0
+    for phase in range(2):
+        if phase == 0:
+            tv, tw, dv, dw, steps = vc, wc, limits[3] * h, limits[4] * h, n_sub
+        else:
+            tv, tw, dv, dw = 0.0, 0.0, params[_LIN_DEC] * h, params[_ANG_DEC] * h
+            steps = int(math.ceil(max(abs(v) / dv, abs(w) / dw))) + 1
+        for _ in range(steps):
+            v, vm = _ramp_mean(v, tv, dv)
+            w, wm = _ramp_mean(w, tw, dw)
+            delta = (abs(vm) + abs(wm) * rho) * h  # bound on any footprint point's travel in the step
+            if delta == 0.0:
+                continue
+            pieces = int(math.ceil(delta / spacing))
+            dp = delta / pieces
+            dx, dy, dc, ds = _arc(vm, wm, h / pieces)
+            for _ in range(pieces):
+                if travelled + dp > spacing and travelled > 0.0:  # sample before the spacing is exceeded
+                    if k == samples.shape[0]:
+                        return -1
+                    samples[k, 0], samples[k, 1], samples[k, 2], samples[k, 3] = x, y, c, s
+                    k += 1
+                    travelled = 0.0
+                x, y = x + c * dx - s * dy, y + s * dx + c * dy
+                c, s = c * dc - s * ds, s * dc + c * ds
+                travelled += dp
+    if travelled > 0.0:
+        if k == samples.shape[0]:
+            return -1
+        samples[k, 0], samples[k, 1], samples[k, 2], samples[k, 3] = x, y, c, s
+        k += 1
+    return k
+
+
+@nb.njit(cache=True, inline="always")
+def _hull_excess(x, y, halfplanes):
+    """max over the hull's edges of ``n·p - offset``: <= 0 inside, a lower bound of the distance outside."""
+    g = -np.inf
+    for j in range(halfplanes.shape[0]):
+        g = max(g, halfplanes[j, 0] * x + halfplanes[j, 1] * y - halfplanes[j, 2])
+    return g
+
+
+@nb.njit(cache=True, inline="always")
+def _chord_enters(x0, y0, x1, y1, halfplanes, limit) -> bool:
+    """Does the segment ``(x0, y0)-(x1, y1)`` meet the hull inflated by ``limit`` (``n·q <= offset + limit``
+    for every edge)? Clips the segment's parameter interval edge by edge (Cyrus-Beck)."""
+    t_in, t_out = 0.0, 1.0
+    dx, dy = x1 - x0, y1 - y0
+    for j in range(halfplanes.shape[0]):
+        nx, ny = halfplanes[j, 0], halfplanes[j, 1]
+        room = halfplanes[j, 2] + limit - (nx * x0 + ny * y0)
+        rate = nx * dx + ny * dy
+        if rate == 0.0:
+            if room < 0.0:
+                return False  # parallel to this edge and outside it
+        elif rate > 0.0:
+            t_out = min(t_out, room / rate)
+        else:
+            t_in = max(t_in, room / rate)
+        if t_in > t_out:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, boxes) -> bool:
+    """True when a point comes within the margin of the hull somewhere along the sampled trajectory.
+
+    Relative to the footprint, each point moves along the chords between consecutive samples (pose 0 first);
+    a chord is tested exactly, and ``chord_pad`` covers how far the true path bows away from it. A point
+    already within the margin may not come any closer (sliding past at the same clearance is allowed).
+    """
+    inflate = margin + chord_pad
+    n_chunks = (k_count + _CHUNK - 1) // _CHUNK
+    all_box = np.array([np.inf, -np.inf, np.inf, -np.inf])
+    for ch in range(n_chunks):  # box of the footprint over the chords ending at this chunk's samples
+        lo_x, hi_x, lo_y, hi_y = np.inf, -np.inf, np.inf, -np.inf
+        for k in range(ch * _CHUNK - 1, min(k_count, (ch + 1) * _CHUNK)):
+            tx, ty, c, s = (0.0, 0.0, 1.0, 0.0) if k < 0 else (samples[k, 0], samples[k, 1], samples[k, 2],
+                                                               samples[k, 3])
+            for j in range(hull.shape[0]):
+                vx = tx + c * hull[j, 0] - s * hull[j, 1]
+                vy = ty + s * hull[j, 0] + c * hull[j, 1]
+                lo_x, hi_x, lo_y, hi_y = min(lo_x, vx), max(hi_x, vx), min(lo_y, vy), max(hi_y, vy)
+        boxes[ch, 0], boxes[ch, 1] = lo_x - inflate, hi_x + inflate
+        boxes[ch, 2], boxes[ch, 3] = lo_y - inflate, hi_y + inflate
+        all_box[0], all_box[1] = min(all_box[0], boxes[ch, 0]), max(all_box[1], boxes[ch, 1])
+        all_box[2], all_box[3] = min(all_box[2], boxes[ch, 2]), max(all_box[3], boxes[ch, 3])
+    for i in range(n):
+        x, y = px[i], py[i]
+        if x < all_box[0] or x > all_box[1] or y < all_box[2] or y > all_box[3]:
+            continue
+        limit = np.nan  # the point's threshold, computed once the point is near the trajectory
+        for ch in range(n_chunks):
+            if x < boxes[ch, 0] or x > boxes[ch, 1] or y < boxes[ch, 2] or y > boxes[ch, 3]:
+                continue
+            if limit != limit:
+                limit = min(inflate, _hull_excess(x, y, halfplanes) - _CREEP)
+            k = ch * _CHUNK - 1
+            if k < 0:
+                qx, qy = x, y
+            else:
+                dx, dy, c, s = x - samples[k, 0], y - samples[k, 1], samples[k, 2], samples[k, 3]
+                qx, qy = c * dx + s * dy, c * dy - s * dx
+            for k in range(ch * _CHUNK, min(k_count, (ch + 1) * _CHUNK)):
+                dx, dy, c, s = x - samples[k, 0], y - samples[k, 1], samples[k, 2], samples[k, 3]
+                rx, ry = c * dx + s * dy, c * dy - s * dx  # the point in the footprint's frame at sample k
+                if _chord_enters(qx, qy, rx, ry, halfplanes, limit):
+                    return True
+                qx, qy = rx, ry
+    return False
+
+
+@nb.njit(cache=True)
+def _safe(vc, wc, v0, w0, px, py, n, halfplanes, hull, limits, params, r_max, samples, boxes) -> bool:
+    k_count = _predict(v0, w0, vc, wc, limits, params, samples)
+    if k_count < 0:
+        return False
+    # Between samples the footprint turns by at most spacing / rho, so a point at r_max from the turning
+    # centre bows at most r_max * angle² / 8 off its chord (doubled for the ramps).
+    angle = params[_SPACING] / params[_RHO]
+    return not _violates(px, py, n, samples, k_count, halfplanes, hull, params[_MARGIN],
+                         0.25 * r_max * angle * angle, boxes)
+
+
+@nb.njit(cache=True, inline="always")
+def _outline_distance(x, y, edges):
+    """[m] distance from ``(x, y)`` to the footprint's outline ``edges (M, 4)``."""
+    d2 = np.inf
+    for j in range(edges.shape[0]):
+        ax, ay = edges[j, 0], edges[j, 1]
+        ex, ey = edges[j, 2] - ax, edges[j, 3] - ay
+        ee = ex * ex + ey * ey
+        t = 0.0 if ee <= 0.0 else min(max(((x - ax) * ex + (y - ay) * ey) / ee, 0.0), 1.0)
+        dx, dy = x - ax - t * ex, y - ay - t * ey
+        d2 = min(d2, dx * dx + dy * dy)
+    return math.sqrt(d2)
+
+
+@nb.njit(cache=True, inline="always")
+def _family(s, vc, wc):
+    """The degraded commands searched when ``(vc, wc)`` is unsafe: s in (1, 2] scales v, s in [0, 1] then ω."""
+    if s > 1.0:
+        return (s - 1.0) * vc, wc
+    return 0.0, s * wc
+
+
+@nb.njit(cache=True)
+def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes,
+                result) -> None:
+    """One wheelchair; ``result`` (7,) gets ``[v, w, scale_v, scale_w, nearest, free_distance, action]``."""
+    stop, slow, margin, period = params[_STOP], params[_SLOW], params[_MARGIN], params[_PERIOD]
+    lin_dec, ang_dec, rho, pad = params[_LIN_DEC], params[_ANG_DEC], params[_RHO], 0.5 * params[_SPACING]
+    mode = int(params[_MODE])
+    box, limits = params[_BOX:_BOX + 4], params[_LIMITS:_LIMITS + 5]
+    v0, w0 = vel[0], vel[1]
+    v_u = min(max(cmd[0], -limits[1]), limits[0])
+    w_u = min(max(cmd[1], -limits[2]), limits[2])
+    big_v, big_w = max(abs(v0), abs(v_u)), max(abs(w0), limits[2] if mode == _OA else abs(w_u))
+    reach = (big_v * period + big_v * big_v / (2.0 * lin_dec)
+             + (big_w * period + big_w * big_w / (2.0 * ang_dec)) * rho + margin + 2.0 * pad)
+    r_consider = rho + max(reach, slow + margin)
+    r_safe = rho + reach  # points beyond cannot be reached by any trajectory of this tick
+
+    # Readings to points in base_link (nan invalid, +inf free) and the nearest one.
+    n = 0
+    near = 0  # points that some trajectory of this tick could reach
+    nearest = np.inf
+    n_scan = scan.shape[0]
+    for k in range(n_scan + n_extra):
+        if k < n_scan:
+            r = scan[k]
+            if not r < r_consider and not r - rho < nearest:  # also skips nan and +inf
+                continue
+            x, y = r * trig[0, k], r * trig[1, k]
+        else:
+            x, y = extra[k - n_scan, 0], extra[k - n_scan, 1]
+            r = math.sqrt(x * x + y * y)
+        if r - rho < nearest and _hull_excess(x, y, halfplanes) < nearest:  # lower bounds first
+            nearest = min(nearest, _outline_distance(x, y, edges))
+        if r < r_consider:
+            px[n], py[n] = x, y
+            if r < r_safe:
+                near += 1
+            n += 1
+
+    # Stage 1: free distance in the corridor along the motion; obstacle avoidance's repulsion per side.
+    forward, backward = v_u > 0.0, v_u < 0.0
+    free = np.inf
+    push_left, push_right = 0.0, 0.0
+    for i in range(n):
+        x, y = px[i], py[i]
+        if box[2] - margin < y < box[3] + margin:
+            if forward and x > box[1]:
+                free = min(free, x - box[1])
+            elif backward and x < box[0]:
+                free = min(free, box[0] - x)
+        if mode == _OA and ((forward and x > 0.0) or (backward and x < 0.0)):
+            g = _hull_excess(x, y, halfplanes)
+            if g < slow:
+                weight = (1.0 - max(g, 0.0) / slow) ** 2
+                if y > 0.0:
+                    push_left = max(push_left, weight)
+                else:
+                    push_right = max(push_right, weight)
+    result[4], result[5] = nearest, free
+    if mode == _OFF:
+        result[0], result[1], result[2], result[3], result[6] = cmd[0], cmd[1], 1.0, 1.0, 0.0
+        return
+
+    action = 0
+    w_b = w_u
+    if mode == _OA and v_u != 0.0:
+        w_b = w_u - (1.0 if forward else -1.0) * params[_GAIN] * limits[2] * (push_left - push_right)
+        w_b = min(max(w_b, -limits[2]), limits[2])
+        if w_b != w_u:
+            action |= _BENT
+    v_c = v_u
+    if v_u != 0.0 and free < np.inf:
+        room = free - stop
+        cap = 0.0
+        if room > 0.0:
+            cap = lin_dec * (-period + math.sqrt(period * period + 2.0 * room / lin_dec))
+            cap = min(cap, (limits[0] if forward else limits[1]) * min(1.0, room / (slow - stop)))
+        if abs(v_u) > cap:
+            v_c = cap if forward else -cap
+
+    # Stage 2: verify the trajectory; degrade along the family when it fails.
+    out_v, out_w = v_c, w_b
+    if near > 0 and (v_c != 0.0 or w_b != 0.0 or v0 != 0.0 or w0 != 0.0):
+        if not _safe(v_c, w_b, v0, w0, px, py, n, halfplanes, hull, limits, params, r_safe, samples, boxes):
+            if not _safe(0.0, 0.0, v0, w0, px, py, n, halfplanes, hull, limits, params, r_safe, samples, boxes):
+                action |= _UNAVOIDABLE
+            lo, hi = 0.0, 2.0
+            if v_c != 0.0 or w_b != 0.0:
+                for _ in range(_BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    cv, cw = _family(mid, v_c, w_b)
+                    if _safe(cv, cw, v0, w0, px, py, n, halfplanes, hull, limits, params, r_safe, samples, boxes):
+                        lo = mid
+                    else:
+                        hi = mid
+            out_v, out_w = _family(lo, v_c, w_b)
+    if abs(out_v) < abs(v_u):
+        action |= _LINEAR_LIMITED
+    if abs(out_w) < abs(w_b):
+        action |= _ANGULAR_LIMITED
+    if out_v == 0.0 and out_w == 0.0 and (cmd[0] != 0.0 or cmd[1] != 0.0):
+        action |= _STOPPED
+    result[0], result[1] = out_v, out_w
+    result[2] = out_v / cmd[0] if cmd[0] != 0.0 else 1.0
+    result[3] = out_w / cmd[1] if cmd[1] != 0.0 else 1.0
+    result[6] = action
+
+
+@nb.njit(cache=True)
+def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points,
+                 mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live,
+                 new_counts, out, scale, nearest, free, action) -> bool:
+    """Wheelchairs ``lo .. hi - 1``: recall the memory, filter, remember (see :func:`filter_batch`).
+
+    Returns False (and stops) at a non-finite command, velocity or pose.
+    """
+    use_memory = params[_MEMORY] != 0.0
+    radius = params[_MEMORY_RADIUS]
+    room = max(0, new_points.shape[1] - scans.shape[1])  # what the memory keeps beside a scan
+    shadow_step = max(1.5 * params[_MARGIN], MIN_SHADOW_STEP)
+    n_samples = int(params[_N_SAMPLES])
+    samples = np.empty((n_samples, 4))
+    boxes = np.empty(((n_samples + _CHUNK - 1) // _CHUNK, 4))
+    result = np.empty(7)
+    for b in range(lo, hi):
+        finite = (math.isfinite(commands[b, 0]) and math.isfinite(commands[b, 1])
+                  and math.isfinite(velocities[b, 0]) and math.isfinite(velocities[b, 1]))
+        n_extra = 0
+        full = False
+        # Scratch sized by what this wheelchair's memory can bring back (each reading of the last tick may
+        # come with its shadow), so that a short memory costs little.
+        bound = 0
+        if use_memory:
+            shadowed = (mem_counts[b] - mem_live[b]) * (int(SHADOW_DEPTH / shadow_step) + 1)
+            bound = min(room, mem_live[b] + shadowed)
+        extra, extra_odom = np.empty((bound, 2)), np.empty((bound, 2))  # remembered: base_link, odometry
+        px, py = np.empty(scans.shape[1] + bound), np.empty(scans.shape[1] + bound)
+        if use_memory:
+            finite = finite and math.isfinite(poses[b, 0]) and math.isfinite(poses[b, 1]) \
+                and math.isfinite(poses[b, 2])
+            if finite:
+                slots = 16
+                while slots < 2 * bound + 1:
+                    slots *= 2
+                keys, stamps = np.empty((slots, 2), np.int32), np.zeros(slots, np.int32)  # hash set of cells
+                n_extra, full = recall_one(mem_points[b], mem_live[b], mem_counts[b], mem_poses[b], poses[b],
+                                           blind, viewer, mounts, radius, shadow_step, keys, stamps, 1,
+                                           extra_odom, extra)
+        if not finite:
+            return False
+        _filter_one(commands[b], scans[b], velocities[b], extra, n_extra, trig, halfplanes, hull, edges, params,
+                    px, py, samples, boxes, result)
+        if use_memory:
+            new_live[b] = n_extra
+            new_counts[b] = remember_one(scans[b], trig, windows, extra_odom, n_extra, poses[b], blind, radius,
+                                         new_points[b])
+        out[b, 0], out[b, 1] = result[0], result[1]
+        scale[b, 0], scale[b, 1] = result[2], result[3]
+        nearest[b], free[b], action[b] = result[4], result[5], int(result[6]) | (_MEMORY_FULL if full else 0)
+    return True
+
+
+@nb.njit(cache=True, parallel=True)
+def _filter_parallel(n_threads, commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points,
+                     mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points,
+                     new_live, new_counts, out, scale, nearest, free, action) -> bool:
+    per = (commands.shape[0] + n_threads - 1) // n_threads
+    ok = np.ones(n_threads, dtype=np.bool_)
+    for t in nb.prange(n_threads):
+        ok[t] = _filter_rows(t * per, min(commands.shape[0], (t + 1) * per), commands, scans, velocities, trig,
+                             halfplanes, hull, edges, params, mem_points, mem_live, mem_counts, mem_poses, poses,
+                             blind, viewer, mounts, windows, new_points, new_live, new_counts, out, scale, nearest,
+                             free, action)
+    return ok.all()
+
+
+def filter_batch(commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points, mem_live,
+                 mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live, new_counts, out,
+                 scale, nearest, free, action) -> bool:
+    """Filter every wheelchair of the batch into the preallocated outputs (threads for large batches).
+
+    Shapes: commands, velocities, out, scale ``(B, 2)``; scans ``(B, C)``; trig ``(2, C)`` cos and sin of the
+    channels; halfplanes ``(H, 3)`` the hull's ``[n_x, n_y, offset]``; hull ``(H, 2)``; edges ``(M, 4)``;
+    memory (see :class:`lad.control.safety_memory.SafetyMemory` and ``BlindZone``): ``mem_points (B, E, 2)``,
+    ``mem_live, mem_counts (B,)``, ``mem_poses, poses (B, 3)``, ``blind, viewer (G, G)``, ``mounts (S, 2)``,
+    ``windows (2, C)``,
+    ``new_points (B, W, 2)``, ``new_live, new_counts (B,)`` (unused unless the memory flag is set); nearest,
+    free ``(B,)``; action ``(B,)`` int8. Returns False when a command, velocity or pose is not finite (the
+    outputs are then incomplete).
+    """
+    args = (commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points, mem_live, mem_counts,
+            mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live, new_counts, out, scale, nearest,
+            free, action)
+    if commands.shape[0] >= PARALLEL_MIN_BATCH:
+        return _filter_parallel(nb.get_num_threads(), *args)
+    return _filter_rows(0, commands.shape[0], *args)

@@ -1,0 +1,91 @@
+"""Arrival, progress and the typed failures behind the status codes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import corridor
+
+from lad.control.failures import (
+    ControlStatus,
+    FailedToMakeProgress,
+    NoValidControl,
+    PatienceExceeded,
+    failure_for,
+    raise_for_status,
+)
+from lad.control.goal_checker import GoalChecker, ProgressChecker, ProgressConfig
+from lad.core.errors import ConfigError, LadError
+
+GOAL = np.array([[2.0, 1.0, 0.5]])
+
+
+@pytest.mark.parametrize("pose, velocity, expected", [
+    ([2.0, 1.0, 0.5], [0.0, 0.0], True),
+    ([2.2, 1.1, 0.8], [0.04, -0.09], True),  # inside every tolerance
+    ([2.3, 1.0, 0.5], [0.0, 0.0], False),  # 0.3 m off
+    ([2.0, 1.0, 0.9], [0.0, 0.0], False),  # 0.4 rad off
+    ([2.0, 1.0, 0.5], [0.2, 0.0], False),  # still moving
+    ([2.0, 1.0, 0.5], [0.0, 0.3], False),  # still turning
+])
+def test_arrival_needs_position_heading_and_standstill(pose, velocity, expected):
+    assert GoalChecker().reached([pose], [velocity], GOAL).tolist() == [expected]
+
+
+def test_heading_tolerance_wraps_round_pi():
+    goal = np.array([[0.0, 0.0, math.pi - 0.1]])
+    assert GoalChecker().reached([[0.0, 0.0, -math.pi + 0.1]], [[0.0, 0.0]], goal)[0]
+
+
+def test_a_batch_is_checked_row_by_row():
+    poses = np.array([[2.0, 1.0, 0.5], [0.0, 0.0, 0.0], [2.1, 1.0, 0.4]])
+    goals = np.repeat(GOAL, 3, axis=0)
+    assert GoalChecker().reached(poses, np.zeros((3, 2)), goals).tolist() == [True, False, True]
+
+
+def test_the_controller_reports_arrival_exactly_when_the_checker_does(drive):
+    run = drive(corridor()).run([0.0, 0.0, 0.0], np.array([[0.0, 0.0], [4.0, 0.0]]), [4.0, 0.0, 0.0])
+    reached = GoalChecker().reached(run["poses"], run["velocities"], np.tile([4.0, 0.0, 0.0], (len(run["poses"]), 1)))
+    np.testing.assert_array_equal(reached, run["status"] == ControlStatus.ARRIVED)
+    assert reached[-1] and not reached[:-1].any()
+    np.testing.assert_allclose(run["commands"][-1], 0.0, atol=0.1)  # and stays stopped
+
+
+def test_progress_checker_flags_a_stall_and_forgets_it_on_restart():
+    checker = ProgressChecker(2, ProgressConfig(min_progress=0.3, time_allowance=2.0))
+    flags = [checker.update(np.array([10.0 - 0.1 * k, 5.0]), 0.1) for k in range(25)]
+    assert not flags[-1][0]  # 0.1 m per tick is progress
+    assert flags[20][1] and not flags[19][1]  # the second stood still for 2 s (20 ticks after the first)
+    checker.restart(np.array([False, True]))
+    assert not checker.update(np.array([7.5, 5.0]), 0.1)[1]
+
+
+def test_config_errors_quote_the_value():
+    with pytest.raises(ConfigError, match="xy_tolerance = -0.1"):
+        GoalChecker(xy_tolerance=-0.1)
+    with pytest.raises(ConfigError, match="yaw_tolerance"):
+        GoalChecker(yaw_tolerance=4.0)
+    with pytest.raises(ConfigError, match="time_allowance"):
+        ProgressConfig(time_allowance=0.0)
+
+
+def test_status_codes_map_to_typed_failures():
+    assert failure_for(ControlStatus.NO_VALID_CONTROL) is NoValidControl
+    assert failure_for(ControlStatus.NO_PROGRESS) is FailedToMakeProgress
+    assert failure_for(ControlStatus.PATIENCE_EXCEEDED) is PatienceExceeded
+    for fine in (ControlStatus.OK, ControlStatus.ARRIVED, ControlStatus.ESCAPING):
+        assert failure_for(fine) is None
+    raise_for_status(np.array([0, 1, 5], dtype=np.int8))  # nothing to raise
+    with pytest.raises(FailedToMakeProgress, match=r"wheelchair 2 at \[1.0, 2.0, 3.0\]") as info:
+        raise_for_status(np.array([0, 1, 3]), pose=np.array([[0, 0, 0], [0, 0, 0], [1, 2, 3]]))
+    assert isinstance(info.value, LadError) and info.value.index == 2
+    assert info.value.status == ControlStatus.NO_PROGRESS
+
+
+def test_turning_on_the_spot_counts_as_progress():
+    checker = ProgressChecker(1, ProgressConfig(min_progress=0.3, time_allowance=1.0))
+    flags = [checker.update(np.array([4.0]), 0.1, turning=np.array([True])) for _ in range(30)]
+    assert not any(f[0] for f in flags)
+    assert [checker.update(np.array([4.0]), 0.1)[0] for _ in range(11)][-1]
