@@ -99,6 +99,18 @@ def test_without_an_admissible_rollout_it_brakes_and_reports_no_valid_control():
         _CONTROLLER.compute_one(pose[0], velocity[0], path, goal[0])
 
 
+def test_a_dead_end_is_flagged_as_stopped(drive):
+    # The path runs on through the room's east wall: the wheelchair drives up to it and stops there.
+    run = drive(ROOM).run([1.0, 0.0, 0.0], np.array([[1.0, 0.0], [6.0, 0.0]]), [6.0, 0.0, 0.0], ticks=100)
+    assert not run["contact"].any()
+    controller = DWAController(grid_of(ROOM), DriveLimits.from_spec(ARTA))
+    result = controller.compute(run["poses"][-1:], run["velocities"][-1:], [np.array([[1.0, 0.0], [6.0, 0.0]])],
+                                np.array([[6.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(run["velocities"][-1], 0.0, atol=1e-3)
+    assert result.status[0] == ControlStatus.OK and result.mode[0] == 3
+    assert run["poses"][-1, 0] + 0.8 > 4.0 - 0.3  # close to the wall
+
+
 def test_non_finite_input_is_refused_with_the_row_quoted():
     poses, velocities = np.zeros((2, 3)), np.zeros((2, 2))
     velocities[1, 1] = np.nan

@@ -16,7 +16,7 @@ import numpy as np
 from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
-from lad.control.goal_checker import GoalChecker
+from lad.control.goal_checker import GoalChecker, ProgressChecker, ProgressConfig
 from lad.control.path_geometry import distance_to_path
 from lad.control.planner import Planner, PlannerConfig, Replanner
 from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
@@ -29,9 +29,12 @@ class OptimalDriverConfig:
     """The optimal driver's planner, local controller, goal tolerances and escape behaviour."""
 
     replan_period: float = 1.0  # [s] (thesis: about once a second)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    # A high cost weight keeps plans in the middle of doorways and aisles: with the default 1.0 the plan
+    # cuts door frames diagonally and the chair's front (0.8 m ahead of the axle) wedges on them.
+    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(cost_weight=5.0))
     dwa: DWAConfig = field(default_factory=DWAConfig)
     escape: EscapeConfig = field(default_factory=EscapeConfig)
+    progress: ProgressConfig = field(default_factory=ProgressConfig)  # no progress for this long: back up, replan
     goal_xy_tolerance: float = 0.25  # [m]
     goal_yaw_tolerance: float = 0.35  # [rad]
 
@@ -75,6 +78,7 @@ class OptimalDriver:
         self._replanners: list[Replanner] = []
         self._reference: list[np.ndarray | None] = []
         self.escape = EscapeRecovery(0, cfg.escape)
+        self.progress = ProgressChecker(0, cfg.progress)
 
     @property
     def batch_size(self) -> int:
@@ -99,17 +103,20 @@ class OptimalDriver:
         self._replanners = [Replanner(self.planner, self.config.replan_period) for _ in range(len(self.goals))]
         self._reference: list[np.ndarray | None] = [None] * len(self.goals)
         self.escape = EscapeRecovery(len(self.goals), self.config.escape)
+        self.progress = ProgressChecker(len(self.goals), self.config.progress)
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
         self.goals[b] = np.asarray(goal, dtype=np.float64)
         self._replanners[b].reset()
         self._reference[b] = None
+        self.progress.restart(np.arange(self.batch_size) == b)
 
     def moved(self, b: int) -> None:
         """Wheelchair ``b`` was moved by hand (the instructor): drop its plan and any escape."""
         self._replanners[b].reset()
         self._reference[b] = None
+        self.progress.restart(np.arange(self.batch_size) == b)
         mask = np.zeros(self.batch_size, dtype=bool)
         mask[b] = True
         self.escape.cancel(mask)
@@ -129,9 +136,19 @@ class OptimalDriver:
                     self._reference[b] = replanner.path
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
         result = self.controller.compute(poses, observation.velocities, paths, self.goals)
-        self.escape.start(active & needs_escape(observation.contact, result.status, result.clearance,
-                                                self.config.escape.trigger_clearance), poses)
-        escape_twist = self.escape.command(poses)
+        # No progress along the path for a while (wedged at a door frame, say) is a cue to back up and
+        # replan, as move_base's recoveries do; turning on the spot counts as progress.
+        stalled = active & self.progress.update(result.distance_to_goal, self.config.dwa.control_period,
+                                                turning=(result.mode == 1) | (result.mode == 2))
+        # Back up only where the way back is clear (and stop backing up when it no longer is).
+        clear_behind = self.controller.can_back_up(poses, 0.05)
+        trigger = stalled | needs_escape(observation.contact, result.status, result.clearance,
+                                         self.config.escape.trigger_clearance)
+        self.escape.start(active & clear_behind & trigger & ~self.escape.active, poses)
+        for b in np.flatnonzero(stalled):
+            self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
+        self.progress.restart(stalled)
+        escape_twist = self.escape.command(poses, blocked=~clear_behind)
         escaping = self.escape.active.copy()
         twist = np.where(escaping[:, None], escape_twist, result.commands)
         twist[~active] = 0.0

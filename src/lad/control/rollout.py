@@ -58,6 +58,7 @@ _OK = int(ControlStatus.OK)
 _ARRIVED = int(ControlStatus.ARRIVED)
 _NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
 
+_AT_REST = 1e-3  # [m/s or rad/s] below this a velocity is zero (the dynamics reach zero exactly)
 _MAX_BRAKING_STEPS = 1000  # a turn on the spot brakes to a stop in far fewer steps (inputs are finite)
 
 #: ``DWAResult.mode`` codes: what the controller was doing.
@@ -417,6 +418,10 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
         if best < np.inf:
             status[b] = _OK
             cost[b] = best
+            # At rest and choosing to stay so, short of the goal: a dead end unless the path changes (a new
+            # plan often finds a way out), so it is flagged, not failed.
+            if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:
+                mode[b] = MODE_STOPPED
         else:
             status[b] = _NO_VALID_CONTROL
             mode[b] = MODE_STOPPED
