@@ -32,6 +32,19 @@ def _no_params(batch_size: int) -> np.ndarray:
     return np.zeros((batch_size, 0))
 
 
+class _Deterministic:
+    """For components that are a fixed function of the command: no per-wheelchair state, and :meth:`apply`
+    is :meth:`apply_mean` (which the component defines)."""
+
+    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """No per-wheelchair parameters: ``(B, 0)``."""
+        return _no_params(batch_size)
+
+    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
+        """The deterministic map itself (see ``apply_mean``)."""
+        return self.apply_mean(commands, levels)
+
+
 @nb.njit(cache=True)
 def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) -> np.ndarray:
     """Bilinear interpolation of ``table`` ``(n, n)`` sampled on the joystick square at commands ``(B,)``.
@@ -56,7 +69,7 @@ def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) 
 
 
 @dataclass(frozen=True, kw_only=True)
-class PerlinDistortion:
+class PerlinDistortion(_Deterministic):
     """The thesis' distortion map: an angular offset that is a smooth pseudo-random function of the command.
 
     ``offset = amplitude · level · pnoise2(linear · input_scale + offset_linear,
@@ -120,16 +133,8 @@ class PerlinDistortion:
             unit = lookup_bilinear(self.table, linear, angular)
         return self.amplitude * unit
 
-    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
-        """No per-wheelchair parameters: ``(B, 0)``."""
-        return _no_params(batch_size)
-
-    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
-        """Add the map's angular offset to the angular command."""
-        return self.apply_mean(commands, levels)
-
     def apply_mean(self, commands, levels) -> np.ndarray:
-        """The same as :meth:`apply`: the map is deterministic."""
+        """Add the map's angular offset to the angular command (the map is deterministic)."""
         out = commands.copy()
         out[:, 1] += levels * self.angular_offset(commands)
         return out
@@ -169,7 +174,7 @@ class WhiteNoise:
 
 
 @dataclass(frozen=True, kw_only=True)
-class RightTurnWeakness:
+class RightTurnWeakness(_Deterministic):
     """Difficulty in turning right (thesis ch. 4, after Soh and Demiris; e.g. Erb's palsy's weak supination).
 
     A right turn (negative angular command) comes out scaled by ``1 − strength · level`` (clipped to [0, 1]);
@@ -187,16 +192,8 @@ class RightTurnWeakness:
         _require(_finite(self.strength) and 0.0 <= self.strength <= 1.0, "RightTurnWeakness", "strength",
                  self.strength, "a fraction in [0, 1] of the right-turn command lost")
 
-    def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
-        """No per-wheelchair parameters: ``(B, 0)``."""
-        return _no_params(batch_size)
-
-    def apply(self, commands, levels, params, time, rng) -> np.ndarray:
-        """Shrink negative angular commands."""
-        return self.apply_mean(commands, levels)
-
     def apply_mean(self, commands, levels) -> np.ndarray:
-        """The same as :meth:`apply`: deterministic."""
+        """Shrink negative angular commands (deterministic)."""
         out = commands.copy()
         keep = 1.0 - np.clip(self.strength * levels, 0.0, 1.0)
         out[:, 1] = np.where(out[:, 1] < 0.0, out[:, 1] * keep, out[:, 1])
