@@ -1,8 +1,9 @@
-"""How fast the lidar is: the peers' benchmark scene and rays-per-second measurements (``lad bench sim``).
+"""How fast the lidar is: rays-per-second measurement (``lad bench sim`` calls it on the generated
+``corridor_rooms`` course) and a hand-built indoor scene for tests.
 
-The scene is the one DESIGN.md's performance budget names: a 20 x 20 m indoor floor of about 200 wall
-segments, a corridor with side rooms entered through doorways, all built from 0.1 m thick axis-aligned wall
-rectangles (plus some furniture), each a closed counter-clockwise outline.
+:func:`corridor_scene` is a 20 x 20 m floor of 216 wall segments — a corridor with side rooms entered through
+doorways, built from 0.1 m thick axis-aligned wall rectangles (plus furniture), each a closed
+counter-clockwise outline — that the lidar's property tests use because they also need the solids.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import numba as nb
 import numpy as np
 
 from lad.core.geometry import points_in_polygon, rectangle, solid_outline
-from lad.sim.lidar import LidarRig
 from lad.sim.lidar_sweep import cast_scans
 
 WALL = 0.1  # [m] wall thickness
@@ -139,18 +139,3 @@ def measure_lidar_rays_per_second(segments, n_scans: int = 4096, *, origins=None
     return LidarBenchResult(rays_per_second_single_thread=rays / single,
                             rays_per_second_all_threads=rays / multi, threads=threads, n_beams=n_beams,
                             n_segments=len(segments), batch=batch)
-
-
-def measure_rig_scans_per_second(rig: LidarRig, segments, poses_map, *, batch: int = 64, repeats: int = 5,
-                                 seed: int = 0) -> tuple[float, float]:
-    """``(single-thread, all-threads)`` merged scans/s of ``rig.scan`` with noise, ``batch`` per call."""
-    poses = np.ascontiguousarray(poses_map, dtype=np.float64)
-    chunks = [poses[i:i + batch] for i in range(0, len(poses), batch)]
-    rng = np.random.default_rng(seed)
-
-    def run():
-        for chunk in chunks:
-            rig.scan(segments, chunk, rng)
-
-    single, multi, _ = _single_and_all_threads(run, repeats)
-    return len(poses) / single, len(poses) / multi
