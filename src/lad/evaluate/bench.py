@@ -128,7 +128,7 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
     threads = nb.config.NUMBA_NUM_THREADS
     segments, starts = peers_scene()
     say("lidar: exact rays per second (scene a)")
-    lidar = measure_lidar_rays_per_second(segments, origins=_spread(starts, 4096, segments), n_beams=720,
+    lidar = measure_lidar_rays_per_second(segments, origins=_spread(starts, 4096), n_beams=720,
                                           range_max=10.0, batch=64)
     peer_sim = peer_simulator(segments)
     rates = []
@@ -168,7 +168,7 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
     }
 
 
-def _spread(starts: np.ndarray, n: int, segments: np.ndarray) -> np.ndarray:
+def _spread(starts: np.ndarray, n: int) -> np.ndarray:
     """``n`` scanner poses: the course's goals with every heading (the scanner sits where people drive)."""
     yaws = np.linspace(-math.pi, math.pi, n // len(starts) + 1, endpoint=False)
     poses = np.array([[x, y, yaw] for x, y, _ in starts for yaw in yaws])
@@ -224,7 +224,6 @@ def _verdict(ok: bool) -> str:
     return "met" if ok else "MISSED"
 
 
-__all__ = ["TickRate", "bench_sim", "format_report", "measure_ticks", "peer_robot", "peers_scene"]
 
 
 def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0,
