@@ -220,18 +220,23 @@ def format_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     return rows
 
 
+def _span(rate: dict) -> str:
+    runs = rate["ticks_per_second_runs"]
+    return f"{runs[0]:,.0f}–{runs[-1]:,.0f}"
+
+
 def _verdict(ok: bool) -> str:
     return "met" if ok else "MISSED"
 
 
 
 
-def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0,
+def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0, repeats: int = 3,
                   driver: str = "driver-3", course: str = "test") -> dict:
     """Closed-loop ticks per second of the triad: ``batch`` ARTAs with ``driver`` helped by the simulated
     assistant on request (ask-for-help, always), safety on, on ``course``'s track 1, for ``lap_time`` seconds
     of simulated time (the whole loop is timed: sensing, planning, DWA, disability, arbitration, safety,
-    dynamics, instructor and the trace)."""
+    dynamics, instructor and the trace); the median of ``repeats`` runs, and every run's rate."""
     from lad.agents.help_policy import HelpPolicy
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
@@ -244,14 +249,18 @@ def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int
     nb.set_num_threads(threads)
     try:
         triad.run_lap(track[:2], seed=seed)  # warm up: compile, fill the planner's cache
-        start = time.perf_counter()
-        trace = triad.run_lap(track, seed=seed)
-        elapsed = time.perf_counter() - start
+        runs = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            trace = triad.run_lap(track, seed=seed)
+            elapsed = time.perf_counter() - start
+            runs.append(int(trace.active.sum()) / elapsed)  # wheelchair-ticks of running laps per second
     finally:
         nb.set_num_threads(before)
-    ticks = int(trace.active.sum()) if trace.n_ticks else 0
-    return {"batch": batch, "threads": threads, "ticks": ticks, "seconds": elapsed,
-            "ticks_per_second": ticks / elapsed, "real_time_factor": ticks / elapsed * trace.dt}
+    runs.sort()
+    median = runs[len(runs) // 2]
+    return {"batch": batch, "threads": threads, "ticks_per_second": median, "ticks_per_second_runs": runs,
+            "real_time_factor": median * trace.dt}
 
 
 def bench_triad(*, batch: int = 64, lap_time: float = 60.0, progress: Callable[[str], None] | None = None) -> dict:
@@ -272,11 +281,12 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     single, many, targets = result["single"], result["batch"], result["targets"]
     speedup = many["ticks_per_second"] / single["ticks_per_second"]
     return [
-        ("triad, B=1, 1 core", "ticks/s", f"{single['ticks_per_second']:,.0f}",
+        ("triad, B=1, 1 core", "ticks/s", f"{single['ticks_per_second']:,.0f} ({_span(single)})",
          f"≥ {targets['single_ticks_per_second']:,}", _verdict(single["ticks_per_second"]
                                                                 >= targets["single_ticks_per_second"])),
         ("triad, B=1, 1 core", "× real time", f"{single['real_time_factor']:,.0f}", "≥ 500", ""),
-        (f"triad, B={many['batch']}, {many['threads']} threads", "ticks/s", f"{many['ticks_per_second']:,.0f}", "", ""),
+        (f"triad, B={many['batch']}, {many['threads']} threads", "ticks/s",
+         f"{many['ticks_per_second']:,.0f} ({_span(many)})", "", ""),
         (f"triad, B={many['batch']} ÷ B=1", "ratio", f"{speedup:.2f}×", f"≥ {targets['batch_speedup']}×",
          _verdict(speedup >= targets["batch_speedup"])),
     ]

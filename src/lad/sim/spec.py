@@ -110,6 +110,30 @@ def _joystick_to_twist(cmd, deadzone, exponent, limits):
     return out, True
 
 
+@nb.njit(cache=True)
+def _twist_to_joystick(twist, deadzone, exponent, limits):
+    """Kernel of :meth:`WheelchairSpec.twist_to_joystick` (it runs every tick for every driver and assistant):
+    ``(B, 2)`` twists to deflections, and whether every input was finite."""
+    out = np.empty_like(twist)
+    reverse = limits[1] if limits[1] > 0.0 else np.inf
+    for b in range(twist.shape[0]):
+        for axis in range(2):
+            t = twist[b, axis]
+            if not np.isfinite(t):
+                return out, False
+            if axis == 1:
+                scaled = t / limits[2]
+            else:
+                scaled = t / limits[0] if t >= 0.0 else t / reverse
+            scaled = min(max(scaled, -1.0), 1.0)
+            if scaled == 0.0:
+                out[b, axis] = 0.0
+            else:
+                deflection = deadzone + (1.0 - deadzone) * abs(scaled) ** (1.0 / exponent)
+                out[b, axis] = deflection if scaled > 0.0 else -deflection
+    return out, True
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class WheelchairSpec:
     """A differential-drive wheelchair: its body, drive, limits, joystick mapping and laser scanners.
@@ -290,16 +314,13 @@ class WheelchairSpec:
         Velocities beyond the limits map to full deflection; zero maps to the stick at rest.
         """
         twist = np.asarray(twist, dtype=np.float64)
-        if twist.ndim == 0 or twist.shape[-1] != 2 or not np.all(np.isfinite(twist)):
+        if twist.ndim == 0 or twist.shape[-1] != 2:
             raise InputError("twist_to_joystick", "twist", twist.tolist(), "finite values of shape (B, 2)")
-        lin, ang = twist[..., 0], twist[..., 1]
-        reverse = self.max_reverse_speed if self.max_reverse_speed > 0 else np.inf
-        scaled = np.stack([np.where(lin >= 0.0, lin / self.max_linear_speed, lin / reverse),
-                           ang / self.max_angular_speed], axis=-1)
-        scaled = np.clip(scaled, -1.0, 1.0)
-        magnitude = np.abs(scaled) ** (1.0 / self.joystick_exponent)
-        dz = self.joystick_deadzone
-        return np.where(scaled == 0.0, 0.0, np.sign(scaled) * (dz + (1.0 - dz) * magnitude))
+        out, finite = _twist_to_joystick(np.ascontiguousarray(twist.reshape(-1, 2)), self.joystick_deadzone,
+                                         self.joystick_exponent, self.limits)
+        if not finite:
+            raise InputError("twist_to_joystick", "twist", twist.tolist(), "finite values of shape (B, 2)")
+        return out.reshape(twist.shape)
 
     # -- comparison -----------------------------------------------------------------------------------------
 
