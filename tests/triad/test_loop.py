@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from lad.agents.help_policy import HelpPolicy
+from lad.control.arbitration import Steering
 from lad.sim.spec_yaml import get_spec
 from lad.triad.loop import Seat, Triad, TriadConfig
-from lad.triad.trace import STEERING_ASSISTANT, STEERING_DRIVER, TICK_FIELDS, Trace
+from lad.triad.trace import TICK_FIELDS, Trace
 from lad.world.catalogue import get_course
 
 SHORT_TRACK = (4, 8, 9)  # test course: three goals down the west side
@@ -46,11 +47,11 @@ def test_every_lap_finishes_and_visits_the_track_in_order(trace):
 
 def test_trace_records_who_steered(trace):
     optimal, disabled, assisted = range(3)
-    assert (trace.steering[:, optimal] == STEERING_DRIVER).all()
+    assert (trace.steering[:, optimal] == Steering.DRIVER).all()
     assert not trace.help[:, disabled].any()
     active = trace.lap_ticks(assisted)
     assert trace.help[active, assisted].all()
-    assert (trace.steering[active, assisted] == STEERING_ASSISTANT).all()
+    assert (trace.steering[active, assisted] == Steering.ASSISTANT).all()
     # Ask-for-help: the driver's linear stick, the assistant's angular one.
     np.testing.assert_allclose(trace.arbitrated[active, assisted, 0], trace.executed[active, assisted, 0])
     np.testing.assert_allclose(trace.arbitrated[active, assisted, 1], trace.assistant[active, assisted, 0])

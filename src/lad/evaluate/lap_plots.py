@@ -14,13 +14,14 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from lad.control.arbitration import Steering  # noqa: E402
 from lad.evaluate.plots import draw_course  # noqa: E402
-from lad.triad.trace import STEERING_ASSISTANT, STEERING_BLEND, STEERING_DRIVER, Trace  # noqa: E402
+from lad.triad.trace import Trace  # noqa: E402
 from lad.world.course import Course  # noqa: E402
 
-STEERING_COLOURS = {STEERING_DRIVER: "#1f77b4", STEERING_ASSISTANT: "#ff7f0e", STEERING_BLEND: "#9467bd"}
-STEERING_NAMES = {STEERING_DRIVER: "driver steers", STEERING_ASSISTANT: "assistant steers",
-                  STEERING_BLEND: "blended"}
+STEERING_COLOURS = {Steering.DRIVER: "#1f77b4", Steering.ASSISTANT: "#ff7f0e", Steering.BLENDED: "#9467bd"}
+STEERING_NAMES = {Steering.DRIVER: "driver steers", Steering.ASSISTANT: "assistant steers",
+                  Steering.BLENDED: "blended"}
 
 
 def draw_lap(course: Course, trace: Trace, b: int = 0, ax=None, *, title: str | None = None):

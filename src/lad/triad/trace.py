@@ -12,8 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-STEERING_DRIVER, STEERING_ASSISTANT, STEERING_BLEND = 0, 1, 2
-
 #: Per-tick fields, their dtype and the shape of one wheelchair's value.
 TICK_FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
     "pose": (np.float64, (3,)),  # [m, m, rad] base_link in the map frame, before the tick's motion
@@ -25,7 +23,7 @@ TICK_FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
     "help": (np.bool_, ()),  # the help button
     "arbitrated": (np.float64, (2,)),  # [-1, 1] stick after arbitration
     "command": (np.float64, (2,)),  # [m/s, rad/s] sent to the wheelchair, after the safety layer
-    "steering": (np.int8, ()),  # who steered: 0 driver, 1 assistant, 2 blend
+    "steering": (np.int8, ()),  # who steered: lad.control.arbitration.Steering codes
     "gaze": (np.float64, ()),  # [rad] the driver's gaze yaw in base_link
     "goal": (np.int32, ()),  # the goal id being driven to (0 once the lap is over)
     "plan_distance": (np.float64, ()),  # [m] from the current planned path
