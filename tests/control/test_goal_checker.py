@@ -84,8 +84,16 @@ def test_status_codes_map_to_typed_failures():
     assert info.value.status == ControlStatus.NO_PROGRESS
 
 
-def test_turning_on_the_spot_counts_as_progress():
-    checker = ProgressChecker(1, ProgressConfig(min_progress=0.3, time_allowance=1.0))
-    flags = [checker.update(np.array([4.0]), 0.1, turning=np.array([True])) for _ in range(30)]
+def test_turning_on_the_spot_towards_the_goal_heading_counts_as_progress():
+    checker = ProgressChecker(1, ProgressConfig(min_progress=0.3, min_turn=0.5, time_allowance=1.0))
+    flags = [checker.update(np.array([0.1]), 0.1, heading_error=np.array([3.0 - 0.1 * k])) for k in range(30)]
     assert not any(f[0] for f in flags)
-    assert [checker.update(np.array([4.0]), 0.1)[0] for _ in range(11)][-1]
+    assert [checker.update(np.array([0.1]), 0.1)[0] for _ in range(11)][-1]
+
+
+def test_a_turn_held_back_or_wiggling_is_no_progress():
+    """Asked to turn but only wiggling (an obstacle in the way of the sweep): stalled after the allowance."""
+    checker = ProgressChecker(1, ProgressConfig(min_progress=0.3, min_turn=0.5, time_allowance=1.0))
+    errors = 2.0 + 0.4 * np.sin(np.arange(12))  # swings of 0.8 rad > min_turn, never 0.5 rad closer
+    flags = [checker.update(np.array([0.1]), 0.1, heading_error=np.array([e]))[0] for e in errors]
+    assert not any(flags[:10]) and flags[-1]

@@ -3,8 +3,12 @@
 Each tick, for every wheelchair of the batch: replan from where it is about once a second (the cost-to-go field
 of each goal is computed once per course and cached by the planner), let the DWA controller follow the plan,
 and when the chair is in contact, about to be, or has no admissible control, back it up in a straight line
-(the escape recovery) before handing back to the controller. Its output is the *intended* command: what a
-driver without a disability would do from the current state.
+(the escape recovery) before handing back to the controller. When it makes no progress for a while (wedged
+at a door frame, or unable to turn to a goal's heading beside a wall) it plans a footprint-aware maneuver
+(:mod:`lad.control.maneuver`: back up, turn, go again) to a pose a little further along its plan, or to the
+goal itself when that is near, and drives it; only when no maneuver is found does it fall back to the
+straight back-up. Its output is the *intended* command: what a driver without a disability would do from the
+current state.
 """
 
 from __future__ import annotations
@@ -17,8 +21,9 @@ from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import GoalChecker, ProgressChecker, ProgressConfig
+from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker
 from lad.control.path_geometry import distance_to_path
-from lad.control.planner import Planner, PlannerConfig, Replanner
+from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
 from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
 from lad.core.errors import ConfigError
 from lad.world.course import Course
@@ -34,13 +39,21 @@ class OptimalDriverConfig:
     planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(cost_weight=5.0))
     dwa: DWAConfig = field(default_factory=DWAConfig)
     escape: EscapeConfig = field(default_factory=EscapeConfig)
-    progress: ProgressConfig = field(default_factory=ProgressConfig)  # no progress for this long: back up, replan
+    progress: ProgressConfig = field(default_factory=ProgressConfig)  # no progress for this long: maneuver
+    maneuver: ManeuverConfig = field(default_factory=ManeuverConfig)
+    maneuvers: bool = True  # False: a stall only backs up straight and replans
+    maneuver_ahead: float = 2.0  # [m] along the plan past the wheelchair, where a maneuver ends ...
+    maneuver_goal_within: float = 2.5  # [m] ... or at the goal itself, when the plan reaches it within this
     goal_xy_tolerance: float = 0.25  # [m]
     goal_yaw_tolerance: float = 0.35  # [rad]
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.replan_period) and self.replan_period >= 0):
             raise ConfigError("OptimalDriverConfig", "replan_period", self.replan_period, "a time >= 0 [s]")
+        for name in ("maneuver_ahead", "maneuver_goal_within"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError("OptimalDriverConfig", name, value, "a distance > 0 [m]")
 
 
 @dataclass(frozen=True)
@@ -50,7 +63,7 @@ class DriverDecision:
     twist: np.ndarray  # (B, 2) [m/s, rad/s] the intended command
     status: np.ndarray  # (B,) int8 ControlStatus
     arrived: np.ndarray  # (B,) bool: at the current goal (position and heading), stopped
-    escaping: np.ndarray  # (B,) bool: an escape sequence is running
+    escaping: np.ndarray  # (B,) bool: an escape sequence (a straight back-up or a maneuver) is running
     replanned: np.ndarray  # (B,) bool: a new plan was made this tick
     path_distance: np.ndarray  # (B,) [m] from the leg's planned path (see OptimalDriver.reference_paths)
 
@@ -74,6 +87,11 @@ class OptimalDriver:
         self.planner = planner or Planner(course.grid, limits.footprint, cfg.planner)
         self.goal_checker = GoalChecker(xy_tolerance=cfg.goal_xy_tolerance, yaw_tolerance=cfg.goal_yaw_tolerance)
         self.controller = DWAController(course.grid, limits, cfg.dwa, goal_checker=self.goal_checker)
+        self.maneuver_planner = ManeuverPlanner(course.grid, limits.footprint, cfg.maneuver,
+                                                circle_excess=cfg.dwa.footprint_circle_excess,
+                                                circle_rows=cfg.dwa.footprint_circle_rows)
+        self._trackers: list[ManeuverTracker | None] = []
+        self.maneuvers_started = 0  # since the last reset, for the curious
         self.goals = np.zeros((0, 3))
         self._replanners: list[Replanner] = []
         self._reference: list[np.ndarray | None] = []
@@ -104,18 +122,22 @@ class OptimalDriver:
         self._reference: list[np.ndarray | None] = [None] * len(self.goals)
         self.escape = EscapeRecovery(len(self.goals), self.config.escape)
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
+        self._trackers = [None] * len(self.goals)
+        self.maneuvers_started = 0
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
         self.goals[b] = np.asarray(goal, dtype=np.float64)
         self._replanners[b].reset()
         self._reference[b] = None
+        self._trackers[b] = None
         self.progress.restart(np.arange(self.batch_size) == b)
 
     def moved(self, b: int) -> None:
         """Wheelchair ``b`` was moved by hand (the instructor): drop its plan and any escape."""
         self._replanners[b].reset()
         self._reference[b] = None
+        self._trackers[b] = None
         self.progress.restart(np.arange(self.batch_size) == b)
         mask = np.zeros(self.batch_size, dtype=bool)
         mask[b] = True
@@ -136,24 +158,61 @@ class OptimalDriver:
                     self._reference[b] = replanner.path
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
         result = self.controller.compute(poses, observation.velocities, paths, self.goals)
-        # No progress along the path for a while (wedged at a door frame, say) is a cue to back up and
-        # replan, as move_base's recoveries do; turning on the spot counts as progress.
-        stalled = active & self.progress.update(result.distance_to_goal, self.config.dwa.control_period,
-                                                turning=(result.mode == 1) | (result.mode == 2))
+        period = self.config.dwa.control_period
+        maneuvering = np.array([t is not None for t in self._trackers], dtype=bool)
+        # No progress along the path for a while (wedged at a door frame, say) is a cue to maneuver out of
+        # it, or failing that to back up and replan, as move_base's recoveries do.
+        heading_error = (self.goals[:, 2] - poses[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        stalled = active & ~maneuvering & self.progress.update(result.distance_to_goal, period, heading_error)
+        self.progress.restart(stalled | maneuvering)
+        for b in np.flatnonzero(stalled & ~self.escape.active):
+            if self._start_maneuver(b, poses[b]):
+                maneuvering[b] = True
+        stalled &= ~maneuvering
         # Back up only where the way back is clear (and stop backing up when it no longer is).
         clear_behind = self.controller.can_back_up(poses, 0.05)
         trigger = stalled | needs_escape(observation.contact, result.status, result.clearance,
                                          self.config.escape.trigger_clearance)
-        self.escape.start(active & clear_behind & trigger & ~self.escape.active, poses)
+        self.escape.start(active & ~maneuvering & clear_behind & trigger & ~self.escape.active, poses)
         for b in np.flatnonzero(stalled):
             self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-        self.progress.restart(stalled)
         escape_twist = self.escape.command(poses, blocked=~clear_behind)
-        escaping = self.escape.active.copy()
-        twist = np.where(escaping[:, None], escape_twist, result.commands)
+        twist = np.where(self.escape.active[:, None], escape_twist, result.commands)
+        for b in np.flatnonzero(maneuvering):
+            twist[b] = self._drive_maneuver(b, poses[b], observation.velocities[b])
+        escaping = self.escape.active | maneuvering
         twist[~active] = 0.0
         status = np.where(escaping, ControlStatus.ESCAPING, result.status).astype(np.int8)
         arrived = active & ~escaping & (result.status == ControlStatus.ARRIVED)
         path_distance = np.array([distance_to_path(poses[b:b + 1, :2], self._reference[b] if self._reference[b]
                                                    is not None else paths[b])[0] for b in range(n)])
         return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
+
+    def _start_maneuver(self, b: int, pose: np.ndarray) -> bool:
+        """Plan a maneuver for wheelchair ``b`` from ``pose`` along a fresh plan; whether one was found."""
+        if not self.config.maneuvers:
+            return False
+        goal = self.goals[b]
+        try:
+            path = self.planner.plan(pose, goal)
+        except NoPathError:
+            path = self._replanners[b].path
+        if path is None or len(path) < 2:
+            return False
+        target = self.maneuver_planner.target_along(pose, path, goal, ahead=self.config.maneuver_ahead,
+                                                    goal_within=self.config.maneuver_goal_within)
+        maneuver = None if target is None else self.maneuver_planner.plan(pose, target)
+        if maneuver is None:
+            return False
+        self._trackers[b] = ManeuverTracker(maneuver, self.config.maneuver, self.config.dwa.control_period)
+        self.maneuvers_started += 1
+        return True
+
+    def _drive_maneuver(self, b: int, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """This tick's command of wheelchair ``b``'s maneuver; when it ends, the controller plans afresh."""
+        tracker = self._trackers[b]
+        twist = tracker.command(pose, velocity)
+        if tracker.done:
+            self._trackers[b] = None
+            self._replanners[b].reset()
+        return twist

@@ -411,6 +411,10 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
                         critic_costs[b, :] = raw
             if not rotate or (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
                 break
+            # At the goal's position already facing within the tolerance: settle (driving on to the goal's
+            # exact point, centimetres to one side, would only spin the wheelchair round).
+            if best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= params[_YAW_TOL]:
+                break
             rotate = False  # no turn on the spot gets closer to the target heading
             mode[b] = MODE_FOLLOW
             best = np.inf

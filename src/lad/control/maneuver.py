@@ -1,0 +1,466 @@
+"""Maneuvers: short footprint-aware paths in (x, y, yaw), forwards and backwards, for tight spots.
+
+The global planner plans for base_link's origin on an inflated costmap, which knows the footprint only as a
+disc. That is right almost everywhere, but a 1.10 m long wheelchair whose axle sits at the back can still get
+wedged: entering a doorway at an angle, or turning to a goal's heading next to a wall, where turning on the
+spot sweeps the front into it. A person backs up, turns a little, and goes again. :class:`ManeuverPlanner`
+finds such a sequence with a Hybrid A* search (Dolgov et al. 2008, as Navigation2's Smac planner does) over
+short arcs driven forwards or backwards and turns on the spot, checking the footprint's covering circles
+(the DWA's, :func:`lad.control.critics.cover_footprint`) against the grid's distance field along every
+motion; :class:`ManeuverTracker` drives the result, segment by segment, at a low speed.
+
+Search, in one numba kernel (:func:`hybrid_astar`):
+
+* nodes are continuous poses; a node is kept only if it is the cheapest seen in its cell of a local window
+  (``cell`` metres × ``heading_bins`` headings) around the start;
+* successors: arcs of length ``step`` at each of the curvatures ``curvatures``, forwards and backwards, and
+  turns on the spot by ``±rotation_step``; reversing costs ``reverse_penalty`` times its length, changing
+  direction ``switch_penalty`` [m], turning on the spot ``rotation_cost`` [m/rad], and closeness to obstacles
+  ``clearance_cost`` [m per m of clearance below ``clearance_influence``] per metre driven;
+* a motion is admissible when the footprint keeps ``margin`` [m] of clearance along it and ``lead`` [m]
+  beyond it in its direction (the safety layer's stop distance), or, where it is already closer (wedged),
+  gets no closer;
+* the target is reached within ``xy_tolerance`` of its position when a turn on the spot to its exact heading
+  is admissible (that turn ends the maneuver); the heuristic is the straight-line distance plus the
+  turning cost of the remaining heading error, weighted by ``heuristic_weight`` (> 1 trades optimality for
+  speed); the search gives up after ``max_expansions``.
+
+Example:
+    >>> from lad.world.catalogue import get_course
+    >>> course = get_course("test")
+    >>> planner = ManeuverPlanner(course.grid, [[-0.3, -0.34], [0.8, -0.34], [0.8, 0.34], [-0.3, 0.34]])
+    >>> start = course.goals[1].as_array()
+    >>> maneuver = planner.plan(start, start + [0.0, 0.0, math.pi])  # turn round where it stands
+    >>> maneuver is not None and bool(np.allclose(maneuver.poses[-1], start + [0.0, 0.0, math.pi]))
+    True
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from lad.control.critics import cover_footprint, footprint_clearance_at
+from lad.control.path_geometry import closest_point_on_path, cumulative_length, point_along_path
+from lad.core.errors import ConfigError
+
+#: Segment kinds of a maneuver: driving forwards, backwards, or turning on the spot.
+FORWARD, BACKWARD, ROTATE = 1, -1, 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ManeuverConfig:
+    """The search's motions and costs, and how the tracker drives them."""
+
+    step: float = 0.25  # [m] arc length of one motion
+    curvatures: tuple[float, ...] = (0.0, 1.0, -1.0, 2.5, -2.5)  # [1/m] of the arcs
+    rotation_step: float = math.pi / 8  # [rad] of one turn on the spot
+    cell: float = 0.1  # [m] side of a search cell
+    heading_bins: int = 72  # headings per full turn in the search's cells
+    window: float = 5.0  # [m] half-size of the square searched around the start
+    margin: float = 0.05  # [m] clearance the footprint keeps along every motion
+    # The safety layer stops the wheelchair when a reading lies within its stop distance (0.15 m) ahead of
+    # the footprint in the direction of travel: every motion is checked this much further on, so that the
+    # maneuver is one the safety layer lets it drive.
+    lead: float = 0.2  # [m] (turns on the spot: this much of the footprint's swing further)
+    check_spacing: float = 0.05  # [m, or rad times the footprint's reach] between checked poses of a motion
+    reverse_penalty: float = 1.5  # cost factor of a metre backwards
+    switch_penalty: float = 1.0  # [m] cost of changing between forwards and backwards
+    rotation_cost: float = 0.3  # [m/rad] cost of turning on the spot
+    clearance_cost: float = 2.0  # [1] extra cost per metre driven per metre of clearance below the influence
+    clearance_influence: float = 0.25  # [m]
+    heuristic_weight: float = 1.5
+    max_expansions: int = 40_000
+    xy_tolerance: float = 0.12  # [m] the target's position is reached this close
+    # The tracker:
+    speed: float = 0.4  # [m/s] forwards
+    reverse_speed: float = 0.3  # [m/s] backwards
+    angular_speed: float = 0.8  # [rad/s] turning on the spot, and the cap while driving
+    lookahead: float = 0.3  # [m] pure-pursuit lookahead along a segment
+    segment_tolerance: float = 0.06  # [m] a driven segment is done this close to its end
+    heading_tolerance: float = 0.06  # [rad] a turn on the spot is done this close to its heading
+    patience: float = 2.0  # [s] a segment without any motion this long aborts the maneuver
+
+    def __post_init__(self) -> None:
+        for name in ("step", "rotation_step", "cell", "window", "check_spacing", "reverse_penalty",
+                     "heuristic_weight", "xy_tolerance", "speed", "reverse_speed", "angular_speed", "lookahead",
+                     "segment_tolerance", "heading_tolerance", "patience", "clearance_influence"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError("ManeuverConfig", name, value, "a finite number > 0")
+        for name in ("margin", "switch_penalty", "rotation_cost", "clearance_cost"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError("ManeuverConfig", name, value, "a finite number >= 0")
+        if not self.curvatures or not all(math.isfinite(k) for k in self.curvatures):
+            raise ConfigError("ManeuverConfig", "curvatures", self.curvatures, "a non-empty tuple of finite 1/m")
+        if not (isinstance(self.heading_bins, int) and 8 <= self.heading_bins <= 720):
+            raise ConfigError("ManeuverConfig", "heading_bins", self.heading_bins, "an integer in [8, 720]")
+        if not (isinstance(self.max_expansions, int) and self.max_expansions >= 1):
+            raise ConfigError("ManeuverConfig", "max_expansions", self.max_expansions, "an integer >= 1")
+        if self.heuristic_weight < 1.0:
+            raise ConfigError("ManeuverConfig", "heuristic_weight", self.heuristic_weight, "a weight >= 1")
+
+    def search_params(self) -> np.ndarray:
+        """The numbers :func:`hybrid_astar` takes, in the order of :data:`_SEARCH_PARAMS`."""
+        return np.array([getattr(self, name) for name in _SEARCH_PARAMS], dtype=np.float64)
+
+
+_SEARCH_PARAMS = ("step", "rotation_step", "cell", "heading_bins", "window", "margin", "lead", "check_spacing",
+                  "reverse_penalty", "switch_penalty", "rotation_cost", "clearance_cost", "clearance_influence",
+                  "heuristic_weight", "max_expansions", "xy_tolerance")
+(_STEP, _ROT_STEP, _CELL, _BINS, _WINDOW, _MARGIN, _LEAD, _SPACING, _REVERSE, _SWITCH, _ROT_COST, _CLEAR_COST,
+ _INFLUENCE, _H_WEIGHT, _MAX_EXP, _XY_TOL) = range(len(_SEARCH_PARAMS))
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """A found maneuver: ``poses (N, 3)`` [m, m, rad] in the map frame, ``poses[0]`` the start, and ``kinds
+    (N,)`` int8, ``kinds[i]`` how the wheelchair gets from ``poses[i - 1]`` to ``poses[i]`` (FORWARD,
+    BACKWARD or ROTATE; ``kinds[0]`` is unused). ``cost`` [m] is the search's cost, ``expansions`` its work."""
+
+    poses: np.ndarray
+    kinds: np.ndarray
+    cost: float
+    expansions: int
+
+    @property
+    def reversals(self) -> int:
+        """How many times the maneuver changes between driving forwards and backwards."""
+        driven = self.kinds[1:][self.kinds[1:] != ROTATE]
+        return int(np.count_nonzero(driven[1:] != driven[:-1])) if len(driven) > 1 else 0
+
+
+@nb.njit(cache=True, inline="always")
+def _wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(cache=True, inline="always")
+def _clearance(field, frame, grid_params, circles, x, y, yaw):
+    """Footprint clearance [m] at a map-frame pose (``frame``: the grid origin's x, y, cos, sin, yaw)."""
+    rx, ry = x - frame[0], y - frame[1]
+    gx, gy = frame[2] * rx + frame[3] * ry, -frame[3] * rx + frame[2] * ry
+    g_yaw = yaw - frame[4]
+    return footprint_clearance_at(field, grid_params[0], grid_params[1], circles, gx, gy, math.cos(g_yaw),
+                                  math.sin(g_yaw))
+
+
+@nb.njit(cache=True)
+def _arc_end(x, y, yaw, kappa, s):
+    """Pose after driving arc length ``s`` [m] (negative: backwards) at curvature ``kappa`` [1/m]."""
+    if abs(kappa) < 1e-9:
+        return x + s * math.cos(yaw), y + s * math.sin(yaw), yaw
+    yaw1 = yaw + kappa * s
+    return x + (math.sin(yaw1) - math.sin(yaw)) / kappa, y - (math.cos(yaw1) - math.cos(yaw)) / kappa, yaw1
+
+
+@nb.njit(cache=True)
+def _motion_clearance(field, frame, grid_params, circles, x, y, yaw, kappa, s, rotation, n):
+    """Smallest footprint clearance over ``n`` poses of a motion: an arc (``s`` [m] at ``kappa``) or, when
+    ``rotation`` is non-zero, a turn on the spot by ``rotation`` [rad]."""
+    best = np.inf
+    for k in range(1, n + 1):
+        f = k / n
+        if rotation != 0.0:
+            px, py, pyaw = x, y, yaw + rotation * f
+        else:
+            px, py, pyaw = _arc_end(x, y, yaw, kappa, s * f)
+        best = min(best, _clearance(field, frame, grid_params, circles, px, py, pyaw))
+    return best
+
+
+@nb.njit(cache=True)
+def _cell_key(x, y, yaw, x0, y0, cell, n_xy, bins):
+    i = int(math.floor((x - x0) / cell))
+    j = int(math.floor((y - y0) / cell))
+    if i < 0 or j < 0 or i >= n_xy or j >= n_xy:
+        return -1
+    h = int(round((yaw % (2.0 * math.pi)) / (2.0 * math.pi) * bins)) % bins
+    return (j * n_xy + i) * bins + h
+
+
+@nb.njit(cache=True)
+def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, params, reach):
+    """Search a maneuver from ``start (3,)`` to ``target (3,)`` (map frame); see the module docstring.
+
+    Returns ``(poses (N, 3), kinds (N,), cost, expansions)``; ``N = 0`` when none was found.
+    """
+    step, rot_step, cell = params[_STEP], params[_ROT_STEP], params[_CELL]
+    bins, half = int(params[_BINS]), params[_WINDOW]
+    margin, lead, spacing = params[_MARGIN], params[_LEAD], params[_SPACING]
+    reverse, switch, rot_cost = params[_REVERSE], params[_SWITCH], params[_ROT_COST]
+    clear_cost, influence, h_weight = params[_CLEAR_COST], params[_INFLUENCE], params[_H_WEIGHT]
+    max_exp, xy_tol = int(params[_MAX_EXP]), params[_XY_TOL]
+    n_xy = int(math.ceil(2.0 * half / cell))
+    x0, y0 = start[0] - half, start[1] - half
+    n_arc = max(1, int(math.ceil((step + lead) / spacing)))
+    rot_lead = lead / reach  # [rad] the swing that moves the footprint's farthest point by `lead`
+    n_rot = max(1, int(math.ceil((rot_step + rot_lead) * reach / spacing)))
+    n_motions = 2 * len(curvatures) + 2
+
+    cap = max_exp * n_motions + 2
+    nx = np.empty(cap)
+    ny = np.empty(cap)
+    nyaw = np.empty(cap)
+    ng = np.empty(cap)
+    nclear = np.empty(cap)
+    parent = np.empty(cap, dtype=np.int64)
+    kind = np.empty(cap, dtype=np.int8)
+    best = {}  # cell key -> g of the cheapest node seen there
+    nx[0], ny[0], nyaw[0], ng[0], parent[0], kind[0] = start[0], start[1], start[2], 0.0, -1, 0
+    nclear[0] = _clearance(field, frame, grid_params, circles, start[0], start[1], start[2])
+    count = 1
+    heap = [(0.0, 0)]
+    expansions = 0
+    found = -1
+    while len(heap) > 0 and expansions < max_exp:
+        _, node = heapq.heappop(heap)
+        key = _cell_key(nx[node], ny[node], nyaw[node], x0, y0, cell, n_xy, bins)
+        if key in best and best[key] < ng[node] - 1e-12:
+            continue  # a cheaper node took this cell after this one was queued
+        expansions += 1
+        x, y, yaw, g = nx[node], ny[node], nyaw[node], ng[node]
+        dx, dy = target[0] - x, target[1] - y
+        if dx * dx + dy * dy <= xy_tol * xy_tol:
+            turn = _wrap(target[2] - yaw)
+            sweep = turn + math.copysign(rot_lead, turn)
+            n_final = max(1, int(math.ceil(abs(sweep) * reach / spacing)))
+            c = _motion_clearance(field, frame, grid_params, circles, x, y, yaw, 0.0, 0.0, sweep, n_final) \
+                if abs(turn) > 1e-9 else nclear[node]
+            if c >= min(margin, nclear[node]) - 1e-9:
+                nx[count], ny[count], nyaw[count] = x, y, yaw + turn
+                ng[count], parent[count], kind[count] = g + rot_cost * abs(turn), node, 0
+                nclear[count] = nclear[node]
+                found = count
+                count += 1
+                break
+        for m in range(n_motions):
+            if m < 2 * len(curvatures):
+                direction = 1.0 if m % 2 == 0 else -1.0
+                kappa = curvatures[m // 2]
+                rotation = 0.0
+                c = _motion_clearance(field, frame, grid_params, circles, x, y, yaw, kappa,
+                                      direction * (step + lead), 0.0, n_arc)
+                ex, ey, eyaw = _arc_end(x, y, yaw, kappa, direction * step)
+                k = 1 if direction > 0 else -1
+                length = step
+            else:
+                rotation = rot_step if m == n_motions - 2 else -rot_step
+                c = _motion_clearance(field, frame, grid_params, circles, x, y, yaw, 0.0, 0.0,
+                                      rotation + math.copysign(rot_lead, rotation), n_rot)
+                ex, ey, eyaw = x, y, yaw + rotation
+                k = 0
+                length = 0.0
+            if c < min(margin, nclear[node]) - 1e-9:
+                continue
+            cost = length * (reverse if k < 0 else 1.0) + rot_cost * abs(rotation)
+            if k != 0:
+                previous = kind[node]
+                if node != 0 and previous != 0 and previous != k:
+                    cost += switch
+                cost += clear_cost * length * max(0.0, influence - c)
+            key = _cell_key(ex, ey, eyaw, x0, y0, cell, n_xy, bins)
+            if key < 0:
+                continue
+            g1 = g + cost
+            if key in best and best[key] <= g1:
+                continue
+            best[key] = g1
+            nx[count], ny[count], nyaw[count], ng[count] = ex, ey, eyaw, g1
+            parent[count], kind[count] = node, k
+            nclear[count] = _clearance(field, frame, grid_params, circles, ex, ey, eyaw)
+            # A turn on the spot keeps the kind of the motion before it, for the switch penalty's sake.
+            if k == 0:
+                kind[count] = kind[node]
+            hx, hy = target[0] - ex, target[1] - ey
+            h = math.sqrt(hx * hx + hy * hy) + rot_cost * abs(_wrap(target[2] - eyaw))
+            heapq.heappush(heap, (g1 + h_weight * h, count))
+            count += 1
+    if found < 0:
+        return np.empty((0, 3)), np.empty(0, dtype=np.int8), np.inf, expansions
+    n = 0
+    i = found
+    while i >= 0:
+        n += 1
+        i = parent[i]
+    poses = np.empty((n, 3))
+    kinds = np.empty(n, dtype=np.int8)
+    i = found
+    for j in range(n - 1, -1, -1):
+        poses[j, 0], poses[j, 1], poses[j, 2] = nx[i], ny[i], nyaw[i]
+        p = parent[i]
+        if p < 0:
+            kinds[j] = 0
+        elif abs(nx[i] - nx[p]) + abs(ny[i] - ny[p]) < 1e-12:
+            kinds[j] = 0
+        else:
+            # forwards when the motion's displacement points along the parent's heading
+            along = (nx[i] - nx[p]) * math.cos(nyaw[p]) + (ny[i] - ny[p]) * math.sin(nyaw[p])
+            kinds[j] = 1 if along > 0 else -1
+        i = p
+    return poses, kinds, ng[found], expansions
+
+
+class ManeuverPlanner:
+    """Plans maneuvers for one footprint on one grid.
+
+    Args:
+        grid: the occupancy grid whose distance field is the obstacle model.
+        footprint: ``(M, 2)`` [m] outline in base_link.
+        config: motions, costs and tracking; defaults to :class:`ManeuverConfig`'s.
+        circle_excess, circle_rows: the footprint's covering circles, as the DWA's
+            (:func:`lad.control.critics.cover_footprint`).
+    """
+
+    def __init__(self, grid, footprint, config: ManeuverConfig | None = None, *, circle_excess: float = 0.02,
+                 circle_rows: int = 2):
+        self.grid = grid
+        self.config = config or ManeuverConfig()
+        self.circles = cover_footprint(np.asarray(footprint, dtype=np.float64), circle_excess, circle_rows)
+        # The farthest any point of the footprint is from base_link: how far it sweeps per radian turned.
+        self.reach = float(np.max(np.hypot(self.circles[:, 0], self.circles[:, 1]) + self.circles[:, 2]))
+        self._field = np.ascontiguousarray(grid.distance_field, dtype=np.float64)
+        origin = grid.origin
+        self._frame = np.array([origin.x, origin.y, math.cos(origin.yaw), math.sin(origin.yaw), origin.yaw])
+        self._grid_params = np.array([1.0 / grid.resolution, grid.resolution * math.sqrt(0.5)])
+        self._curvatures = np.array(self.config.curvatures, dtype=np.float64)
+        self._params = self.config.search_params()
+
+    def clearance(self, pose) -> float:
+        """[m] the footprint's clearance at a map-frame ``pose (3,)`` (negative when touching)."""
+        x, y, yaw = (float(v) for v in np.ravel(pose)[:3])
+        return float(_clearance(self._field, self._frame, self._grid_params, self.circles, x, y, yaw))
+
+    def plan(self, start, target) -> Maneuver | None:
+        """The cheapest maneuver found from ``start (3,)`` to ``target (3,)``, or None within the search's
+        budget (or when the target is outside the window around the start)."""
+        start = np.asarray(start, dtype=np.float64).reshape(3)
+        target = np.asarray(target, dtype=np.float64).reshape(3)
+        if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
+            raise ConfigError("ManeuverPlanner.plan", "start/target", (start.tolist(), target.tolist()),
+                              "finite poses [x, y, yaw]")
+        poses, kinds, cost, expansions = hybrid_astar(start, target, self._field, self._frame, self._grid_params,
+                                                      self.circles, self._curvatures, self._params, self.reach)
+        if len(poses) == 0:
+            return None
+        poses[:, 2] = (poses[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        return Maneuver(poses, kinds, float(cost), int(expansions))
+
+    def target_along(self, pose, path, goal, *, ahead: float, goal_within: float) -> np.ndarray | None:
+        """Where a maneuver from ``pose`` should end: the ``goal (3,)`` itself when the plan ``path (K, 2)``
+        reaches it within ``goal_within`` [m]; otherwise the first pose from ``ahead`` [m] along the path past
+        the point closest to the wheelchair, facing along the path, where the footprint keeps the search's
+        margin. None when no such pose exists before the path's end."""
+        path = np.asarray(path, dtype=np.float64)
+        goal = np.asarray(goal, dtype=np.float64).reshape(3)
+        lengths = cumulative_length(path)
+        _, _, arc = closest_point_on_path(np.asarray(pose, dtype=np.float64)[:2], path)
+        if lengths[-1] - arc <= goal_within:
+            return goal.copy()
+        s = arc + ahead
+        while s < lengths[-1]:
+            point = point_along_path(path, s)
+            after = point_along_path(path, min(s + 0.2, lengths[-1]))
+            before = point_along_path(path, max(s - 0.2, 0.0))
+            yaw = math.atan2(after[1] - before[1], after[0] - before[0])
+            candidate = np.array([point[0], point[1], yaw])
+            if self.clearance(candidate) >= self.config.margin:
+                return candidate
+            s += self.config.cell
+        return goal.copy()
+
+
+class ManeuverTracker:
+    """Drives one wheelchair along a :class:`Maneuver`, segment by segment, one command per control period.
+
+    A segment is a run of consecutive motions of one kind: driven (forwards or backwards) by pure pursuit of a
+    point ``lookahead`` ahead along it at ``speed`` or ``reverse_speed``, slowing near its end; or a turn on
+    the spot to the segment's last heading. The wheelchair stops between segments. When a segment makes no
+    motion for ``patience`` seconds (the safety layer holding it, say), the tracker gives up.
+    """
+
+    def __init__(self, maneuver: Maneuver, config: ManeuverConfig, period: float):
+        self.config = config
+        self.period = float(period)
+        self.segments = _segments(maneuver)
+        self.index = 0
+        self.failed = False
+        self._still = 0.0
+        self._last = maneuver.poses[0].copy()
+
+    @property
+    def done(self) -> bool:
+        """The last segment is finished (or the tracker gave up: see ``failed``)."""
+        return self.failed or self.index >= len(self.segments)
+
+    def command(self, pose, velocity) -> np.ndarray:
+        """``(2,)`` [m/s, rad/s] for this period from ``pose (3,)`` and the measured ``velocity (2,)``."""
+        cfg = self.config
+        pose = np.asarray(pose, dtype=np.float64)
+        moved = math.hypot(pose[0] - self._last[0], pose[1] - self._last[1]) + 0.5 * abs(
+            _wrap_py(pose[2] - self._last[2]))
+        self._still = 0.0 if moved > 0.01 else self._still + self.period
+        if moved > 0.01:
+            self._last = pose.copy()
+        if self._still >= cfg.patience:
+            self.failed = True
+        while not self.done:
+            kind, poses = self.segments[self.index]
+            twist = self._follow(kind, poses, pose, velocity)
+            if twist is not None:
+                return twist
+            self.index += 1
+            self._still = 0.0
+        return np.zeros(2)
+
+    def _follow(self, kind: int, poses: np.ndarray, pose: np.ndarray, velocity) -> np.ndarray | None:
+        """The command along one segment, or None when it is finished (and the wheelchair has stopped)."""
+        cfg = self.config
+        stopped = abs(float(velocity[0])) < 0.02 and abs(float(velocity[1])) < 0.05
+        if kind == ROTATE:
+            error = _wrap_py(poses[-1, 2] - pose[2])
+            if abs(error) <= cfg.heading_tolerance:
+                return None if stopped else np.zeros(2)
+            w = math.copysign(min(cfg.angular_speed, max(0.15, 1.5 * abs(error))), error)
+            return np.array([0.0, w])
+        xy = poses[:, :2]
+        lengths = cumulative_length(xy)
+        _, _, arc = closest_point_on_path(pose[:2], xy)
+        to_go = lengths[-1] - arc
+        end_distance = math.hypot(*(xy[-1] - pose[:2]))
+        if to_go <= cfg.segment_tolerance or end_distance <= cfg.segment_tolerance:
+            return None if stopped else np.zeros(2)
+        target = point_along_path(xy, min(arc + cfg.lookahead, lengths[-1]))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = target[0] - pose[0], target[1] - pose[1]
+        ahead, left = c * dx + s * dy, -s * dx + c * dy
+        sign = 1.0 if kind == FORWARD else -1.0
+        speed = cfg.speed if kind == FORWARD else cfg.reverse_speed
+        speed = min(speed, max(0.05, 1.2 * to_go))  # slow down into the segment's end
+        distance2 = max(ahead * ahead + left * left, 1e-6)
+        curvature = 2.0 * left / distance2  # pure pursuit; the same formula holds backwards (v < 0)
+        if sign * ahead < 0:  # the lookahead point is behind the direction of travel: turn towards it first
+            return np.array([0.0, math.copysign(cfg.angular_speed, left * sign)])
+        w = max(-cfg.angular_speed, min(cfg.angular_speed, sign * speed * curvature))
+        return np.array([sign * speed, w])
+
+
+def _wrap_py(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _segments(maneuver: Maneuver) -> list[tuple[int, np.ndarray]]:
+    """Runs of one kind: ``(kind, poses (n + 1, 3))``, each starting where the previous one ended."""
+    out: list[tuple[int, np.ndarray]] = []
+    poses, kinds = maneuver.poses, maneuver.kinds
+    start = 0
+    for i in range(1, len(poses)):
+        if i == len(poses) - 1 or kinds[i + 1] != kinds[i]:
+            out.append((int(kinds[i]), poses[start:i + 1]))
+            start = i
+    return out

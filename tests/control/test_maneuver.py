@@ -1,0 +1,119 @@
+"""Maneuvers: Hybrid A* over forward and backward arcs and turns on the spot, and the tracker that drives them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import ARTA, corridor, grid_of, walled
+
+from lad.control.maneuver import BACKWARD, FORWARD, ROTATE, ManeuverConfig, ManeuverPlanner, ManeuverTracker
+from lad.core.errors import ConfigError
+from lad.core.geometry import rectangle
+from lad.sim.simulator import SimConfig, Simulator
+from lad.world.reachability import ConfigurationSpace
+
+FOOTPRINT = np.asarray(ARTA.footprint)
+
+
+def dead_end(width: float = 1.3) -> np.ndarray:
+    """A corridor ``width`` wide along x in [0, 4] opening at x = 4 into a 3 x 3 m room (x in [4, 7],
+    y in [-1.5, 1.5]): narrower than ARTA's turning circle (0.87 m from the axle), wide enough for its width."""
+    half = width / 2
+    free = np.array([[0, -half], [4, -half], [4, -1.5], [7, -1.5], [7, 1.5], [4, 1.5], [4, half], [0, half]],
+                    dtype=float)
+    return walled(free)
+
+
+def _check_collision_free(segments, maneuver, margin_cells: int = 0):
+    """Every pose of the maneuver, and poses interpolated along it, leave the footprint clear of the walls
+    (checked with the exact footprint rasterisation of the configuration space, not the planner's circles)."""
+    space = ConfigurationSpace.build(grid_of(segments), FOOTPRINT)
+    for a, b, kind in zip(maneuver.poses[:-1], maneuver.poses[1:], maneuver.kinds[1:], strict=True):
+        turn = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
+        for f in np.linspace(0.0, 1.0, 6):
+            pose = a + f * np.array([b[0] - a[0], b[1] - a[1], turn])
+            assert not space.pose_collides(pose), (pose, kind)
+
+
+def test_turns_round_on_the_spot_in_the_open():
+    planner = ManeuverPlanner(grid_of(corridor(width=4.0)), FOOTPRINT)
+    start = np.array([3.0, 0.0, 0.0])
+    maneuver = planner.plan(start, start + [0.0, 0.0, math.pi])
+    assert maneuver is not None
+    assert set(maneuver.kinds[1:].tolist()) == {ROTATE}
+    np.testing.assert_allclose(maneuver.poses[-1, :2], start[:2])
+    assert abs(abs(maneuver.poses[-1, 2]) - math.pi) < 1e-9
+
+
+def test_a_corridor_too_narrow_to_turn_in_needs_driving_out_backwards():
+    segments = dead_end(1.3)
+    planner = ManeuverPlanner(grid_of(segments), FOOTPRINT)
+    start = np.array([1.2, 0.0, 0.0])  # facing the room, deep in the dead end
+    assert planner.clearance(start + [0, 0, math.pi / 2]) < 0  # turning on the spot here would hit the walls
+    target = np.array([1.2, 0.0, math.pi])  # facing the dead end's closed end, on the same spot
+    maneuver = planner.plan(start, np.array([5.0, 0.0, math.pi]))  # in the room, turned round
+    assert maneuver is not None
+    assert {FORWARD} <= set(maneuver.kinds[1:].tolist())
+    assert np.hypot(*(maneuver.poses[-1, :2] - [5.0, 0.0])) <= planner.config.xy_tolerance + 1e-9
+    assert abs((maneuver.poses[-1, 2] - math.pi + math.pi) % (2 * math.pi) - math.pi) < 1e-6
+    _check_collision_free(segments, maneuver)
+    # Turning round on the same spot: it has to go into the room to turn (or shunt), never spin in the corridor.
+    back = planner.plan(start, target)
+    assert back is not None
+    assert back.poses[:, 0].max() > 4.0 or back.reversals >= 1
+    _check_collision_free(segments, back)
+
+
+def test_gets_out_of_a_dead_end_backwards():
+    segments = dead_end(1.0)
+    planner = ManeuverPlanner(grid_of(segments), FOOTPRINT)
+    start = np.array([1.0, 0.0, math.pi])  # facing the dead end's closed end at x = 0
+    maneuver = planner.plan(start, np.array([5.5, 0.0, 0.0]))
+    assert maneuver is not None
+    assert maneuver.kinds[1] == BACKWARD or (maneuver.kinds[1] == ROTATE and BACKWARD in maneuver.kinds)
+    _check_collision_free(segments, maneuver)
+
+
+def test_the_tracker_drives_a_maneuver_in_the_simulator():
+    segments = dead_end(1.0)
+    planner = ManeuverPlanner(grid_of(segments), FOOTPRINT)
+    start = np.array([1.0, 0.0, math.pi])
+    target = np.array([5.5, 0.0, 0.0])
+    maneuver = planner.plan(start, target)
+    sim = Simulator(segments, ARTA, config=SimConfig(scan_noise=False))
+    state = sim.reset([start], seed=0)
+    tracker = ManeuverTracker(maneuver, planner.config, 0.1)
+    contact = False
+    for _ in range(600):
+        command = tracker.command(sim.state.poses[0], sim.state.velocities[0])
+        if tracker.done:
+            break
+        state = sim.step(command[None])
+        contact |= bool(state.contact[0])
+    assert tracker.done and not tracker.failed
+    assert not contact
+    pose = sim.state.poses[0]
+    assert np.hypot(*(pose[:2] - target[:2])) < 0.3
+    assert abs((pose[2] - target[2] + math.pi) % (2 * math.pi) - math.pi) < 0.2
+
+
+def test_unreachable_targets_give_none_and_bad_input_is_refused():
+    segments = walled(rectangle(0.0, -1.0, 4.0, 1.0))
+    planner = ManeuverPlanner(grid_of(segments), FOOTPRINT, ManeuverConfig(max_expansions=2000))
+    assert planner.plan([1.0, 0.0, 0.0], [20.0, 0.0, 0.0]) is None  # outside the search window
+    with pytest.raises(ConfigError, match="finite"):
+        planner.plan([np.nan, 0.0, 0.0], [1.0, 0.0, 0.0])
+    with pytest.raises(ConfigError, match="heading_bins"):
+        ManeuverConfig(heading_bins=3)
+    with pytest.raises(ConfigError, match="reverse_penalty"):
+        ManeuverConfig(reverse_penalty=0.0)
+
+
+def test_the_search_is_deterministic():
+    planner = ManeuverPlanner(grid_of(dead_end(1.0)), FOOTPRINT)
+    a = planner.plan([1.0, 0.0, math.pi], [5.5, 0.0, 0.0])
+    b = planner.plan([1.0, 0.0, math.pi], [5.5, 0.0, 0.0])
+    np.testing.assert_array_equal(a.poses, b.poses)
+    np.testing.assert_array_equal(a.kinds, b.kinds)
