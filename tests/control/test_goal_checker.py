@@ -16,7 +16,13 @@ from lad.control.failures import (
     failure_for,
     raise_for_status,
 )
-from lad.control.goal_checker import GoalChecker, ProgressChecker, ProgressConfig
+from lad.control.goal_checker import (
+    BlockedChecker,
+    BlockedConfig,
+    GoalChecker,
+    ProgressChecker,
+    ProgressConfig,
+)
 from lad.core.errors import ConfigError, LadError
 
 GOAL = np.array([[2.0, 1.0, 0.5]])
@@ -97,3 +103,13 @@ def test_a_turn_held_back_or_wiggling_is_no_progress():
     errors = 2.0 + 0.4 * np.sin(np.arange(12))  # swings of 0.8 rad > min_turn, never 0.5 rad closer
     flags = [checker.update(np.array([0.1]), 0.1, heading_error=np.array([e]))[0] for e in errors]
     assert not any(flags[:10]) and flags[-1]
+
+
+def test_blocked_checker_flags_a_wheelchair_that_is_asked_to_move_but_does_not():
+    checker = BlockedChecker(3, BlockedConfig(time_allowance=1.0))
+    commanded = np.array([[0.5, 0.0], [0.0, 0.8], [0.5, 0.0]])
+    measured = np.array([[0.0, 0.0], [0.0, 0.0], [0.4, 0.0]])  # the third moves
+    flags = [checker.update(commanded, measured, 0.1) for _ in range(10)]
+    assert flags[-1].tolist() == [True, True, False] and not flags[-2].any()
+    assert not checker.update(np.zeros((3, 2)), measured, 0.1).any()  # asked for nothing: not blocked
+    assert checker.waited.tolist() == [0.0, 0.0, 0.0]

@@ -20,7 +20,7 @@ import numpy as np
 from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
-from lad.control.goal_checker import GoalChecker, ProgressChecker, ProgressConfig
+from lad.control.goal_checker import BlockedChecker, BlockedConfig, GoalChecker, ProgressChecker, ProgressConfig
 from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker
 from lad.control.path_geometry import distance_to_path
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
@@ -40,6 +40,7 @@ class OptimalDriverConfig:
     dwa: DWAConfig = field(default_factory=DWAConfig)
     escape: EscapeConfig = field(default_factory=EscapeConfig)
     progress: ProgressConfig = field(default_factory=ProgressConfig)  # no progress for this long: maneuver
+    blocked: BlockedConfig = field(default_factory=BlockedConfig)  # held back (by the safety layer): maneuver
     maneuver: ManeuverConfig = field(default_factory=ManeuverConfig)
     maneuvers: bool = True  # False: a stall only backs up straight and replans
     maneuver_ahead: float = 2.0  # [m] along the plan past the wheelchair, where a maneuver ends ...
@@ -97,6 +98,8 @@ class OptimalDriver:
         self._reference: list[np.ndarray | None] = []
         self.escape = EscapeRecovery(0, cfg.escape)
         self.progress = ProgressChecker(0, cfg.progress)
+        self.blocked = BlockedChecker(0, cfg.blocked)
+        self._last_twist = np.zeros((0, 2))
 
     @property
     def batch_size(self) -> int:
@@ -122,6 +125,8 @@ class OptimalDriver:
         self._reference: list[np.ndarray | None] = [None] * len(self.goals)
         self.escape = EscapeRecovery(len(self.goals), self.config.escape)
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
+        self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
+        self._last_twist = np.zeros((len(self.goals), 2))
         self._trackers = [None] * len(self.goals)
         self.maneuvers_started = 0
 
@@ -163,9 +168,12 @@ class OptimalDriver:
         # No progress along the path for a while (wedged at a door frame, say) is a cue to maneuver out of
         # it, or failing that to back up and replan, as move_base's recoveries do.
         heading_error = (self.goals[:, 2] - poses[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
-        stalled = active & ~maneuvering & self.progress.update(result.distance_to_goal, period, heading_error)
-        self.progress.restart(stalled | maneuvering)
-        for b in np.flatnonzero(stalled & ~self.escape.active):
+        stalled = self.progress.update(result.distance_to_goal, period, heading_error)
+        stalled |= self.blocked.update(self._last_twist, observation.velocities, period)
+        stalled &= active & ~maneuvering & ~self.escape.active
+        self.progress.restart(stalled | maneuvering | self.escape.active)
+        self.blocked.restart(stalled | maneuvering | self.escape.active)
+        for b in np.flatnonzero(stalled):
             if self._start_maneuver(b, poses[b]):
                 maneuvering[b] = True
         stalled &= ~maneuvering
@@ -182,6 +190,7 @@ class OptimalDriver:
             twist[b] = self._drive_maneuver(b, poses[b], observation.velocities[b])
         escaping = self.escape.active | maneuvering
         twist[~active] = 0.0
+        self._last_twist = twist.copy()
         status = np.where(escaping, ControlStatus.ESCAPING, result.status).astype(np.int8)
         arrived = active & ~escaping & (result.status == ControlStatus.ARRIVED)
         path_distance = np.array([distance_to_path(poses[b:b + 1, :2], self._reference[b] if self._reference[b]

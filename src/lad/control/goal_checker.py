@@ -133,3 +133,51 @@ class ProgressChecker:
             self.best_heading = np.where(reset, h, self.best_heading)
         self.waited = np.where(reset, 0.0, self.waited + dt)
         return self.waited >= self.config.time_allowance - 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class BlockedConfig:
+    """When :class:`BlockedChecker` calls a wheelchair held back."""
+
+    min_command: float = 0.05  # [m/s] a commanded linear speed above this ...
+    min_turn_command: float = 0.1  # [rad/s] ... or angular speed, with the wheelchair not driving ...
+    at_rest: float = 0.02  # [m/s, rad/s] ... that is measured below this on both axes ...
+    time_allowance: float = 1.5  # [s] ... for this long
+
+    def __post_init__(self) -> None:
+        for name in ("min_command", "min_turn_command", "at_rest", "time_allowance"):
+            _check("BlockedConfig", name, getattr(self, name))
+
+
+class BlockedChecker:
+    """Flags wheelchairs commanded to move that do not: something outside the controller holds them back.
+
+    The DWA keeps its rollouts ``clearance_margin`` from obstacles, but the safety layer downstream also stops
+    the wheelchair for a reading within its stop distance ahead; where the two disagree (nose to a door frame,
+    say) the controller keeps asking for a motion the wheelchair never makes. That is a cue for a recovery
+    long before the distance to go shows any lack of progress.
+
+    Args:
+        batch_size: B.
+        config: thresholds; defaults to :class:`BlockedConfig`'s.
+    """
+
+    def __init__(self, batch_size: int, config: BlockedConfig | None = None):
+        self.config = config or BlockedConfig()
+        self.waited = np.zeros(int(batch_size))  # (B,) [s] commanded but at rest, without a break
+
+    def restart(self, mask=None) -> None:
+        """Forget the wheelchairs in ``mask (B,)`` (all when omitted)."""
+        mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        self.waited[mask] = 0.0
+
+    def update(self, commanded, measured, dt: float) -> np.ndarray:
+        """Account ``dt`` [s] with last period's ``commanded (B, 2)`` and this period's ``measured (B, 2)``
+        velocities [m/s, rad/s]; ``(B,)`` True where held back for the allowance."""
+        cfg = self.config
+        commanded = np.asarray(commanded, dtype=np.float64).reshape(-1, 2)
+        measured = np.asarray(measured, dtype=np.float64).reshape(-1, 2)
+        asked = (np.abs(commanded[:, 0]) > cfg.min_command) | (np.abs(commanded[:, 1]) > cfg.min_turn_command)
+        still = np.all(np.abs(measured) < cfg.at_rest, axis=1)
+        self.waited = np.where(asked & still, self.waited + dt, 0.0)
+        return self.waited >= cfg.time_allowance - 1e-9
