@@ -28,7 +28,17 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show full traceback
 
 def _register_groups() -> None:
     # Sub-command groups live beside this file, one per topic; imported here so `lad --help` lists them.
-    from lad.apps import bench_cli, demo_cli, disability_cli, drive_cli, wheelchair_cli, world_cli
+    from lad.apps import (
+        bag_cli,
+        bench_cli,
+        dataset_cli,
+        demo_cli,
+        disability_cli,
+        drive_cli,
+        record_cli,
+        wheelchair_cli,
+        world_cli,
+    )
 
     app.add_typer(world_cli.app, name="world")
     app.add_typer(wheelchair_cli.app, name="wheelchair")
@@ -36,6 +46,9 @@ def _register_groups() -> None:
     app.add_typer(disability_cli.app, name="disability")
     app.command("demo")(demo_cli.demo)
     app.command("drive")(drive_cli.drive)
+    app.add_typer(bag_cli.app, name="bag")
+    app.add_typer(dataset_cli.app, name="dataset")
+    app.command("record")(record_cli.record)
 
 
 def main(argv: list[str] | None = None) -> int:

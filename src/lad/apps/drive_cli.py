@@ -24,10 +24,14 @@ def drive(
     seed: int = typer.Option(0, help="Seed of the run: the same seed gives the same laps."),
     max_lap_time: float = typer.Option(600.0, help="[s] a lap not finished by then counts as not finished."),
     out: Path = typer.Option(Path("out/drive"), help="Directory for the trace and the lap pictures."),
+    record: Path = typer.Option(None, help="Also record the laps as a ROS 2 bag (MCAP): BAG for one lap, "
+                                "BAG/lap-N for several."),
 ) -> None:
     """Drive laps of a track and report lap time, path distance, escape time and interventions.
 
     Example: lad drive --course test --track 1 --driver driver-3 --assistant simulated --help-policy always --laps 5
+
+    Recording: lad drive --course test --laps 1 --record out/bags/test-lap
     """
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
@@ -57,6 +61,10 @@ def drive(
     with Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
         trace = triad.run_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done))
+    if record is not None and record.exists():
+        from lad.core.errors import BagError
+
+        raise BagError(record, "exists already", "choose a new --record path or delete the old bag")
     out.mkdir(parents=True, exist_ok=True)
     trace_path = trace.save(out / "trace.npz")
     metrics = lap_metrics(trace)
@@ -70,4 +78,10 @@ def drive(
     console.print(table)
     pictures = [save_lap_png(the_course, trace, out / f"lap-{b + 1}.png", b) for b in range(min(laps, 5))]
     console.print(f"trace: {trace_path}\nlaps:  {', '.join(str(p) for p in pictures)}")
+    if record is not None:
+        from lad.data.bag_writer import record_trace
+
+        bags = record_trace(trace, record, spec=get_spec(wheelchair), course=the_course,
+                            metadata={"lad.seed": str(seed), "lad.help_policy": help_policy})
+        console.print(f"bags:  {', '.join(str(p) for p in bags)}")
 

@@ -78,3 +78,21 @@ def require(condition: bool, error_type: type[InputError], source: Any, field: s
     """Raise ``error_type(source, field, value, expected, problem)`` unless ``condition`` holds."""
     if not condition:
         raise error_type(source, field, value, expected, problem)
+
+
+class BagError(InputError):
+    """A bag is missing, unreadable, truncated, or lacks the topics a dataset needs."""
+
+    def __init__(self, path: Any, problem: str, fix: str = ""):
+        super().__init__(path, "", problem=problem)
+        self.fix = fix
+        self.args = (f"{path}: {problem}" + (f"; {fix}" if fix else ""),)
+
+
+class DatasetError(InputError):
+    """A dataset directory is malformed, or a dataset cannot be built from what it was given."""
+
+    def __init__(self, path: Any, problem: str, fix: str = ""):
+        super().__init__(path, "", problem=problem)
+        self.fix = fix
+        self.args = (f"{path}: {problem}" + (f"; {fix}" if fix else ""),)

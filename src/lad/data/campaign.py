@@ -1,0 +1,175 @@
+"""Demonstration campaigns: courses × (tracks or random goal sequences) × drivers × assistants × laps, each
+lap recorded as a bag, with a manifest of what was run.
+
+Laps of one (course, goals, driver, assistant) cell drive side by side in one batched run; each then becomes a
+bag ``OUT/<course>/<goals>/<driver>-<assistant>/lap-N``. Random goal sequences follow the thesis' data
+collection (§4.2.1): the driver drives to randomly drawn goals, one after another, for ``random_goals`` goals.
+``OUT/manifest.json`` lists every bag with its seeds and the versions of everything that made it.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+
+from lad import __version__
+from lad.core.errors import ConfigError, DatasetError, InputError
+
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Campaign:
+    """What to record.
+
+    Args:
+        courses: built-in course names or course YAML files.
+        tracks: track ids driven on every course (ignored when ``random_goals`` is set).
+        random_goals: drive this many random goals per lap instead of the tracks (0: use the tracks).
+        sequences: random goal sequences per course (each with its own draw).
+        drivers: ``optimal`` or disability names.
+        assistants: ``none`` | ``simulated`` | ``remote``.
+        help_policy: when the driver asks for help (``always``, ``never``, ``threshold``).
+        laps: laps per cell, driven side by side.
+        wheelchair: preset name or spec YAML.
+        seed: the campaign's seed; each cell's seed is derived from it and its position in the grid.
+        max_lap_time: [s] a lap is cut off after this.
+    """
+
+    courses: tuple[str, ...] = ("train-corridor",)
+    tracks: tuple[int, ...] = (1,)
+    random_goals: int = 0
+    sequences: int = 1
+    drivers: tuple[str, ...] = ("driver-3",)
+    assistants: tuple[str, ...] = ("simulated",)
+    help_policy: str = "threshold"
+    laps: int = 1
+    wheelchair: str = "arta"
+    seed: int = 0
+    max_lap_time: float = 600.0
+
+    def __post_init__(self) -> None:
+        for name in ("courses", "drivers", "assistants"):
+            if not getattr(self, name):
+                raise ConfigError("Campaign", name, getattr(self, name), "at least one name")
+        if self.laps < 1:
+            raise ConfigError("Campaign", "laps", self.laps, "a positive number of laps")
+        if self.random_goals < 0 or self.random_goals == 1:
+            raise ConfigError("Campaign", "random_goals", self.random_goals, "0 (tracks) or at least 2 goals")
+        if not self.random_goals and not self.tracks:
+            raise ConfigError("Campaign", "tracks", self.tracks, "at least one track, or random_goals >= 2")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One batched run of a campaign."""
+
+    course: str
+    goals_name: str  # "track-1" or "random-1"
+    goals: tuple[int, ...]
+    driver: str
+    assistant: str
+    seed: int
+    bags: tuple[str, ...] = field(default=())
+
+
+def versions() -> dict[str, str]:
+    """Versions of lad, Python and the libraries that shape a recording."""
+    out = {"lad": __version__, "python": platform.python_version()}
+    for package in ("numpy", "numba", "rosbags", "scipy"):
+        try:
+            out[package] = version(package)
+        except PackageNotFoundError:
+            out[package] = "absent"
+    return out
+
+
+def plan_cells(campaign: Campaign) -> list[Cell]:
+    """Every run of the campaign, in order, with its goals and seed."""
+    from lad.world.catalogue import get_course
+
+    cells = []
+    for c, name in enumerate(campaign.courses):
+        course = get_course(name)
+        if campaign.random_goals:
+            goal_lists = []
+            for s in range(campaign.sequences):
+                rng = np.random.default_rng([campaign.seed, c, s, 7])
+                goal_lists.append((f"random-{s + 1}", course.random_goal_sequence(rng, campaign.random_goals)))
+        else:
+            for t in campaign.tracks:
+                if t not in course.tracks:
+                    raise InputError(course.source_name, "tracks", t, f"one of the tracks {sorted(course.tracks)}")
+            goal_lists = [(f"track-{t}", course.tracks[t]) for t in campaign.tracks]
+        for goals_name, goals in goal_lists:
+            for driver in campaign.drivers:
+                for assistant in campaign.assistants:
+                    seed = int(np.random.default_rng([campaign.seed, len(cells)]).integers(2**31))
+                    cells.append(Cell(course.name, goals_name, tuple(goals), driver, assistant, seed))
+    return cells
+
+
+def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True,
+                 progress: Callable[[int, int], None] | None = None, command: Sequence[str] = ()) -> Path:
+    """Drive every cell, record each lap as a bag under ``out``, write ``out/manifest.json``; returns it.
+
+    ``record=False`` drives the same laps without writing bags (to measure what recording costs).
+    """
+    from lad.agents.help_policy import HelpPolicy
+    from lad.data.bag_writer import record_trace
+    from lad.sim.spec_yaml import get_spec
+    from lad.triad.loop import Seat, Triad, TriadConfig
+    from lad.world.catalogue import get_course
+
+    out = Path(out)
+    if (out / MANIFEST).exists():
+        raise DatasetError(out, "holds a campaign already (manifest.json)", "choose a new --out")
+    spec = get_spec(campaign.wheelchair)
+    cells = plan_cells(campaign)
+    config = TriadConfig(max_lap_time=campaign.max_lap_time)
+    entries, started = [], time.time()
+    drive_time = record_time = 0.0
+    for i, cell in enumerate(cells):
+        course = get_course(cell.course)
+        seat = Seat(driver=cell.driver, assistant=cell.assistant, help_policy=HelpPolicy(kind=campaign.help_policy))
+        make_remote = None
+        if cell.assistant == "remote":
+            from lad.agents.remote_assistant import remote_assistant_factory
+
+            make_remote = remote_assistant_factory(course, spec)
+        t0 = time.perf_counter()
+        trace = Triad(course, spec, [seat] * campaign.laps, config, make_remote=make_remote).run_lap(
+            cell.goals, seed=cell.seed)
+        t1 = time.perf_counter()
+        drive_time += t1 - t0
+        where = out / cell.course / cell.goals_name / f"{cell.driver}-{cell.assistant}"
+        names = [f"lap-{b + 1}" for b in range(campaign.laps)]
+        bags = []
+        if record:
+            extra = {"lad.seed": str(cell.seed), "lad.goals": cell.goals_name, "lad.help_policy": campaign.help_policy}
+            bags = [str(p.relative_to(out)) for p in record_trace(trace, where, spec=spec, course=course,
+                                                                  metadata=extra, names=names)]
+        record_time += time.perf_counter() - t1
+        for b in range(campaign.laps):
+            entries.append({"bag": bags[b] if bags else None, "course": cell.course, "goals_name": cell.goals_name,
+                            "goals": list(cell.goals), "driver": cell.driver, "assistant": cell.assistant,
+                            "help_policy": campaign.help_policy, "lap": b + 1, "seed": cell.seed,
+                            "ticks": int(trace.lap_ticks(b).sum()),
+                            "finish_time": None if np.isnan(trace.finish_time[b]) else float(trace.finish_time[b])})
+        if progress is not None:
+            progress(i + 1, len(cells))
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = {"campaign": asdict(campaign), "versions": versions(), "command": list(command) or sys.argv,
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(started)),
+                "drive_seconds": round(drive_time, 3), "record_seconds": round(record_time, 3), "bags": entries}
+    path = out / MANIFEST
+    path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return path
