@@ -200,8 +200,11 @@ class BagRecorder:
         """A global plan ``(K, 2)`` [m] in the map frame, made at ``time`` [s]."""
         stamp = seconds_to_ns(time)
         m = self.msg
-        poses = [m.PoseStamped(header=m.header(stamp, MAP_FRAME), pose=m.pose(x, y, 0.0)) for x, y in path]
-        self._write("/plan", stamp, m.Path(header=m.header(stamp, MAP_FRAME), poses=poses))
+        header = m.header(stamp, MAP_FRAME)  # one header serves the path and its poses (same stamp and frame)
+        flat = m.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        poses = [m.PoseStamped(header=header, pose=m.Pose(position=m.Point(x=x, y=y, z=0.0), orientation=flat))
+                 for x, y in np.asarray(path, dtype=np.float64).tolist()]
+        self._write("/plan", stamp, m.Path(header=header, poses=poses))
 
 
 def lap_metadata(trace: Trace, b: int, extra: Mapping[str, str] | None = None) -> dict[str, str]:

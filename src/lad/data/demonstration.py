@@ -172,5 +172,7 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
 
 
 def _is_merged_layout(s: ScannerSpec) -> bool:
-    return (s.n_beams == N_CHANNELS and s.full_circle and s.x == 0.0 and s.y == 0.0 and s.yaw == 0.0
-            and abs(s.angle_min) < 1e-9)
+    """A 720-channel full circle at base_link's origin from straight ahead: already merged. LaserScan angles
+    are float32, hence the tolerance."""
+    return (s.n_beams == N_CHANNELS and abs(s.angle_increment * N_CHANNELS - 2 * math.pi) < 1e-5
+            and s.x == 0.0 and s.y == 0.0 and s.yaw == 0.0 and abs(s.angle_min) < 1e-6)
