@@ -1,0 +1,209 @@
+"""Executors run a campaign's jobs: :class:`LocalExecutor` (a process pool; the default) and
+:class:`RayExecutor` (a Ray cluster, or a local Ray started on demand). Both call
+:func:`~lad.evaluate.campaign.store.execute_job` with the same plain arguments, and a job's seed comes from
+its parameters, so both give the same numbers bit for bit.
+
+:func:`run_graph` schedules: a job is submitted once all its dependencies are done; a failed job's dependents
+are skipped and the failure is raised once everything else has finished.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from lad.core.errors import ConfigError, LadError
+from lad.evaluate.campaign.jobs import Job, JobResult, get_job_kind
+from lad.evaluate.campaign.store import JobStore, execute_job
+
+
+class Executor(Protocol):
+    """Runs ``execute_job(*args)`` somewhere; ``wait`` returns the finished handles with their outcome."""
+
+    name: str
+
+    def submit(self, args: tuple) -> Any: ...
+
+    def wait(self, handles: list) -> list[tuple[Any, Any, BaseException | None]]: ...
+
+    def close(self) -> None: ...
+
+
+class LocalExecutor:
+    """A pool of ``workers`` processes (default: the CPU count), started with ``spawn`` so that no thread
+    state (progress bars, Ray, numba) is forked."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None):
+        import multiprocessing
+
+        self.workers = workers or os.cpu_count() or 1
+        if self.workers < 1:
+            raise ConfigError("LocalExecutor", "workers", workers, "a positive number of processes")
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, args: tuple) -> Future:
+        return self._pool.submit(execute_job, *args)
+
+    def wait(self, handles: list[Future]) -> list[tuple[Future, Any, BaseException | None]]:
+        done, _ = wait(handles, return_when=FIRST_COMPLETED)
+        return [(f, f.result() if f.exception() is None else None, f.exception()) for f in done]
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class RayExecutor:
+    """Jobs as Ray tasks (one CPU each). ``address``: a cluster (``ray://host:10001`` or ``auto``); without one,
+    an already initialised Ray, else a local Ray with ``num_cpus`` started here and shut down by :meth:`close`.
+
+    On a cluster, the run directory must be on a file system that every node mounts at the same path: the
+    workers write the jobs' results there.
+    """
+
+    name = "ray"
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise ConfigError("executor", "ray", "not installed", "pip install 'lad-toolkit[ray]'") from None
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
+                         object_store_memory=100 * 1024**2)
+            self._started = True
+        self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job)
+
+    def submit(self, args: tuple) -> Any:
+        return self._task.remote(*args)
+
+    def wait(self, handles: list) -> list[tuple[Any, Any, BaseException | None]]:
+        ready, _ = self._ray.wait(handles, num_returns=1)
+        out = []
+        for ref in ready:
+            try:
+                out.append((ref, self._ray.get(ref), None))
+            except self._ray.exceptions.RayTaskError as error:
+                cause = getattr(error, "cause", None)
+                out.append((ref, None, cause if isinstance(cause, BaseException) else error))
+        return out
+
+    def close(self) -> None:
+        if self._started:
+            self._ray.shutdown()
+
+
+def make_executor(name: str, *, workers: int | None = None, ray_address: str | None = None) -> Executor:
+    """``local`` or ``ray``.
+
+    Raises:
+        ConfigError: another name, or ``ray`` without Ray installed.
+    """
+    if name == "local":
+        return LocalExecutor(workers)
+    if name == "ray":
+        return RayExecutor(ray_address, workers)
+    raise ConfigError("campaign", "executor", name, "'local' or 'ray'")
+
+
+class JobFailed(LadError):
+    """One or more jobs of a campaign failed; the others finished and are kept."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What :func:`run_graph` reports after each event: jobs and laps (units) done of the total."""
+
+    event: str  # "cached" | "started" | "done" | "failed" | "skipped"
+    job: Job
+    key: str
+    jobs_done: int
+    jobs_total: int
+    units_done: int
+    units_total: int
+
+
+def _description(key: str, job: Job, version: str) -> dict:
+    return {"key": key, "kind": job.kind, "label": job.label, "params": job.params, "seed": job.seed,
+            "deps": {name: dep.key_with(version) for name, dep in job.deps.items()}, "code_version": version}
+
+
+def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor, *, version: str,
+              on_progress: Callable[[Progress], None] | None = None) -> dict[str, JobResult]:
+    """Run every job of ``order`` (dependencies first, see :func:`~.jobs.topological`) that is not in ``store``.
+
+    Returns every job's result by key. Raises:
+        JobFailed: a job raised; its message names the job and the first error.
+    """
+    session = uuid.uuid4().hex[:12]
+    store.jobs.mkdir(parents=True, exist_ok=True)
+    store.remove_stale()
+    by_key = dict(order)
+    units_total = sum(job.units for _, job in order)
+    done: set[str] = set()
+    failed: dict[str, str] = {}
+    counts = {"jobs": 0, "units": 0}
+
+    def report(event: str, key: str) -> None:
+        if event in ("cached", "done"):
+            counts["jobs"] += 1
+            counts["units"] += by_key[key].units
+        if on_progress is not None:
+            on_progress(Progress(event, by_key[key], key, counts["jobs"], len(order), counts["units"], units_total))
+
+    for key, _job in order:
+        if store.done(key):
+            done.add(key)
+            store.log(session, "cached", key)
+            report("cached", key)
+    pending = [key for key, _ in order if key not in done]
+    running: dict[Any, str] = {}
+    try:
+        while pending or running:
+            for key in list(pending):
+                deps = [d.key_with(version) for d in by_key[key].deps.values()]
+                if any(d in failed for d in deps):
+                    failed[key] = f"skipped: a dependency failed ({failed[next(d for d in deps if d in failed)]})"
+                    pending.remove(key)
+                    store.log(session, "skipped", key)
+                    report("skipped", key)
+                elif all(d in done for d in deps):
+                    job = by_key[key]
+                    inputs = {name: (d.key_with(version), str(store.path(d.key_with(version))))
+                              for name, d in job.deps.items()}
+                    args = (str(store.root), key, job.kind, get_job_kind(job.kind).run.__module__, job.params,
+                            inputs, job.seed, _description(key, job, version))
+                    running[executor.submit(args)] = key
+                    pending.remove(key)
+                    store.log(session, "started", key, kind=job.kind, label=job.label, executor=executor.name)
+                    report("started", key)
+            if not running:
+                break
+            for handle, outcome, error in executor.wait(list(running)):
+                key = running.pop(handle)
+                if error is None:
+                    done.add(key)
+                    store.log(session, "done", key, seconds=round(outcome[2], 3))
+                    report("done", key)
+                else:
+                    failed[key] = f"{type(error).__name__}: {error}"
+                    store.log(session, "failed", key, error=failed[key][:500])
+                    report("failed", key)
+    finally:
+        executor.close()
+    errors = {k: v for k, v in failed.items() if not v.startswith("skipped")}
+    if errors:
+        key, message = next(iter(errors.items()))
+        raise JobFailed(f"{len(errors)} job(s) failed; first: {by_key[key].describe()} ({key}): {message} — "
+                        "finished jobs are kept; fix the cause and run again to resume")
+    return {key: store.load(key) for key, _ in order}
