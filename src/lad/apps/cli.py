@@ -31,6 +31,7 @@ def _register_groups() -> None:
     from lad.apps import (
         bag_cli,
         bench_cli,
+        campaign_cli,
         dataset_cli,
         demo_cli,
         disability_cli,
@@ -49,6 +50,7 @@ def _register_groups() -> None:
     app.add_typer(bag_cli.app, name="bag")
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
+    app.add_typer(campaign_cli.app, name="campaign")
 
 
 def main(argv: list[str] | None = None) -> int:

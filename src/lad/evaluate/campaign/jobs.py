@@ -106,7 +106,8 @@ _KINDS: dict[str, JobKind] = {}
 
 
 def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping[str, Any]], int] | None = None,
-                      replace: bool = False) -> Callable[[Callable[[JobContext], dict]], Callable[[JobContext], dict]]:
+                      summary: str = "", replace: bool = False
+                      ) -> Callable[[Callable[[JobContext], dict]], Callable[[JobContext], dict]]:
     """Decorator: register ``run(ctx) -> dict`` as the job kind ``name``.
 
     The function must be importable at module level (workers import it by name) and deterministic given
@@ -121,7 +122,7 @@ def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping
         if name in _KINDS and not replace and _KINDS[name].run is not run:
             raise ConfigError("job kinds", "name", name, "a name not registered yet: " + ", ".join(sorted(_KINDS)))
         doc = (run.__doc__ or "").strip().splitlines()
-        _KINDS[name] = JobKind(name, run, version, units or (lambda params: 1), doc[0] if doc else "")
+        _KINDS[name] = JobKind(name, run, version, units or (lambda params: 1), summary or (doc[0] if doc else ""))
         return run
 
     return decorate

@@ -43,7 +43,7 @@ def _collect_units(params: Mapping[str, Any]) -> int:
     return cells * goals * int(params.get("laps", 1))
 
 
-@register_job_kind("collect", units=_collect_units)
+@register_job_kind("collect", units=_collect_units, summary="drive and record demonstrations as bags")
 def collect(ctx: JobContext) -> dict:
     """Record demonstrations: the parameters are :class:`lad.data.campaign.Campaign`'s fields (its seed is the
     job's seed unless ``seed`` is given); the bags go to ``bags/`` in the job's directory."""
@@ -58,7 +58,7 @@ def collect(ctx: JobContext) -> dict:
     return {"bags": laps, "manifest": str(manifest_path.relative_to(ctx.workdir))}
 
 
-@register_job_kind("build_dataset", units=lambda params: 1)
+@register_job_kind("build_dataset", summary="a LAD dataset from the collect jobs' bags")
 def build_dataset_job(ctx: JobContext) -> dict:
     """A LAD dataset (``dataset/`` in the job's directory) from the bags of every dependency that is a
     ``collect`` job. Parameters: ``channels``, ``window``, ``near_range``, ``help_weight``, ``no_help_weight``,
@@ -87,7 +87,8 @@ def build_dataset_job(ctx: JobContext) -> dict:
     return {"dataset": "dataset", "frames": int(ds.info["total_frames"]), "splits": splits}
 
 
-@register_job_kind("evaluate", units=lambda params: int(params.get("laps", 1)))
+@register_job_kind("evaluate", units=lambda params: int(params.get("laps", 1)),
+                   summary="laps of a driver with an assistant; the assistive metrics per lap")
 def evaluate(ctx: JobContext) -> dict:
     """Laps of one driver with one assistant: ``course``, ``goals`` (goal ids) or ``track``, ``driver``,
     ``assistant``, ``help_policy``, ``laps`` (side by side), ``wheelchair``, ``max_lap_time`` [s],
