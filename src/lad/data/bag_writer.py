@@ -1,10 +1,12 @@
 """Recording: a wheelchair's lap written as a rosbag2 directory with MCAP storage, tick by tick.
 
-:class:`BagRecorder` streams: each :meth:`~BagRecorder.write_tick` serialises that tick's messages and hands
-them to rosbags' MCAP writer, which flushes a chunk to disk every MiB, so memory stays bounded however long
-the recording runs. Leaving the recorder's ``with`` block by an exception (Ctrl-C included) still closes the
-bag — it is readable, and its ``custom_data`` says ``lad.complete: 'false'``. A process killed outright leaves
-an MCAP file without its summary and no ``metadata.yaml``: ``lad bag repair`` recovers every complete chunk.
+:class:`BagRecorder` streams: :meth:`~BagRecorder.write_tick` (or :meth:`~BagRecorder.write_ticks`, many at
+once) buffers ticks; every ``flush_every`` ticks (10 s) they are serialised together — the fixed-layout messages
+by :mod:`lad.data.cdr`, byte for byte what rosbags' serialiser gives — and written as one MCAP chunk by
+:mod:`lad.data.mcap_writer`, so memory stays bounded however long the recording runs. Leaving the recorder's
+``with`` block by an exception (Ctrl-C included) still closes the bag — it is readable, and its
+``custom_data`` says ``lad.complete: 'false'``. A process killed outright leaves an MCAP file without its
+summary and no ``metadata.yaml``: ``lad bag repair`` recovers every complete chunk.
 
 Every message is stamped with simulation time (header stamp and bag log time alike, [ns] since the start of
 the run). Topics and types: :mod:`lad.data.messages`.
@@ -22,10 +24,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.metadata import dump_qos_v9
 
 from lad import __version__
 from lad.core.errors import BagError
+from lad.data import cdr
+from lad.data.mcap_writer import McapBagWriter
 from lad.data.messages import (
     BASE_FRAME,
     LATCHED_QOS,
@@ -65,6 +69,7 @@ class BagRecorder:
         flush_every: ticks between chunk flushes (100 = 10 s of driving is what a crash can lose at most).
 
     Use it as a context manager; ``write_tick`` once per tick in time order, ``write_plan`` when a plan is made.
+    Ticks are buffered and serialised ``flush_every`` at a time (:mod:`lad.data.cdr`), one chunk per flush.
     """
 
     def __init__(self, path: str | Path, *, spec: WheelchairSpec, course: Course | None = None,
@@ -72,50 +77,58 @@ class BagRecorder:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(self.path, "exists already", "choose a new bag path or delete the old bag")
-        self.spec, self.course, self.dt, self.flush_every = spec, course, float(dt), int(flush_every)
+        self.spec, self.course, self.dt, self.flush_every = spec, course, float(dt), max(1, int(flush_every))
         self.metadata = {"lad.version": __version__, "lad.wheelchair": spec.name,
                          "lad.course": course.name if course is not None else "", **dict(metadata or {})}
         self.msg = MessageFactory()
-        self._writer: Writer | None = None
-        self._connections: dict[str, object] = {}
+        self._writer: McapBagWriter | None = None
+        self._channels: dict[str, int] = {}
         self._goal = None
         self._started = False
         self.n_ticks = 0
         self.range_min, self.range_max = scan_range_limits(spec)
+        self._buffer = _TickBuffer(self.flush_every)
+        self._extras: list[tuple[int, int, int, bytes]] = []  # (after buffered tick, channel, stamp, CDR)
+        self._layouts = {"/scan": cdr.laser_scan_layout(BASE_FRAME, N_CHANNELS),
+                         "/odom": cdr.odometry_layout(ODOM_FRAME, BASE_FRAME),
+                         "/tf": cdr.tf_layout([(MAP_FRAME, ODOM_FRAME), (ODOM_FRAME, BASE_FRAME)]),
+                         "/joy": cdr.joy_layout(BASE_FRAME, 2, 1), "/joy_assist": cdr.joy_layout(BASE_FRAME, 2, 0),
+                         "/cmd_vel_driver": cdr.twist_layout(), "/cmd_vel_assist": cdr.twist_layout(),
+                         "/cmd_vel": cdr.twist_layout(), "/gaze": cdr.gaze_layout(BASE_FRAME)}
 
     # -- lifecycle --------------------------------------------------------------------------------------
     def open(self) -> BagRecorder:
         """Create the bag directory and its topics."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
+        writer = McapBagWriter(self.path, version=BAG_VERSION)
         store = self.msg.store
         for topic, msgtype in TOPICS.items():
             if topic == "/map" and self.course is None:
                 continue
-            qos = (LATCHED_QOS,) if topic in LATCHED_TOPICS else ()
-            self._connections[topic] = writer.add_connection(topic, msgtype, typestore=store,
-                                                             offered_qos_profiles=qos)
+            qos = dump_qos_v9([LATCHED_QOS]) if topic in LATCHED_TOPICS else []
+            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+            self._channels[topic] = writer.add_connection(topic, msgtype, msgdef, store.hash_rihs01(msgtype), qos)
         self._writer = writer
         # What was run, beside the bag: metadata.yaml is written only at close, so a repair reads it from here.
         (self.path / SIDECAR).write_text(yaml.safe_dump(self.metadata, sort_keys=True), encoding="utf-8")
         return self
 
     def flush(self) -> None:
-        """Close the pending MCAP chunk and push it to disk (what a repair can recover after a crash)."""
-        storage = getattr(self._writer, "storage", None)
-        chunk = getattr(storage, "chunk", None)
-        if chunk is not None and chunk.bio.tell() and hasattr(storage, "close_chunk"):
-            storage.close_chunk()
-            storage.bio.flush()
+        """Serialise the buffered ticks, close the pending MCAP chunk and push it to disk (what a repair can
+        recover after a crash)."""
+        if self._writer is None:
+            return
+        self._write_buffered()
+        self._writer.close_chunk()
 
     def close(self, *, complete: bool = True) -> Path:
         """Finish the bag (MCAP summary and ``metadata.yaml``); returns its path."""
         if self._writer is not None:
-            for key, value in {**self.metadata, "lad.complete": "true" if complete else "false",
-                               "lad.ticks": str(self.n_ticks)}.items():
-                self._writer.set_custom_data(key, str(value))
+            self._write_buffered()
             writer, self._writer = self._writer, None
+            writer.custom_data = {key: str(value) for key, value in {
+                **self.metadata, "lad.complete": "true" if complete else "false",
+                "lad.ticks": str(self.n_ticks)}.items()}
             writer.close()
         return self.path
 
@@ -128,7 +141,9 @@ class BagRecorder:
 
     # -- writing ----------------------------------------------------------------------------------------
     def _write(self, topic: str, stamp_ns: int, message) -> None:
-        self._writer.write(self._connections[topic], stamp_ns, self.msg.serialize(message, TOPICS[topic]))
+        """One message through rosbags' serialiser, after the ticks buffered so far."""
+        data = bytes(self.msg.serialize(message, TOPICS[topic]))
+        self._extras.append((self._buffer.n, self._channels[topic], stamp_ns, data))
 
     def _write_static(self, stamp_ns: int) -> None:
         m = self.msg
@@ -159,52 +174,134 @@ class BagRecorder:
             gaze: [rad] the driver's gaze yaw in base_link.
             goal: the goal id being driven to (0: none).
         """
+        self.write_ticks(np.array([time]), pose=np.asarray(pose)[None], velocity=np.asarray(velocity)[None],
+                         scan=np.asarray(scan)[None], executed=np.asarray(executed)[None],
+                         assistant=np.array([assistant]), help=np.array([help]),
+                         command=np.asarray(command)[None], gaze=np.array([gaze]), goal=np.array([goal]))
+
+    def write_ticks(self, times: np.ndarray, *, pose, velocity, scan, executed, assistant, help, command, gaze,
+                    goal) -> None:
+        """``n`` ticks in time order: the arguments of :meth:`write_tick` with a leading axis ``(n, ...)``."""
         if self._writer is None:
             raise BagError(self.path, "write_tick on a recorder that is not open", "use it in a with block")
-        stamp = seconds_to_ns(time)
-        m = self.msg
+        stamps = np.rint(np.asarray(times, dtype=np.float64) * 1e9).astype(np.int64)  # as seconds_to_ns
+        n = len(stamps)
+        if n == 0:
+            return
         if not self._started:
-            self._write_static(stamp)
+            self._write_static(int(stamps[0]))
             self.flush()  # schemas, channels, /map and /tf_static survive any crash from here on
             self._started = True
-        pose = np.asarray(pose, dtype=np.float64)
-        executed = np.asarray(executed, dtype=np.float64)
-        scan_msg = m.LaserScan(header=m.header(stamp, BASE_FRAME), angle_min=0.0,
-                               angle_max=2 * math.pi * (N_CHANNELS - 1) / N_CHANNELS,
-                               angle_increment=2 * math.pi / N_CHANNELS, time_increment=0.0, scan_time=self.dt,
-                               range_min=self.range_min, range_max=self.range_max,
-                               ranges=np.asarray(scan, dtype=np.float32), intensities=np.zeros(0, np.float32))
-        self._write("/scan", stamp, scan_msg)
-        self._write("/odom", stamp, m.odometry(stamp, pose, velocity))
-        self._write("/tf", stamp, m.TFMessage(transforms=[
-            m.transform(stamp, MAP_FRAME, ODOM_FRAME, 0.0, 0.0, 0.0),
-            m.transform(stamp, ODOM_FRAME, BASE_FRAME, *pose)]))
-        assist_stick = np.array([executed[0], float(assistant)])
-        self._write("/joy", stamp, m.joy(stamp, executed, (int(bool(help)),)))
-        self._write("/joy_assist", stamp, m.joy(stamp, assist_stick))
-        sticks = self.spec.joystick_to_twist(np.stack([executed, assist_stick]))  # (2, 2) [m/s, rad/s]
-        self._write("/cmd_vel_driver", stamp, m.twist(*sticks[0]))
-        self._write("/cmd_vel_assist", stamp, m.twist(*sticks[1]))
-        self._write("/cmd_vel", stamp, m.twist(*command))
-        self._write("/gaze", stamp, m.Gaze(header=m.header(stamp, BASE_FRAME), yaw=float(gaze)))
-        goal = int(goal)
-        if goal != self._goal and goal != 0 and self.course is not None and goal in self.course.goals:
-            g = self.course.goals[goal]
-            self._write("/goal", stamp, m.PoseStamped(header=m.header(stamp, MAP_FRAME), pose=m.pose(g.x, g.y, g.yaw)))
-        self._goal = goal
-        self.n_ticks += 1
-        if self.flush_every and self.n_ticks % self.flush_every == 0:
-            self.flush()
+        goal = np.asarray(goal).astype(np.int64)
+        previous = np.concatenate([[-1 if self._goal is None else self._goal], goal[:-1]])
+        changes = set(np.flatnonzero((goal != previous) & (goal != 0)).tolist()) if self.course is not None else ()
+        columns = {"stamp": stamps, "pose": pose, "velocity": velocity, "scan": scan, "executed": executed,
+                   "assistant": assistant, "help": np.asarray(help).astype(bool), "command": command, "gaze": gaze}
+        done = 0
+        while done < n:
+            first = self._buffer.n
+            take = min(n - done, self.flush_every - first)
+            self._buffer.extend(columns, done, done + take)
+            for j in sorted(c for c in changes if done <= c < done + take):
+                g = self.course.goals.get(int(goal[j]))
+                if g is not None:
+                    m, stamp = self.msg, int(stamps[j])
+                    self._buffer.n = first + j - done + 1  # the goal follows its tick's messages
+                    self._write("/goal", stamp, m.PoseStamped(header=m.header(stamp, MAP_FRAME),
+                                                              pose=m.pose(g.x, g.y, g.yaw)))
+            self._buffer.n = first + take
+            done += take
+            self.n_ticks += take
+            if self._buffer.n == self.flush_every:
+                self.flush()
+        self._goal = int(goal[-1])
 
     def write_plan(self, time: float, path: np.ndarray) -> None:
         """A global plan ``(K, 2)`` [m] in the map frame, made at ``time`` [s]."""
+        if self._writer is None:
+            raise BagError(self.path, "write_plan on a recorder that is not open", "use it in a with block")
         stamp = seconds_to_ns(time)
-        m = self.msg
-        header = m.header(stamp, MAP_FRAME)  # one header serves the path and its poses (same stamp and frame)
-        flat = m.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
-        poses = [m.PoseStamped(header=header, pose=m.Pose(position=m.Point(x=x, y=y, z=0.0), orientation=flat))
-                 for x, y in np.asarray(path, dtype=np.float64).tolist()]
-        self._write("/plan", stamp, m.Path(header=header, poses=poses))
+        self._extras.append((self._buffer.n, self._channels["/plan"], stamp, cdr.path_message(stamp, MAP_FRAME, path)))
+
+    def _tick_payloads(self) -> tuple[list[str], np.ndarray]:
+        """The buffered ticks' messages: topics in their order within a tick, and ``(n, bytes per tick)``."""
+        b, n, lay = self._buffer, self._buffer.n, self._layouts
+        stamps = b.stamp[:n]
+        pose, velocity, executed = b.pose[:n], b.velocity[:n], b.executed[:n]
+        half_yaw = pose[:, 2] / 2
+        rows = {topic: layout.rows(n) for topic, layout in lay.items()}
+        for topic in ("/scan", "/odom", "/joy", "/joy_assist", "/gaze"):
+            cdr.stamp_fields(rows[topic], stamps)
+        scan = rows["/scan"]
+        scan["angle_max"] = 2 * math.pi * (N_CHANNELS - 1) / N_CHANNELS
+        scan["angle_increment"] = 2 * math.pi / N_CHANNELS
+        scan["scan_time"], scan["range_min"], scan["range_max"] = self.dt, self.range_min, self.range_max
+        scan["ranges"] = b.scan[:n]
+        odom = rows["/odom"]
+        odom["position_x"], odom["position_y"] = pose[:, 0], pose[:, 1]
+        odom["orientation_z"], odom["orientation_w"] = np.sin(half_yaw), np.cos(half_yaw)
+        odom["linear_x"], odom["angular_z"] = velocity[:, 0], velocity[:, 1]
+        tf = rows["/tf"]
+        cdr.stamp_fields(tf, stamps, "t0_")
+        cdr.stamp_fields(tf, stamps, "t1_")
+        tf["t0_rotation_w"] = 1.0
+        tf["t1_translation_x"], tf["t1_translation_y"] = pose[:, 0], pose[:, 1]
+        tf["t1_rotation_z"], tf["t1_rotation_w"] = np.sin(half_yaw), np.cos(half_yaw)
+        assist = np.stack([executed[:, 0], b.assistant[:n]], axis=1)  # (n, 2) [linear, angular]
+        rows["/joy"]["axes"] = executed[:, ::-1]
+        rows["/joy"]["buttons"] = b.help[:n, None]
+        rows["/joy_assist"]["axes"] = assist[:, ::-1]
+        sticks = self.spec.joystick_to_twist(np.concatenate([executed, assist]))  # (2n, 2) [m/s, rad/s]
+        for topic, twist in (("/cmd_vel_driver", sticks[:n]), ("/cmd_vel_assist", sticks[n:]),
+                             ("/cmd_vel", b.command[:n])):
+            rows[topic]["linear_x"], rows[topic]["angular_z"] = twist[:, 0], twist[:, 1]
+        rows["/gaze"]["yaw"] = b.gaze[:n]
+        topics = list(rows)
+        payload = np.concatenate([rows[t].view(np.uint8).reshape(n, -1) for t in topics], axis=1)
+        return topics, payload
+
+    def _write_buffered(self) -> None:
+        """Hand the buffered ticks and the messages between them to the writer, in time order."""
+        n, extras = self._buffer.n, self._extras
+        writer = self._writer
+        if n:
+            topics, payload = self._tick_payloads()
+            channels = np.array([self._channels[t] for t in topics])
+            sizes = np.array([self._layouts[t].size for t in topics])
+            stamps = self._buffer.stamp[:n]
+        done = 0
+        for after in sorted({e[0] for e in extras} | {n}):
+            if after > done:  # the ticks done..after, then what came after tick `after - 1`
+                k = after - done
+                writer.write_block(np.tile(channels, k), np.repeat(stamps[done:after], len(topics)),
+                                   payload[done:after].tobytes(), np.tile(sizes, k))
+                done = after
+            for _, channel, stamp, data in (e for e in extras if e[0] == after):
+                writer.write(channel, stamp, data)
+        self._buffer.n, self._extras = 0, []
+
+
+class _TickBuffer:
+    """Preallocated arrays of up to ``capacity`` ticks."""
+
+    def __init__(self, capacity: int):
+        self.n = 0
+        self.stamp = np.zeros(capacity, np.int64)  # [ns]
+        self.pose = np.zeros((capacity, 3))
+        self.velocity = np.zeros((capacity, 2))
+        self.scan = np.zeros((capacity, N_CHANNELS), np.float32)
+        self.executed = np.zeros((capacity, 2))
+        self.assistant = np.zeros(capacity)
+        self.help = np.zeros(capacity, np.int32)  # 0 or 1
+        self.command = np.zeros((capacity, 2))
+        self.gaze = np.zeros(capacity)
+
+    def extend(self, columns: Mapping[str, np.ndarray], start: int, stop: int) -> None:
+        """Append rows ``start:stop`` of ``columns`` (name -> ``(n, ...)``)."""
+        i, k = self.n, stop - start
+        for name, values in columns.items():
+            getattr(self, name)[i:i + k] = np.asarray(values)[start:stop]
+        self.n = i + k
 
 
 def lap_metadata(trace: Trace, b: int, extra: Mapping[str, str] | None = None) -> dict[str, str]:
@@ -228,14 +325,19 @@ def record_lap(trace: Trace, b: int, path: str | Path, *, spec: WheelchairSpec, 
     a = trace.arrays
     with BagRecorder(path, spec=spec, course=course, metadata=lap_metadata(trace, b, metadata),
                      dt=trace.dt) as recorder:
-        for k in ticks:
-            time = float(trace.time[k])
-            recorder.write_tick(time, pose=a["pose"][k, b], velocity=a["velocity"][k, b], scan=a["scan"][k, b],
-                                executed=a["executed"][k, b], assistant=float(a["assistant"][k, b, 0]),
-                                help=bool(a["help"][k, b]), command=a["command"][k, b], gaze=float(a["gaze"][k, b]),
-                                goal=int(a["goal"][k, b]))
-            for path_points in plans.get(int(k), ()):
-                recorder.write_plan(time, path_points)
+        # Ticks in runs that end where a plan was made (the plan follows its tick's messages).
+        ends = sorted({int(np.searchsorted(ticks, k)) + 1 for k in plans if k in set(ticks.tolist())} | {len(ticks)})
+        start = 0
+        for end in ends:
+            run = ticks[start:end]
+            recorder.write_ticks(trace.time[run], pose=a["pose"][run, b], velocity=a["velocity"][run, b],
+                                 scan=a["scan"][run, b], executed=a["executed"][run, b],
+                                 assistant=a["assistant"][run, b, 0], help=a["help"][run, b].astype(bool),
+                                 command=a["command"][run, b], gaze=a["gaze"][run, b], goal=a["goal"][run, b])
+            if len(run):
+                for path_points in plans.get(int(run[-1]), ()):
+                    recorder.write_plan(float(trace.time[run[-1]]), path_points)
+            start = end
     return Path(path)
 
 
