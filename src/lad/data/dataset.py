@@ -41,6 +41,7 @@ SPLITS = ("train", "validation", "test")
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 FEATURE_COLUMNS = {"scan": "observation.scan", "driver": "observation.driver", "gaze": "observation.gaze"}
+INDEX_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -229,7 +230,10 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
     for name, parts in index_cols.items():
         table[name] = pa.array(np.concatenate(parts))
     table["index"] = pa.array(np.arange(total, dtype=np.int64))
-    pq.write_table(pa.table(table), root / DATA_FILE)
+    # Dictionary encoding and statistics only where they pay: on the float columns they cost most of the write
+    # time and save little on real data.
+    pq.write_table(pa.table(table), root / DATA_FILE, use_dictionary=["episode_index", "task_index"],
+                   write_statistics=list(INDEX_COLUMNS))
     pq.write_table(pa.Table.from_pylist(rows), root / EPISODES_FILE)
     pq.write_table(pa.table({"task_index": pa.array(np.arange(len(tasks), dtype=np.int64)),
                              "task": pa.array(tasks)}), root / "meta/tasks.parquet")

@@ -156,7 +156,7 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
         raise BagError(demo.source, "the scans end before every signal has started",
                        "check that the topics of the topic map were recorded at the same time")
     grid = start + period * np.arange((end - start) // period + 1, dtype=np.int64)  # (N,) [ns]
-    raw = [s.signal.values[nearest_index(s.signal.stamps, grid)] for s in demo.scans]
+    raw = [_take(s.signal.values, nearest_index(s.signal.stamps, grid)) for s in demo.scans]
     if len(demo.scans) == 1 and _is_merged_layout(demo.scans[0].scanner):
         scan = np.asarray(raw[0], dtype=np.float32)
     else:
@@ -169,6 +169,13 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
                   assistant=demo.assistant.values[previous_index(demo.assistant.stamps, grid)].astype(np.float32),
                   help=demo.help.values[previous_index(demo.help.stamps, grid)].astype(bool),
                   gaze=gaze, range_max=float(demo.range_max))
+
+
+def _take(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``values[index]``, without the copy when ``index`` takes every sample in order (a scan per frame)."""
+    if len(index) == len(values) and (len(index) == 0 or (index[0] == 0 and np.all(np.diff(index) == 1))):
+        return values
+    return values[index]
 
 
 def _is_merged_layout(s: ScannerSpec) -> bool:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError
@@ -54,21 +55,27 @@ class PreprocessConfig:
 
 def valid_average(scan: np.ndarray, n_channels: int, range_max: float) -> np.ndarray:
     """Valid average of ``scan (..., 720)`` [m] into ``(..., n_channels)`` float64 [m] (see module docstring)."""
-    group = N_SCAN_CHANNELS // n_channels
-    shifted = np.roll(np.asarray(scan, dtype=np.float64), group // 2, axis=-1)  # group 0 centred straight ahead
-    grouped = shifted.reshape(*shifted.shape[:-1], n_channels, group)
-    valid = np.isfinite(grouped)
-    count = valid.sum(axis=-1)
-    total = np.where(valid, grouped, 0.0).sum(axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(count > 0, total / np.maximum(count, 1), range_max)
+    scan = np.asarray(scan)
+    rows = _as_rows(scan)
+    out = np.empty((len(rows), n_channels))
+    _valid_average_rows(rows, n_channels, float(range_max), out)
+    return out.reshape(*scan.shape[:-1], n_channels)
 
 
 def invert_normalise(ranges: np.ndarray, range_max: float, near_range: float) -> np.ndarray:
     """``(1/r - 1/range_max) / (1/near_range - 1/range_max)``, ``r`` clipped to ``[near_range, range_max]``."""
-    far = 1.0 / range_max
-    r = np.clip(ranges, near_range, max(range_max, near_range * (1 + 1e-9)))
-    return (1.0 / r - far) / (1.0 / near_range - far)
+    ranges = np.asarray(ranges, dtype=np.float64)
+    out = np.empty(ranges.size)
+    _invert_flat(np.ascontiguousarray(ranges).reshape(-1), float(range_max), float(near_range), out)
+    return out.reshape(ranges.shape)
+
+
+def scan_features(scan: np.ndarray, range_max: float, config: PreprocessConfig) -> np.ndarray:
+    """Valid average then inversion of ``scan (N, 720)`` [m]: ``(N, K)`` float32 in [0, 1], one fused pass."""
+    rows = _as_rows(np.asarray(scan))
+    out = np.empty((len(rows), config.n_channels), dtype=np.float32)
+    _scan_features_rows(rows, config.n_channels, float(range_max), float(config.near_range), out)
+    return out
 
 
 def frame_features(scan: np.ndarray, driver: np.ndarray, gaze: np.ndarray | None, *, range_max: float,
@@ -77,12 +84,134 @@ def frame_features(scan: np.ndarray, driver: np.ndarray, gaze: np.ndarray | None
 
     Returns ``{"scan": (N, K), "driver": (N, 2)[, "gaze": (N, 1)]}``, float32.
     """
-    reduced = valid_average(scan, config.n_channels, range_max)
-    out = {"scan": invert_normalise(reduced, range_max, config.near_range).astype(np.float32),
+    out = {"scan": scan_features(scan, range_max, config),
            "driver": np.asarray(driver, dtype=np.float32).reshape(-1, 2)}
     if gaze is not None:
         out["gaze"] = np.asarray(gaze, dtype=np.float32).reshape(-1, 1)
     return out
+
+
+# -- kernels ------------------------------------------------------------------------------------------------
+# The valid average sums each group's readings (non-finite ones as 0) in the order of numpy's pairwise summation,
+# so the features equal those of the plain-numpy formulation bit for bit (tests/data/test_preprocess.py).
+def _as_rows(scan: np.ndarray) -> np.ndarray:
+    if scan.shape[-1] != N_SCAN_CHANNELS:
+        raise ValueError(f"a scan has {N_SCAN_CHANNELS} channels, not {scan.shape[-1]}")
+    if scan.dtype not in (np.float32, np.float64):
+        scan = scan.astype(np.float64)
+    return np.ascontiguousarray(scan).reshape(-1, N_SCAN_CHANNELS)
+
+
+@nb.njit(cache=True)
+def _pairwise_block(values: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum of ``values[start:start + n]`` for ``n <= 128`` (eight running sums)."""
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[start + i]
+        return total
+    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
+    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
+    i = 8
+    while i < n - n % 8:
+        k = start + i
+        r0 += values[k]
+        r1 += values[k + 1]
+        r2 += values[k + 2]
+        r3 += values[k + 3]
+        r4 += values[k + 4]
+        r5 += values[k + 5]
+        r6 += values[k + 6]
+        r7 += values[k + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += values[start + i]
+        i += 1
+    return total
+
+
+@nb.njit(cache=True)
+def _pairwise_sum(values: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum of ``values[start:start + n]``: blocks of at most 128, halves (multiples of 8) added
+    as numpy's recursion adds them — here with an explicit stack (numba's cache and recursion do not mix)."""
+    if n <= 128:
+        return _pairwise_block(values, start, n)
+    starts, sizes, combine = np.empty(64, np.int64), np.empty(64, np.int64), np.empty(64, np.bool_)
+    sums = np.empty(64)
+    top, depth = 1, 0
+    starts[0], sizes[0], combine[0] = start, n, False
+    while top:
+        top -= 1
+        s, m = starts[top], sizes[top]
+        if combine[top]:
+            depth -= 1
+            sums[depth - 1] = sums[depth - 1] + sums[depth]
+        elif m <= 128:
+            sums[depth] = _pairwise_block(values, s, m)
+            depth += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            starts[top], sizes[top], combine[top] = s, m, True  # after both halves: left + right
+            starts[top + 1], sizes[top + 1], combine[top + 1] = s + half, m - half, False
+            starts[top + 2], sizes[top + 2], combine[top + 2] = s, half, False  # the left half first
+            top += 3
+    return sums[0]
+
+
+@nb.njit(cache=True)
+def _group_means(row: np.ndarray, n_channels: int, range_max: float, group: np.ndarray, out: np.ndarray) -> None:
+    """Valid average of one scan ``row (720,)`` into ``out (K,)``; ``group (720 / K,)`` is scratch."""
+    size = N_SCAN_CHANNELS // n_channels
+    shift = size // 2
+    for j in range(n_channels):
+        count = 0
+        first = j * size - shift
+        for i in range(size):
+            c = first + i
+            if c < 0:
+                c += N_SCAN_CHANNELS
+            value = np.float64(row[c])
+            if np.isfinite(value):
+                group[i] = value
+                count += 1
+            else:
+                group[i] = 0.0
+        if count == 0:
+            out[j] = range_max
+        else:
+            out[j] = _pairwise_sum(group, 0, size) / count
+
+
+@nb.njit(cache=True)
+def _inverted(r: float, range_max: float, near_range: float) -> float:
+    far = 1.0 / range_max
+    r = min(max(r, near_range), max(range_max, near_range * (1 + 1e-9)))
+    return (1.0 / r - far) / (1.0 / near_range - far)
+
+
+@nb.njit(cache=True)
+def _valid_average_rows(rows, n_channels, range_max, out):
+    group = np.empty(N_SCAN_CHANNELS // n_channels)
+    for m in range(rows.shape[0]):
+        _group_means(rows[m], n_channels, range_max, group, out[m])
+
+
+@nb.njit(cache=True)
+def _invert_flat(ranges, range_max, near_range, out):
+    for i in range(ranges.size):
+        out[i] = _inverted(ranges[i], range_max, near_range)
+
+
+@nb.njit(cache=True)
+def _scan_features_rows(rows, n_channels, range_max, near_range, out):
+    group = np.empty(N_SCAN_CHANNELS // n_channels)
+    means = np.empty(n_channels)
+    for m in range(rows.shape[0]):
+        _group_means(rows[m], n_channels, range_max, group, means)
+        for j in range(n_channels):
+            out[m, j] = _inverted(means[j], range_max, near_range)
 
 
 def window_indices(n_frames: int, window: int) -> np.ndarray:
