@@ -27,8 +27,13 @@ def record(
     wheelchair: str = typer.Option("arta", help="A wheelchair preset or spec YAML."),
     seed: int = typer.Option(0, help="Campaign seed (each run's seed derives from it)."),
     max_lap_time: float = typer.Option(600.0, help="[s] a lap is cut off after this."),
+    resume: bool = typer.Option(True, help="When --out holds this campaign's manifest (an interrupted run), "
+                                "record only the bags it does not list; --no-resume refuses an --out in use."),
 ) -> None:
     """Record demonstrations: courses × tracks (or random goals) × drivers × assistants × laps, one bag a lap.
+
+    manifest.json is rewritten after every bag: after an interruption (Ctrl-C, a crash), run the same command
+    again and it records only what is missing.
 
     Example: lad record --courses train-corridor,validation,test --tracks 1 --drivers driver-3 --laps 2
     --out out/record
@@ -44,5 +49,5 @@ def record(
     with Progress(*columns, transient=True) as bar:
         task = bar.add_task(f"recording {total * laps} lap(s)", total=total)
         manifest = run_campaign(campaign, out, progress=lambda done, _: bar.update(task, completed=done),
-                                command=["lad", *sys.argv[1:]])
+                                command=["lad", *sys.argv[1:]], resume=resume)
     print(f"manifest: {manifest}")

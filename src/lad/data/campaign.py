@@ -4,13 +4,16 @@ lap recorded as a bag, with a manifest of what was run.
 Laps of one (course, goals, driver, assistant) cell drive side by side in one batched run; each then becomes a
 bag ``OUT/<course>/<goals>/<driver>-<assistant>/lap-N``. Random goal sequences follow the thesis' data
 collection (§4.2.1): the driver drives to randomly drawn goals, one after another, for ``random_goals`` goals.
-``OUT/manifest.json`` lists every bag with its seeds and the versions of everything that made it.
+``OUT/manifest.json`` lists every bag with its seeds and the versions of everything that made it; it is
+rewritten after every bag, so an interrupted campaign can be resumed by running it again.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -117,27 +120,73 @@ def plan_cells(campaign: Campaign) -> list[Cell]:
     return cells
 
 
-def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True,
-                 progress: Callable[[int, int], None] | None = None, command: Sequence[str] = ()) -> Path:
-    """Drive every cell, record each lap as a bag under ``out``, write ``out/manifest.json``; returns it.
+def _write_manifest(path: Path, manifest: dict) -> None:
+    """Replace ``path`` atomically: a reader (or a crash) sees the old manifest or the new one, never half."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
 
-    ``record=False`` drives the same laps without writing bags (to measure what recording costs).
+
+def _previous_manifest(out: Path, campaign: Campaign, resume: bool) -> dict | None:
+    """The manifest of an earlier run of the same campaign in ``out`` to resume, or None to start afresh."""
+    path = out / MANIFEST
+    if not path.exists():
+        return None
+    if not resume:
+        raise DatasetError(out, "holds a campaign already (manifest.json)", "choose a new --out, or --resume")
+    try:
+        previous = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as error:
+        raise DatasetError(path, f"is unreadable ({error})", "choose a new --out") from None
+    if previous.get("campaign") != json.loads(json.dumps(asdict(campaign))):
+        raise DatasetError(out, "holds a different campaign (manifest.json)",
+                           "choose a new --out, or repeat that campaign's options to resume it")
+    return previous
+
+
+def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, resume: bool = True,
+                 progress: Callable[[int, int], None] | None = None, command: Sequence[str] = ()) -> Path:
+    """Drive every cell, record each lap as a bag under ``out``, keep ``out/manifest.json`` up to date; returns it.
+
+    The manifest is rewritten (atomically) after every finished bag, with ``"complete": false`` until the
+    last one, so an interrupted campaign leaves a manifest of the bags that are whole. Running the same campaign
+    into the same ``out`` again (``resume``, the default) skips those bags: a cell with some laps missing is
+    driven again with its seed (the same laps) and only the missing laps are recorded, over any partial bag
+    an interruption left. ``record=False`` drives the same laps without writing bags (to measure what recording
+    costs) and writes the manifest once at the end.
+
+    Raises:
+        DatasetError: ``out`` holds a different campaign, or any campaign when ``resume`` is off.
     """
     from lad.agents.help_policy import HelpPolicy
-    from lad.data.bag_writer import record_trace
+    from lad.data.bag_writer import record_lap
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
 
     out = Path(out)
-    if (out / MANIFEST).exists():
+    previous = _previous_manifest(out, campaign, resume) if record else None
+    if not record and (out / MANIFEST).exists():
         raise DatasetError(out, "holds a campaign already (manifest.json)", "choose a new --out")
     spec = get_spec(campaign.wheelchair)
     cells = plan_cells(campaign)
     config = TriadConfig(max_lap_time=campaign.max_lap_time)
-    entries, started = [], time.time()
-    drive_time = record_time = 0.0
+    done = {e["bag"]: e for e in (previous or {}).get("bags", []) if e.get("bag")}
+    started = time.time()
+    manifest = {"campaign": asdict(campaign), "versions": versions(), "command": list(command) or sys.argv,
+                "started": (previous or {}).get("started") or time.strftime("%Y-%m-%dT%H:%M:%S",
+                                                                              time.localtime(started)),
+                "complete": False, "drive_seconds": (previous or {}).get("drive_seconds", 0.0),
+                "record_seconds": (previous or {}).get("record_seconds", 0.0), "bags": []}
+    path = out / MANIFEST
     for i, cell in enumerate(cells):
+        where = out / cell.course / cell.goals_name / f"{cell.driver}-{cell.assistant}"
+        names = [str((where / f"lap-{b + 1}").relative_to(out)) for b in range(campaign.laps)]
+        if record and all(name in done for name in names):
+            manifest["bags"] += [done[name] for name in names]
+            if progress is not None:
+                progress(i + 1, len(cells))
+            continue
         course = get_course(cell.course)
         seat = Seat(driver=cell.driver, assistant=cell.assistant, help_policy=HelpPolicy(kind=campaign.help_policy))
         make_remote = None
@@ -148,28 +197,28 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True,
         t0 = time.perf_counter()
         trace = Triad(course, spec, [seat] * campaign.laps, config, make_remote=make_remote).run_lap(
             cell.goals, seed=cell.seed)
-        t1 = time.perf_counter()
-        drive_time += t1 - t0
-        where = out / cell.course / cell.goals_name / f"{cell.driver}-{cell.assistant}"
-        names = [f"lap-{b + 1}" for b in range(campaign.laps)]
-        bags = []
-        if record:
-            extra = {"lad.seed": str(cell.seed), "lad.goals": cell.goals_name, "lad.help_policy": campaign.help_policy}
-            bags = [str(p.relative_to(out)) for p in record_trace(trace, where, spec=spec, course=course,
-                                                                  metadata=extra, names=names)]
-        record_time += time.perf_counter() - t1
-        for b in range(campaign.laps):
-            entries.append({"bag": bags[b] if bags else None, "course": cell.course, "goals_name": cell.goals_name,
-                            "goals": list(cell.goals), "driver": cell.driver, "assistant": cell.assistant,
-                            "help_policy": campaign.help_policy, "lap": b + 1, "seed": cell.seed,
-                            "ticks": int(trace.lap_ticks(b).sum()),
-                            "finish_time": None if np.isnan(trace.finish_time[b]) else float(trace.finish_time[b])})
+        manifest["drive_seconds"] = round(manifest["drive_seconds"] + time.perf_counter() - t0, 3)
+        extra = {"lad.seed": str(cell.seed), "lad.goals": cell.goals_name, "lad.help_policy": campaign.help_policy}
+        for b, name in enumerate(names):
+            if record and name in done:
+                manifest["bags"].append(done[name])
+                continue
+            t1 = time.perf_counter()
+            if record:
+                shutil.rmtree(out / name, ignore_errors=True)  # a partial bag of an interrupted run
+                record_lap(trace, b, out / name, spec=spec, course=course, metadata=extra)
+            manifest["record_seconds"] = round(manifest["record_seconds"] + time.perf_counter() - t1, 3)
+            manifest["bags"].append(
+                {"bag": name if record else None, "course": cell.course, "goals_name": cell.goals_name,
+                 "goals": list(cell.goals), "driver": cell.driver, "assistant": cell.assistant,
+                 "help_policy": campaign.help_policy, "lap": b + 1, "seed": cell.seed,
+                 "ticks": int(trace.lap_ticks(b).sum()),
+                 "finish_time": None if np.isnan(trace.finish_time[b]) else float(trace.finish_time[b])})
+            if record:
+                _write_manifest(path, manifest)
         if progress is not None:
             progress(i + 1, len(cells))
+    manifest["complete"] = True
     out.mkdir(parents=True, exist_ok=True)
-    manifest = {"campaign": asdict(campaign), "versions": versions(), "command": list(command) or sys.argv,
-                "started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(started)),
-                "drive_seconds": round(drive_time, 3), "record_seconds": round(record_time, 3), "bags": entries}
-    path = out / MANIFEST
-    path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    _write_manifest(path, manifest)
     return path
