@@ -92,3 +92,17 @@ def test_an_interrupted_recording_is_closed_readable_and_marked_incomplete(tmp_p
 def test_recording_over_an_existing_bag_is_refused(bags, spec):
     with pytest.raises(BagError, match="exists already"):
         BagRecorder(bags[0], spec=spec)
+
+
+def test_a_plan_without_points_is_recorded_as_an_empty_path(tmp_path, spec, course, trace):
+    path = tmp_path / "no-plan"
+    with BagRecorder(path, spec=spec, course=course) as recorder:
+        a = {n: v[0, 0] for n, v in trace.arrays.items()}
+        recorder.write_tick(trace.time[0], pose=a["pose"], velocity=a["velocity"], scan=a["scan"],
+                            executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
+                            command=a["command"], gaze=a["gaze"], goal=a["goal"])
+        recorder.write_plan(trace.time[0], np.asarray(None, dtype=np.float64))  # what a failed planner leaves
+        recorder.write_plan(trace.time[0], np.array([[1.0, 2.0], [3.0, 4.0]]))
+    plans = [m for _, m in _messages(path, "/plan")]
+    assert [len(p.poses) for p in plans] == [0, 2]
+    assert (plans[1].poses[1].pose.position.x, plans[1].poses[1].pose.position.y) == (3.0, 4.0)

@@ -1,4 +1,4 @@
-"""``lad bench``: measure the simulator against its performance budget (DESIGN.md)."""
+"""``lad bench``: measure the simulator, the closed loop and the data layer against their performance budgets."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ app = typer.Typer(help="Benchmarks against the performance budget.\n\nExample: l
 
 _MARK_BEGIN, _MARK_END = "<!-- bench:sim:begin -->", "<!-- bench:sim:end -->"
 _MARK_BEGIN_TRIAD, _MARK_END_TRIAD = "<!-- bench:triad:begin -->", "<!-- bench:triad:end -->"
+_MARK_BEGIN_DATA, _MARK_END_DATA = "<!-- bench:data:begin -->", "<!-- bench:data:end -->"
 
 
 def sim_table(result: dict) -> Table:
@@ -128,4 +129,53 @@ def triad(
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         record(_MARK_BEGIN_TRIAD + "\n" + "\n".join(lines) + "\n" + _MARK_END_TRIAD, record_to,
                (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))
+        console.print(f"recorded in {record_to}")
+
+
+@app.command("data")
+def data(
+    json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
+    laps: int = typer.Option(20, min=1, help="Recorded laps the dataset is built from."),
+    campaign_laps: int = typer.Option(1, min=1, help="Laps of the campaign timed with and without recording."),
+    lap_time: float = typer.Option(120.0, help="[s] each lap of the test course's track 1 is cut off after this."),
+    repeats: int = typer.Option(3, min=1, help="Runs of each measurement; the table shows median (range)."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """Recording overhead of a simulated campaign (with vs without bags, same seeds) and dataset build
+    samples/s on one core, against issue 4's budget (≤ 20 %, ≥ 50,000 samples/s).
+
+    Example: lad bench data --record docs/benchmarks.md
+    """
+    from lad.evaluate.bench_data import bench_data, format_data_report
+
+    console = Console(stderr=True)
+    with console.status("benchmarking") as status:
+        result = bench_data(laps=laps, lap_time=lap_time, campaign_laps=campaign_laps, repeats=repeats,
+                            progress=lambda m: status.update(f"benchmarking: {m}"))
+    rows = format_data_report(result)
+    if json_out:
+        print(json.dumps(result, indent=2))
+    else:
+        table = Table(title="lad bench data", title_justify="left",
+                      caption="median (range) of the runs", caption_justify="left")
+        for column in ("measure", "unit", "value", "target", ""):
+            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
+        for row in rows:
+            table.add_row(*(escape(cell) for cell in row))
+        Console().print(table)
+    if record_to is not None:
+        m, c = result["machine"], result["campaign"]
+        options = [("--laps", laps, 20), ("--campaign-laps", campaign_laps, 1), ("--lap-time", lap_time, 120.0),
+                   ("--repeats", repeats, 3)]
+        command = " ".join(["lad bench data"] + [f"{f} {v}" for f, v, d in options if v != d])
+        lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
+                 f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, rosbags {m['rosbags']}, "
+                 f"pyarrow {m['pyarrow']}.", "",
+                 f"Campaign: `{c['course']}` track {c['track']}, {c['wheelchair']}, {c['driver']} with the "
+                 f"{c['assistant']} assistant, {c['laps']} lap(s) cut at {c['lap_time']:g} s; the dataset from "
+                 f"{result['build']['laps']} laps of the same track. Median (range) of {repeats} runs.", "",
+                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        record(_MARK_BEGIN_DATA + "\n" + "\n".join(lines) + "\n" + _MARK_END_DATA, record_to,
+               (_MARK_BEGIN_DATA, _MARK_END_DATA))
         console.print(f"recorded in {record_to}")

@@ -217,11 +217,15 @@ class BagRecorder:
         self._goal = int(goal[-1])
 
     def write_plan(self, time: float, path: np.ndarray) -> None:
-        """A global plan ``(K, 2)`` [m] in the map frame, made at ``time`` [s]."""
+        """A global plan ``(K, 2)`` [m] in the map frame, made at ``time`` [s]; anything without points (a
+        planner that found no path reports ``nan``) is recorded as an empty ``Path``."""
         if self._writer is None:
             raise BagError(self.path, "write_plan on a recorder that is not open", "use it in a with block")
+        points = np.asarray(path, dtype=np.float64)
+        points = points.reshape(-1, 2) if points.ndim and points.size % 2 == 0 else np.zeros((0, 2))
         stamp = seconds_to_ns(time)
-        self._extras.append((self._buffer.n, self._channels["/plan"], stamp, cdr.path_message(stamp, MAP_FRAME, path)))
+        self._extras.append((self._buffer.n, self._channels["/plan"], stamp,
+                             cdr.path_message(stamp, MAP_FRAME, points)))
 
     def _tick_payloads(self) -> tuple[list[str], np.ndarray]:
         """The buffered ticks' messages: topics in their order within a tick, and ``(n, bytes per tick)``."""
