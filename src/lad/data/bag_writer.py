@@ -38,6 +38,7 @@ from lad.data.messages import (
     ODOM_FRAME,
     TOPICS,
     MessageFactory,
+    message_definition,
     seconds_to_ns,
 )
 from lad.sim.spec import WheelchairSpec
@@ -101,13 +102,11 @@ class BagRecorder:
         """Create the bag directory and its topics."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         writer = McapBagWriter(self.path, version=BAG_VERSION)
-        store = self.msg.store
         for topic, msgtype in TOPICS.items():
             if topic == "/map" and self.course is None:
                 continue
             qos = dump_qos_v9([LATCHED_QOS]) if topic in LATCHED_TOPICS else []
-            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-            self._channels[topic] = writer.add_connection(topic, msgtype, msgdef, store.hash_rihs01(msgtype), qos)
+            self._channels[topic] = writer.add_connection(topic, msgtype, *message_definition(msgtype), qos)
         self._writer = writer
         # What was run, beside the bag: metadata.yaml is written only at close, so a repair reads it from here.
         (self.path / SIDECAR).write_text(yaml.safe_dump(self.metadata, sort_keys=True), encoding="utf-8")
@@ -276,9 +275,7 @@ class BagRecorder:
         done = 0
         for after in sorted({e[0] for e in extras} | {n}):
             if after > done:  # the ticks done..after, then what came after tick `after - 1`
-                k = after - done
-                writer.write_block(np.tile(channels, k), np.repeat(stamps[done:after], len(topics)),
-                                   payload[done:after].tobytes(), np.tile(sizes, k))
+                writer.write_rows(channels, stamps[done:after], payload[done:after], sizes)
                 done = after
             for _, channel, stamp, data in (e for e in extras if e[0] == after):
                 writer.write(channel, stamp, data)
@@ -330,7 +327,8 @@ def record_lap(trace: Trace, b: int, path: str | Path, *, spec: WheelchairSpec, 
     with BagRecorder(path, spec=spec, course=course, metadata=lap_metadata(trace, b, metadata),
                      dt=trace.dt) as recorder:
         # Ticks in runs that end where a plan was made (the plan follows its tick's messages).
-        ends = sorted({int(np.searchsorted(ticks, k)) + 1 for k in plans if k in set(ticks.tolist())} | {len(ticks)})
+        lap = set(ticks.tolist())
+        ends = sorted({int(np.searchsorted(ticks, k)) + 1 for k in plans if k in lap} | {len(ticks)})
         start = 0
         for end in ends:
             run = ticks[start:end]

@@ -199,8 +199,17 @@ def path_message(stamp_ns: int, frame: str, xy: np.ndarray) -> bytes:
     out = bytearray(ENCAPSULATION)
     out += header
     out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(points))
-    pose = struct.Struct("<7d")
-    for x, y in points.tolist():
-        out += b"\x00" * ((4 - len(out)) % 4) + header  # offsets count from after the encapsulation header
-        out += b"\x00" * ((4 - len(out)) % 8) + pose.pack(x, y, 0.0, 0.0, 0.0, 0.0, 1.0)
+    if len(points):
+        # Offsets count from after the encapsulation header: (4 - len(out)) % k pads to a multiple of k.
+        out += b"\x00" * ((4 - len(out)) % 4) + header
+        out += b"\x00" * ((4 - len(out)) % 8) + struct.pack("<7d", *points[0], 0.0, 0.0, 0.0, 0.0, 1.0)
+    if len(points) > 1:
+        # A pose ends 8-aligned (its 7 doubles are), so every later pose has the same layout: one template row
+        # per pose, x and y filled in by numpy.
+        gap = b"\x00" * (-len(header) % 8)
+        row = np.frombuffer(header + gap + struct.pack("<7d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), dtype=np.uint8)
+        rows = np.tile(row, (len(points) - 1, 1))
+        at = len(header) + len(gap)
+        rows[:, at:at + 16] = np.ascontiguousarray(points[1:], dtype="<f8").view(np.uint8).reshape(-1, 16)
+        out += rows.tobytes()
     return bytes(out)

@@ -149,6 +149,39 @@ class McapBagWriter:
         self.start = min(self.start, int(stamps.min()))
         self.end = max(self.end, int(stamps.max()))
 
+    def write_rows(self, channels: np.ndarray, stamps: np.ndarray, payloads: np.ndarray, sizes: np.ndarray) -> None:
+        """``n`` rows of ``m`` messages each, row after row: message ``j`` of every row goes to ``channels[j]``
+        and has ``sizes[j]`` bytes; ``stamps (n,)`` [ns] stamps a whole row; ``payloads (n, sizes.sum())``
+        uint8 holds each row's messages back to back. The fast path of :meth:`write_block` for ticks."""
+        channels = np.asarray(channels, dtype=np.uint16)
+        sizes = np.asarray(sizes, dtype=np.int64)
+        stamps = np.asarray(stamps, dtype=np.uint64)
+        n, m = len(stamps), len(sizes)
+        if n == 0:
+            return
+        record_sizes = sizes + MESSAGE_HEADER
+        row_size = int(record_sizes.sum())
+        starts = np.cumsum(record_sizes) - record_sizes  # (m,) offsets of the records in a row
+        payload_starts = np.cumsum(sizes) - sizes
+        rows = np.empty((n, row_size), dtype=np.uint8)
+        headers = np.zeros(n, dtype=_MESSAGE_HEADER)
+        headers["op"] = 0x05
+        headers["log_time"] = headers["publish_time"] = stamps
+        for j in range(m):
+            headers["length"] = sizes[j] + (MESSAGE_HEADER - 9)
+            headers["channel"] = channels[j]
+            at = int(starts[j])
+            rows[:, at:at + MESSAGE_HEADER] = headers.view(np.uint8).reshape(n, MESSAGE_HEADER)
+            rows[:, at + MESSAGE_HEADER:at + int(record_sizes[j])] = \
+                payloads[:, int(payload_starts[j]):int(payload_starts[j] + sizes[j])]
+        base = self._chunk.tell()
+        self._chunk.write(rows.data)
+        offsets = base + np.arange(n, dtype=np.int64)[:, None] * row_size + starts[None, :]  # (n, m)
+        self._chunk_index.append((np.tile(channels, n), np.repeat(stamps, m), offsets.ravel().astype(np.uint64)))
+        self.counts += n * np.bincount(channels.astype(np.int64) - 1, minlength=len(self.counts))
+        self.start = min(self.start, int(stamps.min()))
+        self.end = max(self.end, int(stamps.max()))
+
     def write(self, channel: int, stamp: int, data: bytes | memoryview) -> None:
         """One message."""
         self.write_block(np.array([channel]), np.array([stamp]), data, np.array([len(data)]))

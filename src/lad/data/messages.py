@@ -81,6 +81,14 @@ def typestore() -> Typestore:
     return store
 
 
+@cache
+def message_definition(msgtype: str) -> tuple[str, str]:
+    """``(definition in ros2msg format, RIHS01 hash)`` of a type of :func:`typestore`, what a bag embeds."""
+    store = typestore()
+    msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return msgdef, store.hash_rihs01(msgtype)
+
+
 def seconds_to_ns(time: float) -> int:
     """Simulation time [s] to a bag timestamp [ns] (rounded, so 0.1 s is 100_000_000 ns exactly)."""
     return int(round(float(time) * 1e9))

@@ -3,7 +3,8 @@
 - **(a) recording overhead**: a small simulated campaign (``lad.data.campaign.run_campaign``) driven without and
   with recording, same cells and seeds, one after the other; overhead = (with − without) / without of the whole
   campaign's wall time. The manifest's own split (``record_seconds / drive_seconds`` of the run with recording)
-  is reported beside it: it times the recording alone, so it is less exposed to other processes.
+  is reported beside it: it times the recording alone, so it is less exposed to other processes; so is the
+  overhead of the fastest runs (the least disturbed by them). The pairs alternate their order.
 - **(b) dataset build**: ``build_dataset`` on demonstrations read from ``laps`` recorded bags (reading is timed
   apart), on one core: numba limited to one thread and pyarrow to one CPU and one I/O thread.
 
@@ -67,16 +68,22 @@ def measure_recording(campaign, *, repeats: int, workdir: Path) -> dict:
     timed(True, "warm-b")
     runs = []
     for k in range(repeats):
-        without, _ = timed(False, f"without-{k}")
-        with_, manifest = timed(True, f"with-{k}")
+        if k % 2:  # alternate the order, so a drift in the machine's load does not favour one side
+            with_, manifest = timed(True, f"with-{k}")
+            without, _ = timed(False, f"without-{k}")
+        else:
+            without, _ = timed(False, f"without-{k}")
+            with_, manifest = timed(True, f"with-{k}")
         ticks = sum(e["ticks"] for e in manifest["bags"])
         runs.append({"without_seconds": without, "with_seconds": with_, "overhead": (with_ - without) / without,
                      "drive_seconds": manifest["drive_seconds"], "record_seconds": manifest["record_seconds"],
                      "record_share": manifest["record_seconds"] / manifest["drive_seconds"], "ticks": ticks,
                      "record_ticks_per_second": ticks / max(manifest["record_seconds"], 1e-9)})
     overheads = sorted(r["overhead"] for r in runs)
+    fastest_without, fastest_with = min(r["without_seconds"] for r in runs), min(r["with_seconds"] for r in runs)
     shares = sorted(r["record_share"] for r in runs)
     return {"runs": runs, "overhead": _median(overheads), "overhead_runs": overheads,
+            "overhead_of_fastest": (fastest_with - fastest_without) / fastest_without,
             "record_share": _median(shares), "record_share_runs": shares,
             "ticks": runs[0]["ticks"], "bags": len(manifest["bags"]),
             "record_ticks_per_second": _median([r["record_ticks_per_second"] for r in runs])}
@@ -157,7 +164,9 @@ def format_data_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         (f"campaign ({c['laps']} lap, {rec['ticks']:,} ticks): with ÷ without recording − 1", "overhead",
          pct(rec["overhead"]) + span(rec["overhead_runs"], pct), f"≤ {pct(limit)}",
          _verdict(rec["overhead"] <= limit)),
-        ("  of which recording (manifest: record ÷ drive seconds)", "overhead",
+        ("  the same, fastest run with ÷ fastest run without − 1", "overhead", pct(rec["overhead_of_fastest"]),
+         "", ""),
+        ("  recording alone (manifest: record ÷ drive seconds)", "overhead",
          pct(rec["record_share"]) + span(rec["record_share_runs"], pct), "", ""),
         ("recording rate", "ticks/s", rate(rec["record_ticks_per_second"]), "", ""),
         (f"dataset build, {build['laps']} laps = {build['samples']:,} samples, 1 core", "samples/s",
