@@ -106,3 +106,17 @@ def test_a_plan_without_points_is_recorded_as_an_empty_path(tmp_path, spec, cour
     plans = [m for _, m in _messages(path, "/plan")]
     assert [len(p.poses) for p in plans] == [0, 2]
     assert (plans[1].poses[1].pose.position.x, plans[1].poses[1].pose.position.y) == (3.0, 4.0)
+
+
+def test_every_recorded_message_is_what_rosbags_serialises(bags):
+    """The block serialiser's bytes re-serialise to themselves through rosbags (deserialise, serialize_cdr)."""
+    from lad.data.messages import typestore
+
+    store = typestore()
+    seen = set()
+    with open_bag(bags[0]) as reader:
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            assert bytes(store.serialize_cdr(message, connection.msgtype)) == bytes(raw), connection.topic
+            seen.add(connection.topic)
+    assert seen == set(TOPICS)
