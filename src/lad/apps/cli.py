@@ -35,6 +35,7 @@ def _register_groups() -> None:
         demo_cli,
         disability_cli,
         drive_cli,
+        learn_cli,
         record_cli,
         wheelchair_cli,
         world_cli,
@@ -49,6 +50,7 @@ def _register_groups() -> None:
     app.add_typer(bag_cli.app, name="bag")
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
+    app.command("train")(learn_cli.train)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,131 @@
+"""GLAD, the thesis' final network (§5.3.3, fig. 5.6), in PyTorch.
+
+Two paths read a window of the last ``T`` frames (2 s at 10 Hz):
+
+* **scan**: each frame's reduced scan ``(K,)`` goes through pairs of 1-D convolution (ReLU) and max-pooling —
+  a large first kernel for coarse features (door openings, corners, long walls), then smaller kernels with
+  more filters — down to ``final_positions`` (4) positions, flattened; the per-frame features go through a GRU.
+  The scan covers 360°, so the convolutions pad circularly: channel 0 (straight ahead) neighbours channel K-1.
+* **driver**: the driver's ``[linear, angular]`` stick through a separate GRU.
+
+The last hidden states of both GRUs are concatenated and go through interleaved dense (ReLU) and dropout
+layers to one output, the assistant's angular stick. Every hyperparameter is a field of :class:`GladConfig`.
+
+Example:
+    >>> import torch
+    >>> net = GladNet(GladConfig(), channels=72)
+    >>> net(torch.zeros(5, 20, 72), torch.zeros(5, 20, 2)).shape
+    torch.Size([5])
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from lad.core.errors import ConfigError
+
+
+@dataclass(frozen=True, kw_only=True)
+class GladConfig:
+    """GLAD's architecture.
+
+    Args:
+        conv_filters: filters of each convolution, first to last (more filters deeper).
+        conv_kernels: kernel size of each convolution (odd: circular "same" padding), large first.
+        pools: max-pool size (= stride) after each convolution; their product must reduce K to
+            ``final_positions``.
+        final_positions: positions left after the last pool (thesis: 4).
+        scan_hidden: hidden units of the scan GRU.
+        driver_hidden: hidden units of the driver GRU.
+        dense: units of each dense layer after the merge.
+        dropout: dropout probability after each dense layer.
+    """
+
+    conv_filters: tuple[int, ...] = (16, 32, 32)
+    conv_kernels: tuple[int, ...] = (9, 5, 3)
+    pools: tuple[int, ...] = (3, 3, 2)
+    final_positions: int = 4
+    scan_hidden: int = 48
+    driver_hidden: int = 16
+    dense: tuple[int, ...] = (64, 32)
+    dropout: float = 0.2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "conv_filters", tuple(int(v) for v in self.conv_filters))
+        object.__setattr__(self, "conv_kernels", tuple(int(v) for v in self.conv_kernels))
+        object.__setattr__(self, "pools", tuple(int(v) for v in self.pools))
+        object.__setattr__(self, "dense", tuple(int(v) for v in self.dense))
+        n = len(self.conv_filters)
+        if n == 0 or len(self.conv_kernels) != n or len(self.pools) != n:
+            raise ConfigError("GladConfig", "conv_filters/conv_kernels/pools", (self.conv_filters, self.conv_kernels,
+                              self.pools), "as many kernels and pools as filters, at least one of each")
+        if any(k < 1 or k % 2 == 0 for k in self.conv_kernels):
+            raise ConfigError("GladConfig", "conv_kernels", self.conv_kernels, "odd kernel sizes (circular padding)")
+        if any(v < 1 for v in (*self.conv_filters, *self.pools, *self.dense)):
+            raise ConfigError("GladConfig", "conv_filters/pools/dense", (self.conv_filters, self.pools, self.dense),
+                              "positive sizes")
+        for name in ("final_positions", "scan_hidden", "driver_hidden"):
+            if getattr(self, name) < 1:
+                raise ConfigError("GladConfig", name, getattr(self, name), "a positive size")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ConfigError("GladConfig", "dropout", self.dropout, "a probability in [0, 1)")
+
+    def check_channels(self, channels: int) -> None:
+        """Raise :class:`ConfigError` unless the pools take ``channels`` (K) to ``final_positions``."""
+        if channels % math.prod(self.pools) or channels // math.prod(self.pools) != self.final_positions:
+            raise ConfigError("GladConfig", "pools", self.pools, f"pools whose product is K / final_positions = "
+                              f"{channels} / {self.final_positions} (K = the dataset's scan channels)")
+
+
+class CircularConv1d(nn.Module):
+    """A "same" 1-D convolution whose padding wraps around (a 360° scan has no ends).
+
+    The padding is two slices and a concatenation, which export to ONNX as plain ``Slice``/``Concat``.
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, kernel: int):
+        super().__init__()
+        self.pad = kernel // 2
+        self.conv = nn.Conv1d(in_channels, out_channels, kernel)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # (N, C, K) -> (N, C', K)
+        if self.pad:
+            x = torch.cat([x[..., -self.pad:], x, x[..., :self.pad]], dim=-1)
+        return self.conv(x)
+
+
+class GladNet(nn.Module):
+    """The network; ``forward(scan (B, T, K), driver (B, T, 2)) -> (B,)`` angular stick."""
+
+    def __init__(self, config: GladConfig, *, channels: int):
+        super().__init__()
+        config.check_channels(channels)
+        self.config, self.channels = config, channels
+        layers: list[nn.Module] = []
+        previous = 1
+        for filters, kernel, pool in zip(config.conv_filters, config.conv_kernels, config.pools, strict=True):
+            layers += [CircularConv1d(previous, filters, kernel), nn.ReLU(), nn.MaxPool1d(pool)]
+            previous = filters
+        self.scan_conv = nn.Sequential(*layers)
+        self.scan_gru = nn.GRU(previous * config.final_positions, config.scan_hidden, batch_first=True)
+        self.driver_gru = nn.GRU(2, config.driver_hidden, batch_first=True)
+        head: list[nn.Module] = []
+        previous = config.scan_hidden + config.driver_hidden
+        for units in config.dense:
+            head += [nn.Linear(previous, units), nn.ReLU(), nn.Dropout(config.dropout)]
+            previous = units
+        head.append(nn.Linear(previous, 1))
+        self.head = nn.Sequential(*head)
+
+    def forward(self, scan: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
+        B, T, K = scan.shape
+        features = self.scan_conv(scan.reshape(B * T, 1, K))  # (B T, C, 4)
+        features = features.reshape(B, T, -1)  # (B, T, 4 C)
+        _, scan_state = self.scan_gru(features)  # (1, B, H_s)
+        _, driver_state = self.driver_gru(driver)  # (1, B, H_d)
+        merged = torch.cat([scan_state[0], driver_state[0]], dim=-1)  # (B, H_s + H_d)
+        return self.head(merged)[:, 0]

@@ -1,0 +1,240 @@
+"""Training GLAD (thesis §5.3.3): Adam on the MSE weighted by the sample weights, batches of 32, early stopping
+on the validation course, explicit seeds, deterministic on CPU.
+
+One epoch is one pass over the training samples in an order drawn from the run's seed; after each epoch the
+model is scored on the validation split (all its courses together, which decides early stopping, and each
+course on its own, for the curves). The best epoch's weights are kept; training stops after ``patience``
+epochs without an improvement of at least ``min_delta``. With the same seed, data and ``threads`` a run gives
+the same weights, bit for bit.
+
+Example:
+    >>> from lad.learn.inputs import load_training_data  # doctest: +SKIP
+    >>> result = train_glad(load_training_data("out/dataset"), "out/runs/glad")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lad.core.errors import ConfigError
+from lad.learn.glad import GladConfig, GladNet
+from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
+from lad.learn.run import CHECKPOINT, write_config, write_losses, write_summary
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainConfig:
+    """How a network is trained.
+
+    Args:
+        learning_rate: Adam's step size.
+        batch_size: samples per step (thesis: 32).
+        max_epochs: upper bound on epochs.
+        patience: epochs without a better validation loss before stopping.
+        min_delta: how much lower a validation loss must be to count as better.
+        weight_decay: Adam's L2 penalty.
+        seed: initial weights, dropout and the order of samples.
+        threads: torch CPU threads while training (results are bit-for-bit repeatable for a fixed value).
+        max_train_samples: use at most this many training samples (an evenly spaced subset; 0: all).
+        weighting: ``"dataset"`` (the dataset's help : no-help weights) or ``"lupi"`` (those times
+            :func:`lad.learn.lupi.lupi_weights`, see ``lupi_*``).
+        lupi_signal: with ``weighting="lupi"``, a dataset column holding the privileged (optimal) angular signal.
+        lupi_scale: [stick units] agreement scale of the LUPI weights.
+        pretrain_epochs: epochs of multimodal-autoencoder pre-training of the scan path (0: none).
+    """
+
+    learning_rate: float = 1e-3
+    batch_size: int = 32
+    max_epochs: int = 40
+    patience: int = 5
+    min_delta: float = 0.0
+    weight_decay: float = 0.0
+    seed: int = 0
+    threads: int = 1
+    max_train_samples: int = 0
+    weighting: str = "dataset"
+    lupi_signal: str = "observation.intended"
+    lupi_scale: float = 0.2
+    pretrain_epochs: int = 0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ConfigError("TrainConfig", "learning_rate", self.learning_rate, "a positive step size")
+        for name in ("batch_size", "max_epochs", "patience", "threads"):
+            if getattr(self, name) < 1:
+                raise ConfigError("TrainConfig", name, getattr(self, name), "a positive integer")
+        for name in ("min_delta", "weight_decay", "max_train_samples", "pretrain_epochs"):
+            if getattr(self, name) < 0:
+                raise ConfigError("TrainConfig", name, getattr(self, name), "a non-negative number")
+        if self.weighting not in ("dataset", "lupi"):
+            raise ConfigError("TrainConfig", "weighting", self.weighting, "'dataset' or 'lupi'")
+        if not self.lupi_scale > 0:
+            raise ConfigError("TrainConfig", "lupi_scale", self.lupi_scale, "a positive scale [stick units]")
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train_glad` returns (and writes to ``summary.json``)."""
+
+    model: GladNet
+    history: list[dict[str, float]] = field(default_factory=list)
+    best_epoch: int = 0
+    best_validation: float = float("inf")
+    seconds: float = 0.0
+    summary: dict = field(default_factory=dict)
+
+
+class Pruned(Exception):  # noqa: N818 -- raised by a tuner's per-epoch callback to stop a trial early
+    """Raised by an ``on_epoch`` callback to stop training (e.g. an Optuna pruner)."""
+
+
+def predict(model: GladNet, data: SplitData, samples: np.ndarray | None = None, batch: int = 1024) -> np.ndarray:
+    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None)."""
+    samples = np.arange(len(data)) if samples is None else samples
+    model.eval()
+    out = np.empty(len(samples), dtype=np.float32)
+    with torch.no_grad():
+        for start in range(0, len(samples), batch):
+            b = data.batch(samples[start:start + batch])
+            out[start:start + batch] = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"])).numpy()
+    return out
+
+
+def driver_baseline(data: SplitData) -> np.ndarray:
+    """The driver's own angular stick as the prediction ``(N,)`` (the baseline every model must beat)."""
+    return data.driver[data.last, 1]
+
+
+def score(prediction: np.ndarray, data: SplitData, samples: np.ndarray | None = None) -> dict[str, float]:
+    """``weighted_mse`` (the training objective) and ``help_mse`` (the thesis' predictive score)."""
+    samples = np.arange(len(data)) if samples is None else samples
+    last = data.last[samples]
+    y, w, h = data.target[last], data.weight[last], data.help[last]
+    return {"weighted_mse": weighted_mse(prediction, y, w), "help_mse": help_mse(prediction, y, h)}
+
+
+def _epoch_scores(model: GladNet, data: TrainingData) -> dict[str, float]:
+    val = data.split("validation")
+    prediction = predict(model, val)
+    row = {"validation": score(prediction, val)["weighted_mse"]}
+    courses = val.courses()
+    if len(courses) > 1:
+        for course in courses:
+            idx = val.of_course(course)
+            row[f"validation:{course}"] = score(prediction[idx], val, idx)["weighted_mse"]
+    return row
+
+
+def train_glad(data: TrainingData, out: str | Path | None, *, model_config: GladConfig | None = None,
+               train_config: TrainConfig | None = None, weights: np.ndarray | None = None,
+               progress: Callable[[int, int, dict], None] | None = None,
+               on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None) -> TrainResult:
+    """Train GLAD on ``data``; write the run to ``out`` (None: keep nothing on disk).
+
+    Args:
+        data: checked dataset (:func:`lad.learn.inputs.load_training_data`).
+        out: the run directory.
+        model_config: the architecture.
+        train_config: the optimisation.
+        weights: ``(F,)`` per-frame sample weights replacing the dataset's (e.g. LUPI's); None: the dataset's.
+        progress: called after each epoch as ``progress(epoch, max_epochs, row)``.
+        on_epoch: called after each epoch with the validation loss; may raise :class:`Pruned` to stop.
+        extra_config: more entries for ``config.yaml`` (e.g. the dataset path).
+    """
+    model_config = model_config or GladConfig()
+    cfg = train_config or TrainConfig()
+    train = data.split("train")
+    data.split("validation")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(cfg.threads)
+    started = time.perf_counter()
+    try:
+        torch.manual_seed(cfg.seed)
+        rng = np.random.default_rng(cfg.seed)
+        model = GladNet(model_config, channels=data.channels)
+        if cfg.pretrain_epochs:
+            from lad.learn.multimodal import pretrain_multimodal
+
+            pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
+                                batch_size=cfg.batch_size, learning_rate=cfg.learning_rate)
+        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+        samples = np.arange(len(train))
+        if cfg.max_train_samples and len(samples) > cfg.max_train_samples:
+            samples = np.unique(np.linspace(0, len(samples) - 1, cfg.max_train_samples).round().astype(np.int64))
+        frame_weight = train.weight if weights is None else np.asarray(weights, dtype=np.float32)
+        result = TrainResult(model=model)
+        best_state, stale = copy.deepcopy(model.state_dict()), 0
+        for epoch in range(1, cfg.max_epochs + 1):
+            model.train()
+            order = rng.permutation(samples)
+            total, total_weight = 0.0, 0.0
+            for start in range(0, len(order), cfg.batch_size):
+                b = train.batch(order[start:start + cfg.batch_size])
+                w = torch.from_numpy(frame_weight[train.windows[order[start:start + cfg.batch_size], -1]])
+                if float(w.sum()) <= 0:
+                    continue
+                prediction = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"]))
+                loss = torch.sum(w * (prediction - torch.from_numpy(b["target"])) ** 2) / torch.sum(w)
+                optimiser.zero_grad()
+                loss.backward()
+                optimiser.step()
+                total += loss.item() * float(w.sum())
+                total_weight += float(w.sum())
+            row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data)}
+            result.history.append(row)
+            if row["validation"] < result.best_validation - cfg.min_delta:
+                result.best_validation, result.best_epoch = row["validation"], epoch
+                best_state, stale = copy.deepcopy(model.state_dict()), 0
+            else:
+                stale += 1
+            if progress is not None:
+                progress(epoch, cfg.max_epochs, row)
+            if on_epoch is not None:
+                on_epoch(epoch, row["validation"])
+            if stale >= cfg.patience:
+                break
+        model.load_state_dict(best_state)
+        model.eval()
+        result.seconds = time.perf_counter() - started
+        result.summary = summarise(model, data, result, predictor=lambda split: predict(model, split))
+        if out is not None:
+            out = Path(out)
+            write_config(out, {"model": "glad", "glad": model_config, "train": cfg, **(extra_config or {})})
+            torch.save({"state_dict": best_state, "epoch": result.best_epoch, "channels": data.channels,
+                        "window": data.window, "optimizer": optimiser.state_dict()}, out / CHECKPOINT)
+            write_losses(out, result.history)
+            from lad.learn.export import export_onnx
+
+            export_onnx(model, out, window=data.window)
+            write_summary(out, result.summary)
+        return result
+    finally:
+        torch.set_num_threads(threads)
+
+
+def summarise(model: object, data: TrainingData, result: TrainResult | None, *,
+              predictor: Callable[[SplitData], np.ndarray]) -> dict:
+    """Scores of the model and of the driver-input baseline on every split, per course."""
+    splits = {}
+    for name, split in data.splits.items():
+        prediction, baseline = predictor(split), driver_baseline(split)
+        entry = {"samples": len(split), "model": score(prediction, split), "driver_input": score(baseline, split),
+                 "courses": {}}
+        for course in split.courses():
+            idx = split.of_course(course)
+            entry["courses"][course] = {"model": score(prediction[idx], split, idx),
+                                        "driver_input": score(baseline[idx], split, idx)}
+        splits[name] = entry
+    summary = {"dataset": str(data.root), "window": data.window, "channels": data.channels,
+               "range_max": data.range_max, "preprocess": data.preprocess, "splits": splits}
+    if result is not None:
+        summary.update(best_epoch=result.best_epoch, epochs=len(result.history), seconds=round(result.seconds, 2),
+                       best_validation=result.best_validation)
+    return summary
