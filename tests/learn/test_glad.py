@@ -73,7 +73,7 @@ def test_the_scan_convolutions_wrap_around_a_360_degree_scan():
     # The pools take 18 channels to one position: rotating the scan by 18 channels rotates the output by one.
     np.testing.assert_allclose(net(torch.roll(x, 18, dims=-1)).detach(), torch.roll(net(x), 1, dims=-1).detach(),
                                atol=1e-6)
-    assert net(x).shape == (3, 32, 4)
+    assert net(x).shape == (3, GladConfig().conv_filters[-1], 4)
 
 
 def test_the_config_rejects_pools_that_do_not_reach_four_positions():

@@ -129,3 +129,55 @@ def triad(
         record(_MARK_BEGIN_TRIAD + "\n" + "\n".join(lines) + "\n" + _MARK_END_TRIAD, record_to,
                (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))
         console.print(f"recorded in {record_to}")
+
+
+_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE = "<!-- bench:inference:begin -->", "<!-- bench:inference:end -->"
+
+
+@app.command("inference")
+def inference(
+    run: Path = typer.Option(None, help="A GLAD run directory (lad train --model glad); default: an untrained "
+                             "GLAD of the default configuration, exported to a temporary directory."),
+    ticks: int = typer.Option(2000, help="Ticks timed per run."),
+    repeats: int = typer.Option(5, help="Runs; the table shows the median (range)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """Learned-assistant time per tick for one wheelchair on one onnxruntime thread: runtime preprocessing of a
+    720-channel scan and GLAD over the 20-frame window (budget: <= 0.5 ms).
+
+    Example: lad bench inference --record docs/benchmarks.md
+    """
+    from lad.learn.inference_bench import bench_inference
+
+    console = Console(stderr=True)
+    with console.status("benchmarking") as status:
+        result = bench_inference(run, ticks=ticks, repeats=repeats,
+                                 progress=lambda m: status.update(f"benchmarking: {m}"))
+    low, high = result["tick_ms_range"]
+    met = "met" if result["tick_ms"] <= result["target_ms"] else "missed"
+    rows = [("learned assistant tick (preprocess + onnxruntime), B=1, 1 thread", "ms",
+             f"{result['tick_ms']:.3f} ({low:.3f}–{high:.3f})", "≤ 0.5", met),
+            ("of which runtime preprocessing", "ms", f"{result['preprocess_ms']:.3f}", "", "")]
+    if json_out:
+        print(json.dumps(result, indent=2))
+    else:
+        table = Table(title=f"lad bench inference: {result['source']}", title_justify="left")
+        for column in ("measure", "unit", "value", "target", ""):
+            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
+        for row in rows:
+            table.add_row(*(escape(cell) for cell in row))
+        Console().print(table)
+    if record_to is not None:
+        m = result["machine"]
+        options = [("--ticks", ticks, 2000), ("--repeats", repeats, 5)]
+        command = " ".join(["lad bench inference"] + ([f"--run {run}"] if run else [])
+                           + [f"{f} {v}" for f, v, d in options if v != d])
+        params = f" ({result['parameters']:,} parameters)" if result["parameters"] else ""
+        lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, Python {m['python']}, "
+                 f"onnxruntime {m['onnxruntime']}, torch {m['torch']}: {result['source']}{params}.", "",
+                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        record(_MARK_BEGIN_INFERENCE + "\n" + "\n".join(lines) + "\n" + _MARK_END_INFERENCE, record_to,
+               (_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE))
+        console.print(f"recorded in {record_to}")

@@ -15,7 +15,7 @@ def drive(
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The course's track number."),
     driver: str = typer.Option("driver-3", help="'optimal' or a disability (lad disability list)."),
-    assistant: str = typer.Option("none", help="none | simulated | remote"),
+    assistant: str = typer.Option("none", help="none | simulated | remote | model:RUN (a GLAD run of lad train)."),
     help_policy: str = typer.Option("always", help="When the driver asks for help: always | never | threshold."),
     arbitration: str = typer.Option("ask_for_help", help="ask_for_help | takeover | blend"),
     safety: str = typer.Option("collision_avoidance", help="collision_avoidance | obstacle_avoidance | off"),
@@ -32,6 +32,8 @@ def drive(
     Example: lad drive --course test --track 1 --driver driver-3 --assistant simulated --help-policy always --laps 5
 
     Recording: lad drive --course test --laps 1 --record out/bags/test-lap
+
+    Learned assistant: lad drive --course test --driver driver-3 --assistant model:out/runs/glad --help-policy always
     """
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
@@ -48,7 +50,12 @@ def drive(
         raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
     config = TriadConfig(arbitration=ArbitrationConfig(mode=arbitration), safety=SafetyConfig(mode=safety),
                          max_lap_time=max_lap_time)
-    seat = Seat(driver=driver, assistant=assistant, help_policy=HelpPolicy(kind=help_policy))
+    helper = assistant
+    if assistant.startswith("model:"):
+        from lad.learn.assistant import LearnedAssistant
+
+        helper = LearnedAssistant.from_run(assistant[len("model:"):])  # one object serves every lap of the batch
+    seat = Seat(driver=driver, assistant=helper, help_policy=HelpPolicy(kind=help_policy))
     make_remote = None
     if assistant == "remote":
         from lad.agents.remote_assistant import remote_assistant_factory

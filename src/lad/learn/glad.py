@@ -45,11 +45,11 @@ class GladConfig:
         dropout: dropout probability after each dense layer.
     """
 
-    conv_filters: tuple[int, ...] = (16, 32, 32)
+    conv_filters: tuple[int, ...] = (8, 16, 32)
     conv_kernels: tuple[int, ...] = (9, 5, 3)
     pools: tuple[int, ...] = (3, 3, 2)
     final_positions: int = 4
-    scan_hidden: int = 48
+    scan_hidden: int = 32
     driver_hidden: int = 16
     dense: tuple[int, ...] = (64, 32)
     dropout: float = 0.2

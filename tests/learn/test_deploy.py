@@ -1,0 +1,87 @@
+"""Deployment: the ONNX export computes what the torch network does, the learned assistant in the loop sees
+exactly the dataset builder's features, and it helps the disabled driver on a course it never saw."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lad.agents.help_policy import HelpPolicy
+from lad.apps.cli import main
+from lad.data.bag_reader import read_demonstration
+from lad.data.bag_writer import record_trace
+from lad.data.dataset import LadDataset, SplitRule, build_dataset
+from lad.evaluate.metrics import lap_metrics
+from lad.learn.assistant import LearnedAssistant
+from lad.learn.export import OUTPUT, onnx_parity, onnx_session
+from lad.learn.inputs import load_training_data
+from lad.learn.train import TrainConfig, train_glad
+from lad.sim.spec_yaml import get_spec
+from lad.triad.loop import Seat, Triad, TriadConfig
+from lad.world.catalogue import get_course
+
+from .test_glad import SMALL
+
+
+@pytest.fixture(scope="module")
+def run(small_dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("deploy") / "glad"
+    train_glad(load_training_data(small_dataset), out, model_config=SMALL,
+               train_config=TrainConfig(max_epochs=2, max_train_samples=1000))
+    return out
+
+
+def test_onnxruntime_computes_what_torch_computes(small_dataset):
+    data = load_training_data(small_dataset)
+    result = train_glad(data, None, model_config=SMALL, train_config=TrainConfig(max_epochs=1, max_train_samples=300))
+    from lad.learn.export import export_onnx
+
+    path = export_onnx(result.model, small_dataset.parent / "parity", window=data.window)
+    batch = data.split("validation").batch(np.arange(0, 600, 3))
+    assert onnx_parity(result.model, path, batch["scan"], batch["driver"]) < 1e-5
+    rng = np.random.default_rng(0)  # and off the data, batch size 1 included
+    for n in (1, 7):
+        scan, driver = rng.random((n, 20, 72), dtype=np.float32), rng.uniform(-1, 1, (n, 20, 2)).astype(np.float32)
+        assert onnx_parity(result.model, path, scan, driver) < 1e-5
+
+
+def test_the_assistant_in_the_loop_sees_the_dataset_builders_features_of_its_recorded_lap(run, tmp_path):
+    spec, course = get_spec("arta"), get_course("test")
+    assistant = LearnedAssistant.from_run(run)
+    seats = [Seat(driver="driver-3", assistant=assistant, help_policy=HelpPolicy(kind="always"))] * 2
+    trace = Triad(course, spec, seats, TriadConfig(max_lap_time=8.0)).run_lap(course.tracks[1], seed=1)
+    bags = record_trace(trace, tmp_path / "bags", spec=spec, course=course)
+    root = build_dataset([lambda p=p: read_demonstration(p) for p in bags], tmp_path / "ds",
+                         splits=SplitRule(train=("test",)))
+    samples = LadDataset(root).samples("train")
+    offline = onnx_session(run / "model.onnx").run([OUTPUT], {"scan": samples["observation.scan"],
+                                                              "driver": samples["observation.driver"]})[0]
+    online = np.concatenate([trace.assistant[trace.lap_ticks(b), b, 0] for b in range(2)])
+    assert len(online) == len(offline) == 160
+    np.testing.assert_allclose(online, np.clip(offline, -1, 1), atol=1e-6)
+
+
+def test_lad_drive_takes_a_model_run_as_the_assistant(run, tmp_path, capsys):
+    status = main(["drive", "--course", "test", "--laps", "1", "--max-lap-time", "5", "--assistant", f"model:{run}",
+                   "--out", str(tmp_path / "drive")])
+    assert status == 0, capsys.readouterr().err
+    assert f"assistant model:{run.name}" in capsys.readouterr().out.replace("\n", "")
+    assert main(["drive", "--course", "test", "--laps", "1", "--assistant", f"model:{tmp_path}/none",
+                 "--out", str(tmp_path / "drive")]) == 2
+
+
+@pytest.mark.slow
+def test_the_learned_assistant_improves_lap_time_over_the_unassisted_driver_on_an_unseen_course(small_dataset,
+                                                                                                 tmp_path):
+    """Trained on train-corridor and train-office (validation: the validation course); driven on `test`."""
+    train_glad(load_training_data(small_dataset), tmp_path / "glad", train_config=TrainConfig(max_epochs=12))
+    course, spec, laps = get_course("test"), get_spec("arta"), 3
+    lad = LearnedAssistant.from_run(tmp_path / "glad")
+    seats = [Seat(driver="driver-3")] * laps + [Seat(driver="driver-3", assistant=lad,
+                                                     help_policy=HelpPolicy(kind="always"))] * laps
+    trace = Triad(course, spec, seats).run_lap(course.tracks[1], seed=0)
+    lap_time = np.nan_to_num(lap_metrics(trace)["lap_time"], nan=600.0)
+    unassisted, assisted = lap_time[:laps], lap_time[laps:]
+    print(f"lap time unassisted {unassisted.mean():.1f} s {unassisted}, learned assistant {assisted.mean():.1f} s "
+          f"{assisted}")
+    assert assisted.mean() < unassisted.mean()
