@@ -136,7 +136,9 @@ class TraceRecorder:
                 self._rows[name].append(values[name])
 
     def add_plan(self, wheelchair: int, goal: int, path: np.ndarray) -> None:
-        """Remember a plan made at the current tick."""
+        """Remember a plan made at the current tick (a failed plan, None, leaves nothing to remember)."""
+        if path is None:
+            return
         self._plans.append(Plan(self.n_ticks, wheelchair, goal, np.asarray(path, dtype=np.float64)))
 
     def finish(self, *, dt: float, course: str, track: tuple[int, ...], drivers: tuple[str, ...],
