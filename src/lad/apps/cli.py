@@ -51,6 +51,7 @@ def _register_groups() -> None:
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
     app.command("train")(learn_cli.train)
+    app.command("tune")(learn_cli.tune)
 
 
 def main(argv: list[str] | None = None) -> int:

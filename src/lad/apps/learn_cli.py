@@ -111,3 +111,48 @@ def train(
                                      extra_config=extra).summary
     console.print(_score_table(summary, f"{out}: MSE on every split (w: sample-weighted; help: help samples only)"))
     console.print(f"run: {out}")
+
+
+def tune(
+    dataset: Path = typer.Argument(..., help="A LAD dataset directory (lad dataset build)."),
+    model: str = typer.Option("glad", help="The model to tune (glad; baselines search with lad train --search)."),
+    trials: int = typer.Option(20, min=1, help="Trials for this process (others may join the same study)."),
+    out: Path = typer.Option(Path("out/tune"), help="Directory for best.yaml (and study.db by default)."),
+    storage: str = typer.Option(None, help="Optuna storage: a database URL (sqlite:///..., postgresql://...) or a "
+                                "journal file (journal:PATH) for many workers; default sqlite:///OUT/study.db."),
+    study: str = typer.Option("glad", help="Study name: workers with the same storage and name share a study."),
+    epochs: int = typer.Option(20, help="Maximum epochs per trial (the Hyperband pruner's largest budget)."),
+    patience: int = typer.Option(4, help="Early-stopping patience per trial."),
+    max_train_samples: int = typer.Option(0, help="Use at most this many training samples per trial (0: all)."),
+    seed: int = typer.Option(0, help="The sampler's and every trial's training seed."),
+) -> None:
+    """Search GLAD's architecture and learning rate with Optuna (TPE sampler, Hyperband pruner on the per-epoch
+    validation loss); write the best configuration to OUT/best.yaml.
+
+    Example: lad tune out/dataset --model glad --trials 30 --out out/tune
+
+    Many workers: lad tune out/dataset --trials 10 --storage journal:out/tune/journal.log  (in several shells)
+    Retrain the best: lad train out/dataset --config out/tune/best.yaml --out out/runs/tuned
+    """
+    from lad.core.errors import InputError
+    from lad.learn.inputs import load_training_data
+    from lad.learn.train import TrainConfig
+    from lad.learn.tune import tune_glad
+
+    if model != "glad":
+        raise InputError("lad tune", "--model", model, "glad (baselines: lad train --model M --search N)")
+    data = load_training_data(dataset)
+    console = Console()
+    train_config = TrainConfig(max_epochs=epochs, patience=patience, max_train_samples=max_train_samples, seed=seed)
+    with Progress(*_COLUMNS, console=console, transient=True) as bar:
+        task = bar.add_task("tuning GLAD: trials", total=trials)
+
+        def progress(done: int, total: int, best: float | None) -> None:
+            shown = f", best validation {best:.4f}" if best is not None else ""
+            bar.update(task, completed=done, description=f"tuning GLAD: trials{shown}")
+
+        result = tune_glad(data, out, trials=trials, storage=storage, study_name=study, train=train_config,
+                           seed=seed, progress=progress, extra_config={"dataset": str(dataset)})
+    console.print(f"study {study!r}: {result['trials']} trials ({result['complete']} complete, {result['pruned']} "
+                  f"pruned); best trial {result['best_trial']}: validation {result['best_value']:.4f}")
+    console.print(f"best configuration: {result['best']}")
