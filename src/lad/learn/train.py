@@ -159,15 +159,17 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         torch.manual_seed(cfg.seed)
         rng = np.random.default_rng(cfg.seed)
         model = GladNet(model_config, channels=data.channels)
-        if cfg.pretrain_epochs:
-            from lad.learn.multimodal import pretrain_multimodal
-
-            pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
-                                batch_size=cfg.batch_size, learning_rate=cfg.learning_rate)
         optimiser = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
         samples = np.arange(len(train))
         if cfg.max_train_samples and len(samples) > cfg.max_train_samples:
             samples = np.unique(np.linspace(0, len(samples) - 1, cfg.max_train_samples).round().astype(np.int64))
+        pretrain_losses: list[float] = []
+        if cfg.pretrain_epochs:
+            from lad.learn.multimodal import pretrain_multimodal
+
+            pretrain_losses = pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
+                                                  batch_size=cfg.batch_size, learning_rate=cfg.learning_rate,
+                                                  samples=samples)
         frame_weight = train.weight if weights is None else np.asarray(weights, dtype=np.float32)
         result = TrainResult(model=model)
         best_state, stale = copy.deepcopy(model.state_dict()), 0
@@ -204,6 +206,7 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         model.eval()
         result.seconds = time.perf_counter() - started
         result.summary = summarise(model, data, result, predictor=lambda split: predict(model, split))
+        result.summary.update(weighting=cfg.weighting, pretrain_losses=pretrain_losses)
         if out is not None:
             out = Path(out)
             write_config(out, {"model": "glad", "glad": model_config, "train": cfg, **(extra_config or {})})
