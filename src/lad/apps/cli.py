@@ -36,6 +36,7 @@ def _register_groups() -> None:
         demo_cli,
         disability_cli,
         drive_cli,
+        learn_cli,
         record_cli,
         wheelchair_cli,
         world_cli,
@@ -51,6 +52,8 @@ def _register_groups() -> None:
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
     app.add_typer(campaign_cli.app, name="campaign")
+    app.command("train")(learn_cli.train)
+    app.command("tune")(learn_cli.tune)
 
 
 def main(argv: list[str] | None = None) -> int:
