@@ -46,7 +46,7 @@ def test_a_graph_runs_dependencies_first_once_and_a_rerun_takes_everything_from_
     assert _runs(markers) == {"a": 1, "b": 1, "top": 1, "after": 1}
     (a_key, _), (b_key, _), (top_key, top) = order[:3]
     own = float(np.random.default_rng(top.seed).normal())
-    assert first[top_key].value["x"] == own + first[a_key].value["x"] + first[b_key].value["x"]
+    assert first[top_key].value["x"] == own + (first[a_key].value["x"] + first[b_key].value["x"])  # the kind's order
     assert (first[top_key].path / "note.txt").read_text() == "top"
     again = run_graph(topological(_graph(markers), "v1"), JobStore(tmp_path / "run"), LocalExecutor(1), version="v1")
     assert _runs(markers) == {"a": 1, "b": 1, "top": 1, "after": 1}
