@@ -49,6 +49,58 @@ class GazeState:
         return cls(z.copy(), np.full(batch_size, -np.inf), z.copy())
 
 
+_NO_PATH = np.zeros((0, 2))
+
+
+def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np.ndarray:
+    """Yaw ``(B,)`` [rad] in base_link of each wheelchair's lookahead point: ``ahead`` vertices past the vertex of
+    its plan nearest to it (plans are sampled at most a waypoint spacing apart, so vertices stand in for
+    metres), or its goal when it has no plan of two points or more.
+
+    Args:
+        poses: ``(B, 3)`` [m, m, rad] base_link in the map frame.
+        paths: B plans ``(K, 2)`` [m] in the map frame, or None.
+        goals: ``(B, 2+)`` [m] the goals (their first two columns).
+        ahead: vertices past the nearest one (e.g. ``int(lookahead / waypoint_spacing)``).
+    """
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    goals = np.ascontiguousarray(goals, dtype=np.float64)
+    if len(paths) == 1:
+        path_xy = _NO_PATH if paths[0] is None else np.ascontiguousarray(paths[0], dtype=np.float64)
+        path_start = np.array([0, len(path_xy)], dtype=np.int64)
+    else:
+        arrays = [_NO_PATH if p is None else np.asarray(p, dtype=np.float64) for p in paths]
+        path_start = np.zeros(len(arrays) + 1, dtype=np.int64)
+        np.cumsum([len(a) for a in arrays], out=path_start[1:])
+        path_xy = np.concatenate(arrays)
+    offsets = _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead))  # (B, 2) [m] map frame
+    return (np.arctan2(offsets[:, 1], offsets[:, 0]) - poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+
+
+@nb.njit(cache=True)
+def _lookahead_offsets(poses, path_xy, path_start, goals, ahead):
+    """``(B, 2)`` [m] from each pose to its lookahead point (see :func:`lookahead_yaw`); the plans are the rows
+    ``path_start[b]:path_start[b + 1]`` of ``path_xy``."""
+    n = poses.shape[0]
+    offsets = np.empty((n, 2))
+    for b in range(n):
+        x, y = poses[b, 0], poses[b, 1]
+        lo, k = path_start[b], path_start[b + 1] - path_start[b]
+        tx, ty = goals[b, 0], goals[b, 1]
+        if k > 1:
+            best, nearest = np.inf, 0
+            for i in range(k):  # the first nearest vertex, as argmin finds it
+                dx, dy = path_xy[lo + i, 0] - x, path_xy[lo + i, 1] - y
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best, nearest = d2, i
+            target = lo + min(nearest + ahead, k - 1)
+            tx, ty = path_xy[target, 0], path_xy[target, 1]
+        offsets[b, 0] = tx - x
+        offsets[b, 1] = ty - y
+    return offsets
+
+
 def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, target_yaw: np.ndarray,
               scans: np.ndarray, rng: np.random.Generator) -> GazeState:
     """Advance the gaze one tick.

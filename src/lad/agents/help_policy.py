@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError
@@ -32,6 +33,11 @@ class HelpPolicy:
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError("HelpPolicy", name, value, "a non-negative number")
 
+    @property
+    def uses_obstacle_distance(self) -> bool:
+        """Whether :func:`request_help` reads the obstacle distance for this policy (only ``threshold`` does)."""
+        return self.kind not in ("always", "never")
+
 
 POLICIES: Registry[str] = Registry("help policy")
 for _kind, _summary in (("always", "the driver holds the help button all the time"),
@@ -40,14 +46,32 @@ for _kind, _summary in (("always", "the driver holds the help button all the tim
     POLICIES.register(_kind, _summary)
 
 
-def request_help(policy: HelpPolicy, path_distance: np.ndarray, obstacle_distance: np.ndarray,
+@nb.njit(cache=True)
+def nearest_reading(scans: np.ndarray) -> np.ndarray:
+    """[m] the nearest valid reading of each scan ``(B, C)``, ``(B,)``; ``inf`` where none is finite.
+
+    The obstacle distance of the ``threshold`` policy (``nan`` and ``+inf`` readings are no obstacle).
+    """
+    nearest = np.empty(scans.shape[0])
+    for b in range(scans.shape[0]):
+        best = np.inf
+        for k in range(scans.shape[1]):
+            r = scans[b, k]
+            if np.isfinite(r) and r < best:
+                best = r
+        nearest[b] = best
+    return nearest
+
+
+def request_help(policy: HelpPolicy, path_distance: np.ndarray, obstacle_distance: np.ndarray | None,
                  held_until: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
     """The help flags ``(B,)`` for this tick and the updated ``held_until`` times ``(B,)`` [s].
 
     Args:
         policy: the policy.
         path_distance: ``(B,)`` [m] from the current planned path.
-        obstacle_distance: ``(B,)`` [m] to the nearest valid scan reading.
+        obstacle_distance: ``(B,)`` [m] to the nearest valid scan reading (:func:`nearest_reading`); may be
+            ``None`` when the policy does not use it (``policy.uses_obstacle_distance``).
         held_until: ``(B,)`` [s] until when the button stays pressed (from earlier ticks).
         time: [s] now.
     """

@@ -22,8 +22,8 @@ import numpy as np
 
 from lad.agents.assistant import Assistant, NoAssistant, SimulatedAssistant, assistant_command
 from lad.agents.disabilities import get_disability
-from lad.agents.gaze import GazeConfig, GazeState, observed_gaze, step_gaze
-from lad.agents.help_policy import HelpPolicy, request_help
+from lad.agents.gaze import GazeConfig, GazeState, lookahead_yaw, observed_gaze, step_gaze
+from lad.agents.help_policy import HelpPolicy, nearest_reading, request_help
 from lad.agents.instructor import Instructor, InstructorConfig
 from lad.agents.observation import AssistantObservation, RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
@@ -140,6 +140,7 @@ class Triad:
         for b, seat in enumerate(self.seats):
             policies.setdefault(seat.help_policy, []).append(b)
         self._policy_groups = [(policy, np.array(members)) for policy, members in policies.items()]
+        self._needs_nearest = any(policy.uses_obstacle_distance for policy in policies)
 
     @property
     def batch_size(self) -> int:
@@ -169,6 +170,7 @@ class Triad:
         obs = sim.reset(np.tile(start, (n, 1)), seed=sim_rng)
         goal_index = np.ones(n, dtype=np.int64)  # index into track of the goal being driven to
         goal_pose = lambda b: self.course.goals[track[goal_index[b]]].as_array()  # noqa: E731
+        goal_ids = np.array([*track, 0], dtype=np.int64)  # by goal_index; 0 once the lap is over
         self.driver.reset(np.stack([goal_pose(b) for b in range(n)]))
         instructor = Instructor(self.space, cfg.instructor, dt)
         instructor.reset(obs.poses)
@@ -176,89 +178,104 @@ class Triad:
             assistant.reset(n, agent_rng)
         states = {name: d.initial_state(n, disability_rng) for name, d in self.disabilities.items()}
         rows = {name: np.array([s.driver == name for s in self.seats]) for name in self.disabilities}
+        # Seats that share a disability, an assistant or a help policy are served by one batched call; a
+        # group that is the whole batch needs no row selection.
+        everyone = {name: bool(mask.all()) for name, mask in rows.items()}
         gaze = GazeState.initial(n)
         held_until = np.full(n, -np.inf)
         safety_memory = None
         active = np.ones(n, dtype=bool)
         finish = np.full(n, np.nan)
-        recorder = TraceRecorder(n, record_scans=cfg.record_scans)
         max_ticks = int(np.ceil(cfg.max_lap_time / dt))
+        recorder = TraceRecorder(n, record_scans=cfg.record_scans,
+                                 capacity=min(max_ticks + 1, max(64, 65536 // n)))
+        lookahead_vertices = int(cfg.gaze.lookahead / cfg.driver.planner.waypoint_spacing)
         reached = 0
         for _tick in range(max_ticks):
             robot = RobotObservation(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
             decision = self.driver.act(robot, active)
-            for b in np.flatnonzero(decision.replanned):
-                recorder.add_plan(int(b), int(track[goal_index[b]]), self.driver.paths[b])
+            if decision.replanned.any():
+                for b in np.flatnonzero(decision.replanned):
+                    recorder.add_plan(int(b), int(track[goal_index[b]]), self.driver.paths[b])
             intended = self.spec.twist_to_joystick(decision.twist)  # (B, 2) [-1, 1]
-            executed = intended.copy()
+            executed = intended  # replaced, never modified in place
             for name, disability in self.disabilities.items():
                 out, states[name] = disability.apply(intended, states[name], time=obs.time, rng=disability_rng)
-                executed[rows[name]] = out[rows[name]]
+                if everyone[name]:
+                    executed = out
+                else:
+                    executed = executed.copy() if executed is intended else executed
+                    executed[rows[name]] = out[rows[name]]
             seen = AssistantObservation(robot, executed, intended)
-            assistant = np.empty((n, 2))
-            for helper, members in self._assistant_groups:
-                assistant[members] = assistant_command(helper, seen)[members]
-            nearest = np.min(np.where(np.isfinite(obs.scan), obs.scan, np.inf), axis=1)
-            help_on = np.zeros(n, dtype=bool)
-            for policy, members in self._policy_groups:
-                flag, held_until[members] = request_help(policy, decision.path_distance[members], nearest[members],
-                                                         held_until[members], obs.time)
-                help_on[members] = flag
+            if len(self._assistant_groups) == 1:
+                assistant = assistant_command(self._assistant_groups[0][0], seen)
+            else:
+                assistant = np.empty((n, 2))
+                for helper, members in self._assistant_groups:
+                    assistant[members] = assistant_command(helper, seen)[members]
+            help_on, held_until = self._help(decision.path_distance, obs.scan, held_until, obs.time)
             arbitrated, steering = arbitrate(executed, assistant, help_on, cfg.arbitration)
             command, safety_debrief = self.safety.filter(self.spec.joystick_to_twist(arbitrated), obs.scan,
                                                          obs.odometry, odom_poses=obs.poses, memory=safety_memory)
             safety_memory = safety_debrief.memory
-            command[~active] = 0.0
-            gaze = step_gaze(gaze, cfg.gaze, time=obs.time, dt=dt, target_yaw=self._look_target(obs.poses),
-                             scans=obs.scan, rng=agent_rng)
+            if not active.all():
+                command[~active] = 0.0
+            target_yaw = lookahead_yaw(obs.poses, self.driver.paths, self.driver.goals, lookahead_vertices)
+            gaze = step_gaze(gaze, cfg.gaze, time=obs.time, dt=dt, target_yaw=target_yaw, scans=obs.scan,
+                             rng=agent_rng)
             moved = np.zeros(n, dtype=bool)
             tick_time = obs.time
             values = dict(pose=obs.poses, velocity=obs.odometry, scan=obs.scan, intended=intended,
-                                   executed=executed, assistant=assistant[:, 1], help=help_on, arbitrated=arbitrated,
-                                   command=command, steering=steering, gaze=observed_gaze(gaze, cfg.gaze, agent_rng),
-                                   goal=np.where(active, [track[i] if i < len(track) else 0 for i in goal_index], 0),
-                                   plan_distance=decision.path_distance, escape=decision.escaping,
-                                   contact=obs.contact, active=active.copy())
+                          executed=executed, assistant=assistant[:, 1:], help=help_on, arbitrated=arbitrated,
+                          command=command, steering=steering, gaze=observed_gaze(gaze, cfg.gaze, agent_rng),
+                          goal=np.where(active, goal_ids[goal_index], 0), plan_distance=decision.path_distance,
+                          escape=decision.escaping, contact=obs.contact, active=active.copy())
             # Goals reached this tick: the next goal of the track, or the end of the lap.
-            for b in np.flatnonzero(decision.arrived & active):
-                goal_index[b] += 1
-                reached += 1
-                if progress is not None:
-                    progress(reached, n * (len(track) - 1))
-                if goal_index[b] >= len(track):
-                    active[b] = False
-                    finish[b] = obs.time
-                else:
-                    self.driver.set_goal(int(b), goal_pose(b))
-            if not active.any():
-                recorder.record(tick_time, intervention=moved, **values)
-                break
+            if decision.arrived.any():
+                for b in np.flatnonzero(decision.arrived & active):
+                    goal_index[b] += 1
+                    reached += 1
+                    if progress is not None:
+                        progress(reached, n * (len(track) - 1))
+                    if goal_index[b] >= len(track):
+                        active[b] = False
+                        finish[b] = obs.time
+                    else:
+                        self.driver.set_goal(int(b), goal_pose(b))
+                if not active.any():
+                    recorder.record(tick_time, intervention=moved, **values)
+                    break
             obs = sim.step(command)
             # The instructor: a wheelchair stuck too long goes onto its plan, past the obstacle.
-            for b in np.flatnonzero(instructor.stuck(obs.poses, active)):
-                path = self.driver.paths[b]
-                if path is None:
-                    continue
-                pose = instructor.placement(obs.poses[b], path)
-                sim.teleport(int(b), pose)
-                instructor.forget(int(b), pose)
-                self.driver.moved(int(b))
-                moved[b] = True
-            if moved.any():
-                obs = sim.observe()  # sensing from where the instructor put them
+            stuck = instructor.stuck(obs.poses, active)
+            if stuck.any():
+                for b in np.flatnonzero(stuck):
+                    path = self.driver.paths[b]
+                    if path is None:
+                        continue
+                    pose = instructor.placement(obs.poses[b], path)
+                    sim.teleport(int(b), pose)
+                    instructor.forget(int(b), pose)
+                    self.driver.moved(int(b))
+                    moved[b] = True
+                if moved.any():
+                    obs = sim.observe()  # sensing from where the instructor put them
             recorder.record(tick_time, intervention=moved, **values)
         drivers = tuple(s.driver for s in self.seats)
         return recorder.finish(dt=dt, course=self.course.name, track=track, drivers=drivers,
                                assistants=tuple(s.assistant_name for s in self.seats), finish_time=finish)
 
-    def _look_target(self, poses: np.ndarray) -> np.ndarray:
-        """Yaw ``(B,)`` in base_link of the point ``lookahead`` metres ahead on each plan (or the goal)."""
-        targets = self.driver.goals[:, :2].copy()
-        for b, path in enumerate(self.driver.paths):
-            if path is not None and len(path) > 1:
-                # Plans are sampled at most `waypoint_spacing` apart: count vertices instead of measuring arcs.
-                nearest = int(np.argmin(np.einsum("kd,kd->k", path - poses[b, :2], path - poses[b, :2])))
-                ahead = int(self.config.gaze.lookahead / self.config.driver.planner.waypoint_spacing)
-                targets[b] = path[min(nearest + ahead, len(path) - 1)]
-        d = targets - poses[:, :2]
-        return (np.arctan2(d[:, 1], d[:, 0]) - poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    def _help(self, path_distance: np.ndarray, scans: np.ndarray, held_until: np.ndarray, time: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """The help buttons ``(B,)`` of every seat's policy and the updated hold times ``(B,)`` [s]."""
+        nearest = nearest_reading(scans) if self._needs_nearest else None
+        if len(self._policy_groups) == 1:
+            return request_help(self._policy_groups[0][0], path_distance, nearest, held_until, time)
+        held_until = held_until.copy()
+        help_on = np.zeros(len(path_distance), dtype=bool)
+        for policy, members in self._policy_groups:
+            flag, held_until[members] = request_help(policy, path_distance[members],
+                                                     None if nearest is None else nearest[members],
+                                                     held_until[members], time)
+            help_on[members] = flag
+        return help_on, held_until

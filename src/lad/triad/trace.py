@@ -110,30 +110,59 @@ class Trace:
 
 
 class TraceRecorder:
-    """Collects ticks of a run; ``finish()`` returns the :class:`Trace`."""
+    """Collects ticks of a run; ``finish()`` returns the :class:`Trace`.
 
-    def __init__(self, batch_size: int, *, record_scans: bool = True):
+    Every field is written straight into a preallocated ``(capacity, B, ...)`` buffer of its final dtype
+    (doubled when full), so a tick costs one copy per field and ``finish()`` no stacking.
+
+    Args:
+        batch_size: B.
+        record_scans: keep every scan (the largest part of a trace); without, the trace's scans are nan.
+        capacity: ticks to allocate for at first (e.g. the lap's tick limit, when it is small).
+    """
+
+    def __init__(self, batch_size: int, *, record_scans: bool = True, capacity: int = 64):
         self.batch_size = batch_size
         self.record_scans = record_scans
-        self._time: list[float] = []
-        self._rows: dict[str, list[np.ndarray]] = {name: [] for name in TICK_FIELDS}
+        capacity = max(1, int(capacity))
+        self._time = np.empty(capacity)
+        self._buffers = {name: np.empty((capacity, batch_size, *shape), dtype=dtype)
+                         for name, (dtype, shape) in TICK_FIELDS.items() if name != "scan" or record_scans}
+        self._n = 0
         self._plans: list[Plan] = []
 
     @property
     def n_ticks(self) -> int:
         """Ticks recorded so far."""
-        return len(self._time)
+        return self._n
 
     def record(self, time: float, **values: np.ndarray) -> None:
-        """One tick: every name of :data:`TICK_FIELDS` with its ``(B, ...)`` value."""
-        missing = set(TICK_FIELDS) - set(values) - (set() if self.record_scans else {"scan"})
-        if missing:
-            raise ValueError(f"trace tick without {sorted(missing)}")
-        self._time.append(time)
-        # Kept as given (the loop makes new arrays every tick) and converted once, in finish().
-        for name in TICK_FIELDS:
-            if name != "scan" or self.record_scans:
-                self._rows[name].append(values[name])
+        """One tick: every name of :data:`TICK_FIELDS` with its ``(B, ...)`` value, copied and cast to the field's
+        dtype (a one-element field such as ``assistant`` may also come as ``(B,)``)."""
+        t = self._n
+        if t == len(self._time):
+            self._grow()
+        try:
+            for name, buffer in self._buffers.items():
+                value = values[name]
+                try:
+                    buffer[t] = value
+                except ValueError:  # (B,) for a (B, 1) field
+                    buffer[t] = np.reshape(value, buffer.shape[1:])
+        except KeyError:
+            missing = sorted(set(self._buffers) - set(values))
+            raise ValueError(f"trace tick without {missing}") from None
+        self._time[t] = time
+        self._n = t + 1
+
+    def _grow(self) -> None:
+        """Double the capacity of every buffer."""
+        capacity = 2 * len(self._time)
+        self._time = np.concatenate([self._time, np.empty(capacity - len(self._time))])
+        for name, buffer in self._buffers.items():
+            grown = np.empty((capacity, *buffer.shape[1:]), dtype=buffer.dtype)
+            grown[:len(buffer)] = buffer
+            self._buffers[name] = grown
 
     def add_plan(self, wheelchair: int, goal: int, path: np.ndarray) -> None:
         """Remember a plan made at the current tick."""
@@ -142,16 +171,13 @@ class TraceRecorder:
     def finish(self, *, dt: float, course: str, track: tuple[int, ...], drivers: tuple[str, ...],
                assistants: tuple[str, ...], finish_time: np.ndarray) -> Trace:
         """The trace of everything recorded."""
+        t = self._n
         arrays = {}
-        t = len(self._time)
         for name, (dtype, shape) in TICK_FIELDS.items():
-            rows = self._rows[name]
-            if name == "scan" and not self.record_scans:
-                arrays[name] = np.full((t, self.batch_size, *shape), np.nan, dtype=dtype)
-            elif rows:
-                arrays[name] = np.asarray(np.stack(rows), dtype=dtype).reshape(t, self.batch_size, *shape)
+            if name in self._buffers:
+                arrays[name] = self._buffers[name][:t].copy()  # a copy: the spare capacity is not kept alive
             else:
-                arrays[name] = np.zeros((0, self.batch_size, *shape), dtype=dtype)
+                arrays[name] = np.full((t, self.batch_size, *shape), np.nan, dtype=dtype)
         return Trace(dt=dt, course=course, track=tuple(track), drivers=tuple(drivers), assistants=tuple(assistants),
-                     time=np.array(self._time), arrays=arrays, finish_time=np.asarray(finish_time, dtype=np.float64),
+                     time=self._time[:t].copy(), arrays=arrays, finish_time=np.asarray(finish_time, dtype=np.float64),
                      plans=tuple(self._plans))
