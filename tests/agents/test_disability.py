@@ -216,3 +216,34 @@ def test_bad_commands_and_states_are_typed_errors():
         disability.apply(np.zeros((2, 3)), state, time=0.0, rng=rng)
     with pytest.raises(ConfigError, match="state"):
         disability.apply(np.zeros((3, 2)), state, time=0.0, rng=rng)
+
+
+# -- the components' kernels are their plain-numpy formulas, bit for bit -------------------------------------
+
+def test_component_kernels_equal_their_numpy_formulas():
+    commands = random_commands(500, seed=3) * 1.3  # some outside the square, as a component's output may be
+    levels = np.random.default_rng(4).uniform(0.0, 2.0, 500)
+    weak = RightTurnWeakness(strength=0.7)
+    keep = 1.0 - np.clip(weak.strength * levels, 0.0, 1.0)
+    expected = commands.copy()
+    expected[:, 1] = np.where(commands[:, 1] < 0.0, commands[:, 1] * keep, commands[:, 1])
+    np.testing.assert_array_equal(weak.apply_mean(commands, levels), expected)
+
+    noise = WhiteNoise(linear_std=0.05, angular_std=0.15)
+    draws = np.random.default_rng(5).standard_normal(commands.shape)
+    expected = commands + draws * np.array([0.05, 0.15]) * levels[:, None]
+    np.testing.assert_array_equal(noise.apply(commands, levels, None, None, np.random.default_rng(5)), expected)
+
+    perlin = PerlinDistortion(base=2, amplitude=0.9)
+    expected = commands.copy()
+    expected[:, 1] += levels * perlin.angular_offset(commands)
+    np.testing.assert_array_equal(perlin.apply_mean(commands, levels), expected)
+
+
+def test_composite_clips_like_numpy():
+    commands = np.array([[1.5, -2.0], [-0.0, 0.3], [0.999, -1.0], [-7.0, 1.0000001]])
+    disability = Composite(components=(RightTurnWeakness(strength=0.0),))
+    state = disability.initial_state(len(commands), np.random.default_rng(0))
+    executed, _ = disability.apply(commands, state, time=0.0, rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(executed, commands.clip(-1.0, 1.0))
+    assert np.signbit(executed[1, 0])

@@ -31,6 +31,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
+import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError, InputError
@@ -136,16 +137,41 @@ class DisabilityState:
                               f"one of the components' names {list(self.level_names)}") from None
 
 
-def _as_commands(commands, source: str) -> np.ndarray:
-    """Commands as float64 ``(B, 2)``; a malformed or non-finite stick is a typed error."""
+@nb.njit(cache=True)
+def clip_to_stick(commands: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(clip(commands, -1, 1), all finite)`` for commands ``(B, 2)``: the joystick square, in one pass.
+
+    Equal to ``commands.clip(-1.0, 1.0)`` (nan stays nan); a new array.
+    """
+    out = np.empty_like(commands)
+    finite = True
+    for b in range(commands.shape[0]):
+        for axis in range(2):
+            x = commands[b, axis]
+            finite = finite and np.isfinite(x)
+            out[b, axis] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return out, finite
+
+
+def _clipped_commands(commands, source: str) -> np.ndarray:
+    """Commands as float64 ``(B, 2)`` clipped to the joystick square; a malformed or non-finite stick is a typed
+    error."""
     array = np.asarray(commands, dtype=np.float64)
     if array.ndim == 1 and array.shape[0] == 2:
         array = array[None, :]
     if array.ndim != 2 or array.shape[1] != 2:
         raise InputError(source, "commands", array.shape, "an array of shape (B, 2): (linear, angular) per chair")
-    if not np.isfinite(array).all():
+    clipped, finite = clip_to_stick(array)
+    if not finite:
         raise InputError(source, "commands", array.tolist(), "finite joystick values in [-1, 1]")
-    return array
+    return clipped
+
+
+def _clip(commands: np.ndarray) -> np.ndarray:
+    """A component's output clipped to the joystick square (the kernel wants float64 ``(B, 2)``)."""
+    if commands.dtype != np.float64 or commands.ndim != 2 or commands.shape[1] != 2:
+        return np.asarray(commands).clip(-1.0, 1.0)
+    return clip_to_stick(commands)[0]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -198,14 +224,15 @@ class Composite:
             ``(executed (B, 2), state)``; no component keeps memory between ticks yet, so the state comes back
             unchanged, but callers must use the returned one.
         """
-        commands = _as_commands(commands, self.name).clip(-1.0, 1.0)
+        commands = _clipped_commands(commands, self.name)
         if state.level_names != self.level_names or state.batch_size != commands.shape[0]:
             raise ConfigError(self.name, "state", (state.level_names, state.batch_size),
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
         batch = commands.shape[0]
-        times = np.full(batch, float(time)) if np.ndim(time) == 0 else np.broadcast_to(time, (batch,)).astype(float)
+        scalar = isinstance(time, float | int) or np.ndim(time) == 0  # (np.ndim alone costs ~1 µs a tick)
+        times = np.full(batch, float(time)) if scalar else np.broadcast_to(time, (batch,)).astype(float)
         for k, component in enumerate(self.components):
-            commands = component.apply(commands, state.levels[:, k], state.params[k], times, rng).clip(-1.0, 1.0)
+            commands = _clip(component.apply(commands, state.levels[:, k], state.params[k], times, rng))
         return commands, state
 
     def mean_command(self, commands, levels: Mapping[str, float] | None = None) -> np.ndarray:
@@ -215,14 +242,14 @@ class Composite:
             commands: intended commands ``(N, 2)``.
             levels: optional gains by component name (the others stay 1).
         """
-        commands = _as_commands(commands, self.name).clip(-1.0, 1.0)
+        commands = _clipped_commands(commands, self.name)
         levels = dict(levels or {})
         unknown = set(levels) - set(self.level_names)
         if unknown:
             raise ConfigError(self.name, "levels", sorted(unknown), f"names among {list(self.level_names)}")
         for component in self.components:
             gain = np.full(commands.shape[0], float(levels.get(component.name, 1.0)))
-            commands = component.apply_mean(commands, gain).clip(-1.0, 1.0)
+            commands = _clip(component.apply_mean(commands, gain))
         return commands
 
 

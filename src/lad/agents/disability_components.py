@@ -45,6 +45,22 @@ class _Deterministic:
         return self.apply_mean(commands, levels)
 
 
+@nb.njit(cache=True, inline="always")
+def _bilinear_one(table: np.ndarray, linear: float, angular: float) -> float:
+    """One command's bilinear reading of ``table`` (see :func:`lookup_bilinear`)."""
+    n = table.shape[0]
+    scale = 0.5 * (n - 1)
+    u = (min(max(linear, -1.0), 1.0) + 1.0) * scale
+    v = (min(max(angular, -1.0), 1.0) + 1.0) * scale
+    j = min(int(u), n - 2)
+    i = min(int(v), n - 2)
+    fu = u - j
+    fv = v - i
+    low = table[i, j] + fu * (table[i, j + 1] - table[i, j])
+    high = table[i + 1, j] + fu * (table[i + 1, j + 1] - table[i + 1, j])
+    return low + fv * (high - low)
+
+
 @nb.njit(cache=True)
 def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) -> np.ndarray:
     """Bilinear interpolation of ``table`` ``(n, n)`` sampled on the joystick square at commands ``(B,)``.
@@ -52,19 +68,39 @@ def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) 
     ``table[i, j]`` is the value at ``angular = -1 + 2 i / (n - 1)``, ``linear = -1 + 2 j / (n - 1)``; commands
     outside [-1, 1] read the nearest edge. Returns ``(B,)``.
     """
-    n = table.shape[0]
-    scale = 0.5 * (n - 1)
     out = np.empty(linear.shape[0])
     for b in range(linear.shape[0]):
-        u = (min(max(linear[b], -1.0), 1.0) + 1.0) * scale
-        v = (min(max(angular[b], -1.0), 1.0) + 1.0) * scale
-        j = min(int(u), n - 2)
-        i = min(int(v), n - 2)
-        fu = u - j
-        fv = v - i
-        low = table[i, j] + fu * (table[i, j + 1] - table[i, j])
-        high = table[i + 1, j] + fu * (table[i + 1, j + 1] - table[i + 1, j])
-        out[b] = low + fv * (high - low)
+        out[b] = _bilinear_one(table, linear[b], angular[b])
+    return out
+
+
+@nb.njit(cache=True)
+def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float, levels: np.ndarray) -> np.ndarray:
+    """Commands ``(B, 2)`` with ``levels * amplitude * table(command)`` added to the angular axis (a new array)."""
+    out = commands.copy()
+    for b in range(commands.shape[0]):
+        out[b, 1] += levels[b] * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+    return out
+
+
+@nb.njit(cache=True)
+def _add_noise(commands: np.ndarray, noise: np.ndarray, linear_std: float, angular_std: float,
+               levels: np.ndarray) -> np.ndarray:
+    """``commands + noise * [linear_std, angular_std] * levels`` for ``(B, 2)`` commands and unit noise."""
+    out = np.empty_like(commands)
+    for b in range(commands.shape[0]):
+        out[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * levels[b]
+        out[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * levels[b]
+    return out
+
+
+@nb.njit(cache=True)
+def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray) -> np.ndarray:
+    """Commands ``(B, 2)`` with negative angular commands scaled by ``1 - clip(strength * level, 0, 1)``."""
+    out = commands.copy()
+    for b in range(commands.shape[0]):
+        if out[b, 1] < 0.0:
+            out[b, 1] = out[b, 1] * (1.0 - min(max(strength * levels[b], 0.0), 1.0))
     return out
 
 
@@ -135,6 +171,8 @@ class PerlinDistortion(_Deterministic):
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Add the map's angular offset to the angular command (the map is deterministic)."""
+        if self.table is not None and commands.dtype == np.float64 and levels.dtype == np.float64:
+            return _add_table_offset(commands, self.table, float(self.amplitude), levels)
         out = commands.copy()
         out[:, 1] += levels * self.angular_offset(commands)
         return out
@@ -165,8 +203,9 @@ class WhiteNoise:
 
     def apply(self, commands, levels, params, time, rng) -> np.ndarray:
         """Add ``N(0, std · level)`` per axis; draws ``(B, 2)`` normals from ``rng`` every call."""
-        stds = np.array([self.linear_std, self.angular_std])
-        return commands + rng.standard_normal(commands.shape) * stds * levels[:, None]
+        noise = rng.standard_normal(commands.shape)
+        return _add_noise(np.ascontiguousarray(commands, dtype=np.float64), noise, float(self.linear_std),
+                          float(self.angular_std), np.ascontiguousarray(levels, dtype=np.float64))
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean: the identity."""
@@ -194,10 +233,8 @@ class RightTurnWeakness(_Deterministic):
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Shrink negative angular commands (deterministic)."""
-        out = commands.copy()
-        keep = 1.0 - np.clip(self.strength * levels, 0.0, 1.0)
-        out[:, 1] = np.where(out[:, 1] < 0.0, out[:, 1] * keep, out[:, 1])
-        return out
+        return _weaken_right_turns(np.ascontiguousarray(commands, dtype=np.float64), float(self.strength),
+                                   np.ascontiguousarray(levels, dtype=np.float64))
 
 
 @dataclass(frozen=True, kw_only=True)
