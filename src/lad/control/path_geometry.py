@@ -15,6 +15,8 @@ Example:
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -22,7 +24,8 @@ from lad.core.errors import ConfigError
 
 
 def _checked_path(path) -> np.ndarray:
-    path = np.asarray(path, dtype=np.float64)
+    if not (type(path) is np.ndarray and path.dtype == np.float64):
+        path = np.asarray(path, dtype=np.float64)
     if path.ndim != 2 or path.shape[1] != 2 or len(path) == 0:
         raise ConfigError("path", "shape", path.shape, "a polyline (K, 2) of K >= 1 map-frame points [m]")
     return path
@@ -40,29 +43,49 @@ def cumulative_length(path: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
 
 
+@nb.njit(cache=True, inline="always")
+def _closest_one(px: float, py: float, path: np.ndarray):
+    """Distance [m], segment index and parameter ``t`` in [0, 1] of the point of ``path`` closest to ``(px, py)``."""
+    best = np.hypot(px - path[0, 0], py - path[0, 1])
+    best_i, best_t = 0, 0.0
+    for i in range(path.shape[0] - 1):
+        ax, ay = path[i, 0], path[i, 1]
+        ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+        ee = ex * ex + ey * ey
+        t = 0.0
+        if ee > 0.0:
+            t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
+        d = np.hypot(px - ax - t * ex, py - ay - t * ey)
+        if d < best:
+            best, best_i, best_t = d, i, t
+    return best, best_i, best_t
+
+
 @nb.njit(cache=True)
 def _closest_on_polyline(points: np.ndarray, path: np.ndarray):
     """For each point ``(N, 2)``: distance [m], segment index and parameter ``t`` in [0, 1] of its closest point."""
-    n, k = points.shape[0], path.shape[0]
+    n = points.shape[0]
     distance = np.empty(n)
     segment = np.zeros(n, dtype=np.int64)
     param = np.zeros(n)
     for p in range(n):
-        px, py = points[p, 0], points[p, 1]
-        best = np.hypot(px - path[0, 0], py - path[0, 1])
-        best_i, best_t = 0, 0.0
-        for i in range(k - 1):
-            ax, ay = path[i, 0], path[i, 1]
-            ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
-            ee = ex * ex + ey * ey
-            t = 0.0
-            if ee > 0.0:
-                t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
-            d = np.hypot(px - ax - t * ex, py - ay - t * ey)
-            if d < best:
-                best, best_i, best_t = d, i, t
-        distance[p], segment[p], param[p] = best, best_i, best_t
+        distance[p], segment[p], param[p] = _closest_one(points[p, 0], points[p, 1], path)
     return distance, segment, param
+
+
+@nb.njit(cache=True)
+def _distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """The distances ``(N,)`` [m] of :func:`_closest_on_polyline` alone."""
+    distance = np.empty(points.shape[0])
+    for p in range(points.shape[0]):
+        distance[p] = _closest_one(points[p, 0], points[p, 1], path)[0]
+    return distance
+
+
+def _points(points) -> np.ndarray:
+    if type(points) is np.ndarray and points.dtype == np.float64 and points.ndim == 2:
+        return points
+    return np.atleast_2d(np.asarray(points, dtype=np.float64))
 
 
 def distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -71,10 +94,10 @@ def distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     A single-point path is a point. ``O(N K)`` in a compiled loop, without ``(N, K)`` temporaries.
     """
     path = _checked_path(path)
-    points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    points = _points(points)
     if points.shape[1] != 2:
         raise ConfigError("distance_to_path", "points", points.shape, "map-frame points (N, 2) [m]")
-    return _closest_on_polyline(np.ascontiguousarray(points), np.ascontiguousarray(path))[0]
+    return _distance_to_polyline(np.ascontiguousarray(points), np.ascontiguousarray(path))
 
 
 def closest_point_on_path(point: np.ndarray, path: np.ndarray) -> tuple[int, np.ndarray, float]:
@@ -118,8 +141,30 @@ def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:
         raise ConfigError("resample_path", "spacing", spacing, "a positive distance in metres")
     if len(path) < 2:
         return path.copy()
-    lengths = np.hypot(*np.diff(path, axis=0).T)  # (K - 1,)
-    pieces = np.maximum(1, np.ceil(lengths / spacing - 1e-9).astype(np.int64))
-    parts = [path[i] + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (path[i + 1] - path[i])
-             for i, n in enumerate(pieces)]
-    return np.concatenate([*parts, path[-1:]], axis=0)
+    return _resample(np.ascontiguousarray(path), float(spacing))
+
+
+@nb.njit(cache=True)
+def _resample(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Kernel of :func:`resample_path` for ``K >= 2``: segment ``i`` cut into ``max(1, ceil(length / spacing))``
+    pieces at ``path[i] + (j / n) * (path[i + 1] - path[i])``, with the arithmetic of ``np.linspace``."""
+    k = path.shape[0]
+    pieces = np.empty(k - 1, dtype=np.int64)
+    total = 1
+    for i in range(k - 1):
+        length = np.hypot(path[i + 1, 0] - path[i, 0], path[i + 1, 1] - path[i, 1])
+        pieces[i] = max(1, int(math.ceil(length / spacing - 1e-9)))
+        total += pieces[i]
+    out = np.empty((total, 2))
+    row = 0
+    for i in range(k - 1):
+        ax, ay = path[i, 0], path[i, 1]
+        dx, dy = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+        step = 1.0 / pieces[i]
+        for j in range(pieces[i]):
+            t = j * step
+            out[row, 0] = ax + t * dx
+            out[row, 1] = ay + t * dy
+            row += 1
+    out[row, 0], out[row, 1] = path[k - 1, 0], path[k - 1, 1]
+    return out

@@ -7,9 +7,11 @@ bottom (smallest y). ``origin`` is the pose of the lower-left corner of cell (0,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -19,6 +21,60 @@ from lad.core.types import Pose2D
 FREE = 0
 OCCUPIED = 100
 UNKNOWN = -1
+
+_INT_MIN = -(2**63)  # what numpy's float -> int64 cast gives for nan, inf and out-of-range values (x86)
+
+
+# Kernels of the frame conversions: the arithmetic of the numpy expressions they replace, one point at a time
+# (a plan converts a few points per call, where numpy would spend ~10 µs in call overhead).
+
+@nb.njit(cache=True)
+def _map_to_grid(points, ox, oy, c, s, resolution):
+    out = np.empty((points.shape[0], 2))
+    for i in range(points.shape[0]):
+        px, py = points[i, 0] - ox, points[i, 1] - oy
+        out[i, 0] = (c * px + s * py) / resolution
+        out[i, 1] = (-s * px + c * py) / resolution
+    return out
+
+
+@nb.njit(cache=True)
+def _grid_to_map(cols_rows, ox, oy, c, s, resolution):
+    out = np.empty((cols_rows.shape[0], 2))
+    for i in range(cols_rows.shape[0]):
+        lx, ly = cols_rows[i, 0] * resolution, cols_rows[i, 1] * resolution
+        out[i, 0] = c * lx - s * ly + ox
+        out[i, 1] = s * lx + c * ly + oy
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _floor_to_int(x):
+    """``np.floor(x).astype(np.int64)``, including its value for nan, inf and out-of-range ``x``."""
+    if not math.isfinite(x):
+        return _INT_MIN
+    f = math.floor(x)
+    return int(f) if -9.223372036854775808e18 <= f < 9.223372036854775808e18 else _INT_MIN
+
+
+@nb.njit(cache=True)
+def _cell_of(points, ox, oy, c, s, resolution, h, w):
+    n = points.shape[0]
+    rows, cols, inside = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        px, py = points[i, 0] - ox, points[i, 1] - oy
+        col = _floor_to_int((c * px + s * py) / resolution)
+        row = _floor_to_int((-s * px + c * py) / resolution)
+        inside[i] = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+        rows[i] = min(max(row, 0), h - 1)
+        cols[i] = min(max(col, 0), w - 1)
+    return rows, cols, inside
+
+
+def _points_2d(points) -> np.ndarray | None:
+    """Points as a C-contiguous float64 ``(N, 2)`` array, or None when they are not of that shape."""
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    return np.ascontiguousarray(p) if p.ndim == 2 and p.shape[1] == 2 else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,24 +116,36 @@ class OccupancyGrid:
     # -- frames -----------------------------------------------------------------------------------------
     def map_to_grid(self, points_map: np.ndarray) -> np.ndarray:
         """Map-frame points ``(N, 2)`` to continuous grid coordinates ``(N, 2)`` as ``(col, row)`` [cells]."""
-        p = np.atleast_2d(np.asarray(points_map, dtype=np.float64)) - [self.origin.x, self.origin.y]
+        p = _points_2d(points_map)
         c, s = np.cos(self.origin.yaw), np.sin(self.origin.yaw)
-        local = np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1)
-        return local / self.resolution
+        if p is None:  # let numpy say what is wrong with the shape
+            p = np.atleast_2d(np.asarray(points_map, dtype=np.float64)) - [self.origin.x, self.origin.y]
+            return np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1) / self.resolution
+        return _map_to_grid(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
+                            float(self.resolution))
 
     def grid_to_map(self, cols_rows: np.ndarray) -> np.ndarray:
         """Continuous grid coordinates ``(N, 2)`` as ``(col, row)`` to map-frame points ``(N, 2)``."""
-        local = np.atleast_2d(np.asarray(cols_rows, dtype=np.float64)) * self.resolution
+        p = _points_2d(cols_rows)
         c, s = np.cos(self.origin.yaw), np.sin(self.origin.yaw)
-        return np.stack([c * local[:, 0] - s * local[:, 1] + self.origin.x,
-                         s * local[:, 0] + c * local[:, 1] + self.origin.y], axis=1)
+        if p is None:
+            local = np.atleast_2d(np.asarray(cols_rows, dtype=np.float64)) * self.resolution
+            return np.stack([c * local[:, 0] - s * local[:, 1] + self.origin.x,
+                             s * local[:, 0] + c * local[:, 1] + self.origin.y], axis=1)
+        return _grid_to_map(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
+                            float(self.resolution))
 
     def cell_of(self, points_map: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(rows, cols, inside)`` of the cells holding each point; ``inside`` is False off the grid."""
-        g = np.floor(self.map_to_grid(points_map)).astype(np.int64)
+        p = _points_2d(points_map)
         h, w = self.shape
-        inside = (g[:, 0] >= 0) & (g[:, 0] < w) & (g[:, 1] >= 0) & (g[:, 1] < h)
-        return np.clip(g[:, 1], 0, h - 1), np.clip(g[:, 0], 0, w - 1), inside
+        if p is None:
+            g = np.floor(self.map_to_grid(points_map)).astype(np.int64)
+            inside = (g[:, 0] >= 0) & (g[:, 0] < w) & (g[:, 1] >= 0) & (g[:, 1] < h)
+            return np.clip(g[:, 1], 0, h - 1), np.clip(g[:, 0], 0, w - 1), inside
+        c, s = np.cos(self.origin.yaw), np.sin(self.origin.yaw)
+        return _cell_of(p, float(self.origin.x), float(self.origin.y), float(c), float(s), float(self.resolution),
+                        h, w)
 
     def cell_centers(self) -> np.ndarray:
         """Map-frame centres of all cells, ``(H, W, 2)``."""

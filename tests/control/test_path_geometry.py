@@ -1,0 +1,38 @@
+"""Path geometry kernels against the plain-numpy formulas they replaced, bit for bit."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lad.control.path_geometry import closest_point_on_path, distance_to_path, resample_path
+
+
+def _resample_reference(path, spacing):
+    lengths = np.hypot(*np.diff(path, axis=0).T)
+    pieces = np.maximum(1, np.ceil(lengths / spacing - 1e-9).astype(np.int64))
+    parts = [path[i] + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (path[i + 1] - path[i])
+             for i, n in enumerate(pieces)]
+    return np.concatenate([*parts, path[-1:]], axis=0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(2, 30), spacing=st.sampled_from([0.1, 0.05, 0.37, 2.0]))
+def test_resample_path_equals_the_numpy_formula(seed, k, spacing):
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0.0, 0.4, (k, 2)), axis=0)
+    path[rng.random(k) < 0.1] = path[0]  # repeated points: zero-length segments
+    grid_like = np.round(path / 0.05) * 0.05  # planner output sits on cell centres and corners
+    for p in (path, grid_like):
+        np.testing.assert_array_equal(resample_path(p, spacing), _resample_reference(p, spacing))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 30), n=st.integers(1, 5))
+def test_distance_to_path_agrees_with_closest_point(seed, k, n):
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0.0, 0.4, (k, 2)), axis=0)
+    points = rng.normal(0.0, 2.0, (n, 2))
+    distances = distance_to_path(points, path)
+    for point, d in zip(points, distances, strict=True):
+        _, closest, _ = closest_point_on_path(point, path)
+        assert abs(d - np.hypot(*(point - closest))) <= 1e-12
