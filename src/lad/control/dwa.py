@@ -42,7 +42,7 @@ import numpy as np
 from lad.control.critics import CRITICS, cover_footprint
 from lad.control.failures import raise_for_status
 from lad.control.goal_checker import GoalChecker
-from lad.control.rollout import dwa_batch, first_non_finite, pack_params, straight_line_clearance
+from lad.control.rollout import back_up_clear, dwa_batch, first_non_finite, pack_params, straight_line_clearance
 from lad.core.errors import ConfigError, InputError
 
 
@@ -287,11 +287,8 @@ class DWAController:
         wheelchair with a wall behind it does not back into it.
         """
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
-        step = self.grid.resolution
-        along = straight_line_clearance(poses, -abs(float(distance)), step, self._field, self._frame,
-                                        self._grid_params, self.circles)
-        now = self.clearance(poses)
-        return along >= np.minimum(self.config.clearance_margin, now)
+        return back_up_clear(poses, float(distance), float(self.grid.resolution), float(self.config.clearance_margin),
+                             self._field, self._frame, self._grid_params, self.circles)
 
     def compute_one(self, pose, velocity, path, goal) -> np.ndarray:
         """The command ``(2,)`` [m/s, rad/s] for one wheelchair; raises instead of reporting a failure.

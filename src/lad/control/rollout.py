@@ -250,6 +250,32 @@ def straight_line_clearance(poses, distance, step, field, frame, grid_params, ci
     return out
 
 
+@nb.njit(cache=True)
+def back_up_clear(poses, distance, step, margin, field, frame, grid_params, circles):
+    """``(B,)`` bool: backing each of ``poses (B, 3)`` up straight by ``distance`` [m] (checked every ``step``
+    [m]) keeps the footprint ``margin`` [m] clear, or no closer than it is now when it already is closer."""
+    along = straight_line_clearance(poses, -abs(distance), step, field, frame, grid_params, circles)
+    now = straight_line_clearance(poses, 0.0, 1.0, field, frame, grid_params, circles)
+    clear = np.empty(poses.shape[0], dtype=np.bool_)
+    for b in range(poses.shape[0]):
+        clear[b] = along[b] >= min(margin, now[b])
+    return clear
+
+
+@nb.njit(cache=True, inline="always")
+def forward_point_costs(local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled, arc, forward, arc_slack,
+                        angle_lookahead, goal_arc):
+    """``(path_align, goal_align, path_angle)`` costs of a rollout whose last pose is ``(xf, yf)`` heading
+    ``(cf, sf)``, ``arc`` [m] along the local path after ``travelled`` [m]: the critics of the point
+    ``forward`` [m] ahead of it and of the heading towards the path ``angle_lookahead`` [m] ahead. Always
+    finite."""
+    farc, flateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xf + forward * cf,
+                                           yf + forward * sf, travelled + forward + arc_slack)
+    tx, ty = point_at_arc(local_xy, local_s, n_path, arc + angle_lookahead)
+    return (path_align_cost(flateral), goal_align_cost(farc, flateral, travelled + forward, goal_arc),
+            path_angle_cost(xf, yf, cf, sf, tx, ty))
+
+
 @nb.njit(cache=True, inline="always")
 def _brake(v_now, w_now, limits, period, commands, b):
     commands[b, 0] = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
@@ -278,7 +304,11 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
     local_s = np.empty(int(params[_N_LOCAL]))
     segments = np.zeros((int(params[_N_LOCAL]), 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
     raw = np.empty(N_CRITICS)
+    # The forward-point critics cost a tenth of the kernel; switched off (the default), a rollout's score
+    # cannot depend on them, so they are computed for the chosen rollout only.
+    forward_critics = weights[PATH_ALIGN] != 0.0 or weights[GOAL_ALIGN] != 0.0 or weights[PATH_ANGLE] != 0.0
     for b in range(poses.shape[0]):
+        chosen = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # (x, y, cos, sin, travelled, arc) of the chosen rollout's end
         v_now, w_now = velocities[b, 0], velocities[b, 1]
         # 1. prepare: the local path, then everything in the grid frame.
         n_path, goal_arc, to_go = prepare_local_path(path_xy, path_start[b], path_start[b + 1], poses[b, 0],
@@ -387,15 +417,14 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
                                                              travelled + arc_slack)
                         _, mid_lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xm, ym,
                                                                mid_travelled + arc_slack)
-                        farc, flateral = nearest_on_local_path(local_xy, local_s, segments, n_path,
-                                                               xf + forward * cf, yf + forward * sf,
-                                                               travelled + forward + arc_slack)
-                        tx, ty = point_at_arc(local_xy, local_s, n_path, arc + angle_lookahead)
                         raw[PATH_DIST] = path_dist_cost(mid_lateral, lateral)
                         raw[GOAL_DIST] = goal_dist_cost(arc, lateral, travelled, goal_arc)
-                        raw[PATH_ALIGN] = path_align_cost(flateral)
-                        raw[GOAL_ALIGN] = goal_align_cost(farc, flateral, travelled + forward, goal_arc)
-                        raw[PATH_ANGLE] = path_angle_cost(xf, yf, cf, sf, tx, ty)
+                        if forward_critics:
+                            raw[PATH_ALIGN], raw[GOAL_ALIGN], raw[PATH_ANGLE] = forward_point_costs(
+                                local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled, arc, forward,
+                                arc_slack, angle_lookahead, goal_arc)
+                        else:  # weighted 0 and finite, they cannot change the choice: scored for the debrief
+                            raw[PATH_ALIGN] = raw[GOAL_ALIGN] = raw[PATH_ANGLE] = 0.0
                         raw[FOOTPRINT_CLEARANCE] = clearance_cost
                         raw[ROTATE_TO_GOAL] = 0.0
                     admissible[b] += 1
@@ -409,6 +438,8 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
                         best = total
                         commands[b, 0], commands[b, 1] = v, w
                         critic_costs[b, :] = raw
+                        if not rotate:
+                            chosen = (xf, yf, cf, sf, travelled, arc)
             if not rotate or (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
                 break
             rotate = False  # no turn on the spot gets closer to the target heading
@@ -418,6 +449,11 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
         if best < np.inf:
             status[b] = _OK
             cost[b] = best
+            if not (rotate or forward_critics):  # the debrief of the forward-point critics skipped above
+                critic_costs[b, PATH_ALIGN], critic_costs[b, GOAL_ALIGN], critic_costs[b, PATH_ANGLE] = \
+                    forward_point_costs(local_xy, local_s, segments, n_path, chosen[0], chosen[1], chosen[2],
+                                        chosen[3], chosen[4], chosen[5], forward, arc_slack, angle_lookahead,
+                                        goal_arc)
             # At rest and choosing to stay so, short of the goal: a dead end unless the path changes (a new
             # plan often finds a way out), so it is flagged, not failed.
             if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:
