@@ -74,7 +74,17 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
         np.cumsum([len(a) for a in arrays], out=path_start[1:])
         path_xy = np.concatenate(arrays)
     offsets = _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead))  # (B, 2) [m] map frame
-    return (np.arctan2(offsets[:, 1], offsets[:, 0]) - poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    # numpy's arctan2, not libm's: on this AVX-512 machine they differ in the last bit, and traces stay bit-exact.
+    return _relative_yaw(np.arctan2(offsets[:, 1], offsets[:, 0]), poses)
+
+
+@nb.njit(cache=True)
+def _relative_yaw(directions, poses):
+    """Map-frame directions ``(B,)`` [rad] relative to each pose's heading, wrapped to [-pi, pi)."""
+    out = np.empty(directions.shape[0])
+    for b in range(directions.shape[0]):
+        out[b] = (directions[b] - poses[b, 2] + np.pi) % (2 * np.pi) - np.pi
+    return out
 
 
 @nb.njit(cache=True)
