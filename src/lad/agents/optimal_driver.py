@@ -7,7 +7,10 @@ and when the chair is in contact, about to be, or has no admissible control, bac
 at a door frame, or unable to turn to a goal's heading beside a wall) it plans a footprint-aware maneuver
 (:mod:`lad.control.maneuver`: back up, turn, go again) to a pose a little further along its plan, or to the
 goal itself when that is near, and drives it; only when no maneuver is found does it fall back to the
-straight back-up. Its output is the *intended* command: what a driver without a disability would do from the
+straight back-up. It also maneuvers *before* stalling: at each replan it looks along the plan ahead for a
+stretch where the footprint, placed on the plan and facing along it, would overlap a wall
+(:func:`lad.control.path_conflicts.first_conflict`: a bend in a narrow hall, a door just before a goal) and
+drives a maneuver through it, once per such stretch and leg. Its output is the *intended* command: what a driver without a disability would do from the
 current state.
 """
 
@@ -22,7 +25,8 @@ from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import BlockedChecker, BlockedConfig, GoalChecker, ProgressChecker, ProgressConfig
 from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker
-from lad.control.path_geometry import distance_to_path
+from lad.control.path_conflicts import first_conflict
+from lad.control.path_geometry import distance_to_path, point_along_path
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
 from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
 from lad.core.errors import ConfigError
@@ -45,13 +49,21 @@ class OptimalDriverConfig:
     maneuvers: bool = True  # False: a stall only backs up straight and replans
     maneuver_ahead: float = 2.0  # [m] along the plan past the wheelchair, where a maneuver ends ...
     maneuver_goal_within: float = 2.5  # [m] ... or at the goal itself, when the plan reaches it within this
+    # Anticipation: where the footprint, placed on the plan ahead and facing along it, would touch a wall (a
+    # bend in a narrow hall, a door just before a goal), maneuver through that stretch before stalling in it.
+    anticipate: bool = True
+    conflict_lookahead: float = 2.5  # [m] of plan ahead searched for a conflict, at each replan
+    conflict_depth: float = -0.08  # [m] a conflict's footprint overlaps a wall by more than this (see first_conflict)
+    conflict_past: float = 1.0  # [m] past the conflict's end along the plan, where the maneuver ends ...
+    conflict_goal_within: float = 1.5  # [m] ... or at the goal, when it lies within this past the conflict
     goal_xy_tolerance: float = 0.25  # [m]
     goal_yaw_tolerance: float = 0.35  # [rad]
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.replan_period) and self.replan_period >= 0):
             raise ConfigError("OptimalDriverConfig", "replan_period", self.replan_period, "a time >= 0 [s]")
-        for name in ("maneuver_ahead", "maneuver_goal_within"):
+        for name in ("maneuver_ahead", "maneuver_goal_within", "conflict_lookahead", "conflict_past",
+                     "conflict_goal_within"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError("OptimalDriverConfig", name, value, "a distance > 0 [m]")
@@ -93,6 +105,8 @@ class OptimalDriver:
                                                 circle_rows=cfg.dwa.footprint_circle_rows)
         self._trackers: list[ManeuverTracker | None] = []
         self.maneuvers_started = 0  # since the last reset, for the curious
+        self.maneuvers_anticipated = 0  # of those, started ahead of a conflict rather than after a stall
+        self._tried: list[list[np.ndarray]] = []  # per wheelchair: conflicts of this leg already maneuvered
         self.goals = np.zeros((0, 3))
         self._replanners: list[Replanner] = []
         self._reference: list[np.ndarray | None] = []
@@ -128,7 +142,9 @@ class OptimalDriver:
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
         self._trackers = [None] * len(self.goals)
+        self._tried = [[] for _ in range(len(self.goals))]
         self.maneuvers_started = 0
+        self.maneuvers_anticipated = 0
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
@@ -136,6 +152,7 @@ class OptimalDriver:
         self._replanners[b].reset()
         self._reference[b] = None
         self._trackers[b] = None
+        self._tried[b] = []
         self.progress.restart(np.arange(self.batch_size) == b)
 
     def moved(self, b: int) -> None:
@@ -143,6 +160,7 @@ class OptimalDriver:
         self._replanners[b].reset()
         self._reference[b] = None
         self._trackers[b] = None
+        self._tried[b] = []
         self.progress.restart(np.arange(self.batch_size) == b)
         mask = np.zeros(self.batch_size, dtype=bool)
         mask[b] = True
@@ -165,6 +183,9 @@ class OptimalDriver:
         result = self.controller.compute(poses, observation.velocities, paths, self.goals)
         period = self.config.dwa.control_period
         maneuvering = np.array([t is not None for t in self._trackers], dtype=bool)
+        if self.config.anticipate and self.config.maneuvers:
+            for b in np.flatnonzero(replanned & active & ~maneuvering & ~self.escape.active):
+                maneuvering[b] = self._anticipate(b, poses[b], paths[b])
         # No progress along the path for a while (wedged at a door frame, say) is a cue to maneuver out of
         # it, or failing that to back up and replan, as move_base's recoveries do.
         heading_error = (self.goals[:, 2] - poses[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
@@ -196,6 +217,30 @@ class OptimalDriver:
         path_distance = np.array([distance_to_path(poses[b:b + 1, :2], self._reference[b] if self._reference[b]
                                                    is not None else paths[b])[0] for b in range(n)])
         return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
+
+    def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
+        """Start a maneuver for wheelchair ``b`` through the first conflict of its fresh plan ``path`` within
+        ``conflict_lookahead`` (see :mod:`lad.control.path_conflicts`), once per conflict and leg; whether one
+        was started. The maneuver ends ``conflict_past`` beyond the conflict, or at the goal."""
+        cfg = self.config
+        conflict = first_conflict(self.maneuver_planner, path, length=cfg.conflict_lookahead,
+                                  depth=cfg.conflict_depth)
+        if conflict is None:
+            return False
+        where = point_along_path(path, conflict[0])
+        if any(np.hypot(*(where - seen)) < 0.5 for seen in self._tried[b]):
+            return False  # tried already (or the maneuver through it has just ended here)
+        self._tried[b].append(where)
+        goal = self.goals[b]
+        target = self.maneuver_planner.target_along(pose, path, goal, ahead=conflict[1] + cfg.conflict_past,
+                                                    goal_within=conflict[1] + cfg.conflict_goal_within)
+        maneuver = None if target is None else self.maneuver_planner.plan(pose, target)
+        if maneuver is None:
+            return False
+        self._trackers[b] = ManeuverTracker(maneuver, cfg.maneuver, cfg.dwa.control_period)
+        self.maneuvers_started += 1
+        self.maneuvers_anticipated += 1
+        return True
 
     def _start_maneuver(self, b: int, pose: np.ndarray) -> bool:
         """Plan a maneuver for wheelchair ``b`` from ``pose`` along a fresh plan; whether one was found."""

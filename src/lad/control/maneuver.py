@@ -151,6 +151,14 @@ def _clearance(field, frame, grid_params, circles, x, y, yaw):
 
 
 @nb.njit(cache=True)
+def _poses_clearance(field, frame, grid_params, circles, poses):
+    out = np.empty(poses.shape[0])
+    for i in range(poses.shape[0]):
+        out[i] = _clearance(field, frame, grid_params, circles, poses[i, 0], poses[i, 1], poses[i, 2])
+    return out
+
+
+@nb.njit(cache=True)
 def _arc_end(x, y, yaw, kappa, s):
     """Pose after driving arc length ``s`` [m] (negative: backwards) at curvature ``kappa`` [1/m]."""
     if abs(kappa) < 1e-9:
@@ -335,6 +343,11 @@ class ManeuverPlanner:
         """[m] the footprint's clearance at a map-frame ``pose (3,)`` (negative when touching)."""
         x, y, yaw = (float(v) for v in np.ravel(pose)[:3])
         return float(_clearance(self._field, self._frame, self._grid_params, self.circles, x, y, yaw))
+
+    def clearances(self, poses) -> np.ndarray:
+        """``(N,)`` [m] the footprint's clearance at each of the map-frame ``poses (N, 3)``."""
+        poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 3))
+        return _poses_clearance(self._field, self._frame, self._grid_params, self.circles, poses)
 
     def plan(self, start, target) -> Maneuver | None:
         """The cheapest maneuver found from ``start (3,)`` to ``target (3,)``, or None within the search's

@@ -1,0 +1,63 @@
+"""The optimal driver's anticipated maneuvers: through a plan's footprint conflict before stalling in it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from lad.agents.observation import RobotObservation
+from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
+from lad.control.dwa import DriveLimits
+from lad.sim.spec_yaml import get_spec
+from lad.world.catalogue import get_course
+
+ARTA = get_spec("arta")
+# In train-apartment's entrance hall (1.9 m wide), heading east towards the door in its south wall: the plan
+# bends into the door where the footprint, facing along the plan, overlaps the door frame.
+HALL = np.array([12.22, 5.47, -0.03])
+SOUTH_ROOM_GOAL = 7
+
+
+@pytest.fixture(scope="module")
+def course():
+    return get_course("train-apartment")
+
+
+def _observation(pose: np.ndarray, time: float = 0.0) -> RobotObservation:
+    return RobotObservation(time=time, poses=pose.reshape(1, 3), velocities=np.zeros((1, 2)),
+                            scans=np.full((1, 720), np.inf), contact=np.zeros(1, dtype=bool))
+
+
+def _driver(course, **overrides) -> OptimalDriver:
+    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA), replace(OptimalDriverConfig(), **overrides))
+    driver.reset(course.goals[SOUTH_ROOM_GOAL].as_array()[None])
+    return driver
+
+
+def test_a_conflict_ahead_starts_a_maneuver_before_any_stall(course):
+    driver = _driver(course)
+    decision = driver.act(_observation(HALL))
+    assert driver.maneuvers_anticipated == 1 and bool(decision.escaping[0])
+    assert driver._trackers[0] is not None
+    end = driver._trackers[0].segments[-1][1][-1]
+    assert end[1] < 4.5  # through the door, in the room south of the hall
+
+
+def test_without_anticipation_the_dwa_drives_on(course):
+    driver = _driver(course, anticipate=False)
+    decision = driver.act(_observation(HALL))
+    assert driver.maneuvers_anticipated == 0 and not bool(decision.escaping[0])
+
+
+def test_a_conflict_is_maneuvered_once_per_leg(course):
+    driver = _driver(course)
+    driver.act(_observation(HALL))
+    driver._trackers[0] = None  # as if the maneuver had been abandoned where it started
+    driver._replanners[0].reset()
+    driver.act(_observation(HALL, 0.1))
+    assert driver.maneuvers_anticipated == 1
+    driver.set_goal(0, course.goals[SOUTH_ROOM_GOAL].as_array())  # a new leg: the conflict counts again
+    driver.act(_observation(HALL, 0.2))
+    assert driver.maneuvers_anticipated == 2
