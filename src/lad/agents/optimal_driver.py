@@ -10,8 +10,8 @@ goal itself when that is near, and drives it; only when no maneuver is found doe
 straight back-up. It also maneuvers *before* stalling: at each replan it looks along the plan ahead for a
 stretch where the footprint, placed on the plan and facing along it, would overlap a wall
 (:func:`lad.control.path_conflicts.first_conflict`: a bend in a narrow hall, a door just before a goal) and
-drives a maneuver through it, once per such stretch and leg. Its output is the *intended* command: what a driver without a disability would do from the
-current state.
+drives a maneuver through it, once per such stretch and leg. Its output is the *intended* command: what a
+driver without a disability would do from the current state.
 """
 
 from __future__ import annotations

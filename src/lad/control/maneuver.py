@@ -77,9 +77,9 @@ class ManeuverConfig:
     max_expansions: int = 40_000
     xy_tolerance: float = 0.12  # [m] the target's position is reached this close
     # The tracker:
-    speed: float = 0.4  # [m/s] forwards
+    speed: float = 0.5  # [m/s] forwards
     reverse_speed: float = 0.3  # [m/s] backwards
-    angular_speed: float = 0.8  # [rad/s] turning on the spot, and the cap while driving
+    angular_speed: float = 1.0  # [rad/s] turning on the spot (ARTA's top speed), and the cap while driving
     lookahead: float = 0.3  # [m] pure-pursuit lookahead along a segment
     segment_tolerance: float = 0.06  # [m] a driven segment is done this close to its end
     heading_tolerance: float = 0.06  # [rad] a turn on the spot is done this close to its heading
