@@ -10,6 +10,7 @@ import pytest
 from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
+from lad.control.maneuver import first_motion
 from lad.sim.spec_yaml import get_spec
 from lad.world.catalogue import get_course
 
@@ -61,3 +62,18 @@ def test_a_conflict_is_maneuvered_once_per_leg(course):
     driver.set_goal(0, course.goals[SOUTH_ROOM_GOAL].as_array())  # a new leg: the conflict counts again
     driver.act(_observation(HALL, 0.2))
     assert driver.maneuvers_anticipated == 2
+
+
+def test_a_maneuver_refused_at_its_first_motion_is_not_planned_again(course):
+    # At the hall's goal 1, facing east, to leave through the door in its north wall towards goal 5.
+    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA), OptimalDriverConfig(anticipate=False))
+    driver.reset(course.goals[5].as_array()[None])
+    pose = course.goals[1].as_array()
+    driver.act(_observation(pose))
+    assert driver._start_maneuver(0, pose)
+    refused = driver._trackers[0]
+    refused.failed = True  # as if the safety layer had held it for the tracker's patience, unmoved
+    driver._drive_maneuver(0, pose, np.zeros(2))
+    assert driver._trackers[0] is None
+    assert driver._start_maneuver(0, pose)
+    assert first_motion(driver._trackers[0].maneuver) != first_motion(refused.maneuver)

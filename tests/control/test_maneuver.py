@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 from conftest import ARTA, corridor, grid_of, walled
 
-from lad.control.maneuver import BACKWARD, FORWARD, ROTATE, ManeuverConfig, ManeuverPlanner, ManeuverTracker
+from lad.control.maneuver import (
+    BACKWARD,
+    FORWARD,
+    ROTATE,
+    ManeuverConfig,
+    ManeuverPlanner,
+    ManeuverTracker,
+    first_motion,
+)
 from lad.core.errors import ConfigError
 from lad.core.geometry import rectangle
 from lad.sim.simulator import SimConfig, Simulator
@@ -117,3 +125,17 @@ def test_the_search_is_deterministic():
     b = planner.plan([1.0, 0.0, math.pi], [5.5, 0.0, 0.0])
     np.testing.assert_array_equal(a.poses, b.poses)
     np.testing.assert_array_equal(a.kinds, b.kinds)
+
+
+def test_a_banned_first_motion_is_not_the_first_motion_of_the_new_plan():
+    # The driver bans the first motion the safety layer refused, so that the next plan differs.
+    planner = ManeuverPlanner(grid_of(corridor(width=4.0)), FOOTPRINT)
+    start = np.array([3.0, 0.0, 0.0])
+    target = np.array([4.5, 0.5, math.pi / 2])
+    maneuver = planner.plan(start, target)
+    assert maneuver is not None
+    first = first_motion(maneuver)
+    assert first in (FORWARD, BACKWARD, 2, -2)
+    again = planner.plan(start, target, banned=first)
+    assert again is not None and first_motion(again) != first
+    assert np.hypot(*(again.poses[-1, :2] - target[:2])) <= planner.config.xy_tolerance + 1e-9

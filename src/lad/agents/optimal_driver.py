@@ -24,7 +24,7 @@ from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import BlockedChecker, BlockedConfig, GoalChecker, ProgressChecker, ProgressConfig
-from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker
+from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker, first_motion
 from lad.control.path_conflicts import first_conflict
 from lad.control.path_geometry import distance_to_path, point_along_path
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
@@ -107,6 +107,8 @@ class OptimalDriver:
         self.maneuvers_started = 0  # since the last reset, for the curious
         self.maneuvers_anticipated = 0  # of those, started ahead of a conflict rather than after a stall
         self._tried: list[list[np.ndarray]] = []  # per wheelchair: conflicts of this leg already maneuvered
+        # per wheelchair: (pose, first motion) of the last maneuver the wheelchair could not even begin
+        self._refused: list[tuple[np.ndarray, int] | None] = []
         self.goals = np.zeros((0, 3))
         self._replanners: list[Replanner] = []
         self._reference: list[np.ndarray | None] = []
@@ -143,6 +145,7 @@ class OptimalDriver:
         self._last_twist = np.zeros((len(self.goals), 2))
         self._trackers = [None] * len(self.goals)
         self._tried = [[] for _ in range(len(self.goals))]
+        self._refused = [None] * len(self.goals)
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
 
@@ -255,7 +258,12 @@ class OptimalDriver:
             return False
         target = self.maneuver_planner.target_along(pose, path, goal, ahead=self.config.maneuver_ahead,
                                                     goal_within=self.config.maneuver_goal_within)
-        maneuver = None if target is None else self.maneuver_planner.plan(pose, target)
+        # A maneuver the wheelchair could not even begin from here (the safety layer, whose model of the
+        # footprint and its margins is not the search's, refused its first motion) would only be found again.
+        refused = self._refused[b]
+        banned = refused[1] if refused is not None and np.hypot(*(pose[:2] - refused[0][:2])) < 0.05 and abs(
+            (pose[2] - refused[0][2] + np.pi) % (2.0 * np.pi) - np.pi) < 0.05 else 0
+        maneuver = None if target is None else self.maneuver_planner.plan(pose, target, banned=banned)
         if maneuver is None:
             return False
         self._trackers[b] = ManeuverTracker(maneuver, self.config.maneuver, self.config.dwa.control_period)
@@ -267,6 +275,8 @@ class OptimalDriver:
         tracker = self._trackers[b]
         twist = tracker.command(pose, velocity)
         if tracker.done:
+            if tracker.failed and not tracker.moved:
+                self._refused[b] = (tracker.maneuver.poses[0].copy(), first_motion(tracker.maneuver))
             self._trackers[b] = None
             self._replanners[b].reset()
         return twist

@@ -193,8 +193,11 @@ def _cell_key(x, y, yaw, x0, y0, cell, n_xy, bins):
 
 
 @nb.njit(cache=True)
-def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, params, reach):
+def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, params, reach, banned=0):
     """Search a maneuver from ``start (3,)`` to ``target (3,)`` (map frame); see the module docstring.
+
+    ``banned`` excludes one kind of first motion: FORWARD, BACKWARD, or ``2 * ROTATE_LEFT_SIGN`` (+2: turning
+    left on the spot, -2: right); 0 excludes none.
 
     Returns ``(poses (N, 3), kinds (N,), cost, expansions)``; ``N = 0`` when none was found.
     """
@@ -265,6 +268,8 @@ def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, 
                 k = 0
                 length = 0.0
             if c < min(margin, nclear[node]) - 1e-9:
+                continue
+            if node == 0 and banned != 0 and (banned == k if k != 0 else banned == (2 if rotation > 0 else -2)):
                 continue
             cost = length * (reverse if k < 0 else 1.0) + rot_cost * abs(rotation)
             if k != 0:
@@ -349,16 +354,18 @@ class ManeuverPlanner:
         poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 3))
         return _poses_clearance(self._field, self._frame, self._grid_params, self.circles, poses)
 
-    def plan(self, start, target) -> Maneuver | None:
+    def plan(self, start, target, *, banned: int = 0) -> Maneuver | None:
         """The cheapest maneuver found from ``start (3,)`` to ``target (3,)``, or None within the search's
-        budget (or when the target is outside the window around the start)."""
+        budget (or when the target is outside the window around the start). ``banned``: a first motion not to
+        use (see :func:`first_motion`; 0: any), e.g. the one the safety layer has just refused here."""
         start = np.asarray(start, dtype=np.float64).reshape(3)
         target = np.asarray(target, dtype=np.float64).reshape(3)
         if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
             raise ConfigError("ManeuverPlanner.plan", "start/target", (start.tolist(), target.tolist()),
                               "finite poses [x, y, yaw]")
         poses, kinds, cost, expansions = hybrid_astar(start, target, self._field, self._frame, self._grid_params,
-                                                      self.circles, self._curvatures, self._params, self.reach)
+                                                      self.circles, self._curvatures, self._params, self.reach,
+                                                      int(banned))
         if len(poses) == 0:
             return None
         poses[:, 2] = (poses[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
@@ -400,9 +407,11 @@ class ManeuverTracker:
     def __init__(self, maneuver: Maneuver, config: ManeuverConfig, period: float):
         self.config = config
         self.period = float(period)
+        self.maneuver = maneuver
         self.segments = _segments(maneuver)
         self.index = 0
         self.failed = False
+        self.moved = False  # the wheelchair has moved since the maneuver began
         self._still = 0.0
         self._last = maneuver.poses[0].copy()
 
@@ -420,6 +429,7 @@ class ManeuverTracker:
         self._still = 0.0 if moved > 0.01 else self._still + self.period
         if moved > 0.01:
             self._last = pose.copy()
+            self.moved = True
         if self._still >= cfg.patience:
             self.failed = True
         while not self.done:
@@ -461,6 +471,17 @@ class ManeuverTracker:
             return np.array([0.0, math.copysign(cfg.angular_speed, left * sign)])
         w = max(-cfg.angular_speed, min(cfg.angular_speed, sign * speed * curvature))
         return np.array([sign * speed, w])
+
+
+def first_motion(maneuver: Maneuver) -> int:
+    """The kind of a maneuver's first motion, as :meth:`ManeuverPlanner.plan` takes it in ``banned``: FORWARD,
+    BACKWARD, +2 turning left on the spot, -2 turning right (0 for a maneuver without motions)."""
+    if len(maneuver.poses) < 2:
+        return 0
+    kind = int(maneuver.kinds[1])
+    if kind != ROTATE:
+        return kind
+    return 2 if _wrap_py(maneuver.poses[1, 2] - maneuver.poses[0, 2]) > 0 else -2
 
 
 def _wrap_py(a: float) -> float:
