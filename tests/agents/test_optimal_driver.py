@@ -10,6 +10,7 @@ import pytest
 from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
+from lad.control.failures import ControlStatus
 from lad.control.maneuver import first_motion
 from lad.sim.spec_yaml import get_spec
 from lad.world.catalogue import get_course
@@ -40,8 +41,9 @@ def _driver(course, **overrides) -> OptimalDriver:
 def test_a_conflict_ahead_starts_a_maneuver_before_any_stall(course):
     driver = _driver(course)
     decision = driver.act(_observation(HALL))
-    assert driver.maneuvers_anticipated == 1 and bool(decision.escaping[0])
-    assert driver._trackers[0] is not None
+    assert driver.maneuvers_anticipated == 1 and driver._trackers[0] is not None
+    # A maneuver planned ahead is driving, not an escape sequence (the metric counts recoveries only).
+    assert not bool(decision.escaping[0]) and decision.status[0] == ControlStatus.ESCAPING
     end = driver._trackers[0].segments[-1][1][-1]
     assert end[1] < 4.5  # through the door, in the room south of the hall
 

@@ -76,7 +76,7 @@ class DriverDecision:
     twist: np.ndarray  # (B, 2) [m/s, rad/s] the intended command
     status: np.ndarray  # (B,) int8 ControlStatus
     arrived: np.ndarray  # (B,) bool: at the current goal (position and heading), stopped
-    escaping: np.ndarray  # (B,) bool: an escape sequence (a straight back-up or a maneuver) is running
+    escaping: np.ndarray  # (B,) bool: an escape sequence is running (a back-up, or a maneuver out of a stall)
     replanned: np.ndarray  # (B,) bool: a new plan was made this tick
     path_distance: np.ndarray  # (B,) [m] from the leg's planned path (see OptimalDriver.reference_paths)
 
@@ -144,6 +144,7 @@ class OptimalDriver:
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
         self._trackers = [None] * len(self.goals)
+        self._recovering = np.zeros(len(self.goals), dtype=bool)  # the maneuver running is a stall's recovery
         self._tried = [[] for _ in range(len(self.goals))]
         self._refused = [None] * len(self.goals)
         self.maneuvers_started = 0
@@ -212,11 +213,14 @@ class OptimalDriver:
         twist = np.where(self.escape.active[:, None], escape_twist, result.commands)
         for b in np.flatnonzero(maneuvering):
             twist[b] = self._drive_maneuver(b, poses[b], observation.velocities[b])
-        escaping = self.escape.active | maneuvering
+        # An escape sequence is a recovery: the back-up, or a maneuver out of a stall. A maneuver planned
+        # ahead through a conflict of the plan is driving, not escaping (but neither arrives at the goal).
+        busy = self.escape.active | maneuvering
+        escaping = self.escape.active | (maneuvering & self._recovering)
         twist[~active] = 0.0
         self._last_twist = twist.copy()
-        status = np.where(escaping, ControlStatus.ESCAPING, result.status).astype(np.int8)
-        arrived = active & ~escaping & (result.status == ControlStatus.ARRIVED)
+        status = np.where(busy, ControlStatus.ESCAPING, result.status).astype(np.int8)
+        arrived = active & ~busy & (result.status == ControlStatus.ARRIVED)
         path_distance = np.array([distance_to_path(poses[b:b + 1, :2], self._reference[b] if self._reference[b]
                                                    is not None else paths[b])[0] for b in range(n)])
         return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
@@ -241,6 +245,7 @@ class OptimalDriver:
         if maneuver is None:
             return False
         self._trackers[b] = ManeuverTracker(maneuver, cfg.maneuver, cfg.dwa.control_period)
+        self._recovering[b] = False
         self.maneuvers_started += 1
         self.maneuvers_anticipated += 1
         return True
@@ -267,6 +272,7 @@ class OptimalDriver:
         if maneuver is None:
             return False
         self._trackers[b] = ManeuverTracker(maneuver, self.config.maneuver, self.config.dwa.control_period)
+        self._recovering[b] = True
         self.maneuvers_started += 1
         return True
 
