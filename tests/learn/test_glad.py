@@ -58,10 +58,9 @@ def test_the_run_directory_holds_config_losses_checkpoint_and_model(trained):
 
 def test_training_is_repeatable_from_its_seed(data):
     cfg = TrainConfig(max_epochs=1, max_train_samples=256, seed=5)
-    a = train_glad(data, None, model_config=SMALL, train_config=cfg).model.state_dict()
-    b = train_glad(data, None, model_config=SMALL, train_config=cfg).model.state_dict()
-    c = train_glad(data, None, model_config=SMALL, train_config=TrainConfig(max_epochs=1, max_train_samples=256,
-                                                                               seed=6)).model.state_dict()
+    other = TrainConfig(max_epochs=1, max_train_samples=256, seed=6)
+    a, b, c = (train_glad(data, None, model_config=SMALL, train_config=config, score_splits=False).model.state_dict()
+               for config in (cfg, cfg, other))
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not all(torch.equal(a[k], c[k]) for k in a)
 

@@ -29,7 +29,7 @@ def test_tuning_writes_a_best_config_that_lad_train_reads(small_dataset, tmp_pat
 def test_workers_share_a_journal_study_and_hyperband_prunes(small_dataset, tmp_path):
     data = load_training_data(small_dataset)
     journal = f"journal:{tmp_path / 'journal.log'}"
-    train = TrainConfig(max_epochs=4, patience=4, max_train_samples=150)
+    train = TrainConfig(max_epochs=4, patience=4, max_train_samples=100)
     first = tune_glad(data, tmp_path / "a", trials=5, storage=journal, train=train)
     second = tune_glad(data, tmp_path / "b", trials=3, storage=journal, train=train, seed=1)
     assert first["trials"] == 5 and second["trials"] == 8

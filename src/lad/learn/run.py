@@ -78,14 +78,22 @@ def read_config(path: str | Path) -> dict:
     return config
 
 
-def write_losses(run: Path, history: list[dict[str, float]]) -> tuple[Path, Path]:
-    """``losses.csv`` and ``losses.png`` from one dict per epoch (``epoch``, ``train``, ``validation``, ...)."""
+def write_losses_csv(run: Path, history: list[dict[str, float]]) -> Path:
+    """``losses.csv`` from one dict per epoch (written after every epoch, so a run can be watched)."""
+    run.mkdir(parents=True, exist_ok=True)
     columns = list(dict.fromkeys(k for row in history for k in row))
     csv_path = run / LOSSES_CSV
     with csv_path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
         writer.writerows(history)
+    return csv_path
+
+
+def write_losses(run: Path, history: list[dict[str, float]]) -> tuple[Path, Path]:
+    """``losses.csv`` and ``losses.png`` from one dict per epoch (``epoch``, ``train``, ``validation``, ...)."""
+    columns = list(dict.fromkeys(k for row in history for k in row))
+    csv_path = write_losses_csv(run, history)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -26,7 +26,7 @@ import torch
 from lad.core.errors import ConfigError
 from lad.learn.glad import GladConfig, GladNet
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
-from lad.learn.run import CHECKPOINT, write_config, write_losses, write_summary
+from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,7 +135,8 @@ def _epoch_scores(model: GladNet, data: TrainingData) -> dict[str, float]:
 def train_glad(data: TrainingData, out: str | Path | None, *, model_config: GladConfig | None = None,
                train_config: TrainConfig | None = None, weights: np.ndarray | None = None,
                progress: Callable[[int, int, dict], None] | None = None,
-               on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None) -> TrainResult:
+               on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None,
+               score_splits: bool = True) -> TrainResult:
     """Train GLAD on ``data``; write the run to ``out`` (None: keep nothing on disk).
 
     Args:
@@ -147,6 +148,7 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         progress: called after each epoch as ``progress(epoch, max_epochs, row)``.
         on_epoch: called after each epoch with the validation loss; may raise :class:`Pruned` to stop.
         extra_config: more entries for ``config.yaml`` (e.g. the dataset path).
+        score_splits: score the best model on every split afterwards (``summary``); a tuner's trials skip it.
     """
     model_config = model_config or GladConfig()
     cfg = train_config or TrainConfig()
@@ -191,6 +193,8 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                 total_weight += float(w.sum())
             row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data)}
             result.history.append(row)
+            if out is not None:
+                write_losses_csv(Path(out), result.history)
             if row["validation"] < result.best_validation - cfg.min_delta:
                 result.best_validation, result.best_epoch = row["validation"], epoch
                 best_state, stale = copy.deepcopy(model.state_dict()), 0
@@ -205,7 +209,8 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         model.load_state_dict(best_state)
         model.eval()
         result.seconds = time.perf_counter() - started
-        result.summary = summarise(model, data, result, predictor=lambda split: predict(model, split))
+        if score_splits or out is not None:
+            result.summary = summarise(model, data, result, predictor=lambda split: predict(model, split))
         result.summary.update(weighting=cfg.weighting, pretrain_losses=pretrain_losses)
         if out is not None:
             out = Path(out)

@@ -93,7 +93,8 @@ def tune_glad(data: TrainingData, out: str | Path, *, trials: int, storage: str 
                 raise Pruned(epoch)
 
         try:
-            return train_glad(data, None, model_config=glad, train_config=cfg, on_epoch=report).best_validation
+            return train_glad(data, None, model_config=glad, train_config=cfg, on_epoch=report,
+                              score_splits=False).best_validation
         except Pruned:
             raise optuna.TrialPruned() from None
 
