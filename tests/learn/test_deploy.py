@@ -71,17 +71,23 @@ def test_lad_drive_takes_a_model_run_as_the_assistant(run, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_the_learned_assistant_improves_lap_time_over_the_unassisted_driver_on_an_unseen_course(small_dataset,
-                                                                                                 tmp_path):
-    """Trained on train-corridor and train-office (validation: the validation course); driven on `test`."""
-    train_glad(load_training_data(small_dataset), tmp_path / "glad", train_config=TrainConfig(max_epochs=12))
-    course, spec, laps = get_course("test"), get_spec("arta"), 3
+def test_the_learned_assistant_improves_lap_time_over_the_unassisted_driver_on_an_unseen_course(tmp_path):
+    """GLAD trained on 2 laps of 150 s on each training course (validation: 2 laps of 60 s on the validation
+    course), then 3 laps of the `test` course's track 1 — never seen in training — with help always on."""
+    from .conftest import laps as drive_laps
+
+    spec = get_spec("arta")
+    demos = [d for k, name in enumerate(("train-corridor", "train-office", "train-apartment"))
+             for d in drive_laps(name, 2, 150.0, 10 + k, spec)] + drive_laps("validation", 2, 60.0, 20, spec)
+    root = build_dataset(demos, tmp_path / "dataset")
+    train_glad(load_training_data(root), tmp_path / "glad", train_config=TrainConfig(max_epochs=10, patience=3))
+    course, n = get_course("test"), 3
     lad = LearnedAssistant.from_run(tmp_path / "glad")
-    seats = [Seat(driver="driver-3")] * laps + [Seat(driver="driver-3", assistant=lad,
-                                                     help_policy=HelpPolicy(kind="always"))] * laps
+    seats = [Seat(driver="driver-3")] * n + [Seat(driver="driver-3", assistant=lad,
+                                                  help_policy=HelpPolicy(kind="always"))] * n
     trace = Triad(course, spec, seats).run_lap(course.tracks[1], seed=0)
     lap_time = np.nan_to_num(lap_metrics(trace)["lap_time"], nan=600.0)
-    unassisted, assisted = lap_time[:laps], lap_time[laps:]
+    unassisted, assisted = lap_time[:n], lap_time[n:]
     print(f"lap time unassisted {unassisted.mean():.1f} s {unassisted}, learned assistant {assisted.mean():.1f} s "
           f"{assisted}")
-    assert assisted.mean() < unassisted.mean()
+    assert assisted.mean() < 0.95 * unassisted.mean()

@@ -175,7 +175,8 @@ def inference(
                            + [f"{f} {v}" for f, v, d in options if v != d])
         params = f" ({result['parameters']:,} parameters)" if result["parameters"] else ""
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, Python {m['python']}, "
-                 f"onnxruntime {m['onnxruntime']}, torch {m['torch']}: {result['source']}{params}.", "",
+                 f"onnxruntime {m['onnxruntime']}, torch {m['torch']}, load average {m['load_average']} on 2 shared "
+                 f"cores: {result['source']}{params}.", "",
                  "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         record(_MARK_BEGIN_INFERENCE + "\n" + "\n".join(lines) + "\n" + _MARK_END_INFERENCE, record_to,

@@ -9,6 +9,7 @@ depend on the weights) is exported to a temporary directory.
 
 from __future__ import annotations
 
+import os
 import platform
 import tempfile
 import time
@@ -79,7 +80,7 @@ def bench_inference(run: str | Path | None = None, *, ticks: int = 2000, repeats
             "tick_ms": float(np.median(per_tick)), "tick_ms_range": [float(min(per_tick)), float(max(per_tick))],
             "preprocess_ms": float(np.median(pre_only)), "target_ms": 0.5,
             "machine": {"cpu": _cpu(), "python": platform.python_version(), "onnxruntime": onnxruntime.__version__,
-                        "torch": torch.__version__}}
+                        "torch": torch.__version__, "load_average": round(os.getloadavg()[0], 2)}}
 
 
 def _cpu() -> str:
