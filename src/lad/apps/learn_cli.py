@@ -74,6 +74,10 @@ def train(
         raise DatasetError(out, "exists already", "choose a new --out or pass --overwrite")
     loaded = read_config(config) if config is not None else {}
     data = load_training_data(dataset)  # every check before any training
+    if overwrite and out.exists():
+        import shutil
+
+        shutil.rmtree(out)  # nothing of an older run may look like part of this one
     extra = {"dataset": str(dataset)}
     with Progress(*_COLUMNS, console=console, transient=True) as bar:
         if model == "glad":

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 
 from lad.core.errors import DatasetError
-from lad.data.dataset import LadDataset
+from lad.data.dataset import DATA_FILE, LadDataset
 from lad.data.preprocess import window_indices
 
 SCAN, DRIVER, ACTION, WEIGHT, HELP = "observation.scan", "observation.driver", "action", "weight", "help"
@@ -117,7 +118,7 @@ def load_training_data(root: str | Path, *, need: tuple[str, ...] = ("train", "v
     """
     ds = LadDataset(root)
     root = ds.root
-    columns = set(ds._table.column_names)
+    columns = set(pq.read_schema(root / DATA_FILE).names)
     missing = [name for name in REQUIRED if name not in columns]
     if missing:
         raise DatasetError(root, f"lacks the feature(s) {', '.join(missing)} a model learns from",

@@ -35,10 +35,11 @@ def lupi_weights(target: np.ndarray, privileged: np.ndarray, weight: np.ndarray,
 def lupi_weights_for(data: TrainingData, column: str, scale: float) -> np.ndarray:
     """LUPI weights of every frame of ``data`` from the privileged ``column`` of its dataset."""
     ds = LadDataset(data.root)
-    if column not in ds._table.column_names:
+    names = pq.read_schema(data.root / DATA_FILE).names
+    if column not in names:
         raise DatasetError(data.root, f"has no column {column!r} with the privileged (optimal) signal LUPI needs",
                            f"add it (lad.learn.lupi.attach_column) or choose one of: "
-                           f"{', '.join(c for c in ds._table.column_names if c.startswith(('observation', 'action')))}")
+                           f"{', '.join(c for c in names if c.startswith(('observation', 'action')))}")
     privileged = ds.column(column).astype(np.float32).reshape(len(data.splits["train"].target), -1)[:, -1]
     if not np.isfinite(privileged).all():
         raise DatasetError(data.root, f"column {column!r} has NaN or infinite values", "fix the privileged signal")
