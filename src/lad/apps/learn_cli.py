@@ -28,8 +28,8 @@ def _score_table(summary: dict, title: str) -> Table:
 
 
 def train(
-    dataset: Path = typer.Argument(..., help="A LAD dataset directory (lad dataset build)."),
-    out: Path = typer.Option(..., help="The run directory to write (config, losses, checkpoint, model)."),
+    dataset: Path = typer.Argument(None, help="A LAD dataset directory (lad dataset build)."),
+    out: Path = typer.Option(None, help="The run directory to write (config, losses, checkpoint, model)."),
     model: str = typer.Option("glad", help="glad, or a baseline (lad train --list shows them)."),
     reducer: str = typer.Option("full", help="Baselines: the scan reducer (full, none, subsample-N, pca-P, "
                                 "autoencoder-N, valid-average-N)."),
@@ -68,6 +68,9 @@ def train(
         console.print("models: glad, " + ", ".join(MODELS))
         console.print("reducers: " + ", ".join(REDUCERS))
         return
+    if dataset is None or out is None:
+        raise InputError("lad train", "DATASET and --out", expected="a dataset directory and a run directory, e.g. "
+                         "lad train out/dataset --model glad --out out/runs/glad")
     if model != "glad" and model not in MODELS:
         raise InputError("lad train", "--model", model, "glad or one of " + ", ".join(MODELS))
     if out.exists() and any(out.iterdir()) and not overwrite:
