@@ -28,8 +28,8 @@ def _score_table(summary: dict, title: str) -> Table:
 
 
 def train(
-    dataset: Path = typer.Argument(..., help="A LAD dataset directory (lad dataset build)."),
-    out: Path = typer.Option(..., help="The run directory to write (config, losses, checkpoint, model)."),
+    dataset: Path = typer.Argument(None, help="A LAD dataset directory (lad dataset build)."),
+    out: Path = typer.Option(None, help="The run directory to write (config, losses, checkpoint, model)."),
     model: str = typer.Option("glad", help="glad, or a baseline (lad train --list shows them)."),
     reducer: str = typer.Option("full", help="Baselines: the scan reducer (full, none, subsample-N, pca-P, "
                                 "autoencoder-N, valid-average-N)."),
@@ -68,12 +68,19 @@ def train(
         console.print("models: glad, " + ", ".join(MODELS))
         console.print("reducers: " + ", ".join(REDUCERS))
         return
+    if dataset is None or out is None:
+        raise InputError("lad train", "DATASET and --out", expected="a dataset directory and a run directory, e.g. "
+                         "lad train out/dataset --model glad --out out/runs/glad")
     if model != "glad" and model not in MODELS:
         raise InputError("lad train", "--model", model, "glad or one of " + ", ".join(MODELS))
     if out.exists() and any(out.iterdir()) and not overwrite:
         raise DatasetError(out, "exists already", "choose a new --out or pass --overwrite")
     loaded = read_config(config) if config is not None else {}
     data = load_training_data(dataset)  # every check before any training
+    if overwrite and out.exists():
+        import shutil
+
+        shutil.rmtree(out)  # nothing of an older run may look like part of this one
     extra = {"dataset": str(dataset)}
     with Progress(*_COLUMNS, console=console, transient=True) as bar:
         if model == "glad":
