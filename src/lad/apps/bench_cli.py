@@ -24,14 +24,9 @@ def sim_table(result: dict) -> Table:
     """A rich table of :func:`lad.evaluate.bench.format_report`'s rows."""
     from lad.evaluate.bench import format_report
 
-    table = Table(title="lad bench sim", title_justify="left",
-                  caption="(a) peers' scene, (b) ARTA on the test course; tick rates: median (range) of the runs",
-                  caption_justify="left")
-    for column in ("measure", "unit", "value", "target", ""):
-        table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
-    for row in format_report(result):
-        table.add_row(*(escape(cell) for cell in row))
-    return table
+    return _report_table(format_report(result), title="lad bench sim", title_justify="left",
+                         caption="(a) peers' scene, (b) ARTA on the test course; tick rates: median (range) of the "
+                                 "runs", caption_justify="left")
 
 
 def sim_markdown(result: dict, command: str) -> str:
@@ -49,6 +44,16 @@ def sim_markdown(result: dict, command: str) -> str:
     lines += ["| " + " | ".join(row) + " |" for row in format_report(result)]
     lines.append(_MARK_END)
     return "\n".join(lines)
+
+
+def _report_table(rows, title: str, **kwargs) -> Table:
+    """A bench's rows (measure, unit, value, target, verdict) as a rich table."""
+    table = Table(title=title, **kwargs)
+    for column in ("measure", "unit", "value", "target", ""):
+        table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
+    for row in rows:
+        table.add_row(*(escape(cell) for cell in row))
+    return table
 
 
 def record(markdown: str, path: Path, marks: tuple[str, str] = (_MARK_BEGIN, _MARK_END)) -> None:
@@ -113,12 +118,7 @@ def triad(
     if json_out:
         print(json.dumps(result, indent=2))
     else:
-        table = Table(title="lad bench triad", title_justify="left")
-        for column in ("measure", "unit", "value", "target", ""):
-            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
-        for row in rows:
-            table.add_row(*(escape(cell) for cell in row))
-        Console().print(table)
+        Console().print(_report_table(rows, title="lad bench triad", title_justify="left"))
     if record_to is not None:
         m = result["machine"]
         options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0)]
@@ -156,13 +156,8 @@ def data(
     if json_out:
         print(json.dumps(result, indent=2))
     else:
-        table = Table(title="lad bench data", title_justify="left",
-                      caption="median (range) of the runs", caption_justify="left")
-        for column in ("measure", "unit", "value", "target", ""):
-            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
-        for row in rows:
-            table.add_row(*(escape(cell) for cell in row))
-        Console().print(table)
+        Console().print(_report_table(rows, title="lad bench data", title_justify="left",
+                                      caption="median (range) of the runs", caption_justify="left"))
     if record_to is not None:
         m, c = result["machine"], result["campaign"]
         options = [("--laps", laps, 20), ("--campaign-laps", campaign_laps, 1), ("--lap-time", lap_time, 120.0),
@@ -212,12 +207,7 @@ def inference(
     if json_out:
         print(json.dumps(result, indent=2))
     else:
-        table = Table(title=f"lad bench inference: {result['source']}", title_justify="left")
-        for column in ("measure", "unit", "value", "target", ""):
-            table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
-        for row in rows:
-            table.add_row(*(escape(cell) for cell in row))
-        Console().print(table)
+        Console().print(_report_table(rows, title=f"lad bench inference: {result['source']}", title_justify="left"))
     if record_to is not None:
         m = result["machine"]
         options = [("--ticks", ticks, 2000), ("--repeats", repeats, 5)]
