@@ -63,6 +63,13 @@ def record(markdown: str, path: Path, marks: tuple[str, str] = (_MARK_BEGIN, _MA
     text = pattern.sub(lambda _m: markdown, text) if pattern.search(text) else text.rstrip() + "\n\n" + markdown
     path.write_text(text.rstrip() + "\n")
 
+def _record_rows(lines: list[str], rows, path: Path, marks: tuple[str, str]) -> None:
+    """Record ``lines`` (the measurement's header) and a bench's rows as a Markdown table between ``marks``."""
+    table = ["| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
+    table += ["| " + " | ".join(row) + " |" for row in rows]
+    record(marks[0] + "\n" + "\n".join(lines + table) + "\n" + marks[1], path, marks)
+
+
 
 @app.command("sim")
 def sim(
@@ -124,11 +131,8 @@ def triad(
         options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0)]
         command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d])
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
-                 f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", "",
-                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
-        lines += ["| " + " | ".join(row) + " |" for row in rows]
-        record(_MARK_BEGIN_TRIAD + "\n" + "\n".join(lines) + "\n" + _MARK_END_TRIAD, record_to,
-               (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))
+                 f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", ""]
+        _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))
         console.print(f"recorded in {record_to}")
 
 
@@ -168,11 +172,8 @@ def data(
                  f"pyarrow {m['pyarrow']}.", "",
                  f"Campaign: `{c['course']}` track {c['track']}, {c['wheelchair']}, {c['driver']} with the "
                  f"{c['assistant']} assistant, {c['laps']} lap(s) cut at {c['lap_time']:g} s; the dataset from "
-                 f"{result['build']['laps']} laps of the same track. Median (range) of {repeats} runs.", "",
-                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
-        lines += ["| " + " | ".join(row) + " |" for row in rows]
-        record(_MARK_BEGIN_DATA + "\n" + "\n".join(lines) + "\n" + _MARK_END_DATA, record_to,
-               (_MARK_BEGIN_DATA, _MARK_END_DATA))
+                 f"{result['build']['laps']} laps of the same track. Median (range) of {repeats} runs.", ""]
+        _record_rows(lines, rows, record_to, (_MARK_BEGIN_DATA, _MARK_END_DATA))
         console.print(f"recorded in {record_to}")
 
 
@@ -216,9 +217,6 @@ def inference(
         params = f" ({result['parameters']:,} parameters)" if result["parameters"] else ""
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, Python {m['python']}, "
                  f"onnxruntime {m['onnxruntime']}, torch {m['torch']}, load average {m['load_average']} on 2 shared "
-                 f"cores: {result['source']}{params}.", "",
-                 "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
-        lines += ["| " + " | ".join(row) + " |" for row in rows]
-        record(_MARK_BEGIN_INFERENCE + "\n" + "\n".join(lines) + "\n" + _MARK_END_INFERENCE, record_to,
-               (_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE))
+                 f"cores: {result['source']}{params}.", ""]
+        _record_rows(lines, rows, record_to, (_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE))
         console.print(f"recorded in {record_to}")
