@@ -24,8 +24,8 @@ def test_bag_has_every_topic_with_its_type_and_one_message_per_tick(bags, trace)
     ticks = int(trace.lap_ticks(0).sum())
     assert info.storage == "mcap"
     assert {name: t.msgtype for name, t in info.topics.items()} == TOPICS
-    for topic in ("/scan", "/odom", "/tf", "/joy", "/joy_assist", "/cmd_vel_driver", "/cmd_vel_assist", "/cmd_vel",
-                  "/gaze"):
+    for topic in ("/scan", "/odom", "/tf", "/joy", "/joy_assist", "/joy_intended", "/cmd_vel_driver",
+                  "/cmd_vel_assist", "/cmd_vel", "/gaze"):
         assert info.topics[topic].count == ticks, topic
     assert info.topics["/map"].count == info.topics["/tf_static"].count == 1
     assert info.topics["/plan"].count == sum(p.wheelchair == 0 for p in trace.plans)
@@ -48,6 +48,7 @@ def test_signals_read_back_equal_within_dtype(bags, trace):
     np.testing.assert_array_equal(demo.scans[0].signal.values, a["scan"][ticks, 1])  # float32, inf/nan kept
     np.testing.assert_array_equal(demo.driver.values, a["executed"][ticks, 1].astype(np.float32))
     np.testing.assert_array_equal(demo.assistant.values, a["assistant"][ticks, 1, 0].astype(np.float32))
+    np.testing.assert_array_equal(demo.intended.values, a["intended"][ticks, 1].astype(np.float32))
     np.testing.assert_array_equal(demo.help.values, a["help"][ticks, 1])
     np.testing.assert_array_equal(demo.gaze.values, a["gaze"][ticks, 1])  # float64
     assert np.isnan(demo.scans[0].signal.values).any() and np.isinf(demo.scans[0].signal.values).any()
@@ -82,7 +83,7 @@ def test_an_interrupted_recording_is_closed_readable_and_marked_incomplete(tmp_p
         for k in range(5):
             a = {n: v[k, 0] for n, v in trace.arrays.items()}
             recorder.write_tick(trace.time[k], pose=a["pose"], velocity=a["velocity"], scan=a["scan"],
-                                executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
+                                intended=a["intended"], executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
                                 command=a["command"], gaze=a["gaze"], goal=a["goal"])
         raise KeyboardInterrupt
     info = bag_info(path)
@@ -99,7 +100,7 @@ def test_a_plan_without_points_is_recorded_as_an_empty_path(tmp_path, spec, cour
     with BagRecorder(path, spec=spec, course=course) as recorder:
         a = {n: v[0, 0] for n, v in trace.arrays.items()}
         recorder.write_tick(trace.time[0], pose=a["pose"], velocity=a["velocity"], scan=a["scan"],
-                            executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
+                            intended=a["intended"], executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
                             command=a["command"], gaze=a["gaze"], goal=a["goal"])
         recorder.write_plan(trace.time[0], np.asarray(None, dtype=np.float64))  # what a failed planner leaves
         recorder.write_plan(trace.time[0], np.array([[1.0, 2.0], [3.0, 4.0]]))

@@ -111,3 +111,33 @@ def test_valid_average_and_inversion():
 def test_a_directory_that_is_not_a_dataset_is_a_clear_error(tmp_path):
     with pytest.raises(DatasetError, match="not a LAD dataset"):
         LadDataset(tmp_path)
+
+
+def test_the_intended_stick_becomes_the_privileged_column_beside_an_imperfect_assistants_target(tmp_path, spec):
+    """LUPI's privileged signal: with the remote assistant (who must infer the goal) the target and the
+    optimal command differ; the dataset keeps both, and the privileged one is never a model input."""
+    from lad.agents.help_policy import HelpPolicy
+    from lad.agents.remote_assistant import remote_assistant_factory
+    from lad.triad.loop import Seat, Triad, TriadConfig
+    from lad.world.catalogue import get_course
+
+    course = get_course("validation")
+    seat = Seat(driver="driver-3", assistant="remote", help_policy=HelpPolicy(kind="always"))
+    trace = Triad(course, spec, [seat], TriadConfig(max_lap_time=25.0),
+                  make_remote=remote_assistant_factory(course, spec)).run_lap(course.tracks[1], seed=5)
+    root = build_dataset([demonstration_from_trace(trace, 0, spec)], tmp_path / "ds",
+                         splits=SplitRule(train=("validation",)))
+    ds = LadDataset(root)
+    ticks = np.flatnonzero(trace.lap_ticks(0))
+    np.testing.assert_array_equal(ds.column("privileged.intended"), trace.intended[ticks, 0].astype(np.float32))
+    assert ds.info["features"]["privileged.intended"]["shape"] == [2]
+    assert not np.allclose(ds.column("privileged.intended")[:, 1], ds.column("action")[:, 0], atol=0.05)
+    assert "privileged.intended" in ds.samples("train")  # per sample, its own frame's value ...
+    assert ds.samples("train")["privileged.intended"].shape == (len(ticks), 2)  # ... not a window
+
+
+def test_a_dataset_without_the_intended_stick_everywhere_has_no_privileged_column(tmp_path, trace, spec):
+    with_it = demonstration_from_trace(trace, 0, spec)
+    without = dataclasses.replace(demonstration_from_trace(trace, 1, spec), intended=None)
+    ds = LadDataset(build_dataset([with_it, without], tmp_path / "ds", splits=ALL_TRAIN))
+    assert "privileged.intended" not in ds.info["features"] and ds.info["lad"]["privileged"] == []

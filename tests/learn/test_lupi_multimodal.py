@@ -39,6 +39,14 @@ def test_lupi_weights_relax_samples_where_the_assistant_disagrees_with_the_privi
     assert "privileged" in capsys.readouterr().err
 
 
+def test_lupi_reads_the_recorded_optimal_command_and_a_perfect_assistant_keeps_every_weight(small_dataset):
+    """The small dataset's target is the simulated (perfect) assistant's angular stick, which is the driver's
+    intended one: LUPI's agreement weights change nothing there — the effect needs an imperfect assistant."""
+    data = load_training_data(small_dataset)
+    weights = lupi_weights_for(data, "privileged.intended", scale=0.2)
+    np.testing.assert_allclose(weights, data.split("train").weight, rtol=1e-6)
+
+
 def test_multimodal_pretraining_learns_to_reconstruct_and_initialises_the_input_paths(small_dataset, tmp_path):
     data = load_training_data(small_dataset)
     torch.manual_seed(0)

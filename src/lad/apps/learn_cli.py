@@ -42,7 +42,8 @@ def train(
     memory: int = typer.Option(None, help="Baselines: frames of the window fed, flattened (1: the last)."),
     search: int = typer.Option(None, help="Baselines: trials of cross-validated hyperparameter search (0: none)."),
     lupi: str = typer.Option(None, help="GLAD: LUPI importance weights from the agreement between the target "
-                             "and this column's privileged signal (e.g. observation.intended)."),
+                             "and this column's privileged signal (privileged.intended: the optimal command, "
+                             "recorded by every simulated lap)."),
     pretrain_epochs: int = typer.Option(None, help="GLAD: epochs of multimodal-autoencoder pre-training."),
     threads: int = typer.Option(None, help="torch threads while training (default 1: repeatable)."),
     overwrite: bool = typer.Option(False, help="Replace an existing run directory."),

@@ -128,11 +128,12 @@ def _stamp(message, log_time: int, use_header: bool) -> int:
 def _axes(message, source: Source, topic: str, path: Path, role: str) -> tuple[float, ...]:
     if hasattr(message, "axes"):
         axes = message.axes
-        needed = max(source.linear_axis, source.angular_axis) if role == "driver" else source.angular_axis
+        both = role in ("driver", "intended")  # sticks with both axes; the assistant's is angular only
+        needed = max(source.linear_axis, source.angular_axis) if both else source.angular_axis
         if len(axes) <= needed:
             raise BagError(path, f"{topic}: a Joy message with {len(axes)} axes has no axis {needed}",
                            "set linear_axis/angular_axis in the topic map")
-        return float(axes[source.linear_axis]) if role == "driver" else 0.0, float(axes[source.angular_axis])
+        return float(axes[source.linear_axis]) if both else 0.0, float(axes[source.angular_axis])
     twist = getattr(message, "twist", message)
     if hasattr(twist, "linear") and hasattr(twist, "angular"):
         return float(twist.linear.x), float(twist.angular.z)
@@ -161,7 +162,7 @@ def _value(message, source: Source, role: str, topic: str, path: Path):
         return float(value)
     linear, angular = _axes(message, source, topic, path, role)
     scale = source.scale
-    if role == "driver":
+    if role in ("driver", "intended"):
         return linear * scale[0], angular * scale[-1]
     return angular * scale[-1]
 
@@ -221,9 +222,9 @@ def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
         raise BagError(path, "does not say which course it was recorded on",
                        "give --course NAME or `course:` in the topic map")
     roles: dict[str, list[tuple[str, Source | None]]] = {}
-    for role in ("driver", "assistant", "help", "gaze"):
+    for role in ("driver", "assistant", "help", "gaze", "intended"):
         src = getattr(tm, role)
-        if src is not None and (role != "gaze" or src.topic in info.topics):
+        if src is not None and (role not in ("gaze", "intended") or src.topic in info.topics):
             roles.setdefault(src.topic, []).append((role, src))
     scan_topics = {s.topic: s for s in tm.scans}
     use_header = tm.stamps == "header"
@@ -286,9 +287,11 @@ def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
     assistant = signal("assistant", np.float32)
     if assistant is None:
         raise BagError(path, "the topic map names no assistant", "set `assistant:` in the topic map")
+    intended = signal("intended", np.float32)
     return Demonstration(source=str(path), course=str(course), scans=tuple(sources), range_max=float(range_max),
-                         driver=driver.__class__(driver.stamps, driver.values.reshape(-1, 2)),
+                         driver=Signal(driver.stamps, driver.values.reshape(-1, 2)),
                          assistant=assistant, help=help_signal, gaze=signal("gaze", np.float64),
+                         intended=None if intended is None else Signal(intended.stamps, intended.values.reshape(-1, 2)),
                          metadata=info.custom)
 
 

@@ -94,6 +94,7 @@ class BagRecorder:
                          "/odom": cdr.odometry_layout(ODOM_FRAME, BASE_FRAME),
                          "/tf": cdr.tf_layout([(MAP_FRAME, ODOM_FRAME), (ODOM_FRAME, BASE_FRAME)]),
                          "/joy": cdr.joy_layout(BASE_FRAME, 2, 1), "/joy_assist": cdr.joy_layout(BASE_FRAME, 2, 0),
+                         "/joy_intended": cdr.joy_layout(BASE_FRAME, 2, 0),
                          "/cmd_vel_driver": cdr.twist_layout(), "/cmd_vel_assist": cdr.twist_layout(),
                          "/cmd_vel": cdr.twist_layout(), "/gaze": cdr.gaze_layout(BASE_FRAME)}
 
@@ -157,7 +158,7 @@ class BagRecorder:
             self._write("/map", stamp_ns, m.OccupancyGrid(header=m.header(stamp_ns, MAP_FRAME), info=info,
                                                           data=np.ascontiguousarray(grid.occupancy).ravel()))
 
-    def write_tick(self, time: float, *, pose, velocity, scan, executed, assistant: float, help: bool,
+    def write_tick(self, time: float, *, pose, velocity, scan, intended, executed, assistant: float, help: bool,
                    command, gaze: float, goal: int) -> None:
         """One tick of one wheelchair, in the units of :data:`lad.triad.trace.TICK_FIELDS`.
 
@@ -166,6 +167,8 @@ class BagRecorder:
             pose: (3,) [m, m, rad] base_link in the map frame.
             velocity: (2,) [m/s, rad/s] odometry.
             scan: (720,) [m] merged scan, inf/nan kept.
+            intended: (2,) [-1, 1] the driver's intended stick ``[linear, angular]``, before the disability (in
+                simulation the optimal command; LUPI's privileged signal).
             executed: (2,) [-1, 1] the driver's stick ``[linear, angular]``.
             assistant: [-1, 1] the assistant's angular stick.
             help: the help button.
@@ -174,12 +177,13 @@ class BagRecorder:
             goal: the goal id being driven to (0: none).
         """
         self.write_ticks(np.array([time]), pose=np.asarray(pose)[None], velocity=np.asarray(velocity)[None],
-                         scan=np.asarray(scan)[None], executed=np.asarray(executed)[None],
+                         scan=np.asarray(scan)[None], intended=np.asarray(intended)[None],
+                         executed=np.asarray(executed)[None],
                          assistant=np.array([assistant]), help=np.array([help]),
                          command=np.asarray(command)[None], gaze=np.array([gaze]), goal=np.array([goal]))
 
-    def write_ticks(self, times: np.ndarray, *, pose, velocity, scan, executed, assistant, help, command, gaze,
-                    goal) -> None:
+    def write_ticks(self, times: np.ndarray, *, pose, velocity, scan, intended, executed, assistant, help, command,
+                    gaze, goal) -> None:
         """``n`` ticks in time order: the arguments of :meth:`write_tick` with a leading axis ``(n, ...)``."""
         if self._writer is None:
             raise BagError(self.path, "write_tick on a recorder that is not open", "use it in a with block")
@@ -194,8 +198,9 @@ class BagRecorder:
         goal = np.asarray(goal).astype(np.int64)
         previous = np.concatenate([[-1 if self._goal is None else self._goal], goal[:-1]])
         changes = set(np.flatnonzero((goal != previous) & (goal != 0)).tolist()) if self.course is not None else ()
-        columns = {"stamp": stamps, "pose": pose, "velocity": velocity, "scan": scan, "executed": executed,
-                   "assistant": assistant, "help": np.asarray(help).astype(bool), "command": command, "gaze": gaze}
+        columns = {"stamp": stamps, "pose": pose, "velocity": velocity, "scan": scan, "intended": intended,
+                   "executed": executed, "assistant": assistant, "help": np.asarray(help).astype(bool),
+                   "command": command, "gaze": gaze}
         done = 0
         while done < n:
             first = self._buffer.n
@@ -233,7 +238,7 @@ class BagRecorder:
         pose, velocity, executed = b.pose[:n], b.velocity[:n], b.executed[:n]
         half_yaw = pose[:, 2] / 2
         rows = {topic: layout.rows(n) for topic, layout in lay.items()}
-        for topic in ("/scan", "/odom", "/joy", "/joy_assist", "/gaze"):
+        for topic in ("/scan", "/odom", "/joy", "/joy_assist", "/joy_intended", "/gaze"):
             cdr.stamp_fields(rows[topic], stamps)
         scan = rows["/scan"]
         scan["angle_max"] = 2 * math.pi * (N_CHANNELS - 1) / N_CHANNELS
@@ -254,6 +259,7 @@ class BagRecorder:
         rows["/joy"]["axes"] = executed[:, ::-1]
         rows["/joy"]["buttons"] = b.help[:n, None]
         rows["/joy_assist"]["axes"] = assist[:, ::-1]
+        rows["/joy_intended"]["axes"] = b.intended[:n, ::-1]
         sticks = self.spec.joystick_to_twist(np.concatenate([executed, assist]))  # (2n, 2) [m/s, rad/s]
         for topic, twist in (("/cmd_vel_driver", sticks[:n]), ("/cmd_vel_assist", sticks[n:]),
                              ("/cmd_vel", b.command[:n])):
@@ -291,6 +297,7 @@ class _TickBuffer:
         self.pose = np.zeros((capacity, 3))
         self.velocity = np.zeros((capacity, 2))
         self.scan = np.zeros((capacity, N_CHANNELS), np.float32)
+        self.intended = np.zeros((capacity, 2))
         self.executed = np.zeros((capacity, 2))
         self.assistant = np.zeros(capacity)
         self.help = np.zeros(capacity, np.int32)  # 0 or 1
@@ -333,7 +340,8 @@ def record_lap(trace: Trace, b: int, path: str | Path, *, spec: WheelchairSpec, 
         for end in ends:
             run = ticks[start:end]
             recorder.write_ticks(trace.time[run], pose=a["pose"][run, b], velocity=a["velocity"][run, b],
-                                 scan=a["scan"][run, b], executed=a["executed"][run, b],
+                                 scan=a["scan"][run, b], intended=a["intended"][run, b],
+                                 executed=a["executed"][run, b],
                                  assistant=a["assistant"][run, b, 0], help=a["help"][run, b].astype(bool),
                                  command=a["command"][run, b], gaze=a["gaze"][run, b], goal=a["goal"][run, b])
             if len(run):

@@ -10,7 +10,9 @@ LeRobotDataset v3 layout (readable with pyarrow or pandas alone)::
 
 Frame columns: ``observation.scan`` (K,) float32 in [0, 1] (near = 1), ``observation.driver`` (2,) float32
 ``[linear, angular]`` stick, ``observation.gaze`` (1,) float32 [rad] (when every episode has gaze), ``action``
-(1,) float32 the assistant's angular stick (the target), ``help`` bool, ``weight`` float32 (help : no help =
+(1,) float32 the assistant's angular stick (the target), ``privileged.intended`` (2,) float32 the driver's
+intended stick before the disability (when every episode has it: the optimal command in simulation, known only
+while training — LUPI's privileged signal, never a model input), ``help`` bool, ``weight`` float32 (help : no help =
 10 : 1 by default), and LeRobot's ``timestamp``, ``frame_index``, ``episode_index``, ``index``, ``task_index``.
 Episodes are stored train first, then validation, then test, so each split is one range of episodes
 (``info.json`` ``splits``). A model's sample for frame ``i`` is the window of frames ``i - T + 1 .. i`` of its
@@ -40,7 +42,8 @@ from lad.data.preprocess import PreprocessConfig, frame_features, window_indices
 SPLITS = ("train", "validation", "test")
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
-FEATURE_COLUMNS = {"scan": "observation.scan", "driver": "observation.driver", "gaze": "observation.gaze"}
+FEATURE_COLUMNS = {"scan": "observation.scan", "driver": "observation.driver", "gaze": "observation.gaze",
+                   "intended": "privileged.intended"}
 INDEX_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 
@@ -121,10 +124,14 @@ class Episode:
     metadata: dict[str, str]
 
 
-def episode_features(frames: Frames, config: DatasetConfig, *, with_gaze: bool) -> dict[str, np.ndarray]:
-    """Per-frame features, target, help and weight of one synchronised episode."""
+def episode_features(frames: Frames, config: DatasetConfig, *, with_gaze: bool,
+                     with_intended: bool = False) -> dict[str, np.ndarray]:
+    """Per-frame features, target, help and weight of one synchronised episode (and the privileged intended
+    stick with ``with_intended``)."""
     features = frame_features(frames.scan, frames.driver, frames.gaze if with_gaze else None,
                               range_max=frames.range_max, config=config.preprocess)
+    if with_intended:
+        features["intended"] = frames.intended.astype(np.float32).reshape(-1, 2)
     features["action"] = frames.assistant.astype(np.float32).reshape(-1, 1)
     features["help"] = frames.help.astype(bool)
     features["weight"] = np.where(frames.help, config.help_weight, config.no_help_weight).astype(np.float32)
@@ -173,9 +180,10 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
         missing = next(d.source for (d, _, _), g in zip(demos, have_gaze, strict=True) if not g)
         raise DatasetError(missing, "has no gaze", "record /gaze, map it in the topic map, or use --gaze auto")
     with_gaze = config.gaze != "no" and all(have_gaze)
+    with_intended = all(f.intended is not None for _, f, _ in demos)
     for demo, frames, split in demos:
-        episodes.append(Episode(demo.course, split, demo.source, frames,
-                                episode_features(frames, config, with_gaze=with_gaze), demo.metadata))
+        features = episode_features(frames, config, with_gaze=with_gaze, with_intended=with_intended)
+        episodes.append(Episode(demo.course, split, demo.source, frames, features, demo.metadata))
     episodes.sort(key=lambda e: SPLITS.index(e.split))
     if not any(e.split == "train" for e in episodes):
         raise DatasetError(out, "no episode in the training split (statistics come from it)",
@@ -183,7 +191,7 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        _write(tmp, episodes, config, with_gaze, robot_type)
+        _write(tmp, episodes, config, with_gaze, with_intended, robot_type)
         if out.exists():
             old = out.with_name(f".{out.name}.old-{os.getpid()}")
             out.rename(old)
@@ -198,12 +206,14 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
     return out
 
 
-def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_gaze: bool, robot_type: str) -> None:
+def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_gaze: bool, with_intended: bool,
+           robot_type: str) -> None:
     (root / "data/chunk-000").mkdir(parents=True)
     (root / "meta/episodes/chunk-000").mkdir(parents=True)
     tasks = list(dict.fromkeys(e.course for e in episodes))
     names = ["scan", "driver"] + (["gaze"] if with_gaze else [])
-    columns: dict[str, list[np.ndarray]] = {n: [] for n in [*names, "action", "help", "weight"]}
+    privileged = ["intended"] if with_intended else []
+    columns: dict[str, list[np.ndarray]] = {n: [] for n in [*names, "action", *privileged, "help", "weight"]}
     index_cols: dict[str, list[np.ndarray]] = {k: [] for k in ("timestamp", "frame_index", "episode_index",
                                                                 "task_index")}
     rows = []
@@ -238,13 +248,16 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
     pq.write_table(pa.table({"task_index": pa.array(np.arange(len(tasks), dtype=np.int64)),
                              "task": pa.array(tasks)}), root / "meta/tasks.parquet")
     train = np.concatenate([np.full(len(e.frames), e.split == "train") for e in episodes])
-    stats = {FEATURE_COLUMNS.get(name, name): _stats(arrays[name][train]) for name in [*names, "action", "weight"]}
+    stats = {FEATURE_COLUMNS.get(name, name): _stats(arrays[name][train])
+             for name in [*names, "action", *privileged, "weight"]}
     K = config.preprocess.n_channels
     features = {
         "observation.scan": {"dtype": "float32", "shape": [K], "names": [f"group_{j}" for j in range(K)]},
         "observation.driver": {"dtype": "float32", "shape": [2], "names": ["linear", "angular"]},
         **({"observation.gaze": {"dtype": "float32", "shape": [1], "names": ["yaw"]}} if with_gaze else {}),
         "action": {"dtype": "float32", "shape": [1], "names": ["angular"]},
+        **({"privileged.intended": {"dtype": "float32", "shape": [2], "names": ["linear", "angular"]}}
+           if with_intended else {}),
         "help": {"dtype": "bool", "shape": [1], "names": None},
         "weight": {"dtype": "float32", "shape": [1], "names": None},
         "timestamp": {"dtype": "float32", "shape": [1], "names": None},
@@ -269,7 +282,8 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
                     "no_help_weight": config.no_help_weight, "gaze": with_gaze,
                     "range_max": sorted({float(e.frames.range_max) for e in episodes}),
                     "scan": "valid average of 720 channels, inverted and normalised: near obstacles 1, none 0",
-                    "target": "action: the assistant's angular stick in [-1, 1]"}}
+                    "target": "action: the assistant's angular stick in [-1, 1]",
+                    "privileged": ["privileged.intended"] if with_intended else []}}
     (root / "meta/info.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
     (root / "meta/stats.json").write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
 

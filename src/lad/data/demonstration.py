@@ -59,6 +59,8 @@ class Demonstration:
         assistant: values (N,) float32 the assistant's angular stick in [-1, 1] (the target).
         help: values (N,) bool, the help button.
         gaze: values (N,) float64 [rad] the driver's gaze yaw in base_link, or None.
+        intended: values (N, 2) float32 ``[linear, angular]`` the driver's intended stick before the disability
+            (in simulation the optimal command: LUPI's privileged signal), or None.
         metadata: what was run (driver, assistant, seed, ...), strings.
     """
 
@@ -70,6 +72,7 @@ class Demonstration:
     assistant: Signal
     help: Signal
     gaze: Signal | None = None
+    intended: Signal | None = None
     metadata: dict[str, str] = field(default_factory=dict)
 
 
@@ -84,6 +87,7 @@ class Frames:
     help: np.ndarray  # (N,) bool
     gaze: np.ndarray | None  # (N,) float32 [rad]
     range_max: float  # [m]
+    intended: np.ndarray | None = None  # (N, 2) float32 [-1, 1]
 
     def __len__(self) -> int:
         return len(self.time)
@@ -117,6 +121,7 @@ def demonstration_from_trace(trace: Trace, b: int, spec: WheelchairSpec) -> Demo
         assistant=signal(a["assistant"][ticks, b, 0].astype(np.float32)),
         help=signal(a["help"][ticks, b].astype(bool)),
         gaze=signal(a["gaze"][ticks, b].astype(np.float64)),
+        intended=signal(a["intended"][ticks, b].astype(np.float32)),
         metadata={**lap_metadata(trace, b), "lad.wheelchair": spec.name})
 
 
@@ -136,8 +141,8 @@ def previous_index(stamps: np.ndarray, grid: np.ndarray) -> np.ndarray:
 def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
     """Frames at ``rate`` [Hz] from the first time every signal has a sample to the last scan.
 
-    Scans and gaze take the nearest sample; the driver's and assistant's sticks and the help button (command
-    topics) the nearest previous one. Several scanners are merged frame by frame.
+    Scans and gaze take the nearest sample; the driver's (executed and intended) and assistant's sticks and the
+    help button (command topics) the nearest previous one. Several scanners are merged frame by frame.
 
     Raises:
         BagError: a signal has no samples, or the signals do not overlap in time.
@@ -147,6 +152,8 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
     named.update({f"scan {s.scanner.name}": s.signal for s in demo.scans})
     if demo.gaze is not None:
         named["gaze"] = demo.gaze
+    if demo.intended is not None:
+        named["intended"] = demo.intended
     for name, sig in named.items():
         if len(sig) == 0:
             raise BagError(demo.source, f"the {name} signal has no samples", "record a longer run")
@@ -164,11 +171,14 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
     gaze = None
     if demo.gaze is not None:
         gaze = demo.gaze.values[nearest_index(demo.gaze.stamps, grid)].astype(np.float32)
+    intended = None
+    if demo.intended is not None:
+        intended = demo.intended.values[previous_index(demo.intended.stamps, grid)].astype(np.float32)
     return Frames(time=(grid - grid[0]) / 1e9, scan=scan,
                   driver=demo.driver.values[previous_index(demo.driver.stamps, grid)].astype(np.float32),
                   assistant=demo.assistant.values[previous_index(demo.assistant.stamps, grid)].astype(np.float32),
                   help=demo.help.values[previous_index(demo.help.stamps, grid)].astype(bool),
-                  gaze=gaze, range_max=float(demo.range_max))
+                  gaze=gaze, range_max=float(demo.range_max), intended=intended)
 
 
 def _take(values: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -14,6 +14,9 @@ topic               type                          content
 ``/joy``            sensor_msgs/msg/Joy           driver's stick: axes [angular, linear] in [-1, 1],
                                                   buttons [help]
 ``/joy_assist``     sensor_msgs/msg/Joy           assistant's stick: axes [angular, linear] in [-1, 1]
+``/joy_intended``   sensor_msgs/msg/Joy           driver's intended stick before the disability, axes [angular,
+                                                  linear]: in simulation the optimal, goal-aware command (LUPI's
+                                                  privileged signal); optional when importing
 ``/cmd_vel_driver`` geometry_msgs/msg/Twist       driver's stick as a velocity [m/s, rad/s]
 ``/cmd_vel_assist`` geometry_msgs/msg/Twist       assistant's stick as a velocity [m/s, rad/s]
 ``/cmd_vel``        geometry_msgs/msg/Twist       sent to the wheelchair, after arbitration and safety
@@ -54,6 +57,7 @@ TOPICS: dict[str, str] = {
     "/map": "nav_msgs/msg/OccupancyGrid",
     "/joy": "sensor_msgs/msg/Joy",
     "/joy_assist": "sensor_msgs/msg/Joy",
+    "/joy_intended": "sensor_msgs/msg/Joy",
     "/cmd_vel_driver": "geometry_msgs/msg/Twist",
     "/cmd_vel_assist": "geometry_msgs/msg/Twist",
     "/cmd_vel": "geometry_msgs/msg/Twist",

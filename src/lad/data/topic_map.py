@@ -15,12 +15,13 @@ A topic map (YAML; every key optional, the defaults are lad's recordings)::
     assistant: {topic: /assistant/cmd_vel, scale: 1.0}
     help:      {topic: /joy, button: 0}
     gaze:      {topic: /gaze}     # or null: no gaze
+    intended:  {topic: /joy_intended}  # or null: the driver's intended (optimal) stick, LUPI's privileged signal
 
 The message type decides how a value is read: ``sensor_msgs/Joy`` (axes, buttons), ``geometry_msgs/Twist``
 or ``TwistStamped`` (linear.x, angular.z), ``std_msgs/Bool``, ``std_msgs/Float32``/``Float64`` (data),
 ``lad_msgs/Gaze`` (yaw). ``scale`` multiplies the values, e.g. ``1 / max speed`` turns a Twist [m/s, rad/s] into
 the stick units [-1, 1] of the dataset. A help topic that the bag lacks is an error unless ``help: null``
-(the button was never pressed).
+(the button was never pressed). Gaze and the intended stick are read when the bag has their topics.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class TopicMap:
     assistant: Source | None = Source(topic="/joy_assist")
     help: Source | None = Source(topic="/joy")
     gaze: Source | None = Source(topic="/gaze")
+    intended: Source | None = Source(topic="/joy_intended")
     source: str = "<default topic map>"
 
     @property
@@ -76,7 +78,7 @@ class TopicMap:
 
 
 _SOURCE_KEYS = {"topic", "linear_axis", "angular_axis", "button", "scale"}
-_TOP_KEYS = {"course", "stamps", "range_max", "scans", "mounts", "driver", "assistant", "help", "gaze"}
+_TOP_KEYS = {"course", "stamps", "range_max", "scans", "mounts", "driver", "assistant", "help", "gaze", "intended"}
 
 
 def _source(data, src: str, name: str) -> Source | None:
@@ -149,7 +151,7 @@ def load_topic_map(path: str | Path) -> TopicMap:
                 raise InputError(src, f"mounts.{frame}", value, "[x, y, yaw] in metres and radians")
             mounts[str(frame)] = tuple(float(v) for v in value)
         kwargs["mounts"] = mounts
-    for name in ("driver", "assistant", "help", "gaze"):
+    for name in ("driver", "assistant", "help", "gaze", "intended"):
         if name in data:
             kwargs[name] = _source(data[name], src, name)
     if "driver" in kwargs and kwargs["driver"] is None:

@@ -8,9 +8,11 @@ weigh more, and the demand on hard or impossible samples is relaxed::
 
     w_lupi = w_dataset * exp(-((target - privileged) / scale)^2)
 
-The privileged signal is a dataset column (one value per frame). lad's recorder does not yet write the optimal
-signal beside a remote assistant's, so such a column comes from elsewhere (e.g. :func:`attach_column` from
-another source of the same laps); a missing column is a clear error.
+The privileged signal is a dataset column (one value per frame, the last of its width is the angular stick).
+Every simulated lap records the optimal command beside the assistant's: the driver's intended stick, on the
+bag's ``/joy_intended`` topic, becomes the dataset's ``privileged.intended`` column (the default of
+``lad train --lupi``). A lab's own recordings can bring theirs through the topic map (``intended:``) or
+:func:`attach_column`; a missing column is a clear error.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def lupi_weights_for(data: TrainingData, column: str, scale: float) -> np.ndarra
     if column not in names:
         raise DatasetError(data.root, f"has no column {column!r} with the privileged (optimal) signal LUPI needs",
                            f"add it (lad.learn.lupi.attach_column) or choose one of: "
-                           f"{', '.join(c for c in names if c.startswith(('observation', 'action')))}")
+                           f"{', '.join(c for c in names if c.startswith(('observation', 'action', 'privileged')))}")
     privileged = ds.column(column).astype(np.float32).reshape(len(data.splits["train"].target), -1)[:, -1]
     if not np.isfinite(privileged).all():
         raise DatasetError(data.root, f"column {column!r} has NaN or infinite values", "fix the privileged signal")

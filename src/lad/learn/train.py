@@ -60,7 +60,7 @@ class TrainConfig:
     threads: int = 1
     max_train_samples: int = 0
     weighting: str = "dataset"
-    lupi_signal: str = "observation.intended"
+    lupi_signal: str = "privileged.intended"
     lupi_scale: float = 0.2
     pretrain_epochs: int = 0
 
