@@ -83,8 +83,8 @@ def test_an_interrupted_recording_is_closed_readable_and_marked_incomplete(tmp_p
         for k in range(5):
             a = {n: v[k, 0] for n, v in trace.arrays.items()}
             recorder.write_tick(trace.time[k], pose=a["pose"], velocity=a["velocity"], scan=a["scan"],
-                                intended=a["intended"], executed=a["executed"], assistant=a["assistant"][0], help=a["help"],
-                                command=a["command"], gaze=a["gaze"], goal=a["goal"])
+                                intended=a["intended"], executed=a["executed"], assistant=a["assistant"][0],
+                                help=a["help"], command=a["command"], gaze=a["gaze"], goal=a["goal"])
         raise KeyboardInterrupt
     info = bag_info(path)
     assert info.custom["lad.complete"] == "false" and info.topics["/scan"].count == 5

@@ -15,6 +15,7 @@ from lad.learn.glad import GladNet
 from lad.learn.inputs import load_training_data
 from lad.learn.lupi import attach_column, lupi_weights_for
 from lad.learn.multimodal import pretrain_multimodal
+from lad.learn.train import driver_baseline, summarise
 
 from .test_glad import SMALL
 
@@ -45,6 +46,11 @@ def test_lupi_reads_the_recorded_optimal_command_and_a_perfect_assistant_keeps_e
     data = load_training_data(small_dataset)
     weights = lupi_weights_for(data, "privileged.intended", scale=0.2)
     np.testing.assert_allclose(weights, data.split("train").weight, rtol=1e-6)
+    # Runs are scored against the optimal stick too: the perfect assistant's target is exactly it.
+    summary = summarise(None, data, None, predictor=driver_baseline)
+    optimal = summary["splits"]["validation"]["optimal"]
+    assert optimal["target_help_mse"] == 0.0
+    assert optimal["model_help_mse"] == optimal["driver_input_help_mse"] > 0.01
 
 
 def test_multimodal_pretraining_learns_to_reconstruct_and_initialises_the_input_paths(small_dataset, tmp_path):

@@ -14,16 +14,24 @@ _COLUMNS = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
 
 def _score_table(summary: dict, title: str) -> Table:
     table = Table(title=title, title_justify="left")
-    for column in ("split", "course", "samples", "model MSE (w)", "driver input MSE (w)", "model MSE (help)",
-                   "driver input MSE (help)"):
+    with_optimal = any("optimal" in entry for entry in summary["splits"].values())
+    columns = ["split", "course", "samples", "model MSE (w)", "driver input MSE (w)", "model MSE (help)",
+               "driver input MSE (help)"] + (["model vs optimal (help)", "target vs optimal (help)"] if with_optimal
+                                             else [])
+    for column in columns:
         table.add_column(column, justify="left" if column in ("split", "course") else "right")
     for split, entry in summary["splits"].items():
         for course, scores in {"(all)": entry, **entry["courses"]}.items():
             if course != "(all)" and len(entry["courses"]) == 1:
                 continue
-            table.add_row(split, course, str(entry["samples"]) if course == "(all)" else "",
-                          f"{scores['model']['weighted_mse']:.4f}", f"{scores['driver_input']['weighted_mse']:.4f}",
-                          f"{scores['model']['help_mse']:.4f}", f"{scores['driver_input']['help_mse']:.4f}")
+            row = [split, course, str(entry["samples"]) if course == "(all)" else "",
+                   f"{scores['model']['weighted_mse']:.4f}", f"{scores['driver_input']['weighted_mse']:.4f}",
+                   f"{scores['model']['help_mse']:.4f}", f"{scores['driver_input']['help_mse']:.4f}"]
+            if with_optimal:
+                optimal = scores.get("optimal")
+                row += ([f"{optimal['model_help_mse']:.4f}", f"{optimal['target_help_mse']:.4f}"] if optimal
+                        else ["", ""])
+            table.add_row(*row)
     return table
 
 

@@ -24,6 +24,7 @@ from lad.data.preprocess import window_indices
 
 SCAN, DRIVER, ACTION, WEIGHT, HELP = "observation.scan", "observation.driver", "action", "weight", "help"
 REQUIRED = (SCAN, DRIVER, ACTION, WEIGHT, HELP)
+PRIVILEGED = "privileged.intended"  # the optimal stick beside the target (simulated laps), never a model input
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,8 @@ class SplitData:
         course: ``(F,)`` the course of each frame's episode.
         episode: ``(F,)`` int64 the episode index of each frame.
         windows: ``(N, T)`` int64 frame rows of each sample's window (last column: the sample's own frame).
+        optimal: ``(F,)`` float32 the optimal angular stick (the dataset's ``privileged.intended``), or None:
+            what an imperfect demonstrator's target and a model are scored against, never an input.
     """
 
     scan: np.ndarray
@@ -49,6 +52,7 @@ class SplitData:
     course: np.ndarray
     episode: np.ndarray
     windows: np.ndarray
+    optimal: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.windows)
@@ -136,6 +140,9 @@ def load_training_data(root: str | Path, *, need: tuple[str, ...] = ("train", "v
         raise DatasetError(root, f"feature 'weight' has {int((weight < 0).sum())} negative value(s)",
                            "sample weights must be >= 0")
     help_flag = ds.column(HELP).astype(bool).reshape(-1)
+    optimal = None
+    if PRIVILEGED in columns:
+        optimal = _check_column(root, PRIVILEGED, ds.column(PRIVILEGED).astype(np.float32), 2)[:, 1]
     T = ds.window
     course = np.empty(len(scan), dtype=object)
     episode = np.empty(len(scan), dtype=np.int64)
@@ -149,7 +156,7 @@ def load_training_data(root: str | Path, *, need: tuple[str, ...] = ("train", "v
             windows.append(start + window_indices(stop - start, T))
         if windows:
             splits[name] = SplitData(scan, driver, target, weight, help_flag, course, episode,
-                                     np.concatenate(windows).astype(np.int64))
+                                     np.concatenate(windows).astype(np.int64), optimal)
     for name in need:
         if name not in splits or len(splits[name]) == 0:
             raise DatasetError(root, f"the {name} split is empty",

@@ -120,6 +120,20 @@ def score(prediction: np.ndarray, data: SplitData, samples: np.ndarray | None = 
     return {"weighted_mse": weighted_mse(prediction, y, w), "help_mse": help_mse(prediction, y, h)}
 
 
+def optimal_scores(prediction: np.ndarray, data: SplitData, samples: np.ndarray | None = None
+                   ) -> dict[str, float] | None:
+    """Help MSE against the optimal stick (``None`` without one): of the model, of the target itself (how far
+    the demonstrating assistant was from optimal) and of the driver's input."""
+    if data.optimal is None:
+        return None
+    samples = np.arange(len(data)) if samples is None else samples
+    last = data.last[samples]
+    optimal, h = data.optimal[last], data.help[last]
+    return {"model_help_mse": help_mse(prediction, optimal, h),
+            "target_help_mse": help_mse(data.target[last], optimal, h),
+            "driver_input_help_mse": help_mse(data.driver[last, 1], optimal, h)}
+
+
 def _epoch_scores(model: GladNet, data: TrainingData) -> dict[str, float]:
     val = data.split("validation")
     prediction = predict(model, val)
@@ -229,12 +243,15 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
 
 def summarise(model: object, data: TrainingData, result: TrainResult | None, *,
               predictor: Callable[[SplitData], np.ndarray]) -> dict:
-    """Scores of the model and of the driver-input baseline on every split, per course."""
+    """Scores of the model and of the driver-input baseline on every split, per course; against the optimal
+    stick too when the dataset records it (``optimal``)."""
     splits = {}
     for name, split in data.splits.items():
         prediction, baseline = predictor(split), driver_baseline(split)
         entry = {"samples": len(split), "model": score(prediction, split), "driver_input": score(baseline, split),
                  "courses": {}}
+        if split.optimal is not None:
+            entry["optimal"] = optimal_scores(prediction, split)
         for course in split.courses():
             idx = split.of_course(course)
             entry["courses"][course] = {"model": score(prediction[idx], split, idx),
