@@ -38,6 +38,7 @@ def _register_groups() -> None:
         drive_cli,
         learn_cli,
         record_cli,
+        study_cli,
         wheelchair_cli,
         world_cli,
     )
@@ -54,6 +55,7 @@ def _register_groups() -> None:
     app.add_typer(campaign_cli.app, name="campaign")
     app.command("train")(learn_cli.train)
     app.command("tune")(learn_cli.tune)
+    app.add_typer(study_cli.app, name="study")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,316 @@
+// The intention-inference study page: plays back a drive under the trial's interface combination, takes the
+// participant's take-over and goal, and posts them (served by lad.apps.web.study).
+//
+// Phases: "idle" → "ready" (trial loaded) → "playing" → "picking" (after take-over) → "answered" → next trial,
+// and "done" after the last one. window.study exposes the phase and the trial for scripted tests.
+
+import { createFirstPersonView } from "./view3d.js";
+
+const token = new URLSearchParams(location.search).get("token") || "";
+const $ = (id) => document.getElementById(id);
+const mapCanvas = $("map");
+const stickCanvas = $("stick");
+const state = { phase: "idle", session: null, trialIndex: 0, trial: null, frame: 0, time: 0, takeover: null,
+  map: null, view3dQuads: 0 };
+window.study = state;
+let view3d = null;
+let lastTick = null;
+
+function status(text) { $("status").textContent = text; }
+
+async function api(path, options = {}) {
+  const headers = { "Content-Type": "application/json", "X-Lad-Token": token, ...(options.headers || {}) };
+  const response = await fetch(`/study/api${path}`, { ...options, headers });
+  if (!response.ok) {
+    let detail = response.statusText;
+    try { detail = (await response.json()).detail || detail; } catch (e) { /* not JSON */ }
+    throw new Error(`${response.status}: ${detail}`);
+  }
+  return response.json();
+}
+
+// -- the map ------------------------------------------------------------------------------------------------
+function transform() {
+  const [w, h] = state.map.extent;
+  const [ox, oy] = state.map.origin;
+  const scale = Math.min(mapCanvas.width / w, mapCanvas.height / h);
+  return { scale, toCanvas: (x, y) => [(x - ox) * scale, mapCanvas.height - (y - oy) * scale],
+    toMap: (cx, cy) => [cx / scale + ox, (mapCanvas.height - cy) / scale + oy] };
+}
+
+function drawMap() {
+  const ctx = mapCanvas.getContext("2d");
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, mapCanvas.width, mapCanvas.height);
+  if (!state.map) return;
+  const { scale, toCanvas } = transform();
+  const m = state.map;
+  ctx.fillStyle = "#333";
+  const size = Math.max(1, m.resolution * scale);
+  for (const cell of m.cells) {
+    const col = cell % m.width;
+    const row = Math.floor(cell / m.width);
+    const [cx, cy] = toCanvas(m.origin[0] + col * m.resolution, m.origin[1] + (row + 1) * m.resolution);
+    ctx.fillRect(cx, cy, size, size);
+  }
+  const trial = state.trial;
+  if (!trial) return;
+  const frames = trial.frames;
+  const i = Math.min(state.frame, frames.time.length - 1);
+  const [x, y, yaw] = frames.pose[i];
+  // What the robot senses now: the scan's endpoints.
+  ctx.fillStyle = "rgba(220, 60, 40, 0.55)";
+  const sc = trial.scan;
+  frames.scan[i].forEach((r, k) => {
+    if (r <= 0 || r > sc.range_max) return;
+    const a = yaw + sc.angle_min + k * sc.angle_increment;
+    const [cx, cy] = toCanvas(x + r * Math.cos(a), y + r * Math.sin(a));
+    ctx.fillRect(cx - 1, cy - 1, 3, 3);
+  });
+  for (const g of trial.goals) drawGoal(ctx, toCanvas, scale, g);
+  drawChair(ctx, toCanvas, scale, x, y, yaw, frames.gaze ? frames.gaze[i] : null);
+}
+
+function drawGoal(ctx, toCanvas, scale, g) {
+  const [cx, cy] = toCanvas(g.x, g.y);
+  const radius = Math.max(9, 0.35 * scale);
+  ctx.beginPath();
+  ctx.arc(cx, cy, radius, 0, 2 * Math.PI);
+  ctx.fillStyle = state.phase === "picking" ? "#ffd24d" : "#f1c232";
+  ctx.fill();
+  ctx.strokeStyle = "#222";
+  ctx.lineWidth = 1.5;
+  ctx.stroke();
+  ctx.fillStyle = "#111";
+  ctx.font = `bold ${Math.round(radius * 1.1)}px system-ui`;
+  ctx.textAlign = "center";
+  ctx.textBaseline = "middle";
+  ctx.fillText(String(g.id), cx, cy + 1);
+}
+
+// The wheelchair (a 1.0 x 0.7 m box) and the seated human: body, and a head whose nose turns with the gaze
+// when gaze is shown (a plain head without it).
+function drawChair(ctx, toCanvas, scale, x, y, yaw, gaze) {
+  const [cx, cy] = toCanvas(x, y);
+  ctx.save();
+  ctx.translate(cx, cy);
+  ctx.rotate(-yaw);
+  ctx.fillStyle = "#3d6fb6";
+  ctx.strokeStyle = "#1d3760";
+  ctx.lineWidth = 1.5;
+  ctx.fillRect(-0.55 * scale, -0.35 * scale, 1.0 * scale, 0.7 * scale);
+  ctx.strokeRect(-0.55 * scale, -0.35 * scale, 1.0 * scale, 0.7 * scale);
+  ctx.beginPath(); // heading arrow
+  ctx.moveTo(0.45 * scale, 0);
+  ctx.lineTo(0.25 * scale, -0.15 * scale);
+  ctx.lineTo(0.25 * scale, 0.15 * scale);
+  ctx.closePath();
+  ctx.fillStyle = "#fff";
+  ctx.fill();
+  ctx.beginPath(); // shoulders
+  ctx.ellipse(-0.1 * scale, 0, 0.14 * scale, 0.24 * scale, 0, 0, 2 * Math.PI);
+  ctx.fillStyle = "#e0b48f";
+  ctx.fill();
+  ctx.stroke();
+  ctx.translate(-0.1 * scale, 0);
+  if (gaze !== null) {
+    ctx.rotate(-gaze);
+    ctx.beginPath(); // view cone
+    ctx.moveTo(0, 0);
+    ctx.arc(0, 0, 1.6 * scale, -0.25, 0.25);
+    ctx.closePath();
+    ctx.fillStyle = "rgba(255, 170, 0, 0.25)";
+    ctx.fill();
+  }
+  ctx.beginPath(); // head
+  ctx.arc(0, 0, 0.11 * scale, 0, 2 * Math.PI);
+  ctx.fillStyle = "#c68c5f";
+  ctx.fill();
+  ctx.stroke();
+  if (gaze !== null) {
+    ctx.beginPath(); // nose
+    ctx.moveTo(0.16 * scale, 0);
+    ctx.lineTo(0.08 * scale, -0.05 * scale);
+    ctx.lineTo(0.08 * scale, 0.05 * scale);
+    ctx.closePath();
+    ctx.fillStyle = "#7a4b2a";
+    ctx.fill();
+  }
+  ctx.restore();
+}
+
+// The haptic pairing's ghost: the driver's stick on the assistant's stick (forward up, left to the left).
+function drawStick() {
+  const ctx = stickCanvas.getContext("2d");
+  const w = stickCanvas.width;
+  const c = w / 2;
+  ctx.clearRect(0, 0, w, w);
+  ctx.strokeStyle = "#bbb";
+  ctx.beginPath();
+  ctx.moveTo(c, 8); ctx.lineTo(c, w - 8); ctx.moveTo(8, c); ctx.lineTo(w - 8, c);
+  ctx.stroke();
+  const frames = state.trial && state.trial.frames;
+  if (!frames || !frames.stick) return;
+  const i = Math.min(state.frame, frames.time.length - 1);
+  for (let k = Math.max(0, i - 5); k <= i; k++) {
+    const [linear, angular] = frames.stick[k];
+    ctx.beginPath();
+    ctx.arc(c - angular * (c - 14), c - linear * (c - 14), k === i ? 11 : 5, 0, 2 * Math.PI);
+    ctx.fillStyle = k === i ? "rgba(61, 111, 182, 0.85)" : "rgba(61, 111, 182, 0.25)";
+    ctx.fill();
+  }
+}
+
+function draw3d() {
+  if (!view3d || $("view3d").hidden || !state.trial) return;
+  const frames = state.trial.frames;
+  const i = Math.min(state.frame, frames.time.length - 1);
+  const sc = state.trial.scan;
+  state.view3dQuads = view3d.update({ ranges: frames.scan[i], angle_min: sc.angle_min,
+    angle_increment: sc.angle_increment, range_max: sc.range_max, pose: frames.pose[i] });
+}
+
+function render() { drawMap(); drawStick(); draw3d(); }
+
+// -- playback -----------------------------------------------------------------------------------------------
+function tick(now) {
+  if (state.phase !== "playing") return;
+  const speed = Number($("speed").value) || 1;
+  if (lastTick !== null) state.time += ((now - lastTick) / 1000) * speed;
+  lastTick = now;
+  const times = state.trial.frames.time;
+  while (state.frame < times.length - 1 && times[state.frame + 1] <= state.time) state.frame++;
+  render();
+  if (state.frame >= times.length - 1) { takeOver(); return; } // the driver arrived: answer now
+  pollGamepad();
+  requestAnimationFrame(tick);
+}
+
+function pollGamepad() {
+  const pads = navigator.getGamepads ? navigator.getGamepads() : [];
+  for (const pad of pads) {
+    if (pad && pad.buttons.some((b) => b.pressed)) { takeOver(); return; }
+  }
+}
+
+function show(ids, visible) { for (const id of ids) $(id).hidden = !visible; }
+
+function takeOver() {
+  if (state.phase !== "playing") return;
+  state.phase = "picking";
+  state.takeover = Math.min(state.time, state.trial.frames.time.at(-1));
+  show(["takeover", "play"], false);
+  show(["goal-buttons"], true);
+  status(`Took over at ${state.takeover.toFixed(1)} s. Which goal? Click it on the map or below.`);
+  render();
+}
+
+async function pick(goalId) {
+  if (state.phase !== "picking") return;
+  state.phase = "posting";
+  try {
+    const reply = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}/answer`, {
+      method: "POST", body: JSON.stringify({ takeover_time: state.takeover, goal: goalId }) });
+    state.phase = "answered";
+    show(["goal-buttons"], false);
+    if (reply.next === null) {
+      state.phase = "done";
+      status("All trials done — thank you! Your answers are recorded.");
+    } else {
+      state.trialIndex = reply.next;
+      status(`Answer recorded (goal ${goalId}).`);
+      show(["next"], true);
+    }
+  } catch (error) {
+    state.phase = "picking";
+    status(`Could not record the answer: ${error.message}`);
+  }
+}
+
+const CUE_NAMES = { haptic: "haptic pairing (driver's stick)", gaze: "gaze (driver's head)" };
+
+async function loadTrial() {
+  show(["next"], false);
+  const trial = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}`);
+  Object.assign(state, { trial, frame: 0, time: 0, takeover: null, phase: "ready" });
+  const cues = trial.cues.map((c) => `<span class="cue">${CUE_NAMES[c]}</span>`).join("");
+  $("trial-info").innerHTML = `<b>Trial ${trial.index + 1} of ${trial.of}</b><br>Interfaces: <span class="cue">map</span>${cues}`;
+  show(["stick-panel"], trial.cues.includes("haptic"));
+  const buttons = $("goal-buttons");
+  buttons.innerHTML = "";
+  for (const g of trial.goals) {
+    const b = document.createElement("button");
+    b.textContent = String(g.id);
+    b.dataset.goal = String(g.id);
+    b.addEventListener("click", () => pick(g.id));
+    buttons.appendChild(b);
+  }
+  show(["play"], true);
+  status("Press Play; take over as soon as you know the goal.");
+  render();
+}
+
+function play() {
+  if (state.phase !== "ready") return;
+  state.phase = "playing";
+  lastTick = null;
+  show(["play"], false);
+  show(["takeover"], true);
+  status("Playing… take over when you know the goal.");
+  requestAnimationFrame(tick);
+}
+
+// -- wiring -------------------------------------------------------------------------------------------------
+$("start").addEventListener("click", async () => {
+  $("start").disabled = true;
+  try {
+    state.session = await api("/sessions", { method: "POST", body: "{}" });
+    state.trialIndex = 0;
+    show(["start"], false);
+    await loadTrial();
+  } catch (error) {
+    $("start").disabled = false;
+    status(`Could not start: ${error.message}`);
+  }
+});
+$("play").addEventListener("click", play);
+$("takeover").addEventListener("click", takeOver);
+$("next").addEventListener("click", loadTrial);
+document.addEventListener("keydown", (event) => {
+  if (event.code === "Space" && state.phase === "playing") { event.preventDefault(); takeOver(); }
+});
+mapCanvas.addEventListener("click", (event) => {
+  if (state.phase !== "picking") return;
+  const rect = mapCanvas.getBoundingClientRect();
+  const cx = ((event.clientX - rect.left) / rect.width) * mapCanvas.width;
+  const cy = ((event.clientY - rect.top) / rect.height) * mapCanvas.height;
+  const [x, y] = transform().toMap(cx, cy);
+  let best = null;
+  for (const g of state.trial.goals) {
+    const d = Math.hypot(g.x - x, g.y - y);
+    if (d < 1.0 && (!best || d < best.d)) best = { d, id: g.id };
+  }
+  if (best) pick(best.id);
+});
+$("show3d").addEventListener("change", (event) => {
+  const canvas = $("view3d");
+  canvas.hidden = !event.target.checked;
+  if (event.target.checked && !view3d) {
+    try { view3d = createFirstPersonView(canvas); } catch (error) { status(error.message); }
+  }
+  if (view3d) view3d.resize();
+  draw3d();
+});
+window.addEventListener("resize", () => { if (view3d) view3d.resize(); });
+
+(async () => {
+  if (!token) { status("This page needs its token: open the URL printed by `lad study serve`."); return; }
+  try {
+    state.map = await api("/map");
+    drawMap();
+    $("start").disabled = false;
+    status("Ready. Press “Start the study”.");
+  } catch (error) {
+    status(`Could not load the map: ${error.message}`);
+  }
+})();

@@ -1,0 +1,304 @@
+"""The intention-inference study in the browser: routes added to a FastAPI app by :func:`mount_study`.
+
+A participant opens ``/study?token=...``; the page asks for a session (the thesis' protocol: four interface
+combinations in a counterbalanced order, five trials each, three recurring goals scored), plays every trial's
+drive back under its combination (the map built from the scans and the wheelchair on it; the driver's stick as
+a ghost on the assistant's stick when haptic pairing is on; the seated human's head turned by the driver's gaze
+when gaze is on; an optional first-person 3-D view), and posts the moment of the take-over and the goal picked.
+The server scores every answer, appends it to ``out_dir/participant-<id>.csv`` and rewrites
+``out_dir/summary.csv`` and ``out_dir/summary.md`` over every participant so far.
+
+Routes (all under ``/study``):
+
+- ``GET /study`` the page; ``GET /study/static/...`` its files (``study.js``, ``study.css``, ``view3d.js``);
+- ``GET /study/api/map`` the map built from the scans: occupied cells of a grid;
+- ``POST /study/api/sessions`` (token) a new participant's session: id and trial count;
+- ``GET /study/api/sessions/{id}/trials/{k}`` trial ``k``: its combination, the goals, the drive's frames with
+  only the cues the combination shows (never the true goal);
+- ``POST /study/api/sessions/{id}/trials/{k}/answer`` (token) ``{"takeover_time": s, "goal": id}``;
+- ``GET /study/api/summary`` the summary table so far.
+
+The token travels in the ``X-Lad-Token`` header or the ``token`` query parameter; requests that would change
+anything are refused without it (403).
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fastapi import APIRouter, FastAPI, HTTPException, Request
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel
+
+from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, Trial, session_trials
+from lad.evaluate.study.scores import (
+    TrialResult,
+    read_results_csv,
+    summarise,
+    summary_markdown,
+    write_results_csv,
+    write_summary,
+)
+from lad.evaluate.study.simulate import drives_by_goal
+from lad.evaluate.study.stimuli import Drive
+from lad.world.course import Course
+
+STATIC = Path(__file__).parent / "static"
+SCAN_STRIDE = 4  # every 4th of the 720 channels goes to the page (180 beams, 2° apart)
+MAP_RESOLUTION = 0.1  # [m] cells of the map built from the scans
+
+
+def scan_map(drives: Sequence[Drive], course: Course, *, resolution: float = MAP_RESOLUTION, min_hits: int = 2,
+             tick_stride: int = 2) -> dict:
+    """The map a SLAM run over the drives would show: grid cells [``resolution`` m] hit by at least ``min_hits``
+    beam endpoints, over the course's extent. Returns ``{"resolution", "origin": [x, y], "width", "height",
+    "cells": [flat index, ...]}`` (row-major from the bottom row)."""
+    ox, oy = course.grid.origin.x, course.grid.origin.y
+    extent_w, extent_h = course.grid.size_m
+    w, h = int(math.ceil(extent_w / resolution)), int(math.ceil(extent_h / resolution))
+    counts = np.zeros(w * h, dtype=np.int64)
+    for d in drives:
+        scan = d.scan[::tick_stride].astype(np.float64)  # (T', 720)
+        pose = d.pose[::tick_stride]
+        angles = 2 * np.pi * np.arange(scan.shape[1]) / scan.shape[1]
+        ok = np.isfinite(scan) & (scan > 0)
+        scan = np.where(ok, scan, 0.0)
+        world = pose[:, 2:3] + angles[None]
+        x = pose[:, 0:1] + scan * np.cos(world)
+        y = pose[:, 1:2] + scan * np.sin(world)
+        cols = np.floor((x[ok] - ox) / resolution).astype(np.int64)
+        rows = np.floor((y[ok] - oy) / resolution).astype(np.int64)
+        inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+        counts += np.bincount(rows[inside] * w + cols[inside], minlength=w * h)
+    return {"resolution": resolution, "origin": [ox, oy], "width": w, "height": h,
+            "cells": np.flatnonzero(counts >= min_hits).tolist()}
+
+
+def _rounded(values: np.ndarray, digits: int) -> list:
+    return np.round(np.asarray(values, dtype=np.float64), digits).tolist()
+
+
+def trial_payload(trial: Trial, drive: Drive, course: Course, goals: Sequence[int]) -> dict:
+    """What the page gets for one trial: only the cues of its combination, never the true goal."""
+    cues = COMBINATIONS[trial.combination]
+    scan = drive.scan[:, ::SCAN_STRIDE].astype(np.float64)
+    scan = np.where(np.isfinite(scan), scan, 0.0)  # 0: no valid reading (JSON has no inf or nan)
+    frames = {"time": _rounded(drive.time, 2), "pose": _rounded(drive.pose, 3), "scan": _rounded(scan, 2)}
+    if "haptic" in cues:
+        frames["stick"] = _rounded(drive.stick, 3)
+    if "gaze" in cues:
+        frames["gaze"] = _rounded(drive.gaze, 3)
+    return {"index": trial.index, "combination": trial.combination, "cues": sorted(cues),
+            "goals": [{"id": int(g), "x": course.goals[g].x, "y": course.goals[g].y, "yaw": course.goals[g].yaw}
+                      for g in goals],
+            "scan": {"angle_min": 0.0, "angle_increment": 2 * math.pi * SCAN_STRIDE / drive.scan.shape[1],
+                     "range_max": drive.range_max},
+            "frames": frames}
+
+
+class Answer(BaseModel):
+    """A participant's answer: when they took over [s since the drive's start] and the goal they picked."""
+
+    takeover_time: float
+    goal: int
+
+
+@dataclass
+class Session:
+    """One participant's trials and answers."""
+
+    id: str
+    number: int
+    trials: list[Trial]
+    results: dict[int, TrialResult] = field(default_factory=dict)
+
+
+class StudyServer:
+    """The study's state: drives, candidate goals, sessions, and the results written to ``out_dir``.
+
+    Args:
+        course: the course the drives were driven on.
+        drives: the stimuli.
+        goals: the candidate goals shown numbered (default: the drives' goals).
+        out_dir: where the CSVs and the summary go.
+        seed: the study's seed (orders and goals of the sessions).
+        protocol: trials per combination and analysed goals.
+    """
+
+    def __init__(self, course: Course, drives: Sequence[Drive], *, goals: Sequence[int] | None = None,
+                 out_dir: Path, seed: int = 0, protocol: ProtocolConfig | None = None):
+        self.course = course
+        self.drives = {d.name: d for d in drives}
+        self.goals = tuple(sorted(goals if goals is not None else {d.goal for d in drives}))
+        self.out_dir = Path(out_dir)
+        self.seed = seed
+        self.protocol = protocol or ProtocolConfig()
+        self.by_goal = drives_by_goal(drives)
+        self.sessions: dict[str, Session] = {}
+        self.map = scan_map(drives, course)
+        self._lock = threading.Lock()
+        self._next = len(list(self.out_dir.glob("participant-*.csv"))) if self.out_dir.exists() else 0
+
+    @classmethod
+    def build(cls, course: Course, drives: Sequence[Drive], *, goals: Sequence[int] | None = None, out_dir: Path,
+              seed: int = 0) -> StudyServer:
+        """A server over the given drives."""
+        return cls(course, drives, goals=goals, out_dir=out_dir, seed=seed)
+
+    @classmethod
+    def default(cls, out_dir: Path, *, cache: Path | None = None, seed: int = 0) -> StudyServer:
+        """A server over the default stimuli: the tremor driver's drives on the test course (generated once,
+        cached in ``cache``, default ``out_dir/stimuli``)."""
+        from lad.evaluate.study.stimuli import StimulusSpec, generate_drives
+        from lad.world.catalogue import get_course
+
+        spec = StimulusSpec(seed=seed)
+        drives = generate_drives(spec, cache or Path(out_dir) / "stimuli")
+        return cls(get_course(spec.course), drives, goals=spec.goals, out_dir=out_dir, seed=seed)
+
+    def new_session(self) -> Session:
+        """A new participant: the next row of the counterbalancing square."""
+        with self._lock:
+            number = self._next
+            self._next += 1
+            sid = f"p{number + 1:02d}-{secrets.token_hex(3)}"
+            trials = session_trials(number, self.by_goal, seed=self.seed, config=self.protocol)
+            session = self.sessions[sid] = Session(sid, number, trials)
+        return session
+
+    def session(self, sid: str) -> Session:
+        """The session ``sid`` (404 when unknown)."""
+        if sid not in self.sessions:
+            raise HTTPException(404, f"no session {sid!r}: start one with POST /study/api/sessions")
+        return self.sessions[sid]
+
+    def trial(self, sid: str, k: int) -> tuple[Session, Trial]:
+        """Trial ``k`` of a session (404 when out of range)."""
+        session = self.session(sid)
+        if not 0 <= k < len(session.trials):
+            raise HTTPException(404, f"trial {k} out of range 0..{len(session.trials) - 1}")
+        return session, session.trials[k]
+
+    def answer(self, sid: str, k: int, answer: Answer) -> TrialResult:
+        """Score and record an answer (409 when trial ``k`` was answered already, 422 for a bad goal or time)."""
+        session, trial = self.trial(sid, k)
+        if not math.isfinite(answer.takeover_time) or answer.takeover_time < 0:
+            raise HTTPException(422, f"takeover_time {answer.takeover_time!r}: expected a time >= 0 [s]")
+        if answer.goal not in self.goals:
+            raise HTTPException(422, f"goal {answer.goal}: expected one of {list(self.goals)}")
+        drive = self.drives[trial.drive]
+        with self._lock:
+            if k in session.results:
+                raise HTTPException(409, f"trial {k} of {sid} is answered already")
+            result = TrialResult(participant=sid, trial=k, combination=trial.combination, drive=trial.drive,
+                                 goal=trial.goal, picked=int(answer.goal),
+                                 takeover_time=round(min(answer.takeover_time, drive.duration), 3),
+                                 duration=drive.duration, analysed=trial.analysed)
+            session.results[k] = result
+            write_results_csv([session.results[i] for i in sorted(session.results)],
+                              self.out_dir / f"participant-{sid}.csv")
+            self._write_summary()
+        return result
+
+    def all_results(self) -> list[TrialResult]:
+        """Every answer in ``out_dir`` (earlier runs of the server included)."""
+        out = []
+        for path in sorted(self.out_dir.glob("participant-*.csv")):
+            out += read_results_csv(path)
+        return out
+
+    def _write_summary(self) -> None:
+        results = self.all_results()
+        summary = summarise(results, list(COMBINATIONS))
+        write_summary(summary, self.out_dir / "summary.csv")
+        n_people = len({r.participant for r in results})
+        (self.out_dir / "summary.md").write_text(f"# Intention-inference study: {n_people} participant(s), "
+                                                 f"{len(results)} trial(s)\n\n{summary_markdown(summary)}")
+
+
+def _check_token(request: Request, token: str) -> None:
+    given = request.headers.get("x-lad-token") or request.query_params.get("token") or ""
+    if not secrets.compare_digest(given.encode(), token.encode()):
+        raise HTTPException(403, "a valid token is needed: open the URL printed by the server (…?token=…)")
+
+
+def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer | None = None) -> StudyServer | None:
+    """Add the study's routes (under ``/study``) to ``app``.
+
+    Args:
+        app: the FastAPI app.
+        token: the secret a participant's page must send to start a session and to answer.
+        out_dir: where the participants' CSVs and the summary are written.
+        server: the study (its drives); default: the default stimuli, generated on the first request.
+
+    Returns:
+        ``server`` (None when the default is built lazily).
+    """
+    if not token:
+        raise ValueError("mount_study needs a non-empty token")
+    out_dir = Path(out_dir)
+    holder: dict[str, StudyServer] = {} if server is None else {"server": server}
+    lock = threading.Lock()
+
+    def study() -> StudyServer:
+        with lock:
+            if "server" not in holder:
+                holder["server"] = StudyServer.default(out_dir)
+            return holder["server"]
+
+    router = APIRouter(prefix="/study")
+
+    @router.get("", include_in_schema=False)
+    def page() -> FileResponse:
+        return FileResponse(STATIC / "study.html")
+
+    @router.get("/api/map")
+    def get_map() -> dict:
+        s = study()
+        return {**s.map, "extent": list(s.course.grid.size_m)}
+
+    @router.post("/api/sessions")
+    def post_session(request: Request) -> dict:
+        _check_token(request, token)
+        session = study().new_session()
+        return {"id": session.id, "trials": len(session.trials),
+                "combinations": list(dict.fromkeys(t.combination for t in session.trials))}
+
+    @router.get("/api/sessions/{sid}/trials/{k}")
+    def get_trial(sid: str, k: int) -> dict:
+        s = study()
+        session, trial = s.trial(sid, k)
+        return {**trial_payload(trial, s.drives[trial.drive], s.course, s.goals), "of": len(session.trials),
+                "answered": k in session.results}
+
+    @router.post("/api/sessions/{sid}/trials/{k}/answer")
+    def post_answer(sid: str, k: int, answer: Answer, request: Request) -> dict:
+        _check_token(request, token)
+        s = study()
+        s.answer(sid, k, answer)
+        session = s.session(sid)
+        return {"recorded": True, "next": k + 1 if k + 1 < len(session.trials) else None}
+
+    @router.get("/api/summary")
+    def get_summary() -> dict:
+        summary = summarise(study().all_results(), list(COMBINATIONS))
+        return {"combinations": [{"combination": c.combination, "n": c.n,
+                                  **{name: {"mean": _num(st.mean), "std": _num(st.std), "ci95": _num(st.ci95)}
+                                     for name, st in (("accuracy", c.accuracy),
+                                                      ("fraction_of_time", c.fraction_of_time),
+                                                      ("iihs", c.iihs))}} for c in summary]}
+
+    app.include_router(router)
+    app.mount("/study/static", StaticFiles(directory=STATIC), name="study-static")
+    return server
+
+
+def _num(x: float) -> float | None:
+    return x if math.isfinite(x) else None
