@@ -1,0 +1,197 @@
+"""The study's web routes on a bare FastAPI app: tokens, sessions, trials that hide the goal, answers scored and
+written; and one trial completed in Debian's chromium, with the first-person 3-D view rendering a scan."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import socket
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+fastapi = pytest.importorskip("fastapi")
+from fastapi import FastAPI  # noqa: E402
+from fastapi.testclient import TestClient  # noqa: E402
+
+from lad.apps.web.study import StudyServer, mount_study, scan_map  # noqa: E402
+from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig  # noqa: E402
+from lad.evaluate.study.stimuli import StimulusSpec, generate_drives  # noqa: E402
+from lad.world.catalogue import get_course  # noqa: E402
+
+TOKEN = "s3cret-token"
+CHROMIUM = "/usr/bin/chromium"
+
+
+@pytest.fixture(scope="module")
+def drives(tmp_path_factory):
+    spec = StimulusSpec(course="test", start=3, goals=(9, 10), repetitions=1, seed=0)
+    return generate_drives(spec, tmp_path_factory.mktemp("stimuli"))
+
+
+def make_app(drives, out: Path) -> tuple[FastAPI, StudyServer]:
+    server = StudyServer(get_course("test"), drives, goals=(9, 10), out_dir=out, seed=0,
+                         protocol=ProtocolConfig(trials_per_combination=2, analysed_goals=1))
+    app = FastAPI()
+    mount_study(app, token=TOKEN, out_dir=out, server=server)
+    return app, server
+
+
+def test_web_package_docstring_is_the_agreed_line():
+    text = (Path(__file__).parents[2] / "src/lad/apps/web/__init__.py").read_text()
+    assert text == '"""The web teleoperation app: lad serve (server, pages) and the intention-inference study."""\n'
+
+
+def test_page_and_static_files_are_served(drives, tmp_path):
+    client = TestClient(make_app(drives, tmp_path)[0])
+    assert "Take over" in client.get("/study").text
+    for name in ("study.js", "study.css", "view3d.js"):
+        assert client.get(f"/study/static/{name}").status_code == 200
+    assert "createFirstPersonView" in client.get("/study/static/view3d.js").text
+
+
+def test_no_token_no_session_and_no_answer(drives, tmp_path):
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    assert client.post("/study/api/sessions").status_code == 403
+    assert client.post("/study/api/sessions", headers={"X-Lad-Token": "wrong"}).status_code == 403
+    sid = client.post("/study/api/sessions", params={"token": TOKEN}).json()["id"]
+    reply = client.post(f"/study/api/sessions/{sid}/trials/0/answer", json={"takeover_time": 1.0, "goal": 9})
+    assert reply.status_code == 403
+    assert not list(tmp_path.glob("participant-*.csv"))
+
+
+def test_a_session_is_scored_and_written(drives, tmp_path):
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    headers = {"X-Lad-Token": TOKEN}
+    session = client.post("/study/api/sessions", headers=headers).json()
+    assert session["trials"] == 8 and sorted(session["combinations"]) == sorted(COMBINATIONS)
+    sid = session["id"]
+    shown = {}
+    for k in range(session["trials"]):
+        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}").json()
+        assert "goal" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]  # the answer is not sent
+        frames = trial["frames"]
+        assert ("stick" in frames) == ("haptic" in trial["cues"]) and ("gaze" in frames) == ("gaze" in trial["cues"])
+        assert len(frames["pose"]) == len(frames["time"]) == len(frames["scan"]) and len(frames["scan"][0]) == 180
+        shown[trial["combination"]] = trial["cues"]
+        truth = server.sessions[sid].trials[k].goal
+        picked = truth if k % 2 == 0 else 19 - truth  # right on even trials, wrong (the other goal) on odd ones
+        reply = client.post(f"/study/api/sessions/{sid}/trials/{k}/answer", headers=headers,
+                            json={"takeover_time": 10.0, "goal": picked})
+        assert reply.status_code == 200, reply.text
+        assert reply.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
+    assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
+    again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers,
+                        json={"takeover_time": 1.0, "goal": 9})
+    assert again.status_code == 409  # answered once only
+    rows = list(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
+    assert len(rows) == 8
+    for row in rows:
+        drive = server.drives[row["drive"]]
+        correct = row["picked"] == row["goal"]
+        assert int(row["accuracy"]) == correct and int(row["trial"]) % 2 == (0 if correct else 1)
+        assert float(row["iihs"]) == pytest.approx(correct * (1 - 10.0 / drive.duration), abs=1e-5)
+    summary = list(csv.DictReader((tmp_path / "summary.csv").open()))
+    assert [r["combination"] for r in summary] == list(COMBINATIONS) and all(int(r["n"]) == 1 for r in summary)
+    assert "IIHS" in (tmp_path / "summary.md").read_text()
+    assert client.get("/study/api/summary").json()["combinations"][0]["n"] == 1
+
+
+def test_bad_answers_are_refused(drives, tmp_path):
+    client = TestClient(make_app(drives, tmp_path)[0])
+    headers = {"X-Lad-Token": TOKEN}
+    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    url = f"/study/api/sessions/{sid}/trials/0/answer"
+    assert client.post(url, headers=headers, json={"takeover_time": 1.0, "goal": 4}).status_code == 422
+    assert client.post(url, headers=headers, json={"takeover_time": -1.0, "goal": 9}).status_code == 422
+    assert client.post(url, headers=headers, json={"takeover_time": "soon", "goal": 9}).status_code == 422
+    assert client.post(url, headers=headers, content=b'{"takeover_time": NaN, "goal": 9}').status_code == 422
+    assert client.get(f"/study/api/sessions/{sid}/trials/99").status_code == 404
+    assert client.get("/study/api/sessions/nobody/trials/0").status_code == 404
+
+
+def test_the_map_is_built_from_the_scans(drives):
+    course = get_course("test")
+    m = scan_map(drives, course)
+    assert m["width"] == 200 and m["height"] == 200 and m["cells"]
+    occupied = course.grid.occupancy  # every mapped cell lies near a wall of the course
+    cells = [(c // m["width"], c % m["width"]) for c in m["cells"]]
+    near = sum(occupied[max(0, 2 * r - 2):2 * r + 4, max(0, 2 * c - 2):2 * c + 4].max() > 50 for r, c in cells)
+    assert near / len(cells) > 0.95
+
+
+# -- in the browser --------------------------------------------------------------------------------------------
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def live_server(drives, tmp_path):
+    uvicorn = pytest.importorskip("uvicorn")
+    app, server = make_app(drives, tmp_path)
+    port = _free_port()
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning")
+    web = uvicorn.Server(config)
+    thread = threading.Thread(target=web.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not web.started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}", server, tmp_path
+    web.should_exit = True
+    thread.join(timeout=10)
+
+
+def test_one_trial_in_chromium_with_the_3d_view(live_server):
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
+    if not shutil.which(CHROMIUM) and not Path(CHROMIUM).exists():
+        pytest.skip("Debian's chromium is missing (apt-get install -y chromium)")
+    url, server, out = live_server
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu",
+                                                                    "--disable-background-networking"])
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 900})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(f"{url}/study?token={TOKEN}")
+            page.click("#start:not([disabled])")
+            page.wait_for_function("window.study.phase === 'ready'")
+            page.check("#show3d")
+            page.select_option("#speed", "4")
+            page.click("#play")
+            page.wait_for_function("window.study.frame > 20")
+            page.click("#takeover")
+            page.wait_for_function("window.study.phase === 'picking'")
+            # The 3-D view drew walls from the scan, over the floor and sky: many distinct, non-blank pixels.
+            colours = page.evaluate("""() => {
+                const src = document.getElementById('view3d');
+                const c = document.createElement('canvas'); c.width = src.width; c.height = src.height;
+                const ctx = c.getContext('2d'); ctx.drawImage(src, 0, 0);
+                const d = ctx.getImageData(0, 0, c.width, c.height).data;
+                const seen = new Set(); let blank = 0;
+                for (let i = 0; i < d.length; i += 4) {
+                  if (d[i + 3] === 0 || (d[i] === 0 && d[i + 1] === 0 && d[i + 2] === 0)) blank++;
+                  seen.add((d[i] >> 3) * 1024 + (d[i + 1] >> 3) * 32 + (d[i + 2] >> 3));
+                }
+                return {distinct: seen.size, blank: blank / (d.length / 4), quads: window.study.view3dQuads};
+            }""")
+            assert colours["quads"] > 10 and colours["distinct"] > 20 and colours["blank"] < 0.05, colours
+            takeover = page.evaluate("window.study.takeover")
+            page.click("#goal-buttons button[data-goal='9']")
+            page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
+            assert not errors, errors
+        finally:
+            browser.close()
+    sid = next(iter(server.sessions))
+    rows = list(csv.DictReader((out / f"participant-{sid}.csv").open()))
+    assert len(rows) == 1 and rows[0]["picked"] == "9" and rows[0]["trial"] == "0"
+    assert float(rows[0]["takeover_time"]) == pytest.approx(min(takeover, server.drives[rows[0]["drive"]].duration),
+                                                            abs=1e-3)
+    assert 0 < float(rows[0]["takeover_time"])
