@@ -202,3 +202,15 @@ def test_simulated_study_is_deterministic_and_scored(context):
     # A participant that waits for certainty (threshold 1) takes over only at the end: never helpful.
     late = every_drive(context, config=ParticipantConfig(threshold=1.0))
     assert all(r.iihs < 0.05 for r in late)
+
+
+def test_threshold_sweep_matches_single_runs(context):
+    from lad.evaluate.study.simulate import threshold_sweep
+
+    sweep = threshold_sweep(context, [0.7, 0.95])
+    for threshold, summary in sweep:
+        single = summarise(every_drive(context, config=ParticipantConfig(threshold=threshold)), list(COMBINATIONS))
+        for a, b in zip(summary, single, strict=True):
+            assert a.combination == b.combination
+            assert a.iihs.mean == pytest.approx(b.iihs.mean, abs=1e-3)  # every_drive rounds times to 1 ms
+            assert a.accuracy.mean == b.accuracy.mean

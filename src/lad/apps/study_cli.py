@@ -91,6 +91,7 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
     """
     from lad.evaluate.study.participant import ParticipantConfig
     from lad.evaluate.study.plots import save_summary_png
+    from lad.evaluate.study.protocol import COMBINATIONS
     from lad.evaluate.study.scores import summarise, summary_markdown, write_results_csv, write_summary
     from lad.evaluate.study.simulate import StudyContext, every_drive, simulate_study
 
@@ -105,12 +106,12 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
                                  progress=lambda done, total: progress.update(task, completed=done))
     out.mkdir(parents=True, exist_ok=True)
     write_results_csv(results, out / "trials.csv")
-    summary = summarise(results)
+    summary = summarise(results, list(COMBINATIONS))
     write_summary(summary, out / "summary.csv")
     all_drives = every_drive(context, config=config)
     write_results_csv(all_drives, out / "every_drive.csv")
     table = summary_markdown(summary)
-    every = summary_markdown(summarise(all_drives))
+    every = summary_markdown(summarise(all_drives, list(COMBINATIONS)))
     (out / "summary.md").write_text(
         f"# Simulated participants ({participants}, seed {seed}, threshold {threshold}, gaze reference "
         f"{gaze_reference})\n\nAnalysed trials of the protocol:\n\n{table}\nEvery drive under every combination "
@@ -123,6 +124,54 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
     console.print(every)
     console.print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}, "
                   f"{out / 'every_drive.csv'}, {out / 'summary.png'}")
+
+
+@app.command()
+def sweep(out: Path = typer.Option(Path("out/study/sweep"), "--out", help="Directory for sweep.csv, sweep.md, "
+                                                                         "sweep.png."),
+          thresholds: str = typer.Option("0.5,0.6,0.7,0.8,0.9,0.95,0.98,0.99", help="Comma-separated take-over "
+                                                                                      "thresholds."),
+          course: str = _COURSE, start: int = _START, goals: str = _GOALS, drives: int = _DRIVES,
+          driver: str = _DRIVER, seed: int = _SEED, cache: Path = _CACHE, recorded: list[Path] = _RECORDED,
+          gaze_reference: str = typer.Option("goal", help="'goal' or 'path' (see lad study simulate)."),
+          wheelchair: str = typer.Option("arta", help="Wheelchair preset (the planner's footprint).")) -> None:
+    """The simulated participant's speed/accuracy trade-off: every drive under every combination at each
+    take-over threshold.
+
+    Example: lad study sweep --drives 5 --out out/study/sweep
+    """
+    import csv
+
+    from lad.evaluate.study.participant import ParticipantConfig
+    from lad.evaluate.study.plots import save_sweep_png
+    from lad.evaluate.study.simulate import StudyContext, threshold_sweep
+
+    console = Console()
+    values = [float(t) for t in thresholds.split(",") if t.strip()]
+    found = load_stimuli(course, start, goals, drives, driver, seed, cache, recorded, console)
+    with console.status("cost-to-go fields and beliefs"):
+        context = StudyContext.build(found.course, found.drives, wheelchair, found.goals)
+        result = threshold_sweep(context, values, config=ParticipantConfig(gaze_reference=gaze_reference))
+    out.mkdir(parents=True, exist_ok=True)
+    names = [s.combination for s in result[0][1]]
+    lines = ["| threshold | " + " | ".join(f"{n} IIHS (acc., frac.)" for n in names) + " |",
+             "|---|" + "---|" * len(names)]
+    with (out / "sweep.csv").open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["threshold", "combination", "accuracy", "fraction_of_time", "iihs", "iihs_ci95", "n"])
+        for t, summary in result:
+            cells = []
+            for s in summary:
+                writer.writerow([t, s.combination, round(s.accuracy.mean, 6), round(s.fraction_of_time.mean, 6),
+                                 round(s.iihs.mean, 6), round(s.iihs.ci95, 6), s.n])
+                cells.append(f"{s.iihs.mean:.3f} ({s.accuracy.mean:.2f}, {s.fraction_of_time.mean:.2f})")
+            lines.append(f"| {t:g} | " + " | ".join(cells) + " |")
+    table = "\n".join(lines) + "\n"
+    (out / "sweep.md").write_text(f"# Take-over threshold sweep ({len(found.drives)} drives, gaze reference "
+                                  f"{gaze_reference})\n\n{table}")
+    save_sweep_png(result, out / "sweep.png")
+    console.print(table)
+    console.print(f"wrote {out / 'sweep.csv'}, {out / 'sweep.md'}, {out / 'sweep.png'}")
 
 
 @app.command()

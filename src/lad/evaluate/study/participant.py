@@ -208,13 +208,18 @@ def cue_loglik(drive: Drive, cues: frozenset[str], fields: GoalFields, config: P
     return loglik
 
 
-def infer_goal(drive: Drive, cues: frozenset[str], fields: GoalFields, config: ParticipantConfig,
-               joystick_to_twist) -> Inference:
-    """The participant's belief over ``drive`` under the shown ``cues``, and when it takes over with which goal."""
+def belief(drive: Drive, cues: frozenset[str], fields: GoalFields, config: ParticipantConfig,
+           joystick_to_twist) -> np.ndarray:
+    """The posterior ``(T, G)`` over the candidate goals at every tick (uniform prior, softmax of the cues)."""
     loglik = cue_loglik(drive, cues, fields, config, joystick_to_twist)
     loglik = loglik - loglik.max(axis=1, keepdims=True)
     posterior = np.exp(loglik)
-    posterior /= posterior.sum(axis=1, keepdims=True)
+    return posterior / posterior.sum(axis=1, keepdims=True)
+
+
+def decide(drive: Drive, posterior: np.ndarray, goals: Sequence[int], config: ParticipantConfig
+           ) -> tuple[int, float]:
+    """The take-over rule on a posterior ``(T, G)``: the goal picked and the take-over time [s]."""
     sure = (posterior.max(axis=1) >= config.threshold) & (drive.time >= config.min_time)
     if sure.any():
         t = int(np.argmax(sure))
@@ -222,4 +227,12 @@ def infer_goal(drive: Drive, cues: frozenset[str], fields: GoalFields, config: P
     else:
         t = len(drive.time) - 1
         takeover = drive.duration
-    return Inference(fields.goals, drive.time, posterior, int(fields.goals[int(np.argmax(posterior[t]))]), takeover)
+    return int(goals[int(np.argmax(posterior[t]))]), takeover
+
+
+def infer_goal(drive: Drive, cues: frozenset[str], fields: GoalFields, config: ParticipantConfig,
+               joystick_to_twist) -> Inference:
+    """The participant's belief over ``drive`` under the shown ``cues``, and when it takes over with which goal."""
+    posterior = belief(drive, cues, fields, config, joystick_to_twist)
+    picked, takeover = decide(drive, posterior, fields.goals, config)
+    return Inference(fields.goals, drive.time, posterior, picked, takeover)

@@ -39,3 +39,24 @@ def save_summary_png(summary: Sequence[CombinationSummary], path: str | Path, *,
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def save_sweep_png(sweep: Sequence[tuple[float, Sequence[CombinationSummary]]], path: str | Path) -> Path:
+    """Accuracy, fraction of time and IIHS against the take-over threshold, one line per combination."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    thresholds = [t for t, _ in sweep]
+    names = [s.combination for s in sweep[0][1]] if sweep else []
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), constrained_layout=True)
+    for ax, (label, attr) in zip(axes, (("accuracy", "accuracy"), ("fraction of time", "fraction_of_time"),
+                                        ("IIHS", "iihs")), strict=True):
+        for k, name in enumerate(names):
+            ax.plot(thresholds, [getattr(summary[k], attr).mean for _, summary in sweep], marker="o", ms=3,
+                    label=name)
+        ax.set_xlabel("take-over threshold (posterior of the best goal)")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from lad.core.errors import InputError
-from lad.evaluate.study.participant import GoalFields, ParticipantConfig, infer_goal
+from lad.evaluate.study.participant import GoalFields, ParticipantConfig, belief, decide, infer_goal
 from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, session_trials
-from lad.evaluate.study.scores import TrialResult
+from lad.evaluate.study.scores import CombinationSummary, TrialResult, summarise
 from lad.evaluate.study.stimuli import Drive
 from lad.world.course import Course
 
@@ -92,3 +92,25 @@ def every_drive(context: StudyContext, *, config: ParticipantConfig | None = Non
                                        takeover_time=round(inference.takeover_time, 3), duration=drive.duration,
                                        analysed=True))
     return results
+
+
+def threshold_sweep(context: StudyContext, thresholds: Sequence[float], *, config: ParticipantConfig | None = None,
+                    combinations: Sequence[str] = tuple(COMBINATIONS)
+                    ) -> list[tuple[float, list[CombinationSummary]]]:
+    """Every drive under every combination at each take-over threshold: the speed/accuracy trade-off of each
+    combination (the posteriors do not depend on the threshold, so they are computed once)."""
+    config = config or ParticipantConfig()
+    beliefs = {(name, c): belief(d, COMBINATIONS[c], context.fields, config, context.joystick_to_twist)
+               for name, d in context.drives.items() for c in combinations}
+    out = []
+    for threshold in thresholds:
+        at = replace(config, threshold=float(threshold))
+        results = []
+        for i, (name, drive) in enumerate(context.drives.items()):
+            for c in combinations:
+                picked, takeover = decide(drive, beliefs[name, c], context.fields.goals, at)
+                results.append(TrialResult(participant="sim", trial=i, combination=c, drive=name, goal=drive.goal,
+                                           picked=picked, takeover_time=takeover, duration=drive.duration,
+                                           analysed=True))
+        out.append((float(threshold), summarise(results, list(combinations))))
+    return out
