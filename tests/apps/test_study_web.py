@@ -52,49 +52,81 @@ def test_page_and_static_files_are_served(drives, tmp_path):
     assert "createFirstPersonView" in client.get("/study/static/view3d.js").text
 
 
-def test_no_token_no_session_and_no_answer(drives, tmp_path):
+def play(client, sid: str, k: int, *, frames_before: int = 3, speed: float = 8.0) -> tuple[list[dict], dict]:
+    """Play trial k over the socket, take over after ``frames_before`` frames; the frames and the reply."""
+    frames = []
+    with client.websocket_connect(f"/study/api/sessions/{sid}/trials/{k}/play?token={TOKEN}&speed={speed}") as ws:
+        while len(frames) < frames_before:
+            frames.append(ws.receive_json())
+        ws.send_json({"type": "takeover"})
+        while True:
+            message = ws.receive_json()
+            if message["type"] == "takeover":
+                return frames, message
+            frames.append(message)  # frames already in flight when the take-over was sent
+
+
+def test_no_token_no_session_no_playback_and_no_answer(drives, tmp_path):
+    from starlette.websockets import WebSocketDisconnect
+
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
     assert client.post("/study/api/sessions").status_code == 403
     assert client.post("/study/api/sessions", headers={"X-Lad-Token": "wrong"}).status_code == 403
     sid = client.post("/study/api/sessions", params={"token": TOKEN}).json()["id"]
-    reply = client.post(f"/study/api/sessions/{sid}/trials/0/answer", json={"takeover_time": 1.0, "goal": 9})
+    with pytest.raises(WebSocketDisconnect) as closed:
+        with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token=wrong") as ws:
+            ws.receive_json()
+    assert closed.value.code == 4403
+    play(client, sid, 0)
+    reply = client.post(f"/study/api/sessions/{sid}/trials/0/answer", json={"goal": 9})
     assert reply.status_code == 403
     assert not list(tmp_path.glob("participant-*.csv"))
 
 
 def test_a_session_is_scored_and_written(drives, tmp_path):
+    from starlette.websockets import WebSocketDisconnect
+
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
     headers = {"X-Lad-Token": TOKEN}
     session = client.post("/study/api/sessions", headers=headers).json()
     assert session["trials"] == 8 and sorted(session["combinations"]) == sorted(COMBINATIONS)
     sid = session["id"]
-    shown = {}
+    assert client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers,
+                       json={"goal": 9}).status_code == 409  # not played yet
+    shown, times = {}, {}
     for k in range(session["trials"]):
         trial = client.get(f"/study/api/sessions/{sid}/trials/{k}").json()
-        assert "goal" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]  # the answer is not sent
-        frames = trial["frames"]
-        assert ("stick" in frames) == ("haptic" in trial["cues"]) and ("gaze" in frames) == ("gaze" in trial["cues"])
-        assert len(frames["pose"]) == len(frames["time"]) == len(frames["scan"]) and len(frames["scan"][0]) == 180
+        assert "goal" not in trial and "frames" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]
+        frames, reply = play(client, sid, k, frames_before=2 + k)
+        assert [f["i"] for f in frames] == list(range(len(frames)))
+        assert reply["time"] == frames[-1]["t"] and not reply["ended"]  # the last frame shown is the take-over
+        for f in frames:
+            assert ("stick" in f) == ("haptic" in trial["cues"]) and ("gaze" in f) == ("gaze" in trial["cues"])
+            assert len(f["pose"]) == 3 and len(f["scan"]) == 180
         shown[trial["combination"]] = trial["cues"]
+        times[k] = reply["time"]
         truth = server.sessions[sid].trials[k].goal
         picked = truth if k % 2 == 0 else 19 - truth  # right on even trials, wrong (the other goal) on odd ones
-        reply = client.post(f"/study/api/sessions/{sid}/trials/{k}/answer", headers=headers,
-                            json={"takeover_time": 10.0, "goal": picked})
-        assert reply.status_code == 200, reply.text
-        assert reply.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
+        answer = client.post(f"/study/api/sessions/{sid}/trials/{k}/answer", headers=headers, json={"goal": picked})
+        assert answer.status_code == 200, answer.text
+        assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
-    again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers,
-                        json={"takeover_time": 1.0, "goal": 9})
+    again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
+    with pytest.raises(WebSocketDisconnect) as closed:  # and played once only
+        with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token={TOKEN}") as ws:
+            ws.receive_json()
+    assert closed.value.code == 4409
     rows = list(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
     assert len(rows) == 8
     for row in rows:
         drive = server.drives[row["drive"]]
         correct = row["picked"] == row["goal"]
         assert int(row["accuracy"]) == correct and int(row["trial"]) % 2 == (0 if correct else 1)
-        assert float(row["iihs"]) == pytest.approx(correct * (1 - 10.0 / drive.duration), abs=1e-5)
+        assert float(row["takeover_time"]) == pytest.approx(times[int(row["trial"])])
+        assert float(row["iihs"]) == pytest.approx(correct * (1 - times[int(row["trial"])] / drive.duration), abs=1e-5)
     summary = list(csv.DictReader((tmp_path / "summary.csv").open()))
     assert [r["combination"] for r in summary] == list(COMBINATIONS) and all(int(r["n"]) == 1 for r in summary)
     assert "IIHS" in (tmp_path / "summary.md").read_text()
@@ -105,13 +137,26 @@ def test_bad_answers_are_refused(drives, tmp_path):
     client = TestClient(make_app(drives, tmp_path)[0])
     headers = {"X-Lad-Token": TOKEN}
     sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    play(client, sid, 0)
     url = f"/study/api/sessions/{sid}/trials/0/answer"
-    assert client.post(url, headers=headers, json={"takeover_time": 1.0, "goal": 4}).status_code == 422
-    assert client.post(url, headers=headers, json={"takeover_time": -1.0, "goal": 9}).status_code == 422
-    assert client.post(url, headers=headers, json={"takeover_time": "soon", "goal": 9}).status_code == 422
-    assert client.post(url, headers=headers, content=b'{"takeover_time": NaN, "goal": 9}').status_code == 422
+    assert client.post(url, headers=headers, json={"goal": 4}).status_code == 422  # not one of the goals
+    assert client.post(url, headers=headers, json={"goal": "nine"}).status_code == 422
+    assert client.post(url, headers=headers, content=b'{"goal": NaN}').status_code == 422
+    assert client.post(url, headers=headers, json={}).status_code == 422
     assert client.get(f"/study/api/sessions/{sid}/trials/99").status_code == 404
     assert client.get("/study/api/sessions/nobody/trials/0").status_code == 404
+    assert client.post(url, headers=headers, json={"goal": 9}).status_code == 200
+
+
+def test_a_drive_played_to_its_end_is_taken_over_at_its_duration(drives, tmp_path):
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    sid = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()["id"]
+    drive = server.drives[server.sessions[sid].trials[0].drive]
+    with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token={TOKEN}&speed=1000") as ws:
+        messages = [ws.receive_json() for _ in range(drive.n_ticks + 1)]
+    assert [m["type"] for m in messages] == ["frame"] * drive.n_ticks + ["takeover"]
+    assert messages[-1]["ended"] and messages[-1]["time"] == pytest.approx(drive.duration)
 
 
 def test_the_map_is_built_from_the_scans(drives):
@@ -169,6 +214,7 @@ def test_one_trial_in_chromium_with_the_3d_view(live_server):
             page.wait_for_function("window.study.frame > 20")
             page.click("#takeover")
             page.wait_for_function("window.study.phase === 'picking'")
+            page.screenshot(path=str(out / "study-page.png"))
             # The 3-D view drew walls from the scan, over the floor and sky: many distinct, non-blank pixels.
             colours = page.evaluate("""() => {
                 const src = document.getElementById('view3d');
@@ -184,6 +230,8 @@ def test_one_trial_in_chromium_with_the_3d_view(live_server):
             }""")
             assert colours["quads"] > 10 and colours["distinct"] > 20 and colours["blank"] < 0.05, colours
             takeover = page.evaluate("window.study.takeover")
+            last_frame = page.evaluate("window.study.frames.at(-1).t")
+            assert takeover == last_frame  # no frame past the take-over reached the page
             page.click("#goal-buttons button[data-goal='9']")
             page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
             assert not errors, errors

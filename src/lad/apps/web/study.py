@@ -13,9 +13,12 @@ Routes (all under ``/study``):
 - ``GET /study`` the page; ``GET /study/static/...`` its files (``study.js``, ``study.css``, ``view3d.js``);
 - ``GET /study/api/map`` the map built from the scans: occupied cells of a grid;
 - ``POST /study/api/sessions`` (token) a new participant's session: id and trial count;
-- ``GET /study/api/sessions/{id}/trials/{k}`` trial ``k``: its combination, the goals, the drive's frames with
-  only the cues the combination shows (never the true goal);
-- ``POST /study/api/sessions/{id}/trials/{k}/answer`` (token) ``{"takeover_time": s, "goal": id}``;
+- ``GET /study/api/sessions/{id}/trials/{k}`` trial ``k``: its combination, cues and the numbered goals;
+- ``WS /study/api/sessions/{id}/trials/{k}/play?token=...&speed=2`` (token) plays the drive: one frame per tick,
+  paced to ``speed`` times real time, with only the cues the combination shows; the page sends
+  ``{"type": "takeover"}`` and the server answers with the take-over time it recorded (the time of the last frame
+  it sent), so no frame after the take-over — where the goal becomes obvious — ever reaches the page;
+- ``POST /study/api/sessions/{id}/trials/{k}/answer`` (token) ``{"goal": id}`` once the trial was taken over;
 - ``GET /study/api/summary`` the summary table so far.
 
 The token travels in the ``X-Lad-Token`` header or the ``token`` query parameter; requests that would change
@@ -24,6 +27,7 @@ anything are refused without it (403).
 
 from __future__ import annotations
 
+import asyncio
 import math
 import secrets
 import threading
@@ -32,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fastapi import APIRouter, FastAPI, HTTPException, Request
+from fastapi import APIRouter, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel
@@ -86,27 +90,33 @@ def _rounded(values: np.ndarray, digits: int) -> list:
 
 
 def trial_payload(trial: Trial, drive: Drive, course: Course, goals: Sequence[int]) -> dict:
-    """What the page gets for one trial: only the cues of its combination, never the true goal."""
-    cues = COMBINATIONS[trial.combination]
-    scan = drive.scan[:, ::SCAN_STRIDE].astype(np.float64)
-    scan = np.where(np.isfinite(scan), scan, 0.0)  # 0: no valid reading (JSON has no inf or nan)
-    frames = {"time": _rounded(drive.time, 2), "pose": _rounded(drive.pose, 3), "scan": _rounded(scan, 2)}
-    if "haptic" in cues:
-        frames["stick"] = _rounded(drive.stick, 3)
-    if "gaze" in cues:
-        frames["gaze"] = _rounded(drive.gaze, 3)
-    return {"index": trial.index, "combination": trial.combination, "cues": sorted(cues),
+    """What the page gets about one trial before playing it: its combination, cues and the numbered goals —
+    never the true goal, and none of the drive's frames (they come one by one over the playback socket)."""
+    return {"index": trial.index, "combination": trial.combination, "cues": sorted(COMBINATIONS[trial.combination]),
             "goals": [{"id": int(g), "x": course.goals[g].x, "y": course.goals[g].y, "yaw": course.goals[g].yaw}
                       for g in goals],
             "scan": {"angle_min": 0.0, "angle_increment": 2 * math.pi * SCAN_STRIDE / drive.scan.shape[1],
-                     "range_max": drive.range_max},
-            "frames": frames}
+                     "range_max": drive.range_max}}
+
+
+def frame_payloads(trial: Trial, drive: Drive) -> list[dict]:
+    """The drive's frames as the playback socket sends them: time, pose and the decimated scan (invalid readings
+    as 0, JSON has no inf or nan), plus the stick and the gaze only when the combination shows them."""
+    cues = COMBINATIONS[trial.combination]
+    scan = drive.scan[:, ::SCAN_STRIDE].astype(np.float64)
+    scan = np.where(np.isfinite(scan), scan, 0.0)
+    columns = {"t": _rounded(drive.time, 2), "pose": _rounded(drive.pose, 3), "scan": _rounded(scan, 2)}
+    if "haptic" in cues:
+        columns["stick"] = _rounded(drive.stick, 3)
+    if "gaze" in cues:
+        columns["gaze"] = _rounded(drive.gaze, 3)
+    return [{"type": "frame", "i": i, **{name: values[i] for name, values in columns.items()}}
+            for i in range(drive.n_ticks)]
 
 
 class Answer(BaseModel):
-    """A participant's answer: when they took over [s since the drive's start] and the goal they picked."""
+    """A participant's answer: the goal they picked (the take-over time is the server's, from the playback)."""
 
-    takeover_time: float
     goal: int
 
 
@@ -118,6 +128,7 @@ class Session:
     number: int
     trials: list[Trial]
     results: dict[int, TrialResult] = field(default_factory=dict)
+    takeovers: dict[int, float] = field(default_factory=dict)  # trial -> [s] of the drive when taken over
 
 
 class StudyServer:
@@ -186,20 +197,26 @@ class StudyServer:
             raise HTTPException(404, f"trial {k} out of range 0..{len(session.trials) - 1}")
         return session, session.trials[k]
 
+    def take_over(self, sid: str, k: int, time: float) -> float:
+        """Record the take-over of trial ``k`` at ``time`` [s of the drive] (once; the first one stands)."""
+        session, _ = self.trial(sid, k)
+        with self._lock:
+            return session.takeovers.setdefault(k, float(time))
+
     def answer(self, sid: str, k: int, answer: Answer) -> TrialResult:
-        """Score and record an answer (409 when trial ``k`` was answered already, 422 for a bad goal or time)."""
+        """Score and record an answer (409 before the take-over or when answered already, 422 for a bad goal)."""
         session, trial = self.trial(sid, k)
-        if not math.isfinite(answer.takeover_time) or answer.takeover_time < 0:
-            raise HTTPException(422, f"takeover_time {answer.takeover_time!r}: expected a time >= 0 [s]")
         if answer.goal not in self.goals:
             raise HTTPException(422, f"goal {answer.goal}: expected one of {list(self.goals)}")
         drive = self.drives[trial.drive]
         with self._lock:
             if k in session.results:
                 raise HTTPException(409, f"trial {k} of {sid} is answered already")
+            if k not in session.takeovers:
+                raise HTTPException(409, f"trial {k} of {sid} has not been played to its take-over yet")
             result = TrialResult(participant=sid, trial=k, combination=trial.combination, drive=trial.drive,
                                  goal=trial.goal, picked=int(answer.goal),
-                                 takeover_time=round(min(answer.takeover_time, drive.duration), 3),
+                                 takeover_time=round(min(session.takeovers[k], drive.duration), 3),
                                  duration=drive.duration, analysed=trial.analysed)
             session.results[k] = result
             write_results_csv([session.results[i] for i in sorted(session.results)],
@@ -223,10 +240,43 @@ class StudyServer:
                                                  f"{len(results)} trial(s)\n\n{summary_markdown(summary)}")
 
 
+def _token_ok(given: str | None, token: str) -> bool:
+    return secrets.compare_digest((given or "").encode(), token.encode())
+
+
 def _check_token(request: Request, token: str) -> None:
-    given = request.headers.get("x-lad-token") or request.query_params.get("token") or ""
-    if not secrets.compare_digest(given.encode(), token.encode()):
+    if not _token_ok(request.headers.get("x-lad-token") or request.query_params.get("token"), token):
         raise HTTPException(403, "a valid token is needed: open the URL printed by the server (…?token=…)")
+
+
+async def play_trial(ws: WebSocket, server: StudyServer, sid: str, k: int, speed: float) -> None:
+    """Stream trial ``k``'s frames at ``speed`` times real time until the participant sends ``{"type":
+    "takeover"}`` or the drive ends; the take-over time is the time of the last frame sent. Messages sent:
+    ``frame`` (see :func:`frame_payloads`), then ``{"type": "takeover", "time": s, "ended": bool}``."""
+    session, trial = server.trial(sid, k)
+    drive = server.drives[trial.drive]
+    frames = frame_payloads(trial, drive)
+    loop = asyncio.get_running_loop()
+    start = loop.time()
+    receiver = asyncio.ensure_future(ws.receive_json())
+    shown, asked = 0.0, False
+    try:
+        for frame, t in zip(frames, drive.time, strict=True):
+            delay = start + t / speed - loop.time()
+            if delay > 0:
+                done, _ = await asyncio.wait({receiver}, timeout=delay)
+                if done:
+                    message = receiver.result()  # raises WebSocketDisconnect when the page went away
+                    if isinstance(message, dict) and message.get("type") == "takeover":
+                        asked = True
+                        break
+                    receiver = asyncio.ensure_future(ws.receive_json())  # anything else is ignored
+            await ws.send_json(frame)
+            shown = float(frame["t"])  # the time the page saw (rounded to 10 ms)
+        time = shown if asked else drive.duration
+        await ws.send_json({"type": "takeover", "time": server.take_over(sid, k, time), "ended": not asked})
+    finally:
+        receiver.cancel()
 
 
 def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer | None = None) -> StudyServer | None:
@@ -277,6 +327,29 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         session, trial = s.trial(sid, k)
         return {**trial_payload(trial, s.drives[trial.drive], s.course, s.goals), "of": len(session.trials),
                 "answered": k in session.results}
+
+    @router.websocket("/api/sessions/{sid}/trials/{k}/play")
+    async def play(ws: WebSocket, sid: str, k: int) -> None:
+        # Browsers cannot set headers on a WebSocket: the token comes as ?token=.
+        if not _token_ok(ws.query_params.get("token"), token):
+            await ws.close(code=4403, reason="a valid token is needed")
+            return
+        s = study()
+        try:
+            session, _ = s.trial(sid, k)
+            speed = float(ws.query_params.get("speed", "1"))
+        except (HTTPException, ValueError):
+            await ws.close(code=4404, reason=f"no trial {k} in session {sid!r}, or a bad speed")
+            return
+        if k in session.takeovers:
+            await ws.close(code=4409, reason=f"trial {k} was played to its take-over already")
+            return
+        await ws.accept()
+        try:
+            await play_trial(ws, s, sid, k, min(max(speed, 0.25), 8.0) if math.isfinite(speed) else 1.0)
+        except WebSocketDisconnect:
+            return  # the page went away before the take-over: the trial can be played again
+        await ws.close()
 
     @router.post("/api/sessions/{sid}/trials/{k}/answer")
     def post_answer(sid: str, k: int, answer: Answer, request: Request) -> dict:

@@ -1,8 +1,9 @@
 // The intention-inference study page: plays back a drive under the trial's interface combination, takes the
 // participant's take-over and goal, and posts them (served by lad.apps.web.study).
 //
-// Phases: "idle" → "ready" (trial loaded) → "playing" → "picking" (after take-over) → "answered" → next trial,
-// and "done" after the last one. window.study exposes the phase and the trial for scripted tests.
+// Phases: "idle" → "ready" (trial loaded) → "playing" (frames arrive over a WebSocket, paced by the server) →
+// "stopping" (take-over sent) → "picking" (the server said when) → "answered" → next trial, and "done" after the
+// last one. The page never holds a frame past the take-over. window.study exposes the state for scripted tests.
 
 import { createFirstPersonView } from "./view3d.js";
 
@@ -10,11 +11,10 @@ const token = new URLSearchParams(location.search).get("token") || "";
 const $ = (id) => document.getElementById(id);
 const mapCanvas = $("map");
 const stickCanvas = $("stick");
-const state = { phase: "idle", session: null, trialIndex: 0, trial: null, frame: 0, time: 0, takeover: null,
-  map: null, view3dQuads: 0 };
+const state = { phase: "idle", session: null, trialIndex: 0, trial: null, frames: [], frame: 0, time: 0,
+  takeover: null, map: null, view3dQuads: 0 };
 window.study = state;
 let view3d = null;
-let lastTick = null;
 
 function status(text) { $("status").textContent = text; }
 
@@ -55,20 +55,21 @@ function drawMap() {
   }
   const trial = state.trial;
   if (!trial) return;
-  const frames = trial.frames;
-  const i = Math.min(state.frame, frames.time.length - 1);
-  const [x, y, yaw] = frames.pose[i];
+  for (const g of trial.goals) drawGoal(ctx, toCanvas, scale, g);
+  const frame = state.frames.at(-1);
+  if (!frame) return;
+  const [x, y, yaw] = frame.pose;
   // What the robot senses now: the scan's endpoints.
   ctx.fillStyle = "rgba(220, 60, 40, 0.55)";
   const sc = trial.scan;
-  frames.scan[i].forEach((r, k) => {
+  frame.scan.forEach((r, k) => {
     if (r <= 0 || r > sc.range_max) return;
     const a = yaw + sc.angle_min + k * sc.angle_increment;
     const [cx, cy] = toCanvas(x + r * Math.cos(a), y + r * Math.sin(a));
     ctx.fillRect(cx - 1, cy - 1, 3, 3);
   });
   for (const g of trial.goals) drawGoal(ctx, toCanvas, scale, g);
-  drawChair(ctx, toCanvas, scale, x, y, yaw, frames.gaze ? frames.gaze[i] : null);
+  drawChair(ctx, toCanvas, scale, x, y, yaw, frame.gaze === undefined ? null : frame.gaze);
 }
 
 function drawGoal(ctx, toCanvas, scale, g) {
@@ -149,11 +150,11 @@ function drawStick() {
   ctx.beginPath();
   ctx.moveTo(c, 8); ctx.lineTo(c, w - 8); ctx.moveTo(8, c); ctx.lineTo(w - 8, c);
   ctx.stroke();
-  const frames = state.trial && state.trial.frames;
-  if (!frames || !frames.stick) return;
-  const i = Math.min(state.frame, frames.time.length - 1);
+  const frames = state.frames;
+  const i = frames.length - 1;
+  if (i < 0 || frames[i].stick === undefined) return;
   for (let k = Math.max(0, i - 5); k <= i; k++) {
-    const [linear, angular] = frames.stick[k];
+    const [linear, angular] = frames[k].stick;
     ctx.beginPath();
     ctx.arc(c - angular * (c - 14), c - linear * (c - 14), k === i ? 11 : 5, 0, 2 * Math.PI);
     ctx.fillStyle = k === i ? "rgba(61, 111, 182, 0.85)" : "rgba(61, 111, 182, 0.25)";
@@ -162,31 +163,27 @@ function drawStick() {
 }
 
 function draw3d() {
-  if (!view3d || $("view3d").hidden || !state.trial) return;
-  const frames = state.trial.frames;
-  const i = Math.min(state.frame, frames.time.length - 1);
+  const frame = state.frames.at(-1);
+  if (!view3d || $("view3d").hidden || !state.trial || !frame) return;
   const sc = state.trial.scan;
-  state.view3dQuads = view3d.update({ ranges: frames.scan[i], angle_min: sc.angle_min,
-    angle_increment: sc.angle_increment, range_max: sc.range_max, pose: frames.pose[i] });
+  state.view3dQuads = view3d.update({ ranges: frame.scan, angle_min: sc.angle_min,
+    angle_increment: sc.angle_increment, range_max: sc.range_max, pose: frame.pose });
 }
 
 function render() { drawMap(); drawStick(); draw3d(); }
 
-// -- playback -----------------------------------------------------------------------------------------------
-function tick(now) {
-  if (state.phase !== "playing") return;
-  const speed = Number($("speed").value) || 1;
-  if (lastTick !== null) state.time += ((now - lastTick) / 1000) * speed;
-  lastTick = now;
-  const times = state.trial.frames.time;
-  while (state.frame < times.length - 1 && times[state.frame + 1] <= state.time) state.frame++;
-  render();
-  if (state.frame >= times.length - 1) { takeOver(); return; } // the driver arrived: answer now
-  pollGamepad();
-  requestAnimationFrame(tick);
+// -- playback: the server streams the frames and keeps the take-over time ---------------------------------------
+let socket = null;
+let drawPending = false;
+
+function scheduleRender() {
+  if (drawPending) return;
+  drawPending = true;
+  requestAnimationFrame(() => { drawPending = false; render(); pollGamepad(); });
 }
 
 function pollGamepad() {
+  if (state.phase !== "playing") return;
   const pads = navigator.getGamepads ? navigator.getGamepads() : [];
   for (const pad of pads) {
     if (pad && pad.buttons.some((b) => b.pressed)) { takeOver(); return; }
@@ -196,13 +193,28 @@ function pollGamepad() {
 function show(ids, visible) { for (const id of ids) $(id).hidden = !visible; }
 
 function takeOver() {
-  if (state.phase !== "playing") return;
-  state.phase = "picking";
-  state.takeover = Math.min(state.time, state.trial.frames.time.at(-1));
-  show(["takeover", "play"], false);
-  show(["goal-buttons"], true);
-  status(`Took over at ${state.takeover.toFixed(1)} s. Which goal? Click it on the map or below.`);
-  render();
+  if (state.phase !== "playing" || !socket) return;
+  state.phase = "stopping";
+  socket.send(JSON.stringify({ type: "takeover" }));
+  show(["takeover"], false);
+}
+
+function onMessage(event) {
+  const message = JSON.parse(event.data);
+  if (message.type === "frame") {
+    state.frames.push(message);
+    state.frame = message.i;
+    state.time = message.t;
+    scheduleRender();
+  } else if (message.type === "takeover") {
+    state.phase = "picking";
+    state.takeover = message.time;
+    show(["takeover", "play"], false);
+    show(["goal-buttons"], true);
+    status(`${message.ended ? "The driver arrived" : "Took over"} at ${message.time.toFixed(1)} s. Which goal? `
+      + "Click it on the map or below.");
+    render();
+  }
 }
 
 async function pick(goalId) {
@@ -210,7 +222,7 @@ async function pick(goalId) {
   state.phase = "posting";
   try {
     const reply = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}/answer`, {
-      method: "POST", body: JSON.stringify({ takeover_time: state.takeover, goal: goalId }) });
+      method: "POST", body: JSON.stringify({ goal: goalId }) });
     state.phase = "answered";
     show(["goal-buttons"], false);
     if (reply.next === null) {
@@ -232,7 +244,7 @@ const CUE_NAMES = { haptic: "haptic pairing (driver's stick)", gaze: "gaze (driv
 async function loadTrial() {
   show(["next"], false);
   const trial = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}`);
-  Object.assign(state, { trial, frame: 0, time: 0, takeover: null, phase: "ready" });
+  Object.assign(state, { trial, frames: [], frame: 0, time: 0, takeover: null, phase: "ready" });
   const cues = trial.cues.map((c) => `<span class="cue">${CUE_NAMES[c]}</span>`).join("");
   $("trial-info").innerHTML = `<b>Trial ${trial.index + 1} of ${trial.of}</b><br>Interfaces: <span class="cue">map</span>${cues}`;
   show(["stick-panel"], trial.cues.includes("haptic"));
@@ -253,11 +265,25 @@ async function loadTrial() {
 function play() {
   if (state.phase !== "ready") return;
   state.phase = "playing";
-  lastTick = null;
   show(["play"], false);
   show(["takeover"], true);
   status("Playing… take over when you know the goal.");
-  requestAnimationFrame(tick);
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const speed = Number($("speed").value) || 1;
+  const url = `${scheme}://${location.host}/study/api/sessions/${state.session.id}/trials/${state.trialIndex}/play`
+    + `?token=${encodeURIComponent(token)}&speed=${speed}`;
+  socket = new WebSocket(url);
+  socket.onmessage = onMessage;
+  socket.onclose = (event) => {
+    socket = null;
+    if (state.phase === "playing" || state.phase === "stopping") {
+      state.phase = "ready";
+      state.frames = [];
+      show(["takeover"], false);
+      show(["play"], true);
+      status(`The playback stopped (${event.reason || event.code}); press Play to watch it again.`);
+    }
+  };
 }
 
 // -- wiring -------------------------------------------------------------------------------------------------
