@@ -193,14 +193,65 @@ def live_server(drives, tmp_path):
     thread.join(timeout=10)
 
 
-def test_one_trial_in_chromium_with_the_3d_view(live_server):
+def _browser(p):
+    return p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu",
+                                                             "--disable-background-networking"])
+
+
+def _playwright():
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
     if not shutil.which(CHROMIUM) and not Path(CHROMIUM).exists():
         pytest.skip("Debian's chromium is missing (apt-get install -y chromium)")
+    return sync_api
+
+
+VIEW3D_PROBE = """async ({ranges}) => {
+    const { createFirstPersonView } = await import('/study/static/view3d.js');
+    const canvas = document.createElement('canvas');
+    canvas.style.width = '160px'; canvas.style.height = '100px';
+    document.body.appendChild(canvas);
+    const view = createFirstPersonView(canvas);
+    const quads = view.update({ranges, angle_min: 0, angle_increment: 2 * Math.PI / ranges.length,
+                               range_max: 10, pose: [5, 5, 0.3]});
+    const c = document.createElement('canvas'); c.width = canvas.width; c.height = canvas.height;
+    const ctx = c.getContext('2d'); ctx.drawImage(canvas, 0, 0);
+    const at = (fx, fy) => Array.from(ctx.getImageData(Math.floor(fx * c.width), Math.floor(fy * c.height), 1, 1).data);
+    return {quads, centre: at(0.5, 0.45), top: at(0.05, 0.05), bottom: at(0.5, 0.95)};
+}"""
+
+
+def test_first_person_view_extrudes_the_scan_into_walls(live_server):
+    """A wall 2 m ahead covers the middle of the view in the wall's colour; without returns the middle shows the
+    sky or floor; the floor is below either way."""
+    sync_api = _playwright()
+    url, _, _ = live_server
+    with sync_api.sync_playwright() as p:
+        browser = _browser(p)
+        try:
+            page = browser.new_page()
+            page.goto(f"{url}/study?token={TOKEN}")
+            wall = [2.0 if (i < 40 or i > 680) else float("inf") for i in range(720)]  # ±20° ahead
+            empty = [float("inf")] * 720
+            with_wall = page.evaluate(VIEW3D_PROBE, {"ranges": wall})
+            without = page.evaluate(VIEW3D_PROBE, {"ranges": empty})
+        finally:
+            browser.close()
+    assert with_wall["quads"] == 78 and without["quads"] == 0  # 79 contiguous beams across channel 0
+    r, g, b, _ = with_wall["centre"]
+    assert r > g + 40 and r > b + 40  # the wall's brick red
+    r, g, b, _ = without["centre"]
+    assert not (r > g + 40 and r > b + 40)
+    for probe in (with_wall, without):
+        assert probe["top"][2] > probe["top"][0] + 40  # sky: blue above, beside the wall
+        fr, fg, fb, _ = probe["bottom"]
+        assert abs(fr - fg) < 40 and fr > 100  # floor: a grey-beige checker below
+
+
+def test_one_trial_in_chromium_with_the_3d_view(live_server):
+    sync_api = _playwright()
     url, server, out = live_server
     with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu",
-                                                                    "--disable-background-networking"])
+        browser = _browser(p)
         try:
             page = browser.new_page(viewport={"width": 1200, "height": 900})
             errors: list[str] = []
@@ -243,3 +294,17 @@ def test_one_trial_in_chromium_with_the_3d_view(live_server):
     assert float(rows[0]["takeover_time"]) == pytest.approx(min(takeover, server.drives[rows[0]["drive"]].duration),
                                                             abs=1e-3)
     assert 0 < float(rows[0]["takeover_time"])
+
+
+@pytest.mark.slow
+def test_mount_study_without_a_server_builds_the_default_stimuli(tmp_path):
+    """What `lad serve` does: mount_study(app, token=, out_dir=) alone; the default drives are made on first use."""
+    app = FastAPI()
+    assert mount_study(app, token=TOKEN, out_dir=tmp_path) is None
+    client = TestClient(app)
+    assert client.get("/study/api/map").json()["cells"]
+    session = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()
+    assert session["trials"] == 20
+    trial = client.get(f"/study/api/sessions/{session['id']}/trials/0").json()
+    assert [g["id"] for g in trial["goals"]] == [1, 2, 4, 5, 6, 7, 8, 9, 10]
+    assert len(list((tmp_path / "stimuli").glob("*.npz"))) == 18

@@ -83,9 +83,10 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
              gaze_reference: str = typer.Option("goal", help="Gaze compared with the bearing of the goal "
                                                              "('goal') or of the way to it ('path')."),
              wheelchair: str = typer.Option("arta", help="Wheelchair preset (the planner's footprint).")) -> None:
-    """Run the study with simulated participants (Bayesian goal inference from the shown cues): writes
-    trials.csv (every trial), summary.csv and summary.md (per combination, analysed trials), every_drive.csv
-    (each drive under each combination once) and summary.png.
+    """Run the study with simulated participants (Bayesian goal inference from the shown cues).
+
+    Writes trials.csv (every trial), summary.csv and summary.md (per combination, analysed trials),
+    every_drive.csv (each drive under each combination once) and summary.png.
 
     Example: lad study simulate --participants 12 --drives 2 --seed 0 --out out/study
     """
@@ -135,8 +136,9 @@ def sweep(out: Path = typer.Option(Path("out/study/sweep"), "--out", help="Direc
           driver: str = _DRIVER, seed: int = _SEED, cache: Path = _CACHE, recorded: list[Path] = _RECORDED,
           gaze_reference: str = typer.Option("goal", help="'goal' or 'path' (see lad study simulate)."),
           wheelchair: str = typer.Option("arta", help="Wheelchair preset (the planner's footprint).")) -> None:
-    """The simulated participant's speed/accuracy trade-off: every drive under every combination at each
-    take-over threshold.
+    """The simulated participant's speed/accuracy trade-off over take-over thresholds.
+
+    Every drive under every combination once, at each threshold: sweep.csv, sweep.md, sweep.png.
 
     Example: lad study sweep --drives 5 --out out/study/sweep
     """
@@ -198,5 +200,7 @@ def serve(host: str = typer.Option("127.0.0.1", help="Address to bind (loopback 
     web = FastAPI(title="lad study")
     mount_study(web, token=token, out_dir=out,
                 server=StudyServer.build(found.course, found.drives, goals=found.goals, out_dir=out, seed=seed))
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        console.print(f"[yellow]warning: binding {host} lets other machines reach the study page[/]")
     console.print(f"study page: http://{host}:{port}/study?token={token}")
     uvicorn.run(web, host=host, port=port, log_level="warning")

@@ -13,7 +13,7 @@
 // `ranges` follows REP 117 (channel 0 straight ahead, counter-clockwise); readings that are not finite,
 // not positive or beyond range_max are no walls. update() returns the number of wall quads drawn.
 
-const WALL_HEIGHT = 1.0; // [m]
+const WALL_HEIGHT = 2.0; // [m] taller than the eye, like the walls of a room
 const EYE_HEIGHT = 1.2; // [m] a seated person's eyes
 const EYE_FORWARD = 0.1; // [m] ahead of base_link
 const FLOOR_HALF = 30.0; // [m] half the floor quad's side, centred on the chair
