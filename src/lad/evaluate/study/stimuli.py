@@ -87,8 +87,11 @@ class Drive:
         return float(np.median(np.diff(self.time)))
 
 
-def drive_from_trace(trace: Trace, b: int = 0, *, name: str | None = None) -> Drive:
+def drive_from_trace(trace: Trace, b: int = 0, *, name: str | None = None, range_max: float | None = None) -> Drive:
     """Wheelchair ``b``'s drive in a trace of a two-goal track ``(start, goal)``: its ticks until the goal.
+
+    ``range_max`` [m] is the scan's nominal range (``lad.data.bag_writer.scan_range_limits(spec)``); by default the
+    longest reading of the drive, rounded up to the metre.
 
     Raises:
         InputError: the trace's track is not two goals long, or the lap did not reach the goal.
@@ -106,7 +109,7 @@ def drive_from_trace(trace: Trace, b: int = 0, *, name: str | None = None) -> Dr
     return Drive(name=name or f"g{goal}", course=trace.course, goal=goal, start=start,
                  time=trace.time[ticks] - t0, pose=a["pose"][ticks, b].copy(), velocity=a["velocity"][ticks, b].copy(),
                  stick=a["executed"][ticks, b].copy(), gaze=a["gaze"][ticks, b].astype(np.float64),
-                 scan=a["scan"][ticks, b].astype(np.float32), range_max=_range_max(a["scan"][ticks, b]),
+                 scan=a["scan"][ticks, b].astype(np.float32), range_max=range_max or _range_max(a["scan"][ticks, b]),
                  duration=float(trace.finish_time[b]) - t0, interventions=int(a["intervention"][ticks, b].sum()))
 
 
@@ -158,17 +161,18 @@ def drive_from_bag(path: str | Path, course: Course) -> Drive:
     stamps = odom[:, 0]
 
     def nearest(rows: list, n: int) -> np.ndarray:
+        """``(T, n)`` the first sample at or after each odometry stamp (lad's bags stamp a tick's messages alike)."""
         if not rows:
             return np.zeros((len(stamps), n))
         at = np.array([r[0] for r in rows])
         idx = np.clip(np.searchsorted(at, stamps), 0, len(at) - 1)
-        return np.array([r[1:] for r in rows], dtype=object)[idx]
+        return np.array([r[1:] for r in rows], dtype=np.float64).reshape(-1, n)[idx]
 
     scan_rows = columns["/scan"]
     scan_at = np.array([r[0] for r in scan_rows])
     scan = np.stack([scan_rows[i][1] for i in np.clip(np.searchsorted(scan_at, stamps), 0, len(scan_rows) - 1)])
-    stick = nearest(columns["/joy"], 2).astype(np.float64)
-    gaze = nearest(columns["/gaze"], 1).astype(np.float64).ravel()
+    stick = nearest(columns["/joy"], 2)
+    gaze = nearest(columns["/gaze"], 1).ravel()
     gx, gy = columns["/goal"][-1][1:]
     ids = course.goal_ids
     xy = course.goal_array()[:, :2]
@@ -249,12 +253,14 @@ def generate_drives(spec: StimulusSpec, cache: str | Path, *, progress: Callable
     Raises:
         InputError: a drive could not be recorded without an intervention within ``max_attempts`` seeds.
     """
+    from lad.data.bag_writer import scan_range_limits
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
 
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
+    range_max = scan_range_limits(get_spec(spec.wheelchair))[1]
     triad = None
     drives = []
     for goal in spec.goals:
@@ -262,7 +268,7 @@ def generate_drives(spec: StimulusSpec, cache: str | Path, *, progress: Callable
             path = cache / f"{spec.course}-{spec.key()}-s{spec.start}-g{goal}-r{r}.npz"
             name = f"g{goal}-r{r}"
             if path.exists():
-                drives.append(drive_from_trace(Trace.load(path), name=name))
+                drives.append(drive_from_trace(Trace.load(path), name=name, range_max=range_max))
                 continue
             if triad is None:
                 course = get_course(spec.course)
@@ -285,7 +291,7 @@ def generate_drives(spec: StimulusSpec, cache: str | Path, *, progress: Callable
                                  "a drive without instructor interventions: raise max_drive_time, allow "
                                  "interventions, or pick other goals")
             trace.save(path)
-            drives.append(drive_from_trace(trace, name=name))
+            drives.append(drive_from_trace(trace, name=name, range_max=range_max))
     return drives
 
 

@@ -17,6 +17,8 @@ const WALL_HEIGHT = 2.0; // [m] taller than the eye, like the walls of a room
 const EYE_HEIGHT = 1.2; // [m] a seated person's eyes
 const EYE_FORWARD = 0.1; // [m] ahead of base_link
 const FLOOR_HALF = 30.0; // [m] half the floor quad's side, centred on the chair
+const SHADE_DISTANCE = 8.0; // [m] walls darken linearly to a quarter over this distance
+const FOG_DISTANCE = 20.0; // [m] where everything has faded to the sky
 const MAX_GAP = 0.6; // [m] neighbouring endpoints farther apart than this (and than 4 beam widths) leave a gap
 const FOV_Y = (60 * Math.PI) / 180;
 
@@ -162,8 +164,8 @@ function wallVertices(scan) {
     if (!a || !b) continue;
     const gap = Math.hypot(a[0] - b[0], a[1] - b[1]);
     if (gap > Math.max(MAX_GAP, 4 * step * Math.max(a[2], b[2]))) continue;
-    const shadeA = Math.max(0.25, 1 - a[2] / rangeMax);
-    const shadeB = Math.max(0.25, 1 - b[2] / rangeMax);
+    const shadeA = Math.max(0.25, 1 - a[2] / SHADE_DISTANCE);
+    const shadeB = Math.max(0.25, 1 - b[2] / SHADE_DISTANCE);
     const corners = [[a, 0, shadeA], [b, 0, shadeB], [b, WALL_HEIGHT, shadeB * 0.85],
       [a, 0, shadeA], [b, WALL_HEIGHT, shadeB * 0.85], [a, WALL_HEIGHT, shadeA * 0.85]];
     for (const [p, z, shade] of corners) {
@@ -247,7 +249,7 @@ export function createFirstPersonView(canvas) {
     gl.uniformMatrix4fv(loc.viewProjection, false, matrix);
     gl.uniform3fv(loc.wallColour, [0.78, 0.42, 0.3]);
     gl.uniform3fv(loc.fogColour, sky);
-    gl.uniform1f(loc.fogDistance, far);
+    gl.uniform1f(loc.fogDistance, Math.min(far, FOG_DISTANCE));
     gl.activeTexture(gl.TEXTURE0);
     gl.bindTexture(gl.TEXTURE_2D, texture);
     gl.uniform1i(loc.texture, 0);
