@@ -214,3 +214,14 @@ def test_threshold_sweep_matches_single_runs(context):
             assert a.combination == b.combination
             assert a.iihs.mean == pytest.approx(b.iihs.mean, abs=1e-3)  # every_drive rounds times to 1 ms
             assert a.accuracy.mean == b.accuracy.mean
+
+
+def test_the_drive_with_the_fewest_interventions_is_kept(tmp_path):
+    """Of three candidate seeds, the kept drive has no more interventions than the first seed alone gives."""
+    first = generate_drives(StimulusSpec(goals=(8, 9), repetitions=2, candidates=1), tmp_path / "one")
+    best = generate_drives(StimulusSpec(goals=(8, 9), repetitions=2, candidates=3), tmp_path / "three")
+    assert StimulusSpec(candidates=1).key() != StimulusSpec(candidates=3).key()
+    for a, b in zip(first, best, strict=True):
+        assert a.name == b.name and b.interventions <= a.interventions
+        if a.interventions == 0:  # the first seed was already clean: the same drive
+            assert np.array_equal(a.pose, b.pose)

@@ -208,9 +208,11 @@ class StimulusSpec:
         wheelchair: the wheelchair spec.
         seed: the seed of the first repetition (repetition ``r`` of goal ``g`` uses a seed derived from both).
         max_drive_time: [s] a drive not finished by then is recorded with the next seed instead.
-        reject_interventions: redraw a drive in which the instructor moved the wheelchair (a jump in the
-            playback). Off by default: the catalogue's tremor driver needs the instructor on most drives of the
-            built-in courses, so the jumps stay (each drive counts them, ``Drive.interventions``).
+        candidates: drives simulated (seed after seed) for one repetition; the finished one with the fewest
+            instructor interventions is kept (the first on ties; a drive without any stops the search). An
+            intervention moves the stuck chair along its plan: a jump in the playback that also tells of the
+            goal. The catalogue's tremor driver needs the instructor on most drives of the built-in courses, so
+            some drives keep one or more (each counts them, ``Drive.interventions``).
     """
 
     course: str = DEFAULT_COURSE
@@ -221,7 +223,7 @@ class StimulusSpec:
     wheelchair: str = "arta"
     seed: int = 0
     max_drive_time: float = 240.0  # [s]
-    reject_interventions: bool = False
+    candidates: int = 3
 
     def __post_init__(self) -> None:
         if self.start in self.goals:
@@ -230,11 +232,13 @@ class StimulusSpec:
             raise InputError("StimulusSpec", "goals", self.goals, "at least two distinct goal ids")
         if self.repetitions < 1:
             raise InputError("StimulusSpec", "repetitions", self.repetitions, "at least 1")
+        if self.candidates < 1:
+            raise InputError("StimulusSpec", "candidates", self.candidates, "at least 1")
 
     def key(self) -> str:
         """A short hash of everything that decides the drives (the cache's file names)."""
         text = repr((self.course, self.start, self.driver, self.wheelchair, self.seed, self.max_drive_time,
-                     self.reject_interventions))
+                     self.candidates))
         return hashlib.sha1(text.encode()).hexdigest()[:10]
 
 
@@ -251,7 +255,7 @@ def generate_drives(spec: StimulusSpec, cache: str | Path, *, progress: Callable
         ``len(goals) * repetitions`` drives, goal by goal, named ``g<goal>-r<repetition>``.
 
     Raises:
-        InputError: a drive could not be recorded without an intervention within ``max_attempts`` seeds.
+        InputError: no drive of a repetition reached its goal within ``max_attempts`` seeds.
     """
     from lad.data.bag_writer import scan_range_limits
     from lad.sim.spec_yaml import get_spec
@@ -277,19 +281,22 @@ def generate_drives(spec: StimulusSpec, cache: str | Path, *, progress: Callable
                         raise InputError(spec.course, "goal", g, f"goal ids of the course: {list(course.goal_ids)}")
                 triad = Triad(course, get_spec(spec.wheelchair), [Seat(driver=spec.driver)],
                               TriadConfig(max_lap_time=spec.max_drive_time))
+            best, tried = None, 0
             for attempt in range(max_attempts):
-                if progress is not None:
-                    progress(f"drive {name} (attempt {attempt + 1})")
-                trace = triad.run_lap((spec.start, goal), seed=drive_seed(spec, goal, r, attempt))
-                ok = math.isfinite(trace.finish_time[0])
-                if ok and spec.reject_interventions:
-                    ok = not trace.intervention[:, 0].any()
-                if ok:
+                if tried == spec.candidates or (best is not None and not best.intervention[:, 0].any()):
                     break
-            else:
-                raise InputError(spec.course, f"drive to goal {goal}", f"{max_attempts} attempts",
-                                 "a drive without instructor interventions: raise max_drive_time, allow "
-                                 "interventions, or pick other goals")
+                if progress is not None:
+                    progress(f"drive {name} (seed {attempt + 1})")
+                trace = triad.run_lap((spec.start, goal), seed=drive_seed(spec, goal, r, attempt))
+                if not math.isfinite(trace.finish_time[0]):
+                    continue  # did not finish: another seed, not counted as a candidate
+                tried += 1
+                if best is None or trace.intervention[:, 0].sum() < best.intervention[:, 0].sum():
+                    best = trace
+            if best is None:
+                raise InputError(spec.course, f"drive to goal {goal}", f"unfinished in {max_attempts} seeds",
+                                 "a drive that reaches its goal: raise max_drive_time or pick other goals")
+            trace = best
             trace.save(path)
             drives.append(drive_from_trace(trace, name=name, range_max=range_max))
     return drives
