@@ -100,6 +100,8 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         trial = client.get(f"/study/api/sessions/{sid}/trials/{k}").json()
         assert "goal" not in trial and "frames" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]
         frames, reply = play(client, sid, k, frames_before=2 + k)
+        stand = client.get(f"/study/api/sessions/{sid}").json()
+        assert stand["next"] == k and stand["takeovers"] == {str(k): reply["time"]}  # what a reloaded page resumes
         assert [f["i"] for f in frames] == list(range(len(frames)))
         assert reply["time"] == frames[-1]["t"] and not reply["ended"]  # the last frame shown is the take-over
         for f in frames:
@@ -113,6 +115,7 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         assert answer.status_code == 200, answer.text
         assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
+    assert client.get(f"/study/api/sessions/{sid}").json() == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
     again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
     with pytest.raises(WebSocketDisconnect) as closed:  # and played once only
@@ -285,6 +288,11 @@ def test_one_trial_in_chromium_with_the_3d_view(live_server):
             assert takeover == last_frame  # no frame past the take-over reached the page
             page.click("#goal-buttons button[data-goal='9']")
             page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
+            page.reload()  # a reloaded page carries on with the same participant, at the next trial
+            page.wait_for_function("window.study.phase === 'ready'")
+            assert page.evaluate("[window.study.session.id, window.study.trialIndex]") == [next(iter(server.sessions)),
+                                                                                          1]
+            assert len(server.sessions) == 1
             assert not errors, errors
         finally:
             browser.close()

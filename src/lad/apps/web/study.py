@@ -13,6 +13,8 @@ Routes (all under ``/study``):
 - ``GET /study`` the page; ``GET /study/static/...`` its files (``study.js``, ``study.css``, ``view3d.js``);
 - ``GET /study/api/map`` the map built from the scans: occupied cells of a grid;
 - ``POST /study/api/sessions`` (token) a new participant's session: id and trial count;
+- ``GET /study/api/sessions/{id}`` where a session stands (the next unanswered trial, pending take-overs), so a
+  reloaded page resumes instead of starting a new participant;
 - ``GET /study/api/sessions/{id}/trials/{k}`` trial ``k``: its combination, cues and the numbered goals;
 - ``WS /study/api/sessions/{id}/trials/{k}/play?token=...&speed=2`` (token) plays the drive: one frame per tick,
   paced to ``speed`` times real time, with only the cues the combination shows; the page sends
@@ -320,6 +322,13 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         session = study().new_session()
         return {"id": session.id, "trials": len(session.trials),
                 "combinations": list(dict.fromkeys(t.combination for t in session.trials))}
+
+    @router.get("/api/sessions/{sid}")
+    def get_session(sid: str) -> dict:
+        session = study().session(sid)
+        pending = [k for k in range(len(session.trials)) if k not in session.results]
+        return {"id": session.id, "trials": len(session.trials), "next": pending[0] if pending else None,
+                "takeovers": {str(k): t for k, t in session.takeovers.items() if k not in session.results}}
 
     @router.get("/api/sessions/{sid}/trials/{k}")
     def get_trial(sid: str, k: int) -> dict:

@@ -287,10 +287,29 @@ function play() {
 }
 
 // -- wiring -------------------------------------------------------------------------------------------------
+const SESSION_KEY = "lad-study-session";
+
+// A reloaded page carries on with its participant's session (sessionStorage lives as long as the tab).
+async function resume() {
+  const sid = sessionStorage.getItem(SESSION_KEY);
+  if (!sid) return false;
+  let stand;
+  try { stand = await api(`/sessions/${encodeURIComponent(sid)}`); } catch (error) { sessionStorage.removeItem(SESSION_KEY); return false; }
+  state.session = stand;
+  show(["start"], false);
+  if (stand.next === null) { state.phase = "done"; status("All trials done — thank you! Your answers are recorded."); return true; }
+  state.trialIndex = stand.next;
+  await loadTrial();
+  const pending = stand.takeovers[String(stand.next)];
+  if (pending !== undefined) onMessage({ data: JSON.stringify({ type: "takeover", time: pending, ended: false }) });
+  return true;
+}
+
 $("start").addEventListener("click", async () => {
   $("start").disabled = true;
   try {
     state.session = await api("/sessions", { method: "POST", body: "{}" });
+    sessionStorage.setItem(SESSION_KEY, state.session.id);
     state.trialIndex = 0;
     show(["start"], false);
     await loadTrial();
@@ -334,6 +353,7 @@ window.addEventListener("resize", () => { if (view3d) view3d.resize(); });
   try {
     state.map = await api("/map");
     drawMap();
+    if (await resume()) return;
     $("start").disabled = false;
     status("Ready. Press “Start the study”.");
   } catch (error) {
