@@ -132,7 +132,8 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         assert float(row["iihs"]) == pytest.approx(correct * (1 - times[int(row["trial"])] / drive.duration), abs=1e-5)
     summary = list(csv.DictReader((tmp_path / "summary.csv").open()))
     assert [r["combination"] for r in summary] == list(COMBINATIONS) and all(int(r["n"]) == 1 for r in summary)
-    assert "IIHS" in (tmp_path / "summary.md").read_text()
+    text = (tmp_path / "summary.md").read_text()
+    assert "IIHS" in text and f"| {sid} |" in text
     assert client.get("/study/api/summary").json()["combinations"][0]["n"] == 1
 
 

@@ -14,6 +14,7 @@ from lad.evaluate.study.scores import (
     Stat,
     TrialResult,
     iihs,
+    participants_markdown,
     read_results_csv,
     summarise,
     summary_markdown,
@@ -102,6 +103,8 @@ def test_summary_and_csv_round_trip(tmp_path):
     assert summary["map"].accuracy.mean == pytest.approx(1 / 3)
     assert summary["map"].iihs.mean == pytest.approx((1 - 10 / 40) / 3)
     assert "| map |" in summary_markdown(summarise(rows))
+    per_person = participants_markdown(rows, ["map", "haptic", "gaze"])
+    assert f"| a | {(1 - 10 / 40) / 3:.3f} | — | 0.000 | map |" in per_person
     stat = Stat.of([1.0, 2.0, 3.0, 4.0])
     assert stat.mean == 2.5 and stat.std == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
     assert stat.ci95 == pytest.approx(3.182446 * stat.std / 2, rel=1e-5)  # t(0.975, 3) = 3.1824

@@ -46,6 +46,7 @@ from pydantic import BaseModel
 from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, Trial, session_trials
 from lad.evaluate.study.scores import (
     TrialResult,
+    participants_markdown,
     read_results_csv,
     summarise,
     summary_markdown,
@@ -238,8 +239,10 @@ class StudyServer:
         summary = summarise(results, list(COMBINATIONS))
         write_summary(summary, self.out_dir / "summary.csv")
         n_people = len({r.participant for r in results})
-        (self.out_dir / "summary.md").write_text(f"# Intention-inference study: {n_people} participant(s), "
-                                                 f"{len(results)} trial(s)\n\n{summary_markdown(summary)}")
+        (self.out_dir / "summary.md").write_text(
+            f"# Intention-inference study: {n_people} participant(s), {len(results)} trial(s)\n\n"
+            f"Analysed trials (the recurring goals):\n\n{summary_markdown(summary)}\n"
+            f"IIHS per participant:\n\n{participants_markdown(results, list(COMBINATIONS))}")
 
 
 def _token_ok(given: str | None, token: str) -> bool:

@@ -163,6 +163,24 @@ def summary_markdown(summary: Sequence[CombinationSummary]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def participants_markdown(results: Iterable[TrialResult], combinations: Sequence[str]) -> str:
+    """Mean IIHS of each participant under each combination (analysed trials), as the thesis' fig. 3.13 plots it;
+    ``—`` where a participant has no analysed trial under a combination yet."""
+    rows = [r for r in results if r.analysed]
+    people = list(dict.fromkeys(r.participant for r in rows))
+    lines = ["| participant | " + " | ".join(combinations) + " | best |", "|---|" + "---|" * (len(combinations) + 1)]
+    for person in people:
+        means = {}
+        for c in combinations:
+            scores = [r.iihs for r in rows if r.participant == person and r.combination == c]
+            means[c] = float(np.mean(scores)) if scores else math.nan
+        finite = {c: m for c, m in means.items() if math.isfinite(m)}
+        best = max(finite, key=finite.get) if finite else "—"
+        cells = [f"{means[c]:.3f}" if math.isfinite(means[c]) else "—" for c in combinations]
+        lines.append(f"| {person} | " + " | ".join(cells) + f" | {best} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_summary(summary: Sequence[CombinationSummary], path: str | Path) -> Path:
     """The summary as a CSV, one row per combination (mean, std, ci95 of each score, and n)."""
     path = Path(path)
