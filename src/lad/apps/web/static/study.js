@@ -182,12 +182,13 @@ function scheduleRender() {
   requestAnimationFrame(() => { drawPending = false; render(); pollGamepad(); });
 }
 
+// A gamepad button takes over when it goes down during the playback (one held since before does not).
+let padHeld = true;
 function pollGamepad() {
-  if (state.phase !== "playing") return;
   const pads = navigator.getGamepads ? navigator.getGamepads() : [];
-  for (const pad of pads) {
-    if (pad && pad.buttons.some((b) => b.pressed)) { takeOver(); return; }
-  }
+  const pressed = Array.from(pads).some((pad) => pad && pad.buttons.some((b) => b.pressed));
+  if (pressed && !padHeld && state.phase === "playing") takeOver();
+  padHeld = pressed;
 }
 
 function show(ids, visible) { for (const id of ids) $(id).hidden = !visible; }
