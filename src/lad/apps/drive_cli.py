@@ -11,6 +11,24 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 
+def resolve_assistant(name: str, course, spec):
+    """What ``--assistant NAME`` means for a :class:`lad.triad.loop.Seat`: ``(assistant, make_remote)``.
+
+    ``none``, ``simulated`` and ``remote`` stay names (``make_remote`` builds remote assistants for ``course``
+    and ``spec``); ``model:RUN`` loads the learned assistant of a ``lad train`` run (one object serves every
+    seat that names it).
+    """
+    if name.startswith("model:"):
+        from lad.learn.assistant import LearnedAssistant
+
+        return LearnedAssistant.from_run(name[len("model:"):]), None
+    if name == "remote":
+        from lad.agents.remote_assistant import remote_assistant_factory
+
+        return name, remote_assistant_factory(course, spec)
+    return name, None
+
+
 def drive(
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The course's track number."),
@@ -50,17 +68,8 @@ def drive(
         raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
     config = TriadConfig(arbitration=ArbitrationConfig(mode=arbitration), safety=SafetyConfig(mode=safety),
                          max_lap_time=max_lap_time)
-    helper = assistant
-    if assistant.startswith("model:"):
-        from lad.learn.assistant import LearnedAssistant
-
-        helper = LearnedAssistant.from_run(assistant[len("model:"):])  # one object serves every lap of the batch
+    helper, make_remote = resolve_assistant(assistant, the_course, get_spec(wheelchair))
     seat = Seat(driver=driver, assistant=helper, help_policy=HelpPolicy(kind=help_policy))
-    make_remote = None
-    if assistant == "remote":
-        from lad.agents.remote_assistant import remote_assistant_factory
-
-        make_remote = remote_assistant_factory(the_course, get_spec(wheelchair))
     triad = Triad(the_course, get_spec(wheelchair), [seat] * laps, config, make_remote=make_remote)
     goals = the_course.tracks[track]
     console = Console()
