@@ -38,6 +38,7 @@ def _register_groups() -> None:
         drive_cli,
         learn_cli,
         record_cli,
+        serve_cli,
         wheelchair_cli,
         world_cli,
     )
@@ -54,6 +55,7 @@ def _register_groups() -> None:
     app.add_typer(campaign_cli.app, name="campaign")
     app.command("train")(learn_cli.train)
     app.command("tune")(learn_cli.tune)
+    app.command("serve")(serve_cli.serve)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,6 +18,8 @@ People take part through a :class:`SeatInput` per seat and tick:
   drives alone);
 - ``stop``: the wheelchair is commanded to rest (the web app's failsafe for a stale driver).
 
+The instructor watches simulated drivers only: a person standing still may mean to.
+
 Who sits in a seat can change between ticks (:meth:`TriadSession.set_seat`), and an *endless* session draws a
 random next goal whenever one is reached (free driving). A ``sink`` is called with every :class:`Tick`
 (e.g. to stream a bag while driving).
@@ -356,8 +358,10 @@ class TriadSession:
                 self._over = True
                 return self._finish_tick(tick_time, moved, values, reached, plans)
         self.obs = obs = self.sim.step(command)
-        # The instructor: a wheelchair stuck too long goes onto its plan, past the obstacle.
-        stuck = self.instructor.stuck(obs.poses, active)
+        # The instructor: a wheelchair stuck too long goes onto its plan, past the obstacle. It watches the
+        # simulated drivers only: a person who stands still may mean to.
+        watched = active if people is None or people.driver is None else active & ~people.driver
+        stuck = self.instructor.stuck(obs.poses, watched)
         if stuck.any():
             for b in np.flatnonzero(stuck):
                 path = driver.paths[b]

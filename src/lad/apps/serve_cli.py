@@ -1,0 +1,73 @@
+"""``lad serve``: people in the driver's and the assistant's seats, in a browser (issue 7, thesis §§ 3.1–3.3)."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import typer
+
+
+def serve(
+    course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
+    track: int = typer.Option(1, help="The track the drive starts on; then random goals (free driving)."),
+    host: str = typer.Option("127.0.0.1", help="Address to listen on (127.0.0.1: this machine only)."),
+    port: int = typer.Option(8000, help="Port to listen on (0: any free port)."),
+    wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
+    driver: str = typer.Option("person", help="person | optimal | a disability (simulated driver)."),
+    disability: str = typer.Option("optimal", help="The impairment a person's stick goes through ('optimal': none)."),
+    assistant: str = typer.Option("simulated", help="person | none | simulated | remote | model:RUN."),
+    model: list[str] = typer.Option([], help="More model:RUN assistants to offer in the pages' menus (repeat)."),
+    help_policy: str = typer.Option("threshold", help="When a simulated driver asks for help: always | never | "
+                                    "threshold."),
+    map_mode: str = typer.Option("scan", "--map", help="The assistant's map: scan (built from the scans) | "
+                                 "localisation (the course's map)."),
+    safety: str = typer.Option("collision_avoidance", help="collision_avoidance | obstacle_avoidance | off"),
+    arbitration: str = typer.Option("ask_for_help", help="ask_for_help | takeover | blend"),
+    record: Path = typer.Option(None, help="Record every run as a bag (MCAP) in this directory."),
+    seed: int = typer.Option(0, help="Seed of the run."),
+) -> None:
+    """Serve the teleoperation pages: the simulation runs here at 10 ticks/s; a person drives or assists in a
+    browser with a gamepad, the keyboard or an on-screen stick. Prints the URL with the access token.
+
+    Example: lad serve --course test --disability driver-3 --assistant simulated --record out/web
+    """
+    import uvicorn
+
+    from lad.apps.web.runtime import Roles, Teleop
+    from lad.apps.web.security import new_token
+    from lad.apps.web.server import create_app
+
+    roles = Roles(driver=driver, disability=disability, assistant=assistant, help_policy=help_policy)
+    print("preparing the course and the wheelchair ...", flush=True)
+    teleop = Teleop.build(course=course, track=track, wheelchair=wheelchair, roles=roles, models=model, seed=seed,
+                          map_mode=map_mode, record=record, safety=safety, arbitration=arbitration)
+    token = new_token()
+    app = create_app(teleop, token=token)
+    sock = _listen(host, port)
+    bound = sock.getsockname()[1]
+    shown = f"[{host}]" if ":" in host else host
+    print(f"lad serve: {teleop.triad.course.name}, track {track}, {teleop.triad.spec.name}")
+    print(f"  driver:    http://{shown}:{bound}/driver?token={token}")
+    print(f"  assistant: http://{shown}:{bound}/assistant?token={token}")
+    print(f"  view only: http://{shown}:{bound}/view")
+    print(f"  start:     http://{shown}:{bound}/?token={token}", flush=True)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print("  warning: listening beyond this machine; anyone with the token can drive", flush=True)
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws_max_size=65536, ws_ping_interval=5.0))
+    server.run(sockets=[sock])
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port`` (port 0: a free one), so the URL printed has the real port."""
+    from lad.core.errors import InputError
+
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0]
+        sock = socket.socket(family, kind, proto)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(address)
+    except OSError as error:
+        raise InputError("lad serve", "host/port", f"{host}:{port}", f"a free address to listen on ({error})") from None
+    sock.listen(128)
+    return sock

@@ -1,0 +1,1 @@
+"""The web teleoperation app: lad serve (server, pages) and the intention-inference study."""

@@ -1,0 +1,100 @@
+// The assistant's page (and, read-only, the view page): only what the robot senses — the map built from
+// its scans (or the localisation map), the live scan, the wheelchair with a seated driver whose head turns
+// with their gaze — and the driver's stick as a ghost on the assistant's (haptic pairing: also a rumble
+// where the gamepad has one). An optional first-person 3-D view comes from /static/view3d.js when present.
+import { MapView, Stick, STEERING, connect, decodeScan, rolesPanel, setText, showRoles } from "/static/common.js";
+
+const role = document.body.dataset.role; // "assistant" or "view"
+const control = role === "assistant";
+const view = new MapView(document.getElementById("map"));
+const stick = new Stick(document.getElementById("stick"));
+const takeoverButton = document.getElementById("takeover");
+const state = { hello: null, tick: null, scan: null, takeover: false, padButton: false, previousGhost: null,
+                firstPerson: null };
+window.lad = { role, lastTick: null, state };
+if (!control) {
+  for (const e of document.querySelectorAll(".control, #takeover")) e.hidden = true;
+  document.querySelector(".hint").textContent = "View only: this page cannot drive.";
+}
+
+const link = connect(role, {
+  hello(m) { state.hello = m; view.setExtent(m.extent); showRoles(m.roles);
+    setText("mapmode", m.map_mode === "scan" ? "built from the scans" : "localisation map");
+    if (control) rolesPanel(link, m); },
+  map(m) { view.setPicture(m); },
+  tick(m) {
+    state.tick = m; state.scan = decodeScan(m.scan); window.lad.lastTick = m;
+    if (control) sendInput();
+    showRoles(m.roles);
+    if (state.firstPerson && !document.getElementById("view3d").hidden) {
+      const h = state.hello;
+      state.firstPerson.update({ ranges: state.scan, angle_min: 0, angle_increment: (2 * Math.PI) / state.scan.length,
+                                 range_max: h ? h.range_max : 10, pose: m.pose });
+    }
+  },
+  roles(m) { showRoles(m.roles); },
+  error(m) { setText("error", m.message); setTimeout(() => setText("error", ""), 4000); },
+});
+
+function sendInput() {
+  link.send({ type: "input", tick: link.lastTick, stick: stick.value, takeover: state.takeover });
+}
+function setTakeover(on) {
+  state.takeover = on;
+  takeoverButton.setAttribute("aria-pressed", String(on));
+  takeoverButton.textContent = on ? "Driving — hand back" : "Take over";
+  sendInput();
+}
+takeoverButton.onclick = () => setTakeover(!state.takeover);
+window.addEventListener("keydown", (e) => {
+  if (!control || e.repeat || ["INPUT", "SELECT"].includes(e.target.tagName)) return;
+  if (e.code === "KeyT") { setTakeover(!state.takeover); e.preventDefault(); }
+});
+
+// The optional 3-D panel: loaded only when asked for, and the page works without it.
+document.getElementById("show3d").onchange = async (event) => {
+  const canvas = document.getElementById("view3d");
+  canvas.hidden = !event.target.checked;
+  if (!event.target.checked || state.firstPerson) { if (state.firstPerson) state.firstPerson.resize(); return; }
+  try {
+    const module = await import("/static/view3d.js");
+    state.firstPerson = module.createFirstPersonView(canvas);
+    state.firstPerson.resize();
+  } catch (error) {
+    canvas.hidden = true; event.target.checked = false;
+    setText("error", "no 3-D view in this installation");
+  }
+};
+
+function frame() {
+  const { button } = stick.poll();
+  if (control && button && !state.padButton) setTakeover(!state.takeover);
+  state.padButton = button;
+  const m = state.tick, hello = state.hello;
+  view.clear();
+  if (m && hello) {
+    if (document.getElementById("showscan").checked && state.scan) view.scan(m.pose, state.scan);
+    view.wheelchair(m.pose, hello.footprint, m.gaze);
+    stick.ghost = m.driver_stick; stick.ghostLabel = "driver";
+    if (control) {
+      const previous = state.previousGhost || m.driver_stick;
+      const pull = Math.hypot(m.driver_stick[0] - stick.value[0], m.driver_stick[1] - stick.value[1]);
+      const shake = Math.hypot(m.driver_stick[0] - previous[0], m.driver_stick[1] - previous[1]);
+      stick.rumble(0.5 * pull + 2 * shake);
+      state.previousGhost = m.driver_stick;
+    }
+    setText("request", m.takeover ? "you have taken over" : (m.help ? "the driver asks for help" : "the driver drives"));
+    setText("steering", STEERING[m.steering]);
+    setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
+    setText("driver", `${m.driver_stick[0].toFixed(2)}, ${m.driver_stick[1].toFixed(2)}`);
+    setText("rate", `${m.rate.toFixed(1)} ticks/s`);
+    setText("recording", m.recording ? `● recording ${m.recording.split("/").pop()}` : "");
+    const banner = document.getElementById("banner");
+    banner.hidden = !(m.failsafe.assistant_stale && m.roles.assistant === "person" && control);
+    banner.textContent = "your link is late: assistance stopped, the driver keeps control";
+  }
+  stick.draw();
+  requestAnimationFrame(frame);
+}
+requestAnimationFrame(frame);
+if (control) setInterval(sendInput, 50);

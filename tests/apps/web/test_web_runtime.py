@@ -1,0 +1,132 @@
+"""The teleoperation run without the web, on a made-up clock: failsafes, roles, messages, recording."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lad.apps.web.runtime import Roles, Teleop
+from lad.apps.web.security import InputMessage
+from lad.control.arbitration import Steering
+from lad.core.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def teleop(tmp_path_factory):
+    out = tmp_path_factory.mktemp("web") / "bags"
+    teleop = Teleop.build(course="test", track=1, roles=Roles(driver="person", assistant="person"), record=out)
+    yield teleop
+    teleop.close()
+
+
+class Pages:
+    """Two pages that answer every tick at once (a 10 ms round trip) until told to go quiet."""
+
+    def __init__(self, teleop):
+        self.teleop, self.now = teleop, 100.0
+        self.driver, self.assistant = (1.0, 0.0), (0.3, 0.8)
+        self.help, self.takeover = False, False
+        self.driver_on = self.assistant_on = True
+        self.teleop.claim("driver", 1)
+        self.teleop.claim("assistant", 2)
+
+    def tick(self):
+        tick = self.teleop.tick(self.now)
+        self.teleop.sent(tick, self.now)
+        reply = self.now + 0.01
+        if self.driver_on:
+            self.teleop.driver_input(InputMessage(tick.index, self.driver, help=self.help), reply, 1)
+        if self.assistant_on:
+            self.teleop.assistant_input(InputMessage(tick.index, self.assistant, takeover=self.takeover), reply, 2)
+        self.now += 0.1
+        return tick.values
+
+
+def test_a_quiet_driver_stops_the_wheelchair(teleop):
+    teleop.new_run()
+    pages = Pages(teleop)
+    first = pages.tick()
+    assert teleop.failsafe["driver_stale"] and np.all(first["command"][0] == 0)  # nothing received yet
+    for _ in range(15):
+        v = pages.tick()
+    assert not teleop.failsafe["driver_stale"] and v["command"][0, 0] > 0  # driving (slowed by the safety layer)
+    pages.driver_on = False
+    stale = []
+    for _ in range(6):
+        v = pages.tick()
+        stale.append(teleop.failsafe["driver_stale"])
+    assert stale[:2] == [False, False] and all(stale[3:])  # 0.3 s after its last input
+    assert np.all(v["command"][0] == 0)
+
+
+def test_a_quiet_assistant_loses_their_say_and_the_driver_keeps_control(teleop):
+    teleop.new_run()
+    pages = Pages(teleop)
+    pages.help = True
+    for _ in range(5):
+        v = pages.tick()
+    assert v["steering"][0] == Steering.ASSISTANT and v["arbitrated"][0, 1] == pytest.approx(0.8)
+    pages.assistant_on = False
+    for _ in range(5):
+        v = pages.tick()
+    assert teleop.failsafe["assistant_stale"] and not teleop.failsafe["driver_stale"]
+    assert v["steering"][0] == Steering.DRIVER and not v["help"][0]
+    np.testing.assert_array_equal(v["arbitrated"][0], [1.0, 0.0])  # the driver's own stick
+
+
+def test_only_the_seats_newest_page_counts(teleop):
+    teleop.new_run()
+    pages = Pages(teleop)
+    pages.tick()
+    teleop.claim("driver", 3)  # a second driver page opened: the first one no longer drives
+    tick = teleop.tick(pages.now)
+    teleop.sent(tick, pages.now)
+    assert not teleop.driver_input(InputMessage(tick.index, (1.0, 0.0)), pages.now + 0.01, 1)
+    assert teleop.driver_input(InputMessage(tick.index, (1.0, 0.0)), pages.now + 0.01, 3)
+
+
+def test_roles_are_checked_and_changed_while_driving(teleop):
+    with pytest.raises(InputError, match="assistant"):
+        teleop.roles_from({"assistant": "model:/etc"})  # only the models lad serve was given
+    with pytest.raises(InputError, match="driver"):
+        teleop.roles_from({"driver": "nobody"})
+    teleop.set_roles(teleop.roles_from({"driver": "driver-3", "assistant": "simulated", "help_policy": "always"}))
+    moving = []
+    for k in range(10):
+        v = teleop.tick(500.0 + 0.1 * k).values
+        moving.append(np.any(v["command"][0] != 0))
+    assert v["steering"][0] == Steering.ASSISTANT and any(moving)  # simulated: no failsafe holds it
+    assert teleop.session.seats[0].driver == "driver-3"
+    teleop.set_roles(Roles(driver="person", assistant="person"))
+
+
+def test_messages_show_the_assistant_only_what_the_robot_senses(teleop):
+    tick = teleop.tick(600.0)
+    messages = teleop.tick_messages(tick)
+    assistant, driver = json.loads(messages["assistant"]), json.loads(messages["driver"])
+    assert "goal" not in assistant and "goal" in driver
+    scan = np.frombuffer(__import__("base64").b64decode(assistant["scan"]), dtype="<f4")
+    np.testing.assert_array_equal(scan, tick.values["scan"][0].astype(np.float32))  # float32, as bags keep it
+    hello = json.loads(teleop.hello("assistant"))
+    assert "segments" not in hello and "goals" not in hello
+    assert "segments" in json.loads(teleop.hello("driver"))
+    picture = json.loads(teleop.map_message(force=True))
+    assert picture["type"] == "map" and picture["mode"] == "scan"
+    assert teleop.scan_map.grey().min() < 100  # walls seen from the scans are in the map
+
+
+def test_recorded_runs_build_a_dataset(teleop, tmp_path):
+    from lad.data.bag_reader import read_demonstration
+    from lad.data.dataset import LadDataset, SplitRule, build_dataset
+
+    teleop.new_run()
+    teleop.set_roles(Roles(driver="driver-3", assistant="simulated", help_policy="threshold"))
+    for k in range(40):
+        teleop.tick(700.0 + 0.1 * k)
+    bag = teleop.bags[-1]
+    teleop.new_run()  # closes the bag
+    demo = read_demonstration(bag)
+    assert demo.metadata["lad.source"] == "lad serve" and demo.metadata["lad.driver"] == "driver-3"
+    out = build_dataset([demo], tmp_path / "dataset", splits=SplitRule(train=("test",)))
+    ds = LadDataset(out)
+    assert ds.info["total_episodes"] == 1 and ds.info["total_frames"] >= 35
