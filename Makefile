@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: demo test test-all lint bench clean
+.PHONY: demo test test-all lint bench clean browser
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
@@ -19,12 +19,21 @@ demo: $(STAMP)
 	$(BIN)/lad demo --out $(OUT)
 
 ## test: layer contracts, lint, and the fast test suite.
-test: $(STAMP) lint
+test: $(STAMP) lint browser
 	$(BIN)/python -m pytest -q
 
 ## test-all: also the slow end-to-end tests.
-test-all: $(STAMP) lint
+test-all: $(STAMP) lint browser
 	$(BIN)/python -m pytest -q -m ''
+
+## browser: Debian's chromium for the browser tests (lad serve's pages), installed with apt-get when it is
+## missing and this is root on a machine with apt-get; otherwise those tests skip and say why.
+browser:
+	@if [ ! -x /usr/bin/chromium ] && command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+		echo "installing chromium for the browser tests (apt-get)"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+			|| echo "could not install chromium: the browser tests will be skipped"; \
+	fi
 
 lint: $(STAMP)
 	$(BIN)/lint-imports

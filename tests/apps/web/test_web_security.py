@@ -43,7 +43,8 @@ def test_messages_are_parsed_strictly():
             parse_message(bad)
     message = parse_input({"type": "input", "tick": 7, "stick": [5, -0.5], "help": True})
     assert message.seen_tick == 7 and message.stick == (1.0, -0.5) and message.help is True
-    for bad in ({"tick": "7", "stick": [0, 0]}, {"tick": 1, "stick": [0, 0], "help": "yes"}, {"tick": True, "stick": [0, 0]}):
+    for bad in ({"tick": "7", "stick": [0, 0]}, {"tick": 1, "stick": [0, 0], "help": "yes"},
+                {"tick": True, "stick": [0, 0]}):
         with pytest.raises(MessageError):
             parse_input(bad)
 

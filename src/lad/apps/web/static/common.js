@@ -15,12 +15,14 @@ export function connect(role, handlers) {
   const open = () => {
     const socket = new WebSocket(`${scheme}://${location.host}/ws/${role}${query}`);
     link.socket = socket;
-    socket.onopen = () => { link.open = true; if (status) status.textContent = "connected"; };
-    socket.onclose = (event) => {
+    let opened = false;
+    socket.onopen = () => { opened = link.open = true; if (status) status.textContent = "connected"; };
+    socket.onclose = () => {
       link.open = false;
-      if (status) status.textContent = event.code === 1008 ? "refused: the page's URL needs the token lad serve printed"
-        : "disconnected — retrying";
-      if (event.code !== 1008) setTimeout(open, 1000);
+      // A handshake refused for want of the token never opens (browsers do not say why).
+      if (status) status.textContent = opened ? "disconnected — retrying"
+        : "refused or unreachable: use the URL lad serve printed (with its token) — retrying";
+      setTimeout(open, opened ? 1000 : 3000);
     };
     socket.onmessage = (event) => {
       const message = JSON.parse(event.data);
