@@ -76,6 +76,8 @@ function frame() {
     if (document.getElementById("showscan").checked && state.scan) view.scan(m.pose, state.scan);
     view.wheelchair(m.pose, hello.footprint, m.gaze);
     stick.ghost = m.driver_stick; stick.ghostLabel = "driver";
+    // A simulated assistant holds the seat: its stick (the driver's linear, its angular) instead of yours.
+    stick.shown = m.roles.assistant === "person" ? null : [m.driver_stick[0], m.assistant];
     if (control) {
       const previous = state.previousGhost || m.driver_stick;
       const pull = Math.hypot(m.driver_stick[0] - stick.value[0], m.driver_stick[1] - stick.value[1]);

@@ -91,6 +91,19 @@ export class MapView {
       c.drawImage(p.image, px, py, p.size[0] * s, p.size[1] * s);
     }
   }
+  // The course's extent as a white floor (the driver sees the world; the assistant's map draws its own).
+  floor() {
+    const [x0, y0, w, h] = this.extent;
+    const [px, py] = this.toCanvas(x0, y0 + h);
+    this.ctx.fillStyle = "#fff";
+    this.ctx.fillRect(px, py, w * this.scale, h * this.scale);
+  }
+  // A dashed line from the wheelchair to the goal it drives to.
+  leg(pose, goal) {
+    const c = this.ctx, [ax, ay] = this.toCanvas(pose[0], pose[1]), [bx, by] = this.toCanvas(goal[0], goal[1]);
+    c.strokeStyle = "rgba(30, 140, 60, 0.9)"; c.lineWidth = 2; c.setLineDash([8, 6]);
+    c.beginPath(); c.moveTo(ax, ay); c.lineTo(bx, by); c.stroke(); c.setLineDash([]);
+  }
   segments(segments, colour = "#222") {
     const c = this.ctx;
     c.strokeStyle = colour;
@@ -173,6 +186,7 @@ export class Stick {
     this.value = [0, 0];
     this.ghost = null;
     this.ghostLabel = "";
+    this.shown = null; // when set, drawn instead of the own stick (a simulated agent holds this seat)
     this.source = "keyboard";
     this.keys = new Set();
     this.dragging = false;
@@ -243,8 +257,9 @@ export class Stick {
       c.fillStyle = "#d9822b"; c.font = `${Math.max(10, r * 0.12)}px sans-serif`; c.textAlign = "center";
       c.fillText(this.ghostLabel, gx, gy - r * 0.22);
     }
-    const [sx, sy] = at(this.value);
-    c.fillStyle = "#2f5fb3"; c.beginPath(); c.arc(sx, sy, r * 0.15, 0, 2 * Math.PI); c.fill();
+    const [sx, sy] = at(this.shown || this.value);
+    c.fillStyle = this.shown ? "#7f8fb0" : "#2f5fb3";
+    c.beginPath(); c.arc(sx, sy, r * 0.15, 0, 2 * Math.PI); c.fill();
   }
 }
 

@@ -45,7 +45,9 @@ function frame() {
   const m = state.tick, hello = state.hello;
   view.clear();
   if (hello) {
+    view.floor();
     view.segments(hello.segments);
+    if (m && m.goal && hello.goals[m.goal]) view.leg(m.pose, hello.goals[m.goal]);
     view.goals(hello.goals, hello.track, m ? m.goal : null);
   }
   if (m && hello) {
@@ -53,6 +55,7 @@ function frame() {
     const helping = m.steering !== 0;
     stick.ghost = helping ? m.arbitrated : null;
     stick.ghostLabel = "assistant";
+    stick.shown = m.roles.driver === "person" ? null : m.driver_stick; // a simulated driver holds the stick
     setText("goal", m.goal ? `goal ${m.goal}` : "lap over");
     setText("steering", STEERING[m.steering] + (m.takeover ? " (took over)" : ""));
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
