@@ -93,3 +93,12 @@ def test_the_assistant_page_shows_the_scan_built_map(server, browser):
                            "document.getElementById('error').textContent.includes('3-D')", timeout=5_000)
     assert not errors, errors
     page.close()
+
+
+def test_the_view_page_watches_without_controls(server, browser):
+    page = browser.new_page()
+    page.goto(f"{server.base}/view")
+    page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
+    assert page.is_hidden("#takeover") and page.is_hidden("details.control")
+    assert "cannot drive" in page.text_content(".hint")
+    page.close()
