@@ -193,7 +193,7 @@ export class Stick {
     this.gamepadIndex = null;
     const setFromPointer = (event) => {
       const rect = canvas.getBoundingClientRect();
-      const r = Math.min(rect.width, rect.height) / 2 * 0.85;
+      const r = Math.min(rect.width, rect.height) / 2 * 0.72;
       let dx = (event.clientX - rect.left - rect.width / 2) / r, dy = (event.clientY - rect.top - rect.height / 2) / r;
       const m = Math.hypot(dx, dy); if (m > 1) { dx /= m; dy /= m; }
       this.value = [-dy, -dx]; this.source = "screen";
@@ -242,12 +242,13 @@ export class Stick {
                                          weakMagnitude: Math.min(1, strength * 0.5) }).catch(() => {});
   }
   draw() {
-    const c = this.ctx, w = this.canvas.width, h = this.canvas.height, r = Math.min(w, h) / 2 * 0.85;
+    const c = this.ctx, w = this.canvas.width, h = this.canvas.height, r = Math.min(w, h) / 2 * 0.72;
     const cx = w / 2, cy = h / 2;
     const at = ([lin, ang]) => [cx - ang * r, cy - lin * r];
     c.clearRect(0, 0, w, h);
     c.fillStyle = "#f4f4f4"; c.strokeStyle = "#999"; c.lineWidth = 2;
     c.beginPath(); c.arc(cx, cy, r, 0, 2 * Math.PI); c.fill(); c.stroke();
+    c.strokeStyle = "#e4e4e4"; c.strokeRect(cx - r, cy - r, 2 * r, 2 * r); // the joystick square [-1, 1]²
     c.strokeStyle = "#ddd"; c.beginPath(); c.moveTo(cx - r, cy); c.lineTo(cx + r, cy); c.moveTo(cx, cy - r);
     c.lineTo(cx, cy + r); c.stroke();
     if (this.ghost) {
