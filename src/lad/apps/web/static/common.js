@@ -194,8 +194,9 @@ export class Stick {
     const setFromPointer = (event) => {
       const rect = canvas.getBoundingClientRect();
       const r = Math.min(rect.width, rect.height) / 2 * 0.72;
-      let dx = (event.clientX - rect.left - rect.width / 2) / r, dy = (event.clientY - rect.top - rect.height / 2) / r;
-      const m = Math.hypot(dx, dy); if (m > 1) { dx /= m; dy /= m; }
+      const clamp = (v) => Math.max(-1, Math.min(1, v));
+      const dx = clamp((event.clientX - rect.left - rect.width / 2) / r);
+      const dy = clamp((event.clientY - rect.top - rect.height / 2) / r);
       this.value = [-dy, -dx]; this.source = "screen";
     };
     canvas.addEventListener("pointerdown", (e) => { this.dragging = true; canvas.setPointerCapture(e.pointerId);
