@@ -13,6 +13,7 @@ from lad.apps.web.security import (
     RateLimiter,
     clamp_stick,
     new_token,
+    origin_allowed,
     parse_input,
     parse_message,
     token_matches,
@@ -93,3 +94,10 @@ def test_tick_clock_keeps_its_schedule_through_an_overrun():
     assert deadlines == pytest.approx([0.1 * k for k in range(30)])  # no drift: the schedule is kept
     clock.advance(10.0)  # a long stall restarts the schedule instead of a burst of catch-up ticks
     assert clock.delay(10.0) <= 0.1 and clock.skipped > 0
+
+
+def test_pages_of_other_sites_may_not_connect():
+    assert origin_allowed("http://127.0.0.1:8000", "127.0.0.1:8000")
+    assert origin_allowed(None, "127.0.0.1:8000")  # not a browser: the token decides
+    for origin in ("http://evil.example", "http://127.0.0.1:9999", "null", "file://", "http://127.0.0.1:8000.evil"):
+        assert not origin_allowed(origin, "127.0.0.1:8000")

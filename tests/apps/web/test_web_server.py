@@ -51,6 +51,8 @@ def test_without_the_token_nothing_can_control(server):
         with pytest.raises(InvalidStatus) as refused:
             connect(url, open_timeout=5)
         assert refused.value.response.status_code == 403
+    with pytest.raises(InvalidStatus):  # the token, but from a page of another site
+        connect(f"{server.ws}/ws/driver?token={server.token}", origin="http://evil.example", open_timeout=5)
     set_roles(server, driver="person", assistant="simulated")
     # A view-only page may send what it likes: the wheelchair stays where the stale-driver failsafe holds it.
     with connect(f"{server.ws}/ws/view") as view:

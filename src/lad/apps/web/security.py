@@ -61,6 +61,23 @@ def require_token(expected: str):
     return check
 
 
+def origin_allowed(origin: str | None, host: str | None) -> bool:
+    """Whether a WebSocket's ``Origin`` header may connect to the server at ``host`` (the ``Host`` header).
+
+    A browser names the page that opened the connection; a page served by another site (cross-site WebSocket
+    hijacking: any site a person visits can try ``ws://127.0.0.1:8000``) is refused even before the token is
+    looked at. Clients that are not browsers send no ``Origin`` and are judged by the token alone.
+    """
+    if origin is None:
+        return True
+    if not host:
+        return False
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(origin)
+    return parts.scheme in ("http", "https") and parts.netloc.lower() == host.lower()
+
+
 class MessageError(ValueError):
     """A message from a page that is malformed; it is dropped (and counted), never acted on."""
 

@@ -8,6 +8,8 @@ pages connect over WebSocket and get each tick as JSON:
   ``new_run`` messages;
 - ``/ws/view``: view-only (no token); whatever it sends is read and dropped.
 
+A browser's connection from a page of another site (its ``Origin``) is refused outright.
+
 Every page is a static file of the package (``static/``): nothing is fetched from the internet. A slow page
 never holds up the ticks: each connection has a short queue and loses its oldest messages first.
 """
@@ -29,7 +31,14 @@ from fastapi.staticfiles import StaticFiles
 
 from lad.apps.web.pacing import TickClock
 from lad.apps.web.runtime import MAP_EVERY, Teleop
-from lad.apps.web.security import MessageError, RateLimiter, parse_input, parse_message, require_token
+from lad.apps.web.security import (
+    MessageError,
+    RateLimiter,
+    origin_allowed,
+    parse_input,
+    parse_message,
+    require_token,
+)
 from lad.core.errors import LadError
 
 STATIC = Path(__file__).parent / "static"
@@ -154,6 +163,9 @@ def create_app(teleop: Teleop, *, token: str) -> FastAPI:
         return JSONResponse(hub.status())
 
     async def serve(websocket: WebSocket, role: str) -> None:
+        if not origin_allowed(websocket.headers.get("origin"), websocket.headers.get("host")):
+            await websocket.close(code=1008, reason="pages of another site may not connect")
+            return
         await websocket.accept()
         client = hub.join(role)
         if role != "view":
@@ -168,8 +180,11 @@ def create_app(teleop: Teleop, *, token: str) -> FastAPI:
                 if picture is not None:
                     await websocket.send_text(picture)
             while True:
-                text = await websocket.receive_text()
-                if role == "view" or not limiter.allow(loop.time()):
+                received = await websocket.receive()
+                if received["type"] == "websocket.disconnect":
+                    break
+                text = received.get("text")
+                if text is None or role == "view" or not limiter.allow(loop.time()):
                     continue  # view-only pages act on nothing; a flood is dropped unread
                 reply = _handle(hub, client, text, loop.time())
                 if reply is not None:
