@@ -57,6 +57,15 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     page.keyboard.up("ArrowUp")
     assert moved["intended"][0] == 1.0  # the key is full forward on the stick
     assert math.dist(moved["pose"][:2], start["pose"][:2]) > 0.1  # [m]
+    # The on-screen stick: dragged up and to the left is forward and turning left.
+    box = page.locator("#stick").bounding_box()
+    centre = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.move(*centre)
+    page.mouse.down()
+    page.mouse.move(centre[0] - 0.3 * box["width"], centre[1] - 0.3 * box["height"], steps=4)
+    dragged = wait_ticks(page, 3)
+    page.mouse.up()
+    assert dragged["intended"][0] > 0.5 and dragged["intended"][1] > 0.5
     page.click("#help")
     helped = wait_ticks(page, 5)
     assert helped["help"] and helped["steering"] == 1  # the assistant steers
