@@ -11,6 +11,11 @@
 and the lap's bookkeeping: the next goal of the track when the current one is reached. B wheelchairs, each
 with its own driver, assistant and help policy (a :class:`Seat`), drive the same track of one course in one
 batched run; every tick goes into the :class:`~lad.triad.trace.Trace`.
+
+:meth:`Triad.run_lap` drives a whole lap; :meth:`Triad.start_lap` returns the
+:class:`~lad.triad.session.TriadSession` that ``run_lap`` steps, for callers that drive tick by tick — with
+people in the seats (:class:`~lad.triad.session.SeatInput`), seats that change while driving, endless drives
+and a per-tick sink (``lad serve``).
 """
 
 from __future__ import annotations
