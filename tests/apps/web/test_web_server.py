@@ -117,6 +117,21 @@ def test_an_assistant_link_lost_for_300_ms_stops_assistance_and_the_driver_keeps
         assert tick["steering"] == 0 and tick["arbitrated"] == [0.5, 0.0]
 
 
+def test_a_flood_of_messages_is_rate_limited_and_bad_ones_change_nothing(server):
+    set_roles(server, driver="person", assistant="simulated")
+    before = server.status()["rate_limited"]
+    with connect(f"{server.ws}/ws/driver?token={server.token}") as ws:
+        tick = next(ticks(ws, 1))
+        for _ in range(300):  # far beyond 40 messages a second
+            ws.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [0.0, 0.0]}))
+        ws.send('{"type": "roles", "driver": "optimal", "stick": [NaN, 0]}')  # may be dropped or refused
+        ws.send(b"\x00binary")
+        tick = list(ticks(ws, 15))[-1]  # still ticking
+    status = server.status()
+    assert status["rate_limited"] > before + 200 and status["errors"] == 0
+    assert status["roles"]["driver"] == "person" and tick["roles"]["driver"] == "person"
+
+
 def test_twenty_viewers_at_10_hz_keep_the_tick_rate(server):
     """20 view-only pages on loopback for 4 s (bounded): the server keeps >= 9.5 ticks per second."""
     import websockets

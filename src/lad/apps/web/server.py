@@ -72,7 +72,8 @@ class Hub:
         self.clients: dict[int, Client] = {}
         self._ids = itertools.count(1)
         self.task: asyncio.Task | None = None
-        self.errors = 0
+        self.errors = 0  # ticks that raised
+        self.rate_limited = 0  # control messages dropped for coming too often
 
     def join(self, role: str) -> Client:
         client = Client(next(self._ids), role)
@@ -118,7 +119,8 @@ class Hub:
         return {"tick": -1 if teleop.last is None else teleop.last.index, "rate": round(teleop.tick_rate(), 3),
                 "roles": teleop.roles.as_dict(), "viewers": roles.count("view"), "drivers": roles.count("driver"),
                 "assistants": roles.count("assistant"), "recording": teleop.recording,
-                "bags": [str(b) for b in teleop.bags], "errors": self.errors, "failsafe": teleop.failsafe}
+                "bags": [str(b) for b in teleop.bags], "errors": self.errors, "rate_limited": self.rate_limited,
+                "failsafe": teleop.failsafe}
 
 
 def _page(path: Path):
@@ -184,8 +186,11 @@ def create_app(teleop: Teleop, *, token: str) -> FastAPI:
                 if received["type"] == "websocket.disconnect":
                     break
                 text = received.get("text")
-                if text is None or role == "view" or not limiter.allow(loop.time()):
-                    continue  # view-only pages act on nothing; a flood is dropped unread
+                if text is None or role == "view":
+                    continue  # view-only pages act on nothing
+                if not limiter.allow(loop.time()):
+                    hub.rate_limited += 1  # a flood is dropped unread
+                    continue
                 reply = _handle(hub, client, text, loop.time())
                 if reply is not None:
                     client.offer(json.dumps(reply))
