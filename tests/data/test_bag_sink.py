@@ -3,10 +3,13 @@ the finished trace."""
 
 from __future__ import annotations
 
+import pytest
+
 from lad.agents.help_policy import HelpPolicy
-from lad.data.bag_reader import open_bag
-from lad.data.bag_sink import BagSink
-from lad.data.bag_writer import BagRecorder, lap_metadata, record_lap
+from lad.core.errors import BagError
+from lad.data.bag_reader import bag_info, open_bag
+from lad.data.bag_sink import BagSink, StreamedLaps
+from lad.data.bag_writer import BagRecorder, lap_metadata, record_lap, record_trace
 from lad.triad.loop import Seat, Triad, TriadConfig
 
 
@@ -29,3 +32,32 @@ def test_a_streamed_bag_equals_the_bag_of_the_trace(tmp_path, trace, course, spe
     assert len(streamed) == len(expected) > 100
     assert {topic for topic, _, _ in streamed} >= {"/scan", "/joy", "/joy_assist", "/plan", "/goal", "/cmd_vel"}
     assert streamed == expected
+
+
+def test_streamed_laps_write_one_bag_a_wheelchair_with_the_trace_bags_messages_and_metadata(tmp_path, trace, course,
+                                                                                             spec):
+    seats = [Seat(driver="driver-3", assistant="simulated", help_policy=HelpPolicy(kind="threshold"))] * 2
+    triad = Triad(course, spec, seats, TriadConfig(max_lap_time=12.0))
+    with StreamedLaps(tmp_path / "run", 2, spec=spec, course=course, metadata={"lad.seed": "3"}) as bags:
+        session = triad.start_lap(course.tracks[1], seed=3, sink=bags.sink)
+        while not session.done:
+            session.step()
+        bags.finish(session.trace())
+    assert bags.paths == [tmp_path / "run" / "lap-1", tmp_path / "run" / "lap-2"]
+    expected = record_trace(trace, tmp_path / "from-trace", spec=spec, course=course, metadata={"lad.seed": "3"})
+    for streamed, written in zip(bags.paths, expected, strict=True):
+        assert _messages(streamed) == _messages(written)
+        assert bag_info(streamed).custom == bag_info(written).custom
+
+
+def test_an_interrupted_streamed_drive_leaves_readable_bags_marked_incomplete(tmp_path, course, spec):
+    triad = Triad(course, spec, [Seat(driver="driver-3")], TriadConfig(max_lap_time=12.0))
+    with pytest.raises(KeyboardInterrupt), StreamedLaps(tmp_path / "lap", 1, spec=spec, course=course) as bags:
+        session = triad.start_lap(course.tracks[1], seed=0, sink=bags.sink)
+        for _ in range(30):
+            session.step()
+        raise KeyboardInterrupt
+    info = bag_info(tmp_path / "lap")
+    assert info.custom["lad.complete"] == "false" and info.topics["/scan"].count == 30
+    with pytest.raises(BagError, match="exists already"):
+        StreamedLaps(tmp_path / "lap", 1, spec=spec, course=course)

@@ -57,3 +57,12 @@ def test_drive_records_its_laps(tmp_path):
                  "--record", str(bag)]) == 0
     assert sorted(p.name for p in bag.iterdir()) == ["lap-1", "lap-2"]
     assert (bag / "lap-1" / "metadata.yaml").exists()
+    from lad.data.bag_reader import bag_info
+
+    custom = bag_info(bag / "lap-2").custom
+    assert custom["lad.complete"] == "true" and custom["lad.driver"] == "driver-3" and custom["lad.seed"] == "0"
+    assert custom["lad.finish_time"] == "nan"  # cut off after 3 s
+    # An existing bag is refused before anything is driven.
+    assert main(["drive", "--course", "test", "--laps", "2", "--out", str(tmp_path / "again"),
+                 "--record", str(bag)]) == 2
+    assert not (tmp_path / "again").exists()

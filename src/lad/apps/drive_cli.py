@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -74,13 +75,23 @@ def drive(
     goals = the_course.tracks[track]
     console = Console()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
-        trace = triad.run_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done))
-    if record is not None and record.exists():
-        from lad.core.errors import BagError
+    bags = None
+    if record is not None:  # the bags stream while the laps are driven (a crash leaves readable bags)
+        from lad.data.bag_sink import StreamedLaps
 
-        raise BagError(record, "exists already", "choose a new --record path or delete the old bag")
+        bags = StreamedLaps(record, laps, spec=triad.spec, course=the_course,
+                            metadata={"lad.seed": str(seed), "lad.help_policy": help_policy, "lad.driver": driver,
+                                      "lad.assistant": seat.assistant_name,
+                                      "lad.track": " ".join(str(g) for g in goals)})
+    with Progress(*columns, console=console, transient=True) as bar, bags or contextlib.nullcontext():
+        task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
+        session = triad.start_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done),
+                                  sink=None if bags is None else bags.sink)
+        while not session.done:
+            session.step()
+        trace = session.trace()
+        if bags is not None:
+            bags.finish(trace)
     out.mkdir(parents=True, exist_ok=True)
     trace_path = trace.save(out / "trace.npz")
     metrics = lap_metrics(trace)
@@ -94,10 +105,6 @@ def drive(
     console.print(table)
     pictures = [save_lap_png(the_course, trace, out / f"lap-{b + 1}.png", b) for b in range(min(laps, 5))]
     console.print(f"trace: {trace_path}\nlaps:  {', '.join(str(p) for p in pictures)}")
-    if record is not None:
-        from lad.data.bag_writer import record_trace
-
-        bags = record_trace(trace, record, spec=get_spec(wheelchair), course=the_course,
-                            metadata={"lad.seed": str(seed), "lad.help_policy": help_policy})
-        console.print(f"bags:  {', '.join(str(p) for p in bags)}")
+    if bags is not None:
+        console.print(f"bags:  {', '.join(str(p) for p in bags.paths)}")
 

@@ -11,8 +11,15 @@ Example:
 
 from __future__ import annotations
 
-from lad.data.bag_writer import BagRecorder
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from lad.core.errors import BagError
+from lad.data.bag_writer import BagRecorder, lap_metadata
+from lad.sim.spec import WheelchairSpec
 from lad.triad.session import Tick
+from lad.triad.trace import Trace
+from lad.world.course import Course
 
 
 class BagSink:
@@ -38,3 +45,63 @@ class BagSink:
         for wheelchair, _goal, path in tick.plans:
             if wheelchair == b and path is not None:
                 self.recorder.write_plan(tick.time, path)
+
+
+class StreamedLaps:
+    """One bag per wheelchair of a batched drive, written while it drives: ``path`` itself for a single lap,
+    else ``path/lap-N`` (the layout of :func:`~lad.data.bag_writer.record_trace`).
+
+    Use it as a context manager and pass :meth:`sink` to :meth:`~lad.triad.loop.Triad.start_lap`; give the
+    finished trace to :meth:`finish` so each bag's metadata says how its lap ended. An exception inside the
+    block closes every bag readable and marked incomplete.
+
+    Example:
+        >>> with StreamedLaps("out/bags/run", 3, spec=spec, course=course) as bags:  # doctest: +SKIP
+        ...     session = triad.start_lap(track, seed=0, sink=bags.sink)
+        ...     while not session.done:
+        ...         session.step()
+        ...     bags.finish(session.trace())
+
+    Raises:
+        BagError: a bag path exists already.
+    """
+
+    def __init__(self, path: str | Path, batch_size: int, *, spec: WheelchairSpec, course: Course | None = None,
+                 metadata: Mapping[str, str] | None = None, names: Sequence[str] | None = None):
+        path = Path(path)
+        if names is None:
+            names = [""] if batch_size == 1 else [f"lap-{b + 1}" for b in range(batch_size)]
+        if len(names) != batch_size:
+            raise BagError(path, f"{len(names)} bag names for {batch_size} wheelchairs", "one name per wheelchair")
+        self.paths = [path / name if name else path for name in names]
+        for bag in self.paths:
+            if bag.exists():
+                raise BagError(bag, "exists already", "choose a new --record path or delete the old bag")
+        self.metadata = dict(metadata or {})
+        self.recorders = [BagRecorder(bag, spec=spec, course=course, metadata=self.metadata) for bag in self.paths]
+        self._sinks = [BagSink(recorder, b) for b, recorder in enumerate(self.recorders)]
+
+    def sink(self, tick: Tick) -> None:
+        """Every wheelchair's part of one tick into its bag."""
+        for sink in self._sinks:
+            sink(tick)
+
+    def finish(self, trace: Trace) -> None:
+        """Put what was run and how each lap ended (its finish time) into the bags' metadata."""
+        for b, recorder in enumerate(self.recorders):
+            recorder.metadata.update(lap_metadata(trace, b, self.metadata))
+
+    def __enter__(self) -> StreamedLaps:
+        opened = []
+        try:
+            for recorder in self.recorders:
+                opened.append(recorder.open())
+        except BaseException:
+            for recorder in opened:
+                recorder.close(complete=False)
+            raise
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        for recorder in self.recorders:
+            recorder.close(complete=exc_type is None)
