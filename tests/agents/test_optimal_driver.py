@@ -66,16 +66,42 @@ def test_a_conflict_is_maneuvered_once_per_leg(course):
     assert driver.maneuvers_anticipated == 2
 
 
-def test_a_maneuver_refused_at_its_first_motion_is_not_planned_again(course):
-    # At the hall's goal 1, facing east, to leave through the door in its north wall towards goal 5.
-    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA), OptimalDriverConfig(anticipate=False))
-    driver.reset(course.goals[5].as_array()[None])
-    pose = course.goals[1].as_array()
-    driver.act(_observation(pose))
+def _held_at_its_first_motion(driver, pose):
+    """Start a stall maneuver at ``pose`` and make its tracker fail there, unmoved, as the safety layer would."""
     assert driver._start_maneuver(0, pose)
     refused = driver._trackers[0]
     refused.failed = True  # as if the safety layer had held it for the tracker's patience, unmoved
+    refused.held_kind = first_motion(refused.maneuver)
+    return refused
+
+
+def test_a_maneuver_refused_at_its_first_motion_is_not_planned_again(course):
+    # At the hall's goal 1, facing east, to leave through the door in its north wall towards goal 5. Without
+    # replans on the way, the driver drops the maneuver and the next stall's maneuver avoids that motion.
+    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA), OptimalDriverConfig(anticipate=False,
+                                                                                   maneuver_replans=0))
+    driver.reset(course.goals[5].as_array()[None])
+    pose = course.goals[1].as_array()
+    driver.act(_observation(pose))
+    refused = _held_at_its_first_motion(driver, pose)
     driver._drive_maneuver(0, pose, np.zeros(2))
     assert driver._trackers[0] is None
     assert driver._start_maneuver(0, pose)
     assert first_motion(driver._trackers[0].maneuver) != first_motion(refused.maneuver)
+
+
+def test_a_held_maneuver_is_planned_again_without_any_motion_refused_there(course):
+    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA), OptimalDriverConfig(anticipate=False))
+    driver.reset(course.goals[5].as_array()[None])
+    pose = course.goals[1].as_array()
+    driver.act(_observation(pose))
+    first = _held_at_its_first_motion(driver, pose)
+    driver._drive_maneuver(0, pose, np.zeros(2))
+    second = driver._trackers[0]
+    assert second is not None and second is not first and second.replans == 1
+    assert first_motion(second.maneuver) != first_motion(first.maneuver)
+    second.failed, second.held_kind = True, first_motion(second.maneuver)  # refused again, still unmoved
+    driver._drive_maneuver(0, pose, np.zeros(2))
+    third = driver._trackers[0]
+    if third is not None:  # both refusals stay banned at this pose
+        assert first_motion(third.maneuver) not in (first_motion(first.maneuver), first_motion(second.maneuver))

@@ -93,15 +93,25 @@ def test_the_tracker_drives_a_maneuver_in_the_simulator():
     sim = Simulator(segments, ARTA, config=SimConfig(scan_noise=False))
     state = sim.reset([start], seed=0)
     tracker = ManeuverTracker(maneuver, planner.config, 0.1)
-    contact = False
+    contact, replans = False, 0
     for _ in range(600):
-        command = tracker.command(sim.state.poses[0], sim.state.velocities[0])
+        pose = sim.state.poses[0]
+        command = tracker.command(pose, sim.state.velocities[0])
+        if tracker.off_plan:  # closed loop, as the optimal driver drives it: plan the rest from here
+            replans += 1
+            fresh = planner.plan(pose, tracker.target)
+            if fresh is None:
+                tracker.carry_on()
+            else:
+                tracker = ManeuverTracker(fresh, planner.config, 0.1)
+            command = tracker.command(pose, sim.state.velocities[0])
         if tracker.done:
             break
         state = sim.step(command[None])
         contact |= bool(state.contact[0])
     assert tracker.done and not tracker.failed
     assert not contact
+    assert replans <= 3
     pose = sim.state.poses[0]
     assert np.hypot(*(pose[:2] - target[:2])) < 0.3
     assert abs((pose[2] - target[2] + math.pi) % (2 * math.pi) - math.pi) < 0.2

@@ -6,6 +6,7 @@ facing the driver would report it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba as nb
@@ -125,12 +126,18 @@ def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, t
         rng: source of glances and estimator noise.
     """
     draws = rng.random(len(scans))
-    alpha = 1.0 - np.exp(-dt / config.time_constant) if config.time_constant > 0 else 1.0
+    alpha = _smoothing(dt, config.time_constant)
     yaw, glance_until, glance_yaw = _gaze_kernel(
         state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
         np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
         config.glance_duration, config.max_yaw, alpha)
     return GazeState(yaw, glance_until, glance_yaw)
+
+
+@functools.lru_cache(maxsize=16)
+def _smoothing(dt: float, time_constant: float) -> float:
+    """The first-order filter's weight of the new target per tick (the same every tick: computed once)."""
+    return float(1.0 - np.exp(-dt / time_constant)) if time_constant > 0 else 1.0
 
 
 @nb.njit(cache=True)

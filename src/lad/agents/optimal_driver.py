@@ -16,19 +16,30 @@ driver without a disability would do from the current state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus
-from lad.control.goal_checker import BlockedChecker, BlockedConfig, GoalChecker, ProgressChecker, ProgressConfig
+from lad.control.goal_checker import (
+    BlockedChecker,
+    BlockedConfig,
+    GoalChecker,
+    ProgressChecker,
+    ProgressConfig,
+    blocked_step,
+    progress_step,
+)
 from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracker, first_motion
 from lad.control.path_conflicts import first_conflict
-from lad.control.path_geometry import distance_to_path, point_along_path
+from lad.control.path_geometry import point_along_path, point_to_path_distance
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
-from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
+from lad.control.recovery import EscapeConfig, EscapeRecovery, escape_step, needs_escape_one
+from lad.control.rollout import MODE_TURN_TO_GOAL, back_up_clear
 from lad.core.errors import ConfigError
 from lad.world.course import Course
 
@@ -56,10 +67,16 @@ class OptimalDriverConfig:
     conflict_depth: float = -0.08  # [m] a conflict's footprint overlaps a wall by more than this (see first_conflict)
     conflict_past: float = 1.0  # [m] past the conflict's end along the plan, where the maneuver ends ...
     conflict_goal_within: float = 1.5  # [m] ... or at the goal, when it lies within this past the conflict
+    # A maneuver off its plan (tracking error, or started while still moving) or held by the safety layer is
+    # planned afresh from where the wheelchair is, to the same end, this many times at most.
+    maneuver_replans: int = 4
     goal_xy_tolerance: float = 0.25  # [m]
     goal_yaw_tolerance: float = 0.35  # [rad]
 
     def __post_init__(self) -> None:
+        if isinstance(self.maneuver_replans, bool) or not isinstance(self.maneuver_replans, int) \
+                or self.maneuver_replans < 0:
+            raise ConfigError("OptimalDriverConfig", "maneuver_replans", self.maneuver_replans, "an integer >= 0")
         if not (np.isfinite(self.replan_period) and self.replan_period >= 0):
             raise ConfigError("OptimalDriverConfig", "replan_period", self.replan_period, "a time >= 0 [s]")
         for name in ("maneuver_ahead", "maneuver_goal_within", "conflict_lookahead", "conflict_past",
@@ -67,6 +84,68 @@ class OptimalDriverConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError("OptimalDriverConfig", name, value, "a distance > 0 [m]")
+
+
+# Status codes as plain ints for the kernels (an IntEnum member costs numpy ~3 µs per operation).
+_ARRIVED, _ESCAPING = int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
+
+
+@nb.njit(cache=True)
+def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering, escaping,
+                 progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited, dwa_mode,
+                 dwa_commands, goal_tolerances, stalled, turn_at_goal):
+    """Steps 1 of the driver's bookkeeping, per wheelchair: the progress and blocked checkers (state arrays
+    updated in place), ``stalled (B,)`` where either fires for an active wheelchair that is neither maneuvering
+    nor escaping; the checkers restart for those and for every wheelchair busy with a recovery. And
+    ``turn_at_goal (B,)``: where the DWA turns to the goal's heading (``goal_tolerances``: within
+    ``rotate_to_goal_distance`` [m] of its position, or within the goal's ``xy_tolerance`` [m] at rest, below
+    the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short
+    way (it follows the path instead, its back to a wall, or turns the long way round): a maneuver to the
+    goal's pose does better."""
+    for b in range(poses.shape[0]):
+        heading_error = (goals[b, 2] - poses[b, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        # Where the DWA itself turns to the goal's heading: near its position, or stopped within the tolerance.
+        distance = math.hypot(goals[b, 0] - poses[b, 0], goals[b, 1] - poses[b, 1])
+        at_goal = distance < goal_tolerances[0] or (distance < goal_tolerances[1]
+                                                    and abs(velocities[b, 0]) <= goal_tolerances[3])
+        long_way = dwa_mode[b] != MODE_TURN_TO_GOAL or (dwa_commands[b, 1] * heading_error < 0.0
+                                                       and 0.5 < abs(heading_error) < 2.5)
+        turn_at_goal[b] = (at_goal and abs(heading_error) > goal_tolerances[2] and long_way and active[b]
+                           and not maneuvering[b] and not escaping[b])
+        slow = progress_step(b, distance_to_goal[b], heading_error, True, period, progress_params, best,
+                             best_heading, progress_waited)
+        held = blocked_step(b, last_twist[b, 0], last_twist[b, 1], velocities[b, 0], velocities[b, 1], period,
+                            blocked_params, blocked_waited)
+        stalled[b] = (slow or held) and active[b] and not maneuvering[b] and not escaping[b]
+        if stalled[b] or maneuvering[b] or escaping[b]:
+            best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
+
+
+@nb.njit(cache=True)
+def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
+             trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
+             field, frame, grid_params, circles, resolution, margin, twist, status, arrived, escaping):
+    """Step 2, per wheelchair: start an escape where one is needed (a stall with no maneuver, contact, no valid
+    control, too close) and the way back is clear (the footprint backed up 5 cm keeps the DWA's margin, see
+    :meth:`DWAController.can_back_up`); run the escapes (stopping where the way back is no longer clear); the
+    command (the escape's back-up, or the DWA's; zero once the lap is over), the status, arrival and whether
+    a recovery is running. Maneuvers' commands are filled in afterwards."""
+    clear_behind = back_up_clear(poses, 0.05, resolution, margin, field, frame, grid_params, circles)
+    for b in range(poses.shape[0]):
+        trigger = stalled[b] or needs_escape_one(contact[b], dwa_status[b], clearance[b], trigger_clearance)
+        start = active[b] and not maneuvering[b] and clear_behind[b] and trigger
+        v = escape_step(b, start, not clear_behind[b], poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
+                        done, timed_out, blocked_behind, escape_params)
+        if not active[b]:
+            twist[b, 0], twist[b, 1] = 0.0, 0.0
+        elif escape_active[b]:
+            twist[b, 0], twist[b, 1] = v, 0.0
+        else:
+            twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
+        busy = escape_active[b] or maneuvering[b]
+        escaping[b] = escape_active[b] or (maneuvering[b] and recovering[b])
+        status[b] = _ESCAPING if busy else dwa_status[b]
+        arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
 
 
 @dataclass(frozen=True)
@@ -116,6 +195,13 @@ class OptimalDriver:
         self.progress = ProgressChecker(0, cfg.progress)
         self.blocked = BlockedChecker(0, cfg.blocked)
         self._last_twist = np.zeros((0, 2))
+        self._progress_params = self.progress.as_array()
+        self._blocked_params = self.blocked.as_array()
+        self._escape_params = cfg.escape.as_array()
+        self._obstacle_model = self.controller.obstacle_model
+        self._goal_tolerances = np.array([cfg.dwa.rotate_to_goal_distance, cfg.goal_xy_tolerance,
+                                          cfg.goal_yaw_tolerance, self.goal_checker.stopped_speed])
+        self._turned_at_goal = np.zeros(0, dtype=bool)  # per wheelchair: a maneuver to this leg's goal was tried
 
     @property
     def batch_size(self) -> int:
@@ -146,6 +232,7 @@ class OptimalDriver:
         self._trackers = [None] * len(self.goals)
         self._recovering = np.zeros(len(self.goals), dtype=bool)  # the maneuver running is a stall's recovery
         self._tried = [[] for _ in range(len(self.goals))]
+        self._turned_at_goal = np.zeros(len(self.goals), dtype=bool)
         self._refused = [None] * len(self.goals)
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
@@ -157,6 +244,7 @@ class OptimalDriver:
         self._reference[b] = None
         self._trackers[b] = None
         self._tried[b] = []
+        self._turned_at_goal[b] = False
         self.progress.restart(np.arange(self.batch_size) == b)
 
     def moved(self, b: int) -> None:
@@ -165,6 +253,7 @@ class OptimalDriver:
         self._reference[b] = None
         self._trackers[b] = None
         self._tried[b] = []
+        self._turned_at_goal[b] = False
         self.progress.restart(np.arange(self.batch_size) == b)
         mask = np.zeros(self.batch_size, dtype=bool)
         mask[b] = True
@@ -174,7 +263,7 @@ class OptimalDriver:
         """The intended commands for this tick; wheelchairs not ``active (B,)`` get a zero command."""
         n = self.batch_size
         active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        poses, time = observation.poses, observation.time
+        poses, velocities, time = observation.poses, observation.velocities, observation.time
         replanned = np.zeros(n, dtype=bool)
         paths = []
         for b, replanner in enumerate(self._replanners):
@@ -184,45 +273,48 @@ class OptimalDriver:
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
-        result = self.controller.compute(poses, observation.velocities, paths, self.goals)
-        period = self.config.dwa.control_period
+        result = self.controller.compute(poses, velocities, paths, self.goals)
+        cfg = self.config
         maneuvering = np.array([t is not None for t in self._trackers], dtype=bool)
-        if self.config.anticipate and self.config.maneuvers:
-            for b in np.flatnonzero(replanned & active & ~maneuvering & ~self.escape.active):
+        escape = self.escape
+        if cfg.anticipate and cfg.maneuvers and replanned.any():
+            for b in np.flatnonzero(replanned & active & ~maneuvering & ~escape.active):
                 maneuvering[b] = self._anticipate(b, poses[b], paths[b])
-        # No progress along the path for a while (wedged at a door frame, say) is a cue to maneuver out of
-        # it, or failing that to back up and replan, as move_base's recoveries do.
-        heading_error = (self.goals[:, 2] - poses[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
-        stalled = self.progress.update(result.distance_to_goal, period, heading_error)
-        stalled |= self.blocked.update(self._last_twist, observation.velocities, period)
-        stalled &= active & ~maneuvering & ~self.escape.active
-        self.progress.restart(stalled | maneuvering | self.escape.active)
-        self.blocked.restart(stalled | maneuvering | self.escape.active)
-        for b in np.flatnonzero(stalled):
-            if self._start_maneuver(b, poses[b]):
-                maneuvering[b] = True
-        stalled &= ~maneuvering
-        # Back up only where the way back is clear (and stop backing up when it no longer is).
-        clear_behind = self.controller.can_back_up(poses, 0.05)
-        trigger = stalled | needs_escape(observation.contact, result.status, result.clearance,
-                                         self.config.escape.trigger_clearance)
-        self.escape.start(active & ~maneuvering & clear_behind & trigger & ~self.escape.active, poses)
-        for b in np.flatnonzero(stalled):
-            self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-        escape_twist = self.escape.command(poses, blocked=~clear_behind)
-        twist = np.where(self.escape.active[:, None], escape_twist, result.commands)
+        # No progress along the path for a while (wedged at a door frame, say), or held at rest by the safety
+        # layer, is a cue to maneuver out of it, or failing that to back up and replan, as move_base's
+        # recoveries do.
+        stalled, turn_at_goal = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
+                     cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
+                     self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
+                     self.blocked.waited, result.mode, result.commands, self._goal_tolerances, stalled,
+                     turn_at_goal)
+        if cfg.maneuvers and turn_at_goal.any():
+            for b in np.flatnonzero(turn_at_goal & ~stalled):
+                maneuvering[b] = self._maneuver_to_goal(b, poses[b])
+        if stalled.any():
+            for b in np.flatnonzero(stalled):
+                if self._start_maneuver(b, poses[b]):
+                    maneuvering[b] = True
+                    stalled[b] = False
+                else:
+                    self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
+        twist = np.empty((n, 2))
+        status = np.empty(n, dtype=np.int8)
+        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
+                 result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
+                 escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
+                 escape.blocked_behind, *self._obstacle_model, twist, status, arrived, escaping)
         for b in np.flatnonzero(maneuvering):
-            twist[b] = self._drive_maneuver(b, poses[b], observation.velocities[b])
-        # An escape sequence is a recovery: the back-up, or a maneuver out of a stall. A maneuver planned
-        # ahead through a conflict of the plan is driving, not escaping (but neither arrives at the goal).
-        busy = self.escape.active | maneuvering
-        escaping = self.escape.active | (maneuvering & self._recovering)
-        twist[~active] = 0.0
+            twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
+            if not active[b]:
+                twist[b] = 0.0
         self._last_twist = twist.copy()
-        status = np.where(busy, ControlStatus.ESCAPING, result.status).astype(np.int8)
-        arrived = active & ~busy & (result.status == ControlStatus.ARRIVED)
-        path_distance = np.array([distance_to_path(poses[b:b + 1, :2], self._reference[b] if self._reference[b]
-                                                   is not None else paths[b])[0] for b in range(n)])
+        path_distance = np.empty(n)
+        for b in range(n):
+            reference = self._reference[b] if self._reference[b] is not None else paths[b]
+            path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1], reference)
         return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
@@ -248,6 +340,20 @@ class OptimalDriver:
         self._recovering[b] = False
         self.maneuvers_started += 1
         self.maneuvers_anticipated += 1
+        return True
+
+    def _maneuver_to_goal(self, b: int, pose: np.ndarray) -> bool:
+        """At its goal's position, facing away, wheelchair ``b`` cannot turn there the short way: plan a
+        maneuver to the goal's pose (back up, turn, come back), once per leg; whether one was started."""
+        if self._turned_at_goal[b]:
+            return False
+        self._turned_at_goal[b] = True
+        maneuver = self.maneuver_planner.plan(pose, self.goals[b])
+        if maneuver is None:
+            return False
+        self._trackers[b] = ManeuverTracker(maneuver, self.config.maneuver, self.config.dwa.control_period)
+        self._recovering[b] = False
+        self.maneuvers_started += 1
         return True
 
     def _start_maneuver(self, b: int, pose: np.ndarray) -> bool:
@@ -277,12 +383,45 @@ class OptimalDriver:
         return True
 
     def _drive_maneuver(self, b: int, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """This tick's command of wheelchair ``b``'s maneuver; when it ends, the controller plans afresh."""
+        """This tick's command of wheelchair ``b``'s maneuver; when it ends, the controller plans afresh.
+
+        A maneuver is driven in closed loop: when the wheelchair is off its plan at the start of a segment, or
+        the safety layer holds it, the rest is planned again from where it is (the refused motion excluded)."""
         tracker = self._trackers[b]
         twist = tracker.command(pose, velocity)
+        if tracker.off_plan or tracker.failed:
+            fresh = self._replan_maneuver(pose, tracker)
+            if fresh is not None:
+                self._trackers[b] = tracker = fresh
+                twist = tracker.command(pose, velocity)
+            elif tracker.off_plan:
+                tracker.carry_on()
+                twist = tracker.command(pose, velocity)
         if tracker.done:
             if tracker.failed and not tracker.moved:
                 self._refused[b] = (tracker.maneuver.poses[0].copy(), first_motion(tracker.maneuver))
             self._trackers[b] = None
             self._replanners[b].reset()
         return twist
+
+    def _replan_maneuver(self, pose: np.ndarray, tracker: ManeuverTracker) -> ManeuverTracker | None:
+        """A tracker for a fresh maneuver from ``pose`` to where ``tracker``'s ends, or None (none found, or
+        the budget of ``maneuver_replans`` spent)."""
+        cfg = self.config
+        if tracker.replans >= cfg.maneuver_replans:
+            return None
+        # Held where it started: every motion refused here so far stays banned (the safety layer refusing a
+        # forward arc and then a turn must not be offered the forward arc again).
+        start = tracker.maneuver.poses[0]
+        here = np.hypot(*(pose[:2] - start[:2])) < 0.02 and abs(
+            (pose[2] - start[2] + np.pi) % (2.0 * np.pi) - np.pi) < 0.02
+        refused = tracker.refused if here else ()
+        if tracker.failed and tracker.held_kind not in refused:
+            refused = (*refused, tracker.held_kind)
+        maneuver = self.maneuver_planner.plan(pose, tracker.target, banned=refused)
+        if maneuver is None:
+            return None
+        fresh = ManeuverTracker(maneuver, cfg.maneuver, cfg.dwa.control_period)
+        fresh.replans = tracker.replans + 1
+        fresh.refused = refused
+        return fresh

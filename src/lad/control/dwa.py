@@ -247,9 +247,7 @@ class DWAController:
         Returns:
             The commands, status codes and debrief. Failures are status codes, never exceptions.
         """
-        poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
-        velocities = np.ascontiguousarray(velocities, dtype=np.float64).reshape(-1, 2)
-        goals = np.ascontiguousarray(goals, dtype=np.float64).reshape(-1, 3)
+        poses, velocities, goals = _rows(poses, 3), _rows(velocities, 2), _rows(goals, 3)
         b = len(poses)
         if len(velocities) != b or len(goals) != b or len(paths) != b:
             raise InputError("DWAController.compute", "batch", (b, len(velocities), len(paths), len(goals)),
@@ -279,6 +277,13 @@ class DWAController:
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
         return straight_line_clearance(poses, 0.0, 1.0, self._field, self._frame, self._grid_params, self.circles)
 
+    @property
+    def obstacle_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """``(field, frame, grid_params, circles, resolution, clearance_margin)``: what the rollout kernels take
+        to check the footprint (e.g. :func:`lad.control.rollout.back_up_clear` inside a caller's kernel)."""
+        return (self._field, self._frame, self._grid_params, self.circles, float(self.grid.resolution),
+                float(self.config.clearance_margin))
+
     def can_back_up(self, poses, distance: float) -> np.ndarray:
         """``(B,)`` bool: whether backing ``poses (B, 3)`` up straight by ``distance`` [m] keeps clear.
 
@@ -302,8 +307,26 @@ class DWAController:
         return result.commands[0]
 
 
+def _rows(array, width: int) -> np.ndarray:
+    """``array`` as C-contiguous float64 ``(B, width)`` (itself when it already is: this runs every tick)."""
+    if (type(array) is np.ndarray and array.dtype == np.float64 and array.ndim == 2 and array.shape[1] == width
+            and array.flags.c_contiguous):
+        return array
+    return np.ascontiguousarray(array, dtype=np.float64).reshape(-1, width)
+
+
+_ONE_PATH = np.array([0, 0], dtype=np.int64)
+
+
 def _stack_paths(paths, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The paths as one ``(sum K, 2)`` array and ``(B + 1,)`` row offsets; an empty path becomes its goal."""
+    if len(paths) == 1:  # one wheelchair, a plan as the planner makes it: no copies
+        path = paths[0]
+        if (type(path) is np.ndarray and path.dtype == np.float64 and path.ndim == 2 and path.shape[1] == 2
+                and len(path) and path.flags.c_contiguous):
+            offsets = _ONE_PATH.copy()
+            offsets[1] = len(path)
+            return path, offsets
     arrays = []
     for b, path in enumerate(paths):
         path = np.asarray(path, dtype=np.float64)

@@ -121,18 +121,60 @@ class ProgressChecker:
     def update(self, distance_to_goal, dt: float, heading_error=None) -> np.ndarray:
         """Account ``dt`` [s] more with the current ``distance_to_goal (B,)`` [m] and ``heading_error (B,)``
         [rad] to the goal's heading (None: distance only); ``(B,)`` True where stalled."""
-        d = np.asarray(distance_to_goal, dtype=np.float64)
-        improved = d <= self.best - self.config.min_progress
-        h = None
-        if heading_error is not None:
-            h = np.abs(np.asarray(heading_error, dtype=np.float64))
-            improved = improved | (h <= self.best_heading - self.config.min_turn)
-        reset = improved | ~np.isfinite(self.best)
-        self.best = np.where(reset, d, self.best)
-        if h is not None:
-            self.best_heading = np.where(reset, h, self.best_heading)
-        self.waited = np.where(reset, 0.0, self.waited + dt)
-        return self.waited >= self.config.time_allowance - 1e-9
+        d = np.ascontiguousarray(distance_to_goal, dtype=np.float64).reshape(-1)
+        use_heading = heading_error is not None
+        h = np.ascontiguousarray(heading_error if use_heading else d, dtype=np.float64).reshape(-1)
+        stalled = np.empty(len(d), dtype=bool)
+        _progress_batch(d, h, use_heading, float(dt), self.as_array(), self.best, self.best_heading, self.waited,
+                        stalled)
+        return stalled
+
+    def as_array(self) -> np.ndarray:
+        """``[min_progress, min_turn, time_allowance]`` for the kernels (:func:`progress_step`)."""
+        cfg = self.config
+        return np.array([cfg.min_progress, cfg.min_turn, cfg.time_allowance])
+
+
+@nb.njit(cache=True, inline="always")
+def progress_step(b, distance, heading_error, use_heading, dt, params, best, best_heading, waited) -> bool:
+    """One wheelchair's :meth:`ProgressChecker.update` on the state arrays in place: whether it is stalled.
+    ``params``: :meth:`ProgressChecker.as_array`."""
+    improved = distance <= best[b] - params[0]
+    h = abs(heading_error)
+    if use_heading:
+        improved = improved or h <= best_heading[b] - params[1]
+    if improved or not math.isfinite(best[b]):
+        best[b] = distance
+        if use_heading:
+            best_heading[b] = h
+        waited[b] = 0.0
+    else:
+        waited[b] = waited[b] + dt
+    return waited[b] >= params[2] - 1e-9
+
+
+@nb.njit(cache=True)
+def _progress_batch(distance, heading_error, use_heading, dt, params, best, best_heading, waited, stalled):
+    for b in range(distance.shape[0]):
+        stalled[b] = progress_step(b, distance[b], heading_error[b], use_heading, dt, params, best, best_heading,
+                                   waited)
+
+
+@nb.njit(cache=True, inline="always")
+def blocked_step(b, commanded_v, commanded_w, measured_v, measured_w, dt, params, waited) -> bool:
+    """One wheelchair's :meth:`BlockedChecker.update` on ``waited`` in place: whether it is held back.
+    ``params``: :meth:`BlockedChecker.as_array`."""
+    asked = abs(commanded_v) > params[0] or abs(commanded_w) > params[1]
+    still = abs(measured_v) < params[2] and abs(measured_w) < params[2]
+    waited[b] = waited[b] + dt if asked and still else 0.0
+    return waited[b] >= params[3] - 1e-9
+
+
+@nb.njit(cache=True)
+def _blocked_batch(commanded, measured, dt, params, waited, stalled):
+    for b in range(commanded.shape[0]):
+        stalled[b] = blocked_step(b, commanded[b, 0], commanded[b, 1], measured[b, 0], measured[b, 1], dt, params,
+                                  waited)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -174,10 +216,13 @@ class BlockedChecker:
     def update(self, commanded, measured, dt: float) -> np.ndarray:
         """Account ``dt`` [s] with last period's ``commanded (B, 2)`` and this period's ``measured (B, 2)``
         velocities [m/s, rad/s]; ``(B,)`` True where held back for the allowance."""
+        commanded = np.ascontiguousarray(commanded, dtype=np.float64).reshape(-1, 2)
+        measured = np.ascontiguousarray(measured, dtype=np.float64).reshape(-1, 2)
+        stalled = np.empty(len(commanded), dtype=bool)
+        _blocked_batch(commanded, measured, float(dt), self.as_array(), self.waited, stalled)
+        return stalled
+
+    def as_array(self) -> np.ndarray:
+        """``[min_command, min_turn_command, at_rest, time_allowance]`` for the kernels (:func:`blocked_step`)."""
         cfg = self.config
-        commanded = np.asarray(commanded, dtype=np.float64).reshape(-1, 2)
-        measured = np.asarray(measured, dtype=np.float64).reshape(-1, 2)
-        asked = (np.abs(commanded[:, 0]) > cfg.min_command) | (np.abs(commanded[:, 1]) > cfg.min_turn_command)
-        still = np.all(np.abs(measured) < cfg.at_rest, axis=1)
-        self.waited = np.where(asked & still, self.waited + dt, 0.0)
-        return self.waited >= cfg.time_allowance - 1e-9
+        return np.array([cfg.min_command, cfg.min_turn_command, cfg.at_rest, cfg.time_allowance])

@@ -80,15 +80,25 @@ class ManeuverConfig:
     speed: float = 0.5  # [m/s] forwards
     reverse_speed: float = 0.3  # [m/s] backwards
     angular_speed: float = 1.0  # [rad/s] turning on the spot (ARTA's top speed), and the cap while driving
-    lookahead: float = 0.3  # [m] pure-pursuit lookahead along a segment
-    segment_tolerance: float = 0.06  # [m] a driven segment is done this close to its end
-    heading_tolerance: float = 0.06  # [rad] a turn on the spot is done this close to its heading
-    patience: float = 2.0  # [s] a segment without any motion this long aborts the maneuver
+    braking: float = 0.4  # [m/s²] planned deceleration into a driven segment's end (half of ARTA's)
+    angular_braking: float = 0.75  # [rad/s²] planned deceleration into a turn's end (half of ARTA's)
+    heading_gain: float = 2.0  # [1/s] turn rate per radian of heading error while driving a segment
+    lateral_gain: float = 4.0  # [1/m²] turn rate per (m/s of speed × m of lateral error from the segment)
+    segment_tolerance: float = 0.02  # [m] a driven segment is done this close to its end
+    heading_tolerance: float = 0.02  # [rad] a turn on the spot is done this close to its heading
+    patience: float = 1.0  # [s] a segment without any motion this long aborts the maneuver
+    # Closed loop: at rest before a driven segment (more than 0.25 m from the maneuver's end), a wheelchair
+    # farther than this from where the segment starts is off the plan (a maneuver started while it was still
+    # moving, or the last segment's tracking error); the tracker stops and reports it, for the caller to plan
+    # again.
+    replan_xy: float = 0.03  # [m]
+    replan_yaw: float = 0.04  # [rad]
 
     def __post_init__(self) -> None:
         for name in ("step", "rotation_step", "cell", "window", "check_spacing", "reverse_penalty",
-                     "heuristic_weight", "xy_tolerance", "speed", "reverse_speed", "angular_speed", "lookahead",
-                     "segment_tolerance", "heading_tolerance", "patience", "clearance_influence"):
+                     "heuristic_weight", "xy_tolerance", "speed", "reverse_speed", "angular_speed", "braking",
+                     "angular_braking", "heading_gain", "lateral_gain", "segment_tolerance", "heading_tolerance",
+                     "patience", "clearance_influence", "replan_xy", "replan_yaw"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError("ManeuverConfig", name, value, "a finite number > 0")
@@ -193,11 +203,26 @@ def _cell_key(x, y, yaw, x0, y0, cell, n_xy, bins):
 
 
 @nb.njit(cache=True)
+def _motion_bit(kind):
+    """The bit of a first motion's kind (FORWARD, BACKWARD, +2 left, -2 right) in a ban mask."""
+    return 1 if kind == 1 else (2 if kind == -1 else (4 if kind == 2 else 8))
+
+
+def ban_mask(kinds) -> int:
+    """The bit mask :func:`hybrid_astar` takes for first motions ``kinds`` (an int or several; 0 is none)."""
+    mask = 0
+    for kind in np.atleast_1d(np.asarray(kinds, dtype=np.int64)):
+        if kind != 0:
+            mask |= int(_motion_bit(int(kind)))
+    return mask
+
+
+@nb.njit(cache=True)
 def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, params, reach, banned=0):
     """Search a maneuver from ``start (3,)`` to ``target (3,)`` (map frame); see the module docstring.
 
-    ``banned`` excludes one kind of first motion: FORWARD, BACKWARD, or ``2 * ROTATE_LEFT_SIGN`` (+2: turning
-    left on the spot, -2: right); 0 excludes none.
+    ``banned`` is a bit mask (:func:`ban_mask`) of the kinds of first motion excluded: FORWARD, BACKWARD,
+    +2 turning left on the spot, -2 right; 0 excludes none.
 
     Returns ``(poses (N, 3), kinds (N,), cost, expansions)``; ``N = 0`` when none was found.
     """
@@ -269,7 +294,7 @@ def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, 
                 length = 0.0
             if c < min(margin, nclear[node]) - 1e-9:
                 continue
-            if node == 0 and banned != 0 and (banned == k if k != 0 else banned == (2 if rotation > 0 else -2)):
+            if node == 0 and banned != 0 and banned & _motion_bit(k if k != 0 else (2 if rotation > 0 else -2)):
                 continue
             cost = length * (reverse if k < 0 else 1.0) + rot_cost * abs(rotation)
             if k != 0:
@@ -354,10 +379,10 @@ class ManeuverPlanner:
         poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 3))
         return _poses_clearance(self._field, self._frame, self._grid_params, self.circles, poses)
 
-    def plan(self, start, target, *, banned: int = 0) -> Maneuver | None:
+    def plan(self, start, target, *, banned=0) -> Maneuver | None:
         """The cheapest maneuver found from ``start (3,)`` to ``target (3,)``, or None within the search's
         budget (or when the target is outside the window around the start). ``banned``: a first motion not to
-        use (see :func:`first_motion`; 0: any), e.g. the one the safety layer has just refused here."""
+        use, or several (see :func:`first_motion`; 0: any), e.g. those the safety layer has refused here."""
         start = np.asarray(start, dtype=np.float64).reshape(3)
         target = np.asarray(target, dtype=np.float64).reshape(3)
         if not (np.all(np.isfinite(start)) and np.all(np.isfinite(target))):
@@ -365,7 +390,7 @@ class ManeuverPlanner:
                               "finite poses [x, y, yaw]")
         poses, kinds, cost, expansions = hybrid_astar(start, target, self._field, self._frame, self._grid_params,
                                                       self.circles, self._curvatures, self._params, self.reach,
-                                                      int(banned))
+                                                      ban_mask(banned))
         if len(poses) == 0:
             return None
         poses[:, 2] = (poses[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
@@ -398,10 +423,14 @@ class ManeuverPlanner:
 class ManeuverTracker:
     """Drives one wheelchair along a :class:`Maneuver`, segment by segment, one command per control period.
 
-    A segment is a run of consecutive motions of one kind: driven (forwards or backwards) by pure pursuit of a
-    point ``lookahead`` ahead along it at ``speed`` or ``reverse_speed``, slowing near its end; or a turn on
-    the spot to the segment's last heading. The wheelchair stops between segments. When a segment makes no
-    motion for ``patience`` seconds (the safety layer holding it, say), the tracker gives up.
+    A segment is a run of consecutive motions of one kind: driven (forwards or backwards) along its planned
+    poses at ``speed`` or ``reverse_speed`` (the planned turn rate with corrections of the heading and lateral
+    errors), slowing near its end; or a turn on the spot to the segment's last heading. The wheelchair starts
+    from rest and stops between segments. At rest before a driven segment, when it is more than ``replan_xy``
+    / ``replan_yaw`` from where that segment starts, the tracker holds it and sets ``off_plan``: the caller
+    plans the rest afresh from there (or calls :meth:`carry_on`). When a segment makes no motion for
+    ``patience`` seconds (the safety layer holding it, say), the tracker gives up (``failed``; ``held_kind``
+    is the kind of motion refused, as :func:`first_motion` reports it).
     """
 
     def __init__(self, maneuver: Maneuver, config: ManeuverConfig, period: float):
@@ -412,6 +441,11 @@ class ManeuverTracker:
         self.index = 0
         self.failed = False
         self.moved = False  # the wheelchair has moved since the maneuver began
+        self.off_plan = False  # at rest before segment `index`, too far from where it starts
+        self.held_kind = 0  # when failed: the kind of motion the wheelchair was refused
+        self.replans = 0  # how many maneuvers before this one were planned afresh on the way (the caller's count)
+        self.refused: tuple[int, ...] = ()  # first motions refused where this maneuver starts (the caller's record)
+        self._checked = -1  # the last segment whose start was compared with the pose
         self._still = 0.0
         self._last = maneuver.poses[0].copy()
 
@@ -419,6 +453,15 @@ class ManeuverTracker:
     def done(self) -> bool:
         """The last segment is finished (or the tracker gave up: see ``failed``)."""
         return self.failed or self.index >= len(self.segments)
+
+    @property
+    def target(self) -> np.ndarray:
+        """``(3,)`` where the maneuver ends."""
+        return self.maneuver.poses[-1]
+
+    def carry_on(self) -> None:
+        """Drive the current segment from where the wheelchair is, although it is off the plan."""
+        self.off_plan = False
 
     def command(self, pose, velocity) -> np.ndarray:
         """``(2,)`` [m/s, rad/s] for this period from ``pose (3,)`` and the measured ``velocity (2,)``."""
@@ -430,10 +473,25 @@ class ManeuverTracker:
         if moved > 0.01:
             self._last = pose.copy()
             self.moved = True
-        if self._still >= cfg.patience:
+        if self._still >= cfg.patience and self.index < len(self.segments):
             self.failed = True
+            self.held_kind = _segment_motion(*self.segments[self.index])
+        if self.off_plan:
+            return np.zeros(2)
         while not self.done:
             kind, poses = self.segments[self.index]
+            if self._checked < self.index:  # a segment begins: from rest, where it starts
+                if not _stopped(velocity):
+                    return np.zeros(2)
+                self._checked = self.index
+                start = poses[0]
+                # Only a driven segment is sensitive to where it starts (a turn on the spot is checked with a
+                # lead of swing), and so close to the end a fresh search finds nothing better.
+                if kind != ROTATE and math.hypot(pose[0] - self.target[0], pose[1] - self.target[1]) > 0.25 and (
+                        math.hypot(pose[0] - start[0], pose[1] - start[1]) > cfg.replan_xy
+                        or abs(_wrap_py(pose[2] - start[2])) > cfg.replan_yaw):
+                    self.off_plan = True
+                    return np.zeros(2)
             twist = self._follow(kind, poses, pose, velocity)
             if twist is not None:
                 return twist
@@ -444,33 +502,42 @@ class ManeuverTracker:
     def _follow(self, kind: int, poses: np.ndarray, pose: np.ndarray, velocity) -> np.ndarray | None:
         """The command along one segment, or None when it is finished (and the wheelchair has stopped)."""
         cfg = self.config
-        stopped = abs(float(velocity[0])) < 0.02 and abs(float(velocity[1])) < 0.05
+        stopped = _stopped(velocity)
         if kind == ROTATE:
             error = _wrap_py(poses[-1, 2] - pose[2])
             if abs(error) <= cfg.heading_tolerance:
                 return None if stopped else np.zeros(2)
-            w = math.copysign(min(cfg.angular_speed, max(0.15, 1.5 * abs(error))), error)
+            # As fast as braking at half the wheelchair's angular deceleration allows, to stop on the heading.
+            w = math.copysign(min(cfg.angular_speed, max(0.15, math.sqrt(2.0 * cfg.angular_braking * abs(error)))),
+                              error)
             return np.array([0.0, w])
         xy = poses[:, :2]
         lengths = cumulative_length(xy)
-        _, _, arc = closest_point_on_path(pose[:2], xy)
+        i, closest, arc = closest_point_on_path(pose[:2], xy)
         to_go = lengths[-1] - arc
         end_distance = math.hypot(*(xy[-1] - pose[:2]))
         if to_go <= cfg.segment_tolerance or end_distance <= cfg.segment_tolerance:
             return None if stopped else np.zeros(2)
-        target = point_along_path(xy, min(arc + cfg.lookahead, lengths[-1]))
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = target[0] - pose[0], target[1] - pose[1]
-        ahead, left = c * dx + s * dy, -s * dx + c * dy
         sign = 1.0 if kind == FORWARD else -1.0
         speed = cfg.speed if kind == FORWARD else cfg.reverse_speed
-        speed = min(speed, max(0.05, 1.2 * to_go))  # slow down into the segment's end
-        distance2 = max(ahead * ahead + left * left, 1e-6)
-        curvature = 2.0 * left / distance2  # pure pursuit; the same formula holds backwards (v < 0)
-        if sign * ahead < 0:  # the lookahead point is behind the direction of travel: turn towards it first
-            return np.array([0.0, math.copysign(cfg.angular_speed, left * sign)])
-        w = max(-cfg.angular_speed, min(cfg.angular_speed, sign * speed * curvature))
-        return np.array([sign * speed, w])
+        speed = min(speed, max(0.05, math.sqrt(2.0 * cfg.braking * to_go)))  # slow down into the segment's end
+        # Follow the planned poses, heading included (the safety layer's stop zone lies straight ahead, so a
+        # heading off the plan in a doorway is what holds the wheelchair): the planned turn rate, plus
+        # corrections of the heading error and of the lateral error (left of the plan is positive).
+        i = min(i, len(poses) - 2)
+        chord = max(lengths[i + 1] - lengths[i], 1e-9)
+        t = min(max((arc - lengths[i]) / chord, 0.0), 1.0)
+        turn = _wrap_py(poses[i + 1, 2] - poses[i, 2])
+        curvature = turn / chord  # [1/m] of the planned motion, per metre driven
+        # Slow enough on tight arcs to turn at the planned rate, with a fifth of the top turn rate to spare.
+        speed = min(speed, 0.8 * cfg.angular_speed / max(abs(curvature), 1e-9))
+        planned_yaw = poses[i, 2] + t * turn
+        direction = poses[i, 2] if kind == FORWARD else poses[i, 2] + math.pi
+        lateral = -math.sin(direction) * (pose[0] - closest[0]) + math.cos(direction) * (pose[1] - closest[1])
+        v = sign * speed
+        w = (speed * curvature + cfg.heading_gain * _wrap_py(planned_yaw - pose[2])
+             - cfg.lateral_gain * speed * lateral)
+        return np.array([v, max(-cfg.angular_speed, min(cfg.angular_speed, w))])
 
 
 def first_motion(maneuver: Maneuver) -> int:
@@ -482,6 +549,17 @@ def first_motion(maneuver: Maneuver) -> int:
     if kind != ROTATE:
         return kind
     return 2 if _wrap_py(maneuver.poses[1, 2] - maneuver.poses[0, 2]) > 0 else -2
+
+
+def _stopped(velocity) -> bool:
+    return abs(float(velocity[0])) < 0.02 and abs(float(velocity[1])) < 0.05
+
+
+def _segment_motion(kind: int, poses: np.ndarray) -> int:
+    """A segment's kind as :func:`first_motion` names it (turns on the spot by their sense)."""
+    if kind != ROTATE:
+        return kind
+    return 2 if _wrap_py(poses[-1, 2] - poses[0, 2]) > 0 else -2
 
 
 def _wrap_py(a: float) -> float:

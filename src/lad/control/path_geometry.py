@@ -100,6 +100,17 @@ def distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     return _distance_to_polyline(np.ascontiguousarray(points), np.ascontiguousarray(path))
 
 
+@nb.njit(cache=True)
+def _point_to_polyline(px: float, py: float, path: np.ndarray) -> float:
+    return _closest_one(px, py, path)[0]
+
+
+def point_to_path_distance(x: float, y: float, path: np.ndarray) -> float:
+    """[m] from one point ``(x, y)`` to a polyline ``(K, 2)``: :func:`distance_to_path` for a single point,
+    without building a ``(1, 2)`` array (the driver asks it every tick)."""
+    return _point_to_polyline(float(x), float(y), _checked_path(path))
+
+
 def closest_point_on_path(point: np.ndarray, path: np.ndarray) -> tuple[int, np.ndarray, float]:
     """The point of a polyline ``(K, 2)`` closest to ``point`` ``(2,)``.
 

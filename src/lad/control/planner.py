@@ -310,7 +310,9 @@ class Replanner:
         if not self.due(time, goal):
             return self.path  # type: ignore[return-value]
         goal_xy = _xy(goal)
-        same_goal = self.goal is not None and np.allclose(goal_xy, self.goal, atol=1e-9)
+        # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats (np.allclose costs ~25 µs).
+        same_goal = self.goal is not None and all(
+            abs(float(a) - float(b)) <= 1e-9 + 1e-5 * abs(float(b)) for a, b in zip(goal_xy, self.goal, strict=True))
         try:
             self.path = self.planner.plan(pose, goal_xy)
         except NoPathError:

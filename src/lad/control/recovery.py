@@ -18,10 +18,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from lad.control.failures import ControlStatus
 from lad.core.errors import ConfigError
+
+_NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,6 +48,48 @@ class EscapeConfig:
         if self.timeout < self.distance / self.speed:
             raise ConfigError("EscapeConfig", "timeout", self.timeout,
                               f"at least distance / speed = {self.distance / self.speed:g} s")
+
+    def as_array(self) -> np.ndarray:
+        """``[distance, speed, timeout, period]`` for the kernels (:func:`escape_step`)."""
+        return np.array([self.distance, self.speed, self.timeout, self.period])
+
+
+@nb.njit(cache=True, inline="always")
+def needs_escape_one(contact, status, clearance, trigger_clearance) -> bool:
+    """One wheelchair's :func:`needs_escape`."""
+    return contact or status == _NO_VALID_CONTROL or clearance < trigger_clearance
+
+
+@nb.njit(cache=True, inline="always")
+def escape_step(b, start, blocked, x, y, active, start_xy, elapsed, done, timed_out, blocked_behind, params):
+    """One wheelchair's :meth:`EscapeRecovery.start` (when ``start``) then :meth:`EscapeRecovery.command`
+    (``blocked``: its way back is not clear), on the state arrays in place; returns the linear command [m/s]
+    (the angular one is 0). ``params``: :meth:`EscapeConfig.as_array`."""
+    distance, speed, timeout, period = params[0], params[1], params[2], params[3]
+    if start and not active[b]:
+        start_xy[b, 0], start_xy[b, 1] = x, y
+        elapsed[b] = 0.0
+        active[b] = True
+    covered = math.hypot(x - start_xy[b, 0], y - start_xy[b, 1]) >= distance - 1e-9
+    expired = elapsed[b] >= timeout - 1e-9
+    stopped = blocked and not covered
+    done[b] = active[b] and (covered or expired or stopped)
+    blocked_behind[b] = done[b] and stopped
+    timed_out[b] = done[b] and not covered and not stopped
+    if done[b]:
+        active[b] = False
+    if active[b]:
+        elapsed[b] = elapsed[b] + period
+        return -speed
+    return 0.0
+
+
+@nb.njit(cache=True)
+def _escape_batch(start, blocked, poses, active, start_xy, elapsed, done, timed_out, blocked_behind, params, out):
+    for b in range(poses.shape[0]):
+        out[b, 0] = escape_step(b, start[b], blocked[b], poses[b, 0], poses[b, 1], active, start_xy, elapsed,
+                                done, timed_out, blocked_behind, params)
+        out[b, 1] = 0.0
 
 
 def needs_escape(contact, status, clearance, trigger_clearance: float = 0.0) -> np.ndarray:
@@ -107,18 +152,12 @@ class EscapeRecovery:
         ``timeout``, becomes inactive and is marked in ``done`` with a zero command; ``blocked_behind`` and
         ``timed_out`` say which of the latter two ended it.
         """
-        cfg = self.config
-        xy = np.asarray(poses, dtype=np.float64).reshape(-1, 3)[:, :2]
-        covered = np.hypot(*(xy - self.start_xy).T) >= cfg.distance - 1e-9
-        expired = self.elapsed >= cfg.timeout - 1e-9
-        stopped = np.zeros_like(covered) if blocked is None else np.asarray(blocked, dtype=bool) & ~covered
-        self.done = self.active & (covered | expired | stopped)
-        self.blocked_behind = self.done & stopped
-        self.timed_out = self.done & ~covered & ~stopped
-        self.active &= ~self.done
-        commands = np.zeros((len(xy), 2))
-        commands[self.active, 0] = -cfg.speed
-        self.elapsed = np.where(self.active, self.elapsed + cfg.period, self.elapsed)
+        poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+        n = len(poses)
+        blocked = np.zeros(n, dtype=bool) if blocked is None else np.ascontiguousarray(blocked, dtype=bool)
+        commands = np.empty((n, 2))
+        _escape_batch(np.zeros(n, dtype=bool), blocked, poses, self.active, self.start_xy, self.elapsed, self.done,
+                      self.timed_out, self.blocked_behind, self.config.as_array(), commands)
         return commands
 
     def status(self) -> np.ndarray:

@@ -15,6 +15,7 @@ so both simulators do the same work. "One core" means numba limited to one threa
 from __future__ import annotations
 
 import math
+import os
 import platform
 import time
 from collections.abc import Callable
@@ -249,18 +250,34 @@ def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int
     nb.set_num_threads(threads)
     try:
         triad.run_lap(track[:2], seed=seed)  # warm up: compile, fill the planner's cache
-        runs = []
+        runs, cpu_runs, loads = [], [], [_load_average()]
         for _ in range(repeats):
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.process_time()
             trace = triad.run_lap(track, seed=seed)
-            elapsed = time.perf_counter() - start
-            runs.append(int(trace.active.sum()) / elapsed)  # wheelchair-ticks of running laps per second
+            elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+            ticks = int(trace.active.sum())  # wheelchair-ticks of running laps
+            runs.append(ticks / elapsed)
+            cpu_runs.append(ticks / cpu)
+            loads.append(_load_average())
     finally:
         nb.set_num_threads(before)
     runs.sort()
+    cpu_runs.sort()
     median = runs[len(runs) // 2]
+    # On a shared machine the wall clock also counts the time other processes hold the core; the process's
+    # CPU time (all its threads) does not, so its rate moves less with the load (it still feels the shared
+    # caches and the other hyperthread).
     return {"batch": batch, "threads": threads, "ticks_per_second": median, "ticks_per_second_runs": runs,
-            "real_time_factor": median * trace.dt}
+            "real_time_factor": median * trace.dt, "ticks_per_cpu_second": cpu_runs[len(cpu_runs) // 2],
+            "ticks_per_cpu_second_runs": cpu_runs, "load_average": [x for x in loads if x is not None]}
+
+
+def _load_average() -> float | None:
+    """The machine's 1-minute load average (None where the platform has none)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
 
 
 def bench_triad(*, batch: int = 64, lap_time: float = 60.0, progress: Callable[[str], None] | None = None) -> dict:
@@ -280,7 +297,7 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     """Rows ``(measure, unit, value, target, verdict)``."""
     single, many, targets = result["single"], result["batch"], result["targets"]
     speedup = many["ticks_per_second"] / single["ticks_per_second"]
-    return [
+    rows = [
         ("triad, B=1, 1 core", "ticks/s", f"{single['ticks_per_second']:,.0f} ({_span(single)})",
          f"≥ {targets['single_ticks_per_second']:,}", _verdict(single["ticks_per_second"]
                                                                 >= targets["single_ticks_per_second"])),
@@ -290,3 +307,12 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         (f"triad, B={many['batch']} ÷ B=1", "ratio", f"{speedup:.2f}×", f"≥ {targets['batch_speedup']}×",
          _verdict(speedup >= targets["batch_speedup"])),
     ]
+    if "ticks_per_cpu_second" in single:  # results recorded before CPU times were measured lack them
+        runs = single["ticks_per_cpu_second_runs"]
+        rows.insert(2, ("triad, B=1, 1 core, per CPU second", "ticks/s",
+                        f"{single['ticks_per_cpu_second']:,.0f} ({runs[0]:,.0f}–{runs[-1]:,.0f})", "", ""))
+        loads = single["load_average"] + many["load_average"]
+        if loads:
+            rows.append(("load average (1 min) while measured", "", f"{min(loads):.1f}–{max(loads):.1f}",
+                         "< 1 for a clean number", ""))
+    return rows

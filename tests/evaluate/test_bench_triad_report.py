@@ -1,0 +1,28 @@
+"""The closed-loop benchmark's table: wall-clock and CPU-time rates, the target verdicts, the load it ran under."""
+
+from lad.evaluate.bench import format_triad_report
+
+
+def _run(batch, threads, wall, cpu, loads):
+    return {"batch": batch, "threads": threads, "ticks_per_second": wall[1], "ticks_per_second_runs": wall,
+            "real_time_factor": wall[1] * 0.1, "ticks_per_cpu_second": cpu[1], "ticks_per_cpu_second_runs": cpu,
+            "load_average": loads}
+
+
+def test_the_triad_table_gives_cpu_time_rates_verdicts_and_the_load():
+    result = {"single": _run(1, 1, [2000.0, 2500.0, 2600.0], [3000.0, 3100.0, 3300.0], [0.5, 0.7]),
+              "batch": _run(64, 2, [7000.0, 7500.0, 7700.0], [4000.0, 4100.0, 4200.0], [1.9]),
+              "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
+    rows = {(measure, unit): (value, target, verdict) for measure, unit, value, target, verdict
+            in format_triad_report(result)}
+    assert rows[("triad, B=1, 1 core", "ticks/s")] == ("2,500 (2,000–2,600)", "≥ 5,000", "MISSED")
+    assert rows[("triad, B=1, 1 core, per CPU second", "ticks/s")][0] == "3,100 (3,000–3,300)"
+    assert rows[("triad, B=64 ÷ B=1", "ratio")][0] == "3.00×" and rows[("triad, B=64 ÷ B=1", "ratio")][2] == "met"
+    assert rows[("load average (1 min) while measured", "")][0] == "0.5–1.9"
+
+
+def test_results_recorded_before_cpu_times_still_make_a_table():
+    old = {key: value for key, value in _run(1, 1, [1.0, 2.0, 3.0], [1.0, 2.0, 3.0], []).items()
+           if not key.startswith("ticks_per_cpu") and key != "load_average"}
+    result = {"single": old, "batch": old, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
+    assert len(format_triad_report(result)) == 4
