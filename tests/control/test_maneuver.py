@@ -12,11 +12,13 @@ from lad.control.maneuver import (
     BACKWARD,
     FORWARD,
     ROTATE,
+    Maneuver,
     ManeuverConfig,
     ManeuverPlanner,
     ManeuverTracker,
     first_motion,
 )
+from lad.control.path_geometry import distance_to_path
 from lad.core.errors import ConfigError
 from lad.core.geometry import rectangle
 from lad.sim.simulator import SimConfig, Simulator
@@ -149,3 +151,54 @@ def test_a_banned_first_motion_is_not_the_first_motion_of_the_new_plan():
     again = planner.plan(start, target, banned=first)
     assert again is not None and first_motion(again) != first
     assert np.hypot(*(again.poses[-1, :2] - target[:2])) <= planner.config.xy_tolerance + 1e-9
+
+
+def _arc_maneuver(kind: int, curvature: float, motions: int = 6, step: float = 0.25) -> Maneuver:
+    """A maneuver of ``motions`` arcs of one kind (FORWARD or BACKWARD) at one curvature from the origin."""
+    poses = [np.zeros(3)]
+    for _ in range(motions):
+        x, y, yaw = poses[-1]
+        s = kind * step
+        if abs(curvature) < 1e-9:
+            poses.append(np.array([x + s * math.cos(yaw), y + s * math.sin(yaw), yaw]))
+        else:
+            end = yaw + curvature * s
+            poses.append(np.array([x + (math.sin(end) - math.sin(yaw)) / curvature,
+                                   y - (math.cos(end) - math.cos(yaw)) / curvature, end]))
+    return Maneuver(np.array(poses), np.array([0] + [kind] * motions, dtype=np.int8), 0.0, 0)
+
+
+@pytest.mark.parametrize("kind", [FORWARD, BACKWARD])
+@pytest.mark.parametrize("curvature", [0.0, 1.0, -2.5])
+def test_the_tracker_follows_arcs_closely_even_tight_ones(kind, curvature):
+    # Ideal unicycle kinematics; the wheelchair starts 3 cm beside the plan (the tracker is told it may).
+    maneuver = _arc_maneuver(kind, curvature)
+    tracker = ManeuverTracker(maneuver, ManeuverConfig(), 0.1)
+    pose, velocity, worst = np.array([0.0, 0.03, 0.0]), np.zeros(2), 0.0
+    for _ in range(300):
+        command = tracker.command(pose, velocity)
+        if tracker.off_plan:
+            tracker.carry_on()
+            command = tracker.command(pose, velocity)
+        if tracker.done:
+            break
+        velocity = command
+        pose = pose + 0.1 * np.array([command[0] * math.cos(pose[2]), command[0] * math.sin(pose[2]), command[1]])
+        worst = max(worst, float(distance_to_path(pose[None, :2], maneuver.poses[:, :2])[0]))
+    assert tracker.done and not tracker.failed
+    end = maneuver.poses[-1]
+    assert np.hypot(*(pose[:2] - end[:2])) < 0.04
+    assert abs((pose[2] - end[2] + math.pi) % (2 * math.pi) - math.pi) < 0.06
+    assert worst < 0.06  # a pure pursuit cut the tight forward arc by 0.2 m and ended 0.5 rad off its heading
+
+
+def test_a_wheelchair_off_the_plan_is_held_until_the_caller_decides():
+    maneuver = _arc_maneuver(FORWARD, 0.0)
+    tracker = ManeuverTracker(maneuver, ManeuverConfig(), 0.1)
+    assert np.allclose(tracker.command(np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.0])), 0.0)  # stop first
+    assert not tracker.off_plan
+    fresh = ManeuverTracker(maneuver, ManeuverConfig(), 0.1)
+    off = np.array([0.0, 0.06, 0.0])  # 6 cm beside where the driven segment starts, at rest
+    assert np.allclose(fresh.command(off, np.zeros(2)), 0.0) and fresh.off_plan
+    fresh.carry_on()
+    assert fresh.command(off, np.zeros(2))[0] > 0.0

@@ -80,6 +80,10 @@ class ManeuverConfig:
     speed: float = 0.5  # [m/s] forwards
     reverse_speed: float = 0.3  # [m/s] backwards
     angular_speed: float = 1.0  # [rad/s] turning on the spot (ARTA's top speed), and the cap while driving
+    # A segment whose poses come closer than margin + this to an obstacle is driven at `tight_speed` (tracking
+    # errors grow with speed, and a few centimetres off the plan in a doorway leave the safety layer no room).
+    tight_clearance: float = 0.03  # [m]
+    tight_speed: float = 0.3  # [m/s]
     braking: float = 0.4  # [m/s²] planned deceleration into a driven segment's end (half of ARTA's)
     angular_braking: float = 0.75  # [rad/s²] planned deceleration into a turn's end (half of ARTA's)
     heading_gain: float = 2.0  # [1/s] turn rate per radian of heading error while driving a segment
@@ -96,13 +100,13 @@ class ManeuverConfig:
 
     def __post_init__(self) -> None:
         for name in ("step", "rotation_step", "cell", "window", "check_spacing", "reverse_penalty",
-                     "heuristic_weight", "xy_tolerance", "speed", "reverse_speed", "angular_speed", "braking",
-                     "angular_braking", "heading_gain", "lateral_gain", "segment_tolerance", "heading_tolerance",
-                     "patience", "clearance_influence", "replan_xy", "replan_yaw"):
+                     "heuristic_weight", "xy_tolerance", "speed", "reverse_speed", "angular_speed", "tight_speed",
+                     "braking", "angular_braking", "heading_gain", "lateral_gain", "segment_tolerance",
+                     "heading_tolerance", "patience", "clearance_influence", "replan_xy", "replan_yaw"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError("ManeuverConfig", name, value, "a finite number > 0")
-        for name in ("margin", "switch_penalty", "rotation_cost", "clearance_cost"):
+        for name in ("margin", "switch_penalty", "rotation_cost", "clearance_cost", "tight_clearance"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("ManeuverConfig", name, value, "a finite number >= 0")
@@ -131,12 +135,14 @@ _SEARCH_PARAMS = ("step", "rotation_step", "cell", "heading_bins", "window", "ma
 class Maneuver:
     """A found maneuver: ``poses (N, 3)`` [m, m, rad] in the map frame, ``poses[0]`` the start, and ``kinds
     (N,)`` int8, ``kinds[i]`` how the wheelchair gets from ``poses[i - 1]`` to ``poses[i]`` (FORWARD,
-    BACKWARD or ROTATE; ``kinds[0]`` is unused). ``cost`` [m] is the search's cost, ``expansions`` its work."""
+    BACKWARD or ROTATE; ``kinds[0]`` is unused). ``cost`` [m] is the search's cost, ``expansions`` its work,
+    ``clearances (N,)`` [m] the footprint's clearance at each pose (where the tracker must drive slowly)."""
 
     poses: np.ndarray
     kinds: np.ndarray
     cost: float
     expansions: int
+    clearances: np.ndarray | None = None  # (N,) [m] the footprint's clearance at each pose (None: unknown)
 
     @property
     def reversals(self) -> int:
@@ -394,7 +400,7 @@ class ManeuverPlanner:
         if len(poses) == 0:
             return None
         poses[:, 2] = (poses[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
-        return Maneuver(poses, kinds, float(cost), int(expansions))
+        return Maneuver(poses, kinds, float(cost), int(expansions), self.clearances(poses))
 
     def target_along(self, pose, path, goal, *, ahead: float, goal_within: float) -> np.ndarray | None:
         """Where a maneuver from ``pose`` should end: the ``goal (3,)`` itself when the plan ``path (K, 2)``
@@ -438,6 +444,10 @@ class ManeuverTracker:
         self.period = float(period)
         self.maneuver = maneuver
         self.segments = _segments(maneuver)
+        # (per segment) the smallest clearance of its poses [m], inf when the maneuver does not say
+        clear = maneuver.clearances
+        self._tightness = [np.inf if clear is None else float(np.min(clear[_segment_rows(maneuver, i)]))
+                           for i in range(len(self.segments))]
         self.index = 0
         self.failed = False
         self.moved = False  # the wheelchair has moved since the maneuver began
@@ -521,6 +531,8 @@ class ManeuverTracker:
         sign = 1.0 if kind == FORWARD else -1.0
         speed = cfg.speed if kind == FORWARD else cfg.reverse_speed
         speed = min(speed, max(0.05, math.sqrt(2.0 * cfg.braking * to_go)))  # slow down into the segment's end
+        if self._tightness[self.index] < cfg.margin + cfg.tight_clearance:
+            speed = min(speed, cfg.tight_speed)  # a doorway with centimetres to spare: slowly and precisely
         # Follow the planned poses, heading included (the safety layer's stop zone lies straight ahead, so a
         # heading off the plan in a doorway is what holds the wheelchair): the planned turn rate, plus
         # corrections of the heading error and of the lateral error (left of the plan is positive).
@@ -564,6 +576,16 @@ def _segment_motion(kind: int, poses: np.ndarray) -> int:
 
 def _wrap_py(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _segment_rows(maneuver: Maneuver, index: int) -> slice:
+    """The rows of ``maneuver.poses`` that segment ``index`` of :func:`_segments` spans."""
+    start = 0
+    for k, (_, poses) in enumerate(_segments(maneuver)):
+        if k == index:
+            return slice(start, start + len(poses))
+        start += len(poses) - 1
+    raise IndexError(index)
 
 
 def _segments(maneuver: Maneuver) -> list[tuple[int, np.ndarray]]:
