@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ARTA, walled
+from conftest import ARTA, grid_of, walled
 
 from lad.control.failures import ControlStatus
 from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
@@ -90,7 +90,6 @@ def test_config_is_validated(kwargs):
 
 
 def test_a_wall_behind_stops_the_escape_before_it_touches():
-    from conftest import grid_of
 
     from lad.control.dwa import DriveLimits, DWAController
 
