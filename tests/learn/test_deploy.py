@@ -91,3 +91,26 @@ def test_the_learned_assistant_improves_lap_time_over_the_unassisted_driver_on_a
     print(f"lap time unassisted {unassisted.mean():.1f} s {unassisted}, learned assistant {assisted.mean():.1f} s "
           f"{assisted}")
     assert assisted.mean() < 0.95 * unassisted.mean()
+
+
+def test_lad_serve_offers_a_model_run_as_the_assistant_and_it_steers_when_asked(run, tmp_path):
+    """The web app's assistant seat taken by a learned assistant (``lad serve --assistant model:RUN``), with a
+    simulated driver-3 asking for help all the time: the commands come from the ONNX model."""
+    from lad.apps.web.runtime import Roles, Teleop
+    from lad.control.arbitration import Steering
+
+    name = f"model:{run}"
+    teleop = Teleop.build(course="test", track=1, models=[name], seed=0,
+                          roles=Roles(driver="driver-3", assistant=name, help_policy="always"))
+    try:
+        ticks = [teleop.tick(100.0 + 0.1 * k) for k in range(30)]
+    finally:
+        teleop.close()
+    steering = np.array([t.values["steering"][0] for t in ticks])
+    assistant = np.array([t.values["assistant"][0, 0] for t in ticks])
+    assert (steering == Steering.ASSISTANT).all()
+    assert np.isfinite(assistant).all() and np.ptp(assistant) > 0  # the model's output, not a constant
+    executed = np.array([t.values["executed"][0, 1] for t in ticks])
+    arbitrated = np.array([t.values["arbitrated"][0, 1] for t in ticks])
+    np.testing.assert_array_equal(arbitrated, assistant)  # ask-for-help: the angular command is the model's
+    assert not np.array_equal(arbitrated, executed)
