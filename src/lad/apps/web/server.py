@@ -42,7 +42,8 @@ from lad.apps.web.security import (
 from lad.core.errors import LadError
 
 STATIC = Path(__file__).parent / "static"
-PAGES = {"/": "index.html", "/driver": "driver.html", "/assistant": "assistant.html", "/view": "view.html"}
+PAGES = {"/": "index.html", "/driver": "driver.html", "/assistant": "assistant.html",
+         "/view": "assistant.html"}  # the view page is the assistant's without controls (assistant.js)
 QUEUE = 8  # messages waiting for a page before its oldest are dropped
 log = logging.getLogger("lad.serve")
 

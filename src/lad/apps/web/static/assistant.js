@@ -4,7 +4,13 @@
 // where the gamepad has one). An optional first-person 3-D view comes from /static/view3d.js when present.
 import { MapView, Stick, STEERING, connect, decodeScan, rolesPanel, setText, showRoles } from "/static/common.js";
 
-const role = document.body.dataset.role; // "assistant" or "view"
+// One page for two roles: /assistant (the remote assistant) and /view (watching only, no controls).
+const role = location.pathname.replace(/\/+$/, "").endsWith("/view") ? "view" : "assistant";
+document.body.dataset.role = role;
+if (role === "view") {
+  document.title = "lad — view";
+  document.querySelector("header strong").textContent = "lad · view only";
+}
 const control = role === "assistant";
 const view = new MapView(document.getElementById("map"));
 const stick = new Stick(document.getElementById("stick"));
