@@ -14,9 +14,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn]'
 	@touch $(STAMP)
 
-## demo: draw every built-in course and run the simulator benchmark (embedded defaults).
+## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
+##       `lad demo` does the same and also draws the built-in courses; `make bench` runs the simulator benchmark.
 demo: $(STAMP)
-	$(BIN)/lad demo --out $(OUT)
+	$(BIN)/lad reproduce --profile quick --out $(OUT)/reproduce
 
 ## test: layer contracts, lint, and the fast test suite.
 test: $(STAMP) lint

@@ -40,26 +40,40 @@ def run(
 
     An interrupted run (Ctrl-C, a kill, a lost node) resumes where it stopped: run the same command again.
     """
-    from lad.evaluate.campaign import load_spec, run_campaign
+    from lad.evaluate.campaign import load_spec
 
     the_spec = load_spec(spec)
-    out = out or Path("out/campaign") / the_spec.name
-    console = Console()
+    run_with_progress(the_spec, out or Path("out/campaign") / the_spec.name, executor=executor, workers=workers,
+                      ray_address=ray_address)
+
+
+def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ray_address: str | None,
+                      console: Console | None = None):
+    """Run ``spec`` in ``out`` with progress bars for jobs and laps; print the summary, the time per stage and
+    where the report is. Returns the :class:`~lad.evaluate.campaign.RunSummary`."""
+    from lad.evaluate.campaign import run_campaign, stage_times
+
+    console = console or Console()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as bar:
         jobs = bar.add_task("jobs", total=None)
-        laps = bar.add_task("laps (of finished jobs)", total=None)
+        laps = bar.add_task("laps and epochs (of finished jobs)", total=None)
 
         def show(p) -> None:
             bar.update(jobs, total=p.jobs_total, completed=p.jobs_done,
                        description=f"jobs ({p.event}: {p.job.describe()[:50]})")
             bar.update(laps, total=p.units_total, completed=p.units_done)
 
-        summary = run_campaign(the_spec, out, executor=executor, workers=workers, ray_address=ray_address,
+        summary = run_campaign(spec, out, executor=executor, workers=workers, ray_address=ray_address,
                                on_progress=show)
     console.print(f"{summary.jobs} jobs: {summary.ran} run, {summary.cached} from the cache, "
                   f"in {summary.seconds:.1f} s on {executor}")
+    stages = stage_times(out)
+    if stages:
+        console.print("time per stage (this session): " + "; ".join(
+            f"{s.kind} {s.jobs} job(s) {s.seconds:.0f} s of work over {s.span:.0f} s" for s in stages))
     console.print(f"report: {summary.report_html}\n        {summary.report_md}")
+    return summary
 
 
 @app.command("status")

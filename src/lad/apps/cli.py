@@ -38,6 +38,7 @@ def _register_groups() -> None:
         drive_cli,
         learn_cli,
         record_cli,
+        reproduce_cli,
         wheelchair_cli,
         world_cli,
     )
@@ -52,6 +53,7 @@ def _register_groups() -> None:
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
     app.add_typer(campaign_cli.app, name="campaign")
+    app.command("reproduce")(reproduce_cli.reproduce)
     app.command("train")(learn_cli.train)
     app.command("tune")(learn_cli.tune)
 

@@ -1,4 +1,5 @@
-"""``lad demo``: the main job on its embedded defaults (what ``make demo`` runs)."""
+"""``lad demo``: what ``make demo`` shows — the built-in courses as pictures, then ``lad reproduce --profile
+quick`` (the thesis' experiments at a small documented size, a few minutes on two cores)."""
 
 from __future__ import annotations
 
@@ -9,27 +10,26 @@ from rich.console import Console
 from rich.progress import Progress
 
 
-def demo(out: Path = typer.Option(Path("out/demo"), help="Directory for the pictures."),
-         ticks: int = typer.Option(1000, help="Ticks timed per single-core benchmark run.")) -> None:
-    """Draw every built-in course to a PNG and print the simulator benchmark.
+def demo(out: Path = typer.Option(Path("out/demo"), help="Directory for the course pictures and the run."),
+         profile: str = typer.Option("quick", help="The lad reproduce profile to run (quick | tiny | full)."),
+         workers: int = typer.Option(None, min=1, help="Processes (default: all cores).")) -> None:
+    """Draw every built-in course to OUT/courses/*.png, then run `lad reproduce --profile quick --out
+    OUT/reproduce` and print where its report is.
 
     Example: lad demo --out out/demo
     """
-    from lad.apps.bench_cli import sim_table
-    from lad.evaluate.bench import bench_sim
+    from lad.apps.reproduce_cli import reproduce_profile
     from lad.evaluate.plots import save_course_png
     from lad.world.catalogue import get_course, list_courses
 
     console = Console()
-    out.mkdir(parents=True, exist_ok=True)
+    courses = out / "courses"
+    courses.mkdir(parents=True, exist_ok=True)
     names = [entry.name if hasattr(entry, "name") else entry for entry in list_courses()]
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task("drawing courses", total=len(names))
         for name in names:
-            path = out / f"{name}.png"
-            save_course_png(get_course(name), path)
-            console.print(f"course {name:<18} → {path}")
+            save_course_png(get_course(name), courses / f"{name}.png")
             progress.advance(task)
-    with console.status("benchmarking the simulator") as status:
-        result = bench_sim(ticks=ticks, progress=lambda msg: status.update(f"benchmarking: {msg}"))
-    console.print(sim_table(result))
+    console.print(f"{len(names)} courses drawn: {courses}/*.png")
+    reproduce_profile(profile, out / "reproduce", workers=workers, console=console)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -120,7 +120,8 @@ def score(prediction: np.ndarray, data: SplitData, samples: np.ndarray | None = 
     return {"weighted_mse": weighted_mse(prediction, y, w), "help_mse": help_mse(prediction, y, h)}
 
 
-def _epoch_scores(model: GladNet, data: TrainingData) -> dict[str, float]:
+def _epoch_scores(model: GladNet, data: TrainingData, monitors: Mapping[str, SplitData] | None = None
+                  ) -> dict[str, float]:
     val = data.split("validation")
     prediction = predict(model, val)
     row = {"validation": score(prediction, val)["weighted_mse"]}
@@ -129,6 +130,9 @@ def _epoch_scores(model: GladNet, data: TrainingData) -> dict[str, float]:
         for course in courses:
             idx = val.of_course(course)
             row[f"validation:{course}"] = score(prediction[idx], val, idx)["weighted_mse"]
+    for name, split in (monitors or {}).items():
+        scores = score(predict(model, split), split)
+        row[f"monitor:{name}"], row[f"monitor_help:{name}"] = scores["weighted_mse"], scores["help_mse"]
     return row
 
 
@@ -136,7 +140,7 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                train_config: TrainConfig | None = None, weights: np.ndarray | None = None,
                progress: Callable[[int, int, dict], None] | None = None,
                on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None,
-               score_splits: bool = True) -> TrainResult:
+               score_splits: bool = True, monitors: Mapping[str, SplitData] | None = None) -> TrainResult:
     """Train GLAD on ``data``; write the run to ``out`` (None: keep nothing on disk).
 
     Args:
@@ -149,6 +153,10 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         on_epoch: called after each epoch with the validation loss; may raise :class:`Pruned` to stop.
         extra_config: more entries for ``config.yaml`` (e.g. the dataset path).
         score_splits: score the best model on every split afterwards (``summary``); a tuner's trials skip it.
+        monitors: more sample sets scored after every epoch, never used for early stopping (e.g. the thesis'
+            fig. 5.7 validation sets); each adds the columns ``monitor:NAME`` (weighted MSE) and
+            ``monitor_help:NAME`` (MSE on help samples) to the history. They must share the dataset's window
+            and channels.
     """
     model_config = model_config or GladConfig()
     cfg = train_config or TrainConfig()
@@ -191,7 +199,7 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                 optimiser.step()
                 total += loss.item() * float(w.sum())
                 total_weight += float(w.sum())
-            row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data)}
+            row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data, monitors)}
             result.history.append(row)
             if out is not None:
                 write_losses_csv(Path(out), result.history)

@@ -10,6 +10,7 @@ Public names:
 """
 
 from lad.evaluate.campaign import stages as _stages  # noqa: F401  (registers collect, build_dataset, evaluate)
+from lad.evaluate.campaign import training as _training  # noqa: F401  (train, select_model; the learned assistant)
 from lad.evaluate.campaign.executors import JobFailed, LocalExecutor, RayExecutor, make_executor, run_graph
 from lad.evaluate.campaign.experiments import (
     ExperimentContext,
@@ -30,15 +31,22 @@ from lad.evaluate.campaign.jobs import (
     register_job_kind,
     topological,
 )
-from lad.evaluate.campaign.runner import CampaignStatus, RunSummary, campaign_status, run_campaign
+from lad.evaluate.campaign.runner import (
+    CampaignStatus,
+    RunSummary,
+    StageTime,
+    campaign_status,
+    run_campaign,
+    stage_times,
+)
 from lad.evaluate.campaign.spec import CampaignSpec, builtin_specs, load_spec, parse_spec
 from lad.evaluate.campaign.stages import register_assistant_loader
 from lad.evaluate.campaign.store import JobStore
 
 __all__ = [
     "CampaignSpec", "CampaignStatus", "ExperimentContext", "ExperimentKind", "Job", "JobContext", "JobFailed",
-    "JobKind", "JobResult", "JobStore", "LocalExecutor", "RayExecutor", "RunSummary", "builtin_specs",
+    "JobKind", "JobResult", "JobStore", "LocalExecutor", "RayExecutor", "RunSummary", "StageTime", "builtin_specs",
     "campaign_status", "code_version", "derive_seed", "experiment_kinds", "get_experiment_kind", "get_job_kind",
     "job_kinds", "load_spec", "make_executor", "parse_spec", "register_assistant_loader",
-    "register_experiment_kind", "register_job_kind", "run_campaign", "run_graph", "topological",
+    "register_experiment_kind", "register_job_kind", "run_campaign", "run_graph", "stage_times", "topological",
 ]

@@ -2,9 +2,11 @@
 (:meth:`ExperimentKind.plan`) and, once they are done, reads their results into a report
 :class:`~lad.evaluate.campaign.report.Section` (:meth:`ExperimentKind.report`).
 
-Built in: ``assistive`` (:mod:`.assistive`) and ``demonstrations`` (:mod:`.demonstrations`). The thesis'
-learning experiments (figs. 5.7, 5.8, tables 5.1–5.3 with GLAD, table 4.2) register theirs the same way with
-:func:`register_experiment_kind`, from the module that registers the ``train`` job kind.
+Built in: ``assistive`` (:mod:`.assistive`), ``demonstrations`` (:mod:`.demonstrations`), and the thesis'
+learning experiments on the ``train`` job kind (:mod:`.training`): ``lad`` (tables 5.1–5.3, fig. 5.10;
+:mod:`.learned`), ``validation_sets`` and ``training_courses`` (figs. 5.7, 5.8; :mod:`.generalisation`) and
+``reducers_grid`` (table 4.2; :mod:`.reducers_grid`). A new kind registers itself the same way with
+:func:`register_experiment_kind`.
 """
 
 from __future__ import annotations
@@ -67,7 +69,13 @@ def register_experiment_kind(kind: ExperimentKind) -> ExperimentKind:
 
 
 def _load_builtin() -> None:
-    from lad.evaluate.campaign import assistive, demonstrations  # noqa: F401  (they register themselves)
+    from lad.evaluate.campaign import (  # noqa: F401  (they register themselves)
+        assistive,
+        demonstrations,
+        generalisation,
+        learned,
+        reducers_grid,
+    )
 
 
 def get_experiment_kind(name: str) -> ExperimentKind:

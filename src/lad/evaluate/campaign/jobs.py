@@ -23,10 +23,10 @@ and a job of it is ``Job("train", {"epochs": 30}, {"dataset": dataset_job})``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
-import subprocess
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -50,16 +50,38 @@ def canonical_json(value: Any) -> str:
                          str(error)) from None
 
 
-def code_version() -> str:
-    """lad's version, plus ``git describe --always --dirty`` of its source tree when it is a git checkout."""
-    here = Path(__file__).resolve().parent
-    try:
-        described = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=here,
-                                   capture_output=True, text=True, timeout=10, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return __version__
-    text = described.stdout.strip()
-    return f"{__version__}+{text}" if described.returncode == 0 and text else __version__
+# What a job's result can depend on: the package's own files, except the command line and the campaign specs
+# (a spec's settings reach a job through its parameters, which are in its key anyway).
+_SOURCE_SUFFIXES = (".py", ".yaml", ".yml", ".json", ".pgm", ".urdf", ".csv")
+_NOT_SOURCE = ("apps", "evaluate/campaign/specs")
+
+
+def source_files(package: Path | None = None) -> list[Path]:
+    """The files of the ``lad`` package whose content makes up :func:`code_version`, sorted."""
+    root = package or Path(__file__).resolve().parents[2]
+    files = []
+    for path in root.rglob("*"):
+        relative = path.relative_to(root).as_posix()
+        if (path.suffix in _SOURCE_SUFFIXES and path.is_file() and "__pycache__" not in relative
+                and not any(relative == d or relative.startswith(d + "/") for d in _NOT_SOURCE)):
+            files.append(path)
+    return sorted(files, key=lambda p: p.relative_to(root).as_posix())
+
+
+@functools.lru_cache(maxsize=4)
+def code_version(package: Path | None = None) -> str:
+    """lad's version plus a content hash of its source files (:func:`source_files`): ``0.1.0+src.3f9a…``.
+
+    Only what is in the package counts: a commit that changes docs, tests or the command line keeps every
+    cached job valid; an edit of any module a job could run (or of a course or spec file it reads) changes
+    every key. The hash is the same on every machine with the same files (paths relative, sorted).
+    """
+    root = package or Path(__file__).resolve().parents[2]
+    digest = hashlib.sha256()
+    for path in source_files(root):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return f"{__version__}+src.{digest.hexdigest()[:16]}"
 
 
 @dataclass(frozen=True)

@@ -105,6 +105,43 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "local"
 
 
 @dataclass(frozen=True)
+class StageTime:
+    """One kind of job in the last session of a run: how many ran, their summed run time [s] (CPU-bound jobs:
+    about their CPU time) and the span from the first start to the last finish [s] (wall clock)."""
+
+    kind: str
+    jobs: int
+    seconds: float
+    span: float
+
+
+def stage_times(out: str | Path) -> list[StageTime]:
+    """Per job kind, what the last session of the run directory ``out`` ran (cached jobs are not counted)."""
+    out = Path(out)
+    plan = json.loads((out / PLAN).read_text(encoding="utf-8"))
+    kind_of = {job["key"]: job["kind"] for job in plan["jobs"]}
+    events = JobStore(out).events()
+    if not events:
+        return []
+    last = events[-1]["session"]
+    started: dict[str, float] = {}
+    rows: dict[str, list[float]] = {}
+    for e in events:
+        if e["session"] != last or e["job"] not in kind_of:
+            continue
+        if e["event"] == "started":
+            started[e["job"]] = e["time"]
+        elif e["event"] == "done" and e["job"] in started:
+            cell = rows.setdefault(kind_of[e["job"]], [0, 0.0, float("inf"), 0.0])
+            cell[0] += 1
+            cell[1] += e.get("seconds", 0.0)
+            cell[2] = min(cell[2], started[e["job"]])
+            cell[3] = max(cell[3], e["time"])
+    return [StageTime(kind, int(n), round(seconds, 1), round(end - begin, 1))
+            for kind, (n, seconds, begin, end) in sorted(rows.items(), key=lambda item: item[1][2])]
+
+
+@dataclass(frozen=True)
 class CampaignStatus:
     """What ``lad campaign status`` shows: per experiment and kind, finished jobs of the total."""
 

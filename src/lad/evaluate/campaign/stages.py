@@ -62,14 +62,17 @@ def collect(ctx: JobContext) -> dict:
 def build_dataset_job(ctx: JobContext) -> dict:
     """A LAD dataset (``dataset/`` in the job's directory) from the bags of every dependency that is a
     ``collect`` job. Parameters: ``channels``, ``window``, ``near_range``, ``help_weight``, ``no_help_weight``,
-    ``gaze`` and the splits ``train``/``validation``/``test`` (course lists; default: the catalogue's roles)."""
+    ``gaze``, the splits ``train``/``validation``/``test`` (course lists; default: the catalogue's roles), and
+    ``max_laps``: use only the first that many laps of each ``collect`` job (0: all) — e.g. one lap of each of
+    several courses, from the same jobs that give other datasets several laps of one course."""
     from lad.data.bag_reader import read_demonstration
     from lad.data.dataset import DatasetConfig, LadDataset, SplitRule, build_dataset
     from lad.data.preprocess import PreprocessConfig
 
     p = ctx.params
+    max_laps = int(p.get("max_laps", 0))
     bags = [result.path / "bags" / lap["bag"] for _, result in sorted(ctx.inputs.items())
-            for lap in result.value.get("bags", []) if lap.get("bag")]
+            for lap in result.value.get("bags", []) if lap.get("bag") and (not max_laps or lap["lap"] <= max_laps)]
     config = DatasetConfig(preprocess=PreprocessConfig(n_channels=p.get("channels", 72), window=p.get("window", 20),
                                                        near_range=p.get("near_range", 0.3)),
                            help_weight=p.get("help_weight", 10.0), no_help_weight=p.get("no_help_weight", 1.0),

@@ -1,0 +1,280 @@
+"""The ``lad`` experiment (thesis §§5.4.3–5.4.5): for each driver, demonstrations on the training courses (with the
+perfect ``simulated`` assistant, or the imperfect ``remote`` one), a dataset, GLAD trained with several seeds
+(early stopping on the validation course), the one with the lowest validation loss driving on the unseen test
+course; tables 5.1/5.2 (Optimal, Disability, LAD), fig. 5.10 (every lap of every driver) and table 5.3 (each
+driver with each driver's model).
+
+Jobs per driver: ``collect`` × courses → ``build_dataset`` → ``train`` × seeds → ``select_model``; then
+``evaluate`` jobs: the optimal driver, each driver unassisted, each driver with its own model and, for the
+personalisation drivers, with every other one's model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lad.core.errors import ConfigError
+from lad.evaluate.campaign.assistive import (
+    LABELS,
+    OPTIMAL,
+    AssistiveOptions,
+    _driver_table,
+    _interval,
+    _summary_table,
+    save_lap_dots_png,
+)
+from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.jobs import Job, derive_seed
+from lad.evaluate.campaign.learning import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.references import THESIS_ASSISTIVE, THESIS_PERSONALISATION
+from lad.evaluate.campaign.report import Figure, Section, Table, format_number, format_percent
+from lad.evaluate.campaign.stats import compare, estimate
+from lad.evaluate.metrics import METRICS, lad_improvement
+
+LAD = "LAD"
+
+
+@dataclass(frozen=True, kw_only=True)
+class LadOptions:
+    """Settings of a ``lad`` experiment (the keys of its spec entry).
+
+    Args:
+        drivers: the disabled drivers (fig. 5.10: five).
+        demonstrator: who demonstrates: ``simulated`` (perfect, the thesis) or ``remote`` (imperfect).
+        train_courses, validation_course, test_course: where demonstrations are recorded, by split.
+        collect_track: the track driven on every course while recording; or ``collect_random_goals`` goals.
+        collect_laps: laps per course (side by side); ``collect_max_lap_time`` [s] cuts a lap.
+        collect_help_policy: when the driver asks for help while recording (samples with help weigh 10×).
+        seeds: training seeds per reference driver (thesis: predictive MSE over 10 seeds).
+        other_seeds: training seeds for the other drivers.
+        epochs, patience, learning_rate, max_train_samples: GLAD's training (early stopping on validation).
+        course, track, goals: where the assistive laps are driven (the unseen test course).
+        laps: assistive laps per driver and assistant (thesis: 5); ``max_lap_time`` [s].
+        help_policy: when the driver asks for help while assisted (thesis: always on).
+        personalisation: drivers of table 5.3's swap matrix (default: the reference drivers).
+        references: driver -> thesis table whose published values are printed beside ours.
+    """
+
+    drivers: tuple[str, ...] = ("driver-1", "driver-2", "driver-3", "driver-4", "driver-5")
+    demonstrator: str = "simulated"
+    train_courses: tuple[str, ...] = ("train-corridor", "train-office", "train-apartment")
+    validation_course: str = "validation"
+    test_course: str = "test"
+    collect_track: int = 1
+    collect_random_goals: int = 0
+    collect_laps: int = 1
+    collect_max_lap_time: float = 300.0
+    collect_help_policy: str = "threshold"
+    seeds: int = 10
+    other_seeds: int = 3
+    epochs: int = 30
+    patience: int = 5
+    learning_rate: float = 1e-3
+    max_train_samples: int = 0
+    course: str = "test"
+    track: int = 1
+    goals: tuple[int, ...] = ()
+    laps: int = 5
+    max_lap_time: float = 600.0
+    help_policy: str = "always"
+    personalisation: tuple[str, ...] = ()
+    references: dict = field(default_factory=lambda: {"driver-1": "table-5.1", "driver-2": "table-5.2"})
+
+    def __post_init__(self) -> None:
+        if self.demonstrator not in ("simulated", "remote"):
+            raise ConfigError("lad", "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
+        if not self.drivers or not self.train_courses:
+            raise ConfigError("lad", "drivers/train_courses", (self.drivers, self.train_courses), "non-empty lists")
+        for name in ("seeds", "other_seeds", "epochs", "patience", "laps", "collect_laps"):
+            if getattr(self, name) < 1:
+                raise ConfigError("lad", name, getattr(self, name), "a positive integer")
+        for driver in self.personalisation:
+            if driver not in self.drivers:
+                raise ConfigError("lad", "personalisation", driver, "drivers of the experiment: " +
+                                  ", ".join(self.drivers))
+        for driver, table in self.references.items():
+            if table not in THESIS_ASSISTIVE:
+                raise ConfigError("lad", f"references[{driver}]", table, " or ".join(THESIS_ASSISTIVE))
+
+    def seeds_of(self, driver: str) -> int:
+        """Training seeds of ``driver``."""
+        return self.seeds if driver in self.references else self.other_seeds
+
+    @property
+    def swap_drivers(self) -> tuple[str, ...]:
+        """The drivers of the personalisation matrix."""
+        return self.personalisation or tuple(d for d in self.drivers if d in self.references)
+
+    def assistive(self) -> AssistiveOptions:
+        """The same laps as an ``assistive`` experiment's options (its tables and plot are reused)."""
+        return AssistiveOptions(course=self.course, track=self.track, goals=self.goals, drivers=self.drivers,
+                                assistants=("none", LAD), optimal=True, laps=self.laps, seeds=1,
+                                help_policy=self.help_policy, max_lap_time=self.max_lap_time,
+                                references={d: t for d, t in self.references.items() if d in self.drivers})
+
+
+@dataclass(frozen=True)
+class _Plan:
+    trains: dict[str, list[Job]]  # driver -> train jobs (one per seed)
+    models: dict[str, Job]  # driver -> select_model job
+    laps: dict[tuple[str, str], Job]  # (driver, model's driver or "none") -> evaluate job
+
+
+def _plan(o: LadOptions, ctx: ExperimentContext) -> _Plan:
+    trains, models, laps = {}, {}, {}
+    for driver in o.drivers:
+        courses = [*o.train_courses, o.validation_course, o.test_course]
+        collects = {f"collect-{c}": collect_job(ctx, c, driver=driver, assistant=o.demonstrator,
+                                                track=o.collect_track, random_goals=o.collect_random_goals,
+                                                laps=o.collect_laps, max_lap_time=o.collect_max_lap_time,
+                                                help_policy=o.collect_help_policy) for c in courses}
+        data = dataset_job(collects, train=list(o.train_courses), validation=[o.validation_course],
+                           test=[o.test_course], label=f"{ctx.name}: dataset of {driver}+{o.demonstrator}")
+        trains[driver] = [glad_job(data, replicate=s, epochs=o.epochs, patience=o.patience,
+                                   learning_rate=o.learning_rate, max_train_samples=o.max_train_samples,
+                                   label=f"{ctx.name}: GLAD for {driver} (seed {s})")
+                          for s in range(o.seeds_of(driver))]
+        models[driver] = select_job(trains[driver], label=f"{ctx.name}: select {driver}'s model")
+    where = {"goals": list(o.goals)} if o.goals else {"track": o.track}
+    base = {"course": o.course, **where, "help_policy": o.help_policy, "laps": o.laps, "max_lap_time": o.max_lap_time,
+            "wheelchair": ctx.wheelchair, "campaign_seed": ctx.seed, "replicate": 0}
+    laps[(OPTIMAL, "none")] = Job("evaluate", {**base, "driver": OPTIMAL, "assistant": "none"},
+                                  label=f"{ctx.name}: optimal")
+    pairs = [(d, d) for d in o.drivers] + [(d, m) for d in o.swap_drivers for m in o.swap_drivers if m != d]
+    for driver in o.drivers:
+        laps[(driver, "none")] = Job("evaluate", {**base, "driver": driver, "assistant": "none"},
+                                     label=f"{ctx.name}: {driver} unassisted")
+    for driver, model in pairs:
+        laps[(driver, model)] = Job("evaluate", {**base, "driver": driver, "assistant": "learned", "model_of": model},
+                                    {"model": models[model]}, label=f"{ctx.name}: {driver} + {model}'s model")
+    return _Plan(trains, models, laps)
+
+
+def plan(o: LadOptions, ctx: ExperimentContext) -> list[Job]:
+    """Every evaluate job (their train, dataset and collect jobs come along as dependencies) and every train job
+    (all seeds count for the predictive MSE)."""
+    p = _plan(o, ctx)
+    return [*p.laps.values(), *(job for jobs in p.trains.values() for job in jobs)]
+
+
+def _lap_rows(o: LadOptions, ctx: ExperimentContext, p: _Plan) -> list[dict]:
+    rows = []
+    for (driver, model), job in p.laps.items():
+        assistant = "none" if model == "none" else (LAD if model == driver else f"model of {model}")
+        for lap in ctx.result(job).value["laps"]:
+            rows.append({"experiment": ctx.name, "demonstrator": o.demonstrator, "course": o.course, "driver": driver,
+                         "assistant": assistant, "model_of": model, "seed": 0, "lap": lap["lap"],
+                         "finished": lap["finished"], **{m: lap[m] for m in METRICS}})
+    return rows
+
+
+def _predictive(o: LadOptions, ctx: ExperimentContext, p: _Plan) -> tuple[Table, Table]:
+    per_seed, rows, records = [], [], []
+    for driver, jobs in p.trains.items():
+        values = [ctx.result(job).value for job in jobs]
+        chosen = ctx.result(p.models[driver]).value
+        for s, v in enumerate(values):
+            per_seed.append({"driver": driver, "demonstrator": o.demonstrator, "seed_index": s, "seed": v["seed"],
+                             "best_epoch": v["best_epoch"], "train_samples": v["train_samples"],
+                             "validation_mse": v["splits"]["validation"]["model"]["weighted_mse"],
+                             "test_mse_help": v["splits"]["test"]["model"]["help_mse"],
+                             "test_mse": v["splits"]["test"]["model"]["weighted_mse"]})
+        test = estimate([v["splits"]["test"]["model"]["help_mse"] for v in values])
+        driver_input = values[0]["splits"]["test"]["driver_input"]["help_mse"]
+        epochs = estimate([v["best_epoch"] for v in values])
+        text, numbers = _interval([v["splits"]["test"]["model"]["help_mse"] for v in values])
+        beats = test.n > 1 and driver_input is not None and test.high < driver_input
+        rows.append([driver, o.demonstrator, f"{test.n} of {len(values)}", str(values[0]["train_samples"]),
+                     format_number(epochs.mean), text, format_number(driver_input), "yes" if beats else "not shown",
+                     f"seed {chosen['chosen'][5:]} (validation {format_number(chosen['best_validation'])})"])
+        records.append({"driver": driver, "demonstrator": o.demonstrator, "seeds": test.n,
+                        "train_samples": values[0]["train_samples"], "best_epoch_mean": epochs.mean,
+                        **{f"test_mse_help_{k}": v for k, v in numbers.items() if k != "n"},
+                        "driver_input_test_mse_help": driver_input, "model_beats_driver_input": beats,
+                        "chosen_seed_index": int(chosen["chosen"][5:]),
+                        "chosen_validation_mse": chosen["best_validation"]})
+    table = Table(f"{ctx.name}-predictive", "Predictive MSE on the unseen test course (help samples): GLAD over "
+                  "training seeds", ["driver", "demonstrator", "seeds scored (n)", "training samples",
+                                     "best epoch (mean)", "test MSE mean ± std [95 % CI]", "driver input MSE",
+                                     "CI below driver input", "model driving (lowest validation loss)"], rows,
+                  "MSE between the model's angular stick and the demonstrator's, on the test course's samples where "
+                  "help was asked for (a seed without such samples has no score); n = training seeds; interval: "
+                  "Student t, 95 %. 'driver input' predicts the demonstrator with the driver's own stick. The thesis "
+                  "publishes no per-driver MSE table.", records)
+    return table, Table(f"{ctx.name}-predictive-seeds", "Every training seed", list(per_seed[0]), [],
+                        "one row per training run", per_seed, shown=False)
+
+
+def _personalisation(o: LadOptions, ctx: ExperimentContext, laps: list[dict]) -> Table:
+    drivers = o.swap_drivers
+    numbers = {d: int(d.rsplit("-", 1)[1]) if d.rsplit("-", 1)[-1].isdigit() else None for d in drivers}
+    with_ref = all(numbers[d] in (1, 2) for d in drivers) and o.demonstrator == "simulated"
+    columns = ["metric", "driver", *(f"{m}'s model" for m in drivers)]
+    if with_ref:
+        columns += [f"thesis: model {numbers[m]} (ref.)" for m in drivers]
+    rows, records = [], []
+    for metric in METRICS:
+        for driver in drivers:
+            alone = [r[metric] for r in laps if r["driver"] == driver and r["model_of"] == "none"]
+            row = [LABELS[metric], driver]
+            for model in drivers:
+                helped = [r[metric] for r in laps if r["driver"] == driver and r["model_of"] == model]
+                improvement = lad_improvement(estimate(alone).mean, estimate(helped).mean)
+                test = compare(alone, helped, seed=derive_seed(driver, model, metric) % 2**32)
+                mark = "*" if test.significant() else ""
+                cell = f"{format_percent(improvement)}{mark} (p {format_number(test.p_value, 2)})"
+                row.append(f"**{cell}**" if model == driver else cell)
+                records.append({"metric": metric, "driver": driver, "model_of": model,
+                                "improvement": improvement if improvement == improvement else None,
+                                "welch_p": test.p_value if test.p_value == test.p_value else None,
+                                "significant": test.significant(), "n_unassisted": test.n_control,
+                                "n_assisted": test.n_treated})
+            if with_ref:
+                row += [format_percent(THESIS_PERSONALISATION[metric][(numbers[driver], numbers[m])]) for m in drivers]
+            rows.append(row)
+    return Table(f"{ctx.name}-personalisation", "Table 5.3 style: LAD improvement of each driver with each driver's "
+                 "model (own model in bold)", columns, rows,
+                 f"improvement = (unassisted − assisted) / unassisted of the mean over n = {o.laps} laps each; "
+                 "* marks p < 0.05 in a one-sided Welch t-test that the model lowers the metric; p shown. "
+                 + ("Columns marked (ref.) are the reference thesis' published table 5.3, not ours." if with_ref
+                    else "No published values for these drivers/demonstrator."), records)
+
+
+def report(o: LadOptions, ctx: ExperimentContext, jobs: list[Job]) -> Section:
+    """Predictive MSE, tables 5.1/5.2 per driver, the summary, fig. 5.10 and table 5.3."""
+    p = _plan(o, ctx)
+    laps = _lap_rows(o, ctx, p)
+    a = o.assistive()
+    own = [r for r in laps if r["model_of"] in ("none", r["driver"]) or r["driver"] == OPTIMAL]
+    predictive, per_seed = _predictive(o, ctx, p)
+    tables = [Table(f"{ctx.name}-laps", "Every lap", list(laps[0]), [], "one row per lap", laps, shown=False),
+              predictive, per_seed, _summary_table(a, ctx, own)]
+    claims = []
+    for driver in o.drivers:
+        table, found = _driver_table(a, ctx, own, driver)
+        tables.append(table)
+        claims += found
+    if len(o.swap_drivers) > 1:
+        tables.append(_personalisation(o, ctx, laps))
+    figure = ctx.figures / f"{ctx.name}-laps.png"
+    save_lap_dots_png(a, own, figure)
+    significant = sum(1 for c in claims if c[3])
+    where = f"goals {list(o.goals)}" if o.goals else f"track {o.track}"
+    text = [f"Demonstrations by the {o.demonstrator} assistant for {len(o.drivers)} driver(s) on "
+            f"{', '.join(o.train_courses)} (training), {o.validation_course} (early stopping and model choice) and "
+            f"{o.test_course} (predictive test): {o.collect_laps} lap(s) per course, cut at "
+            f"{o.collect_max_lap_time:g} s. GLAD trained with {o.seeds} seed(s) for "
+            f"{', '.join(d for d in o.drivers if d in o.references) or 'no driver'} and {o.other_seeds} for the others "
+            f"(at most {o.epochs} epochs, patience {o.patience}); the seed with the lowest validation loss drives.",
+            f"Assistive laps: {o.laps} per driver and assistant on {o.course}, {where}, help '{o.help_policy}', cut at "
+            f"{o.max_lap_time:g} s. LAD improves {significant} of {len(claims)} (driver, metric) comparisons with the "
+            "unassisted driver at p < 0.05 (one-sided Welch t-test); the tables say which."]
+    caption = (f"One dot per lap (n = {o.laps} per driver and assistant), one panel per metric, as the thesis' "
+               f"fig. 5.10; 'LAD' is each driver's own model trained on the {o.demonstrator} assistant's "
+               "demonstrations.")
+    return Section(f"LAD with GLAD models, demonstrations by the {o.demonstrator} assistant ({ctx.name})", text,
+                   tables, [Figure(figure, "Fig. 5.10: every lap, every driver, with and without LAD", caption)])
+
+
+register_experiment_kind(ExperimentKind("lad", LadOptions, plan, report,
+                                        "GLAD per driver → tables 5.1/5.2, fig. 5.10, table 5.3 (personalisation)"))

@@ -1,0 +1,57 @@
+# `lad reproduce --profile quick` (what `make demo` runs): every table and figure of the full profile, at a size
+# that runs in a few minutes on two cores. The subset, against the full profile (reproduce-full.yaml):
+#   - demonstrations: laps cut at 60 s (full: 150 s); fig. 5.8 laps at 40 s;
+#   - GLAD: at most 6 epochs (full: 12), 3 seeds for drivers 1 and 2 (full: 10), 2 for fig. 5.8 (full: 3);
+#   - tables 5.1/5.2/5.3 and fig. 5.10: drivers 1 and 2 only (full: five drivers), 3 laps (full: 5) of the first
+#     three goals of the test track (full: the whole track 1);
+#   - the remote demonstrator: 2 seeds (full: 3);
+#   - table 4.2: 5 reducers × 5 models (full: the thesis' 14 × 11) on 1,500 samples (full: 2,000).
+# Its numbers show the pipeline and the direction of the effects; the full profile is the reproduction.
+name: reproduce-quick
+description: The thesis' experiments (figs. 5.7, 5.8, 5.10, tables 5.1-5.3, 4.2) at the quick profile's size (a documented subset, minutes on two cores).
+seed: 0
+wheelchair: arta
+experiments:
+  fig-5.7:
+    kind: validation_sets
+    course: train-apartment
+    laps: 1
+    max_lap_time: 60
+    epochs: 8
+  fig-5.8:
+    kind: training_courses
+    courses: [train-corridor, train-office, train-apartment]
+    max_lap_time: 40
+    seeds: 2
+    epochs: 6
+    patience: 3
+  lad:
+    kind: lad
+    drivers: [driver-1, driver-2]
+    collect_max_lap_time: 60
+    seeds: 3
+    other_seeds: 1
+    epochs: 6
+    patience: 3
+    goals: [12, 1, 8]
+    laps: 3
+    max_lap_time: 90
+  lad-remote:
+    kind: lad
+    demonstrator: remote
+    drivers: [driver-1, driver-2]
+    collect_max_lap_time: 60
+    seeds: 2
+    other_seeds: 1
+    epochs: 6
+    patience: 3
+    goals: [12, 1, 8]
+    laps: 3
+    max_lap_time: 90
+  table-4.2:
+    kind: reducers_grid
+    reducers: [full, subsample-16, none, pca-90, autoencoder-16]
+    models: [linear, ridge, gp-matern32, random-forest, gradient-boosting]
+    max_lap_time: 60
+    max_train_samples: 1500
+    max_kernel_points: 300
