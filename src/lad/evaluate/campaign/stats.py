@@ -5,6 +5,7 @@ n that remains is what every table states."""
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,7 +77,9 @@ def welch_less(control, treated) -> float:
         return math.nan
     if a.std() == 0 and b.std() == 0:
         return 0.0 if b.mean() < a.mean() else 1.0
-    return float(scipy_stats.ttest_ind(b, a, equal_var=False, alternative="less").pvalue)
+    with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss; p is still defined
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(scipy_stats.ttest_ind(b, a, equal_var=False, alternative="less").pvalue)
 
 
 def compare(control, treated, *, seed: int = 0, resamples: int = 4000) -> Comparison:
