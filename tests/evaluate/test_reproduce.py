@@ -191,3 +191,19 @@ def test_the_tiny_profile_killed_after_its_first_training_resumes_without_redoin
     assert rerun and not rerun & before and len(store.finished_keys()) == total
     assert not [p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]
     assert (out / "report.html").is_file()
+
+
+def test_reproduce_on_the_command_line_names_its_profiles(capsys):
+    from lad.apps.cli import main
+
+    assert main(["reproduce", "--profile", "huge"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "quick" in err and "full" in err and err.count("\n") == 0
+    assert main(["reproduce", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "--profile" in out and "--ray-address" in out and "lad reproduce --profile full" in out
+    for profile in ("quick", "full", "tiny"):
+        spec = load_spec(f"reproduce-{profile}")
+        kinds = {e.kind.name for e in spec.experiments}
+        assert kinds == {"validation_sets", "training_courses", "lad", "reducers_grid"}, profile
+        assert {e.options.demonstrator for e in spec.experiments if e.kind.name == "lad"} == {"simulated", "remote"}
