@@ -33,9 +33,22 @@ class Executor(Protocol):
     def close(self) -> None: ...
 
 
+# One job per core: without these, the libraries' own thread pools (OpenMP in scikit-learn's gradient boosting
+# and in torch, the BLAS under numpy) start a thread per core in every worker and oversubscribe the machine
+# (measured: a 1,500-sample gradient-boosting fit took 70-110 s instead of seconds on two busy cores). A value
+# set in the environment already is kept.
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def single_threaded_worker() -> None:
+    """Set :data:`SINGLE_THREAD_ENV` in a fresh worker, before any job imports numpy, torch or scikit-learn."""
+    for name, value in SINGLE_THREAD_ENV.items():
+        os.environ.setdefault(name, value)
+
+
 class LocalExecutor:
     """A pool of ``workers`` processes (default: the CPU count), started with ``spawn`` so that no thread
-    state (progress bars, Ray, numba) is forked."""
+    state (progress bars, Ray, numba) is forked; each single-threaded (:data:`SINGLE_THREAD_ENV`)."""
 
     name = "local"
 
@@ -45,7 +58,8 @@ class LocalExecutor:
         self.workers = workers or os.cpu_count() or 1
         if self.workers < 1:
             raise ConfigError("LocalExecutor", "workers", workers, "a positive number of processes")
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=single_threaded_worker)
 
     def submit(self, args: tuple) -> Future:
         return self._pool.submit(execute_job, *args)
@@ -76,11 +90,12 @@ class RayExecutor:
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
+            env = {"env_vars": {name: os.environ.get(name, value) for name, value in SINGLE_THREAD_ENV.items()}}
             if address:
-                ray.init(address=address, log_to_driver=False)
+                ray.init(address=address, log_to_driver=False, runtime_env=env)
             else:
                 ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                         object_store_memory=100 * 1024**2)
+                         object_store_memory=100 * 1024**2, runtime_env=env)
             self._started = True
         self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job)
 
