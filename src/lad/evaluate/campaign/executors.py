@@ -22,9 +22,11 @@ from lad.evaluate.campaign.store import JobStore, execute_job
 
 
 class Executor(Protocol):
-    """Runs ``execute_job(*args)`` somewhere; ``wait`` returns the finished handles with their outcome."""
+    """Runs ``execute_job(*args)`` somewhere; ``wait`` returns the finished handles with their outcome;
+    ``capacity`` is how many jobs it runs at once (the scheduler keeps that many in flight, no more)."""
 
     name: str
+    capacity: int
 
     def submit(self, args: tuple) -> Any: ...
 
@@ -58,6 +60,7 @@ class LocalExecutor:
         self.workers = workers or os.cpu_count() or 1
         if self.workers < 1:
             raise ConfigError("LocalExecutor", "workers", workers, "a positive number of processes")
+        self.capacity = self.workers
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=single_threaded_worker)
 
@@ -97,6 +100,7 @@ class RayExecutor:
                 ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
                          object_store_memory=100 * 1024**2, runtime_env=env)
             self._started = True
+        self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job)
 
     def submit(self, args: tuple) -> Any:
@@ -153,9 +157,24 @@ def _description(key: str, job: Job, version: str) -> dict:
             "deps": {name: dep.key_with(version) for name, dep in job.deps.items()}, "code_version": version}
 
 
+def _dependents(order: list[tuple[str, Job]], version: str) -> dict[str, int]:
+    """How many jobs depend on each job, directly or not (a collect job under a dataset under ten trainings
+    counts eleven and more)."""
+    below: dict[str, set[str]] = {key: set() for key, _ in order}
+    for key, job in reversed(order):  # dependents come after their dependencies in ``order``
+        for dep in job.deps.values():
+            below[dep.key_with(version)] |= below[key] | {key}
+    return {key: len(keys) for key, keys in below.items()}
+
+
 def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor, *, version: str,
               on_progress: Callable[[Progress], None] | None = None) -> dict[str, JobResult]:
     """Run every job of ``order`` (dependencies first, see :func:`~.jobs.topological`) that is not in ``store``.
+
+    At most ``executor.capacity`` jobs are in flight; when a slot frees, the ready job with the most dependents
+    goes first (collect and dataset jobs before the leaves of the graph, so that a long campaign keeps every
+    worker busy to the end instead of queueing a dataset behind a hundred trainings). Scheduling never changes
+    a result: seeds come from the jobs' parameters.
 
     Returns every job's result by key. Raises:
         JobFailed: a job raised; its message names the job and the first error.
@@ -181,11 +200,16 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
             done.add(key)
             store.log(session, "cached", key)
             report("cached", key)
-    pending = [key for key, _ in order if key not in done]
+    weight = _dependents(order, version)
+    position = {key: i for i, (key, _) in enumerate(order)}
+    pending = sorted((key for key, _ in order if key not in done), key=lambda k: (-weight[k], position[k]))
     running: dict[Any, str] = {}
+    capacity = max(1, int(getattr(executor, "capacity", 1)))
     try:
         while pending or running:
             for key in list(pending):
+                if len(running) >= capacity:
+                    break
                 deps = [d.key_with(version) for d in by_key[key].deps.values()]
                 if any(d in failed for d in deps):
                     failed[key] = f"skipped: a dependency failed ({failed[next(d for d in deps if d in failed)]})"
