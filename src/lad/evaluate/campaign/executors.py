@@ -48,6 +48,15 @@ def single_threaded_worker() -> None:
         os.environ.setdefault(name, value)
 
 
+def execute_job_single_threaded(*args) -> tuple[str, dict, float]:
+    """:func:`~.store.execute_job` in a worker that was not started single-threaded (a Ray worker): OpenMP reads
+    :data:`SINGLE_THREAD_ENV` when torch or scikit-learn first loads it, inside the job. (A Ray ``runtime_env``
+    would do it before any import, but gives every task a worker of its own kind that Ray kills when idle: each
+    task then paid a fresh worker's imports, 46 → 510 s for the test suite's campaign.)"""
+    single_threaded_worker()
+    return execute_job(*args)
+
+
 class LocalExecutor:
     """A pool of ``workers`` processes (default: the CPU count), started with ``spawn`` so that no thread
     state (progress bars, Ray, numba) is forked; each single-threaded (:data:`SINGLE_THREAD_ENV`)."""
@@ -93,15 +102,16 @@ class RayExecutor:
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
-            env = {"env_vars": {name: os.environ.get(name, value) for name, value in SINGLE_THREAD_ENV.items()}}
             if address:
-                ray.init(address=address, log_to_driver=False, runtime_env=env)
+                ray.init(address=address, log_to_driver=False)
             else:
                 ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                         object_store_memory=100 * 1024**2, runtime_env=env)
+                         object_store_memory=100 * 1024**2)
             self._started = True
-        self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
-        self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job)
+        # Every ready job goes to Ray at once (Ray queues them by CPU and keeps its workers busy); holding them
+        # back to the cluster's CPU count made the test suite's campaign 9x slower here.
+        self.capacity = 1 << 20
+        self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job_single_threaded)
 
     def submit(self, args: tuple) -> Any:
         return self._task.remote(*args)
