@@ -48,15 +48,6 @@ def single_threaded_worker() -> None:
         os.environ.setdefault(name, value)
 
 
-def execute_job_single_threaded(*args) -> tuple[str, dict, float]:
-    """:func:`~.store.execute_job` in a worker that was not started single-threaded (a Ray worker): OpenMP reads
-    :data:`SINGLE_THREAD_ENV` when torch or scikit-learn first loads it, inside the job. (A Ray ``runtime_env``
-    would do it before any import, but gives every task a worker of its own kind that Ray kills when idle: each
-    task then paid a fresh worker's imports, 46 → 510 s for the test suite's campaign.)"""
-    single_threaded_worker()
-    return execute_job(*args)
-
-
 class LocalExecutor:
     """A pool of ``workers`` processes (default: the CPU count), started with ``spawn`` so that no thread
     state (progress bars, Ray, numba) is forked; each single-threaded (:data:`SINGLE_THREAD_ENV`)."""
@@ -111,7 +102,7 @@ class RayExecutor:
         # Every ready job goes to Ray at once (Ray queues them by CPU and keeps its workers busy); holding them
         # back to the cluster's CPU count made the test suite's campaign 9x slower here.
         self.capacity = 1 << 20
-        self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job_single_threaded)
+        self._task = ray.remote(num_cpus=1, max_retries=0)(execute_job)
 
     def submit(self, args: tuple) -> Any:
         return self._task.remote(*args)
