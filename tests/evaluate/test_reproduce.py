@@ -123,7 +123,6 @@ def test_a_rerun_takes_every_job_from_the_cache(micro_local):
     assert _values(micro_local) == before
 
 
-@pytest.mark.slow  # 46 s here on one run, 400-500 s on others while the machine was loaded (load average 8)
 def test_the_ray_executor_gives_the_same_numbers_with_train_jobs(micro_local, tmp_path):
     pytest.importorskip("ray")
     summary = run_campaign(parse_spec(MICRO, "micro.yaml"), tmp_path, executor="ray", workers=2)
