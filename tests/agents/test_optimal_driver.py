@@ -12,6 +12,7 @@ from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.control.failures import ControlStatus
 from lad.control.maneuver import first_motion
+from lad.core.errors import ConfigError
 from lad.sim.spec_yaml import get_spec
 from lad.world.catalogue import get_course
 
@@ -105,3 +106,29 @@ def test_a_held_maneuver_is_planned_again_without_any_motion_refused_there(cours
     third = driver._trackers[0]
     if third is not None:  # both refusals stay banned at this pose
         assert first_motion(third.maneuver) not in (first_motion(first.maneuver), first_motion(second.maneuver))
+
+
+# Leaving train-apartment's hall end for goal 2, far west, after turning on the spot as far as the wall beside
+# it allows: the DWA dithers about zero (0.03 rad/s), which neither the blocked checker (no command to refuse)
+# nor, for 5 s, the progress checker notices.
+DITHER = np.array([14.65, 5.5, -1.01])
+
+
+@pytest.mark.parametrize("allowance", [1.5, 1e9])
+def test_the_dwa_keeping_the_chair_in_place_is_a_stall(course, allowance):
+    driver = OptimalDriver(course, DriveLimits.from_spec(ARTA),
+                           OptimalDriverConfig(anticipate=False, idle_allowance=allowance))
+    driver.reset(course.goals[2].as_array()[None])
+    started = []
+    for k in range(20):  # 2 s at rest
+        decision = driver.act(_observation(DITHER, 0.1 * k))
+        started.append(driver._trackers[0] is not None or bool(driver.escape.active[0]))
+    if allowance < 2.0:
+        assert not any(started[:14]) and started[15]  # noticed after 1.5 s: a maneuver (or the back-up)
+    else:
+        assert not any(started) and np.all(np.abs(decision.twist[0]) < 0.1)  # the DWA alone stays put
+
+
+def test_idle_settings_are_checked():
+    with pytest.raises(ConfigError, match="idle_allowance"):
+        OptimalDriverConfig(idle_allowance=0.0)

@@ -57,6 +57,11 @@ class OptimalDriverConfig:
     progress: ProgressConfig = field(default_factory=ProgressConfig)  # no progress for this long: maneuver
     blocked: BlockedConfig = field(default_factory=BlockedConfig)  # held back (by the safety layer): maneuver
     maneuver: ManeuverConfig = field(default_factory=ManeuverConfig)
+    # Kept in place by the DWA itself, short of the goal (every rollout refused beside a wall, the command
+    # dithering about zero, so the blocked checker never sees a command): within this of where it stood ...
+    idle_xy: float = 0.02  # [m]
+    idle_yaw: float = 0.05  # [rad]
+    idle_allowance: float = 1.5  # [s] ... for this long is a stall (a maneuver, or the back-up)
     maneuvers: bool = True  # False: a stall only backs up straight and replans
     maneuver_ahead: float = 2.0  # [m] along the plan past the wheelchair, where a maneuver ends ...
     maneuver_goal_within: float = 2.5  # [m] ... or at the goal itself, when the plan reaches it within this
@@ -79,6 +84,10 @@ class OptimalDriverConfig:
             raise ConfigError("OptimalDriverConfig", "maneuver_replans", self.maneuver_replans, "an integer >= 0")
         if not (np.isfinite(self.replan_period) and self.replan_period >= 0):
             raise ConfigError("OptimalDriverConfig", "replan_period", self.replan_period, "a time >= 0 [s]")
+        for name, unit in (("idle_xy", "m"), ("idle_yaw", "rad"), ("idle_allowance", "s")):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError("OptimalDriverConfig", name, value, f"a number > 0 [{unit}]")
         for name in ("maneuver_ahead", "maneuver_goal_within", "conflict_lookahead", "conflict_past",
                      "conflict_goal_within"):
             value = getattr(self, name)
@@ -87,16 +96,20 @@ class OptimalDriverConfig:
 
 
 # Status codes as plain ints for the kernels (an IntEnum member costs numpy ~3 µs per operation).
-_ARRIVED, _ESCAPING = int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
+_OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
 
 
 @nb.njit(cache=True)
 def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering, escaping,
                  progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited, dwa_mode,
-                 dwa_commands, goal_tolerances, stalled, turn_at_goal):
+                 dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
+                 turn_at_goal):
     """Steps 1 of the driver's bookkeeping, per wheelchair: the progress and blocked checkers (state arrays
     updated in place), ``stalled (B,)`` where either fires for an active wheelchair that is neither maneuvering
-    nor escaping; the checkers restart for those and for every wheelchair busy with a recovery. And
+    nor escaping, or where the wheelchair has stayed within ``rest_params[0]`` [m] and ``rest_params[1]``
+    [rad] of ``rest_pose (B, 3)`` for ``rest_params[2]`` [s] (``rest_waited (B,)``, in place) while the DWA
+    reports OK (``dwa_status``); the checkers restart for those and for every wheelchair busy with a
+    recovery. And
     ``turn_at_goal (B,)``: where the DWA turns to the goal's heading (``goal_tolerances``: within
     ``rotate_to_goal_distance`` [m] of its position, or within the goal's ``xy_tolerance`` [m] at rest, below
     the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short
@@ -116,9 +129,21 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
                              best_heading, progress_waited)
         held = blocked_step(b, last_twist[b, 0], last_twist[b, 1], velocities[b, 0], velocities[b, 1], period,
                             blocked_params, blocked_waited)
-        stalled[b] = (slow or held) and active[b] and not maneuvering[b] and not escaping[b]
+        # The DWA itself keeping the chair in place short of the goal (dithering about zero where its turn on
+        # the spot and every other rollout are refused beside a wall) is as much a stall as the safety layer
+        # holding it, and noticed as soon: long before the progress checker would.
+        moved = math.hypot(poses[b, 0] - rest_pose[b, 0], poses[b, 1] - rest_pose[b, 1]) > rest_params[0] or abs(
+            (poses[b, 2] - rest_pose[b, 2] + math.pi) % (2.0 * math.pi) - math.pi) > rest_params[1]
+        if moved or dwa_status[b] != _OK:
+            rest_pose[b, 0], rest_pose[b, 1], rest_pose[b, 2] = poses[b, 0], poses[b, 1], poses[b, 2]
+            rest_waited[b] = 0.0
+        else:
+            rest_waited[b] += period
+        idle = rest_waited[b] >= rest_params[2] - 1e-9
+        stalled[b] = (slow or held or idle) and active[b] and not maneuvering[b] and not escaping[b]
         if stalled[b] or maneuvering[b] or escaping[b]:
             best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
+            rest_waited[b] = 0.0
 
 
 @nb.njit(cache=True)
@@ -202,6 +227,9 @@ class OptimalDriver:
         self._goal_tolerances = np.array([cfg.dwa.rotate_to_goal_distance, cfg.goal_xy_tolerance,
                                           cfg.goal_yaw_tolerance, self.goal_checker.stopped_speed])
         self._turned_at_goal = np.zeros(0, dtype=bool)  # per wheelchair: a maneuver to this leg's goal was tried
+        self._rest_params = np.array([cfg.idle_xy, cfg.idle_yaw, cfg.idle_allowance])
+        self._rest_pose = np.zeros((0, 3))  # per wheelchair: where it has stood still since (the idle check)
+        self._rest_waited = np.zeros(0)  # [s] per wheelchair: how long it has stood there with the DWA OK
 
     @property
     def batch_size(self) -> int:
@@ -234,6 +262,8 @@ class OptimalDriver:
         self._tried = [[] for _ in range(len(self.goals))]
         self._turned_at_goal = np.zeros(len(self.goals), dtype=bool)
         self._refused = [None] * len(self.goals)
+        self._rest_pose = self.goals.copy()
+        self._rest_waited = np.zeros(len(self.goals))
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
 
@@ -246,6 +276,7 @@ class OptimalDriver:
         self._tried[b] = []
         self._turned_at_goal[b] = False
         self.progress.restart(np.arange(self.batch_size) == b)
+        self._rest_waited[b] = 0.0
 
     def moved(self, b: int) -> None:
         """Wheelchair ``b`` was moved by hand (the instructor): drop its plan and any escape."""
@@ -255,6 +286,7 @@ class OptimalDriver:
         self._tried[b] = []
         self._turned_at_goal[b] = False
         self.progress.restart(np.arange(self.batch_size) == b)
+        self._rest_waited[b] = 0.0
         mask = np.zeros(self.batch_size, dtype=bool)
         mask[b] = True
         self.escape.cancel(mask)
@@ -287,8 +319,8 @@ class OptimalDriver:
         _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
                      cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
                      self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
-                     self.blocked.waited, result.mode, result.commands, self._goal_tolerances, stalled,
-                     turn_at_goal)
+                     self.blocked.waited, result.mode, result.status, result.commands, self._goal_tolerances,
+                     self._rest_params, self._rest_pose, self._rest_waited, stalled, turn_at_goal)
         if cfg.maneuvers and turn_at_goal.any():
             for b in np.flatnonzero(turn_at_goal & ~stalled):
                 maneuvering[b] = self._maneuver_to_goal(b, poses[b])

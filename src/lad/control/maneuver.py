@@ -70,7 +70,9 @@ class ManeuverConfig:
     check_spacing: float = 0.05  # [m, or rad times the footprint's reach] between checked poses of a motion
     reverse_penalty: float = 1.5  # cost factor of a metre backwards
     switch_penalty: float = 1.0  # [m] cost of changing between forwards and backwards
-    rotation_cost: float = 0.3  # [m/rad] cost of turning on the spot
+    # [m/rad] cost of turning on the spot. A radian takes a second at ARTA's top turn rate, as 0.5 m does at
+    # the forward `speed`; at 0.3 a goal in an alcove was reached by turning nearly a full circle (5.8 rad).
+    rotation_cost: float = 0.4
     clearance_cost: float = 2.0  # [1] extra cost per metre driven per metre of clearance below the influence
     clearance_influence: float = 0.25  # [m]
     heuristic_weight: float = 1.5
