@@ -202,3 +202,16 @@ def test_a_wheelchair_off_the_plan_is_held_until_the_caller_decides():
     assert np.allclose(fresh.command(off, np.zeros(2)), 0.0) and fresh.off_plan
     fresh.carry_on()
     assert fresh.command(off, np.zeros(2))[0] > 0.0
+
+
+def test_the_remaining_cost_is_the_search_cost_without_its_clearance_term():
+    # In the middle of a 4 m corridor no motion comes within the clearance influence: the costs agree.
+    config = ManeuverConfig()
+    planner = ManeuverPlanner(grid_of(corridor(width=4.0)), FOOTPRINT, config)
+    start = np.array([3.0, 0.0, 0.0])
+    maneuver = planner.plan(start, np.array([4.0, 0.5, math.pi / 2]))
+    assert maneuver is not None and np.min(maneuver.clearances) > config.clearance_influence
+    tracker = ManeuverTracker(maneuver, config, 0.1)
+    assert tracker.remaining_cost() == pytest.approx(maneuver.cost, abs=1e-9)
+    tracker.index = len(tracker.segments)  # all driven: nothing left
+    assert tracker.remaining_cost() == 0.0

@@ -75,6 +75,8 @@ class OptimalDriverConfig:
     # A maneuver off its plan (tracking error, or started while still moving) or held by the safety layer is
     # planned afresh from where the wheelchair is, to the same end, this many times at most.
     maneuver_replans: int = 4
+    # ... unless, merely off the plan, the fresh maneuver costs this much more than the rest of the old one [m]
+    carry_on_slack: float = 1.0
     goal_xy_tolerance: float = 0.25  # [m]
     goal_yaw_tolerance: float = 0.35  # [rad]
 
@@ -88,7 +90,7 @@ class OptimalDriverConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError("OptimalDriverConfig", name, value, f"a number > 0 [{unit}]")
-        for name in ("maneuver_ahead", "maneuver_goal_within", "conflict_lookahead", "conflict_past",
+        for name in ("carry_on_slack", "maneuver_ahead", "maneuver_goal_within", "conflict_lookahead", "conflict_past",
                      "conflict_goal_within"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -423,6 +425,9 @@ class OptimalDriver:
         twist = tracker.command(pose, velocity)
         if tracker.off_plan or tracker.failed:
             fresh = self._replan_maneuver(pose, tracker)
+            if fresh is not None and not tracker.failed and fresh.maneuver.cost > (
+                    tracker.remaining_cost() + self.config.carry_on_slack):
+                fresh = None  # a few centimetres off: a detour (turns back and forth) costs more than going on
             if fresh is not None:
                 self._trackers[b] = tracker = fresh
                 twist = tracker.command(pose, velocity)

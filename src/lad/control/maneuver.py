@@ -471,6 +471,26 @@ class ManeuverTracker:
         """``(3,)`` where the maneuver ends."""
         return self.maneuver.poses[-1]
 
+    def remaining_cost(self) -> float:
+        """[m] the search's cost of the segments from the current one on (lengths, reversing, turning and
+        direction changes; without the clearance term): what a fresh maneuver from here is compared with."""
+        cfg = self.config
+        cost, previous = 0.0, 0
+        for kind, poses in self.segments[self.index:]:
+            if kind == ROTATE:
+                cost += cfg.rotation_cost * abs(float(np.sum(np.abs(np.diff(np.unwrap(poses[:, 2]))))))
+                continue
+            chords = np.hypot(*np.diff(poses[:, :2], axis=0).T)
+            half_turns = 0.5 * np.abs((np.diff(poses[:, 2]) + np.pi) % (2.0 * np.pi) - np.pi)
+            # an arc's length from its chord and the heading it turns through
+            length = float(np.sum(chords * np.where(half_turns > 1e-9, half_turns / np.maximum(np.sin(half_turns),
+                                                                                              1e-12), 1.0)))
+            cost += length * (cfg.reverse_penalty if kind == BACKWARD else 1.0)
+            if previous != 0 and previous != kind:
+                cost += cfg.switch_penalty
+            previous = kind
+        return cost
+
     def carry_on(self) -> None:
         """Drive the current segment from where the wheelchair is, although it is off the plan."""
         self.off_plan = False
