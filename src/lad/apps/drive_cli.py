@@ -69,9 +69,10 @@ def drive(
         raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
     config = TriadConfig(arbitration=ArbitrationConfig(mode=arbitration), safety=SafetyConfig(mode=safety),
                          max_lap_time=max_lap_time)
-    helper, make_remote = resolve_assistant(assistant, the_course, get_spec(wheelchair))
+    spec = get_spec(wheelchair)
+    helper, make_remote = resolve_assistant(assistant, the_course, spec)
     seat = Seat(driver=driver, assistant=helper, help_policy=HelpPolicy(kind=help_policy))
-    triad = Triad(the_course, get_spec(wheelchair), [seat] * laps, config, make_remote=make_remote)
+    triad = Triad(the_course, spec, [seat] * laps, config, make_remote=make_remote)
     goals = the_course.tracks[track]
     console = Console()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -79,7 +80,7 @@ def drive(
     if record is not None:  # the bags stream while the laps are driven (a crash leaves readable bags)
         from lad.data.bag_sink import StreamedLaps
 
-        bags = StreamedLaps(record, laps, spec=triad.spec, course=the_course,
+        bags = StreamedLaps(record, laps, spec=spec, course=the_course,
                             metadata={"lad.seed": str(seed), "lad.help_policy": help_policy, "lad.driver": driver,
                                       "lad.assistant": seat.assistant_name,
                                       "lad.track": " ".join(str(g) for g in goals)})

@@ -118,6 +118,8 @@ def describe_topics(topics: dict[str, TopicSummary]) -> str:
 
 
 # -- values from messages ---------------------------------------------------------------------------------
+STICK_ROLES = ("driver", "intended")  # signals read as both axes (linear, angular); the assistant's is angular only
+
 def _stamp(message, log_time: int, use_header: bool) -> int:
     header = getattr(message, "header", None)
     if use_header and header is not None:
@@ -128,7 +130,7 @@ def _stamp(message, log_time: int, use_header: bool) -> int:
 def _axes(message, source: Source, topic: str, path: Path, role: str) -> tuple[float, ...]:
     if hasattr(message, "axes"):
         axes = message.axes
-        both = role in ("driver", "intended")  # sticks with both axes; the assistant's is angular only
+        both = role in STICK_ROLES
         needed = max(source.linear_axis, source.angular_axis) if both else source.angular_axis
         if len(axes) <= needed:
             raise BagError(path, f"{topic}: a Joy message with {len(axes)} axes has no axis {needed}",
@@ -162,7 +164,7 @@ def _value(message, source: Source, role: str, topic: str, path: Path):
         return float(value)
     linear, angular = _axes(message, source, topic, path, role)
     scale = source.scale
-    if role in ("driver", "intended"):
+    if role in STICK_ROLES:
         return linear * scale[0], angular * scale[-1]
     return angular * scale[-1]
 

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from lad.core.errors import BagError
-from lad.data.bag_writer import BagRecorder, lap_metadata
+from lad.data.bag_writer import BagRecorder, lap_bag_paths, lap_metadata
 from lad.sim.spec import WheelchairSpec
 from lad.triad.session import Tick
 from lad.triad.trace import Trace
@@ -49,7 +49,7 @@ class BagSink:
 
 class StreamedLaps:
     """One bag per wheelchair of a batched drive, written while it drives: ``path`` itself for a single lap,
-    else ``path/lap-N`` (the layout of :func:`~lad.data.bag_writer.record_trace`).
+    else ``path/lap-N`` (:func:`~lad.data.bag_writer.lap_bag_paths`, as :func:`~lad.data.bag_writer.record_trace`).
 
     Use it as a context manager and pass :meth:`sink` to :meth:`~lad.triad.loop.Triad.start_lap`; give the
     finished trace to :meth:`finish` so each bag's metadata says how its lap ended. An exception inside the
@@ -68,12 +68,7 @@ class StreamedLaps:
 
     def __init__(self, path: str | Path, batch_size: int, *, spec: WheelchairSpec, course: Course | None = None,
                  metadata: Mapping[str, str] | None = None, names: Sequence[str] | None = None):
-        path = Path(path)
-        if names is None:
-            names = [""] if batch_size == 1 else [f"lap-{b + 1}" for b in range(batch_size)]
-        if len(names) != batch_size:
-            raise BagError(path, f"{len(names)} bag names for {batch_size} wheelchairs", "one name per wheelchair")
-        self.paths = [path / name if name else path for name in names]
+        self.paths = lap_bag_paths(path, batch_size, names)
         for bag in self.paths:
             if bag.exists():
                 raise BagError(bag, "exists already", "choose a new --record path or delete the old bag")

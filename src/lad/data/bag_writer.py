@@ -351,11 +351,19 @@ def record_lap(trace: Trace, b: int, path: str | Path, *, spec: WheelchairSpec, 
     return Path(path)
 
 
-def record_trace(trace: Trace, path: str | Path, *, spec: WheelchairSpec, course: Course | None = None,
-                 metadata: Mapping[str, str] | None = None, names: Sequence[str] | None = None) -> list[Path]:
-    """One bag per wheelchair of ``trace``: ``path`` itself for a single lap, else ``path/lap-N``."""
+def lap_bag_paths(path: str | Path, batch_size: int, names: Sequence[str] | None = None) -> list[Path]:
+    """Where the bags of a batch of ``batch_size`` laps go: ``path`` itself for a single lap, else
+    ``path/lap-N`` (or ``path/<name>`` for given ``names``, one per wheelchair)."""
     path = Path(path)
     if names is None:
-        names = [""] if trace.batch_size == 1 else [f"lap-{b + 1}" for b in range(trace.batch_size)]
-    return [record_lap(trace, b, path / name if name else path, spec=spec, course=course, metadata=metadata)
-            for b, name in enumerate(names)]
+        names = [""] if batch_size == 1 else [f"lap-{b + 1}" for b in range(batch_size)]
+    if len(names) != batch_size:
+        raise BagError(path, f"{len(names)} bag names for {batch_size} wheelchairs", "one name per wheelchair")
+    return [path / name if name else path for name in names]
+
+
+def record_trace(trace: Trace, path: str | Path, *, spec: WheelchairSpec, course: Course | None = None,
+                 metadata: Mapping[str, str] | None = None, names: Sequence[str] | None = None) -> list[Path]:
+    """One bag per wheelchair of ``trace``, at :func:`lap_bag_paths`."""
+    return [record_lap(trace, b, bag, spec=spec, course=course, metadata=metadata)
+            for b, bag in enumerate(lap_bag_paths(path, trace.batch_size, names))]
