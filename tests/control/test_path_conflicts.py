@@ -40,3 +40,49 @@ def test_a_conflict_beyond_the_lookahead_is_not_reported():
     path = np.array([[7.0, 0.0], [10.5, 0.0]])
     assert first_conflict(_planner(), path, length=2.5) is None
     assert first_conflict(_planner(), path, start=2.5, length=1.0) is not None
+
+
+def _eager_conflict(planner, path, *, start, length, spacing=0.1, threshold=0.0, depth=0.0):
+    """first_conflict's definition, every pose of the rest of the plan checked at once."""
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    arcs = np.arange(start, along[-1] + 1e-9, spacing)
+    clear = planner.clearances(poses_along_path(path, arcs))
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], clear < threshold, [False]]).astype(np.int8)))
+    for first, past in zip(edges[::2], edges[1::2], strict=True):
+        if arcs[first] > start + length + 1e-9:
+            break
+        if np.min(clear[first:past]) < min(depth, threshold):
+            return round(float(arcs[first]), 9), round(float(arcs[past - 1]), 9)
+    return None
+
+
+def test_poses_along_a_path_are_numpy_interp_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        path = np.cumsum(rng.normal(0.0, 0.3, (int(rng.integers(2, 40)), 2)), axis=0)
+        path[1] = path[0]  # a repeated vertex: a zero-length segment
+        arcs = rng.uniform(-1.0, 15.0, int(rng.integers(1, 50)))
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        s = np.clip(arcs, 0.0, along[-1])
+
+        def at(x, along=along, path=path):
+            return np.stack([np.interp(x, along, path[:, 0]), np.interp(x, along, path[:, 1])], axis=-1)
+
+        before, after = at(np.maximum(s - 0.2, 0.0)), at(np.minimum(s + 0.2, along[-1]))
+        expected = np.column_stack([at(s), np.arctan2(after[:, 1] - before[:, 1], after[:, 0] - before[:, 0])])
+        assert np.array_equal(poses_along_path(path, arcs), expected)
+
+
+def test_the_lazy_search_finds_what_checking_every_pose_finds():
+    planner = _planner()
+    rng = np.random.default_rng(5)
+    found = 0
+    for _ in range(60):  # wandering plans down the 2 m corridor, some grazing or crossing its walls
+        xs = np.linspace(-0.5, 10.5, int(rng.integers(3, 30)))
+        path = np.column_stack([xs, rng.normal(0.0, 0.5, len(xs))])
+        start, length = float(rng.uniform(0.0, 3.0)), float(rng.uniform(0.5, 6.0))
+        depth = float(rng.choice([0.0, -0.05, -0.2]))
+        expected = _eager_conflict(planner, path, start=start, length=length, depth=depth)
+        assert first_conflict(planner, path, start=start, length=length, depth=depth) == expected
+        found += expected is not None
+    assert 5 < found < 55  # both outcomes were exercised

@@ -21,29 +21,45 @@ Example:
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from lad.control.path_geometry import cumulative_length
 
 #: [m] the heading of a pose on the plan is that of the chord between the points this far before and after it.
 HEADING_BASE = 0.2
+#: poses whose clearance :func:`first_conflict` computes at a time past the lookahead.
+_CHUNK = 40
 
 
-def poses_along_path(path: np.ndarray, arcs: np.ndarray) -> np.ndarray:
+def poses_along_path(path: np.ndarray, arcs: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
     """Poses ``(N, 3)`` [m, m, rad] on the polyline ``path (K, 2)`` at arc lengths ``arcs (N,)`` [m] (clamped to
-    its ends), each facing along the path (the chord over ±:data:`HEADING_BASE`)."""
-    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    along = cumulative_length(path)
-    arcs = np.clip(np.asarray(arcs, dtype=np.float64), 0.0, along[-1])
+    its ends), each facing along the path (the chord over ±:data:`HEADING_BASE`). ``along``: the path's
+    :func:`~lad.control.path_geometry.cumulative_length`, when the caller has it."""
+    path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+    along = cumulative_length(path) if along is None else along
+    poses, chords = _poses_and_chords(path, along, np.asarray(arcs, dtype=np.float64), HEADING_BASE)
+    # numpy's arctan2, not libm's (they can differ in the last bit), as every other heading here.
+    poses[:, 2] = np.arctan2(chords[:, 1], chords[:, 0])
+    return poses
 
-    def at(s):
-        return np.stack([np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1])], axis=-1)
 
-    points = at(arcs)
-    before = at(np.maximum(arcs - HEADING_BASE, 0.0))
-    after = at(np.minimum(arcs + HEADING_BASE, along[-1]))
-    yaw = np.arctan2(after[:, 1] - before[:, 1], after[:, 0] - before[:, 0])
-    return np.column_stack([points, yaw])
+@nb.njit(cache=True)
+def _poses_and_chords(path, along, arcs, base):
+    """The points ``(N, 3)`` at ``arcs`` (yaw column left 0) and the chords ``(N, 2)`` over ±``base`` [m] around
+    them; np.interp's arithmetic, one point at a time."""
+    n = arcs.shape[0]
+    poses = np.zeros((n, 3))
+    chords = np.empty((n, 2))
+    end = along[-1]
+    for i in range(n):
+        s = min(max(arcs[i], 0.0), end)
+        before, after = max(s - base, 0.0), min(s + base, end)
+        poses[i, 0] = np.interp(s, along, path[:, 0])
+        poses[i, 1] = np.interp(s, along, path[:, 1])
+        chords[i, 0] = np.interp(after, along, path[:, 0]) - np.interp(before, along, path[:, 0])
+        chords[i, 1] = np.interp(after, along, path[:, 1]) - np.interp(before, along, path[:, 1])
+    return poses, chords
 
 
 def first_conflict(maneuver_planner, path: np.ndarray, *, start: float = 0.0, length: float = 3.0,
@@ -68,16 +84,42 @@ def first_conflict(maneuver_planner, path: np.ndarray, *, start: float = 0.0, le
         ``(begin, end)`` [m] arc lengths of the first and last pose of the stretch, or None.
     """
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    total = float(cumulative_length(path)[-1])
+    along = cumulative_length(path)
+    total = float(along[-1])
     if len(path) < 2 or total <= 0.0 or start > total:
         return None
     arcs = np.arange(start, total + 1e-9, spacing)  # the whole rest: a stretch may run on past the lookahead
-    clear = maneuver_planner.clearances(poses_along_path(path, arcs))  # (N,)
-    inside = np.concatenate([[False], clear < threshold, [False]])
-    edges = np.flatnonzero(np.diff(inside.astype(np.int8)))  # alternately a stretch's first and one-past-last
-    for first, past in zip(edges[::2], edges[1::2], strict=True):
-        if arcs[first] > start + length + 1e-9:
-            break
+    # Clearances are computed lazily, a chunk at a time: most plans have no conflict within the lookahead, and
+    # the rest of a 30 m plan (hundreds of footprint placements) is needed only to find where a stretch that
+    # begins in the lookahead ends. Each pose's clearance depends on that pose alone, so this is the same as
+    # computing all of them.
+    last_begin = int(np.searchsorted(arcs, start + length + 1e-9, side="right"))  # stretches begin before this
+    clear = np.empty(0)
+
+    def upto(k: int) -> None:  # clearances of at least the first k poses
+        nonlocal clear
+        if k > len(clear):
+            k = min(len(arcs), max(k, len(clear) + _CHUNK))
+            fresh = maneuver_planner.clearances(poses_along_path(path, arcs[len(clear):k], along))
+            clear = np.concatenate([clear, fresh])
+
+    i = 0
+    while i < last_begin:
+        upto(last_begin)
+        conflicts = np.flatnonzero(clear[i:last_begin] < threshold)
+        if len(conflicts) == 0:
+            return None
+        first = i + int(conflicts[0])
+        past = first + 1  # one past the stretch's last pose
+        while True:
+            if past >= len(clear):
+                if len(clear) == len(arcs):
+                    break
+                upto(past + 1)
+            if clear[past] >= threshold:
+                break
+            past += 1
         if np.min(clear[first:past]) < min(depth, threshold):
             return round(float(arcs[first]), 9), round(float(arcs[past - 1]), 9)
+        i = past
     return None
