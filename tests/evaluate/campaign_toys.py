@@ -4,6 +4,7 @@ run so that a test can count how often each job really ran."""
 from __future__ import annotations
 
 import os
+import time
 import uuid
 from pathlib import Path
 
@@ -32,3 +33,20 @@ def toy_fail(ctx: JobContext) -> dict:
     """Always fails."""
     _mark(ctx)
     raise RuntimeError("toy failure")
+
+
+@register_job_kind("toy_laps", units=lambda params: int(params["laps"]), replace=True)
+def toy_laps(ctx: JobContext) -> dict:
+    """Reports its first lap, then waits (at most ``wait`` seconds) for the file ``release`` before it reports
+    the others; with ``fail``, raises instead. Returns whether the file came (rather than the time limit)."""
+    laps = int(ctx.params["laps"])
+    ctx.progress(1, laps)
+    release = Path(ctx.params["release"])
+    deadline = time.monotonic() + float(ctx.params.get("wait", 120.0))
+    while not release.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    if ctx.params.get("fail"):
+        raise RuntimeError("toy failure after a lap")
+    for lap in range(2, laps + 1):
+        ctx.progress(lap, laps)
+    return {"released": release.exists()}

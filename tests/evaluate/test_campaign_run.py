@@ -36,8 +36,12 @@ experiments:
 @pytest.fixture(scope="module")
 def tiny_local(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("tiny-local")
-    summary = run_campaign(load_spec("tiny"), out, executor="local", workers=2)
+    seen = []
+    summary = run_campaign(load_spec("tiny"), out, executor="local", workers=2,
+                           on_progress=lambda p: seen.append((p.units_done, p.units_total)))
     assert summary.ran == summary.jobs == 5
+    units = [done for done, _ in seen]
+    assert units == sorted(units) and seen[-1][0] == seen[-1][1] > 0  # the laps bar never goes back, ends full
     return out
 
 

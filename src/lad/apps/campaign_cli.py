@@ -49,19 +49,21 @@ def run(
 
 def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ray_address: str | None,
                       console: Console | None = None):
-    """Run ``spec`` in ``out`` with progress bars for jobs and laps; print the summary, the time per stage and
-    where the report is. Returns the :class:`~lad.evaluate.campaign.RunSummary`."""
+    """Run ``spec`` in ``out`` with progress bars for jobs and for laps and epochs (those of finished jobs and
+    those that running jobs have reported so far); print the summary, the time per stage and where the report is.
+    Returns the :class:`~lad.evaluate.campaign.RunSummary`."""
     from lad.evaluate.campaign import run_campaign, stage_times
 
     console = console or Console()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as bar:
         jobs = bar.add_task("jobs", total=None)
-        laps = bar.add_task("laps and epochs (of finished jobs)", total=None)
+        laps = bar.add_task("laps and epochs", total=None)
 
         def show(p) -> None:
-            bar.update(jobs, total=p.jobs_total, completed=p.jobs_done,
-                       description=f"jobs ({p.event}: {p.job.describe()[:50]})")
+            if p.event != "progress":  # a running job's laps: only the second bar moves
+                bar.update(jobs, total=p.jobs_total, completed=p.jobs_done,
+                           description=f"jobs ({p.event}: {p.job.describe()[:50]})")
             bar.update(laps, total=p.units_total, completed=p.units_done)
 
         summary = run_campaign(spec, out, executor=executor, workers=workers, ray_address=ray_address,

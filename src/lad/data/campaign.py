@@ -145,7 +145,8 @@ def _previous_manifest(out: Path, campaign: Campaign, resume: bool) -> dict | No
 
 
 def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, resume: bool = True,
-                 progress: Callable[[int, int], None] | None = None, command: Sequence[str] = ()) -> Path:
+                 progress: Callable[[int, int], None] | None = None, command: Sequence[str] = (),
+                 lap_progress: Callable[[int, int], None] | None = None) -> Path:
     """Drive every cell, record each lap as a bag under ``out``, keep ``out/manifest.json`` up to date; returns it.
 
     The manifest is rewritten (atomically) after every finished bag, with ``"complete": false`` until the
@@ -154,6 +155,10 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
     driven again with its seed (the same laps) and only the missing laps are recorded, over any partial bag
     an interruption left. ``record=False`` drives the same laps without writing bags (to measure what recording
     costs) and writes the manifest once at the end.
+
+    ``progress(cells_done, cells)`` is called after each cell; ``lap_progress(laps_done, laps)`` counts laps over
+    the whole campaign as they are driven (a cell's laps drive side by side: within a cell it counts the goals
+    its wheelchairs reached, in whole laps' worth, so it never decreases and ends at ``cells × laps``).
 
     Raises:
         DatasetError: ``out`` holds a different campaign, or any campaign when ``resume`` is off.
@@ -179,6 +184,12 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
                 "complete": False, "drive_seconds": (previous or {}).get("drive_seconds", 0.0),
                 "record_seconds": (previous or {}).get("record_seconds", 0.0), "bags": []}
     path = out / MANIFEST
+    laps_total = len(cells) * campaign.laps
+
+    def laps_driven(cell_index: int, goals_reached: int = 0, goals_per_lap: int = 1) -> None:
+        if lap_progress is not None:
+            lap_progress(cell_index * campaign.laps + min(goals_reached // goals_per_lap, campaign.laps), laps_total)
+
     for i, cell in enumerate(cells):
         where = out / cell.course / cell.goals_name / f"{cell.driver}-{cell.assistant}"
         names = [str((where / f"lap-{b + 1}").relative_to(out)) for b in range(campaign.laps)]
@@ -186,6 +197,7 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             manifest["bags"] += [done[name] for name in names]
             if progress is not None:
                 progress(i + 1, len(cells))
+            laps_driven(i + 1)
             continue
         course = get_course(cell.course)
         seat = Seat(driver=cell.driver, assistant=cell.assistant, help_policy=HelpPolicy(kind=campaign.help_policy))
@@ -194,9 +206,13 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             from lad.agents.remote_assistant import remote_assistant_factory
 
             make_remote = remote_assistant_factory(course, spec)
+
+        def goals_reached(reached: int, _total: int, cell_index: int = i, per_lap: int = len(cell.goals) - 1) -> None:
+            laps_driven(cell_index, reached, max(1, per_lap))
+
         t0 = time.perf_counter()
         trace = Triad(course, spec, [seat] * campaign.laps, config, make_remote=make_remote).run_lap(
-            cell.goals, seed=cell.seed)
+            cell.goals, seed=cell.seed, progress=None if lap_progress is None else goals_reached)
         manifest["drive_seconds"] = round(manifest["drive_seconds"] + time.perf_counter() - t0, 3)
         extra = {"lad.seed": str(cell.seed), "lad.goals": cell.goals_name, "lad.help_policy": campaign.help_policy}
         for b, name in enumerate(names):
@@ -218,6 +234,7 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
                 _write_manifest(path, manifest)
         if progress is not None:
             progress(i + 1, len(cells))
+        laps_driven(i + 1)
     manifest["complete"] = True
     out.mkdir(parents=True, exist_ok=True)
     _write_manifest(path, manifest)

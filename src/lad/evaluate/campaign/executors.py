@@ -4,12 +4,14 @@
 its parameters, so both give the same numbers bit for bit.
 
 :func:`run_graph` schedules: a job is submitted once all its dependencies are done; a failed job's dependents
-are skipped and the failure is raised once everything else has finished.
+are skipped and the failure is raised once everything else has finished. Between events it reads the progress
+files of the jobs in flight (see :mod:`.store`), so the laps bar moves while jobs run, on either executor.
 """
 
 from __future__ import annotations
 
 import os
+import time
 import uuid
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -22,15 +24,16 @@ from lad.evaluate.campaign.store import JobStore, execute_job
 
 
 class Executor(Protocol):
-    """Runs ``execute_job(*args)`` somewhere; ``wait`` returns the finished handles with their outcome;
-    ``capacity`` is how many jobs it runs at once (the scheduler keeps that many in flight, no more)."""
+    """Runs ``execute_job(*args)`` somewhere; ``wait`` returns the finished handles with their outcome, at least
+    one, or none once ``timeout`` seconds have passed (``None``: no limit); ``capacity`` is how many jobs it runs
+    at once (the scheduler keeps that many in flight, no more)."""
 
     name: str
     capacity: int
 
     def submit(self, args: tuple) -> Any: ...
 
-    def wait(self, handles: list) -> list[tuple[Any, Any, BaseException | None]]: ...
+    def wait(self, handles: list, timeout: float | None = None) -> list[tuple[Any, Any, BaseException | None]]: ...
 
     def close(self) -> None: ...
 
@@ -67,8 +70,9 @@ class LocalExecutor:
     def submit(self, args: tuple) -> Future:
         return self._pool.submit(execute_job, *args)
 
-    def wait(self, handles: list[Future]) -> list[tuple[Future, Any, BaseException | None]]:
-        done, _ = wait(handles, return_when=FIRST_COMPLETED)
+    def wait(self, handles: list[Future], timeout: float | None = None
+             ) -> list[tuple[Future, Any, BaseException | None]]:
+        done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
         return [(f, f.result() if f.exception() is None else None, f.exception()) for f in done]
 
     def close(self) -> None:
@@ -107,8 +111,8 @@ class RayExecutor:
     def submit(self, args: tuple) -> Any:
         return self._task.remote(*args)
 
-    def wait(self, handles: list) -> list[tuple[Any, Any, BaseException | None]]:
-        ready, _ = self._ray.wait(handles, num_returns=1)
+    def wait(self, handles: list, timeout: float | None = None) -> list[tuple[Any, Any, BaseException | None]]:
+        ready, _ = self._ray.wait(handles, num_returns=1, timeout=timeout)
         out = []
         for ref in ready:
             try:
@@ -142,9 +146,15 @@ class JobFailed(LadError):
 
 @dataclass(frozen=True)
 class Progress:
-    """What :func:`run_graph` reports after each event: jobs and laps (units) done of the total."""
+    """What :func:`run_graph` reports after each event: jobs and laps (units) done of the total.
 
-    event: str  # "cached" | "started" | "done" | "failed" | "skipped"
+    ``units_done`` counts every unit of the finished jobs plus the units that running jobs have reported so far
+    (each capped at its job's units); it never decreases (a failed job's reported units stay counted: those laps
+    were driven) and ends at ``units_total`` when every job finishes. A ``progress`` event is a running job
+    (``job``) that reported more units; no job started or finished.
+    """
+
+    event: str  # "cached" | "started" | "progress" | "done" | "failed" | "skipped"
     job: Job
     key: str
     jobs_done: int
@@ -168,14 +178,26 @@ def _dependents(order: list[tuple[str, Job]], version: str) -> dict[str, int]:
     return {key: len(keys) for key, keys in below.items()}
 
 
+def _partial_units(units: int, done: int, total: int) -> int:
+    """A running job's reported ``done`` of ``total`` in its own units (laps or epochs), capped at ``units``."""
+    return max(0, min(units, units * done // total))
+
+
+POLL_SECONDS = 0.5  # [s] how often run_graph reads the running jobs' progress files while it waits
+
+
 def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor, *, version: str,
-              on_progress: Callable[[Progress], None] | None = None) -> dict[str, JobResult]:
+              on_progress: Callable[[Progress], None] | None = None,
+              poll_seconds: float = POLL_SECONDS) -> dict[str, JobResult]:
     """Run every job of ``order`` (dependencies first, see :func:`~.jobs.topological`) that is not in ``store``.
 
     At most ``executor.capacity`` jobs are in flight; when a slot frees, the ready job with the most dependents
     goes first (collect and dataset jobs before the leaves of the graph, so that a long campaign keeps every
     worker busy to the end instead of queueing a dataset behind a hundred trainings). Scheduling never changes
     a result: seeds come from the jobs' parameters.
+
+    ``on_progress`` gets a :class:`Progress` after every job event and, every ``poll_seconds`` while jobs run,
+    one per running job whose progress file (:class:`~.store.ProgressFile`) shows more units than before.
 
     Returns every job's result by key. Raises:
         JobFailed: a job raised; its message names the job and the first error.
@@ -188,13 +210,24 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     done: set[str] = set()
     failed: dict[str, str] = {}
     counts = {"jobs": 0, "units": 0}
+    partial: dict[str, int] = {}  # units reported by running (and failed) jobs, not yet in counts["units"]
+    last_read = time.monotonic()
 
     def report(event: str, key: str) -> None:
         if event in ("cached", "done"):
             counts["jobs"] += 1
             counts["units"] += by_key[key].units
+            partial.pop(key, None)
         if on_progress is not None:
-            on_progress(Progress(event, by_key[key], key, counts["jobs"], len(order), counts["units"], units_total))
+            on_progress(Progress(event, by_key[key], key, counts["jobs"], len(order),
+                                 counts["units"] + sum(partial.values()), units_total))
+
+    def read_progress(keys: list[str]) -> None:
+        for key, (reported, total) in store.running_progress(keys).items():
+            units = _partial_units(by_key[key].units, reported, total)
+            if units > partial.get(key, 0):
+                partial[key] = units
+                report("progress", key)
 
     for key, _job in order:
         if store.done(key):
@@ -229,7 +262,11 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                     report("started", key)
             if not running:
                 break
-            for handle, outcome, error in executor.wait(list(running)):
+            finished = executor.wait(list(running), timeout=poll_seconds)
+            if on_progress is not None and time.monotonic() - last_read >= poll_seconds:
+                last_read = time.monotonic()
+                read_progress(list(running.values()))
+            for handle, outcome, error in finished:
                 key = running.pop(handle)
                 if error is None:
                     done.add(key)
@@ -237,6 +274,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                     report("done", key)
                 else:
                     failed[key] = f"{type(error).__name__}: {error}"
+                    store.progress_path(key).unlink(missing_ok=True)  # a worker that died could not delete it
                     store.log(session, "failed", key, error=failed[key][:500])
                     report("failed", key)
     finally:

@@ -69,7 +69,8 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "local"
         out: the run directory (created; reusing one resumes it).
         executor: ``local`` (a process pool of ``workers``) or ``ray`` (``ray_address``, or a local Ray with
             ``workers`` CPUs).
-        on_progress: called after every job event (the CLI draws its progress bars from it).
+        on_progress: called after every job event, and while jobs run as they report laps or epochs (a
+            ``progress`` event; see :func:`~.executors.run_graph`): the CLI draws its progress bars from it.
 
     Raises:
         JobFailed: a job failed (the finished ones are kept: run again after fixing the cause).

@@ -51,7 +51,8 @@ def collect(ctx: JobContext) -> dict:
 
     fields = {k: tuple(v) if isinstance(v, list) else v for k, v in ctx.params.items() if k != "replicate"}
     fields.setdefault("seed", ctx.seed % 2**32)
-    manifest_path = run_campaign(Campaign(**fields), ctx.workdir / "bags", command=["lad", "campaign", "run"])
+    manifest_path = run_campaign(Campaign(**fields), ctx.workdir / "bags", command=["lad", "campaign", "run"],
+                                 lap_progress=ctx.progress)
     manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
     laps = [{k: e[k] for k in ("bag", "course", "goals_name", "driver", "assistant", "lap", "seed", "ticks")}
             | {"finish_time": e["finish_time"]} for e in manifest["bags"]]

@@ -25,6 +25,7 @@ from lad.evaluate.campaign.stages import register_assistant_loader
 
 RUN = "run"
 SPLITS = ("train", "validation", "test")
+EPOCHS = 40  # a GLAD train job's epochs when its parameters do not say
 
 
 def dataset_path(result: JobResult) -> Path:
@@ -83,7 +84,9 @@ def _monitors(ctx: JobContext, data) -> dict[str, Any]:
 
 
 def _units(params: Mapping[str, Any]) -> int:
-    return int(params.get("epochs", 1)) if params.get("model", "glad") == "glad" else 1
+    """Progress units of a ``train`` job: GLAD's epochs (early stopping ends it sooner: the rest count when it
+    finishes); a baseline is one fit."""
+    return int(params.get("epochs", EPOCHS)) if params.get("model", "glad") == "glad" else 1
 
 
 @register_job_kind("train", version="1", units=_units, summary="fit GLAD or a baseline on a dataset job's data")
@@ -116,7 +119,7 @@ def train(ctx: JobContext) -> dict:
 
         glad = GladConfig(**p.get("glad", {}))
         glad.check_channels(data.channels)
-        epochs = int(p.get("epochs", 40))
+        epochs = int(p.get("epochs", EPOCHS))
         config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", 5)),
                              learning_rate=float(p.get("learning_rate", 1e-3)), seed=seed, threads=1,
                              max_train_samples=cap)
