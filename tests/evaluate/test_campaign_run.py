@@ -105,7 +105,7 @@ def test_a_campaign_killed_mid_way_resumes_without_redoing_finished_jobs(tmp_pat
     rerun = {e["job"] for e in store.events() if e["session"] == last and e["event"] == "started"}
     assert rerun and not rerun & before
     assert store.finished_keys() >= before and len(store.finished_keys()) == 3
-    assert not [p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]
+    assert not [p for p in store.jobs.iterdir() if p.name.startswith((".tmp-", ".progress-"))]
     for key in store.finished_keys():
         json.loads((store.path(key) / "result.json").read_text())
     assert (out / "report.html").is_file()

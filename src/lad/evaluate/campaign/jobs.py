@@ -106,7 +106,9 @@ class JobContext:
         inputs: the results of its dependencies, by the names the job gave them.
         workdir: an empty directory for the job's files; it becomes ``JobResult.path`` once the job returns.
         seed: the job's seed (a 63-bit int from the kind and parameters; see the module docstring).
-        progress: call ``progress(done, total)`` with the job's own units (laps) as they complete, if cheap.
+        progress: call ``progress(done, total)`` as the job's units complete — laps or epochs, ``total`` the
+            job's ``units`` (:func:`register_job_kind`): the campaign's laps bar shows them while the job runs
+            (through a file in the store, written at most every 0.2 s, so it is cheap to call).
     """
 
     params: Mapping[str, Any]
