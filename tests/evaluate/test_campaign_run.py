@@ -36,8 +36,12 @@ experiments:
 @pytest.fixture(scope="module")
 def tiny_local(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("tiny-local")
-    summary = run_campaign(load_spec("tiny"), out, executor="local", workers=2)
+    seen = []
+    summary = run_campaign(load_spec("tiny"), out, executor="local", workers=2,
+                           on_progress=lambda p: seen.append((p.units_done, p.units_total)))
     assert summary.ran == summary.jobs == 5
+    units = [done for done, _ in seen]
+    assert units == sorted(units) and seen[-1][0] == seen[-1][1] > 0  # the laps bar never goes back, ends full
     return out
 
 
@@ -101,7 +105,7 @@ def test_a_campaign_killed_mid_way_resumes_without_redoing_finished_jobs(tmp_pat
     rerun = {e["job"] for e in store.events() if e["session"] == last and e["event"] == "started"}
     assert rerun and not rerun & before
     assert store.finished_keys() >= before and len(store.finished_keys()) == 3
-    assert not [p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]
+    assert not [p for p in store.jobs.iterdir() if p.name.startswith((".tmp-", ".progress-"))]
     for key in store.finished_keys():
         json.loads((store.path(key) / "result.json").read_text())
     assert (out / "report.html").is_file()
