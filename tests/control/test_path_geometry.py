@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lad.control.path_geometry import closest_point_on_path, distance_to_path, resample_path
+from lad.control.path_geometry import closest_point_on_path, cumulative_length, distance_to_path, resample_path
 
 
 def _resample_reference(path, spacing):
@@ -36,3 +36,12 @@ def test_distance_to_path_agrees_with_closest_point(seed, k, n):
     for point, d in zip(points, distances, strict=True):
         _, closest, _ = closest_point_on_path(point, path)
         assert abs(d - np.hypot(*(point - closest))) <= 1e-12
+
+
+def test_cumulative_length_is_numpys_running_sum_bit_for_bit():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        path = np.cumsum(rng.normal(0.0, float(rng.choice([1e-3, 0.1, 3.0])), (int(rng.integers(1, 300)), 2)), axis=0)
+        expected = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        assert np.array_equal(cumulative_length(path), expected)
+    assert cumulative_length([[1.0, 2.0]]).tolist() == [0.0]

@@ -39,8 +39,20 @@ def path_length(path: np.ndarray) -> float:
 
 def cumulative_length(path: np.ndarray) -> np.ndarray:
     """[m] arc length at each vertex of a polyline ``(K, 2)``, shape ``(K,)``, starting at 0."""
-    path = _checked_path(path)
-    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    return _cumulative_length(np.ascontiguousarray(_checked_path(path)))
+
+
+@nb.njit(cache=True)
+def _cumulative_length(path):
+    """Kernel of :func:`cumulative_length`: the running sum of the segments' ``hypot``, as ``np.cumsum`` adds
+    them (one after the other), without numpy's per-call cost on the few hundred points of a plan."""
+    out = np.empty(path.shape[0])
+    out[0] = 0.0
+    total = 0.0
+    for i in range(1, path.shape[0]):
+        total += math.hypot(path[i, 0] - path[i - 1, 0], path[i, 1] - path[i - 1, 1])
+        out[i] = total
+    return out
 
 
 @nb.njit(cache=True, inline="always")

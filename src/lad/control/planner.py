@@ -25,10 +25,12 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 from lad.control.costmap import INSCRIBED, LETHAL, Costmap, CostmapConfig, build_costmap
 from lad.control.path_geometry import (
+    _resample,
     closest_point_on_path,
     cumulative_length,
     distance_to_path,
@@ -39,7 +41,7 @@ from lad.control.path_geometry import (
 from lad.control.wavefront import cost_to_go, descend, shortcut
 from lad.core.errors import ConfigError, LadError
 from lad.core.types import Pose2D
-from lad.world.grid import OccupancyGrid
+from lad.world.grid import OccupancyGrid, _grid_to_map, _map_to_grid
 
 __all__ = [
     "GoalField", "NoPathError", "Planner", "PlannerConfig", "Replanner", "closest_point_on_path",
@@ -144,6 +146,36 @@ def _xy(pose) -> np.ndarray:
     return a[:2].copy()
 
 
+@nb.njit(cache=True)
+def _finish_plan(values, costs, goal_row, goal_col, start_row, start_col, ends_g, ends_xy, resolution, weight,
+                 tolerance, patience, frame, spacing):
+    """The rest of :meth:`Planner.plan` once the start cell is known, in one kernel: descend the field from
+    ``(start_row, start_col)``, the polyline from the pose through the cells' centres to the goal (grid
+    coordinates ``ends_g (2, 2)`` of the pose and the goal), shortcut it, back to the map frame (``frame``:
+    origin x, y, cos and sin of its yaw), resample at ``spacing`` [m] and put exactly ``ends_xy (2, 2)`` at its
+    ends. The same arithmetic as the numpy steps it replaces; an empty array when the descent stops short of
+    the goal cell (an inconsistent field: a bug)."""
+    cells = descend(values, costs, goal_row, goal_col, start_row, start_col, resolution, weight)  # (K, 2) row, col
+    k = cells.shape[0]
+    if cells[k - 1, 0] != goal_row or cells[k - 1, 1] != goal_col:
+        return np.empty((0, 2))
+    raw = np.empty((k + 2, 2))  # (col, row) [cells]
+    raw[0, 0], raw[0, 1] = ends_g[0, 0], ends_g[0, 1]
+    for i in range(k):
+        raw[i + 1, 0] = float(cells[i, 1]) + 0.5
+        raw[i + 1, 1] = float(cells[i, 0]) + 0.5
+    raw[k + 1, 0], raw[k + 1, 1] = ends_g[1, 0], ends_g[1, 1]
+    w = costs.shape[1]
+    own = int(math.floor(ends_g[0, 1])) * w + int(math.floor(ends_g[0, 0]))
+    kept = shortcut(raw, costs, resolution, weight, own, goal_row * w + goal_col, tolerance, patience)
+    points = _grid_to_map(kept, frame[0], frame[1], frame[2], frame[3], resolution)
+    path = _resample(points, spacing) if points.shape[0] >= 2 else points.copy()
+    n = path.shape[0]
+    path[0, 0], path[0, 1] = ends_xy[0, 0], ends_xy[0, 1]
+    path[n - 1, 0], path[n - 1, 1] = ends_xy[1, 0], ends_xy[1, 1]
+    return path
+
+
 class Planner:
     """Plans paths on one map for one footprint, caching a cost-to-go field per goal.
 
@@ -161,6 +193,10 @@ class Planner:
         self.costmap = build_costmap(grid, footprint, self.config.costmap)
         self._costs = np.ascontiguousarray(self.costmap.costs)
         self._fields: OrderedDict[tuple[int, int], GoalField] = OrderedDict()
+        self._cell_of_goal: dict[tuple[float, float], tuple[int, int]] = {}  # a course's few goals, looked up once
+        origin = grid.origin
+        # The frame as grid.map_to_grid and grid_to_map compute it (numpy's cos and sin of the origin's yaw).
+        self._frame = np.array([origin.x, origin.y, np.cos(origin.yaw), np.sin(origin.yaw)], dtype=np.float64)
 
     # -- fields ------------------------------------------------------------------------------------------
     def goal_field(self, goal) -> GoalField:
@@ -170,10 +206,14 @@ class Planner:
             NoPathError: the goal is off the map or on an obstacle, or has no traversable neighbour.
         """
         goal_xy = _xy(goal)
-        rows, cols, inside = self.grid.cell_of(goal_xy[None])
-        if not inside[0]:
-            raise NoPathError(None, goal_xy, "the goal is outside the map")
-        key = (int(rows[0]), int(cols[0]))
+        key = self._cell_of_goal.get((goal_xy[0], goal_xy[1]))
+        if key is None:
+            rows, cols, inside = self.grid.cell_of(goal_xy[None])
+            if not inside[0]:
+                raise NoPathError(None, goal_xy, "the goal is outside the map")
+            key = (int(rows[0]), int(cols[0]))
+            if len(self._cell_of_goal) < 4 * self.config.max_cached_fields:
+                self._cell_of_goal[(goal_xy[0], goal_xy[1])] = key
         cached = self._fields.get(key)
         if cached is not None:
             self._fields.move_to_end(key)
@@ -211,24 +251,19 @@ class Planner:
         """
         start_xy, goal_xy = _xy(pose), _xy(goal)
         goal_field = self.goal_field(goal_xy)
-        values, costs, grid = goal_field.values, self._costs, self.grid
-        start_g = grid.map_to_grid(start_xy[None])[0]  # (col, row) [cells]
-        goal_g = grid.map_to_grid(goal_xy[None])[0]
-        start_cell = self._start_cell(start_xy, start_g, goal_xy, goal_field)
+        grid, frame = self.grid, self._frame
+        ends_xy = np.empty((2, 2))
+        ends_xy[0], ends_xy[1] = start_xy, goal_xy
+        ends_g = _map_to_grid(ends_xy, frame[0], frame[1], frame[2], frame[3], float(grid.resolution))  # (col, row)
+        start_cell = self._start_cell(start_xy, ends_g[0], goal_xy, goal_field)
         gr, gc = goal_field.goal_cell
-        cells = descend(values, costs, gr, gc, start_cell[0], start_cell[1], grid.resolution,
-                        self.config.cost_weight)  # (K, 2) (row, col)
-        if cells[-1, 0] != gr or cells[-1, 1] != gc:  # a bug, not bad input: the field is inconsistent
-            raise RuntimeError(f"the descent from cell {start_cell} stopped at {tuple(cells[-1])}, short of the "
-                               f"goal cell {goal_field.goal_cell}")
-        centres = cells[:, ::-1].astype(np.float64) + 0.5  # (K, 2) (col, row)
-        raw = np.concatenate([start_g[None], centres, goal_g[None]], axis=0)
-        w = costs.shape[1]
-        own = int(math.floor(start_g[1])) * w + int(math.floor(start_g[0]))
-        kept = shortcut(raw, costs, grid.resolution, self.config.cost_weight, own, gr * w + gc,
-                        self.config.shortcut_tolerance, self.config.shortcut_patience)
-        path = resample_path(grid.grid_to_map(kept), self.config.waypoint_spacing)
-        path[0], path[-1] = start_xy, goal_xy
+        path = _finish_plan(goal_field.values, self._costs, gr, gc, start_cell[0], start_cell[1], ends_g, ends_xy,
+                            float(grid.resolution), float(self.config.cost_weight),
+                            float(self.config.shortcut_tolerance), int(self.config.shortcut_patience), frame,
+                            float(self.config.waypoint_spacing))
+        if len(path) == 0:  # a bug, not bad input: the field is inconsistent
+            raise RuntimeError(f"the descent from cell {start_cell} stopped short of the goal cell "
+                               f"{goal_field.goal_cell}")
         return path
 
     def plan_batch(self, poses, goals) -> list[np.ndarray]:
