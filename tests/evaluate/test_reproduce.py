@@ -214,3 +214,15 @@ def test_reproduce_on_the_command_line_names_its_profiles(capsys):
         kinds = {e.kind.name for e in spec.experiments}
         assert kinds == {"validation_sets", "training_courses", "lad", "reducers_grid"}, profile
         assert {e.options.demonstrator for e in spec.experiments if e.kind.name == "lad"} == {"simulated", "remote"}
+
+
+def test_the_investigation_specs_in_the_docs_load_and_plan(tmp_path):
+    """The README's investigations of figs. 5.7 and 5.8 are runnable specs (docs/investigations)."""
+    from lad.evaluate.campaign.runner import plan_campaign
+
+    specs = sorted((Path(__file__).parents[2] / "docs" / "investigations").glob("*.yaml"))
+    assert len(specs) == 2
+    for path in specs:
+        spec = load_spec(path)
+        assert {e.kind.name for e in spec.experiments} <= {"validation_sets", "training_courses"}
+        assert plan_campaign(spec, tmp_path / spec.name, code_version())
