@@ -51,7 +51,7 @@ from lad.sim.lidar_sweep import (
 )
 from lad.sim.scanner import ScannerSpec
 
-__all__ = ["LidarRig", "body_occlusion_mask", "cast_scans", "channel_of"]
+__all__ = ["LidarRig", "all_finite", "body_occlusion_mask", "cast_scans", "channel_of"]
 
 # Columns of LidarRig's static tables.
 _MX, _MY, _MYAW, _ANGLE_MIN, _INCREMENT, _RANGE_MIN, _RANGE_MAX = range(7)  # scanner table (S, 7)
@@ -86,7 +86,9 @@ def _channels_of(points, n_channels):
 
 
 @nb.njit(cache=True)
-def _all_finite(a):
+def all_finite(a) -> bool:
+    """Whether every value of array ``a`` is finite (``np.isfinite(a).all()`` without the temporary: ~0.3 µs
+    instead of ~1-2 on a small array)."""
     for v in a.ravel():
         if not math.isfinite(v):
             return False
@@ -161,7 +163,7 @@ def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, noise, cu
 @nb.njit(cache=True)
 def _rig_serial(segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
                 identity_merge):
-    if not (_all_finite(segments) and _all_finite(poses)):
+    if not (all_finite(segments) and all_finite(poses)):
         return False
     dirx = np.empty(beams.shape[0])
     diry = np.empty(beams.shape[0])
@@ -174,7 +176,7 @@ def _rig_serial(segments, poses, scanners, offsets, beams, beam_index, noise, cu
 @nb.njit(cache=True, parallel=True)
 def _rig_parallel(segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
                   identity_merge):
-    if not (_all_finite(segments) and _all_finite(poses)):
+    if not (all_finite(segments) and all_finite(poses)):
         return False
     for b in nb.prange(raw.shape[0]):
         dirx = np.empty(beams.shape[0])

@@ -22,7 +22,7 @@ from lad.sim.dynamics import (
     step_dynamics_into,
     step_dynamics_into_parallel,
 )
-from lad.sim.lidar import LidarRig
+from lad.sim.lidar import LidarRig, all_finite
 from lad.sim.spec import WheelchairSpec
 
 
@@ -92,7 +92,7 @@ def simulate_tick(state: SimState, twist: np.ndarray, *, segments: np.ndarray, s
     """
     n = state.batch_size
     twist = np.ascontiguousarray(twist, dtype=np.float64)
-    if twist.shape != (n, 2) or not np.isfinite(twist).all():
+    if twist.shape != (n, 2) or not all_finite(twist):
         raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
     poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, dtype=np.bool_)
     # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done above, once).

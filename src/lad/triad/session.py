@@ -295,7 +295,7 @@ class TriadSession:
         robot = RobotObservation(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
         decision = driver.act(robot, active)
         plans = ()
-        if decision.replanned.any():
+        if np.count_nonzero(decision.replanned):  # (cheaper than .any() on a few elements)
             plans = tuple((int(b), int(self._goal[b]), driver.paths[b]) for b in np.flatnonzero(decision.replanned))
             if self._recorder is not None:
                 for b, goal, path in plans:
@@ -331,7 +331,7 @@ class TriadSession:
         command, safety_debrief = triad.safety.filter(spec.joystick_to_twist(arbitrated), obs.scan, obs.odometry,
                                                       odom_poses=obs.poses, memory=self._safety_memory)
         self._safety_memory = safety_debrief.memory
-        if not active.all():
+        if np.count_nonzero(active) < n:
             command[~active] = 0.0
         if people is not None and people.stop is not None:
             command[people.stop] = 0.0
@@ -350,11 +350,11 @@ class TriadSession:
                       escape=escape, contact=obs.contact, active=active.copy())
         reached = ()
         # Goals reached this tick: the next goal of the track (or a random one, endless), or the end of the lap.
-        if decision.arrived.any():
+        if np.count_nonzero(decision.arrived):
             reached = tuple((int(b), int(self._goal[b])) for b in np.flatnonzero(decision.arrived & active))
             for b, _goal in reached:
                 self._next_goal(b, tick_time)
-            if not active.any():
+            if not np.count_nonzero(active):
                 self._over = True
                 return self._finish_tick(tick_time, moved, values, reached, plans)
         self.obs = obs = self.sim.step(command)
@@ -362,7 +362,7 @@ class TriadSession:
         # simulated drivers only: a person who stands still may mean to.
         watched = active if people is None or people.driver is None else active & ~people.driver
         stuck = self.instructor.stuck(obs.poses, watched)
-        if stuck.any():
+        if np.count_nonzero(stuck):
             for b in np.flatnonzero(stuck):
                 path = driver.paths[b]
                 if path is None:
