@@ -131,6 +131,53 @@ def test_levels_change_while_driving_without_touching_the_config():
         state.levels[0, 0] = 3.0  # the state is read-only: changes go through with_levels
 
 
+@pytest.mark.parametrize("component", [
+    PerlinDistortion(base=3, amplitude=2.0), PerlinDistortion(base=3, amplitude=2.0, table_size=0),
+    WhiteNoise(linear_std=0.5, angular_std=1.0), RightTurnWeakness(strength=0.6), Tremor(amplitude=0.4)],
+    ids=lambda c: f"{type(c).__name__}-{getattr(c, 'table_size', '')}")
+def test_apply_to_stick_is_apply_clipped_in_place_with_the_same_draws(component):
+    """The in-place path Composite takes equals clipping what ``apply`` returns, bit for bit."""
+    commands = random_commands(64, seed=8) * 1.2
+    levels = np.random.default_rng(9).uniform(0.0, 2.0, 64)
+    params = component.initial_state(64, np.random.default_rng(10))
+    times = np.linspace(0.0, 3.0, 64)
+    rng_apply, rng = np.random.default_rng(11), np.random.default_rng(11)
+    expected = np.clip(component.apply(commands, levels, params, times, rng_apply), -1.0, 1.0)
+    in_place = commands.copy()
+    assert component.apply_to_stick(in_place, levels, params, times, rng) is None
+    assert np.array_equal(in_place, expected) and np.any(np.abs(expected) == 1.0)
+    assert rng.random() == rng_apply.random()  # the same draws
+
+
+class _Triple:
+    """A component from elsewhere, without ``apply_to_stick``: Composite clips what it returns."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def initial_state(self, batch_size, rng):
+        return np.zeros((batch_size, 0))
+
+    def apply(self, commands, levels, params, time, rng):
+        return commands * 3.0 * levels[:, None]
+
+    def apply_mean(self, commands, levels):
+        return self.apply(commands, levels, None, None, None)
+
+
+def test_components_without_apply_to_stick_chain_with_the_built_in_ones():
+    commands = random_commands(32, seed=12)
+    chain = (PerlinDistortion(base=3), _Triple("a"), WhiteNoise(angular_std=0.3), _Triple("b"))
+    rng = np.random.default_rng(13)
+    state = Composite(components=chain).initial_state(32, rng)
+    executed, _ = Composite(components=chain).apply(commands, state, time=0.0, rng=rng)
+    expected, levels, rng = commands, np.ones(32), np.random.default_rng(13)
+    Composite(components=chain).initial_state(32, rng)
+    for component in chain:
+        expected = np.clip(component.apply(expected, levels, np.zeros((32, 0)), np.zeros(32), rng), -1.0, 1.0)
+    assert np.array_equal(executed, expected)
+
+
 def test_perlin_table_agrees_with_direct_evaluation():
     commands = random_commands(5000, seed=6)
     for base, scale in ((1, 1.0), (9, 2.0)):

@@ -59,6 +59,10 @@ class DisabilityComponent(Protocol):
     def apply_mean(self, commands: np.ndarray, levels: np.ndarray) -> np.ndarray:
         """The deterministic, time-averaged part of :meth:`apply` (zero-mean noise and oscillation left out)."""
 
+    # Optional, and the built-in components have it: ``apply_to_stick(commands, levels, params, time, rng) -> None``
+    # writes ``clip(apply(commands, ...), -1, 1)`` into ``commands`` (float64 ``(B, 2)``) with the same draws from
+    # ``rng``; :class:`Composite` takes it to make no new array per component.
+
 
 @runtime_checkable
 class Disability(Protocol):
@@ -86,11 +90,13 @@ class DisabilityState:
         level_names: the components' names, in chain order.
         levels: ``(B, K)`` gain of each component per wheelchair; 1 = as configured, 0 = off.
         params: one ``(B, k_i)`` array per component (e.g. the tremor's phase [rad]).
+        columns: ``levels[:, k]`` of each component as a contiguous ``(B,)`` array (derived, not an argument).
     """
 
     level_names: tuple[str, ...]
     levels: np.ndarray  # (B, K)
     params: tuple[np.ndarray, ...]  # K × (B, k_i)
+    columns: tuple[np.ndarray, ...] = field(init=False, repr=False)  # K × (B,), sliced once rather than every tick
 
     def __post_init__(self) -> None:
         levels = np.array(self.levels, dtype=np.float64, ndmin=2)
@@ -101,10 +107,12 @@ class DisabilityState:
             raise ConfigError("DisabilityState", "levels", levels.tolist(), "finite gains ≥ 0")
         levels.flags.writeable = False
         params = tuple(np.array(p, dtype=np.float64) for p in self.params)
-        for p in params:
+        columns = tuple(np.ascontiguousarray(levels[:, k]) for k in range(levels.shape[1]))
+        for p in params + columns:
             p.flags.writeable = False
         object.__setattr__(self, "levels", levels)
         object.__setattr__(self, "params", params)
+        object.__setattr__(self, "columns", columns)
 
     @property
     def batch_size(self) -> int:
@@ -138,38 +146,52 @@ class DisabilityState:
 
 
 @nb.njit(cache=True)
-def clip_to_stick(commands: np.ndarray) -> tuple[np.ndarray, bool]:
-    """``(clip(commands, -1, 1), all finite)`` for commands ``(B, 2)``: the joystick square, in one pass.
+def clip_to_stick_into(commands: np.ndarray, out: np.ndarray) -> bool:
+    """Write ``clip(commands, -1, 1)`` for commands ``(B, 2)`` into ``out`` (may be ``commands``); all finite?
 
-    Equal to ``commands.clip(-1.0, 1.0)`` (nan stays nan); a new array.
+    The joystick square in one pass; nan stays nan, as with ``commands.clip(-1.0, 1.0)``.
     """
-    out = np.empty_like(commands)
     finite = True
     for b in range(commands.shape[0]):
         for axis in range(2):
             x = commands[b, axis]
             finite = finite and np.isfinite(x)
             out[b, axis] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
-    return out, finite
+    return finite
+
+
+@nb.njit(cache=True)
+def clip_to_stick(commands: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(clip(commands, -1, 1), all finite)`` for commands ``(B, 2)``: the joystick square, in one pass.
+
+    Equal to ``commands.clip(-1.0, 1.0)`` (nan stays nan); a new array.
+    """
+    out = np.empty_like(commands)
+    return out, clip_to_stick_into(commands, out)
 
 
 def _clipped_commands(commands, source: str) -> np.ndarray:
-    """Commands as float64 ``(B, 2)`` clipped to the joystick square; a malformed or non-finite stick is a typed
-    error."""
+    """Commands as a new float64 ``(B, 2)`` array clipped to the joystick square; a malformed or non-finite stick
+    is a typed error."""
     array = np.asarray(commands, dtype=np.float64)
     if array.ndim == 1 and array.shape[0] == 2:
         array = array[None, :]
     if array.ndim != 2 or array.shape[1] != 2:
         raise InputError(source, "commands", array.shape, "an array of shape (B, 2): (linear, angular) per chair")
-    clipped, finite = clip_to_stick(array)
-    if not finite:
+    clipped = np.empty(array.shape)  # (the kernel writing into it saves boxing a returned array)
+    if not clip_to_stick_into(array, clipped):
         raise InputError(source, "commands", array.tolist(), "finite joystick values in [-1, 1]")
     return clipped
 
 
+def _stick_shaped(commands: np.ndarray) -> bool:
+    """Float64 ``(B, 2)``, what the kernels take."""
+    return commands.dtype == np.float64 and commands.ndim == 2 and commands.shape[1] == 2
+
+
 def _clip(commands: np.ndarray) -> np.ndarray:
-    """A component's output clipped to the joystick square (the kernel wants float64 ``(B, 2)``)."""
-    if commands.dtype != np.float64 or commands.ndim != 2 or commands.shape[1] != 2:
+    """A component's output clipped to the joystick square, a new array."""
+    if not _stick_shaped(commands):
         return np.asarray(commands).clip(-1.0, 1.0)
     return clip_to_stick(commands)[0]
 
@@ -188,6 +210,7 @@ class Composite:
     name: str = "custom"
     description: str = ""
     level_names: tuple[str, ...] = field(init=False, repr=False)
+    _in_place: tuple[bool, ...] = field(init=False, repr=False, compare=False)  # per component: has apply_to_stick
 
     def __post_init__(self) -> None:
         components = tuple(self.components)
@@ -200,6 +223,7 @@ class Composite:
                               "unique component names (give repeated kinds a name=...)")
         object.__setattr__(self, "components", components)
         object.__setattr__(self, "level_names", names)
+        object.__setattr__(self, "_in_place", tuple(callable(getattr(c, "apply_to_stick", None)) for c in components))
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> DisabilityState:
         """All levels 1; each component draws its per-wheelchair parameters from ``rng``, in chain order."""
@@ -229,10 +253,19 @@ class Composite:
             raise ConfigError(self.name, "state", (state.level_names, state.batch_size),
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
         batch = commands.shape[0]
-        scalar = isinstance(time, float | int) or np.ndim(time) == 0  # (np.ndim alone costs ~1 µs a tick)
-        times = np.full(batch, float(time)) if scalar else np.broadcast_to(time, (batch,)).astype(float)
-        for k, component in enumerate(self.components):
-            commands = _clip(component.apply(commands, state.levels[:, k], state.params[k], times, rng))
+        if isinstance(time, float | int) or np.ndim(time) == 0:  # (np.ndim alone costs ~1 µs a tick)
+            times = np.empty(batch)
+            times.fill(float(time))  # (np.full costs twice as much)
+        else:
+            times = np.broadcast_to(time, (batch,)).astype(float)
+        own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
+        steps = zip(self.components, self._in_place, state.columns, state.params, strict=True)
+        for component, in_place, levels, params in steps:
+            if in_place and own:
+                component.apply_to_stick(commands, levels, params, times, rng)
+            else:
+                commands = _clip(component.apply(commands, levels, params, times, rng))  # a new array
+                own = _stick_shaped(commands)
         return commands, state
 
     def mean_command(self, commands, levels: Mapping[str, float] | None = None) -> np.ndarray:

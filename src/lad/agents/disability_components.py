@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from lad.agents.disability import clip_to_stick_into
 from lad.agents.perlin import pnoise2
 from lad.core.errors import ConfigError
 
@@ -34,7 +35,7 @@ def _no_params(batch_size: int) -> np.ndarray:
 
 class _Deterministic:
     """For components that are a fixed function of the command: no per-wheelchair state, and :meth:`apply`
-    is :meth:`apply_mean` (which the component defines)."""
+    is :meth:`apply_mean` (which the component defines, with ``apply_to_stick``)."""
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
         """No per-wheelchair parameters: ``(B, 0)``."""
@@ -74,34 +75,39 @@ def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) 
     return out
 
 
+# The kernels below change float64 commands ``(B, 2)`` in place (the callers pass a copy, or an array of their
+# own) and then clip them to the joystick square if ``clip``: returning a new array would cost more than the work.
+
+
 @nb.njit(cache=True)
-def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float, levels: np.ndarray) -> np.ndarray:
-    """Commands ``(B, 2)`` with ``levels * amplitude * table(command)`` added to the angular axis (a new array)."""
-    out = commands.copy()
+def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float, levels: np.ndarray,
+                      clip: bool) -> None:
+    """Add ``levels * amplitude * table(command)`` to the angular axis of ``commands``, in place."""
     for b in range(commands.shape[0]):
-        out[b, 1] += levels[b] * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
-    return out
+        commands[b, 1] += levels[b] * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @nb.njit(cache=True)
 def _add_noise(commands: np.ndarray, noise: np.ndarray, linear_std: float, angular_std: float,
-               levels: np.ndarray) -> np.ndarray:
-    """``commands + noise * [linear_std, angular_std] * levels`` for ``(B, 2)`` commands and unit noise."""
-    out = np.empty_like(commands)
+               levels: np.ndarray, clip: bool) -> None:
+    """``commands += noise * [linear_std, angular_std] * levels``, in place, for unit noise ``(B, 2)``."""
     for b in range(commands.shape[0]):
-        out[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * levels[b]
-        out[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * levels[b]
-    return out
+        commands[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * levels[b]
+        commands[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * levels[b]
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @nb.njit(cache=True)
-def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray) -> np.ndarray:
-    """Commands ``(B, 2)`` with negative angular commands scaled by ``1 - clip(strength * level, 0, 1)``."""
-    out = commands.copy()
+def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray, clip: bool) -> None:
+    """Scale the negative angular commands of ``commands`` by ``1 - clip(strength * level, 0, 1)``, in place."""
     for b in range(commands.shape[0]):
-        if out[b, 1] < 0.0:
-            out[b, 1] = out[b, 1] * (1.0 - min(max(strength * levels[b], 0.0), 1.0))
-    return out
+        if commands[b, 1] < 0.0:
+            commands[b, 1] = commands[b, 1] * (1.0 - min(max(strength * levels[b], 0.0), 1.0))
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -171,11 +177,20 @@ class PerlinDistortion(_Deterministic):
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Add the map's angular offset to the angular command (the map is deterministic)."""
-        if self.table is not None and commands.dtype == np.float64 and levels.dtype == np.float64:
-            return _add_table_offset(commands, self.table, float(self.amplitude), levels)
         out = commands.copy()
-        out[:, 1] += levels * self.angular_offset(commands)
+        if self.table is not None and commands.dtype == np.float64 and levels.dtype == np.float64:
+            _add_table_offset(out, self.table, float(self.amplitude), levels, False)
+        else:
+            out[:, 1] += levels * self.angular_offset(commands)
         return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        if self.table is not None:
+            _add_table_offset(commands, self.table, float(self.amplitude), levels, True)
+        else:
+            commands[:, 1] += levels * self.angular_offset(commands)
+            clip_to_stick_into(commands, commands)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -204,8 +219,15 @@ class WhiteNoise:
     def apply(self, commands, levels, params, time, rng) -> np.ndarray:
         """Add ``N(0, std · level)`` per axis; draws ``(B, 2)`` normals from ``rng`` every call."""
         noise = rng.standard_normal(commands.shape)
-        return _add_noise(np.ascontiguousarray(commands, dtype=np.float64), noise, float(self.linear_std),
-                          float(self.angular_std), np.ascontiguousarray(levels, dtype=np.float64))
+        out = np.array(commands, dtype=np.float64, order="C")
+        _add_noise(out, noise, float(self.linear_std), float(self.angular_std),
+                   np.ascontiguousarray(levels, dtype=np.float64), False)
+        return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        noise = rng.standard_normal(commands.shape)
+        _add_noise(commands, noise, float(self.linear_std), float(self.angular_std), levels, True)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean: the identity."""
@@ -233,8 +255,13 @@ class RightTurnWeakness(_Deterministic):
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Shrink negative angular commands (deterministic)."""
-        return _weaken_right_turns(np.ascontiguousarray(commands, dtype=np.float64), float(self.strength),
-                                   np.ascontiguousarray(levels, dtype=np.float64))
+        out = np.array(commands, dtype=np.float64, order="C")
+        _weaken_right_turns(out, float(self.strength), np.ascontiguousarray(levels, dtype=np.float64), False)
+        return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        _weaken_right_turns(commands, float(self.strength), levels, True)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -287,12 +314,21 @@ class Tremor:
 
     def apply(self, commands, levels, params, time, rng) -> np.ndarray:
         """Add the circular oscillation at ``time`` ``(B,)`` [s]."""
+        out = commands.copy()
+        self._oscillate(out, levels, params, time)
+        return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        self._oscillate(commands, levels, params, time)
+        clip_to_stick_into(commands, commands)
+
+    def _oscillate(self, commands, levels, params, time) -> None:
+        """Add the circular oscillation at ``time`` to ``commands``, in place."""
         theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
         size = self.intensity(commands, levels)
-        out = commands.copy()
-        out[:, 0] += size * self.linear_fraction * np.cos(theta)
-        out[:, 1] += size * np.sin(theta)
-        return out
+        commands[:, 0] += size * self.linear_fraction * np.cos(theta)
+        commands[:, 1] += size * np.sin(theta)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean over time: the identity."""
