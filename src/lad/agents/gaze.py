@@ -74,27 +74,27 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
         path_start = np.zeros(len(arrays) + 1, dtype=np.int64)
         np.cumsum([len(a) for a in arrays], out=path_start[1:])
         path_xy = np.concatenate(arrays)
-    offsets = _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead))  # (B, 2) [m] map frame
+    # The kernels write into arrays made here: a kernel returning a new array costs more (boxing).
+    offsets = np.empty((len(poses), 2))  # (B, 2) [m] map frame
+    _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead), offsets)
     # numpy's arctan2, not libm's: on this AVX-512 machine they differ in the last bit, and traces stay bit-exact.
-    return _relative_yaw(np.arctan2(offsets[:, 1], offsets[:, 0]), poses)
+    yaw = np.arctan2(offsets[:, 1], offsets[:, 0])
+    _make_relative(yaw, poses)
+    return yaw
 
 
 @nb.njit(cache=True)
-def _relative_yaw(directions, poses):
-    """Map-frame directions ``(B,)`` [rad] relative to each pose's heading, wrapped to [-pi, pi)."""
-    out = np.empty(directions.shape[0])
+def _make_relative(directions, poses):
+    """Map-frame directions ``(B,)`` [rad] made relative to each pose's heading, wrapped to [-pi, pi), in place."""
     for b in range(directions.shape[0]):
-        out[b] = (directions[b] - poses[b, 2] + np.pi) % (2 * np.pi) - np.pi
-    return out
+        directions[b] = (directions[b] - poses[b, 2] + np.pi) % (2 * np.pi) - np.pi
 
 
 @nb.njit(cache=True)
-def _lookahead_offsets(poses, path_xy, path_start, goals, ahead):
-    """``(B, 2)`` [m] from each pose to its lookahead point (see :func:`lookahead_yaw`); the plans are the rows
-    ``path_start[b]:path_start[b + 1]`` of ``path_xy``."""
-    n = poses.shape[0]
-    offsets = np.empty((n, 2))
-    for b in range(n):
+def _lookahead_offsets(poses, path_xy, path_start, goals, ahead, offsets):
+    """Write into ``offsets`` ``(B, 2)`` [m] the way from each pose to its lookahead point (see
+    :func:`lookahead_yaw`); the plans are the rows ``path_start[b]:path_start[b + 1]`` of ``path_xy``."""
+    for b in range(poses.shape[0]):
         x, y = poses[b, 0], poses[b, 1]
         lo, k = path_start[b], path_start[b + 1] - path_start[b]
         tx, ty = goals[b, 0], goals[b, 1]
@@ -109,7 +109,6 @@ def _lookahead_offsets(poses, path_xy, path_start, goals, ahead):
             tx, ty = path_xy[target, 0], path_xy[target, 1]
         offsets[b, 0] = tx - x
         offsets[b, 1] = ty - y
-    return offsets
 
 
 def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, target_yaw: np.ndarray,
@@ -127,10 +126,12 @@ def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, t
     """
     draws = rng.random(len(scans))
     alpha = _smoothing(dt, config.time_constant)
-    yaw, glance_until, glance_yaw = _gaze_kernel(
-        state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
-        np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
-        config.glance_duration, config.max_yaw, alpha)
+    n = len(scans)
+    # New arrays every tick (callers keep states), made here: the kernel returning them would cost more (boxing).
+    yaw, glance_until, glance_yaw = np.empty(n), np.empty(n), np.empty(n)
+    _gaze_kernel(state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
+                 np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
+                 config.glance_duration, config.max_yaw, alpha, yaw, glance_until, glance_yaw)
     return GazeState(yaw, glance_until, glance_yaw)
 
 
@@ -142,22 +143,24 @@ def _smoothing(dt: float, time_constant: float) -> float:
 
 @nb.njit(cache=True)
 def _gaze_kernel(yaw0, until0, glance0, target, scans, draws, time, glance_distance, glance_chance,
-                 glance_duration, max_yaw, alpha):
+                 glance_duration, max_yaw, alpha, yaw, until, glance):
+    """The gaze one tick on from ``(yaw0, until0, glance0)``, written into ``(yaw, until, glance)`` ``(B,)``."""
     n, channels = scans.shape
-    yaw, until, glance = np.empty(n), until0.copy(), glance0.copy()
     for b in range(n):
-        nearest, k_near = np.inf, 0
-        for k in range(channels):
-            r = scans[b, k]
-            if r < nearest:  # nan and inf never win
-                nearest, k_near = r, k
-        if nearest < glance_distance and time >= until[b] and draws[b] < glance_chance:
-            until[b] = time + glance_duration
-            glance[b] = (2 * np.pi * k_near / channels + np.pi) % (2 * np.pi) - np.pi
+        until[b], glance[b] = until0[b], glance0[b]
+        # The dice first: a glance is rarely due, and only then does the nearest obstacle matter.
+        if time >= until[b] and draws[b] < glance_chance:
+            nearest, k_near = np.inf, 0
+            for k in range(channels):
+                r = scans[b, k]
+                if r < nearest:  # nan and inf never win
+                    nearest, k_near = r, k
+            if nearest < glance_distance:
+                until[b] = time + glance_duration
+                glance[b] = (2 * np.pi * k_near / channels + np.pi) % (2 * np.pi) - np.pi
         goal = glance[b] if time < until[b] else target[b]
         goal = min(max((goal + np.pi) % (2 * np.pi) - np.pi, -max_yaw), max_yaw)
         yaw[b] = yaw0[b] + alpha * (goal - yaw0[b])
-    return yaw, until, glance
 
 
 def observed_gaze(state: GazeState, config: GazeConfig, rng: np.random.Generator) -> np.ndarray:
