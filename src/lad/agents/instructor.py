@@ -74,15 +74,17 @@ class Instructor:
         if self._ticks % self.every:
             return np.zeros(len(positions), dtype=bool)
         positions = np.asarray(positions, dtype=np.float64)[:, :2]
-        oldest = self._history[self._count % self.window].copy()
-        self._history[self._count % self.window] = positions
+        slot = self._count % self.window
+        oldest = self._history[slot].copy()
+        self._history[slot] = positions
         self._count += 1
         self._watched += 1
         full = self._watched > self.window
-        moved = np.hypot(*(positions - oldest).T)
-        # Stuck means the whole window stayed within `min_progress` of where it started.
-        spread = np.max(np.hypot(*(self._history - oldest[None]).transpose(2, 0, 1)), axis=0)
-        return full & active & (moved < self.config.min_progress) & (spread < self.config.min_progress)
+        # Stuck means the whole window stayed within `min_progress` of where it started; the window holds this
+        # look too, so the distance moved since the oldest look is among the spread.
+        offsets = self._history - oldest  # (window, B, 2) [m]
+        spread = np.hypot(offsets[..., 0], offsets[..., 1]).max(axis=0)
+        return full & active & (spread < self.config.min_progress)
 
     def forget(self, b: int, position: np.ndarray) -> None:
         """Wheelchair ``b`` was moved to ``position``: restart its patience there."""
