@@ -259,7 +259,8 @@ class Composite:
         else:
             times = np.broadcast_to(time, (batch,)).astype(float)
         own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
-        steps = zip(self.components, self._in_place, state.columns, state.params, strict=True)
+        # (the state's lengths match the components', checked above; zip's own check costs ~0.1 µs a tick)
+        steps = zip(self.components, self._in_place, state.columns, state.params, strict=False)
         for component, in_place, levels, params in steps:
             if in_place and own:
                 component.apply_to_stick(commands, levels, params, times, rng)

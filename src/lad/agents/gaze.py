@@ -68,19 +68,28 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
     goals = np.ascontiguousarray(goals, dtype=np.float64)
     if len(paths) == 1:
         path_xy = _NO_PATH if paths[0] is None else np.ascontiguousarray(paths[0], dtype=np.float64)
-        path_start = np.array([0, len(path_xy)], dtype=np.int64)
+        path_start = _one_plan_bounds(len(path_xy))
     else:
         arrays = [_NO_PATH if p is None else np.asarray(p, dtype=np.float64) for p in paths]
         path_start = np.zeros(len(arrays) + 1, dtype=np.int64)
         np.cumsum([len(a) for a in arrays], out=path_start[1:])
         path_xy = np.concatenate(arrays)
     # The kernels write into arrays made here: a kernel returning a new array costs more (boxing).
-    offsets = np.empty((len(poses), 2))  # (B, 2) [m] map frame
+    offsets = np.empty((2, len(poses)))  # (2, B) [m] map frame
     _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead), offsets)
     # numpy's arctan2, not libm's: on this AVX-512 machine they differ in the last bit, and traces stay bit-exact.
-    yaw = np.arctan2(offsets[:, 1], offsets[:, 0])
+    yaw = np.arctan2(offsets[1], offsets[0])
     _make_relative(yaw, poses)
     return yaw
+
+
+@functools.lru_cache(maxsize=64)
+def _one_plan_bounds(length: int) -> np.ndarray:
+    """``path_start`` of a single plan of ``length`` vertices, ``[0, length]`` (read-only; cached, as making it
+    every tick costs more than the lookup)."""
+    bounds = np.array([0, length], dtype=np.int64)
+    bounds.flags.writeable = False
+    return bounds
 
 
 @nb.njit(cache=True)
@@ -92,7 +101,7 @@ def _make_relative(directions, poses):
 
 @nb.njit(cache=True)
 def _lookahead_offsets(poses, path_xy, path_start, goals, ahead, offsets):
-    """Write into ``offsets`` ``(B, 2)`` [m] the way from each pose to its lookahead point (see
+    """Write into ``offsets`` ``(2, B)`` [m] the way from each pose to its lookahead point (see
     :func:`lookahead_yaw`); the plans are the rows ``path_start[b]:path_start[b + 1]`` of ``path_xy``."""
     for b in range(poses.shape[0]):
         x, y = poses[b, 0], poses[b, 1]
@@ -107,8 +116,8 @@ def _lookahead_offsets(poses, path_xy, path_start, goals, ahead, offsets):
                     best, nearest = d2, i
             target = lo + min(nearest + ahead, k - 1)
             tx, ty = path_xy[target, 0], path_xy[target, 1]
-        offsets[b, 0] = tx - x
-        offsets[b, 1] = ty - y
+        offsets[0, b] = tx - x
+        offsets[1, b] = ty - y
 
 
 def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, target_yaw: np.ndarray,
