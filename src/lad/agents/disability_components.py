@@ -110,6 +110,22 @@ def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarra
         clip_to_stick_into(commands, commands)
 
 
+@nb.njit(cache=True)
+def _add_tremor(commands: np.ndarray, reach: np.ndarray, levels: np.ndarray, cos_theta: np.ndarray,
+                sin_theta: np.ndarray, amplitude: float, rest_gain: float, linear_fraction: float, clip: bool) -> None:
+    """:meth:`Tremor.apply`'s arithmetic in place, given ``hypot(commands)``, ``cos θ`` and ``sin θ`` ``(B,)``.
+
+    Those three come from numpy: its ``hypot``, ``cos`` and ``sin`` may differ from the kernel's in the last bit.
+    """
+    for b in range(commands.shape[0]):
+        deflection = 1.0 if reach[b] > 1.0 else reach[b]  # np.minimum(1.0, reach): nan stays nan
+        size = amplitude * levels[b] * (rest_gain + (1.0 - rest_gain) * deflection)
+        commands[b, 0] += size * linear_fraction * cos_theta[b]
+        commands[b, 1] += size * sin_theta[b]
+    if clip:
+        clip_to_stick_into(commands, commands)
+
+
 @dataclass(frozen=True, kw_only=True)
 class PerlinDistortion(_Deterministic):
     """The thesis' distortion map: an angular offset that is a smooth pseudo-random function of the command.
@@ -314,21 +330,23 @@ class Tremor:
 
     def apply(self, commands, levels, params, time, rng) -> np.ndarray:
         """Add the circular oscillation at ``time`` ``(B,)`` [s]."""
+        theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
+        size = self.intensity(commands, levels)
         out = commands.copy()
-        self._oscillate(out, levels, params, time)
+        out[:, 0] += size * self.linear_fraction * np.cos(theta)
+        out[:, 1] += size * np.sin(theta)
         return out
 
     def apply_to_stick(self, commands, levels, params, time, rng) -> None:
-        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
-        self._oscillate(commands, levels, params, time)
-        clip_to_stick_into(commands, commands)
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``).
 
-    def _oscillate(self, commands, levels, params, time) -> None:
-        """Add the circular oscillation at ``time`` to ``commands``, in place."""
+        The same operations in the same order, the arithmetic between numpy's ``hypot``, ``cos`` and ``sin`` in
+        one kernel (a dozen small numpy operations cost ~5 µs a tick).
+        """
         theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
-        size = self.intensity(commands, levels)
-        commands[:, 0] += size * self.linear_fraction * np.cos(theta)
-        commands[:, 1] += size * np.sin(theta)
+        reach = np.hypot(commands[:, 0], commands[:, 1])
+        _add_tremor(commands, reach, levels, np.cos(theta), np.sin(theta), float(self.amplitude),
+                    float(self.rest_gain), float(self.linear_fraction), True)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean over time: the identity."""
