@@ -147,6 +147,10 @@ def test_apply_to_stick_is_apply_clipped_in_place_with_the_same_draws(component)
     assert component.apply_to_stick(in_place, levels, params, times, rng) is None
     assert np.array_equal(in_place, expected) and np.any(np.abs(expected) == 1.0)
     assert rng.random() == rng_apply.random()  # the same draws
+    at_once = commands.copy()  # one time for all, as Composite passes it
+    component.apply_to_stick(at_once, levels, params, 1.3, np.random.default_rng(11))
+    once = component.apply(commands, levels, params, np.full(64, 1.3), np.random.default_rng(11))
+    assert np.array_equal(at_once, np.clip(once, -1.0, 1.0))
 
 
 class _Triple:

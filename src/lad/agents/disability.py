@@ -61,7 +61,7 @@ class DisabilityComponent(Protocol):
 
     # Optional, and the built-in components have it: ``apply_to_stick(commands, levels, params, time, rng) -> None``
     # writes ``clip(apply(commands, ...), -1, 1)`` into ``commands`` (float64 ``(B, 2)``) with the same draws from
-    # ``rng``; :class:`Composite` takes it to make no new array per component.
+    # ``rng``, ``time`` [s] being a float or ``(B,)``; :class:`Composite` takes it to make no new array per component.
 
 
 @runtime_checkable
@@ -253,18 +253,19 @@ class Composite:
             raise ConfigError(self.name, "state", (state.level_names, state.batch_size),
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
         batch = commands.shape[0]
+        times = None  # one time per wheelchair (B,), made only when an `apply` needs it
         if isinstance(time, float | int) or np.ndim(time) == 0:  # (np.ndim alone costs ~1 µs a tick)
-            times = np.empty(batch)
-            times.fill(float(time))  # (np.full costs twice as much)
+            time = float(time)
         else:
-            times = np.broadcast_to(time, (batch,)).astype(float)
+            time = times = np.broadcast_to(time, (batch,)).astype(float)
         own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
         # (the state's lengths match the components', checked above; zip's own check costs ~0.1 µs a tick)
         steps = zip(self.components, self._in_place, state.columns, state.params, strict=False)
         for component, in_place, levels, params in steps:
             if in_place and own:
-                component.apply_to_stick(commands, levels, params, times, rng)
+                component.apply_to_stick(commands, levels, params, time, rng)
             else:
+                times = np.full(batch, time) if times is None else times
                 commands = _clip(component.apply(commands, levels, params, times, rng))  # a new array
                 own = _stick_shaped(commands)
         return commands, state

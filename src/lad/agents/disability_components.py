@@ -338,7 +338,8 @@ class Tremor:
         return out
 
     def apply_to_stick(self, commands, levels, params, time, rng) -> None:
-        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``).
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``); ``time``
+        [s] is a float or ``(B,)``.
 
         The same operations in the same order, the arithmetic between numpy's ``hypot``, ``cos`` and ``sin`` in
         one kernel (a dozen small numpy operations cost ~5 µs a tick).

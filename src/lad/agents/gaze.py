@@ -135,13 +135,12 @@ def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, t
     """
     draws = rng.random(len(scans))
     alpha = _smoothing(dt, config.time_constant)
-    n = len(scans)
     # New arrays every tick (callers keep states), made here: the kernel returning them would cost more (boxing).
-    yaw, glance_until, glance_yaw = np.empty(n), np.empty(n), np.empty(n)
+    stepped = np.empty((3, len(scans)))  # rows: yaw, glance_until, glance_yaw
     _gaze_kernel(state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
                  np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
-                 config.glance_duration, config.max_yaw, alpha, yaw, glance_until, glance_yaw)
-    return GazeState(yaw, glance_until, glance_yaw)
+                 config.glance_duration, config.max_yaw, alpha, stepped)
+    return GazeState(stepped[0], stepped[1], stepped[2])
 
 
 @functools.lru_cache(maxsize=16)
@@ -152,9 +151,10 @@ def _smoothing(dt: float, time_constant: float) -> float:
 
 @nb.njit(cache=True)
 def _gaze_kernel(yaw0, until0, glance0, target, scans, draws, time, glance_distance, glance_chance,
-                 glance_duration, max_yaw, alpha, yaw, until, glance):
-    """The gaze one tick on from ``(yaw0, until0, glance0)``, written into ``(yaw, until, glance)`` ``(B,)``."""
+                 glance_duration, max_yaw, alpha, stepped):
+    """The gaze one tick on from ``(yaw0, until0, glance0)``, written into the rows of ``stepped`` ``(3, B)``."""
     n, channels = scans.shape
+    yaw, until, glance = stepped[0], stepped[1], stepped[2]
     for b in range(n):
         until[b], glance[b] = until0[b], glance0[b]
         # The dice first: a glance is rarely due, and only then does the nearest obstacle matter.
