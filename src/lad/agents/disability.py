@@ -254,7 +254,8 @@ class Composite:
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
         batch = commands.shape[0]
         times = None  # one time per wheelchair (B,), made only when an `apply` needs it
-        if isinstance(time, float | int) or np.ndim(time) == 0:  # (np.ndim alone costs ~1 µs a tick)
+        # (isinstance first: np.ndim alone costs ~1 µs a tick; a tuple, as `float | int` builds a union every call)
+        if isinstance(time, (float, int)) or np.ndim(time) == 0:
             time = float(time)
         else:
             time = times = np.broadcast_to(time, (batch,)).astype(float)
