@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from lad.control.path_geometry import closest_point_on_path, cumulative_length, point_along_path
@@ -74,17 +75,12 @@ class Instructor:
         if self._ticks % self.every:
             return np.zeros(len(positions), dtype=bool)
         positions = np.asarray(positions, dtype=np.float64)[:, :2]
-        slot = self._count % self.window
-        oldest = self._history[slot].copy()
-        self._history[slot] = positions
+        if positions.shape != self._history.shape[1:]:
+            positions = np.broadcast_to(positions, self._history.shape[1:])  # (the kernel reads B rows)
+        quiet = np.empty(len(self._watched), dtype=bool)
+        _look(self._history, self._count % self.window, positions, self._watched, self.config.min_progress, quiet)
         self._count += 1
-        self._watched += 1
-        full = self._watched > self.window
-        # Stuck means the whole window stayed within `min_progress` of where it started; the window holds this
-        # look too, so the distance moved since the oldest look is among the spread.
-        offsets = self._history - oldest  # (window, B, 2) [m]
-        spread = np.hypot(offsets[..., 0], offsets[..., 1]).max(axis=0)
-        return full & active & (spread < self.config.min_progress)
+        return quiet & active
 
     def forget(self, b: int, position: np.ndarray) -> None:
         """Wheelchair ``b`` was moved to ``position``: restart its patience there."""
@@ -112,3 +108,24 @@ class Instructor:
         i = int(np.clip(np.searchsorted(lengths, s, side="right") - 1, 0, len(path) - 2))
         d = path[i + 1] - path[i]
         return float(np.arctan2(d[1], d[0]))
+
+
+@nb.njit(cache=True)
+def _look(history, slot, positions, watched, min_progress, quiet):
+    """One look: ``positions`` ``(B, 2)`` [m] replace the oldest look, ``history[slot]`` of ``(window, B, 2)``,
+    ``watched`` ``(B,)`` counts it, and ``quiet`` ``(B,)`` says who has been watched for more than the window and
+    stayed within ``min_progress`` of the oldest look at every look since (this one included).
+
+    The distances are numpy's ``hypot`` of the same differences (numba calls the same libm ``hypot``); a nan
+    position is never quiet, as nan fails the comparison.
+    """
+    window = history.shape[0]
+    for b in range(history.shape[1]):
+        oldest_x, oldest_y = history[slot, b, 0], history[slot, b, 1]
+        history[slot, b, 0], history[slot, b, 1] = positions[b, 0], positions[b, 1]
+        watched[b] += 1
+        within = True
+        for w in range(window):
+            if not np.hypot(history[w, b, 0] - oldest_x, history[w, b, 1] - oldest_y) < min_progress:
+                within = False
+        quiet[b] = watched[b] > window and within
