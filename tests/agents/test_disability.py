@@ -182,6 +182,20 @@ def test_components_without_apply_to_stick_chain_with_the_built_in_ones():
     assert np.array_equal(executed, expected)
 
 
+class _GentleWeakness(RightTurnWeakness):
+    """A subclass that changes the map but not ``apply_to_stick``: Composite must call its ``apply``."""
+
+    def apply_mean(self, commands, levels):
+        return super().apply_mean(commands, levels) * 0.5
+
+
+def test_a_subclass_changing_apply_is_not_bypassed():
+    commands = random_commands(16, seed=14)
+    gentle = Composite(components=(_GentleWeakness(strength=0.5),))
+    executed, _ = gentle.apply(commands, gentle.initial_state(16, np.random.default_rng(0)), time=0.0, rng=None)
+    np.testing.assert_array_equal(executed, RightTurnWeakness(strength=0.5).apply_mean(commands, np.ones(16)) * 0.5)
+
+
 def test_perlin_table_agrees_with_direct_evaluation():
     commands = random_commands(5000, seed=6)
     for base, scale in ((1, 1.0), (9, 2.0)):

@@ -61,7 +61,8 @@ class DisabilityComponent(Protocol):
 
     # Optional, and the built-in components have it: ``apply_to_stick(commands, levels, params, time, rng) -> None``
     # writes ``clip(apply(commands, ...), -1, 1)`` into ``commands`` (float64 ``(B, 2)``) with the same draws from
-    # ``rng``, ``time`` [s] being a float or ``(B,)``; :class:`Composite` takes it to make no new array per component.
+    # ``rng``, ``time`` [s] being a float or ``(B,)``; :class:`Composite` takes it to make no new array per component
+    # when the component's own class defines it (a subclass that changes ``apply`` is not bypassed).
 
 
 @runtime_checkable
@@ -210,7 +211,7 @@ class Composite:
     name: str = "custom"
     description: str = ""
     level_names: tuple[str, ...] = field(init=False, repr=False)
-    _in_place: tuple[bool, ...] = field(init=False, repr=False, compare=False)  # per component: has apply_to_stick
+    _in_place: tuple[bool, ...] = field(init=False, repr=False, compare=False)  # per component: apply_to_stick?
 
     def __post_init__(self) -> None:
         components = tuple(self.components)
@@ -223,7 +224,7 @@ class Composite:
                               "unique component names (give repeated kinds a name=...)")
         object.__setattr__(self, "components", components)
         object.__setattr__(self, "level_names", names)
-        object.__setattr__(self, "_in_place", tuple(callable(getattr(c, "apply_to_stick", None)) for c in components))
+        object.__setattr__(self, "_in_place", tuple(callable(vars(type(c)).get("apply_to_stick")) for c in components))
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> DisabilityState:
         """All levels 1; each component draws its per-wheelchair parameters from ``rng``, in chain order."""
