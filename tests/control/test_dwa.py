@@ -133,6 +133,21 @@ def test_a_batch_decides_like_its_wheelchairs_one_by_one():
         assert one.status[0] == batch.status[b]
 
 
+def test_a_result_overwritten_in_place_equals_a_fresh_one():
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, -1.0, 2.0]])
+    velocities = np.array([[0.5, 0.1], [0.0, 0.0]])
+    goals = np.array([[2.0, 2.0, 0.0], [-2.0, -2.0, 1.0]])
+    paths = [np.array([p[:2], g[:2]]) for p, g in zip(poses, goals, strict=True)]
+    out = _CONTROLLER.compute(poses[::-1], velocities[::-1], paths[::-1], goals[::-1])  # another decision
+    fresh = _CONTROLLER.compute(poses, velocities, paths, goals)
+    assert _CONTROLLER.compute(poses, velocities, paths, goals, out=out) is out
+    for name in ("commands", "status", "cost", "critic_costs", "clearance", "distance_to_goal", "admissible",
+                 "mode"):
+        np.testing.assert_array_equal(getattr(out, name), getattr(fresh, name))
+    with pytest.raises(InputError, match="same batch size"):
+        _CONTROLLER.compute(poses[:1], velocities[:1], paths[:1], goals[:1], out=out)
+
+
 def test_moving_the_whole_world_moves_nothing_else():
     shift = np.array([3.25, -1.75])
     segments = corridor()

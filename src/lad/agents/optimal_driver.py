@@ -116,7 +116,9 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
     ``rotate_to_goal_distance`` [m] of its position, or within the goal's ``xy_tolerance`` [m] at rest, below
     the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short
     way (it follows the path instead, its back to a wall, or turns the long way round): a maneuver to the
-    goal's pose does better."""
+    goal's pose does better. Returns whether any wheelchair is stalled or turning at its goal (cheaper than
+    asking numpy)."""
+    fired = False
     for b in range(poses.shape[0]):
         heading_error = (goals[b, 2] - poses[b, 2] + math.pi) % (2.0 * math.pi) - math.pi
         # Where the DWA itself turns to the goal's heading: near its position, or stopped within the tolerance.
@@ -146,6 +148,8 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
         if stalled[b] or maneuvering[b] or escaping[b]:
             best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
             rest_waited[b] = 0.0
+        fired = fired or stalled[b] or turn_at_goal[b]
+    return fired
 
 
 @nb.njit(cache=True)
@@ -259,6 +263,9 @@ class OptimalDriver:
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
+        self._dwa = None  # the controller's last result, overwritten each tick
+        self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
+        self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise
         self._trackers = [None] * len(self.goals)
         self._recovering = np.zeros(len(self.goals), dtype=bool)  # the maneuver running is a stall's recovery
         self._tried = [[] for _ in range(len(self.goals))]
@@ -299,34 +306,37 @@ class OptimalDriver:
         active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
         poses, velocities, time = observation.poses, observation.velocities, observation.time
         replanned = np.zeros(n, dtype=bool)
+        any_replanned = False  # (plain Python flags here and below: numpy's .any() costs ~0.6 µs a call)
         paths = []
         for b, replanner in enumerate(self._replanners):
             if active[b] and replanner.due(time, self.goals[b]):
                 replanner.update(time, poses[b], self.goals[b])
-                replanned[b] = True
+                replanned[b] = any_replanned = True
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
-        result = self.controller.compute(poses, velocities, paths, self.goals)
+        # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
+        result = self._dwa = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
-        maneuvering = np.array([t is not None for t in self._trackers], dtype=bool)
+        tracking = [t is not None for t in self._trackers]
+        maneuvering = np.array(tracking, dtype=bool)
+        started = self.maneuvers_started
         escape = self.escape
-        if cfg.anticipate and cfg.maneuvers and replanned.any():
+        if cfg.anticipate and cfg.maneuvers and any_replanned:
             for b in np.flatnonzero(replanned & active & ~maneuvering & ~escape.active):
                 maneuvering[b] = self._anticipate(b, poses[b], paths[b])
         # No progress along the path for a while (wedged at a door frame, say), or held at rest by the safety
         # layer, is a cue to maneuver out of it, or failing that to back up and replan, as move_base's
         # recoveries do.
-        stalled, turn_at_goal = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
-                     cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
-                     self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
-                     self.blocked.waited, result.mode, result.status, result.commands, self._goal_tolerances,
-                     self._rest_params, self._rest_pose, self._rest_waited, stalled, turn_at_goal)
-        if cfg.maneuvers and turn_at_goal.any():
-            for b in np.flatnonzero(turn_at_goal & ~stalled):
-                maneuvering[b] = self._maneuver_to_goal(b, poses[b])
-        if stalled.any():
+        stalled, turn_at_goal = self._stalled, self._turn_at_goal
+        if _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
+                        cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
+                        self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
+                        self.blocked.waited, result.mode, result.status, result.commands, self._goal_tolerances,
+                        self._rest_params, self._rest_pose, self._rest_waited, stalled, turn_at_goal):
+            if cfg.maneuvers:
+                for b in np.flatnonzero(turn_at_goal & ~stalled):
+                    maneuvering[b] = self._maneuver_to_goal(b, poses[b])
             for b in np.flatnonzero(stalled):
                 if self._start_maneuver(b, poses[b]):
                     maneuvering[b] = True
@@ -340,10 +350,11 @@ class OptimalDriver:
                  result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
                  escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
                  escape.blocked_behind, *self._obstacle_model, twist, status, arrived, escaping)
-        for b in np.flatnonzero(maneuvering):
-            twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
-            if not active[b]:
-                twist[b] = 0.0
+        if True in tracking or self.maneuvers_started > started:  # a maneuver is running (each start counts)
+            for b in np.flatnonzero(maneuvering):
+                twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
+                if not active[b]:
+                    twist[b] = 0.0
         self._last_twist = twist.copy()
         path_distance = np.empty(n)
         for b in range(n):

@@ -180,6 +180,13 @@ class DWAResult:
     weights: np.ndarray = field(repr=False)  # (C,) the weights the costs were summed with
     critic_names: tuple[str, ...] = CRITICS
 
+    @classmethod
+    def empty(cls, batch_size: int, weights: np.ndarray) -> DWAResult:
+        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill."""
+        b = batch_size
+        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(CRITICS))),
+                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights)
+
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
         rows = zip(self.critic_names, self.weights, self.critic_costs[index], strict=True)
@@ -234,7 +241,7 @@ class DWAController:
         self._params = pack_params(cfg, self.goal_checker, max(limits.max_linear_speed, limits.max_reverse_speed))
         self._weights = cfg.weights
 
-    def compute(self, poses, velocities, paths, goals) -> DWAResult:
+    def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
 
         Args:
@@ -243,34 +250,33 @@ class DWAController:
             paths: B arrays ``(K, 2)`` [m] of map-frame waypoints ending at the goal (a planner's output);
                 an empty path stands for the straight line to the goal.
             goals: ``(B, 3)`` [m, m, rad] goal poses.
+            out: the result of an earlier call with the same B, to overwrite instead of allocating a new one
+                (for a caller that is done with it, such as a driver that reads it within its tick).
 
         Returns:
-            The commands, status codes and debrief. Failures are status codes, never exceptions.
+            The commands, status codes and debrief (``out`` itself when given). Failures are status codes,
+            never exceptions.
         """
         poses, velocities, goals = _rows(poses, 3), _rows(velocities, 2), _rows(goals, 3)
         b = len(poses)
         if len(velocities) != b or len(goals) != b or len(paths) != b:
             raise InputError("DWAController.compute", "batch", (b, len(velocities), len(paths), len(goals)),
                              "poses (B, 3), velocities (B, 2), B paths and goals (B, 3) with the same B")
+        if out is not None and len(out.commands) != b:
+            raise InputError("DWAController.compute", "out", f"a result of {len(out.commands)} wheelchairs",
+                             f"a result of the same batch size B = {b}, or None")
         bad = first_non_finite(poses, velocities, goals)
         if bad >= 0:
             raise InputError("DWAController.compute", f"row {bad}",
                              (poses[bad].tolist(), velocities[bad].tolist(), goals[bad].tolist()),
                              "finite poses [x, y, yaw], velocities [v, w] and goals [x, y, yaw]")
         path_xy, path_start = _stack_paths(paths, goals)
-        commands = np.empty((b, 2))
-        status = np.empty(b, dtype=np.int8)
-        cost = np.empty(b)
-        critic_costs = np.empty((b, len(CRITICS)))
-        clearance = np.empty(b)
-        remaining = np.empty(b)
-        admissible = np.empty(b, dtype=np.int64)
-        mode = np.empty(b, dtype=np.int8)
+        result = DWAResult.empty(b, self._weights) if out is None else out
         dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
-                  self.circles, self._limits, self._params, self._weights,
-                  commands, status, cost, critic_costs, clearance, remaining, admissible, mode)
-        return DWAResult(commands, status, cost, critic_costs, clearance, remaining, admissible, mode,
-                         self._weights)
+                  self.circles, self._limits, self._params, self._weights, result.commands, result.status,
+                  result.cost, result.critic_costs, result.clearance, result.distance_to_goal, result.admissible,
+                  result.mode)
+        return result
 
     def clearance(self, poses) -> np.ndarray:
         """``(B,)`` [m] the footprint's clearance at ``poses (B, 3)`` (conservative; negative when touching)."""
@@ -307,9 +313,12 @@ class DWAController:
         return result.commands[0]
 
 
+_FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64`` costs a third of ``dtype == np.float64``
+
+
 def _rows(array, width: int) -> np.ndarray:
     """``array`` as C-contiguous float64 ``(B, width)`` (itself when it already is: this runs every tick)."""
-    if (type(array) is np.ndarray and array.dtype == np.float64 and array.ndim == 2 and array.shape[1] == width
+    if (type(array) is np.ndarray and array.dtype is _FLOAT64 and array.ndim == 2 and array.shape[1] == width
             and array.flags.c_contiguous):
         return array
     return np.ascontiguousarray(array, dtype=np.float64).reshape(-1, width)
@@ -322,7 +331,7 @@ def _stack_paths(paths, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The paths as one ``(sum K, 2)`` array and ``(B + 1,)`` row offsets; an empty path becomes its goal."""
     if len(paths) == 1:  # one wheelchair, a plan as the planner makes it: no copies
         path = paths[0]
-        if (type(path) is np.ndarray and path.dtype == np.float64 and path.ndim == 2 and path.shape[1] == 2
+        if (type(path) is np.ndarray and path.dtype is _FLOAT64 and path.ndim == 2 and path.shape[1] == 2
                 and len(path) and path.flags.c_contiguous):
             offsets = _ONE_PATH.copy()
             offsets[1] = len(path)
