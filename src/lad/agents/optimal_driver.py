@@ -155,17 +155,22 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
 @nb.njit(cache=True)
 def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
              trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
-             field, frame, grid_params, circles, resolution, margin, twist, status, arrived, escaping):
+             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping):
     """Step 2, per wheelchair: start an escape where one is needed (a stall with no maneuver, contact, no valid
     control, too close) and the way back is clear (the footprint backed up 5 cm keeps the DWA's margin, see
     :meth:`DWAController.can_back_up`); run the escapes (stopping where the way back is no longer clear); the
-    command (the escape's back-up, or the DWA's; zero once the lap is over), the status, arrival and whether
-    a recovery is running. Maneuvers' commands are filled in afterwards."""
-    clear_behind = back_up_clear(poses, 0.05, resolution, margin, field, frame, grid_params, circles)
+    command ``twist`` (the escape's back-up, or the DWA's; zero once the lap is over; copied to
+    ``last_twist`` for the next tick's blocked checker), the status, arrival and whether a recovery is
+    running. Maneuvers' commands are filled in afterwards."""
     for b in range(poses.shape[0]):
         trigger = stalled[b] or needs_escape_one(contact[b], dwa_status[b], clearance[b], trigger_clearance)
-        start = active[b] and not maneuvering[b] and clear_behind[b] and trigger
-        v = escape_step(b, start, not clear_behind[b], poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
+        # The way back matters only to an escape that may start or is running: most ticks skip the check.
+        clear_behind = True
+        if escape_active[b] or (active[b] and not maneuvering[b] and trigger):
+            clear_behind = back_up_clear(poses[b:b + 1], 0.05, resolution, margin, field, frame, grid_params,
+                                         circles)[0]
+        start = active[b] and not maneuvering[b] and clear_behind and trigger
+        v = escape_step(b, start, not clear_behind, poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
                         done, timed_out, blocked_behind, escape_params)
         if not active[b]:
             twist[b, 0], twist[b, 1] = 0.0, 0.0
@@ -173,10 +178,32 @@ def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clea
             twist[b, 0], twist[b, 1] = v, 0.0
         else:
             twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
+        last_twist[b, 0], last_twist[b, 1] = twist[b, 0], twist[b, 1]
         busy = escape_active[b] or maneuvering[b]
         escaping[b] = escape_active[b] or (maneuvering[b] and recovering[b])
         status[b] = _ESCAPING if busy else dwa_status[b]
         arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
+
+
+@nb.njit(cache=True)
+def _bookkeeping(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
+                 escape_active, progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited,
+                 dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
+                 turn_at_goal, recovering, contact, clearance, trigger_clearance, escape_params, start_xy, elapsed,
+                 done, timed_out, blocked_behind, field, frame, grid_params, circles, resolution, margin, twist,
+                 status, arrived, escaping) -> bool:
+    """Steps 1 and 2 in one call (a numba call costs ~60 ns per argument, and the two share seven), unless
+    step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
+    the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran."""
+    if _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
+                    escape_active, progress_params, best, best_heading, progress_waited, blocked_params,
+                    blocked_waited, dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose,
+                    rest_waited, stalled, turn_at_goal):
+        return False
+    _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
+             trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
+             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping)
+    return True
 
 
 @dataclass(frozen=True)
@@ -329,11 +356,18 @@ class OptimalDriver:
         # layer, is a cue to maneuver out of it, or failing that to back up and replan, as move_base's
         # recoveries do.
         stalled, turn_at_goal = self._stalled, self._turn_at_goal
-        if _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
-                        cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
-                        self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
-                        self.blocked.waited, result.mode, result.status, result.commands, self._goal_tolerances,
-                        self._rest_params, self._rest_pose, self._rest_waited, stalled, turn_at_goal):
+        twist = np.empty((n, 2))
+        status = np.empty(n, dtype=np.int8)
+        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        if not _bookkeeping(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
+                            cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
+                            self.progress.best, self.progress.best_heading, self.progress.waited,
+                            self._blocked_params, self.blocked.waited, result.mode, result.status, result.commands,
+                            self._goal_tolerances, self._rest_params, self._rest_pose, self._rest_waited, stalled,
+                            turn_at_goal, self._recovering, observation.contact, result.clearance,
+                            cfg.escape.trigger_clearance, self._escape_params, escape.start_xy, escape.elapsed,
+                            escape.done, escape.timed_out, escape.blocked_behind, *self._obstacle_model, twist,
+                            status, arrived, escaping):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])
@@ -343,19 +377,16 @@ class OptimalDriver:
                     stalled[b] = False
                 else:
                     self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-        twist = np.empty((n, 2))
-        status = np.empty(n, dtype=np.int8)
-        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
-                 result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
-                 escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
-                 escape.blocked_behind, *self._obstacle_model, twist, status, arrived, escaping)
+            _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
+                     result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
+                     escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
+                     escape.blocked_behind, *self._obstacle_model, twist, self._last_twist, status, arrived, escaping)
         if True in tracking or self.maneuvers_started > started:  # a maneuver is running (each start counts)
             for b in np.flatnonzero(maneuvering):
                 twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
                 if not active[b]:
                     twist[b] = 0.0
-        self._last_twist = twist.copy()
+                self._last_twist[b] = twist[b]
         path_distance = np.empty(n)
         for b in range(n):
             reference = self._reference[b] if self._reference[b] is not None else paths[b]
