@@ -217,6 +217,15 @@ class DriverDecision:
     replanned: np.ndarray  # (B,) bool: a new plan was made this tick
     path_distance: np.ndarray  # (B,) [m] from the leg's planned path (see OptimalDriver.reference_paths)
 
+    @classmethod
+    def of(cls, twist, status, arrived, escaping, replanned, path_distance) -> DriverDecision:
+        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
+        through ``object.__setattr__`` (~0.8 µs for six), and the driver makes one every tick."""
+        decision = object.__new__(cls)
+        decision.__dict__.update(twist=twist, status=status, arrived=arrived, escaping=escaping, replanned=replanned,
+                                 path_distance=path_distance)
+        return decision
+
 
 class OptimalDriver:
     """Planner + DWA + escape for a batch of wheelchairs on one course.
@@ -291,6 +300,7 @@ class OptimalDriver:
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
         self._dwa = None  # the controller's last result, overwritten each tick
+        self._maneuvering = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by act
         self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
         self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise
         self._trackers = [None] * len(self.goals)
@@ -333,7 +343,9 @@ class OptimalDriver:
         active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
         poses, velocities, time = observation.poses, observation.velocities, observation.time
         replanned = np.zeros(n, dtype=bool)
-        any_replanned = False  # (plain Python flags here and below: numpy's .any() costs ~0.6 µs a call)
+        maneuvering = self._maneuvering
+        # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
+        any_replanned = any_maneuvering = False
         paths = []
         for b, replanner in enumerate(self._replanners):
             if active[b] and replanner.due(time, self.goals[b]):
@@ -342,11 +354,11 @@ class OptimalDriver:
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
+            maneuvering[b] = tracking = self._trackers[b] is not None
+            any_maneuvering = any_maneuvering or tracking
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
         result = self._dwa = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
-        tracking = [t is not None for t in self._trackers]
-        maneuvering = np.array(tracking, dtype=bool)
         started = self.maneuvers_started
         escape = self.escape
         if cfg.anticipate and cfg.maneuvers and any_replanned:
@@ -381,7 +393,7 @@ class OptimalDriver:
                      result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
                      escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
                      escape.blocked_behind, *self._obstacle_model, twist, self._last_twist, status, arrived, escaping)
-        if True in tracking or self.maneuvers_started > started:  # a maneuver is running (each start counts)
+        if any_maneuvering or self.maneuvers_started > started:  # a maneuver is running (each start counts)
             for b in np.flatnonzero(maneuvering):
                 twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
                 if not active[b]:
@@ -391,7 +403,7 @@ class OptimalDriver:
         for b in range(n):
             reference = self._reference[b] if self._reference[b] is not None else paths[b]
             path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1], reference)
-        return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
+        return DriverDecision.of(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
         """Start a maneuver for wheelchair ``b`` through the first conflict of its fresh plan ``path`` within
