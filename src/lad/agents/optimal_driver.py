@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from lad.agents.observation import RobotObservation
-from lad.control.dwa import DriveLimits, DWAConfig, DWAController
+from lad.control.dwa import DriveLimits, DWAConfig, DWAController, DWAResult
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import (
     BlockedChecker,
@@ -186,15 +186,16 @@ def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clea
 
 
 @nb.njit(cache=True)
-def _bookkeeping(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
-                 escape_active, progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited,
-                 dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
-                 turn_at_goal, recovering, contact, clearance, trigger_clearance, escape_params, start_xy, elapsed,
-                 done, timed_out, blocked_behind, field, frame, grid_params, circles, resolution, margin, twist,
-                 status, arrived, escaping) -> bool:
-    """Steps 1 and 2 in one call (a numba call costs ~60 ns per argument, and the two share seven), unless
+def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, goals, maneuvering, stalled,
+                 turn_at_goal, recovering, last_twist, rest_pose, rest_waited, distance_to_goal, dwa_mode, dwa_status,
+                 dwa_commands, clearance, best, best_heading, progress_waited, blocked_waited, escape_active,
+                 start_xy, elapsed, done, timed_out, blocked_behind, period, progress_params, blocked_params,
+                 goal_tolerances, rest_params, trigger_clearance, escape_params, field, frame, grid_params, circles,
+                 resolution, margin) -> bool:
+    """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven), unless
     step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
-    the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran."""
+    the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
+    tick's observation and outputs, then :meth:`OptimalDriver._kernel_state`."""
     if _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
                     escape_active, progress_params, best, best_heading, progress_waited, blocked_params,
                     blocked_waited, dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose,
@@ -299,7 +300,7 @@ class OptimalDriver:
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
-        self._dwa = None  # the controller's last result, overwritten each tick
+        self._dwa = DWAResult.empty(len(self.goals), self.controller.config.weights)  # overwritten each tick
         self._maneuvering = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by act
         self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
         self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise
@@ -312,6 +313,20 @@ class OptimalDriver:
         self._rest_waited = np.zeros(len(self.goals))
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
+        self._kernel_state = self._gather_kernel_state()
+
+    def _gather_kernel_state(self) -> tuple:
+        """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
+        updates in place, then the constants. Gathered once per :meth:`reset` (fetching them every tick costs
+        ~1 µs): none of them is replaced before the next, only changed in place."""
+        cfg, dwa, escape = self.config, self._dwa, self.escape
+        return (self.goals, self._maneuvering, self._stalled, self._turn_at_goal, self._recovering, self._last_twist,
+                self._rest_pose, self._rest_waited, dwa.distance_to_goal, dwa.mode, dwa.status, dwa.commands,
+                dwa.clearance, self.progress.best, self.progress.best_heading, self.progress.waited,
+                self.blocked.waited, escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
+                escape.blocked_behind, cfg.dwa.control_period, self._progress_params, self._blocked_params,
+                self._goal_tolerances, self._rest_params, cfg.escape.trigger_clearance, self._escape_params,
+                *self._obstacle_model)
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
@@ -357,7 +372,7 @@ class OptimalDriver:
             maneuvering[b] = tracking = self._trackers[b] is not None
             any_maneuvering = any_maneuvering or tracking
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
-        result = self._dwa = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
+        result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
         started = self.maneuvers_started
         escape = self.escape
@@ -371,15 +386,8 @@ class OptimalDriver:
         twist = np.empty((n, 2))
         status = np.empty(n, dtype=np.int8)
         arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        if not _bookkeeping(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
-                            cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
-                            self.progress.best, self.progress.best_heading, self.progress.waited,
-                            self._blocked_params, self.blocked.waited, result.mode, result.status, result.commands,
-                            self._goal_tolerances, self._rest_params, self._rest_pose, self._rest_waited, stalled,
-                            turn_at_goal, self._recovering, observation.contact, result.clearance,
-                            cfg.escape.trigger_clearance, self._escape_params, escape.start_xy, escape.elapsed,
-                            escape.done, escape.timed_out, escape.blocked_behind, *self._obstacle_model, twist,
-                            status, arrived, escaping):
+        if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
+                            *self._kernel_state):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])

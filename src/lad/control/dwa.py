@@ -313,12 +313,12 @@ class DWAController:
         return result.commands[0]
 
 
-_FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64`` costs a third of ``dtype == np.float64``
+_FLOAT64 = np.dtype(np.float64)  # ``dtype == _FLOAT64`` costs half of ``dtype == np.float64`` (no conversion)
 
 
 def _rows(array, width: int) -> np.ndarray:
     """``array`` as C-contiguous float64 ``(B, width)`` (itself when it already is: this runs every tick)."""
-    if (type(array) is np.ndarray and array.dtype is _FLOAT64 and array.ndim == 2 and array.shape[1] == width
+    if (type(array) is np.ndarray and array.dtype == _FLOAT64 and array.ndim == 2 and array.shape[1] == width
             and array.flags.c_contiguous):
         return array
     return np.ascontiguousarray(array, dtype=np.float64).reshape(-1, width)
@@ -331,7 +331,7 @@ def _stack_paths(paths, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The paths as one ``(sum K, 2)`` array and ``(B + 1,)`` row offsets; an empty path becomes its goal."""
     if len(paths) == 1:  # one wheelchair, a plan as the planner makes it: no copies
         path = paths[0]
-        if (type(path) is np.ndarray and path.dtype is _FLOAT64 and path.ndim == 2 and path.shape[1] == 2
+        if (type(path) is np.ndarray and path.dtype == _FLOAT64 and path.ndim == 2 and path.shape[1] == 2
                 and len(path) and path.flags.c_contiguous):
             offsets = _ONE_PATH.copy()
             offsets[1] = len(path)
