@@ -360,24 +360,27 @@ class OptimalDriver:
         replanned = np.zeros(n, dtype=bool)
         maneuvering = self._maneuvering
         # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
-        any_replanned = any_maneuvering = False
+        any_maneuvering = False
         paths = []
+        fresh = []  # wheelchairs with a fresh plan, neither maneuvering nor escaping: anticipation's candidates
         for b, replanner in enumerate(self._replanners):
-            if active[b] and replanner.due(time, self.goals[b]):
-                replanner.update(time, poses[b], self.goals[b])
-                replanned[b] = any_replanned = True
-                if self._reference[b] is None:
-                    self._reference[b] = replanner.path
-            paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
             maneuvering[b] = tracking = self._trackers[b] is not None
             any_maneuvering = any_maneuvering or tracking
+            if active[b] and replanner.due(time, self.goals[b]):
+                replanner.update(time, poses[b], self.goals[b])
+                replanned[b] = True
+                if self._reference[b] is None:
+                    self._reference[b] = replanner.path
+                if not tracking and not self.escape.active[b]:
+                    fresh.append(b)
+            paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
         result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
         started = self.maneuvers_started
         escape = self.escape
-        if cfg.anticipate and cfg.maneuvers and any_replanned:
-            for b in np.flatnonzero(replanned & active & ~maneuvering & ~escape.active):
+        if cfg.anticipate and cfg.maneuvers:
+            for b in fresh:
                 maneuvering[b] = self._anticipate(b, poses[b], paths[b])
         # No progress along the path for a while (wedged at a door frame, say), or held at rest by the safety
         # layer, is a cue to maneuver out of it, or failing that to back up and replan, as move_base's
