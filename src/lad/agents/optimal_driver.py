@@ -195,7 +195,7 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
     """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven), unless
     step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
     the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
-    tick's observation and outputs, then :meth:`OptimalDriver._kernel_state`."""
+    tick's observation and outputs, then :meth:`OptimalDriver._gather_kernel_state`'s."""
     if _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
                     escape_active, progress_params, best, best_heading, progress_waited, blocked_params,
                     blocked_waited, dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose,

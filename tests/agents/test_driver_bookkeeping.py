@@ -1,0 +1,165 @@
+"""The optimal driver's bookkeeping: the one-call kernel equals its two steps; the escape's back-up check, made
+only where an escape may start or runs, decides as checking every wheelchair did; the fast DriverDecision."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+import numba as nb
+import numpy as np
+import pytest
+
+from lad.agents.optimal_driver import (
+    _ARRIVED,
+    _ESCAPING,
+    DriverDecision,
+    OptimalDriver,
+    _bookkeeping,
+    _compose,
+    _find_stalls,
+)
+from lad.control.dwa import DriveLimits
+from lad.control.failures import ControlStatus
+from lad.control.recovery import escape_step, needs_escape_one
+from lad.control.rollout import back_up_clear
+from lad.sim.spec_yaml import get_spec
+from lad.world.catalogue import get_course
+
+B = 24
+
+
+@nb.njit
+def _compose_checking_every_row(active, maneuvering, recovering, stalled, contact, dwa_status, clearance,
+                                dwa_commands, poses, trigger_clearance, escape_params, escape_active, start_xy,
+                                elapsed, done, timed_out, blocked_behind, field, frame, grid_params, circles,
+                                resolution, margin, twist, last_twist, status, arrived, escaping):
+    """Step 2 as it was first written: the way back checked for every wheelchair, needed or not."""
+    clear_behind = back_up_clear(poses, 0.05, resolution, margin, field, frame, grid_params, circles)
+    for b in range(poses.shape[0]):
+        trigger = stalled[b] or needs_escape_one(contact[b], dwa_status[b], clearance[b], trigger_clearance)
+        start = active[b] and not maneuvering[b] and clear_behind[b] and trigger
+        v = escape_step(b, start, not clear_behind[b], poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
+                        done, timed_out, blocked_behind, escape_params)
+        if not active[b]:
+            twist[b, 0], twist[b, 1] = 0.0, 0.0
+        elif escape_active[b]:
+            twist[b, 0], twist[b, 1] = v, 0.0
+        else:
+            twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
+        last_twist[b, 0], last_twist[b, 1] = twist[b, 0], twist[b, 1]
+        busy = escape_active[b] or maneuvering[b]
+        escaping[b] = escape_active[b] or (maneuvering[b] and recovering[b])
+        status[b] = _ESCAPING if busy else dwa_status[b]
+        arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
+
+
+@pytest.fixture(scope="module")
+def driver():
+    course = get_course("test")
+    driver = OptimalDriver(course, DriveLimits.from_spec(get_spec("arta")))
+    driver.reset(np.tile(course.goals[course.tracks[1][1]].as_array(), (B, 1)))
+    return driver
+
+
+def _names(kernel) -> list[str]:
+    return list(inspect.signature(kernel.py_func).parameters)
+
+
+def _random_state(driver, rng) -> dict:
+    """Every argument of :func:`_bookkeeping`, by name: a random tick of B wheelchairs near the course's walls
+    (so that some cannot back up), some escaping, stalled, in contact, maneuvering or inactive."""
+    names = _names(_bookkeeping)
+    state = dict(zip(names[8:], driver._gather_kernel_state(), strict=True))
+    state = {k: v.copy() if isinstance(v, np.ndarray) and k not in ("field", "circles") else v
+             for k, v in state.items()}
+    grid = driver.course.grid
+    near_walls = np.argwhere((grid.distance_field > 0.0) & (grid.distance_field < 0.5))  # (N, 2) [row, col]
+    cells = near_walls[rng.integers(0, len(near_walls), B)]
+    xy = grid.grid_to_map(cells[:, ::-1] + 0.5)  # (B, 2) [m] cell centres
+    poses = np.column_stack([xy, rng.uniform(-np.pi, np.pi, B)])
+    flags = lambda p: rng.random(B) < p  # noqa: E731
+    state.update(
+        poses=poses, velocities=rng.normal(0.0, 0.3, (B, 2)), active=flags(0.9), contact=flags(0.2),
+        twist=np.full((B, 2), np.nan), status=np.full(B, -1, dtype=np.int8), arrived=flags(0.5),
+        escaping=flags(0.5), maneuvering=flags(0.2), recovering=flags(0.5), stalled=flags(0.5),
+        turn_at_goal=flags(0.5), last_twist=rng.normal(0.0, 0.3, (B, 2)), rest_pose=poses + rng.normal(0, 0.02, (B, 3)),
+        rest_waited=rng.uniform(0.0, 1.0, B), distance_to_goal=rng.uniform(0.0, 5.0, B),
+        dwa_mode=rng.integers(0, 4, B).astype(np.int8),
+        dwa_status=rng.choice([int(ControlStatus.OK)] * 4 + [int(ControlStatus.ARRIVED),
+                                                             int(ControlStatus.NO_VALID_CONTROL)], B).astype(np.int8),
+        dwa_commands=rng.normal(0.0, 0.3, (B, 2)), clearance=rng.uniform(-0.05, 0.5, B),
+        best=rng.uniform(0.0, 5.0, B), best_heading=rng.uniform(0.0, 3.0, B),
+        progress_waited=rng.uniform(0.0, 2.0, B), blocked_waited=rng.uniform(0.0, 1.0, B),
+        escape_active=flags(0.3), start_xy=xy + rng.normal(0.0, 0.2, (B, 2)), elapsed=rng.uniform(0.0, 3.0, B),
+        done=flags(0.1), timed_out=flags(0.1), blocked_behind=flags(0.1))
+    return state
+
+
+def _copy(state: dict) -> dict:
+    return {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in state.items()}
+
+
+def _call(kernel, state: dict, renamed: dict | None = None):
+    renamed = renamed or {}
+    return kernel(*(state[renamed.get(name, name)] for name in _names(kernel)))
+
+
+def _assert_same(a: dict, b: dict) -> None:
+    for name in a:
+        if isinstance(a[name], np.ndarray):
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_checking_the_way_back_only_where_it_matters_decides_the_same(driver, seed):
+    state = _random_state(driver, np.random.default_rng(seed))
+    checked = _copy(state)
+    _call(_compose, state)
+    _call(_compose_checking_every_row, checked)
+    _assert_same(state, checked)
+
+
+def test_the_random_ticks_meet_walls_behind_and_escapes(driver):
+    # The comparison above means something only if some escapes are refused or stopped by a wall behind.
+    blocked = started = 0
+    for seed in range(20):
+        state = _random_state(driver, np.random.default_rng(seed))
+        model = driver._obstacle_model
+        clear = back_up_clear(state["poses"], 0.05, model[4], model[5], *model[:4])
+        running = state["escape_active"].copy()
+        _call(_compose, state)
+        blocked += int((~clear & (running | state["escape_active"])).sum())
+        started += int((state["escape_active"] & ~running).sum())
+    assert blocked > 0 and started > 0
+
+
+def test_one_call_does_both_steps_unless_a_maneuver_is_to_be_planned(driver):
+    outcomes = set()
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        state = _random_state(driver, rng)
+        # Fewer stalls than in a random tick, so that some draws need no maneuver; a few at their goal's
+        # position facing away from it, to be turned by a maneuver.
+        state["progress_waited"][:] = state["blocked_waited"][:] = state["rest_waited"][:] = 0.0
+        state["rest_pose"][:] = state["poses"] + 1.0
+        state["goals"][:] = state["poses"] + [10.0, 0.0, 0.0]
+        at_goal = rng.random(B) < 0.03
+        state["goals"][at_goal] = state["poses"][at_goal] + [0.0, 0.0, 2.0]
+        stepwise = _copy(state)
+        both = _call(_bookkeeping, state)
+        fired = _call(_find_stalls, stepwise, {"escaping": "escape_active"})
+        assert both is not fired
+        if not fired:
+            _call(_compose, stepwise)
+        _assert_same(state, stepwise)
+        outcomes.add(both)
+    assert outcomes == {True, False}
+
+
+def test_a_decision_made_fast_is_the_dataclass_the_constructor_makes():
+    arrays = [np.zeros((1, 2)), np.zeros(1, dtype=np.int8), *(np.zeros(1, dtype=bool) for _ in range(3)), np.ones(1)]
+    fast, slow = DriverDecision.of(*arrays), DriverDecision(*arrays)
+    assert type(fast) is DriverDecision and vars(fast) == vars(slow) and repr(fast) == repr(slow)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.twist = arrays[0]
