@@ -328,7 +328,6 @@ class Replanner:
         self.period = float(period)
         self.path: np.ndarray | None = None  # (K, 2) [m] the current plan
         self.goal: np.ndarray | None = None  # (2,) [m] the goal it leads to
-        self._goal_xy = (math.nan, math.nan)  # the same as Python floats, for due()
         self.last_time = -math.inf  # [s] when it was planned
         self.failed_replans = 0
 
@@ -340,7 +339,7 @@ class Replanner:
             return False
         # Plain float comparisons: this runs every tick for every wheelchair (np.allclose costs ~70 µs, and
         # numpy scalars twice what Python floats do).
-        x, y = self._goal_xy
+        x, y = self.goal.tolist()
         return abs(float(goal[0]) - x) > 1e-9 or abs(float(goal[1]) - y) > 1e-9
 
     def update(self, time: float, pose, goal) -> np.ndarray:
@@ -348,11 +347,9 @@ class Replanner:
         if not self.due(time, goal):
             return self.path  # type: ignore[return-value]
         goal_xy = _xy(goal)
-        x, y = float(goal_xy[0]), float(goal_xy[1])
-        held_x, held_y = self._goal_xy
         # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats (np.allclose costs ~25 µs).
-        same_goal = self.goal is not None and (abs(x - held_x) <= 1e-9 + 1e-5 * abs(held_x)
-                                               and abs(y - held_y) <= 1e-9 + 1e-5 * abs(held_y))
+        same_goal = self.goal is not None and all(
+            abs(a - b) <= 1e-9 + 1e-5 * abs(b) for a, b in zip(goal_xy.tolist(), self.goal.tolist(), strict=True))
         try:
             self.path = self.planner.plan(pose, goal_xy)
         except NoPathError:
@@ -360,11 +357,9 @@ class Replanner:
                 raise
             self.failed_replans += 1
         self.goal = goal_xy
-        self._goal_xy = (x, y)
         self.last_time = float(time)
         return self.path
 
     def reset(self) -> None:
         """Forget the plan (e.g. after the instructor moved the wheelchair): the next update replans."""
         self.path, self.goal, self.last_time = None, None, -math.inf
-        self._goal_xy = (math.nan, math.nan)
