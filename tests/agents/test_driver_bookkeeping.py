@@ -10,6 +10,7 @@ import numba as nb
 import numpy as np
 import pytest
 
+from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import (
     _ARRIVED,
     _ESCAPING,
@@ -163,3 +164,22 @@ def test_a_decision_made_fast_is_the_dataclass_the_constructor_makes():
     assert type(fast) is DriverDecision and vars(fast) == vars(slow) and repr(fast) == repr(slow)
     with pytest.raises(dataclasses.FrozenInstanceError):
         fast.twist = arrays[0]
+
+
+def test_the_kernel_state_gathered_at_reset_stays_the_drivers_own(driver):
+    # act() hands the kernel the arrays gathered at reset: whatever the driver does between resets must
+    # change them in place, never replace them.
+    course = driver.course
+    driver = OptimalDriver(course, driver.limits, planner=driver.planner)
+    goals = np.array([course.goals[g].as_array() for g in course.tracks[1][:2]])
+    driver.reset(goals)
+    poses = goals[::-1].copy()
+    for tick in range(12):
+        observation = RobotObservation(time=0.1 * tick, poses=poses, velocities=np.zeros((2, 2)),
+                                       scans=np.full((2, 720), np.inf), contact=np.array([tick % 3 == 0, False]))
+        driver.act(observation, np.array([True, tick < 6]))
+        if tick == 4:
+            driver.set_goal(0, goals[0])
+        if tick == 8:
+            driver.moved(1)
+    assert all(a is b for a, b in zip(driver._kernel_state, driver._gather_kernel_state(), strict=True))
