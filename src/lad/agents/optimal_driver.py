@@ -101,7 +101,7 @@ class OptimalDriverConfig:
 _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering, escaping,
                  progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited, dwa_mode,
                  dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
@@ -152,7 +152,7 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
     return fired
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
              trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
              field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping):
@@ -192,7 +192,8 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
                  start_xy, elapsed, done, timed_out, blocked_behind, period, progress_params, blocked_params,
                  goal_tolerances, rest_params, trigger_clearance, escape_params, field, frame, grid_params, circles,
                  resolution, margin) -> bool:
-    """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven), unless
+    """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven; both are
+    inlined here, as a call between kernels costs a reference count up and down per array argument), unless
     step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
     the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
     tick's observation and outputs, then :meth:`OptimalDriver._gather_kernel_state`'s."""
