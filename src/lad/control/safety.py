@@ -53,6 +53,9 @@ from lad.control.safety_memory import CAPACITY, BlindZone, SafetyMemory, blind_z
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
 
+# dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
+_FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
+
 __all__ = ["SafetyAction", "SafetyConfig", "SafetyDebrief", "SafetyFilter", "SafetyMemory", "SafetyMode"]
 
 
@@ -288,36 +291,36 @@ class SafetyFilter:
             InputError: wrong shapes, non-finite commands, velocities or poses, or ``odom_poses`` without
                 the scanners given at construction.
         """
-        commands = self._batch("commands", commands, 2)
+        commands = _batch("commands", commands, 2)
         n = commands.shape[0]
-        scans = self._batch("scans", scans, self.trig.shape[1], n)
-        velocities = self._batch("velocities", velocities, 2, n)
+        scans = _batch("scans", scans, self.trig.shape[1], n)
+        velocities = _batch("velocities", velocities, 2, n)
         out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
-        action = np.empty(n, dtype=np.int8)
+        action = np.empty(n, _INT8)
         if odom_poses is None:
-            none, counts = np.empty((n, 0, 2)), np.zeros(n, dtype=np.int64)
+            none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
             ok = filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
                               self._params, none, counts, counts, velocities, velocities, self._no_blind.mask,
                               self._no_blind.viewer, self._no_blind.mounts, self._no_windows, none, counts, counts,
                               out, scale, nearest, free, action)
             new_memory = None
         else:
-            if self.blind is None:
+            blind = self.blind
+            if blind is None:
                 raise InputError("SafetyFilter.filter", "odom_poses", "given",
                                  "a filter built with the wheelchair's scanners (SafetyFilter(..., scanners=...)) "
                                  "to remember readings in blind spots")
-            poses = self._batch("odom_poses", odom_poses, 3, n).copy()
+            poses = _batch("odom_poses", odom_poses, 3, n).copy()
             if memory is None:
                 memory = self.empty_memory(poses)
             elif memory.points.shape[0] != n:
                 raise InputError("SafetyFilter.filter", "memory", memory.points.shape[0],
                                  f"the memory of a batch of {n} (debrief.memory of the previous call)")
-            new_points = np.empty((n, CAPACITY, 2))
-            new_live, new_counts = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+            new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
             ok = filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
                               self._params_memory, memory.points, memory.live_from, memory.counts, memory.poses,
-                              poses, self.blind.mask, self.blind.viewer, self.blind.mounts, self.windows, new_points,
-                              new_live, new_counts, out, scale, nearest, free, action)
+                              poses, blind.mask, blind.viewer, blind.mounts, self.windows, new_points, new_live,
+                              new_counts, out, scale, nearest, free, action)
             new_memory = SafetyMemory(new_points, new_live, new_counts, poses)
         if not ok:
             for name, array in (("commands", commands), ("velocities", velocities), ("odom_poses", odom_poses)):
@@ -325,11 +328,12 @@ class SafetyFilter:
                     raise InputError("SafetyFilter.filter", name, np.asarray(array).tolist(), "finite values")
         return out, SafetyDebrief(scale, nearest, free, action, new_memory)
 
-    @staticmethod
-    def _batch(name: str, value, width: int, n: int | None = None) -> np.ndarray:
-        array = np.ascontiguousarray(value, dtype=np.float64)
-        if array.ndim != 2 or array.shape[1] != width or (n is not None and array.shape[0] != n):
-            rows = "B" if n is None else str(n)
-            raise InputError("SafetyFilter.filter", name, array.shape, f"an array of shape ({rows}, {width})")
-        return array
 
+def _batch(name: str, value, width: int, n: int | None = None) -> np.ndarray:
+    """``value`` as a C-contiguous float64 ``(n, width)`` array (``(B, width)`` when ``n`` is None)."""
+    array = np.ascontiguousarray(value, _FLOAT64)
+    # One tuple comparison when the batch size is known (this runs four times a tick).
+    if (array.shape != (n, width)) if n is not None else (array.ndim != 2 or array.shape[1] != width):
+        rows = "B" if n is None else str(n)
+        raise InputError("SafetyFilter.filter", name, array.shape, f"an array of shape ({rows}, {width})")
+    return array
