@@ -114,19 +114,26 @@ def _blend(driver, assistant, alpha, out, steering) -> bool:
 
 # -- public functions --------------------------------------------------------------------------------------
 
+# dtype objects and enum members looked up once: numpy converts a type to a dtype on every call, and an enum
+# member costs ~70 ns as a class attribute (arbitration runs every tick).
+_FLOAT64, _INT8, _BOOL = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.bool_)
+_BLEND_MODE, _ASK_MODE = ArbitrationMode.BLEND, ArbitrationMode.ASK_FOR_HELP
+
+
 def _commands(name: str, value, n: int | None = None) -> np.ndarray:
-    array = np.ascontiguousarray(value, dtype=np.float64)
+    array = np.ascontiguousarray(value, _FLOAT64)
     if array.ndim == 1 and array.shape[0] == 2:
         array = array.reshape(1, 2)
-    if array.ndim != 2 or array.shape[1] != 2 or (n is not None and array.shape[0] != n):
+    shape = array.shape
+    if len(shape) != 2 or shape[1] != 2 or (n is not None and shape[0] != n):
         shape = "(B, 2)" if n is None else f"({n}, 2), like the driver's"
         raise InputError("arbitration", name, array.shape, f"an array of shape {shape} [linear, angular]")
     return array
 
 
 def _per_wheelchair(name: str, value, n: int, dtype) -> np.ndarray:
-    array = np.asarray(value, dtype=dtype)
-    array = np.full(n, array, dtype=dtype) if array.ndim == 0 else np.ascontiguousarray(array)
+    array = np.asarray(value, dtype)
+    array = np.full(n, array, dtype) if array.ndim == 0 else np.ascontiguousarray(array)
     if array.shape != (n,):
         raise InputError("arbitration", name, array.shape, f"a scalar or an array of shape ({n},)")
     return array
@@ -136,8 +143,8 @@ def _switched(driver, assistant, help_on, mode: int) -> tuple[np.ndarray, np.nda
     driver = _commands("driver", driver)
     n = driver.shape[0]
     assistant = _commands("assistant", assistant, n)
-    help_on = _per_wheelchair("help_on", help_on, n, np.bool_)
-    out, steering = np.empty((n, 2)), np.empty(n, dtype=np.int8)
+    help_on = _per_wheelchair("help_on", help_on, n, _BOOL)
+    out, steering = np.empty((n, 2)), np.empty(n, _INT8)
     if not _switch(driver, assistant, help_on, mode, out, steering):
         raise InputError("arbitration", "driver/assistant", (driver.tolist(), assistant.tolist()),
                          "finite commands")
@@ -185,8 +192,8 @@ def blend(driver, assistant, alpha) -> tuple[np.ndarray, np.ndarray]:
     driver = _commands("driver", driver)
     n = driver.shape[0]
     assistant = _commands("assistant", assistant, n)
-    alpha = _per_wheelchair("alpha", alpha, n, np.float64)
-    out, steering = np.empty((n, 2)), np.empty(n, dtype=np.int8)
+    alpha = _per_wheelchair("alpha", alpha, n, _FLOAT64)
+    out, steering = np.empty((n, 2)), np.empty(n, _INT8)
     if not _blend(driver, assistant, alpha, out, steering):
         bad = alpha[~((alpha >= 0.0) & (alpha <= 1.0))]
         if bad.size:
@@ -210,8 +217,9 @@ def arbitrate(driver, assistant, help_on, config: ArbitrationConfig | None = Non
         ``(commands (B, 2), steering (B,) int8)`` as :class:`Steering` codes.
     """
     config = config or ArbitrationConfig()
-    if config.mode is ArbitrationMode.BLEND:
+    mode = config.mode
+    if mode is _BLEND_MODE:
         return blend(driver, assistant, config.blend_alpha if alpha is None else alpha)
     if alpha is not None:
-        raise InputError("arbitrate", "alpha", alpha, f"None in {config.mode.value!r} mode (only blend uses it)")
-    return (ask_for_help if config.mode is ArbitrationMode.ASK_FOR_HELP else takeover)(driver, assistant, help_on)
+        raise InputError("arbitrate", "alpha", alpha, f"None in {mode.value!r} mode (only blend uses it)")
+    return (ask_for_help if mode is _ASK_MODE else takeover)(driver, assistant, help_on)
