@@ -92,35 +92,34 @@ def _number(source: str, name: str, value, *, low: float, high: float, low_open:
 
 
 @nb.njit(cache=True)
-def _joystick_to_twist(cmd, deadzone, exponent, limits):
-    """Kernel of :meth:`WheelchairSpec.joystick_to_twist`: ``(B, 2)`` deflections to twists, and whether
-    every input was finite (numpy would cost ~12 µs per call; the whole simulator tick has ~50 µs)."""
-    out = np.empty_like(cmd)
+def _joystick_to_twist(cmd, deadzone, exponent, limits, out) -> bool:
+    """Kernel of :meth:`WheelchairSpec.joystick_to_twist`: ``(B, 2)`` deflections to twists into ``out``
+    ``(B, 2)``; False at a non-finite input (numpy would cost ~12 µs per call; the whole simulator tick has
+    ~50 µs)."""
     for b in range(cmd.shape[0]):
         for axis in range(2):
             c = cmd[b, axis]
             if not np.isfinite(c):
-                return out, False
+                return False
             magnitude = min(max((abs(c) - deadzone) / (1.0 - deadzone), 0.0), 1.0) ** exponent
             if axis == 1:
                 scale = limits[2]
             else:
                 scale = limits[0] if c >= 0.0 else limits[1]
             out[b, axis] = magnitude * scale if c >= 0.0 else -magnitude * scale
-    return out, True
+    return True
 
 
 @nb.njit(cache=True)
-def _twist_to_joystick(twist, deadzone, exponent, limits):
+def _twist_to_joystick(twist, deadzone, exponent, limits, out) -> bool:
     """Kernel of :meth:`WheelchairSpec.twist_to_joystick` (it runs every tick for every driver and assistant):
-    ``(B, 2)`` twists to deflections, and whether every input was finite."""
-    out = np.empty_like(twist)
+    ``(B, 2)`` twists to deflections into ``out`` ``(B, 2)``; False at a non-finite input."""
     reverse = limits[1] if limits[1] > 0.0 else np.inf
     for b in range(twist.shape[0]):
         for axis in range(2):
             t = twist[b, axis]
             if not np.isfinite(t):
-                return out, False
+                return False
             if axis == 1:
                 scaled = t / limits[2]
             else:
@@ -131,7 +130,11 @@ def _twist_to_joystick(twist, deadzone, exponent, limits):
             else:
                 deflection = deadzone + (1.0 - deadzone) * abs(scaled) ** (1.0 / exponent)
                 out[b, axis] = deflection if scaled > 0.0 else -deflection
-    return out, True
+    return True
+
+
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (the mappings run every tick).
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -299,28 +302,30 @@ class WheelchairSpec:
         Raises:
             InputError: the command has the wrong shape or is not finite.
         """
-        cmd = np.asarray(cmd, dtype=np.float64)
-        if cmd.ndim not in (1, 2) or cmd.shape[-1] != 2:
-            raise InputError("joystick_to_twist", "cmd", cmd.shape, "an array of shape (B, 2) or (2,)")
-        out, finite = _joystick_to_twist(cmd.reshape(-1, 2), self.joystick_deadzone, self.joystick_exponent,
-                                         self.limits)
-        if not finite:
+        cmd = np.asarray(cmd, _FLOAT64)
+        shape = cmd.shape
+        if len(shape) not in (1, 2) or shape[-1] != 2:
+            raise InputError("joystick_to_twist", "cmd", shape, "an array of shape (B, 2) or (2,)")
+        batch = cmd if len(shape) == 2 else cmd.reshape(1, 2)
+        out = np.empty(batch.shape)
+        if not _joystick_to_twist(batch, self.joystick_deadzone, self.joystick_exponent, self.limits, out):
             raise InputError("joystick_to_twist", "cmd", cmd.tolist(), "finite joystick values in [-1, 1]")
-        return out.reshape(cmd.shape)
+        return out if len(shape) == 2 else out.reshape(shape)
 
     def twist_to_joystick(self, twist) -> np.ndarray:
         """Inverse of :meth:`joystick_to_twist`: the deflection ``(B, 2)`` that commands ``twist`` ``(B, 2)``.
 
         Velocities beyond the limits map to full deflection; zero maps to the stick at rest.
         """
-        twist = np.asarray(twist, dtype=np.float64)
-        if twist.ndim == 0 or twist.shape[-1] != 2:
+        twist = np.asarray(twist, _FLOAT64)
+        shape = twist.shape
+        if len(shape) == 0 or shape[-1] != 2:
             raise InputError("twist_to_joystick", "twist", twist.tolist(), "finite values of shape (B, 2)")
-        out, finite = _twist_to_joystick(np.ascontiguousarray(twist.reshape(-1, 2)), self.joystick_deadzone,
-                                         self.joystick_exponent, self.limits)
-        if not finite:
+        batch = np.ascontiguousarray(twist if len(shape) == 2 else twist.reshape(-1, 2))
+        out = np.empty(batch.shape)
+        if not _twist_to_joystick(batch, self.joystick_deadzone, self.joystick_exponent, self.limits, out):
             raise InputError("twist_to_joystick", "twist", twist.tolist(), "finite values of shape (B, 2)")
-        return out.reshape(twist.shape)
+        return out if len(shape) == 2 else out.reshape(shape)
 
     # -- comparison -----------------------------------------------------------------------------------------
 
