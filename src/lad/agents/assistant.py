@@ -13,6 +13,9 @@ import numpy as np
 
 from lad.agents.observation import AssistantObservation
 
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (this runs every tick).
+_FLOAT64 = np.dtype(np.float64)
+
 
 @runtime_checkable
 class Assistant(Protocol):
@@ -36,8 +39,9 @@ def assistant_command(assistant: Assistant, observation: AssistantObservation) -
     with the assistant's angular (what ask-for-help uses; takeover and blending use both axes)."""
     command = getattr(assistant, "command", None)
     if command is not None:
-        return np.asarray(command(observation), dtype=np.float64).reshape(-1, 2)
-    angular = np.asarray(assistant.act(observation), dtype=np.float64).reshape(-1)
+        stick = np.asarray(command(observation), _FLOAT64)
+        return stick if stick.ndim == 2 and stick.shape[1] == 2 else stick.reshape(-1, 2)
+    angular = np.asarray(assistant.act(observation), _FLOAT64).reshape(-1)
     return np.stack([observation.driver[:, 0], angular], axis=1)
 
 
@@ -62,7 +66,7 @@ class SimulatedAssistant:
         """The whole intended stick ``(B, 2)`` (for takeover and blending)."""
         if observation.intended is None:
             raise ValueError("the simulated assistant needs the driver's intended command (observation.intended)")
-        return np.asarray(observation.intended, dtype=np.float64).copy()
+        return np.array(observation.intended, _FLOAT64)  # a copy
 
 
 class NoAssistant:
