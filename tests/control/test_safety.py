@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from lad.control.safety import SafetyAction, SafetyConfig, SafetyFilter, SafetyMode
+from lad.control.safety_kernels import _outline_distance
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_segments, rectangle, solid_outline
 from lad.sim.collision import footprint_hits_batch, min_distance
@@ -102,6 +103,19 @@ def test_debrief_reports_the_nearest_reading_and_the_free_distance():
     assert out[0, 0] == pytest.approx(min(ramp, braking))
     assert debrief.action[0] == SafetyAction.LINEAR_LIMITED
     assert debrief.scale[0, 0] == pytest.approx(out[0, 0] / 0.8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ranges=arrays(np.float64, 720, elements=st.one_of(st.floats(0.0, 6.0), st.just(np.inf), st.just(np.nan))),
+       near=st.floats(0.0, 1.5), channel=st.integers(0, 719), spec=st.sampled_from([ARTA, ARTY]))
+def test_the_nearest_reading_is_the_minimum_over_every_reading(ranges, near, channel, spec):
+    safety = SafetyFilter.from_wheelchair(spec)
+    scan = ranges.copy()
+    scan[channel] = near  # one reading that may be far nearer than the rest, between the search's seeds
+    _, debrief = safety.filter([[0.5, 0.2]], scan[None], [[0.0, 0.0]])
+    points = scan[np.isfinite(scan), None] * safety.trig.T[np.isfinite(scan)]  # (N, 2) in base_link
+    expected = min((_outline_distance(x, y, safety.edges) for x, y in points), default=np.inf)
+    assert debrief.nearest[0] == expected  # the pruned search finds the same minimum, bit for bit
 
 
 # -- stopping ---------------------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ PARALLEL_MIN_BATCH = 64  # below this, thread start-up costs more than the work 
 _CREEP = 1e-9  # [m] rounding allowance: inside the margin, no move may bring a reading closer
 _CHUNK = 8  # checked poses per bounding box
 _BISECTIONS = 8
+_SEED_STRIDE = 16  # the nearest reading's search starts from the nearest of every 16th channel
 
 # Layout of the parameter vector (see parameter_vector).
 _STOP, _SLOW, _MARGIN, _PERIOD, _LIN_DEC, _ANG_DEC, _GAIN, _RHO, _SPACING, _N_SUB = range(10)
@@ -266,11 +267,17 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
     r_consider = rho + max(reach, slow + margin)
     r_safe = rho + reach  # points beyond cannot be reached by any trajectory of this tick
 
-    # Readings to points in base_link (nan invalid, +inf free) and the nearest one.
+    # Readings to points in base_link (nan invalid, +inf free) and the nearest one. Its search starts from the
+    # nearest of a few readings, so that the lower bounds below skip most readings from the first one on (the
+    # minimum is the same whichever candidate it starts from).
     n = 0
     near = 0  # points that some trajectory of this tick could reach
-    nearest = np.inf
     n_scan = scan.shape[0]
+    r_seed, k_seed = np.inf, -1
+    for k in range(0, n_scan, _SEED_STRIDE):
+        if scan[k] < r_seed:  # also skips nan
+            r_seed, k_seed = scan[k], k
+    nearest = np.inf if k_seed < 0 else _outline_distance(r_seed * trig[0, k_seed], r_seed * trig[1, k_seed], edges)
     for k in range(n_scan + n_extra):
         if k < n_scan:
             r = scan[k]
