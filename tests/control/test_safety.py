@@ -13,6 +13,7 @@ from hypothesis.extra.numpy import arrays
 
 from lad.control.safety import SafetyAction, SafetyConfig, SafetyFilter, SafetyMode
 from lad.control.safety_kernels import _outline_distance
+from lad.control.safety_memory import CAPACITY, remember_one
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_segments, rectangle, solid_outline
 from lad.sim.collision import footprint_hits_batch, min_distance
@@ -232,6 +233,32 @@ def test_memory_forgets_readings_the_scanners_see_again():
     # ... with the shadow behind it, as seen from the scanner that saw it, while that stays out of sight.
     assert len(remembered) > 1 and (remembered[1:, 0] > 1.1).all()
     assert debrief.nearest[0] == pytest.approx(0.1, abs=0.01)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ranges=arrays(np.float64, 720, elements=st.one_of(st.floats(0.0, 2.0), st.just(np.inf), st.just(np.nan))),
+       pose=st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-math.pi, math.pi)), far=st.booleans())
+def test_remembered_readings_are_those_in_a_window_and_next_to_a_blind_spot(ranges, pose, far):
+    scan = np.where(np.arange(720) % 7 == 0, ranges, np.inf) if far else ranges  # few readings, or many
+    pose = np.array(pose)
+    recalled = np.array([[0.25, -0.5], [1.0, 2.0]])  # kept first, as they are
+    out = np.full((CAPACITY, 2), np.nan)
+    count = remember_one(scan, SAFETY.trig, SAFETY.windows, recalled, 2, pose, SAFETY.blind.mask,
+                         SAFETY.blind.radius, out)
+    # The formulation without the kernel: readings in their channel's window whose cell is blind or next to one.
+    blind = SAFETY.blind
+    g = blind.mask.shape[0]
+    kept = (SAFETY.windows[0] <= scan) & (scan <= SAFETY.windows[1])
+    base = scan[kept, None] * SAFETY.trig.T[kept]  # (N, 2) base_link
+    cells = np.floor((base + blind.radius) * (g / (2.0 * blind.radius))).astype(int)
+    inside = ((cells >= 0) & (cells < g)).all(axis=1)
+    zone = np.where(inside, blind.mask[np.clip(cells[:, 0], 0, g - 1), np.clip(cells[:, 1], 0, g - 1)], 0)
+    base = base[(zone == 1) | (zone == 3)]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    odom = np.stack([pose[0] + c * base[:, 0] - s * base[:, 1], pose[1] + s * base[:, 0] + c * base[:, 1]], axis=1)
+    assert count == 2 + len(odom)
+    np.testing.assert_array_equal(out[:2], recalled)
+    np.testing.assert_allclose(out[2:count], odom, atol=1e-12)
 
 
 def test_memory_does_not_pile_up_when_going_back_and_forth_along_a_wall():

@@ -279,9 +279,18 @@ def remember_one(scan, trig, windows, recalled, n_recalled, pose, mask, radius, 
     for i in range(min(n_recalled, out.shape[0])):
         out[m, 0], out[m, 1] = recalled[i, 0], recalled[i, 1]
         m += 1
-    for k in range(scan.shape[0]):
+    # Most ticks few readings (often none) fall in a window: find the span of channels that do in a branch-free
+    # pass (numba vectorises it), then look only there.
+    lo, hi = windows[0], windows[1]
+    n_scan = scan.shape[0]
+    first, last = n_scan, -1
+    for k in range(n_scan):
+        hit = (lo[k] <= scan[k]) & (scan[k] <= hi[k])
+        first = min(first, k if hit else n_scan)
+        last = max(last, k if hit else -1)
+    for k in range(first, last + 1):
         r = scan[k]
-        if windows[0, k] <= r <= windows[1, k] and m < out.shape[0]:  # nan and +inf fail the test
+        if lo[k] <= r <= hi[k] and m < out.shape[0]:  # nan and +inf fail the test
             bx, by = r * trig[0, k], r * trig[1, k]
             u, v = (bx + radius) * per_metre, (by + radius) * per_metre
             zone = mask[int(u), int(v)] if 0.0 <= u < g and 0.0 <= v < g else _VISIBLE
