@@ -251,9 +251,9 @@ def _family(s, vc, wc):
 
 
 @nb.njit(cache=True)
-def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes,
-                result) -> None:
-    """One wheelchair; ``result`` (7,) gets ``[v, w, scale_v, scale_w, nearest, free_distance, action]``."""
+def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes):
+    """One wheelchair: ``(v, w, scale_v, scale_w, nearest, free_distance, action)`` (a tuple: no array to
+    allocate)."""
     stop, slow, margin, period = params[_STOP], params[_SLOW], params[_MARGIN], params[_PERIOD]
     lin_dec, ang_dec, rho, pad = params[_LIN_DEC], params[_ANG_DEC], params[_RHO], 0.5 * params[_SPACING]
     mode = int(params[_MODE])
@@ -314,10 +314,8 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
                     push_left = max(push_left, weight)
                 else:
                     push_right = max(push_right, weight)
-    result[4], result[5] = nearest, free
     if mode == _OFF:
-        result[0], result[1], result[2], result[3], result[6] = cmd[0], cmd[1], 1.0, 1.0, 0.0
-        return
+        return cmd[0], cmd[1], 1.0, 1.0, nearest, free, 0
 
     action = 0
     w_b = w_u
@@ -358,10 +356,9 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
         action |= _ANGULAR_LIMITED
     if out_v == 0.0 and out_w == 0.0 and (cmd[0] != 0.0 or cmd[1] != 0.0):
         action |= _STOPPED
-    result[0], result[1] = out_v, out_w
-    result[2] = out_v / cmd[0] if cmd[0] != 0.0 else 1.0
-    result[3] = out_w / cmd[1] if cmd[1] != 0.0 else 1.0
-    result[6] = action
+    scale_v = out_v / cmd[0] if cmd[0] != 0.0 else 1.0
+    scale_w = out_w / cmd[1] if cmd[1] != 0.0 else 1.0
+    return out_v, out_w, scale_v, scale_w, nearest, free, action
 
 
 @nb.njit(cache=True)
@@ -379,7 +376,6 @@ def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, ed
     n_samples = int(params[_N_SAMPLES])
     samples = np.empty((n_samples, 4))
     boxes = np.empty(((n_samples + _CHUNK - 1) // _CHUNK, 4))
-    result = np.empty(7)
     for b in range(lo, hi):
         finite = (math.isfinite(commands[b, 0]) and math.isfinite(commands[b, 1])
                   and math.isfinite(velocities[b, 0]) and math.isfinite(velocities[b, 1]))
@@ -406,15 +402,16 @@ def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, ed
                                            extra_odom, extra)
         if not finite:
             return False
-        _filter_one(commands[b], scans[b], velocities[b], extra, n_extra, trig, halfplanes, hull, edges, params,
-                    px, py, samples, boxes, result)
+        v, w, scale_v, scale_w, near_b, free_b, flags = _filter_one(
+            commands[b], scans[b], velocities[b], extra, n_extra, trig, halfplanes, hull, edges, params, px, py,
+            samples, boxes)
         if use_memory:
             new_live[b] = n_extra
             new_counts[b] = remember_one(scans[b], trig, windows, extra_odom, n_extra, poses[b], blind, radius,
                                          new_points[b])
-        out[b, 0], out[b, 1] = result[0], result[1]
-        scale[b, 0], scale[b, 1] = result[2], result[3]
-        nearest[b], free[b], action[b] = result[4], result[5], int(result[6]) | (_MEMORY_FULL if full else 0)
+        out[b, 0], out[b, 1] = v, w
+        scale[b, 0], scale[b, 1] = scale_v, scale_w
+        nearest[b], free[b], action[b] = near_b, free_b, flags | (_MEMORY_FULL if full else 0)
     return True
 
 
