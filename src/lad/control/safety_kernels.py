@@ -177,7 +177,7 @@ def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, 
     """
     inflate = margin + chord_pad
     n_chunks = (k_count + _CHUNK - 1) // _CHUNK
-    all_box = np.array([np.inf, -np.inf, np.inf, -np.inf])
+    all_lo_x, all_hi_x, all_lo_y, all_hi_y = np.inf, -np.inf, np.inf, -np.inf  # the box of every chunk
     for ch in range(n_chunks):  # box of the footprint over the chords ending at this chunk's samples
         lo_x, hi_x, lo_y, hi_y = np.inf, -np.inf, np.inf, -np.inf
         for k in range(ch * _CHUNK - 1, min(k_count, (ch + 1) * _CHUNK)):
@@ -189,11 +189,11 @@ def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, 
                 lo_x, hi_x, lo_y, hi_y = min(lo_x, vx), max(hi_x, vx), min(lo_y, vy), max(hi_y, vy)
         boxes[ch, 0], boxes[ch, 1] = lo_x - inflate, hi_x + inflate
         boxes[ch, 2], boxes[ch, 3] = lo_y - inflate, hi_y + inflate
-        all_box[0], all_box[1] = min(all_box[0], boxes[ch, 0]), max(all_box[1], boxes[ch, 1])
-        all_box[2], all_box[3] = min(all_box[2], boxes[ch, 2]), max(all_box[3], boxes[ch, 3])
+        all_lo_x, all_hi_x = min(all_lo_x, boxes[ch, 0]), max(all_hi_x, boxes[ch, 1])
+        all_lo_y, all_hi_y = min(all_lo_y, boxes[ch, 2]), max(all_hi_y, boxes[ch, 3])
     for i in range(n):
         x, y = px[i], py[i]
-        if x < all_box[0] or x > all_box[1] or y < all_box[2] or y > all_box[3]:
+        if x < all_lo_x or x > all_hi_x or y < all_lo_y or y > all_hi_y:
             continue
         limit = np.nan  # the point's threshold, computed once the point is near the trajectory
         for ch in range(n_chunks):
