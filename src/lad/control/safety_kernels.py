@@ -116,8 +116,9 @@ def _predict(v0, w0, vc, wc, limits, params, samples) -> int:
             if delta == 0.0:
                 continue
             pieces = int(math.ceil(delta / spacing))
-            dp = delta / pieces
-            dx, dy, dc, ds = _arc(vm, wm, h / pieces)
+            # Usually one piece: skip the divisions by 1 (exact, so the same values), on the critical path.
+            dp = delta if pieces == 1 else delta / pieces
+            dx, dy, dc, ds = _arc(vm, wm, h if pieces == 1 else h / pieces)
             for _ in range(pieces):
                 if travelled + dp > spacing and travelled > 0.0:  # sample before the spacing is exceeded
                     if k == samples.shape[0]:
