@@ -279,8 +279,8 @@ def remember_one(scan, trig, windows, recalled, n_recalled, pose, mask, radius, 
     for i in range(min(n_recalled, out.shape[0])):
         out[m, 0], out[m, 1] = recalled[i, 0], recalled[i, 1]
         m += 1
-    # Most ticks few readings (often none) fall in a window: find the span of channels that do in a branch-free
-    # pass (numba vectorises it), then look only there.
+    # Most ticks few readings (often none) fall in a window: find the span of channels that do in a cheap
+    # branch-free pass, then look only there.
     lo, hi = windows[0], windows[1]
     n_scan = scan.shape[0]
     first, last = n_scan, -1
