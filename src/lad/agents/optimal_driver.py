@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from lad.agents.observation import RobotObservation
-from lad.control.dwa import DriveLimits, DWAConfig, DWAController
+from lad.control.dwa import DriveLimits, DWAConfig, DWAController, DWAResult
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import (
     BlockedChecker,
@@ -101,7 +101,7 @@ class OptimalDriverConfig:
 _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering, escaping,
                  progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited, dwa_mode,
                  dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
@@ -116,7 +116,9 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
     ``rotate_to_goal_distance`` [m] of its position, or within the goal's ``xy_tolerance`` [m] at rest, below
     the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short
     way (it follows the path instead, its back to a wall, or turns the long way round): a maneuver to the
-    goal's pose does better."""
+    goal's pose does better. Returns whether any wheelchair is stalled or turning at its goal (cheaper than
+    asking numpy)."""
+    fired = False
     for b in range(poses.shape[0]):
         heading_error = (goals[b, 2] - poses[b, 2] + math.pi) % (2.0 * math.pi) - math.pi
         # Where the DWA itself turns to the goal's heading: near its position, or stopped within the tolerance.
@@ -146,22 +148,29 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
         if stalled[b] or maneuvering[b] or escaping[b]:
             best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
             rest_waited[b] = 0.0
+        fired = fired or stalled[b] or turn_at_goal[b]
+    return fired
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
              trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
-             field, frame, grid_params, circles, resolution, margin, twist, status, arrived, escaping):
+             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping):
     """Step 2, per wheelchair: start an escape where one is needed (a stall with no maneuver, contact, no valid
     control, too close) and the way back is clear (the footprint backed up 5 cm keeps the DWA's margin, see
     :meth:`DWAController.can_back_up`); run the escapes (stopping where the way back is no longer clear); the
-    command (the escape's back-up, or the DWA's; zero once the lap is over), the status, arrival and whether
-    a recovery is running. Maneuvers' commands are filled in afterwards."""
-    clear_behind = back_up_clear(poses, 0.05, resolution, margin, field, frame, grid_params, circles)
+    command ``twist`` (the escape's back-up, or the DWA's; zero once the lap is over; copied to
+    ``last_twist`` for the next tick's blocked checker), the status, arrival and whether a recovery is
+    running. Maneuvers' commands are filled in afterwards."""
     for b in range(poses.shape[0]):
         trigger = stalled[b] or needs_escape_one(contact[b], dwa_status[b], clearance[b], trigger_clearance)
-        start = active[b] and not maneuvering[b] and clear_behind[b] and trigger
-        v = escape_step(b, start, not clear_behind[b], poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
+        # The way back matters only to an escape that may start or is running: most ticks skip the check.
+        clear_behind = True
+        if escape_active[b] or (active[b] and not maneuvering[b] and trigger):
+            clear_behind = back_up_clear(poses[b:b + 1], 0.05, resolution, margin, field, frame, grid_params,
+                                         circles)[0]
+        start = active[b] and not maneuvering[b] and clear_behind and trigger
+        v = escape_step(b, start, not clear_behind, poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
                         done, timed_out, blocked_behind, escape_params)
         if not active[b]:
             twist[b, 0], twist[b, 1] = 0.0, 0.0
@@ -169,10 +178,34 @@ def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clea
             twist[b, 0], twist[b, 1] = v, 0.0
         else:
             twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
+        last_twist[b, 0], last_twist[b, 1] = twist[b, 0], twist[b, 1]
         busy = escape_active[b] or maneuvering[b]
         escaping[b] = escape_active[b] or (maneuvering[b] and recovering[b])
         status[b] = _ESCAPING if busy else dwa_status[b]
         arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
+
+
+@nb.njit(cache=True)
+def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, goals, maneuvering, stalled,
+                 turn_at_goal, recovering, last_twist, rest_pose, rest_waited, distance_to_goal, dwa_mode, dwa_status,
+                 dwa_commands, clearance, best, best_heading, progress_waited, blocked_waited, escape_active,
+                 start_xy, elapsed, done, timed_out, blocked_behind, period, progress_params, blocked_params,
+                 goal_tolerances, rest_params, trigger_clearance, escape_params, field, frame, grid_params, circles,
+                 resolution, margin) -> bool:
+    """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven; both are
+    inlined here, as a call between kernels costs a reference count up and down per array argument), unless
+    step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
+    the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
+    tick's observation and outputs, then :meth:`OptimalDriver._gather_kernel_state`'s."""
+    if _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
+                    escape_active, progress_params, best, best_heading, progress_waited, blocked_params,
+                    blocked_waited, dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose,
+                    rest_waited, stalled, turn_at_goal):
+        return False
+    _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
+             trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
+             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping)
+    return True
 
 
 @dataclass(frozen=True)
@@ -185,6 +218,15 @@ class DriverDecision:
     escaping: np.ndarray  # (B,) bool: an escape sequence is running (a back-up, or a maneuver out of a stall)
     replanned: np.ndarray  # (B,) bool: a new plan was made this tick
     path_distance: np.ndarray  # (B,) [m] from the leg's planned path (see OptimalDriver.reference_paths)
+
+    @classmethod
+    def of(cls, twist, status, arrived, escaping, replanned, path_distance) -> DriverDecision:
+        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
+        through ``object.__setattr__`` (~0.8 µs for six), and the driver makes one every tick."""
+        decision = object.__new__(cls)
+        decision.__dict__.update(twist=twist, status=status, arrived=arrived, escaping=escaping, replanned=replanned,
+                                 path_distance=path_distance)
+        return decision
 
 
 class OptimalDriver:
@@ -259,6 +301,10 @@ class OptimalDriver:
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
+        self._dwa = DWAResult.empty(len(self.goals), self.controller.config.weights)  # overwritten each tick
+        self._maneuvering = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by act
+        self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
+        self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise
         self._trackers = [None] * len(self.goals)
         self._recovering = np.zeros(len(self.goals), dtype=bool)  # the maneuver running is a stall's recovery
         self._tried = [[] for _ in range(len(self.goals))]
@@ -268,6 +314,20 @@ class OptimalDriver:
         self._rest_waited = np.zeros(len(self.goals))
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
+        self._kernel_state = self._gather_kernel_state()
+
+    def _gather_kernel_state(self) -> tuple:
+        """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
+        updates in place, then the constants. Gathered once per :meth:`reset` (fetching them every tick costs
+        ~1 µs): none of them is replaced before the next, only changed in place."""
+        cfg, dwa, escape = self.config, self._dwa, self.escape
+        return (self.goals, self._maneuvering, self._stalled, self._turn_at_goal, self._recovering, self._last_twist,
+                self._rest_pose, self._rest_waited, dwa.distance_to_goal, dwa.mode, dwa.status, dwa.commands,
+                dwa.clearance, self.progress.best, self.progress.best_heading, self.progress.waited,
+                self.blocked.waited, escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
+                escape.blocked_behind, cfg.dwa.control_period, self._progress_params, self._blocked_params,
+                self._goal_tolerances, self._rest_params, cfg.escape.trigger_clearance, self._escape_params,
+                *self._obstacle_model)
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
@@ -299,57 +359,63 @@ class OptimalDriver:
         active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
         poses, velocities, time = observation.poses, observation.velocities, observation.time
         replanned = np.zeros(n, dtype=bool)
+        maneuvering = self._maneuvering
+        # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
+        any_maneuvering = False
         paths = []
+        fresh = []  # wheelchairs with a fresh plan, neither maneuvering nor escaping: anticipation's candidates
         for b, replanner in enumerate(self._replanners):
+            maneuvering[b] = tracking = self._trackers[b] is not None
+            any_maneuvering = any_maneuvering or tracking
             if active[b] and replanner.due(time, self.goals[b]):
                 replanner.update(time, poses[b], self.goals[b])
                 replanned[b] = True
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
+                if not tracking and not self.escape.active[b]:
+                    fresh.append(b)
             paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
-        result = self.controller.compute(poses, velocities, paths, self.goals)
+        # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
+        result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
-        maneuvering = np.array([t is not None for t in self._trackers], dtype=bool)
+        started = self.maneuvers_started
         escape = self.escape
-        if cfg.anticipate and cfg.maneuvers and replanned.any():
-            for b in np.flatnonzero(replanned & active & ~maneuvering & ~escape.active):
+        if cfg.anticipate and cfg.maneuvers:
+            for b in fresh:
                 maneuvering[b] = self._anticipate(b, poses[b], paths[b])
         # No progress along the path for a while (wedged at a door frame, say), or held at rest by the safety
         # layer, is a cue to maneuver out of it, or failing that to back up and replan, as move_base's
         # recoveries do.
-        stalled, turn_at_goal = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        _find_stalls(result.distance_to_goal, self.goals, poses, self._last_twist, velocities,
-                     cfg.dwa.control_period, active, maneuvering, escape.active, self._progress_params,
-                     self.progress.best, self.progress.best_heading, self.progress.waited, self._blocked_params,
-                     self.blocked.waited, result.mode, result.status, result.commands, self._goal_tolerances,
-                     self._rest_params, self._rest_pose, self._rest_waited, stalled, turn_at_goal)
-        if cfg.maneuvers and turn_at_goal.any():
-            for b in np.flatnonzero(turn_at_goal & ~stalled):
-                maneuvering[b] = self._maneuver_to_goal(b, poses[b])
-        if stalled.any():
+        stalled, turn_at_goal = self._stalled, self._turn_at_goal
+        twist = np.empty((n, 2))
+        status = np.empty(n, dtype=np.int8)
+        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
+                            *self._kernel_state):
+            if cfg.maneuvers:
+                for b in np.flatnonzero(turn_at_goal & ~stalled):
+                    maneuvering[b] = self._maneuver_to_goal(b, poses[b])
             for b in np.flatnonzero(stalled):
                 if self._start_maneuver(b, poses[b]):
                     maneuvering[b] = True
                     stalled[b] = False
                 else:
                     self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-        twist = np.empty((n, 2))
-        status = np.empty(n, dtype=np.int8)
-        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
-                 result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
-                 escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
-                 escape.blocked_behind, *self._obstacle_model, twist, status, arrived, escaping)
-        for b in np.flatnonzero(maneuvering):
-            twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
-            if not active[b]:
-                twist[b] = 0.0
-        self._last_twist = twist.copy()
+            _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
+                     result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
+                     escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
+                     escape.blocked_behind, *self._obstacle_model, twist, self._last_twist, status, arrived, escaping)
+        if any_maneuvering or self.maneuvers_started > started:  # a maneuver is running (each start counts)
+            for b in np.flatnonzero(maneuvering):
+                twist[b] = self._drive_maneuver(b, poses[b], velocities[b])
+                if not active[b]:
+                    twist[b] = 0.0
+                self._last_twist[b] = twist[b]
         path_distance = np.empty(n)
         for b in range(n):
             reference = self._reference[b] if self._reference[b] is not None else paths[b]
             path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1], reference)
-        return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
+        return DriverDecision.of(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
         """Start a maneuver for wheelchair ``b`` through the first conflict of its fresh plan ``path`` within

@@ -337,8 +337,10 @@ class Replanner:
             return True
         if goal is None:
             return False
-        # Plain float comparisons: this runs every tick for every wheelchair (np.allclose costs ~70 µs).
-        return abs(float(goal[0]) - self.goal[0]) > 1e-9 or abs(float(goal[1]) - self.goal[1]) > 1e-9
+        # Plain float comparisons: this runs every tick for every wheelchair (np.allclose costs ~70 µs, and
+        # numpy scalars twice what Python floats do).
+        x, y = self.goal.tolist()
+        return abs(float(goal[0]) - x) > 1e-9 or abs(float(goal[1]) - y) > 1e-9
 
     def update(self, time: float, pose, goal) -> np.ndarray:
         """The current path ``(K, 2)``, replanned from ``pose`` first if :meth:`due`."""
@@ -347,7 +349,7 @@ class Replanner:
         goal_xy = _xy(goal)
         # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats (np.allclose costs ~25 µs).
         same_goal = self.goal is not None and all(
-            abs(float(a) - float(b)) <= 1e-9 + 1e-5 * abs(float(b)) for a, b in zip(goal_xy, self.goal, strict=True))
+            abs(a - b) <= 1e-9 + 1e-5 * abs(b) for a, b in zip(goal_xy.tolist(), self.goal.tolist(), strict=True))
         try:
             self.path = self.planner.plan(pose, goal_xy)
         except NoPathError:

@@ -24,6 +24,7 @@ PARALLEL_MIN_BATCH = 64  # below this, thread start-up costs more than the work 
 _CREEP = 1e-9  # [m] rounding allowance: inside the margin, no move may bring a reading closer
 _CHUNK = 8  # checked poses per bounding box
 _BISECTIONS = 8
+_SEED_STRIDE = 16  # the nearest reading's search starts from the nearest of every 16th channel
 
 # Layout of the parameter vector (see parameter_vector).
 _STOP, _SLOW, _MARGIN, _PERIOD, _LIN_DEC, _ANG_DEC, _GAIN, _RHO, _SPACING, _N_SUB = range(10)
@@ -115,8 +116,9 @@ def _predict(v0, w0, vc, wc, limits, params, samples) -> int:
             if delta == 0.0:
                 continue
             pieces = int(math.ceil(delta / spacing))
-            dp = delta / pieces
-            dx, dy, dc, ds = _arc(vm, wm, h / pieces)
+            # Usually one piece: skip the divisions by 1 (exact, so the same values), on the critical path.
+            dp = delta if pieces == 1 else delta / pieces
+            dx, dy, dc, ds = _arc(vm, wm, h if pieces == 1 else h / pieces)
             for _ in range(pieces):
                 if travelled + dp > spacing and travelled > 0.0:  # sample before the spacing is exceeded
                     if k == samples.shape[0]:
@@ -176,7 +178,7 @@ def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, 
     """
     inflate = margin + chord_pad
     n_chunks = (k_count + _CHUNK - 1) // _CHUNK
-    all_box = np.array([np.inf, -np.inf, np.inf, -np.inf])
+    all_lo_x, all_hi_x, all_lo_y, all_hi_y = np.inf, -np.inf, np.inf, -np.inf  # the box of every chunk
     for ch in range(n_chunks):  # box of the footprint over the chords ending at this chunk's samples
         lo_x, hi_x, lo_y, hi_y = np.inf, -np.inf, np.inf, -np.inf
         for k in range(ch * _CHUNK - 1, min(k_count, (ch + 1) * _CHUNK)):
@@ -188,11 +190,11 @@ def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, 
                 lo_x, hi_x, lo_y, hi_y = min(lo_x, vx), max(hi_x, vx), min(lo_y, vy), max(hi_y, vy)
         boxes[ch, 0], boxes[ch, 1] = lo_x - inflate, hi_x + inflate
         boxes[ch, 2], boxes[ch, 3] = lo_y - inflate, hi_y + inflate
-        all_box[0], all_box[1] = min(all_box[0], boxes[ch, 0]), max(all_box[1], boxes[ch, 1])
-        all_box[2], all_box[3] = min(all_box[2], boxes[ch, 2]), max(all_box[3], boxes[ch, 3])
+        all_lo_x, all_hi_x = min(all_lo_x, boxes[ch, 0]), max(all_hi_x, boxes[ch, 1])
+        all_lo_y, all_hi_y = min(all_lo_y, boxes[ch, 2]), max(all_hi_y, boxes[ch, 3])
     for i in range(n):
         x, y = px[i], py[i]
-        if x < all_box[0] or x > all_box[1] or y < all_box[2] or y > all_box[3]:
+        if x < all_lo_x or x > all_hi_x or y < all_lo_y or y > all_hi_y:
             continue
         limit = np.nan  # the point's threshold, computed once the point is near the trajectory
         for ch in range(n_chunks):
@@ -250,9 +252,9 @@ def _family(s, vc, wc):
 
 
 @nb.njit(cache=True)
-def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes,
-                result) -> None:
-    """One wheelchair; ``result`` (7,) gets ``[v, w, scale_v, scale_w, nearest, free_distance, action]``."""
+def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes):
+    """One wheelchair: ``(v, w, scale_v, scale_w, nearest, free_distance, action)`` (a tuple: no array to
+    allocate)."""
     stop, slow, margin, period = params[_STOP], params[_SLOW], params[_MARGIN], params[_PERIOD]
     lin_dec, ang_dec, rho, pad = params[_LIN_DEC], params[_ANG_DEC], params[_RHO], 0.5 * params[_SPACING]
     mode = int(params[_MODE])
@@ -266,11 +268,17 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
     r_consider = rho + max(reach, slow + margin)
     r_safe = rho + reach  # points beyond cannot be reached by any trajectory of this tick
 
-    # Readings to points in base_link (nan invalid, +inf free) and the nearest one.
+    # Readings to points in base_link (nan invalid, +inf free) and the nearest one. Its search starts from the
+    # nearest of a few readings, so that the lower bounds below skip most readings from the first one on (the
+    # minimum is the same whichever candidate it starts from).
     n = 0
     near = 0  # points that some trajectory of this tick could reach
-    nearest = np.inf
     n_scan = scan.shape[0]
+    r_seed, k_seed = np.inf, -1
+    for k in range(0, n_scan, _SEED_STRIDE):
+        if scan[k] < r_seed:  # also skips nan
+            r_seed, k_seed = scan[k], k
+    nearest = np.inf if k_seed < 0 else _outline_distance(r_seed * trig[0, k_seed], r_seed * trig[1, k_seed], edges)
     for k in range(n_scan + n_extra):
         if k < n_scan:
             r = scan[k]
@@ -307,10 +315,8 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
                     push_left = max(push_left, weight)
                 else:
                     push_right = max(push_right, weight)
-    result[4], result[5] = nearest, free
     if mode == _OFF:
-        result[0], result[1], result[2], result[3], result[6] = cmd[0], cmd[1], 1.0, 1.0, 0.0
-        return
+        return cmd[0], cmd[1], 1.0, 1.0, nearest, free, 0
 
     action = 0
     w_b = w_u
@@ -351,10 +357,9 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
         action |= _ANGULAR_LIMITED
     if out_v == 0.0 and out_w == 0.0 and (cmd[0] != 0.0 or cmd[1] != 0.0):
         action |= _STOPPED
-    result[0], result[1] = out_v, out_w
-    result[2] = out_v / cmd[0] if cmd[0] != 0.0 else 1.0
-    result[3] = out_w / cmd[1] if cmd[1] != 0.0 else 1.0
-    result[6] = action
+    scale_v = out_v / cmd[0] if cmd[0] != 0.0 else 1.0
+    scale_w = out_w / cmd[1] if cmd[1] != 0.0 else 1.0
+    return out_v, out_w, scale_v, scale_w, nearest, free, action
 
 
 @nb.njit(cache=True)
@@ -372,7 +377,6 @@ def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, ed
     n_samples = int(params[_N_SAMPLES])
     samples = np.empty((n_samples, 4))
     boxes = np.empty(((n_samples + _CHUNK - 1) // _CHUNK, 4))
-    result = np.empty(7)
     for b in range(lo, hi):
         finite = (math.isfinite(commands[b, 0]) and math.isfinite(commands[b, 1])
                   and math.isfinite(velocities[b, 0]) and math.isfinite(velocities[b, 1]))
@@ -399,15 +403,16 @@ def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, ed
                                            extra_odom, extra)
         if not finite:
             return False
-        _filter_one(commands[b], scans[b], velocities[b], extra, n_extra, trig, halfplanes, hull, edges, params,
-                    px, py, samples, boxes, result)
+        v, w, scale_v, scale_w, near_b, free_b, flags = _filter_one(
+            commands[b], scans[b], velocities[b], extra, n_extra, trig, halfplanes, hull, edges, params, px, py,
+            samples, boxes)
         if use_memory:
             new_live[b] = n_extra
             new_counts[b] = remember_one(scans[b], trig, windows, extra_odom, n_extra, poses[b], blind, radius,
                                          new_points[b])
-        out[b, 0], out[b, 1] = result[0], result[1]
-        scale[b, 0], scale[b, 1] = result[2], result[3]
-        nearest[b], free[b], action[b] = result[4], result[5], int(result[6]) | (_MEMORY_FULL if full else 0)
+        out[b, 0], out[b, 1] = v, w
+        scale[b, 0], scale[b, 1] = scale_v, scale_w
+        nearest[b], free[b], action[b] = near_b, free_b, flags | (_MEMORY_FULL if full else 0)
     return True
 
 
