@@ -379,7 +379,7 @@ class TriadSession:
     def _finish_tick(self, time: float, moved: np.ndarray, values: dict, reached, plans) -> Tick:
         values["intervention"] = moved
         if self._recorder is not None:
-            self._recorder.record(time, **values)
+            self._recorder.record_values(time, values)
         self.n_ticks += 1
         tick = Tick(self.n_ticks - 1, time, values, reached, plans, self.done)
         if self.sink is not None:

@@ -7,6 +7,7 @@ the wheelchair (after arbitration and the safety layer) in m/s and rad/s.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -139,6 +140,10 @@ class TraceRecorder:
     def record(self, time: float, **values: np.ndarray) -> None:
         """One tick: every name of :data:`TICK_FIELDS` with its ``(B, ...)`` value, copied and cast to the field's
         dtype (a one-element field such as ``assistant`` may also come as ``(B,)``)."""
+        self.record_values(time, values)
+
+    def record_values(self, time: float, values: Mapping[str, np.ndarray]) -> None:
+        """:meth:`record` with the tick's values in a mapping (the loop's own, without repacking keywords)."""
         t = self._n
         if t == len(self._time):
             self._grow()
