@@ -68,7 +68,13 @@ def channel_of(x: float, y: float, n_channels: int) -> int:
     elsewhere :func:`fast_atan2` picks the same channel.
     """
     per_radian = n_channels / (2.0 * math.pi)  # [channels / rad], hoisted out of loops once inlined
-    q = fast_atan2(y, x) * per_radian
+    return _settled_channel(fast_atan2(y, x) * per_radian, x, y, n_channels)
+
+
+@nb.njit(cache=True, inline="always")
+def _settled_channel(q: float, x: float, y: float, n_channels: int) -> int:
+    """:func:`channel_of` from ``q``, the fast channel coordinate ``fast_atan2(y, x) * n_channels / 2 pi``."""
+    per_radian = n_channels / (2.0 * math.pi)
     if abs(q - math.floor(q) - 0.5) <= 2.0 * ATAN2_APPROX_ERROR * per_radian + 1e-9:
         q = math.atan2(y, x) / (2.0 * math.pi / n_channels)
     c = int(np.rint(q))
@@ -130,10 +136,22 @@ def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, noise, cu
 
 @nb.njit(cache=True)
 def _merge_row(raw_row, beams, beam_index, merged_row):
-    """Bin one wheelchair's raw readings (T,) into ``merged_row`` (n_channels,); see the module docstring."""
-    n_channels = merged_row.shape[0]
+    """Bin one wheelchair's raw readings (T,) into ``merged_row`` (n_channels,); see the module docstring.
+
+    Two passes: the hit points and their fast channel coordinates for every beam, in a loop without branches
+    that the compiler vectorises (no-return and invalid beams give values the second pass ignores), then the
+    binning, beam by beam.
+    """
+    n_channels, n = merged_row.shape[0], raw_row.shape[0]
+    per_radian = n_channels / (2.0 * math.pi)
+    xs, ys, qs = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        r = raw_row[i]
+        x = beams[i, _BX] + r * beams[i, _DX]
+        y = beams[i, _BY] + r * beams[i, _DY]
+        xs[i], ys[i], qs[i] = x, y, fast_atan2(y, x) * per_radian
     merged_row[:] = np.nan
-    for i in range(raw_row.shape[0]):
+    for i in range(n):
         r = raw_row[i]
         if r != r:
             continue
@@ -142,10 +160,9 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
             m = merged_row[c]
             merged_row[c] = np.inf if m != m else m
             continue
-        x = beams[i, _BX] + r * beams[i, _DX]
-        y = beams[i, _BY] + r * beams[i, _DY]
+        x, y = xs[i], ys[i]
         rho = math.sqrt(x * x + y * y)
-        c = channel_of(x, y, n_channels)
+        c = _settled_channel(qs[i], x, y, n_channels)
         m = merged_row[c]
         merged_row[c] = m if m <= rho else rho  # a select, not a branch; nan and +inf give way
 
