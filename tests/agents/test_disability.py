@@ -153,6 +153,21 @@ def test_apply_to_stick_is_apply_clipped_in_place_with_the_same_draws(component)
     assert np.array_equal(at_once, np.clip(once, -1.0, 1.0))
 
 
+def test_tremor_adds_its_intensity_along_the_circle():
+    """``apply`` is the documented formula, computed with numpy as written (bit for bit)."""
+    tremor = Tremor(frequency_hz=6.0, amplitude=0.3, rest_gain=2.5, linear_fraction=0.4)
+    commands = random_commands(64, seed=12)
+    levels = np.random.default_rng(13).uniform(0.0, 2.0, 64)
+    params = tremor.initial_state(64, np.random.default_rng(14))
+    times = np.linspace(0.0, 2.0, 64)
+    theta = 2.0 * np.pi * tremor.frequency_hz * times + params[:, 0]
+    size = tremor.intensity(commands, levels)
+    expected = commands.copy()
+    expected[:, 0] += size * tremor.linear_fraction * np.cos(theta)
+    expected[:, 1] += size * np.sin(theta)
+    np.testing.assert_array_equal(tremor.apply(commands, levels, params, times, None), expected)
+
+
 class _Triple:
     """A component from elsewhere, without ``apply_to_stick``: Composite clips what it returns."""
 

@@ -329,25 +329,24 @@ class Tremor:
         return self.amplitude * levels * (self.rest_gain + (1.0 - self.rest_gain) * deflection)
 
     def apply(self, commands, levels, params, time, rng) -> np.ndarray:
-        """Add the circular oscillation at ``time`` ``(B,)`` [s]."""
-        theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
-        size = self.intensity(commands, levels)
-        out = commands.copy()
-        out[:, 0] += size * self.linear_fraction * np.cos(theta)
-        out[:, 1] += size * np.sin(theta)
+        """Add the circular oscillation at ``time`` ``(B,)`` [s]: ``intensity * [linear_fraction cos θ, sin θ]``
+        with ``θ = 2π f time + φ``."""
+        out = np.array(commands, dtype=np.float64, order="C")
+        self._oscillate(out, np.ascontiguousarray(levels, dtype=np.float64), params, time, clip=False)
         return out
 
     def apply_to_stick(self, commands, levels, params, time, rng) -> None:
         """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``); ``time``
-        [s] is a float or ``(B,)``.
+        [s] is a float or ``(B,)``."""
+        self._oscillate(commands, levels, params, time, clip=True)
 
-        The same operations in the same order, the arithmetic between numpy's ``hypot``, ``cos`` and ``sin`` in
-        one kernel (a dozen small numpy operations cost ~5 µs a tick).
-        """
+    def _oscillate(self, commands, levels, params, time, *, clip: bool) -> None:
+        """The oscillation added to ``commands`` in place: numpy's ``hypot``, ``cos`` and ``sin``, the arithmetic
+        between them in one kernel (a dozen small numpy operations cost ~5 µs a tick)."""
         theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
         reach = np.hypot(commands[:, 0], commands[:, 1])
         _add_tremor(commands, reach, levels, np.cos(theta), np.sin(theta), float(self.amplitude),
-                    float(self.rest_gain), float(self.linear_fraction), True)
+                    float(self.rest_gain), float(self.linear_fraction), clip)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean over time: the identity."""
