@@ -14,10 +14,11 @@ Per scanner (in this order):
    loses the beams pointing back over the body but keeps those that leave it within ``range_min``, and a
    scanner deep inside the footprint would see nothing, which is refused. A scanner on a mast above the body
    (the benchmark's centred lidar) is not occluded: build the rig with ``footprint=None``;
-3. **noise**: ``N(0, noise_std)`` [m] added to every finite reading, drawn from the Generator passed in
-   (none when it is ``None`` or every ``noise_std == 0``): one ``rng.standard_normal((B, U))`` draw per call,
-   ``U`` the rig's beams that the body does not block, in scanner order, column ``u`` for the ``u``-th such
-   beam (whether or not it returns, so the stream does not depend on the scene);
+3. **noise**: ``N(0, noise_std)`` [m] added to every finite reading, seeded by the Generator passed in (none
+   when it is ``None`` or every ``noise_std == 0``): one 64-bit key per wheelchair per call,
+   ``rng.bit_generator.random_raw(B)``, and the ``u``-th beam the body does not block (in scanner order) gets
+   ``noise_std * gaussian(key, u)`` (:mod:`lad.sim.range_noise`), computed in the cast only where the beam
+   returns — so a beam's noise does not depend on the scene or on the other beams;
 4. **validity** (REP 117): a reading below ``range_min`` becomes ``nan``, one beyond ``range_max`` ``+inf``.
 
 **Merge** (what ROS' laserscan merger does): every finite reading is turned into its hit point in base_link
@@ -49,6 +50,7 @@ from lad.sim.lidar_sweep import (
     fast_atan2,
     sweep_scan,
 )
+from lad.sim.range_noise import gaussian
 from lad.sim.scanner import ScannerSpec
 
 __all__ = ["LidarRig", "all_finite", "body_occlusion_mask", "cast_scans", "channel_of"]
@@ -57,7 +59,7 @@ __all__ = ["LidarRig", "all_finite", "body_occlusion_mask", "cast_scans", "chann
 _MX, _MY, _MYAW, _ANGLE_MIN, _INCREMENT, _RANGE_MIN, _RANGE_MAX = range(7)  # scanner table (S, 7)
 _COS, _SIN, _BX, _BY, _DX, _DY, _STD = range(7)  # beam table (T, 7): beam, base_link mount and direction
 _CHANNEL, _NOISE = range(2)  # beam index table (T, 2): no-return channel, noise column (-1: blocked)
-_NO_NOISE = np.empty((0, 0))
+_NO_NOISE = np.empty(0, dtype=np.uint64)
 
 
 @nb.njit(cache=True, inline="always")
@@ -102,7 +104,7 @@ def all_finite(a) -> bool:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, dirx,
+def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, dirx,
              diry):
     """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,)."""
     x, y, yaw = poses[b, 0], poses[b, 1], poses[b, 2]
@@ -125,8 +127,8 @@ def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, noise, cu
             if column < 0:
                 row[j] = np.nan
             elif r < np.inf:
-                if noise.shape[0] > 0:
-                    r += noise[b, column] * beams[lo + j, _STD]
+                if keys.shape[0] > 0:
+                    r += gaussian(keys[b], column) * beams[lo + j, _STD]
                 if r < range_min:
                     r = np.nan
                 elif r > range_max:
@@ -168,9 +170,9 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
 
 
 @nb.njit(cache=True, inline="always")
-def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
+def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
              identity_merge, dirx, diry):
-    _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, dirx, diry)
+    _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, dirx, diry)
     if identity_merge:
         merged[b, :] = raw[b, :]
     elif merged.shape[0] > 0:
@@ -178,27 +180,27 @@ def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, noise, cu
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
+def _rig_serial(segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
                 identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
     dirx = np.empty(beams.shape[0])
     diry = np.empty(beams.shape[0])
     for b in range(raw.shape[0]):
-        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
+        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
                  identity_merge, dirx, diry)
     return True
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
+def _rig_parallel(segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
                   identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
     for b in nb.prange(raw.shape[0]):
         dirx = np.empty(beams.shape[0])
         diry = np.empty(beams.shape[0])
-        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, noise, cull_back_faces, raw, merged,
+        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
                  identity_merge, dirx, diry)
     return True
 
@@ -295,7 +297,7 @@ class LidarRig:
         self.beam_table = np.ascontiguousarray(np.stack(
             [beam_cos, beam_sin, per_beam[:, _MX], per_beam[:, _MY], dx, dy, std], axis=1))  # (T, 7)
         no_return = per_beam[:, [_MX, _MY]] + per_beam[:, [_RANGE_MAX]] * np.stack([dx, dy], axis=1)  # (T, 2)
-        self.n_noisy = int(np.count_nonzero(~self.blocked)) if std.any() else 0  # noise draws per wheelchair
+        self.n_noisy = int(np.count_nonzero(~self.blocked)) if std.any() else 0  # noisy beams per wheelchair
         noise_column = np.where(self.blocked, -1, np.cumsum(~self.blocked) - 1)
         self.beam_index = np.ascontiguousarray(np.stack(
             [_channels_of(no_return, self.n_channels), noise_column], axis=1))  # (T, 2) int64
@@ -361,15 +363,15 @@ class LidarRig:
         poses = as_poses(poses_map, "LidarRig.scan", "poses_map", check_finite=False)
         n_batch = poses.shape[0]
         if rng is None or self.n_noisy == 0:
-            noise = _NO_NOISE
+            keys = _NO_NOISE
         elif isinstance(rng, np.random.Generator):
-            noise = rng.standard_normal((n_batch, self.n_noisy))  # (B, unblocked beams)
+            keys = rng.bit_generator.random_raw(n_batch)  # (B,) uint64 keys of the range noise
         else:
             raise InputError("LidarRig.scan", "rng", rng, "a numpy.random.Generator or None")
         raw = np.empty((n_batch, int(self.offsets[-1])))
         merged = np.empty((n_batch if merge else 0, self.n_channels))
         kernel = _rig_parallel if n_batch >= PARALLEL_MIN_BATCH else _rig_serial
-        if not kernel(segments, poses, self.scanner_table, self.offsets, self.beam_table, self.beam_index, noise,
+        if not kernel(segments, poses, self.scanner_table, self.offsets, self.beam_table, self.beam_index, keys,
                       self.cull_back_faces, raw, merged, self.identity_merge and merge):
             bad = "segments" if not np.isfinite(segments).all() else "poses_map"
             raise InputError("LidarRig.scan", bad, "non-finite values", "finite coordinates [m, rad]")

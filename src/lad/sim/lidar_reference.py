@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from lad.sim.lidar_sweep import U_TOLERANCE
+from lad.sim.range_noise import gaussians
 
 
 def reference_scans(segments, origins, angle_min: float, angle_increment: float, n_beams: int,
@@ -106,15 +107,17 @@ def reference_rig_scan(scanners, footprint, segments, poses_map, rng=None, n_cha
                        cull_back_faces: bool = False) -> tuple[np.ndarray, list[np.ndarray]]:
     """``(merged (B, n_channels), raw [(B, n_s), ...])`` as :class:`lad.sim.lidar.LidarRig` defines them.
 
-    The noise is one ``rng.standard_normal((B, U))`` draw, ``U`` the beams the body does not block, in
-    scanner order, scaled by each scanner's ``noise_std``: the rig's draw.
+    The noise is the rig's: one key per wheelchair, ``rng.bit_generator.random_raw(B)``, and
+    :func:`lad.sim.range_noise.gaussian` ``(key, u)`` for the ``u``-th beam the body does not block (in scanner
+    order), scaled by its scanner's ``noise_std``.
     """
     poses = np.asarray(poses_map, dtype=np.float64).reshape(-1, 3)
     masks = [reference_body_mask(sc, footprint) if footprint is not None else np.zeros(sc.n_beams, bool)
              for sc in scanners]
     n_clear = sum(int(np.count_nonzero(~m)) for m in masks)
     noisy = rng is not None and any(sc.noise_std > 0 for sc in scanners)
-    noise = rng.standard_normal((poses.shape[0], n_clear)) if noisy else np.zeros((poses.shape[0], n_clear))
+    keys = rng.bit_generator.random_raw(poses.shape[0]) if noisy else None
+    noise = np.stack([gaussians(key, n_clear) for key in keys]) if noisy else np.zeros((poses.shape[0], n_clear))
     c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
     raws, used = [], 0
     for sc, blocked in zip(scanners, masks, strict=True):
