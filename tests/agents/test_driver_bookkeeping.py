@@ -23,7 +23,7 @@ from lad.agents.optimal_driver import (
 from lad.control.dwa import DriveLimits
 from lad.control.failures import ControlStatus
 from lad.control.recovery import escape_step, needs_escape_one
-from lad.control.rollout import back_up_clear
+from lad.control.rollout import MODE_TURN_BLOCKED, MODE_TURN_TO_PATH, back_up_clear
 from lad.sim.spec_yaml import get_spec
 from lad.world.catalogue import get_course
 
@@ -183,3 +183,26 @@ def test_the_kernel_state_gathered_at_reset_stays_the_drivers_own(driver):
         if tick == 8:
             driver.moved(1)
     assert all(a is b for a, b in zip(driver._kernel_state, driver._gather_kernel_state(), strict=True))
+
+
+def test_a_turn_no_way_round_is_clear_for_is_a_stall_away_from_the_goal(driver):
+    state = _random_state(driver, np.random.default_rng(7))
+    # Nothing else stalls anyone: no waiting on any checker, far from where they rested, all free to act.
+    state["progress_waited"][:] = state["blocked_waited"][:] = state["rest_waited"][:] = 0.0
+    state["rest_pose"][:] = state["poses"] + 1.0
+    state["active"][:], state["maneuvering"][:], state["escape_active"][:] = True, False, False
+    state["dwa_status"][:] = int(ControlStatus.OK)
+    state["goals"][:] = state["poses"] + [10.0, 0.0, 0.0]
+    at_goal = np.arange(B) % 4 == 0
+    state["goals"][at_goal] = state["poses"][at_goal] + [0.0, 0.0, 2.0]  # at its position, facing away
+    outcome = {}
+    for mode in (MODE_TURN_TO_PATH, MODE_TURN_BLOCKED):
+        trial = _copy(state)
+        trial["dwa_mode"][:] = mode
+        _call(_find_stalls, trial, {"escaping": "escape_active"})
+        outcome[mode] = trial["stalled"].copy(), trial["turn_at_goal"].copy()
+    assert not outcome[MODE_TURN_TO_PATH][0].any()
+    stalled, turn_at_goal = outcome[MODE_TURN_BLOCKED]
+    # Away from the goal: a maneuver now. At the goal's position: the maneuver to the goal's pose instead.
+    np.testing.assert_array_equal(stalled, ~at_goal)
+    np.testing.assert_array_equal(turn_at_goal, at_goal)

@@ -16,8 +16,9 @@ from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus, NoValidControl
 from lad.control.goal_checker import GoalChecker
 from lad.control.path_geometry import distance_to_path
+from lad.control.rollout import MODE_TURN_BLOCKED, MODE_TURN_TO_PATH, choose_turn, swing_clear
 from lad.core.errors import ConfigError, InputError
-from lad.core.geometry import points_in_polygon, rectangle
+from lad.core.geometry import points_in_polygon, rectangle, solid_outline
 
 STRAIGHT = np.array([[0.0, 0.0], [9.0, 0.0]])
 L_PATH = np.array([[1.0, 0.0], [6.0, 0.0], [6.0, 3.5]])
@@ -48,6 +49,68 @@ def test_turns_on_the_spot_to_face_a_path_behind_it():
                                  [np.array([[0.0, 0.0], [-3.0, 0.0]])], np.array([[-3.0, 0.0, math.pi]]))
     assert result.mode[0] == 1 and result.commands[0, 0] == 0.0 and result.commands[0, 1] != 0.0
     assert result.debrief(0)["rotate_to_goal"] > 0.0
+
+
+def _pillar(x: float, y: float, half: float = 0.05) -> np.ndarray:
+    return solid_outline(rectangle(x - half, y - half, x + half, y + half))
+
+
+# Facing +x at the origin with its path behind it on the left (135°): the short way round is to the left.
+_BEHIND_LEFT = [np.array([[0.0, 0.0], [-3.0, 3.0]])]
+
+
+def _turn_with(*pillars) -> tuple:
+    controller = DWAController(grid_of(np.vstack([ROOM, *pillars])), DriveLimits.from_spec(ARTA))
+    result = controller.compute(np.array([[0.0, 0.0, 0.0]]), np.zeros((1, 2)), _BEHIND_LEFT,
+                                np.array([[-3.0, 3.0, 0.75 * math.pi]]))
+    return int(result.mode[0]), float(result.commands[0, 0]), float(result.commands[0, 1])
+
+
+def test_turns_the_long_way_round_when_the_short_swing_meets_a_wall():
+    mode, v, w = _turn_with()
+    assert (mode, v) == (MODE_TURN_TO_PATH, 0.0) and w > 0.0  # in the open: the short way, to the left
+    # A pillar at the front left (clear of the footprint now) is in the way of the front's swing to the left:
+    # turning that way the wheelchair would stop part-way; the way round to the right is clear.
+    mode, v, w = _turn_with(_pillar(0.6, 0.55))
+    assert (mode, v) == (MODE_TURN_TO_PATH, 0.0) and w < 0.0
+
+
+def test_flags_a_turn_no_way_round_is_clear_for():
+    mode, v, w = _turn_with(_pillar(0.6, 0.55), _pillar(0.6, -0.55))
+    assert mode == MODE_TURN_BLOCKED and v == 0.0 and w != 0.0  # still turning (greedily), for now
+
+
+def test_a_turn_under_way_goes_on_the_long_way_when_that_is_hardly_longer():
+    controller = DWAController(grid_of(ROOM), DriveLimits.from_spec(ARTA))
+    # The path straight behind, a little to the left: the short way is left by 3.04 rad, right is 3.24 rad.
+    path, goal = [np.array([[0.0, 0.0], [-3.0, 0.3]])], np.array([[-3.0, 0.3, math.pi]])
+    pose = np.array([[0.0, 0.0, 0.0]])
+    at_rest = controller.compute(pose, np.zeros((1, 2)), path, goal).commands[0, 1]
+    turning_right = controller.compute(pose, np.array([[0.0, -0.5]]), path, goal).commands[0, 1]
+    assert at_rest > 0.0 and turning_right < 0.0
+
+
+def test_the_swing_check_follows_the_footprint_round():
+    grid = grid_of(np.vstack([ROOM, _pillar(0.6, 0.55)]))
+    controller = DWAController(grid, DriveLimits.from_spec(ARTA))
+    field, frame, grid_params, circles = (controller._field, controller._frame, controller._grid_params,
+                                          controller.circles)
+    reach = float(np.max(np.hypot(circles[:, 0], circles[:, 1]) + circles[:, 2]))
+    x, y = frame_point(frame, 0.0, 0.0)
+    yaw = -frame[4]
+    # Left: clear for a few degrees only (the covering circles reach out beyond the footprint's corners);
+    # right: clear all the way round to the path's direction.
+    assert swing_clear(x, y, yaw, 0.1, field, grid_params[0], grid_params[1], circles, reach, 0.05)
+    assert not swing_clear(x, y, yaw, 0.75 * math.pi, field, grid_params[0], grid_params[1], circles, reach, 0.05)
+    assert swing_clear(x, y, yaw, -1.25 * math.pi, field, grid_params[0], grid_params[1], circles, reach, 0.05)
+    assert choose_turn(x, y, yaw, 0.0, yaw + 0.75 * math.pi, field, grid_params[0], grid_params[1], circles, reach,
+                       0.05) == pytest.approx(-1.25 * math.pi)
+
+
+def frame_point(frame, x: float, y: float) -> tuple[float, float]:
+    """Map-frame ``(x, y)`` in the grid frame the kernels work in (``frame = (ox, oy, cos, sin, yaw)``)."""
+    rx, ry = x - frame[0], y - frame[1]
+    return frame[2] * rx + frame[3] * ry, -frame[3] * rx + frame[2] * ry
 
 
 def test_turns_to_the_goal_heading_before_reporting_arrival(drive):

@@ -204,6 +204,26 @@ def test_a_wheelchair_off_the_plan_is_held_until_the_caller_decides():
     assert fresh.command(off, np.zeros(2))[0] > 0.0
 
 
+def _drive_then_turn() -> Maneuver:
+    """0.5 m forwards from the origin, a quarter turn to the left on the spot, 0.5 m forwards again."""
+    poses = np.array([[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [0.5, 0.0, 0.0], [0.5, 0.0, math.pi / 4],
+                      [0.5, 0.0, math.pi / 2], [0.5, 0.25, math.pi / 2], [0.5, 0.5, math.pi / 2]])
+    kinds = np.array([0, FORWARD, FORWARD, ROTATE, ROTATE, FORWARD, FORWARD], dtype=np.int8)
+    return Maneuver(poses, kinds, 0.0, 0)
+
+
+@pytest.mark.parametrize("beside, held", [(0.02, False), (0.10, True)])
+def test_a_turn_on_the_spot_is_held_where_it_was_not_planned(beside, held):
+    # The driven segment ended `beside` metres to the side of where the turn was planned: a few centimetres off
+    # the turn goes ahead (whatever the heading), farther off its swing was never checked, so the caller decides.
+    tracker = ManeuverTracker(_drive_then_turn(), ManeuverConfig(), 0.1)
+    tracker.index = 1  # the drive is done
+    assert tracker.turn_next
+    command = tracker.command(np.array([0.5, beside, 0.1]), np.zeros(2))
+    assert tracker.off_plan is held
+    assert bool(command[1] == 0.0) is held
+
+
 def test_the_remaining_cost_is_the_search_cost_without_its_clearance_term():
     # In the middle of a 4 m corridor no motion comes within the clearance influence: the costs agree.
     config = ManeuverConfig()

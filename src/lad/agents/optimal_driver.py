@@ -39,7 +39,7 @@ from lad.control.path_conflicts import first_conflict
 from lad.control.path_geometry import point_along_path, point_to_path_distance
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
 from lad.control.recovery import EscapeConfig, EscapeRecovery, escape_step, needs_escape_one
-from lad.control.rollout import MODE_TURN_TO_GOAL, back_up_clear
+from lad.control.rollout import MODE_TURN_BLOCKED, MODE_TURN_TO_GOAL, back_up_clear
 from lad.core.errors import ConfigError
 from lad.world.course import Course
 
@@ -144,7 +144,10 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
         else:
             rest_waited[b] += period
         idle = rest_waited[b] >= rest_params[2] - 1e-9
-        stalled[b] = (slow or held or idle) and active[b] and not maneuvering[b] and not escaping[b]
+        # Turning on the spot where no way round is clear (away from the goal: there the maneuver to the goal's
+        # pose above is the answer) will stall part-way: maneuver now, from here, not after the wasted turn.
+        blocked_turn = dwa_mode[b] == MODE_TURN_BLOCKED and not at_goal
+        stalled[b] = (slow or held or idle or blocked_turn) and active[b] and not maneuvering[b] and not escaping[b]
         if stalled[b] or maneuvering[b] or escaping[b]:
             best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
             rest_waited[b] = 0.0
@@ -491,9 +494,11 @@ class OptimalDriver:
         twist = tracker.command(pose, velocity)
         if tracker.off_plan or tracker.failed:
             fresh = self._replan_maneuver(pose, tracker)
-            if fresh is not None and not tracker.failed and fresh.maneuver.cost > (
+            # A few centimetres off before a driven segment, a detour (turns back and forth) may cost more than
+            # going on; before a turn on the spot, the swing from here is not the one that was checked.
+            if fresh is not None and not tracker.failed and not tracker.turn_next and fresh.maneuver.cost > (
                     tracker.remaining_cost() + self.config.carry_on_slack):
-                fresh = None  # a few centimetres off: a detour (turns back and forth) costs more than going on
+                fresh = None
             if fresh is not None:
                 self._trackers[b] = tracker = fresh
                 twist = tracker.command(pose, velocity)

@@ -176,7 +176,8 @@ class DWAResult:
     admissible: np.ndarray  # (B,) int number of admissible rollouts
     mode: np.ndarray  # (B,) int8: 0 follow the path, 1 turn on the spot to the path, 2 to the goal, 3 stopped
     #   (3 with status OK: at rest and choosing to stay at rest short of the goal, a dead end until the path
-    #   changes; with ARRIVED or NO_VALID_CONTROL: braking)
+    #   changes; with ARRIVED or NO_VALID_CONTROL: braking), 4 turning on the spot where neither way round
+    #   is clear (the turn will stop part-way; see lad.control.rollout.MODE_TURN_BLOCKED)
     weights: np.ndarray = field(repr=False)  # (C,) the weights the costs were summed with
     critic_names: tuple[str, ...] = CRITICS
 

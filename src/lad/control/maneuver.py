@@ -467,6 +467,11 @@ class ManeuverTracker:
         return self.failed or self.index >= len(self.segments)
 
     @property
+    def turn_next(self) -> bool:
+        """The current segment is a turn on the spot."""
+        return self.index < len(self.segments) and self.segments[self.index][0] == ROTATE
+
+    @property
     def target(self) -> np.ndarray:
         """``(3,)`` where the maneuver ends."""
         return self.maneuver.poses[-1]
@@ -517,11 +522,12 @@ class ManeuverTracker:
                     return np.zeros(2)
                 self._checked = self.index
                 start = poses[0]
-                # Only a driven segment is sensitive to where it starts (a turn on the spot is checked with a
-                # lead of swing), and so close to the end a fresh search finds nothing better.
-                if kind != ROTATE and math.hypot(pose[0] - self.target[0], pose[1] - self.target[1]) > 0.25 and (
+                # A turn on the spot is insensitive to the heading it starts from (it is checked with a lead of
+                # swing), not to where: a few centimetres to one side its swing may meet a wall. So close to the
+                # end a fresh search finds nothing better.
+                if math.hypot(pose[0] - self.target[0], pose[1] - self.target[1]) > 0.25 and (
                         math.hypot(pose[0] - start[0], pose[1] - start[1]) > cfg.replan_xy
-                        or abs(_wrap_py(pose[2] - start[2])) > cfg.replan_yaw):
+                        or (kind != ROTATE and abs(_wrap_py(pose[2] - start[2])) > cfg.replan_yaw)):
                     self.off_plan = True
                     return np.zeros(2)
             twist = self._follow(kind, poses, pose, velocity)

@@ -60,9 +60,13 @@ _NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
 
 _AT_REST = 1e-3  # [m/s or rad/s] below this a velocity is zero (the dynamics reach zero exactly)
 _MAX_BRAKING_STEPS = 1000  # a turn on the spot brakes to a stop in far fewer steps (inputs are finite)
+_SWING_STEP = 0.02  # [m] of the footprint's farthest point between two checked headings of a whole turn
+_KEEP_TURNING = 0.5  # [rad] a turn under way goes on the long way round when that is at most this much longer
 
-#: ``DWAResult.mode`` codes: what the controller was doing.
-MODE_FOLLOW, MODE_TURN_TO_PATH, MODE_TURN_TO_GOAL, MODE_STOPPED = 0, 1, 2, 3
+#: ``DWAResult.mode`` codes: what the controller was doing. ``MODE_TURN_BLOCKED``: turning on the spot (to the
+#: path or to the goal's heading) where the footprint's swing meets a wall whichever way round it turns, so the
+#: turn, greedy, will stop part-way: a maneuver (back up, turn, go again) is the way out.
+MODE_FOLLOW, MODE_TURN_TO_PATH, MODE_TURN_TO_GOAL, MODE_STOPPED, MODE_TURN_BLOCKED = 0, 1, 2, 3, 4
 
 
 def pack_params(config, goal_checker, max_speed: float) -> np.ndarray:
@@ -283,6 +287,38 @@ def _brake(v_now, w_now, limits, period, commands, b):
 
 
 @nb.njit(cache=True)
+def swing_clear(x, y, yaw0, delta, field, inv_res, offset, circles, reach, threshold):
+    """Whether the footprint, turning on the spot at grid-frame ``(x, y)`` from ``yaw0`` through ``delta``
+    [rad] (signed), keeps ``threshold`` [m] of clearance at every heading on the way (checked every
+    ``_SWING_STEP`` of the farthest covering circle's swing, ``reach`` [m] from base_link's origin)."""
+    n = int(math.ceil(abs(delta) * reach / _SWING_STEP))
+    for i in range(1, n + 1):
+        yaw = yaw0 + delta * (i / n)
+        if footprint_clearance_at(field, inv_res, offset, circles, x, y, math.cos(yaw), math.sin(yaw)) < threshold:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, reach, threshold):
+    """The signed turn on the spot [rad] from ``yaw0`` to ``target_yaw`` at grid-frame ``(x, y)``: the way of
+    the current turn (``w_now`` [rad/s] beyond the oscillation deadband) when it is at most ``_KEEP_TURNING``
+    longer than the short way, else the short way, else the long way round, the first whose whole swing
+    keeps ``threshold`` [m] of clearance (:func:`swing_clear`); 0.0 when none does."""
+    short_way = (target_yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+    long_way = short_way - math.copysign(2.0 * math.pi, short_way)
+    if abs(w_now) > OSCILLATION_ANGULAR_DEADBAND and w_now * short_way < 0.0 \
+            and abs(long_way) <= abs(short_way) + _KEEP_TURNING \
+            and swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach, threshold):
+        return long_way
+    if swing_clear(x, y, yaw0, short_way, field, inv_res, offset, circles, reach, threshold):
+        return short_way
+    if swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach, threshold):
+        return long_way
+    return 0.0
+
+
+@nb.njit(cache=True)
 def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
               params, weights, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
     """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
@@ -298,6 +334,7 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
     ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
     inv_res, offset = grid_params[0], grid_params[1]
     circle_reach = np.sqrt(circles[:, 0] ** 2 + circles[:, 1] ** 2)  # (n,) [m] from base_link's origin
+    reach = np.max(circle_reach + circles[:, 2])  # [m] of the footprint's farthest point
     bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
     moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
     local_xy = np.empty((int(params[_N_LOCAL]), 2))
@@ -358,9 +395,21 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
         # Starting closer than the margin, a rollout may move but must not get any closer (a recovery's cue).
         threshold = min(margin, clearance_now)
         between = 0.5 if clearance_now >= margin else 0.0
+        # Which way to turn: the way the wheelchair is already turning, when that is not much longer than the
+        # short way; else the short way; else the long way round: the first whose whole swing to the target
+        # heading keeps the footprint clear (turning greedily, the wheelchair would stop against a wall part-way,
+        # or swap directions where the target lies nearly behind it, and have to undo the turn). ``turn`` [rad]
+        # is then the signed turn the rotation critic measures what is left of; 0 when no way is clear (greedy).
+        heading_error = rotate_to_goal_cost(yaw0, target_yaw)
+        turn = 0.0
+        blocked = False
+        if rotate and heading_error > params[_YAW_TOL]:
+            turn = choose_turn(x0, y0, yaw0, w_now, target_yaw, field, inv_res, offset, circles, reach, threshold)
+            if turn != 0.0:
+                heading_error = abs(turn)
+            blocked = turn == 0.0
         # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
         # drive instead.
-        heading_error = rotate_to_goal_cost(yaw0, target_yaw)
         for _attempt in range(2):
             v_lo, v_hi, w_lo, w_hi = dynamic_window(v_now, w_now, limits, period)
             n_v_b = n_v
@@ -393,7 +442,10 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
                         # period adds and stall the turn; admissibility keeps it safe.
                         raw[PATH_DIST] = raw[PATH_ALIGN] = raw[GOAL_DIST] = raw[GOAL_ALIGN] = raw[PATH_ANGLE] = 0.0
                         raw[FOOTPRINT_CLEARANCE] = 0.0
-                        raw[ROTATE_TO_GOAL] = rotate_to_goal_cost(stop_yaw, target_yaw)
+                        if turn == 0.0:
+                            raw[ROTATE_TO_GOAL] = rotate_to_goal_cost(stop_yaw, target_yaw)
+                        else:  # what is left of the chosen turn (turning the other way adds to it)
+                            raw[ROTATE_TO_GOAL] = abs(turn - ((stop_yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi))
                     else:
                         v_mean = ramp_mean(v_now, v, limits[3], period)
                         step_length = abs(v) * math.hypot(ix, iy)
@@ -462,6 +514,8 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
             # plan often finds a way out), so it is flagged, not failed.
             if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:
                 mode[b] = MODE_STOPPED
+            elif rotate and blocked:  # turning, greedily, where no way round is clear: the caller's cue
+                mode[b] = MODE_TURN_BLOCKED
         else:
             status[b] = _NO_VALID_CONTROL
             mode[b] = MODE_STOPPED
