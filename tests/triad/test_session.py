@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from lad.agents.help_policy import HelpPolicy
+from lad.agents.instructor import InstructorConfig
 from lad.control.arbitration import Steering
 from lad.core.errors import ConfigError
 from lad.sim.spec_yaml import get_spec
@@ -109,6 +110,23 @@ def test_who_sits_in_a_seat_changes_while_driving(course, spec):
         helped.append(v["steering"][0] == Steering.ASSISTANT)
     assert max(gaps) > 0.05 and all(helped)
     assert session.trace().drivers == ("driver-3",)
+
+
+def test_reaching_a_goal_restarts_the_instructors_patience(course, spec):
+    # An instructor who finds everyone stuck (nobody drives 50 m within 2 s) steps in as soon as a wheelchair
+    # has been watched for longer than the patience: after every placement, and after every goal reached.
+    config = InstructorConfig(patience=2.0, check_period=1.0, min_progress=50.0)
+    session = _triad(course, spec, max_lap_time=120.0, instructor=config).start_lap(SHORT_TRACK, seed=3)
+    events = []
+    while not session.done:
+        tick = session.step()
+        events += [("goal", tick.index)] * len(tick.reached)
+        events += [("moved", tick.index)] * int(tick.values["intervention"][0])
+    goals = [t for kind, t in events if kind == "goal"]
+    assert len(goals) == len(SHORT_TRACK) - 1
+    first_goal = goals[0]
+    next_move = next(t for kind, t in events if kind == "moved" and t > first_goal)
+    assert next_move - first_goal > config.patience / session.dt  # not before the patience has run out again
 
 
 def test_an_endless_session_drives_on_to_random_goals(course, spec):

@@ -24,7 +24,8 @@ from lad.world.reachability import ConfigurationSpace
 class InstructorConfig:
     """When the instructor steps in and where it puts the wheelchair."""
 
-    patience: float = 10.0  # [s] stuck for longer than this triggers an intervention
+    patience: float = 10.0  # [s] stuck for longer than this triggers an intervention (counted from the lap's
+    #   start, the last intervention, or the last goal reached: reaching a goal is progress)
     min_progress: float = 0.3  # [m] moving less than this within `patience` counts as stuck
     beyond: float = 1.0  # [m] along the path past the closest point
     search_step: float = 0.1  # [m] further along the path until the footprint fits

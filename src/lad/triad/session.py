@@ -391,6 +391,9 @@ class TriadSession:
         track, n = self.track, self.batch_size
         if self.progress is not None:
             self.progress(self.reached, n * (len(track) - 1))
+        # Reaching a goal is progress: the instructor's patience starts again from here (turning to a goal's
+        # heading in a dead end and round again for the next one is not being stuck).
+        self.instructor.forget(int(b), self.obs.poses[b])
         self._goal_index[b] += 1
         if self._goal_index[b] < len(track):
             self._goal[b] = track[self._goal_index[b]]
