@@ -119,7 +119,9 @@ def make_regressor(model: str, params: dict, *, n_features: int, seed: int):
                                               "random_state": seed, **p})
     if model.startswith("svr-"):
         kernel = {"svr-linear": "linear", "svr-rbf": "rbf", "svr-poly": "poly"}[model]
-        return SVR(**{"kernel": kernel, "C": 1.0, "epsilon": 0.05, "degree": 2, "gamma": "scale",
+        # coef0 = 1: the polynomial kernel (1 + γ x·y)^d, as the thesis' (MATLAB's); scikit-learn's default 0
+        # leaves only the terms of degree d (no linear ones), which fitted no better than the mean on 4-input codes.
+        return SVR(**{"kernel": kernel, "C": 1.0, "epsilon": 0.05, "degree": 2, "gamma": "scale", "coef0": 1.0,
                       "max_iter": 200_000, **p})
     if model == "random-forest":
         return RandomForestRegressor(**{"n_estimators": 100, "min_samples_leaf": 5, "max_features": 0.5,
