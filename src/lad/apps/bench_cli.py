@@ -18,6 +18,7 @@ app = typer.Typer(help="Benchmarks against the performance budget.\n\nExample: l
 _MARK_BEGIN, _MARK_END = "<!-- bench:sim:begin -->", "<!-- bench:sim:end -->"
 _MARK_BEGIN_TRIAD, _MARK_END_TRIAD = "<!-- bench:triad:begin -->", "<!-- bench:triad:end -->"
 _MARK_BEGIN_DATA, _MARK_END_DATA = "<!-- bench:data:begin -->", "<!-- bench:data:end -->"
+_MARK_BEGIN_DRIVER, _MARK_END_DRIVER = "<!-- bench:driver:begin -->", "<!-- bench:driver:end -->"
 
 
 def sim_table(result: dict) -> Table:
@@ -220,3 +221,84 @@ def inference(
                  f"cores: {result['source']}{params}.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE))
         console.print(f"recorded in {record_to}")
+
+
+def _seed_range(text: str) -> range:
+    """``A:B`` (seeds A to B - 1) or a single seed ``A``."""
+    try:
+        first, _, last = text.partition(":")
+        seeds = range(int(first), int(last)) if last else range(int(first), int(first) + 1)
+    except ValueError:
+        raise typer.BadParameter(f"{text!r}: give seeds as A:B (A to B - 1), e.g. 20:40, or one seed") from None
+    if not seeds:
+        raise typer.BadParameter(f"{text!r} holds no seed: B must be above A")
+    return seeds
+
+
+@app.command("driver")
+def driver(
+    seeds: str = typer.Option("20:40", help="Seeds A:B (A to B - 1): one lap of every track per seed."),
+    courses: str = typer.Option("all", help="Comma-separated built-in courses, or 'all'."),
+    wheelchair: str = typer.Option("arta", help="Wheelchair spec."),
+    workers: int = typer.Option(0, min=0, help="Processes (0: the CPU count)."),
+    max_lap_time: float = typer.Option(600.0, min=1.0, help="[s] a lap not finished by then is over time."),
+    json_out: bool = typer.Option(False, "--json", help="Print every lap's outcome as JSON instead of a table."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """The optimal driver on every track of the built-in courses, one lap per seed: the laps that needed the
+    instructor, touched a wall or ran out of time (issue 3 asks for none), per track.
+
+    Example: lad bench driver --seeds 20:40 --record docs/benchmarks.md
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from lad.evaluate.driver_sweep import outcomes_as_dicts, summarise, sweep_driver
+    from lad.triad.loop import TriadConfig
+    from lad.world.catalogue import list_courses
+
+    seed_range = _seed_range(seeds)
+    names = [c.name for c in list_courses()] if courses == "all" else [c.strip() for c in courses.split(",") if c]
+    console = Console(stderr=True)
+    columns = (TextColumn("laps"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("laps", total=None)
+        outcomes = sweep_driver(names, seed_range, wheelchair=wheelchair, workers=workers or None,
+                                config=TriadConfig(max_lap_time=max_lap_time),
+                                progress=lambda done, total: bar.update(task, completed=done, total=total))
+    rows = summarise(outcomes)
+    if json_out:
+        print(json.dumps(outcomes_as_dicts(outcomes), indent=2))
+    else:
+        table = Table(title=f"lad bench driver: seeds {seed_range.start}–{seed_range.stop - 1}", title_justify="left")
+        for column in ("course", "track", "laps", "not clean", "interventions", "contact ticks", "over time",
+                       "mean lap [s]", "max lap [s]", "seeds not clean"):
+            table.add_column(column, justify="left" if column in ("course", "seeds not clean") else "right")
+        for row in rows:
+            table.add_row(*_driver_cells(row))
+        Console().print(table)
+    if record_to is not None:
+        import platform
+
+        command = f"lad bench driver --seeds {seeds}" + (f" --courses {courses}" if courses != "all" else "") + (
+            f" --wheelchair {wheelchair}" if wheelchair != "arta" else "") + (
+            f" --max-lap-time {max_lap_time:g}" if max_lap_time != 600.0 else "")
+        lines = [_MARK_BEGIN_DRIVER, f"Measured {date.today().isoformat()} with `{command}` (Python "
+                 f"{platform.python_version()}). A lap is *clean* when it finishes with no instructor intervention "
+                 "and no contact.", "",
+                 "| course | track | laps | not clean | interventions | contact ticks | over time | mean lap [s] | "
+                 "max lap [s] | seeds not clean |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+        lines += ["| " + " | ".join(_driver_cells(row)) + " |" for row in rows]
+        lines.append(_MARK_END_DRIVER)
+        record("\n".join(lines), record_to, (_MARK_BEGIN_DRIVER, _MARK_END_DRIVER))
+        console.print(f"recorded in {record_to}")
+
+
+def _driver_cells(row: dict) -> list[str]:
+    """A :func:`lad.evaluate.driver_sweep.summarise` row as table cells."""
+    def seconds(value: float) -> str:
+        return "—" if value != value else f"{value:.1f}"
+
+    return [str(row["course"]), str(row["track"]), str(row["laps"]), str(row["not_clean"]),
+            str(row["interventions"]), str(row["contact_ticks"]), str(row["over_time"]),
+            seconds(row["mean_lap_time"]), seconds(row["max_lap_time"]),
+            ", ".join(map(str, row["seeds_not_clean"])) or ("" if row["course"] == "all" else "—")]
