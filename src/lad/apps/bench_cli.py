@@ -270,9 +270,10 @@ def driver(
         print(json.dumps(outcomes_as_dicts(outcomes), indent=2))
     else:
         table = Table(title=f"lad bench driver: seeds {seed_range.start}–{seed_range.stop - 1}", title_justify="left")
-        for column in ("course", "track", "laps", "not clean", "interventions", "contact ticks", "over time",
+        for column in ("course", "track", "laps", "not clean", "interv.", "contact ticks", "over time",
                        "mean lap [s]", "max lap [s]", "seeds not clean"):
-            table.add_column(column, justify="left" if column in ("course", "seeds not clean") else "right")
+            table.add_column(column, justify="left" if column in ("course", "seeds not clean") else "right",
+                             no_wrap=column == "course")
         for row in rows:
             table.add_row(*_driver_cells(row))
         Console().print(table)
