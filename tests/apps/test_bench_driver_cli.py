@@ -7,6 +7,7 @@ import json
 from typer.testing import CliRunner
 
 from lad.apps.bench_cli import app
+from lad.core.errors import InputError
 
 
 def test_the_command_prints_the_laps_and_records_the_table(tmp_path):
@@ -20,5 +21,5 @@ def test_the_command_prints_the_laps_and_records_the_table(tmp_path):
         ("test", 1, 0, None), ("test", 2, 0, None)]  # over time (20 s), not NaN: strict JSON
     text = doc.read_text()
     assert "lad bench driver --seeds 0:1 --courses test --max-lap-time 20" in text and "| all |" in text
-    bad = runner.invoke(app, ["driver", "--seeds", "5:5"])
-    assert bad.exit_code != 0 and "holds no seed" in bad.output
+    bad = runner.invoke(app, ["driver", "--seeds", "5:5"])  # `lad` prints an InputError as one line
+    assert isinstance(bad.exception, InputError) and "holds no seed" in str(bad.exception)

@@ -225,13 +225,16 @@ def inference(
 
 def _seed_range(text: str) -> range:
     """``A:B`` (seeds A to B - 1) or a single seed ``A``."""
+    from lad.core.errors import InputError
+
     try:
         first, _, last = text.partition(":")
         seeds = range(int(first), int(last)) if last else range(int(first), int(first) + 1)
     except ValueError:
-        raise typer.BadParameter(f"{text!r}: give seeds as A:B (A to B - 1), e.g. 20:40, or one seed") from None
+        raise InputError("lad bench driver", "--seeds", text, "A:B (seeds A to B - 1), e.g. 20:40, or one seed") \
+            from None
     if not seeds:
-        raise typer.BadParameter(f"{text!r} holds no seed: B must be above A")
+        raise InputError("lad bench driver", "--seeds", text, "A:B with B above A (it holds no seed)")
     return seeds
 
 
