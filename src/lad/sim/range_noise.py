@@ -60,6 +60,16 @@ def mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
+@nb.njit(cache=True, inline="always")
+def _layer(word):
+    """One word's ziggurat draw: its layer (the low 8 bits), its sign (bit 8), ``|x|`` from the top 55 bits, and
+    whether ``x`` lies inside the layer's sure rectangle (then it is the sample)."""
+    index = np.intp(word & np.uint64(0xFF))
+    negative = (word >> np.uint64(8)) & np.uint64(1) != np.uint64(0)
+    a = (word >> np.uint64(9)) & _MANTISSA
+    return index, negative, a < _K[index], float(a) * _W[index]
+
+
 @nb.njit(cache=True)
 def _rejected(bits, index, negative, x):
     """The ziggurat's slow path for a word that fell outside layer ``index``'s sure rectangle: the wedge test,
@@ -81,12 +91,8 @@ def _rejected(bits, index, negative, x):
             return -x if negative else x
         # Outside the wedge: a fresh word, as from the top.
         state += _GOLDEN
-        word = mix64(state)
-        index = np.intp(word & np.uint64(0xFF))
-        negative = (word >> np.uint64(8)) & np.uint64(1) != np.uint64(0)
-        a = (word >> np.uint64(9)) & _MANTISSA
-        x = float(a) * _W[index]
-        if a < _K[index]:
+        index, negative, sure, x = _layer(mix64(state))
+        if sure:
             return -x if negative else x
 
 
@@ -94,11 +100,8 @@ def _rejected(bits, index, negative, x):
 def gaussian(key, u):
     """A standard normal sample, a pure function of ``key`` (uint64) and ``u`` (a non-negative int)."""
     word = mix64(key + (np.uint64(u) + np.uint64(1)) * _GOLDEN)
-    index = np.intp(word & np.uint64(0xFF))
-    negative = (word >> np.uint64(8)) & np.uint64(1) != np.uint64(0)
-    a = (word >> np.uint64(9)) & _MANTISSA
-    x = float(a) * _W[index]
-    if a < _K[index]:
+    index, negative, sure, x = _layer(word)
+    if sure:
         return -x if negative else x
     return _rejected(word, index, negative, x)
 
