@@ -307,13 +307,16 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
     keeps ``threshold`` [m] of clearance (:func:`swing_clear`); 0.0 when none does."""
     short_way = (target_yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
     long_way = short_way - math.copysign(2.0 * math.pi, short_way)
-    if abs(w_now) > OSCILLATION_ANGULAR_DEADBAND and w_now * short_way < 0.0 \
-            and abs(long_way) <= abs(short_way) + _KEEP_TURNING \
-            and swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach, threshold):
+    keep_turning = (abs(w_now) > OSCILLATION_ANGULAR_DEADBAND and w_now * short_way < 0.0
+                    and abs(long_way) <= abs(short_way) + _KEEP_TURNING)
+    long_clear = keep_turning and swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach,
+                                              threshold)
+    if long_clear:
         return long_way
     if swing_clear(x, y, yaw0, short_way, field, inv_res, offset, circles, reach, threshold):
         return short_way
-    if swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach, threshold):
+    # (The long way's swing was checked above only when the chair was already turning that way.)
+    if not keep_turning and swing_clear(x, y, yaw0, long_way, field, inv_res, offset, circles, reach, threshold):
         return long_way
     return 0.0
 
