@@ -44,3 +44,13 @@ def test_console_script_exit_status(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
+
+
+def test_table_headers_keep_their_units(capsys, monkeypatch):
+    """Rich reads "[m]" as markup and drops it unless escaped: the units must reach the terminal."""
+    monkeypatch.setenv("COLUMNS", "200")
+    assert main(["wheelchair", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "size L×W [m]" in out and "max turn [rad/s]" in out
+    assert main(["world", "list"]) == 0
+    assert "size [m]" in capsys.readouterr().out

@@ -26,3 +26,25 @@ def test_results_recorded_before_cpu_times_still_make_a_table():
            if not key.startswith("ticks_per_cpu") and key != "load_average"}
     result = {"single": old, "batch": old, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
     assert len(format_triad_report(result)) == 4
+
+
+def test_measure_triad_times_the_laps_it_reports():
+    from lad.evaluate.bench import measure_triad
+
+    result = measure_triad(batch=2, threads=1, lap_time=1.0, repeats=2)
+    assert result["batch"] == 2 and result["threads"] == 1
+    assert len(result["ticks_per_second_runs"]) == 2 and len(result["ticks_per_cpu_second_runs"]) == 2
+    assert result["ticks_per_second_runs"] == sorted(result["ticks_per_second_runs"])
+    assert all(rate > 0 for rate in result["ticks_per_second_runs"] + result["ticks_per_cpu_second_runs"])
+    assert result["ticks_per_second"] in result["ticks_per_second_runs"]
+    assert result["real_time_factor"] == result["ticks_per_second"] * 0.1
+
+
+def test_bench_triad_refuses_a_non_positive_repeat_count():
+    import pytest
+
+    from lad.core.errors import InputError
+    from lad.evaluate.bench import bench_triad
+
+    with pytest.raises(InputError, match="repeats"):
+        bench_triad(repeats=0)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 app = typer.Typer(
@@ -31,7 +32,7 @@ def info(bag: Path = typer.Argument(..., help="A ROS 1 .bag file, a ROS 2 bag di
     table = Table(title=f"{bag} ({found.storage}): {found.message_count} messages over {found.duration:.1f} s",
                   title_justify="left")
     for column in ("topic", "type", "messages", "rate [Hz]"):
-        table.add_column(column, justify="right" if column in ("messages", "rate [Hz]") else "left")
+        table.add_column(escape(column), justify="right" if column in ("messages", "rate [Hz]") else "left")
     for name, topic in found.topics.items():
         rate = f"{topic.count / found.duration:.1f}" if found.duration > 0 and topic.count > 1 else ""
         table.add_row(name, topic.msgtype, str(topic.count), rate)

@@ -51,7 +51,7 @@ def _report_table(rows, title: str, **kwargs) -> Table:
     """A bench's rows (measure, unit, value, target, verdict) as a rich table."""
     table = Table(title=title, **kwargs)
     for column in ("measure", "unit", "value", "target", ""):
-        table.add_column(column, justify="left" if column in ("measure", "unit") else "right")
+        table.add_column(escape(column), justify="left" if column in ("measure", "unit") else "right")
     for row in rows:
         table.add_row(*(escape(cell) for cell in row))
     return table
@@ -109,7 +109,8 @@ def sim(
 def triad(
     json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
     batch: int = typer.Option(64, help="Batch size of the multi-core run."),
-    lap_time: float = typer.Option(60.0, help="[s] of simulated driving timed per run."),
+    lap_time: float = typer.Option(60.0, help="Seconds of simulated driving timed per run."),
+    repeats: int = typer.Option(5, min=1, help="Timed laps of each batch size; the table shows median (range)."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
     """Closed-loop ticks/s: lidar, the disabled driver's planner and DWA, the simulated assistant, arbitration,
@@ -121,7 +122,8 @@ def triad(
 
     console = Console(stderr=True)
     with console.status("benchmarking") as status:
-        result = bench_triad(batch=batch, lap_time=lap_time, progress=lambda m: status.update(f"benchmarking: {m}"))
+        result = bench_triad(batch=batch, lap_time=lap_time, repeats=repeats,
+                             progress=lambda m: status.update(f"benchmarking: {m}"))
     rows = format_triad_report(result)
     if json_out:
         print(json.dumps(result, indent=2))
@@ -129,7 +131,7 @@ def triad(
         Console().print(_report_table(rows, title="lad bench triad", title_justify="left"))
     if record_to is not None:
         m = result["machine"]
-        options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0)]
+        options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0), ("--repeats", repeats, 5)]
         command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d])
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
                  f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", ""]
@@ -142,7 +144,7 @@ def data(
     json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
     laps: int = typer.Option(20, min=1, help="Recorded laps the dataset is built from."),
     campaign_laps: int = typer.Option(1, min=1, help="Laps of the campaign timed with and without recording."),
-    lap_time: float = typer.Option(120.0, help="[s] each lap of the test course's track 1 is cut off after this."),
+    lap_time: float = typer.Option(120.0, help="Seconds after which each lap of the test course's track 1 is cut off."),
     repeats: int = typer.Option(3, min=1, help="Runs of each measurement; the table shows median (range)."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
@@ -244,7 +246,7 @@ def driver(
     courses: str = typer.Option("all", help="Comma-separated built-in courses, or 'all'."),
     wheelchair: str = typer.Option("arta", help="Wheelchair spec."),
     workers: int = typer.Option(0, min=0, help="Processes (0: the CPU count)."),
-    max_lap_time: float = typer.Option(600.0, min=1.0, help="[s] a lap not finished by then is over time."),
+    max_lap_time: float = typer.Option(600.0, min=1.0, help="Seconds after which a lap not finished is over time."),
     json_out: bool = typer.Option(False, "--json", help="Print every lap's outcome as JSON instead of a table."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
@@ -275,7 +277,7 @@ def driver(
         table = Table(title=f"lad bench driver: seeds {seed_range.start}–{seed_range.stop - 1}", title_justify="left")
         for column in ("course", "track", "laps", "not clean", "interv.", "contact ticks", "over time",
                        "mean lap [s]", "max lap [s]", "seeds not clean"):
-            table.add_column(column, justify="left" if column in ("course", "seeds not clean") else "right",
+            table.add_column(escape(column), justify="left" if column in ("course", "seeds not clean") else "right",
                              no_wrap=column == "course")
         for row in rows:
             table.add_row(*_driver_cells(row))

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -90,7 +91,7 @@ def status(directory: Path = typer.Argument(..., help="A campaign run directory.
     console = Console()
     table = Table(title=f"campaign {s.name} in {directory} (code {s.code_version})", title_justify="left")
     for column in ("experiment", "kind", "finished", "total"):
-        table.add_column(column, justify="left" if column in ("experiment", "kind") else "right")
+        table.add_column(escape(column), justify="left" if column in ("experiment", "kind") else "right")
     for experiment, kind, done, total in s.rows:
         table.add_row(experiment, kind, str(done), str(total))
     console.print(table)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -51,7 +52,7 @@ def build(
     test: str = typer.Option(None, help="Comma-separated test course(s)."),
     channels: int = typer.Option(72, help="K: scan groups after the valid average (a divisor of 720)."),
     window: int = typer.Option(20, help="T: frames per sample (20 = 2 s at 10 Hz)."),
-    near_range: float = typer.Option(0.3, help="[m] distance that reads 1 after inversion."),
+    near_range: float = typer.Option(0.3, help="Distance in metres that reads 1 after inversion."),
     help_weight: float = typer.Option(10.0, help="Sample weight of frames with help asked for."),
     no_help_weight: float = typer.Option(1.0, help="Sample weight of the other frames."),
     gaze: str = typer.Option("auto", help="auto | yes | no: include the driver's gaze."),
@@ -86,7 +87,7 @@ def _print_info(ds) -> None:
     table = Table(title=f"{ds.root}: {info['total_episodes']} episodes, {info['total_frames']} frames at "
                   f"{info['fps']:g} Hz, window {ds.window}", title_justify="left")
     for column in ("split", "courses", "episodes", "frames", "help fraction"):
-        table.add_column(column, justify="left" if column in ("split", "courses") else "right")
+        table.add_column(escape(column), justify="left" if column in ("split", "courses") else "right")
     for split in ("train", "validation", "test"):
         eps = [ds.episodes[i] for i in ds.episode_indices(split)]
         frames = sum(e["length"] for e in eps)
@@ -96,7 +97,7 @@ def _print_info(ds) -> None:
     console.print(table)
     shapes = Table(title="features (per frame; samples are windows of these)", title_justify="left")
     for column in ("feature", "dtype", "shape", "names"):
-        shapes.add_column(column)
+        shapes.add_column(escape(column))
     for name, feature in info["features"].items():
         names = feature["names"]
         shown = "" if names is None else ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")

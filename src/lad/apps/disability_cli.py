@@ -11,6 +11,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from lad.agents.disabilities import component_summary, get_disability, list_disabilities
@@ -56,7 +57,7 @@ def list_command() -> None:
     """
     table = Table(title="Disabilities")
     for column in ("name", "description", "components (in order)", "max |map offset|"):
-        table.add_column(column)
+        table.add_column(escape(column))
     for name in list_disabilities():
         disability = get_disability(name)
         components = "\n".join(component_summary(c, omit_defaults=True) for c in disability.components)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -41,7 +42,7 @@ def drive(
     wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
     laps: int = typer.Option(5, min=1, help="Laps, driven side by side in one batched run."),
     seed: int = typer.Option(0, help="Seed of the run: the same seed gives the same laps."),
-    max_lap_time: float = typer.Option(600.0, help="[s] a lap not finished by then counts as not finished."),
+    max_lap_time: float = typer.Option(600.0, help="Seconds after which a lap not finished counts as not finished."),
     out: Path = typer.Option(Path("out/drive"), help="Directory for the trace and the lap pictures."),
     record: Path = typer.Option(None, help="Also record the laps as a ROS 2 bag (MCAP): BAG for one lap, "
                                 "BAG/lap-N for several."),
@@ -99,7 +100,7 @@ def drive(
     table = Table(title=f"{the_course.name}, track {track}: {driver}, assistant {seat.assistant_name}, "
                   f"help {help_policy} — mean (std) over {laps} lap(s)", title_justify="left")
     for name in METRICS:
-        table.add_column(f"{name} [{UNITS[name]}]" if UNITS[name] else name, justify="right")
+        table.add_column(escape(f"{name} [{UNITS[name]}]" if UNITS[name] else name), justify="right")
     table.add_column("finished", justify="right")
     finished = int(np.isfinite(trace.finish_time).sum())
     table.add_row(*(str(summarise(metrics[name])) for name in METRICS), f"{finished}/{laps}")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -19,7 +20,7 @@ def _score_table(summary: dict, title: str) -> Table:
                "driver input MSE (help)"] + (["model vs optimal (help)", "target vs optimal (help)"] if with_optimal
                                              else [])
     for column in columns:
-        table.add_column(column, justify="left" if column in ("split", "course") else "right")
+        table.add_column(escape(column), justify="left" if column in ("split", "course") else "right")
     for split, entry in summary["splits"].items():
         for course, scores in {"(all)": entry, **entry["courses"]}.items():
             if course != "(all)" and len(entry["courses"]) == 1:

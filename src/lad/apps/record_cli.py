@@ -26,7 +26,7 @@ def record(
     help_policy: str = typer.Option("threshold", help="When the driver asks for help: always | never | threshold."),
     wheelchair: str = typer.Option("arta", help="A wheelchair preset or spec YAML."),
     seed: int = typer.Option(0, help="Campaign seed (each run's seed derives from it)."),
-    max_lap_time: float = typer.Option(600.0, help="[s] a lap is cut off after this."),
+    max_lap_time: float = typer.Option(600.0, help="Seconds after which a lap is cut off."),
     resume: bool = typer.Option(True, help="When --out holds this campaign's manifest (an interrupted run), "
                                 "record only the bags it does not list; --no-resume refuses an --out in use."),
 ) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import Progress
 from rich.table import Table
 
@@ -66,7 +67,7 @@ def stimuli(course: str = _COURSE, start: int = _START, goals: str = _GOALS, dri
     found = load_stimuli(course, start, goals, drives, driver, seed, cache, recorded, console)
     table = Table(title=f"study drives on {found.course.name} (cache {cache})")
     for col in ("drive", "start", "goal", "duration [s]", "ticks", "interventions"):
-        table.add_column(col)
+        table.add_column(escape(col))
     for d in found.drives:
         table.add_row(d.name, str(d.start), str(d.goal), f"{d.duration:.1f}", str(d.n_ticks), str(d.interventions))
     console.print(table)

@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from lad.sim.spec import WheelchairSpec, get_spec, list_specs, spec_to_yaml
@@ -41,7 +42,7 @@ def list_command() -> None:
     """
     table = Table(title="Wheelchair presets")
     for column in ("name", "size L×W [m]", "max fwd / rev [m/s]", "max turn [rad/s]", "scanners"):
-        table.add_column(column)
+        table.add_column(escape(column))
     for name in list_specs():
         spec = get_spec(name)
         size = f"{spec.length:.2f} × {spec.width:.2f}"

@@ -12,6 +12,7 @@ from pathlib import Path
 import typer
 import yaml
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 app = typer.Typer(
@@ -37,7 +38,7 @@ def list_cmd() -> None:
 
     table = Table(title="built-in courses")
     for column in ("name", "role", "generator", "size [m]", "goals", "tracks", "segments", "description"):
-        table.add_column(column, overflow="fold")
+        table.add_column(escape(column), overflow="fold")
     for entry in list_courses():
         course = get_course(entry.name)
         w, h = entry.size_m

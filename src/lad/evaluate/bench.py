@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 import numba as nb
 import numpy as np
 
+from lad.core.errors import InputError
 from lad.evaluate.wander import wander_twist
 from lad.sim.lidar import LidarRig
 from lad.sim.scanner import ScannerSpec
@@ -283,14 +284,18 @@ def _load_average() -> float | None:
         return None
 
 
-def bench_triad(*, batch: int = 64, lap_time: float = 60.0, progress: Callable[[str], None] | None = None) -> dict:
-    """The closed-loop benchmark (``lad bench triad``): one wheelchair on one core, ``batch`` on all cores."""
+def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5,
+                progress: Callable[[str], None] | None = None) -> dict:
+    """The closed-loop benchmark (``lad bench triad``): one wheelchair on one core, ``batch`` on all cores,
+    each the median of ``repeats`` timed laps."""
+    if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
+        raise InputError("bench_triad", "repeats", repeats, "a positive integer")
     say = progress or (lambda _msg: None)
     threads = nb.config.NUMBA_NUM_THREADS
     say("triad: one wheelchair, one core")
-    single = measure_triad(batch=1, threads=1, lap_time=lap_time)
+    single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats))
     say(f"triad: {batch} wheelchairs, {threads} threads")
-    many = measure_triad(batch=batch, threads=threads, lap_time=lap_time)
+    many = measure_triad(batch=batch, threads=threads, lap_time=lap_time, repeats=int(repeats))
     return {"machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
                         "numpy": np.__version__, "numba": nb.__version__},
             "single": single, "batch": many, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
