@@ -25,7 +25,7 @@ from lad.core.geometry import (
 from lad.sim.lidar import LidarRig, cast_scans, channel_of
 from lad.sim.lidar_bench import corridor_scene, free_poses
 from lad.sim.lidar_reference import reference_body_mask, reference_merge, reference_rig_scan, reference_scans
-from lad.sim.lidar_sweep import ATAN2_APPROX_ERROR, fast_atan2
+from lad.sim.lidar_sweep import ATAN2_APPROX_ERROR, beam_unit_vectors, fast_atan2, sweep_beams
 from lad.sim.scanner import ScannerSpec
 
 TWO_PI = 2.0 * math.pi
@@ -126,6 +126,26 @@ def test_sweep_equals_reference_on_segment_soups(seed, n_segments, layout, cull)
     origins = np.hstack([rng.uniform(-6, 6, size=(7, 2)), rng.uniform(-10, 10, size=(7, 1))])
     fast = cast_scans(segments, origins, *layout, cull_back_faces=cull)
     assert_same_ranges(fast, reference_scans(segments, origins, *layout, cull_back_faces=cull))
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), layout=layouts(), data=st.data())
+def test_sweeping_some_beams_gives_them_the_whole_scans_values(seed, layout, data):
+    # The rig casts only the beams its chair's body does not block; the others must not change.
+    rng = np.random.default_rng(seed)
+    segments = rng.uniform(-5, 5, size=(30, 4))
+    origin = np.hstack([rng.uniform(-6, 6, 2), rng.uniform(-10, 10, 1)])
+    angle_min, increment, n_beams, range_max = layout
+    first = data.draw(st.integers(0, n_beams - 1))
+    last = data.draw(st.integers(first, n_beams - 1))
+    whole = cast_scans(segments, origin, *layout, cull_back_faces=False)[0]
+    beam_cos, beam_sin = beam_unit_vectors(angle_min, increment, n_beams)
+    c, s = np.cos(origin[2]), np.sin(origin[2])  # as cast_scans rotates the beams
+    some = np.full(n_beams, np.inf)
+    sweep_beams(segments, origin[0], origin[1], origin[2], c * beam_cos - s * beam_sin, s * beam_cos + c * beam_sin,
+                angle_min, increment, range_max, False, first, last, some)
+    np.testing.assert_array_equal(some[first:last + 1], whole[first:last + 1])
+    assert np.isposinf(some[:first]).all() and np.isposinf(some[last + 1:]).all()
 
 
 def test_sweep_equals_reference_in_the_benchmark_scene():

@@ -48,7 +48,7 @@ from lad.sim.lidar_sweep import (
     as_segments,
     cast_scans,
     fast_atan2,
-    sweep_scan,
+    sweep_beams,
 )
 from lad.sim.range_noise import gaussian
 from lad.sim.scanner import ScannerSpec
@@ -57,8 +57,9 @@ __all__ = ["LidarRig", "all_finite", "body_occlusion_mask", "cast_scans", "chann
 
 # Columns of LidarRig's static tables.
 _MX, _MY, _MYAW, _ANGLE_MIN, _INCREMENT, _RANGE_MIN, _RANGE_MAX = range(7)  # scanner table (S, 7)
-_COS, _SIN, _BX, _BY, _DX, _DY, _STD = range(7)  # beam table (T, 7): beam, base_link mount and direction
-_CHANNEL, _NOISE = range(2)  # beam index table (T, 2): no-return channel, noise column (-1: blocked)
+_COS, _SIN, _BX, _BY, _DX, _DY, _STD = range(7)  # beam table (7, T): beam, base_link mount and direction
+_CHANNEL, _NOISE = range(2)  # beam index table (2, T): no-return channel, noise column (-1: blocked)
+_LO, _HI, _FIRST, _LAST = range(4)  # span table (S, 4): the scanner's beams lo:hi, cast first..last of them
 _NO_NOISE = np.empty(0, dtype=np.uint64)
 
 
@@ -76,13 +77,23 @@ def channel_of(x: float, y: float, n_channels: int) -> int:
 @nb.njit(cache=True, inline="always")
 def _settled_channel(q: float, x: float, y: float, n_channels: int) -> int:
     """:func:`channel_of` from ``q``, the fast channel coordinate ``fast_atan2(y, x) * n_channels / 2 pi``."""
-    per_radian = n_channels / (2.0 * math.pi)
-    if abs(q - math.floor(q) - 0.5) <= 2.0 * ATAN2_APPROX_ERROR * per_radian + 1e-9:
+    if _near_boundary(q, n_channels):
         q = math.atan2(y, x) / (2.0 * math.pi / n_channels)
-    c = int(np.rint(q))
-    if c < 0:
-        c += n_channels
-    return c if c < n_channels else c - n_channels
+    return _wrapped(int(np.rint(q)), n_channels)
+
+
+@nb.njit(cache=True, inline="always")
+def _near_boundary(q: float, n_channels: int) -> bool:
+    """Whether the fast channel coordinate ``q`` is too near a boundary between channels to round it."""
+    per_radian = n_channels / (2.0 * math.pi)
+    return abs(q - math.floor(q) - 0.5) <= 2.0 * ATAN2_APPROX_ERROR * per_radian + 1e-9
+
+
+@nb.njit(cache=True, inline="always")
+def _wrapped(c: int, n_channels: int) -> int:
+    """Channel ``c`` in ``-n_channels <= c <= n_channels`` wrapped into ``[0, n_channels)``."""
+    c = c + n_channels if c < 0 else c
+    return c - n_channels if c >= n_channels else c
 
 
 @nb.njit(cache=True)
@@ -104,31 +115,31 @@ def all_finite(a) -> bool:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, dirx,
-             diry):
+def _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry):
     """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,)."""
     x, y, yaw = poses[b, 0], poses[b, 1], poses[b, 2]
     c, s = math.cos(yaw), math.sin(yaw)
+    noisy = keys.shape[0] > 0
     for k in range(scanners.shape[0]):
         mx, my = scanners[k, _MX], scanners[k, _MY]
         sx, sy, syaw = x + c * mx - s * my, y + s * mx + c * my, yaw + scanners[k, _MYAW]
-        lo, hi = offsets[k], offsets[k + 1]
+        lo, hi, first, last = spans[k, _LO], spans[k, _HI], spans[k, _FIRST], spans[k, _LAST]
         n = hi - lo
-        _beam_directions(math.cos(syaw), math.sin(syaw), beams[lo:hi, _COS], beams[lo:hi, _SIN], dirx[:n],
-                         diry[:n])
+        _beam_directions(math.cos(syaw), math.sin(syaw), beams[_COS, lo + first:lo + last + 1],
+                         beams[_SIN, lo + first:lo + last + 1], dirx[first:last + 1], diry[first:last + 1])
         row = raw[b, lo:hi]
         row[:] = np.inf
         range_min, range_max = scanners[k, _RANGE_MIN], scanners[k, _RANGE_MAX]
-        sweep_scan(segments, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN],
-                   scanners[k, _INCREMENT], range_max, cull_back_faces, row)
+        sweep_beams(segments, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN], scanners[k, _INCREMENT],
+                    range_max, cull_back_faces, first, last, row)
         for j in range(n):
-            column = beam_index[lo + j, _NOISE]
+            column = beam_index[_NOISE, lo + j]
             r = row[j]
             if column < 0:
                 row[j] = np.nan
             elif r < np.inf:
-                if keys.shape[0] > 0:
-                    r += gaussian(keys[b], column) * beams[lo + j, _STD]
+                if noisy:
+                    r += gaussian(keys[b], column) * beams[_STD, lo + j]
                 if r < range_min:
                     r = np.nan
                 elif r > range_max:
@@ -136,43 +147,46 @@ def _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, keys, cul
                 row[j] = r
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _merge_row(raw_row, beams, beam_index, merged_row):
     """Bin one wheelchair's raw readings (T,) into ``merged_row`` (n_channels,); see the module docstring.
 
-    Two passes: the hit points and their fast channel coordinates for every beam, in a loop without branches
-    that the compiler vectorises (no-return and invalid beams give values the second pass ignores), then the
-    binning, beam by beam.
+    Two passes: every beam's channel and range from base_link in a loop without branches that the compiler
+    vectorises (a no-return beam takes its static channel and +inf; an invalid one gives values the second
+    pass ignores), then the binning, beam by beam, which settles the rare channels near a boundary with libm.
     """
     n_channels, n = merged_row.shape[0], raw_row.shape[0]
     per_radian = n_channels / (2.0 * math.pi)
-    xs, ys, qs = np.empty(n), np.empty(n), np.empty(n)
+    channels, ranges, near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.bool_)
     for i in range(n):
         r = raw_row[i]
-        x = beams[i, _BX] + r * beams[i, _DX]
-        y = beams[i, _BY] + r * beams[i, _DY]
-        xs[i], ys[i], qs[i] = x, y, fast_atan2(y, x) * per_radian
+        x = beams[_BX, i] + r * beams[_DX, i]
+        y = beams[_BY, i] + r * beams[_DY, i]
+        q = fast_atan2(y, x) * per_radian
+        c = _wrapped(int(np.rint(q)), n_channels)
+        returned = r < np.inf
+        near[i] = returned & _near_boundary(q, n_channels)
+        channels[i] = c if returned else beam_index[_CHANNEL, i]
+        ranges[i] = math.sqrt(x * x + y * y) if returned else np.inf  # [m] from base_link
     merged_row[:] = np.nan
     for i in range(n):
         r = raw_row[i]
         if r != r:
             continue
-        if r == np.inf:
-            c = beam_index[i, _CHANNEL]
-            m = merged_row[c]
-            merged_row[c] = np.inf if m != m else m
-            continue
-        x, y = xs[i], ys[i]
-        rho = math.sqrt(x * x + y * y)
-        c = _settled_channel(qs[i], x, y, n_channels)
+        c = channels[i]
+        if near[i]:  # about one beam in a thousand
+            x = beams[_BX, i] + r * beams[_DX, i]
+            y = beams[_BY, i] + r * beams[_DY, i]
+            c = _wrapped(int(np.rint(math.atan2(y, x) / (2.0 * math.pi / n_channels))), n_channels)
+        rho = ranges[i]
         m = merged_row[c]
-        merged_row[c] = m if m <= rho else rho  # a select, not a branch; nan and +inf give way
+        merged_row[c] = m if m <= rho else rho  # a select, not a branch; nan gives way (+inf to a hit)
 
 
 @nb.njit(cache=True, inline="always")
-def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
+def _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
              identity_merge, dirx, diry):
-    _raw_row(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, dirx, diry)
+    _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry)
     if identity_merge:
         merged[b, :] = raw[b, :]
     elif merged.shape[0] > 0:
@@ -180,27 +194,25 @@ def _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cul
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
+def _rig_serial(segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                 identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
-    dirx = np.empty(beams.shape[0])
-    diry = np.empty(beams.shape[0])
+    dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
     for b in range(raw.shape[0]):
-        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
+        _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                  identity_merge, dirx, diry)
     return True
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
+def _rig_parallel(segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                   identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
     for b in nb.prange(raw.shape[0]):
-        dirx = np.empty(beams.shape[0])
-        diry = np.empty(beams.shape[0])
-        _rig_one(b, segments, poses, scanners, offsets, beams, beam_index, keys, cull_back_faces, raw, merged,
+        dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
+        _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                  identity_merge, dirx, diry)
     return True
 
@@ -285,6 +297,10 @@ class LidarRig:
                                 expected="a mount at the footprint's edge or outside it, or a rig built with "
                                 "footprint=None for a scanner mounted above the body")
         self.blocked = np.concatenate(blocked)  # (T,) bool, beams the body occludes
+        # Each scanner's beams lo:hi in the raw scans, and first..last, those it casts: the body blocks the rest.
+        clear = [np.flatnonzero(~mask) for mask in blocked]
+        self.spans = np.array([[lo, hi, beams[0], beams[-1]] for lo, hi, beams
+                               in zip(self.offsets[:-1], self.offsets[1:], clear, strict=True)], dtype=np.int64)
         self.scanner_table = np.array([[s.x, s.y, s.yaw, s.angle_min, s.angle_increment, s.range_min,
                                         s.range_max] for s in self.scanners])  # (S, 7), columns _MX.._RANGE_MAX
         per_beam = np.repeat(self.scanner_table, counts, axis=0)  # (T, 7)
@@ -295,18 +311,18 @@ class LidarRig:
         dy = sin_mount * beam_cos + cos_mount * beam_sin
         std = np.repeat([sc.noise_std for sc in self.scanners], counts)  # (T,) [m]
         self.beam_table = np.ascontiguousarray(np.stack(
-            [beam_cos, beam_sin, per_beam[:, _MX], per_beam[:, _MY], dx, dy, std], axis=1))  # (T, 7)
+            [beam_cos, beam_sin, per_beam[:, _MX], per_beam[:, _MY], dx, dy, std]))  # (7, T)
         no_return = per_beam[:, [_MX, _MY]] + per_beam[:, [_RANGE_MAX]] * np.stack([dx, dy], axis=1)  # (T, 2)
         self.n_noisy = int(np.count_nonzero(~self.blocked)) if std.any() else 0  # noisy beams per wheelchair
         noise_column = np.where(self.blocked, -1, np.cumsum(~self.blocked) - 1)
         self.beam_index = np.ascontiguousarray(np.stack(
-            [_channels_of(no_return, self.n_channels), noise_column], axis=1))  # (T, 2) int64
+            [_channels_of(no_return, self.n_channels), noise_column]))  # (2, T) int64
         only = self.scanners[0]
         self.identity_merge = (len(self.scanners) == 1 and only.full_circle
                                and only.n_beams == self.n_channels and only.angle_min == 0.0
                                and only.x == 0.0 and only.y == 0.0 and only.yaw == 0.0)
-        for table in (self.offsets, self.blocked, self.scanner_table, self.beam_table, self.beam_index,
-                      self.footprint):
+        for table in (self.offsets, self.spans, self.blocked, self.scanner_table, self.beam_table,
+                      self.beam_index, self.footprint):
             if table is not None:
                 table.flags.writeable = False  # static geometry, shared by every call
 
@@ -371,7 +387,7 @@ class LidarRig:
         raw = np.empty((n_batch, int(self.offsets[-1])))
         merged = np.empty((n_batch if merge else 0, self.n_channels))
         kernel = _rig_parallel if n_batch >= PARALLEL_MIN_BATCH else _rig_serial
-        if not kernel(segments, poses, self.scanner_table, self.offsets, self.beam_table, self.beam_index, keys,
+        if not kernel(segments, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index, keys,
                       self.cull_back_faces, raw, merged, self.identity_merge and merge):
             bad = "segments" if not np.isfinite(segments).all() else "poses_map"
             raise InputError("LidarRig.scan", bad, "non-finite values", "finite coordinates [m, rad]")

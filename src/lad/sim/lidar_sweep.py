@@ -98,10 +98,24 @@ def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
         bs[k] = t if hit else b
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True)
 def sweep_scan(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
                best):
     """Cast one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,), which must be filled with +inf.
+
+    See :func:`sweep_beams` for the arguments; this casts every beam.
+    """
+    sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces, 0,
+                best.shape[0] - 1, best)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
+                first, last, best):
+    """Cast beams ``first..last`` (inclusive) of one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,).
+
+    ``best`` must be filled with +inf; the beams outside ``first..last`` keep it (the lidar skips the beams its
+    chair's body blocks this way). Each cast beam gets exactly the value a cast of the whole scan gives it.
 
     Args:
         segments: (N, 4) float64 ``[x0, y0, x1, y1]`` [m], map frame.
@@ -112,9 +126,9 @@ def sweep_scan(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, ra
         angle_min, angle_increment: beam layout [rad] in the scanner frame.
         range_max: [m] farthest hit reported.
         cull_back_faces: skip segments whose left (obstacle) side faces the scanner.
+        first, last: the beams to cast, ``0 <= first``, ``last < n_beams``.
         best: (n_beams,) output ranges [m], +inf where nothing is within ``range_max``.
     """
-    n_beams = best.shape[0]
     period = _TWO_PI / angle_increment  # [beams] per turn, not an integer for partial scanners
     margin = _ANGLE_SLACK / angle_increment  # [beams]
     near2 = _NEAR_ENDPOINT * _NEAR_ENDPOINT
@@ -162,8 +176,8 @@ def sweep_scan(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, ra
         # The interval [k_lo, k_hi] in unwrapped beam units; beams repeat every `period`.
         for m in range(-1, 2):
             shift = m * period
-            j0 = max(0, int(math.ceil(k_lo - shift)))
-            j1 = min(n_beams - 1, int(math.floor(k_hi - shift)))
+            j0 = max(first, int(math.ceil(k_lo - shift)))
+            j1 = min(last, int(math.floor(k_hi - shift)))
             if j0 <= j1:
                 _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
 
