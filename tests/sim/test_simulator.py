@@ -85,3 +85,33 @@ def test_config_rejects_bad_values():
         SimConfig(dt=0.0)
     with pytest.raises(InputError, match="substep"):
         SimConfig(dt=0.1, substep=0.5)
+
+
+def test_step_and_simulate_tick_agree_and_check_the_command(arta):
+    from dataclasses import fields
+
+    from lad.sim.simulator import SimObservation, SimState, simulate_tick
+
+    sim = Simulator(ROOM, arta)
+    sim.reset([[-2.5, 0.0, 0.0], [-2.5, 1.5, 0.5]], seed=3)
+    start = sim.state
+    twist = [[0.5, 0.2], [0.3, -0.4]]  # a list, converted like an array would be
+    obs = sim.step(twist)
+    state, expected = simulate_tick(start, np.array(twist), segments=ROOM, spec=arta, rig=sim.rig,
+                                    config=sim.config, rng=np.random.default_rng(3))
+    # The tick's state and observation are built without __init__: they must be what __init__ would make.
+    for made, cls in ((sim.state, SimState), (obs, SimObservation), (state, SimState), (expected, SimObservation)):
+        assert type(made) is cls
+        assert made == cls(*(getattr(made, f.name) for f in fields(cls)))
+        with pytest.raises(AttributeError):
+            made.time = 1.0  # still frozen
+    np.testing.assert_array_equal(sim.state.poses, state.poses)
+    np.testing.assert_array_equal(obs.poses, expected.poses)
+    assert sim.state.time == state.time == obs.time
+    for bad in ([[np.nan, 0.0], [0.0, 0.0]], [[0.1, 0.0]], [[0.0, np.inf], [0.0, 0.0]]):
+        with pytest.raises(InputError, match="twist"):
+            sim.step(bad)
+    np.testing.assert_array_equal(sim.state.poses, state.poses)  # a refused command moves nothing
+    sim.segments = ROOM + 100.0  # a replaced course is the one the next tick sees
+    far = sim.step(np.zeros((2, 2)))
+    assert not np.isfinite(far.scan).any()

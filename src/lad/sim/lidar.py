@@ -61,6 +61,7 @@ _COS, _SIN, _BX, _BY, _DX, _DY, _STD = range(7)  # beam table (7, T): beam, base
 _CHANNEL, _NOISE = range(2)  # beam index table (2, T): no-return channel, noise column (-1: blocked)
 _LO, _HI, _FIRST, _LAST = range(4)  # span table (S, 4): the scanner's beams lo:hi, cast first..last of them
 _NO_NOISE = np.empty(0, dtype=np.uint64)
+_NO_RAW = np.empty((0, 0))
 
 
 @nb.njit(cache=True, inline="always")
@@ -108,10 +109,11 @@ def _channels_of(points, n_channels):
 def all_finite(a) -> bool:
     """Whether every value of array ``a`` is finite (``np.isfinite(a).all()`` without the temporary: ~0.3 µs
     instead of ~1-2 on a small array)."""
-    for v in a.ravel():
-        if not math.isfinite(v):
-            return False
-    return True
+    flat = a.ravel()
+    finite = True
+    for i in range(flat.shape[0]):  # no early exit: the loop vectorises (~0.1 ns a value)
+        finite &= abs(flat[i]) < np.inf
+    return finite
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -198,6 +200,8 @@ def _rig_serial(segments, poses, scanners, spans, beams, beam_index, keys, cull_
                 identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
+    if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
+        raw = np.empty((poses.shape[0], beams.shape[1]))
     dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
     for b in range(raw.shape[0]):
         _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
@@ -210,6 +214,8 @@ def _rig_parallel(segments, poses, scanners, spans, beams, beam_index, keys, cul
                   identity_merge):
     if not (all_finite(segments) and all_finite(poses)):
         return False
+    if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
+        raw = np.empty((poses.shape[0], beams.shape[1]))
     for b in nb.prange(raw.shape[0]):
         dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
         _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
@@ -359,24 +365,34 @@ class LidarRig:
             poses_map: (B, 3) base_link poses ``[x, y, yaw]`` in the map frame (a (3,) pose is a batch of 1).
             rng: source of the range noise; ``None`` for noise-free scans.
         """
-        return self._run(segments, poses_map, rng, merge=True)[0]
+        return self._run(segments, poses_map, rng, merge=True, keep_raw=False)[0]
+
+    def scan_validated(self, segments: np.ndarray, poses: np.ndarray,
+                       rng: np.random.Generator | None = None) -> np.ndarray:
+        """:meth:`scan` for arrays already as :func:`as_segments` and :func:`as_poses` return them: C-contiguous
+        float64 ``(N, 4)`` and ``(B, 3)`` (the simulator's tick). Only their finiteness is checked."""
+        return self._cast(segments, poses, rng, merge=True, keep_raw=False)[0]
 
     def raw_scans(self, segments, poses_map, rng: np.random.Generator | None = None) -> list[np.ndarray]:
         """Per-scanner scans ``[(B, n_beams_s), ...]`` [m], after occlusion, noise and validity."""
-        return self._split(self._run(segments, poses_map, rng, merge=False)[1])
+        return self._split(self._run(segments, poses_map, rng, merge=False, keep_raw=True)[1])
 
     def scan_and_raw(self, segments, poses_map,
                      rng: np.random.Generator | None = None) -> tuple[np.ndarray, list[np.ndarray]]:
         """``(scan(...), raw_scans(...))`` from one cast and one noise draw (what a recording wants)."""
-        merged, raw = self._run(segments, poses_map, rng, merge=True)
+        merged, raw = self._run(segments, poses_map, rng, merge=True, keep_raw=True)
         return merged, self._split(raw)
 
     def _split(self, raw: np.ndarray) -> list[np.ndarray]:
         return [raw[:, lo:hi] for lo, hi in zip(self.offsets[:-1], self.offsets[1:], strict=True)]
 
-    def _run(self, segments, poses_map, rng, merge: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _run(self, segments, poses_map, rng, merge: bool, keep_raw: bool) -> tuple[np.ndarray, np.ndarray]:
         segments = as_segments(segments, "LidarRig.scan", check_finite=False)  # checked in the kernel
         poses = as_poses(poses_map, "LidarRig.scan", "poses_map", check_finite=False)
+        return self._cast(segments, poses, rng, merge, keep_raw)
+
+    def _cast(self, segments, poses, rng, merge: bool, keep_raw: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``(merged (B, n_channels), raw (B, T))``; each is ``(0, …)`` when not asked for."""
         n_batch = poses.shape[0]
         if rng is None or self.n_noisy == 0:
             keys = _NO_NOISE
@@ -384,7 +400,7 @@ class LidarRig:
             keys = rng.bit_generator.random_raw(n_batch)  # (B,) uint64 keys of the range noise
         else:
             raise InputError("LidarRig.scan", "rng", rng, "a numpy.random.Generator or None")
-        raw = np.empty((n_batch, int(self.offsets[-1])))
+        raw = np.empty((n_batch, int(self.offsets[-1]))) if keep_raw else _NO_RAW  # the kernel's scratch then
         merged = np.empty((n_batch if merge else 0, self.n_channels))
         kernel = _rig_parallel if n_batch >= PARALLEL_MIN_BATCH else _rig_serial
         if not kernel(segments, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index, keys,

@@ -8,7 +8,9 @@ noise) → odometry. :func:`simulate_tick` is the pure function; :class:`Simulat
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
+import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError, InputError
@@ -23,7 +25,10 @@ from lad.sim.dynamics import (
     step_dynamics_into_parallel,
 )
 from lad.sim.lidar import LidarRig, all_finite
+from lad.sim.lidar_sweep import as_segments
 from lad.sim.spec import WheelchairSpec
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -46,7 +51,7 @@ class SimConfig:
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError("SimConfig", name, value, "a standard deviation >= 0")
 
-    @property
+    @cached_property  # read every tick
     def n_substeps(self) -> int:
         """Dynamics substeps per tick."""
         return max(1, int(round(self.dt / self.substep)))
@@ -90,28 +95,87 @@ def simulate_tick(state: SimState, twist: np.ndarray, *, segments: np.ndarray, s
     Pure apart from drawing noise from ``rng`` (``None`` disables every noise source). ``twist`` is clipped to
     the spec's limits by the dynamics; it must be finite.
     """
-    n = state.batch_size
     twist = np.ascontiguousarray(twist, dtype=np.float64)
-    if twist.shape != (n, 2) or not all_finite(twist):
-        raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
+    segments = as_segments(segments, "simulate_tick", check_finite=False)  # the scan checks them
+    return _tick(state, twist, segments, spec, rig, config, rng)
+
+
+def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: WheelchairSpec, rig: LidarRig,
+          config: SimConfig, rng: np.random.Generator | None) -> tuple[SimState, SimObservation]:
+    """:func:`simulate_tick` for C-contiguous float64 ``twist`` and ``segments`` (the simulator's loop)."""
+    n = len(state.poses)
     poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, dtype=np.bool_)
-    # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done above, once).
-    kernel = step_dynamics_into_parallel if n >= PARALLEL_MIN_BATCH else step_dynamics_into
-    kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits, segments, config.dt,
-           config.n_substeps, CONTACT_TOLERANCE, poses, velocities, contact)
-    new_state = SimState(state.time + config.dt, poses, velocities, contact)
-    return new_state, observe(new_state, segments=segments, rig=rig, config=config, rng=rng)
+    # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done here, once).
+    kernel = _step_parallel if n >= PARALLEL_MIN_BATCH else _step_serial
+    if twist.shape != (n, 2) or not kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits,
+                                           segments, config.dt, config.n_substeps, CONTACT_TOLERANCE, poses,
+                                           velocities, contact):
+        raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
+    new_state = _state(state.time + config.dt, poses, velocities, contact)
+    return new_state, _observe(new_state, segments, rig, config, rng)
+
+
+@nb.njit(cache=True)
+def _step_serial(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance, out_poses,
+                 out_velocities, out_contact) -> bool:
+    """:func:`step_dynamics_into` if every command is finite (else False, nothing done)."""
+    if not all_finite(twist):
+        return False
+    step_dynamics_into(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance,
+                       out_poses, out_velocities, out_contact)
+    return True
+
+
+@nb.njit(cache=True)
+def _step_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance, out_poses,
+                   out_velocities, out_contact) -> bool:
+    """:func:`step_dynamics_into_parallel` if every command is finite (else False, nothing done)."""
+    if not all_finite(twist):
+        return False
+    step_dynamics_into_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_substeps,
+                                tolerance, out_poses, out_velocities, out_contact)
+    return True
+
+
+# The tick's SimState and SimObservation are made without the frozen dataclasses' __init__, which sets each
+# field through object.__setattr__ (~0.6 µs each, of a ~25 µs tick); the values are the ones __init__ would set.
+
+def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.ndarray) -> SimState:
+    state = object.__new__(SimState)
+    fields = state.__dict__
+    fields["time"], fields["poses"], fields["velocities"], fields["contact"] = time, poses, velocities, contact
+    return state
+
+
+def _observation_of(time: float, scan: np.ndarray, odometry: np.ndarray, contact: np.ndarray,
+                    poses: np.ndarray) -> SimObservation:
+    observation = object.__new__(SimObservation)
+    fields = observation.__dict__
+    fields["time"], fields["scan"], fields["odometry"], fields["contact"] = time, scan, odometry, contact
+    fields["poses"] = poses
+    return observation
 
 
 def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: SimConfig,
             rng: np.random.Generator | None) -> SimObservation:
     """The sensor readings for ``state``: merged scan, odometry and bumper."""
-    scan = rig.scan(segments, state.poses, rng if config.scan_noise else None)
+    return _readings(state, rig.scan(segments, state.poses, rng if config.scan_noise else None), config, rng)
+
+
+def _observe(state: SimState, segments: np.ndarray, rig: LidarRig, config: SimConfig,
+             rng: np.random.Generator | None) -> SimObservation:
+    """:func:`observe` for a state of the tick's own arrays and C-contiguous float64 ``segments (N, 4)``."""
+    scan = rig.scan_validated(segments, state.poses, rng if config.scan_noise else None)
+    return _readings(state, scan, config, rng)
+
+
+def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
+              rng: np.random.Generator | None) -> SimObservation:
     odom = state.velocities
     if rng is not None and (config.odometry_linear_noise_std > 0 or config.odometry_angular_noise_std > 0):
         odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
                         angular_noise_std=config.odometry_angular_noise_std)
-    return SimObservation(state.time, scan, odom, state.contact, state.poses)
+    return _observation_of(state.time, scan, odom, state.contact, state.poses)
 
 
 class Simulator:
@@ -139,6 +203,7 @@ class Simulator:
                  rig: LidarRig | None = None):
         segments = getattr(segments, "segments", segments)
         self.segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
+        self._validated = self.segments  # as_segments(self.segments), until someone replaces self.segments
         self.spec = spec
         self.config = config or SimConfig()
         self.rig = rig or LidarRig.from_wheelchair(spec)
@@ -179,9 +244,12 @@ class Simulator:
 
     def step(self, twist) -> SimObservation:
         """Advance one tick with commanded velocities ``twist (B, 2)`` [m/s, rad/s]."""
-        twist = np.asarray(twist, dtype=np.float64).reshape(-1, 2)
-        self._state, obs = simulate_tick(self.state, twist, segments=self.segments, spec=self.spec,
-                                         rig=self.rig, config=self.config, rng=self._rng)
+        if not (type(twist) is np.ndarray and twist.dtype is _FLOAT64 and twist.ndim == 2 and twist.shape[1] == 2
+                and twist.flags.c_contiguous):  # the loop's own commands skip the conversions
+            twist = np.ascontiguousarray(np.asarray(twist, dtype=np.float64).reshape(-1, 2))
+        if self.segments is not self._validated:
+            self._validated = as_segments(self.segments, "Simulator.segments", check_finite=False)
+        self._state, obs = _tick(self.state, twist, self._validated, self.spec, self.rig, self.config, self._rng)
         return obs
 
     def step_joystick(self, joystick) -> SimObservation:
