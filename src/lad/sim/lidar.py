@@ -134,19 +134,17 @@ def _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_
         range_min, range_max = scanners[k, _RANGE_MIN], scanners[k, _RANGE_MAX]
         sweep_beams(segments, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN], scanners[k, _INCREMENT],
                     range_max, cull_back_faces, first, last, row)
-        for j in range(n):
-            column = beam_index[_NOISE, lo + j]
+        columns, stds = beam_index[_NOISE, lo:hi], beams[_STD, lo:hi]
+        if noisy:
+            key = keys[b]
+            for j in range(n):
+                if columns[j] >= 0 and row[j] < np.inf:  # noise on the clear beams that return
+                    row[j] += gaussian(key, columns[j]) * stds[j]
+        for j in range(n):  # validity and the body's mask, without branches (it vectorises)
             r = row[j]
-            if column < 0:
-                row[j] = np.nan
-            elif r < np.inf:
-                if noisy:
-                    r += gaussian(keys[b], column) * beams[_STD, lo + j]
-                if r < range_min:
-                    r = np.nan
-                elif r > range_max:
-                    r = np.inf
-                row[j] = r
+            r = np.nan if r < range_min else r
+            r = np.inf if r > range_max else r  # (a no-return +inf stays +inf)
+            row[j] = np.nan if columns[j] < 0 else r
 
 
 @nb.njit(cache=True, error_model="numpy")
