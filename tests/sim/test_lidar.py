@@ -22,7 +22,7 @@ from lad.core.geometry import (
     rectangle,
     solid_outline,
 )
-from lad.sim.lidar import LidarRig, cast_scans, channel_of
+from lad.sim.lidar import LidarRig, all_finite, cast_scans, channel_of
 from lad.sim.lidar_bench import corridor_scene, free_poses
 from lad.sim.lidar_reference import reference_body_mask, reference_merge, reference_rig_scan, reference_scans
 from lad.sim.lidar_sweep import ATAN2_APPROX_ERROR, beam_unit_vectors, fast_atan2, sweep_beams
@@ -442,3 +442,15 @@ def test_arta_rear_scanner_is_blocked_by_the_chair_only_where_it_looks_forward()
     assert blocked.any() and not blocked.all()
     assert np.all(np.abs(direction[blocked]) < math.pi / 2), "only beams looking forward cross the chair"
     assert not blocked[np.abs(direction) > math.radians(100)].any(), "beams looking back see the room"
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_all_finite_is_numpys_isfinite_all(bad):
+    rng = np.random.default_rng(0)
+    for shape in [(0, 4), (1, 3), (124, 4), (7,)]:
+        a = rng.uniform(-1e300, 1e300, size=shape)
+        assert all_finite(a) and np.isfinite(a).all()
+        if a.size:
+            a.flat[rng.integers(a.size)] = bad
+            assert not all_finite(a)
+            assert not all_finite(a.T) and all_finite(a[:0])  # any layout
