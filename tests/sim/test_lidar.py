@@ -454,3 +454,17 @@ def test_all_finite_is_numpys_isfinite_all(bad):
             a.flat[rng.integers(a.size)] = bad
             assert not all_finite(a)
             assert not all_finite(a.T) and all_finite(a[:0])  # any layout
+
+
+def test_merge_settles_hits_on_channel_boundaries_like_the_reference():
+    # A centred scanner whose beams all point at boundaries between channels: every hit takes the merge's
+    # libm path, and rounds (atan2 to the last bit) the way the reference's does.
+    lidar = ScannerSpec(name="lidar", x=0.0, y=0.0, yaw=0.0, angle_min=TWO_PI / 1440,
+                        angle_increment=TWO_PI / 720, n_beams=720, range_max=10.0)
+    rig = LidarRig((lidar,))
+    assert not rig.identity_merge
+    room = polygon_segments(rectangle(-2, -3, 4, 3)[::-1])
+    poses = np.array([[0.0, 0.0, 0.0], [0.5, -0.25, 0.0]])
+    merged = rig.scan(room, poses)
+    np.testing.assert_array_equal(merged, reference_merge(rig.raw_scans(room, poses), (lidar,)))
+    assert np.isfinite(merged).sum() > 600

@@ -62,6 +62,7 @@ _CHANNEL, _NOISE = range(2)  # beam index table (2, T): no-return channel, noise
 _LO, _HI, _FIRST, _LAST = range(4)  # span table (S, 4): the scanner's beams lo:hi, cast first..last of them
 _NO_NOISE = np.empty(0, dtype=np.uint64)
 _NO_RAW = np.empty((0, 0))
+_INVALID, _UNSETTLED = -1, -2  # first-pass channels of the merge: a nan beam, a hit to settle with libm
 
 
 @nb.njit(cache=True, inline="always")
@@ -152,12 +153,13 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
     """Bin one wheelchair's raw readings (T,) into ``merged_row`` (n_channels,); see the module docstring.
 
     Two passes: every beam's channel and range from base_link in a loop without branches that the compiler
-    vectorises (a no-return beam takes its static channel and +inf; an invalid one gives values the second
-    pass ignores), then the binning, beam by beam, which settles the rare channels near a boundary with libm.
+    vectorises (a no-return beam takes its static channel and +inf, an invalid one the channel _INVALID, a hit
+    near a channel boundary _UNSETTLED), then the binning, beam by beam, which settles those rare channels with
+    libm's atan2.
     """
     n_channels, n = merged_row.shape[0], raw_row.shape[0]
     per_radian = n_channels / (2.0 * math.pi)
-    channels, ranges, near = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.bool_)
+    channels, ranges = np.empty(n, dtype=np.int64), np.empty(n)
     for i in range(n):
         r = raw_row[i]
         x = beams[_BX, i] + r * beams[_DX, i]
@@ -165,16 +167,17 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
         q = fast_atan2(y, x) * per_radian
         c = _wrapped(int(np.rint(q)), n_channels)
         returned = r < np.inf
-        near[i] = returned & _near_boundary(q, n_channels)
-        channels[i] = c if returned else beam_index[_CHANNEL, i]
+        c = _UNSETTLED if returned & _near_boundary(q, n_channels) else c
+        c = c if returned else beam_index[_CHANNEL, i]
+        channels[i] = _INVALID if r != r else c
         ranges[i] = math.sqrt(x * x + y * y) if returned else np.inf  # [m] from base_link
     merged_row[:] = np.nan
     for i in range(n):
-        r = raw_row[i]
-        if r != r:
-            continue
         c = channels[i]
-        if near[i]:  # about one beam in a thousand
+        if c < 0:
+            if c == _INVALID:
+                continue
+            r = raw_row[i]  # near a channel boundary: about one beam in a thousand
             x = beams[_BX, i] + r * beams[_DX, i]
             y = beams[_BY, i] + r * beams[_DY, i]
             c = _wrapped(int(np.rint(math.atan2(y, x) / (2.0 * math.pi / n_channels))), n_channels)
