@@ -164,10 +164,10 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
         r = raw_row[i]
         x = beams[_BX, i] + r * beams[_DX, i]
         y = beams[_BY, i] + r * beams[_DY, i]
-        q = fast_atan2(y, x) * per_radian
-        c = _wrapped(int(np.rint(q)), n_channels)
         returned = r < np.inf
-        c = _UNSETTLED if returned & _near_boundary(q, n_channels) else c
+        q = fast_atan2(y, x) * per_radian if returned else 0.0  # (a finite value to round when no hit)
+        c = _wrapped(int(np.rint(q)), n_channels)
+        c = _UNSETTLED if _near_boundary(q, n_channels) else c
         c = c if returned else beam_index[_CHANNEL, i]
         channels[i] = _INVALID if r != r else c
         ranges[i] = math.sqrt(x * x + y * y) if returned else np.inf  # [m] from base_link
