@@ -4,7 +4,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lad.control.path_geometry import closest_point_on_path, cumulative_length, distance_to_path, resample_path
+from lad.control.path_geometry import (
+    _closest_on_polyline,
+    closest_point_on_path,
+    cumulative_length,
+    distance_to_path,
+    point_to_path_distance,
+    resample_path,
+)
 
 
 def _resample_reference(path, spacing):
@@ -45,3 +52,37 @@ def test_cumulative_length_is_numpys_running_sum_bit_for_bit():
         expected = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
         assert np.array_equal(cumulative_length(path), expected)
     assert cumulative_length([[1.0, 2.0]]).tolist() == [0.0]
+
+
+def _closest_reference(px, py, path):
+    """The closest point's search as it was: ``hypot`` of every segment, the earliest least one kept."""
+    best, best_i, best_t = np.hypot(px - path[0, 0], py - path[0, 1]), 0, 0.0
+    for i in range(len(path) - 1):
+        ax, ay = path[i]
+        ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+        ee = ex * ex + ey * ey
+        t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+        d = np.hypot(px - ax - t * ex, py - ay - t * ey)
+        if d < best:
+            best, best_i, best_t = d, i, t
+    return best, best_i, best_t
+
+
+def test_closest_point_search_equals_the_hypot_of_every_segment_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for trial in range(400):
+        k = int(rng.integers(1, 120))
+        scale = float(rng.choice([1e-3, 0.1, 3.0, 1e160]))
+        path = np.cumsum(rng.normal(0.0, scale, (k, 2)), axis=0)
+        if trial % 3 == 0:  # planner-like: on a grid, with repeated points and back-and-forth (exact ties)
+            path = np.round(path / (0.05 * scale)) * (0.05 * scale)
+            path[rng.random(k) < 0.2] = path[0]
+            path = np.concatenate([path, path[::-1]])
+        points = np.concatenate([rng.normal(0.0, 2.0 * scale, (5, 2)), path[rng.integers(0, len(path), 3)],
+                                 [[np.nan, 0.0], [np.inf, 1.0]]])
+        distance, segment, param = _closest_on_polyline(points, path)
+        for p, (px, py) in enumerate(points):
+            with np.errstate(invalid="ignore", over="ignore"):
+                expected = _closest_reference(px, py, path)
+            assert (distance[p], segment[p], param[p]) == expected or np.isnan(expected[0]) and np.isnan(distance[p])
+            assert point_to_path_distance(px, py, path) == distance[p] or np.isnan(distance[p])

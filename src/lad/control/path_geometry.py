@@ -22,11 +22,14 @@ import numpy as np
 
 from lad.core.errors import ConfigError
 
+_FLOAT64 = np.dtype(np.float64)  # ``dtype == _FLOAT64`` costs half of ``dtype == np.float64`` (no conversion)
+
 
 def _checked_path(path) -> np.ndarray:
-    if not (type(path) is np.ndarray and path.dtype == np.float64):
+    if not (type(path) is np.ndarray and path.dtype == _FLOAT64):
         path = np.asarray(path, dtype=np.float64)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) == 0:
+    shape = path.shape
+    if len(shape) != 2 or shape[1] != 2 or shape[0] == 0:
         raise ConfigError("path", "shape", path.shape, "a polyline (K, 2) of K >= 1 map-frame points [m]")
     return path
 
@@ -55,21 +58,51 @@ def _cumulative_length(path):
     return out
 
 
+#: A squared distance this much (relative) above the smallest one cannot round to the smallest distance: d² and
+#: hypot are each within two ulps of exact.
+_NEAR_TIE = 1e-12
+_TINY_SQUARE = 1e-290  # [m²] below this d² loses its relative precision (subnormal squares of ~1e-145 m)
+
+
+@nb.njit(cache=True, inline="always")
+def _offset_to_segment(px: float, py: float, path: np.ndarray, i: int):
+    """``(dx, dy, t)``: ``(px, py)`` minus its closest point on segment ``i`` of ``path``, at parameter ``t``."""
+    ax, ay = path[i, 0], path[i, 1]
+    ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+    ee = ex * ex + ey * ey
+    t = 0.0
+    if ee > 0.0:
+        t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
+    return px - ax - t * ex, py - ay - t * ey, t
+
+
 @nb.njit(cache=True, inline="always")
 def _closest_one(px: float, py: float, path: np.ndarray):
-    """Distance [m], segment index and parameter ``t`` in [0, 1] of the point of ``path`` closest to ``(px, py)``."""
+    """Distance [m], segment index and parameter ``t`` in [0, 1] of the point of ``path`` closest to ``(px, py)``.
+
+    The least ``hypot`` over ``path[0]`` and the segments, the earliest on a tie. ``hypot`` costs several times
+    the rest of a segment's test and the driver asks this every tick of a few hundred segments, so a first
+    pass finds the squared distances, and the second takes ``hypot`` only of the segments whose squared
+    distance is within rounding of the smallest (the others cannot be the least, nor tie with it): the same
+    result.
+    """
     best = np.hypot(px - path[0, 0], py - path[0, 1])
     best_i, best_t = 0, 0.0
+    smallest = np.inf
+    squares = np.empty(max(path.shape[0] - 1, 0))
     for i in range(path.shape[0] - 1):
-        ax, ay = path[i, 0], path[i, 1]
-        ex, ey = path[i + 1, 0] - ax, path[i + 1, 1] - ay
-        ee = ex * ex + ey * ey
-        t = 0.0
-        if ee > 0.0:
-            t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
-        d = np.hypot(px - ax - t * ex, py - ay - t * ey)
-        if d < best:
-            best, best_i, best_t = d, i, t
+        dx, dy, _ = _offset_to_segment(px, py, path, i)
+        d2 = dx * dx + dy * dy
+        squares[i] = d2
+        if d2 < smallest:  # (never true for nan)
+            smallest = d2
+    limit = smallest * (1.0 + _NEAR_TIE) + _TINY_SQUARE  # inf when every square overflows: all are compared
+    for i in range(path.shape[0] - 1):
+        if squares[i] <= limit:
+            dx, dy, t = _offset_to_segment(px, py, path, i)
+            d = np.hypot(dx, dy)
+            if d < best:
+                best, best_i, best_t = d, i, t
     return best, best_i, best_t
 
 
