@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 from conftest import ARTA, corridor, grid_of
 
 from lad.control.maneuver import ManeuverPlanner
-from lad.control.path_conflicts import first_conflict, poses_along_path
+from lad.control.path_conflicts import HEADING_BASE, _poses_and_chords, first_conflict, poses_along_path
+from lad.control.path_geometry import cumulative_length
 
 
 def _planner():
@@ -61,8 +63,12 @@ def test_poses_along_a_path_are_numpy_interp_bit_for_bit():
     for _ in range(200):
         path = np.cumsum(rng.normal(0.0, 0.3, (int(rng.integers(2, 40)), 2)), axis=0)
         path[1] = path[0]  # a repeated vertex: a zero-length segment
-        arcs = rng.uniform(-1.0, 15.0, int(rng.integers(1, 50)))
+        if rng.random() < 0.3:
+            path[-1] = path[-2]  # one at the end too
         along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        arcs = rng.uniform(-1.0, 15.0, int(rng.integers(1, 50)))
+        arcs[::3] = along[rng.integers(0, len(along), len(arcs[::3]))]  # exactly at vertices
+        arcs[1::7] = np.round(arcs[1::7], 1)  # a plan's 0.1 m steps
         s = np.clip(arcs, 0.0, along[-1])
 
         def at(x, along=along, path=path):
@@ -86,3 +92,38 @@ def test_the_lazy_search_finds_what_checking_every_pose_finds():
         assert first_conflict(planner, path, start=start, length=length, depth=depth) == expected
         found += expected is not None
     assert 5 < found < 55  # both outcomes were exercised
+
+
+@nb.njit(cache=True)
+def _poses_and_chords_with_np_interp(path, along, arcs, base):
+    """What ``_poses_and_chords`` replaced: numba's ``np.interp``, six calls a pose."""
+    n = arcs.shape[0]
+    poses, chords = np.zeros((n, 3)), np.empty((n, 2))
+    end = along[-1]
+    for i in range(n):
+        s = min(max(arcs[i], 0.0), end)
+        before, after = max(s - base, 0.0), min(s + base, end)
+        poses[i, 0], poses[i, 1] = np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1])
+        chords[i, 0] = np.interp(after, along, path[:, 0]) - np.interp(before, along, path[:, 0])
+        chords[i, 1] = np.interp(after, along, path[:, 1]) - np.interp(before, along, path[:, 1])
+    return poses, chords
+
+
+def test_poses_and_chords_equal_numbas_np_interp_with_odd_values_too():
+    rng = np.random.default_rng(8)
+    for trial in range(300):
+        k = int(rng.integers(1, 60))
+        path = np.cumsum(rng.normal(0.0, float(rng.choice([1e-3, 0.3, 1e150])), (k, 2)), axis=0)
+        path[rng.random(k) < 0.2] = path[0]
+        if trial % 10 == 0:
+            path[int(rng.integers(k))] = rng.choice([np.inf, -np.inf, np.nan])
+        with np.errstate(invalid="ignore", over="ignore"):
+            along = cumulative_length(path)
+        end = float(along[-1]) if np.isfinite(along[-1]) and along[-1] < 1e300 else 10.0
+        arcs = np.concatenate([rng.uniform(-1.0, 1.2 * max(end, 1.0), 30), along, [np.nan, np.inf]])
+        if trial % 2:
+            arcs = np.sort(arcs)
+        got = _poses_and_chords(path, along, arcs, HEADING_BASE)
+        expected = _poses_and_chords_with_np_interp(path, along, arcs, HEADING_BASE)
+        for a, b in zip(got, expected, strict=True):
+            assert a.tobytes() == b.tobytes()

@@ -44,21 +44,91 @@ def poses_along_path(path: np.ndarray, arcs: np.ndarray, along: np.ndarray | Non
     return poses
 
 
+@nb.njit(cache=True, inline="always")
+def _segment_at(along, s, hint):
+    """The largest ``j`` with ``along[j] <= s`` for the non-decreasing ``along (K,)``, ``K >= 2``, and
+    ``along[0] <= s < along[-1]``: the segment ``np.interp`` interpolates on (unique, whichever search finds it).
+
+    Tries ``hint`` (the previous answer: the poses come in order along the plan) and the next few segments
+    before bisecting."""
+    lo, hi = min(max(hint, 0), along.shape[0] - 2), along.shape[0] - 1  # along[lo] <= s < along[hi] below
+    if along[lo] <= s:
+        for _ in range(4):
+            if along[lo + 1] > s:
+                return lo
+            lo += 1
+    else:
+        lo, hi = 0, lo
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if along[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@nb.njit(cache=True, inline="always")
+def _interp_xy(along, path, s, hint):
+    """``(np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1]), segment)`` with numpy's arithmetic,
+    edge cases included, for a non-decreasing ``along``: one search for both columns (``hint``: see
+    :func:`_segment_at`; the segment found is the next one's hint) and no temporary arrays."""
+    k = along.shape[0]
+    if k == 1:
+        return path[0, 0], path[0, 1], hint
+    if not along[0] <= s < along[k - 1]:  # (one test on the common path: numba runs three 4x slower)
+        if s < along[0]:
+            return path[0, 0], path[0, 1], hint
+        if s >= along[k - 1]:
+            return path[k - 1, 0], path[k - 1, 1], hint
+        return s, s, hint  # nan
+    j = _segment_at(along, s, hint)
+    # (Each value read once into a local: numba indexes again inside every branch, ~20 ns a time.)
+    lo, hi = along[j], along[j + 1]
+    ax, ay, bx, by = path[j, 0], path[j, 1], path[j + 1, 0], path[j + 1, 1]
+    if lo == s:
+        return ax, ay, j
+    return _interp_on(lo, hi, ax, bx, s), _interp_on(lo, hi, ay, by, s), j
+
+
+@nb.njit(cache=True, inline="always")
+def _interp_on(lo, hi, a, b, s):
+    """np.interp at ``s`` between ``(lo, a)`` and ``(hi, b)``, where it falls back to the other end when the
+    slope is not finite."""
+    slope = (b - a) / (hi - lo)
+    value = slope * (s - lo) + a
+    if np.isnan(value):
+        value = slope * (s - hi) + b
+        if np.isnan(value) and a == b:
+            value = a
+    return value
+
+
 @nb.njit(cache=True)
 def _poses_and_chords(path, along, arcs, base):
     """The points ``(N, 3)`` at ``arcs`` (yaw column left 0) and the chords ``(N, 2)`` over ±``base`` [m] around
-    them; np.interp's arithmetic, one point at a time."""
+    them; np.interp's arithmetic, one point at a time (np.interp itself when ``along`` is not non-decreasing:
+    a path with nan in it)."""
     n = arcs.shape[0]
     poses = np.zeros((n, 3))
     chords = np.empty((n, 2))
     end = along[-1]
+    ordered = True
+    for k in range(along.shape[0] - 1):
+        ordered = ordered and along[k] <= along[k + 1]  # (false for nan)
+    j_at, j_before, j_after = 0, 0, 0  # each search's last segment
     for i in range(n):
         s = min(max(arcs[i], 0.0), end)
         before, after = max(s - base, 0.0), min(s + base, end)
-        poses[i, 0] = np.interp(s, along, path[:, 0])
-        poses[i, 1] = np.interp(s, along, path[:, 1])
-        chords[i, 0] = np.interp(after, along, path[:, 0]) - np.interp(before, along, path[:, 0])
-        chords[i, 1] = np.interp(after, along, path[:, 1]) - np.interp(before, along, path[:, 1])
+        if ordered:
+            poses[i, 0], poses[i, 1], j_at = _interp_xy(along, path, s, j_at)
+            bx, by, j_before = _interp_xy(along, path, before, j_before)
+            ax, ay, j_after = _interp_xy(along, path, after, j_after)
+        else:
+            poses[i, 0], poses[i, 1] = np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1])
+            bx, by = np.interp(before, along, path[:, 0]), np.interp(before, along, path[:, 1])
+            ax, ay = np.interp(after, along, path[:, 0]), np.interp(after, along, path[:, 1])
+        chords[i, 0], chords[i, 1] = ax - bx, ay - by
     return poses, chords
 
 
