@@ -139,9 +139,14 @@ class GoalField:
         return np.isfinite(self.values)
 
 
+_FLOAT64 = np.dtype(np.float64)  # a dtype object: numpy converts a type to one on every call
+
+
 def _xy(pose) -> np.ndarray:
-    a = pose.as_array() if isinstance(pose, Pose2D) else np.asarray(pose, dtype=np.float64).ravel()
-    if a.shape[0] not in (2, 3) or not np.isfinite(a[:2]).all():
+    """The position ``(2,)`` [m] of a pose ``(3,)`` or point ``(2,)`` (a copy), checked finite."""
+    a = pose.as_array() if isinstance(pose, Pose2D) else np.asarray(pose, dtype=_FLOAT64).ravel()
+    # (Python floats: np.isfinite(a[:2]).all() costs 1 µs, and this runs a few times a replan.)
+    if a.shape[0] not in (2, 3) or not (math.isfinite(a[0]) and math.isfinite(a[1])):
         raise ConfigError("Planner", "pose", a.tolist(), "a finite pose [x, y, yaw] (or point [x, y]) in metres")
     return a[:2].copy()
 
@@ -205,7 +210,10 @@ class Planner:
         Raises:
             NoPathError: the goal is off the map or on an obstacle, or has no traversable neighbour.
         """
-        goal_xy = _xy(goal)
+        return self._goal_field(_xy(goal))
+
+    def _goal_field(self, goal_xy: np.ndarray) -> GoalField:
+        """:meth:`goal_field` of a position ``(2,)`` already checked by :func:`_xy`."""
         key = self._cell_of_goal.get((goal_xy[0], goal_xy[1]))
         if key is None:
             rows, cols, inside = self.grid.cell_of(goal_xy[None])
@@ -250,7 +258,7 @@ class Planner:
                 ``start_tolerance``), or cannot reach the goal.
         """
         start_xy, goal_xy = _xy(pose), _xy(goal)
-        goal_field = self.goal_field(goal_xy)
+        goal_field = self._goal_field(goal_xy)
         grid, frame = self.grid, self._frame
         ends_xy = np.empty((2, 2))
         ends_xy[0], ends_xy[1] = start_xy, goal_xy
@@ -283,7 +291,7 @@ class Planner:
         if not (0 <= row < h and 0 <= col < w):
             raise NoPathError(start_xy, goal_xy, "the pose is outside the map")
         if self._costs[row, col] < INSCRIBED or goal_field.goal_cell == (row, col):
-            if not np.isfinite(values[row, col]):
+            if not math.isfinite(values[row, col]):
                 raise NoPathError(start_xy, goal_xy, "the goal cannot be reached from the pose")
             return row, col
         reach = int(math.ceil(self.config.start_tolerance / self.grid.resolution)) + 1
@@ -348,8 +356,10 @@ class Replanner:
             return self.path  # type: ignore[return-value]
         goal_xy = _xy(goal)
         # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats (np.allclose costs ~25 µs).
-        same_goal = self.goal is not None and all(
-            abs(a - b) <= 1e-9 + 1e-5 * abs(b) for a, b in zip(goal_xy.tolist(), self.goal.tolist(), strict=True))
+        same_goal = False
+        if self.goal is not None:
+            (x, y), (old_x, old_y) = goal_xy.tolist(), self.goal.tolist()
+            same_goal = abs(x - old_x) <= 1e-9 + 1e-5 * abs(old_x) and abs(y - old_y) <= 1e-9 + 1e-5 * abs(old_y)
         try:
             self.path = self.planner.plan(pose, goal_xy)
         except NoPathError:
