@@ -280,6 +280,17 @@ def test_impossible_requests_raise_typed_errors(pose, goal, reason):
         Planner(walled_grid(), SQUARE, PlannerConfig(start_tolerance=0.05)).plan(pose, goal)
 
 
+@pytest.mark.parametrize("bad", [[np.nan, 0.4, 0.0], [0.4, np.inf, 0.0], [0.4], [0.4, 0.4, 0.0, 1.0]])
+def test_a_non_finite_or_misshapen_pose_or_goal_is_a_config_error(bad):
+    planner = Planner(walled_grid(), SQUARE)
+    for pose, goal in ((bad, [0.4, 0.4, 0.0]), ([0.4, 0.4, 0.0], bad)):
+        with pytest.raises(ConfigError, match="a finite pose"):
+            planner.plan(pose, goal)
+    with pytest.raises(ConfigError, match="a finite pose"):
+        planner.goal_field(bad)
+    assert planner.plan([0.4, 0.4, np.nan], [2.6, 2.6])[-1].tolist() == [2.6, 2.6]  # yaw is not used
+
+
 def test_a_start_in_the_inscribed_zone_descends_from_a_traversable_neighbour():
     grid = walled_grid()
     planner = Planner(grid, SQUARE)
