@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from types import SimpleNamespace
 
 import numpy as np
@@ -182,6 +183,15 @@ def test_non_finite_input_is_refused_with_the_row_quoted():
         _CONTROLLER.compute(poses, velocities, paths, goals)
     with pytest.raises(InputError, match=r"paths\[0\]"):
         _CONTROLLER.compute(poses[:1], velocities[:1], [np.zeros((3, 3))], goals[:1])
+    with pytest.raises(InputError, match="row 1"):  # a non-finite row is reported before a bad path
+        _CONTROLLER.compute(poses, velocities, [STRAIGHT, np.zeros((3, 3))], goals)
+    out = _CONTROLLER.compute(poses[:1], velocities[:1], paths[:1], goals[:1])
+    before = [np.array(getattr(out, f.name), copy=True) for f in fields(out) if f.name != "critic_names"]
+    goals[0, 2] = np.inf
+    with pytest.raises(InputError, match="row 0"):
+        _CONTROLLER.compute(poses[:1], velocities[:1], paths[:1], goals[:1], out=out)
+    after = [getattr(out, f.name) for f in fields(out) if f.name != "critic_names"]
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(before, after, strict=True))  # left as it was
 
 
 def test_a_batch_decides_like_its_wheelchairs_one_by_one():

@@ -266,17 +266,18 @@ class DWAController:
         if out is not None and len(out.commands) != b:
             raise InputError("DWAController.compute", "out", f"a result of {len(out.commands)} wheelchairs",
                              f"a result of the same batch size B = {b}, or None")
-        bad = first_non_finite(poses, velocities, goals)
-        if bad >= 0:
-            raise InputError("DWAController.compute", f"row {bad}",
-                             (poses[bad].tolist(), velocities[bad].tolist(), goals[bad].tolist()),
-                             "finite poses [x, y, yaw], velocities [v, w] and goals [x, y, yaw]")
-        path_xy, path_start = _stack_paths(paths, goals)
+        try:
+            path_xy, path_start = _stack_paths(paths, goals)
+        except InputError:
+            _check_finite(poses, velocities, goals, first_non_finite(poses, velocities, goals))  # reported first
+            raise
         result = DWAResult.empty(b, self._weights) if out is None else out
-        dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
-                  self.circles, self._limits, self._params, self._weights, result.commands, result.status,
-                  result.cost, result.critic_costs, result.clearance, result.distance_to_goal, result.admissible,
-                  result.mode)
+        # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
+        bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
+                        self.circles, self._limits, self._params, self._weights, result.commands, result.status,
+                        result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
+                        result.admissible, result.mode)
+        _check_finite(poses, velocities, goals, bad)
         return result
 
     def clearance(self, poses) -> np.ndarray:
@@ -312,6 +313,14 @@ class DWAController:
                               np.reshape(goal, (1, 3)))
         raise_for_status(result.status, pose=np.reshape(pose, (1, 3)))
         return result.commands[0]
+
+
+def _check_finite(poses: np.ndarray, velocities: np.ndarray, goals: np.ndarray, bad: int) -> None:
+    """Raise for row ``bad`` (from :func:`~lad.control.rollout.first_non_finite`), if it is one (>= 0)."""
+    if bad >= 0:
+        raise InputError("DWAController.compute", f"row {bad}",
+                         (poses[bad].tolist(), velocities[bad].tolist(), goals[bad].tolist()),
+                         "finite poses [x, y, yaw], velocities [v, w] and goals [x, y, yaw]")
 
 
 _FLOAT64 = np.dtype(np.float64)  # ``dtype == _FLOAT64`` costs half of ``dtype == np.float64`` (no conversion)

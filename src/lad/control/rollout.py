@@ -325,7 +325,14 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
 def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
               params, weights, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
     """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
-    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``."""
+    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``.
+
+    Returns -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a
+    non-finite value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
+    """
+    bad = first_non_finite(poses, velocities, goals)
+    if bad >= 0:
+        return bad
     period, sim_dt, n_steps = params[_PERIOD], params[_SIM_DT], int(params[_N_STEPS])
     n_v, n_w = int(params[_N_V]), int(params[_N_W])
     margin, influence, forward = params[_MARGIN], params[_INFLUENCE], params[_FORWARD]
@@ -523,3 +530,4 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
             status[b] = _NO_VALID_CONTROL
             mode[b] = MODE_STOPPED
             _brake(v_now, w_now, limits, period, commands, b)
+    return -1
