@@ -163,7 +163,7 @@ def first_conflict(maneuver_planner, path: np.ndarray, *, start: float = 0.0, le
     # the rest of a 30 m plan (hundreds of footprint placements) is needed only to find where a stretch that
     # begins in the lookahead ends. Each pose's clearance depends on that pose alone, so this is the same as
     # computing all of them.
-    last_begin = int(np.searchsorted(arcs, start + length + 1e-9, side="right"))  # stretches begin before this
+    last_begin = int(arcs.searchsorted(start + length + 1e-9, side="right"))  # stretches begin before this
     clear = np.empty(0)
 
     def upto(k: int) -> None:  # clearances of at least the first k poses
@@ -171,15 +171,16 @@ def first_conflict(maneuver_planner, path: np.ndarray, *, start: float = 0.0, le
         if k > len(clear):
             k = min(len(arcs), max(k, len(clear) + _CHUNK))
             fresh = maneuver_planner.clearances(poses_along_path(path, arcs[len(clear):k], along))
-            clear = np.concatenate([clear, fresh])
+            clear = np.concatenate([clear, fresh]) if len(clear) else fresh
 
     i = 0
     while i < last_begin:
         upto(last_begin)
-        conflicts = np.flatnonzero(clear[i:last_begin] < threshold)
-        if len(conflicts) == 0:
+        in_conflict = clear[i:last_begin] < threshold
+        first = int(in_conflict.argmax())  # the first True (argmax of a bool array; 0 when there is none)
+        if not in_conflict[first]:
             return None
-        first = i + int(conflicts[0])
+        first += i
         past = first + 1  # one past the stretch's last pose
         while True:
             if past >= len(clear):
