@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lad.agents.gaze import GazeConfig, GazeState, lookahead_yaw, step_gaze
+from lad.agents.gaze import GazeConfig, GazeState, gaze_tick, lookahead_yaw, observed_gaze, step_gaze
 from lad.agents.help_policy import nearest_reading
 
 
@@ -57,6 +57,31 @@ def test_step_gaze_is_the_reference_bit_for_bit(seed, batch):
     for got, want in zip((stepped.yaw, stepped.glance_until, stepped.glance_yaw), expected, strict=True):
         np.testing.assert_array_equal(got, want)
     assert stepped.yaw is not state.yaw and stepped.glance_until is not state.glance_until
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), batch=st.integers(1, 4), noise=st.sampled_from([0.0, 0.03]))
+def test_gaze_tick_is_the_three_steps_bit_for_bit(seed, batch, noise):
+    rng = np.random.default_rng(seed)
+    config = GazeConfig(glance_rate=float(rng.choice([0.4, 8.0])), noise_std=noise)
+    state = GazeState(rng.uniform(-2, 2, batch), np.where(rng.random(batch) < 0.5, -np.inf, rng.uniform(0, 10, batch)),
+                      rng.uniform(-3, 3, batch))
+    poses, goals = rng.uniform(-5, 5, (batch, 3)), rng.uniform(-5, 5, (batch, 3))
+    paths = [None if rng.random() < 0.2 else np.cumsum(rng.normal(0, 0.1, (int(rng.integers(1, 40)), 2)), axis=0)
+             for _ in range(batch)]
+    scans = rng.uniform(0.1, 5.0, (batch, 720))
+    scans[rng.random(scans.shape) < 0.2] = np.inf
+    time = float(rng.uniform(0, 10))
+    draws_a, draws_b = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    target = lookahead_yaw(poses, paths, goals, 7)
+    want = step_gaze(state, config, time=time, dt=0.1, target_yaw=target, scans=scans, rng=draws_a)
+    want_seen = observed_gaze(want, config, draws_a)
+    got, seen = gaze_tick(state, config, poses=poses, paths=paths, goals=goals, ahead=7, time=time, dt=0.1,
+                          scans=scans, rng=draws_b)
+    for a, b in ((got.yaw, want.yaw), (got.glance_until, want.glance_until), (got.glance_yaw, want.glance_yaw),
+                 (seen, want_seen)):
+        np.testing.assert_array_equal(a, b)
+    assert draws_a.random() == draws_b.random()  # the same draws were taken
 
 
 @settings(max_examples=60, deadline=None)

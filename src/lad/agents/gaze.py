@@ -49,8 +49,18 @@ class GazeState:
         z = np.zeros(batch_size)
         return cls(z.copy(), np.full(batch_size, -np.inf), z.copy())
 
+    @classmethod
+    def of(cls, yaw: np.ndarray, glance_until: np.ndarray, glance_yaw: np.ndarray) -> GazeState:
+        """The same as the constructor, in half the time (a frozen dataclass's ``__init__`` sets each field
+        through ``object.__setattr__``; the gaze makes one every tick)."""
+        state = object.__new__(cls)
+        state.__dict__.update(yaw=yaw, glance_until=glance_until, glance_yaw=glance_yaw)
+        return state
+
 
 _NO_PATH = np.zeros((0, 2))
+_NO_POSES = np.zeros((0, 3))  # (the gaze kernel's targets are already in base_link)
+_NO_NOISE = np.zeros(0)
 
 
 def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np.ndarray:
@@ -65,6 +75,14 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
         ahead: vertices past the nearest one (e.g. ``int(lookahead / waypoint_spacing)``).
     """
     poses = np.ascontiguousarray(poses, dtype=np.float64)
+    yaw = _lookahead_directions(poses, paths, goals, ahead)
+    _make_relative(yaw, poses)
+    return yaw
+
+
+def _lookahead_directions(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np.ndarray:
+    """Direction ``(B,)`` [rad] in the map frame from each of ``poses`` (float64, C-contiguous) to its lookahead
+    point (see :func:`lookahead_yaw`), a new array."""
     goals = np.ascontiguousarray(goals, dtype=np.float64)
     if len(paths) == 1:
         path_xy = _NO_PATH if paths[0] is None else np.ascontiguousarray(paths[0], dtype=np.float64)
@@ -78,9 +96,7 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
     offsets = np.empty((2, len(poses)))  # (2, B) [m] map frame
     _lookahead_offsets(poses, path_xy, path_start, goals, int(ahead), offsets)
     # numpy's arctan2, not libm's: on this AVX-512 machine they differ in the last bit, and traces stay bit-exact.
-    yaw = np.arctan2(offsets[1], offsets[0])
-    _make_relative(yaw, poses)
-    return yaw
+    return np.arctan2(offsets[1], offsets[0])
 
 
 @functools.lru_cache(maxsize=64)
@@ -92,11 +108,17 @@ def _one_plan_bounds(length: int) -> np.ndarray:
     return bounds
 
 
+@nb.njit(cache=True, inline="always")
+def _relative(direction, heading):
+    """A map-frame direction [rad] relative to a heading [rad], wrapped to [-pi, pi)."""
+    return (direction - heading + np.pi) % (2 * np.pi) - np.pi
+
+
 @nb.njit(cache=True)
 def _make_relative(directions, poses):
     """Map-frame directions ``(B,)`` [rad] made relative to each pose's heading, wrapped to [-pi, pi), in place."""
     for b in range(directions.shape[0]):
-        directions[b] = (directions[b] - poses[b, 2] + np.pi) % (2 * np.pi) - np.pi
+        directions[b] = _relative(directions[b], poses[b, 2])
 
 
 @nb.njit(cache=True)
@@ -134,13 +156,38 @@ def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, t
         rng: source of glances and estimator noise.
     """
     draws = rng.random(len(scans))
-    alpha = _smoothing(dt, config.time_constant)
     # New arrays every tick (callers keep states), made here: the kernel returning them would cost more (boxing).
     stepped = np.empty((3, len(scans)))  # rows: yaw, glance_until, glance_yaw
-    _gaze_kernel(state.yaw, state.glance_until, state.glance_yaw, np.asarray(target_yaw, dtype=np.float64),
-                 np.ascontiguousarray(scans), draws, float(time), config.glance_distance, config.glance_rate * dt,
-                 config.glance_duration, config.max_yaw, alpha, stepped)
-    return GazeState(stepped[0], stepped[1], stepped[2])
+    _step(state, config, time, dt, np.asarray(target_yaw, dtype=np.float64), _NO_POSES, scans, draws, _NO_NOISE,
+          stepped)
+    return GazeState.of(stepped[0], stepped[1], stepped[2])
+
+
+def gaze_tick(state: GazeState, config: GazeConfig, *, poses: np.ndarray, paths, goals: np.ndarray, ahead: int,
+              time: float, dt: float, scans: np.ndarray, rng: np.random.Generator) -> tuple[GazeState, np.ndarray]:
+    """The gaze's tick in the triad: :func:`step_gaze` towards :func:`lookahead_yaw`, then :func:`observed_gaze`
+    of the new state, with the same draws from ``rng`` in the same order and the same numbers, in fewer calls.
+
+    Args: those of the three functions (``poses`` ``(B, 3)``, ``paths``, ``goals`` and ``ahead`` as in
+    :func:`lookahead_yaw`). Returns ``(state, observed gaze (B,) [rad])``.
+    """
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    directions = _lookahead_directions(poses, paths, goals, ahead)  # map frame: the kernel makes them relative
+    n = len(scans)
+    draws = rng.random(n)
+    noise = rng.normal(0.0, config.noise_std, size=n) if config.noise_std else _NO_NOISE
+    stepped = np.empty((4, n))  # rows: yaw, glance_until, glance_yaw, observed yaw
+    _step(state, config, time, dt, directions, poses, scans, draws, noise, stepped)
+    state = GazeState.of(stepped[0], stepped[1], stepped[2])
+    return state, (stepped[3] if config.noise_std else state.yaw)
+
+
+def _step(state: GazeState, config: GazeConfig, time: float, dt: float, target: np.ndarray, poses: np.ndarray,
+          scans: np.ndarray, draws: np.ndarray, noise: np.ndarray, stepped: np.ndarray) -> None:
+    """:func:`_gaze_kernel` with the config's numbers."""
+    _gaze_kernel(state.yaw, state.glance_until, state.glance_yaw, target, poses, np.ascontiguousarray(scans), draws,
+                 noise, float(time), config.glance_distance, config.glance_rate * dt, config.glance_duration,
+                 config.max_yaw, _smoothing(dt, config.time_constant), stepped)
 
 
 @functools.lru_cache(maxsize=16)
@@ -150,9 +197,14 @@ def _smoothing(dt: float, time_constant: float) -> float:
 
 
 @nb.njit(cache=True)
-def _gaze_kernel(yaw0, until0, glance0, target, scans, draws, time, glance_distance, glance_chance,
+def _gaze_kernel(yaw0, until0, glance0, target, poses, scans, draws, noise, time, glance_distance, glance_chance,
                  glance_duration, max_yaw, alpha, stepped):
-    """The gaze one tick on from ``(yaw0, until0, glance0)``, written into the rows of ``stepped`` ``(3, B)``."""
+    """The gaze one tick on from ``(yaw0, until0, glance0)``, written into the rows of ``stepped`` ``(3+, B)``.
+
+    ``target`` ``(B,)`` [rad] is in base_link, or in the map frame when ``poses`` ``(B, 3)`` are given (``(0, 3)``
+    otherwise): then it is made relative to their headings first. With ``noise`` ``(B,)`` (``(0,)`` otherwise),
+    ``stepped[3]`` is the new yaw plus the noise (the estimator's report).
+    """
     n, channels = scans.shape
     yaw, until, glance = stepped[0], stepped[1], stepped[2]
     for b in range(n):
@@ -167,9 +219,12 @@ def _gaze_kernel(yaw0, until0, glance0, target, scans, draws, time, glance_dista
             if nearest < glance_distance:
                 until[b] = time + glance_duration
                 glance[b] = (2 * np.pi * k_near / channels + np.pi) % (2 * np.pi) - np.pi
-        goal = glance[b] if time < until[b] else target[b]
+        ahead = _relative(target[b], poses[b, 2]) if poses.shape[0] else target[b]
+        goal = glance[b] if time < until[b] else ahead
         goal = min(max((goal + np.pi) % (2 * np.pi) - np.pi, -max_yaw), max_yaw)
         yaw[b] = yaw0[b] + alpha * (goal - yaw0[b])
+        if noise.shape[0]:
+            stepped[3, b] = yaw[b] + noise[b]
 
 
 def observed_gaze(state: GazeState, config: GazeConfig, rng: np.random.Generator) -> np.ndarray:

@@ -35,7 +35,7 @@ import numpy as np
 
 from lad.agents.assistant import Assistant, NoAssistant, SimulatedAssistant, assistant_command
 from lad.agents.disabilities import get_disability
-from lad.agents.gaze import GazeState, lookahead_yaw, observed_gaze, step_gaze
+from lad.agents.gaze import GazeState, gaze_tick
 from lad.agents.help_policy import HelpPolicy, nearest_reading, request_help
 from lad.agents.instructor import Instructor
 from lad.agents.observation import AssistantObservation, RobotObservation
@@ -335,9 +335,9 @@ class TriadSession:
             command[~active] = 0.0
         if people is not None and people.stop is not None:
             command[people.stop] = 0.0
-        target_yaw = lookahead_yaw(obs.poses, driver.paths, driver.goals, self._lookahead_vertices)
-        self.gaze = step_gaze(self.gaze, cfg.gaze, time=obs.time, dt=self.dt, target_yaw=target_yaw,
-                              scans=obs.scan, rng=self._agent_rng)
+        self.gaze, gaze = gaze_tick(self.gaze, cfg.gaze, poses=obs.poses, paths=driver.paths, goals=driver.goals,
+                                    ahead=self._lookahead_vertices, time=obs.time, dt=self.dt, scans=obs.scan,
+                                    rng=self._agent_rng)
         moved = np.zeros(n, dtype=bool)
         tick_time = obs.time
         escape = decision.escaping
@@ -345,7 +345,7 @@ class TriadSession:
             escape = escape & ~people.driver  # the optimal driver's recoveries are not what a person does
         values = dict(pose=obs.poses, velocity=obs.odometry, scan=obs.scan, intended=intended,
                       executed=executed, assistant=assistant[:, 1:], help=help_on, arbitrated=arbitrated,
-                      command=command, steering=steering, gaze=observed_gaze(self.gaze, cfg.gaze, self._agent_rng),
+                      command=command, steering=steering, gaze=gaze,
                       goal=np.where(active, self._goal, 0), plan_distance=decision.path_distance,
                       escape=escape, contact=obs.contact, active=active.copy())
         reached = ()
