@@ -133,6 +133,15 @@ class Tick:
     plans: tuple[tuple[int, int, np.ndarray], ...] = ()
     done: bool = False
 
+    @classmethod
+    def of(cls, index: int, time: float, values: dict[str, np.ndarray], reached: tuple[tuple[int, int], ...],
+           plans: tuple[tuple[int, int, np.ndarray], ...], done: bool) -> Tick:
+        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
+        through ``object.__setattr__``, and a session makes one every tick."""
+        tick = object.__new__(cls)
+        tick.__dict__.update(index=index, time=time, values=values, reached=reached, plans=plans, done=done)
+        return tick
+
 
 @dataclass
 class _Groups:
@@ -292,7 +301,7 @@ class TriadSession:
         cfg, n, obs, spec, driver = triad.config, self.batch_size, self.obs, triad.spec, triad.driver
         active = self.active
         people = _People.of(inputs, n) if inputs else None
-        robot = RobotObservation(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
+        robot = RobotObservation.of(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
         decision = driver.act(robot, active)
         plans = ()
         if np.count_nonzero(decision.replanned):  # (cheaper than .any() on a few elements)
@@ -313,7 +322,7 @@ class TriadSession:
                 executed = executed.copy() if executed is intended else executed
                 executed[g.rows[name]] = out[g.rows[name]]
         # The simulated assistant knows what the optimal driver means, whoever holds the stick.
-        seen = AssistantObservation(robot, executed, optimal)
+        seen = AssistantObservation.of(robot, executed, optimal)
         if len(g.assistants) == 1:
             assistant = assistant_command(g.assistants[0][0], seen)
         else:
@@ -331,7 +340,8 @@ class TriadSession:
         command, safety_debrief = triad.safety.filter(spec.joystick_to_twist(arbitrated), obs.scan, obs.odometry,
                                                       odom_poses=obs.poses, memory=self._safety_memory)
         self._safety_memory = safety_debrief.memory
-        if np.count_nonzero(active) < n:
+        every_lap_on = np.count_nonzero(active) == n
+        if not every_lap_on:
             command[~active] = 0.0
         if people is not None and people.stop is not None:
             command[people.stop] = 0.0
@@ -343,10 +353,13 @@ class TriadSession:
         escape = decision.escaping
         if people is not None and people.driver is not None:
             escape = escape & ~people.driver  # the optimal driver's recoveries are not what a person does
+        goal = self._goal.copy()  # (np.where(active, self._goal, 0) costs four times as much)
+        if not every_lap_on:
+            goal[~active] = 0
         values = dict(pose=obs.poses, velocity=obs.odometry, scan=obs.scan, intended=intended,
                       executed=executed, assistant=assistant[:, 1:], help=help_on, arbitrated=arbitrated,
                       command=command, steering=steering, gaze=gaze,
-                      goal=np.where(active, self._goal, 0), plan_distance=decision.path_distance,
+                      goal=goal, plan_distance=decision.path_distance,
                       escape=escape, contact=obs.contact, active=active.copy())
         reached = ()
         # Goals reached this tick: the next goal of the track (or a random one, endless), or the end of the lap.
@@ -381,7 +394,7 @@ class TriadSession:
         if self._recorder is not None:
             self._recorder.record_values(time, values)
         self.n_ticks += 1
-        tick = Tick(self.n_ticks - 1, time, values, reached, plans, self.done)
+        tick = Tick.of(self.n_ticks - 1, time, values, reached, plans, self.done)
         if self.sink is not None:
             self.sink(tick)
         return tick
