@@ -99,6 +99,8 @@ class OptimalDriverConfig:
 
 # Status codes as plain ints for the kernels (an IntEnum member costs numpy ~3 µs per operation).
 _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
+# dtype objects, not scalar types: numpy converts a type to a dtype on every call (these run every tick).
+_BOOL, _INT8 = np.dtype(np.bool_), np.dtype(np.int8)
 
 
 @nb.njit(cache=True, inline="always")
@@ -358,26 +360,27 @@ class OptimalDriver:
 
     def act(self, observation: RobotObservation, active: np.ndarray | None = None) -> DriverDecision:
         """The intended commands for this tick; wheelchairs not ``active (B,)`` get a zero command."""
-        n = self.batch_size
-        active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        goals, trackers = self.goals, self._trackers
+        n = len(goals)
+        active = np.ones(n, _BOOL) if active is None else np.asarray(active, _BOOL)
         poses, velocities, time = observation.poses, observation.velocities, observation.time
-        replanned = np.zeros(n, dtype=bool)
+        replanned = np.zeros(n, _BOOL)
         maneuvering = self._maneuvering
         # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
         any_maneuvering = False
         paths = []
         fresh = []  # wheelchairs with a fresh plan, neither maneuvering nor escaping: anticipation's candidates
         for b, replanner in enumerate(self._replanners):
-            maneuvering[b] = tracking = self._trackers[b] is not None
+            maneuvering[b] = tracking = trackers[b] is not None
             any_maneuvering = any_maneuvering or tracking
-            if active[b] and replanner.due(time, self.goals[b]):
-                replanner.update(time, poses[b], self.goals[b])
+            if active[b] and replanner.due(time, goals[b]):
+                replanner.update(time, poses[b], goals[b])
                 replanned[b] = True
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
                 if not tracking and not self.escape.active[b]:
                     fresh.append(b)
-            paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
+            paths.append(replanner.path if replanner.path is not None else goals[b:b + 1, :2])
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
         result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
@@ -391,8 +394,8 @@ class OptimalDriver:
         # recoveries do.
         stalled, turn_at_goal = self._stalled, self._turn_at_goal
         twist = np.empty((n, 2))
-        status = np.empty(n, dtype=np.int8)
-        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        status = np.empty(n, _INT8)
+        arrived, escaping = np.empty(n, _BOOL), np.empty(n, _BOOL)
         if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
                             *self._kernel_state):
             if cfg.maneuvers:
@@ -415,9 +418,9 @@ class OptimalDriver:
                     twist[b] = 0.0
                 self._last_twist[b] = twist[b]
         path_distance = np.empty(n)
-        for b in range(n):
-            reference = self._reference[b] if self._reference[b] is not None else paths[b]
-            path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1], reference)
+        for b, reference in enumerate(self._reference):
+            path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1],
+                                                      reference if reference is not None else paths[b])
         return DriverDecision.of(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:

@@ -356,11 +356,12 @@ class TriadSession:
         goal = self._goal.copy()  # (np.where(active, self._goal, 0) costs four times as much)
         if not every_lap_on:
             goal[~active] = 0
-        values = dict(pose=obs.poses, velocity=obs.odometry, scan=obs.scan, intended=intended,
-                      executed=executed, assistant=assistant[:, 1:], help=help_on, arbitrated=arbitrated,
-                      command=command, steering=steering, gaze=gaze,
-                      goal=goal, plan_distance=decision.path_distance,
-                      escape=escape, contact=obs.contact, active=active.copy())
+        # (a dict display: dict(...) with keywords costs twice as much)
+        values = {"pose": obs.poses, "velocity": obs.odometry, "scan": obs.scan, "intended": intended,
+                  "executed": executed, "assistant": assistant[:, 1:], "help": help_on, "arbitrated": arbitrated,
+                  "command": command, "steering": steering, "gaze": gaze, "goal": goal,
+                  "plan_distance": decision.path_distance, "escape": escape, "contact": obs.contact,
+                  "active": active.copy()}
         reached = ()
         # Goals reached this tick: the next goal of the track (or a random one, endless), or the end of the lap.
         if np.count_nonzero(decision.arrived):
