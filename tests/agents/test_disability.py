@@ -14,6 +14,7 @@ from lad.agents.disability_components import (
     RightTurnWeakness,
     Tremor,
     WhiteNoise,
+    fused_chain,
     lookup_bilinear,
 )
 from lad.agents.perlin import pnoise2
@@ -195,6 +196,37 @@ def test_components_without_apply_to_stick_chain_with_the_built_in_ones():
     for component in chain:
         expected = np.clip(component.apply(expected, levels, np.zeros((32, 0)), np.zeros(32), rng), -1.0, 1.0)
     assert np.array_equal(executed, expected)
+
+
+_FUSABLE = (RightTurnWeakness(strength=0.7), WhiteNoise(linear_std=0.3, angular_std=0.6),
+            PerlinDistortion(base=4, amplitude=1.5))
+
+
+@pytest.mark.parametrize("order", list(itertools.permutations(range(3), 2)) + list(itertools.permutations(range(3))),
+                         ids=str)
+def test_a_fused_chain_is_the_components_one_after_the_other_bit_for_bit(order):
+    """Composite's one-kernel path equals each component's ``apply_to_stick`` in turn, with the same draws."""
+    chain = tuple(_FUSABLE[k] for k in order)
+    disability = Composite(components=chain)
+    assert disability._fused is not None
+    commands = random_commands(64, seed=15) * 1.3
+    state = disability.initial_state(64, np.random.default_rng(16))
+    state = state.with_levels(**{c.name: np.random.default_rng(17).uniform(0.0, 2.0, 64) for c in chain})
+    rng_fused, rng = np.random.default_rng(18), np.random.default_rng(18)
+    executed, _ = disability.apply(commands, state, time=0.5, rng=rng_fused)
+    expected = np.clip(commands, -1.0, 1.0)
+    for component, levels, params in zip(chain, state.columns, state.params, strict=True):
+        component.apply_to_stick(expected, levels, params, 0.5, rng)
+    assert np.array_equal(executed, expected) and np.any(np.abs(expected) == 1.0)
+    assert rng.random() == rng_fused.random()  # the same draws
+
+
+def test_chains_a_kernel_cannot_fuse_take_the_components_path():
+    assert fused_chain((Tremor(), WhiteNoise())) is None  # numpy's trigonometry, not the kernel's
+    assert fused_chain((WhiteNoise(), WhiteNoise(name="more"))) is None  # one white noise at most
+    assert fused_chain((PerlinDistortion(table_size=0),)) is None  # evaluated directly
+    assert fused_chain((_GentleWeakness(),)) is None  # a subclass may change the map
+    assert [get_disability(name)._fused is None for name in list_disabilities()] == [False, False, False, True, False]
 
 
 class _GentleWeakness(RightTurnWeakness):

@@ -146,6 +146,17 @@ class DisabilityState:
                               f"one of the components' names {list(self.level_names)}") from None
 
 
+@nb.njit(cache=True, inline="always")
+def clip_row_to_stick(commands: np.ndarray, b: int, out: np.ndarray) -> bool:
+    """:func:`clip_to_stick_into` of row ``b`` alone; both its values finite?"""
+    finite = True
+    for axis in range(2):
+        x = commands[b, axis]
+        finite = finite and np.isfinite(x)
+        out[b, axis] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return finite
+
+
 @nb.njit(cache=True)
 def clip_to_stick_into(commands: np.ndarray, out: np.ndarray) -> bool:
     """Write ``clip(commands, -1, 1)`` for commands ``(B, 2)`` into ``out`` (may be ``commands``); all finite?
@@ -154,10 +165,7 @@ def clip_to_stick_into(commands: np.ndarray, out: np.ndarray) -> bool:
     """
     finite = True
     for b in range(commands.shape[0]):
-        for axis in range(2):
-            x = commands[b, axis]
-            finite = finite and np.isfinite(x)
-            out[b, axis] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+        finite = clip_row_to_stick(commands, b, out) and finite
     return finite
 
 
@@ -201,6 +209,9 @@ def _clip(commands: np.ndarray) -> np.ndarray:
 class Composite:
     """A disability: components applied in order, clipping to [-1, 1] after each.
 
+    A chain of built-in components a kernel can run row by row (no tremor: see
+    :func:`lad.agents.disability_components.fused_chain`) is applied by one kernel call, with the same numbers.
+
     Args:
         components: the chain, e.g. ``(PerlinDistortion(...), WhiteNoise(...))``; names must be unique.
         name: what the catalogue calls this disability (e.g. ``"driver-1"``).
@@ -212,6 +223,7 @@ class Composite:
     description: str = ""
     level_names: tuple[str, ...] = field(init=False, repr=False)
     _in_place: tuple[bool, ...] = field(init=False, repr=False, compare=False)  # per component: apply_to_stick?
+    _fused: object = field(init=False, repr=False, compare=False)  # a FusedChain of the components, or None
 
     def __post_init__(self) -> None:
         components = tuple(self.components)
@@ -225,6 +237,10 @@ class Composite:
         object.__setattr__(self, "components", components)
         object.__setattr__(self, "level_names", names)
         object.__setattr__(self, "_in_place", tuple(callable(vars(type(c)).get("apply_to_stick")) for c in components))
+        # (imported here: the components' module imports this one)
+        from lad.agents.disability_components import fused_chain
+
+        object.__setattr__(self, "_fused", fused_chain(components))
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> DisabilityState:
         """All levels 1; each component draws its per-wheelchair parameters from ``rng``, in chain order."""
@@ -260,6 +276,9 @@ class Composite:
             time = float(time)
         else:
             time = times = np.broadcast_to(time, (batch,)).astype(float)
+        if self._fused is not None:  # every component built in and row by row: one kernel, the same draws
+            self._fused.apply_to_stick(commands, state.levels, rng)
+            return commands, state
         own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
         # (the state's lengths match the components', checked above; zip's own check costs ~0.1 µs a tick)
         steps = zip(self.components, self._in_place, state.columns, state.params, strict=False)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from lad.agents.disability import clip_to_stick_into
+from lad.agents.disability import clip_row_to_stick, clip_to_stick_into
 from lad.agents.perlin import pnoise2
 from lad.core.errors import ConfigError
 
@@ -77,6 +77,25 @@ def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) 
 
 # The kernels below change float64 commands ``(B, 2)`` in place (the callers pass a copy, or an array of their
 # own) and then clip them to the joystick square if ``clip``: returning a new array would cost more than the work.
+# Each applies a row function, which :func:`_apply_chain` also chains, row by row.
+
+
+@nb.njit(cache=True, inline="always")
+def _table_offset_row(commands: np.ndarray, b: int, table: np.ndarray, amplitude: float, level: float) -> None:
+    commands[b, 1] += level * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+
+
+@nb.njit(cache=True, inline="always")
+def _noise_row(commands: np.ndarray, b: int, noise: np.ndarray, linear_std: float, angular_std: float,
+               level: float) -> None:
+    commands[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * level
+    commands[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * level
+
+
+@nb.njit(cache=True, inline="always")
+def _weaken_row(commands: np.ndarray, b: int, strength: float, level: float) -> None:
+    if commands[b, 1] < 0.0:
+        commands[b, 1] = commands[b, 1] * (1.0 - min(max(strength * level, 0.0), 1.0))
 
 
 @nb.njit(cache=True)
@@ -84,7 +103,7 @@ def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float,
                       clip: bool) -> None:
     """Add ``levels * amplitude * table(command)`` to the angular axis of ``commands``, in place."""
     for b in range(commands.shape[0]):
-        commands[b, 1] += levels[b] * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+        _table_offset_row(commands, b, table, amplitude, levels[b])
     if clip:
         clip_to_stick_into(commands, commands)
 
@@ -94,8 +113,7 @@ def _add_noise(commands: np.ndarray, noise: np.ndarray, linear_std: float, angul
                levels: np.ndarray, clip: bool) -> None:
     """``commands += noise * [linear_std, angular_std] * levels``, in place, for unit noise ``(B, 2)``."""
     for b in range(commands.shape[0]):
-        commands[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * levels[b]
-        commands[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * levels[b]
+        _noise_row(commands, b, noise, linear_std, angular_std, levels[b])
     if clip:
         clip_to_stick_into(commands, commands)
 
@@ -104,10 +122,77 @@ def _add_noise(commands: np.ndarray, noise: np.ndarray, linear_std: float, angul
 def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray, clip: bool) -> None:
     """Scale the negative angular commands of ``commands`` by ``1 - clip(strength * level, 0, 1)``, in place."""
     for b in range(commands.shape[0]):
-        if commands[b, 1] < 0.0:
-            commands[b, 1] = commands[b, 1] * (1.0 - min(max(strength * levels[b], 0.0), 1.0))
+        _weaken_row(commands, b, strength, levels[b])
     if clip:
         clip_to_stick_into(commands, commands)
+
+
+# Stages of a FusedChain.
+_RIGHT_TURN, _NOISE, _TABLE = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def _apply_chain(commands: np.ndarray, kinds: np.ndarray, numbers: np.ndarray, levels: np.ndarray,
+                 table: np.ndarray, noise: np.ndarray) -> None:
+    """Every stage ``kinds (K,)`` in order, each clipped to the joystick square, in place: the components'
+    ``apply_to_stick`` one after the other, row by row (rows are independent: the same numbers). Stage ``k``'s
+    constants are ``numbers[k]``, its gains ``levels[:, k]``; ``table`` is the Perlin stage's, ``noise``
+    ``(B, 2)`` the white noise stage's unit draws."""
+    for b in range(commands.shape[0]):
+        for k in range(kinds.shape[0]):
+            if kinds[k] == _RIGHT_TURN:
+                _weaken_row(commands, b, numbers[k, 0], levels[b, k])
+            elif kinds[k] == _NOISE:
+                _noise_row(commands, b, noise, numbers[k, 0], numbers[k, 1], levels[b, k])
+            else:
+                _table_offset_row(commands, b, table, numbers[k, 0], levels[b, k])
+            clip_row_to_stick(commands, b, commands)
+
+
+_NO_TABLE = np.zeros((2, 2))
+_NO_TABLE.flags.writeable = False  # (read-only like a Perlin table: the kernel is compiled once for both)
+_NO_NOISE = np.zeros((0, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class FusedChain:
+    """A disability's chain applied by one kernel, :func:`fused_chain` tells when (the catalogue's but driver-4)."""
+
+    kinds: np.ndarray  # (K,) int64 stage codes, in chain order
+    numbers: np.ndarray  # (K, 2) float64 each stage's constants
+    table: np.ndarray  # (n, n) the Perlin stage's table (a placeholder without one)
+    noisy: bool  # a white noise stage, which draws (B, 2) standard normals every call
+
+    def apply_to_stick(self, commands: np.ndarray, levels: np.ndarray, rng: np.random.Generator) -> None:
+        """The components' ``apply_to_stick`` in chain order, written into ``commands`` (float64 ``(B, 2)``),
+        with ``levels`` ``(B, K)`` (float64) and the same draws from ``rng``: the white noise's, the only one."""
+        noise = rng.standard_normal(commands.shape) if self.noisy else _NO_NOISE
+        _apply_chain(commands, self.kinds, self.numbers, levels, self.table, noise)
+
+
+def fused_chain(components) -> FusedChain | None:
+    """The chain as a :class:`FusedChain`, when every component is exactly a :class:`RightTurnWeakness`, a
+    :class:`WhiteNoise` or a tabled :class:`PerlinDistortion` (none of their subclasses, which may change the
+    map) and there is at most one white noise and one Perlin distortion; else None."""
+    kinds, numbers, table, noisy = [], [], _NO_TABLE, False
+    for c in components:
+        if type(c) is RightTurnWeakness:
+            kinds.append(_RIGHT_TURN)
+            numbers.append((float(c.strength), 0.0))
+        elif type(c) is WhiteNoise and not noisy:
+            kinds.append(_NOISE)
+            numbers.append((float(c.linear_std), float(c.angular_std)))
+            noisy = True
+        elif type(c) is PerlinDistortion and c.table is not None and table is _NO_TABLE:
+            kinds.append(_TABLE)
+            numbers.append((float(c.amplitude), 0.0))
+            table = c.table
+        else:
+            return None
+    if not kinds:
+        return None
+    return FusedChain(np.array(kinds, dtype=np.int64), np.array(numbers, dtype=np.float64).reshape(-1, 2), table,
+                      noisy)
 
 
 @nb.njit(cache=True)
