@@ -148,3 +148,15 @@ def test_seat_inputs_are_validated():
             SeatInput(driver=bad)
     with pytest.raises(ConfigError):
         SeatInput(assistant=[np.inf, 0.0])
+
+
+def test_a_tick_made_fast_is_the_dataclass_the_constructor_makes():
+    import dataclasses
+
+    from lad.triad.session import Tick
+
+    args = (3, 0.3, {"goal": np.zeros(1)}, ((0, 2),), (), True)
+    fast, slow = Tick.of(*args), Tick(*args)
+    assert type(fast) is Tick and vars(fast) == vars(slow) and repr(fast) == repr(slow)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.done = False

@@ -49,14 +49,6 @@ class GazeState:
         z = np.zeros(batch_size)
         return cls(z.copy(), np.full(batch_size, -np.inf), z.copy())
 
-    @classmethod
-    def of(cls, yaw: np.ndarray, glance_until: np.ndarray, glance_yaw: np.ndarray) -> GazeState:
-        """The same as the constructor, in half the time (a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``; the gaze makes one every tick)."""
-        state = object.__new__(cls)
-        state.__dict__.update(yaw=yaw, glance_until=glance_until, glance_yaw=glance_yaw)
-        return state
-
 
 _NO_PATH = np.zeros((0, 2))
 _NO_POSES = np.zeros((0, 3))  # (the gaze kernel's targets are already in base_link)
@@ -160,7 +152,7 @@ def step_gaze(state: GazeState, config: GazeConfig, *, time: float, dt: float, t
     stepped = np.empty((3, len(scans)))  # rows: yaw, glance_until, glance_yaw
     _step(state, config, time, dt, np.asarray(target_yaw, dtype=np.float64), _NO_POSES, scans, draws, _NO_NOISE,
           stepped)
-    return GazeState.of(stepped[0], stepped[1], stepped[2])
+    return GazeState(stepped[0], stepped[1], stepped[2])
 
 
 def gaze_tick(state: GazeState, config: GazeConfig, *, poses: np.ndarray, paths, goals: np.ndarray, ahead: int,
@@ -178,7 +170,7 @@ def gaze_tick(state: GazeState, config: GazeConfig, *, poses: np.ndarray, paths,
     noise = rng.normal(0.0, config.noise_std, size=n) if config.noise_std else _NO_NOISE
     stepped = np.empty((4, n))  # rows: yaw, glance_until, glance_yaw, observed yaw
     _step(state, config, time, dt, directions, poses, scans, draws, noise, stepped)
-    state = GazeState.of(stepped[0], stepped[1], stepped[2])
+    state = GazeState(stepped[0], stepped[1], stepped[2])
     return state, (stepped[3] if config.noise_std else state.yaw)
 
 

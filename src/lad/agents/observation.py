@@ -50,7 +50,7 @@ class AssistantObservation:
     @classmethod
     def of(cls, robot: RobotObservation, driver: np.ndarray, intended: np.ndarray | None = None
            ) -> AssistantObservation:
-        """The same as the constructor, in half the time (see :meth:`RobotObservation.of`)."""
+        """The same as the constructor, in two thirds of the time (see :meth:`RobotObservation.of`)."""
         observation = object.__new__(cls)
         observation.__dict__.update(robot=robot, driver=driver, intended=intended)
         return observation
