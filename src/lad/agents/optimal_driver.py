@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
+from numba.core import types as nb_types
+from numba.experimental import structref
 
 from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController, DWAResult
@@ -99,6 +101,8 @@ class OptimalDriverConfig:
 
 # Status codes as plain ints for the kernels (an IntEnum member costs numpy ~3 µs per operation).
 _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
+# dtype objects, not scalar types: numpy converts a type to a dtype on every call (these run every tick).
+_BOOL, _INT8 = np.dtype(np.bool_), np.dtype(np.int8)
 
 
 @nb.njit(cache=True, inline="always")
@@ -211,6 +215,52 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
     return True
 
 
+# _bookkeeping's arguments after the tick's own eight (poses ... escaping), in order: what
+# OptimalDriver._gather_kernel_state gathers once per reset.
+_KERNEL_STATE = ("goals", "maneuvering", "stalled", "turn_at_goal", "recovering", "last_twist", "rest_pose",
+                 "rest_waited", "distance_to_goal", "dwa_mode", "dwa_status", "dwa_commands", "clearance", "best",
+                 "best_heading", "progress_waited", "blocked_waited", "escape_active", "start_xy", "elapsed", "done",
+                 "timed_out", "blocked_behind", "period", "progress_params", "blocked_params", "goal_tolerances",
+                 "rest_params", "trigger_clearance", "escape_params", "field", "frame", "grid_params", "circles",
+                 "resolution", "margin")
+
+
+@structref.register
+class _KernelStateType(nb_types.StructRef):
+    """The numba type of :class:`_KernelState`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, nb_types.unliteral(kind)) for name, kind in fields)
+
+
+class _KernelState(structref.StructRefProxy):
+    """:meth:`OptimalDriver._gather_kernel_state`'s arrays and constants in one object that numba passes as one
+    argument (~0.4 µs, where its 36 items as arguments cost ~2.3 µs a call). It holds the same arrays, not
+    copies: the kernel changes them in place. Made by :func:`_kernel_state_of` (the proxy's own constructor is
+    compiled afresh in every process)."""
+
+
+structref.define_proxy(_KernelState, _KernelStateType, list(_KERNEL_STATE))
+
+
+@nb.njit(cache=True)
+def _kernel_state_of(*items):
+    """A :class:`_KernelState` of the items named in :data:`_KERNEL_STATE`, in order."""
+    return _KernelState(*items)
+
+
+@nb.njit(cache=True)
+def _bookkeeping_of(poses, velocities, active, contact, twist, status, arrived, escaping, s) -> bool:
+    """:func:`_bookkeeping` with its state as one :class:`_KernelState` ``s``."""
+    return _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, s.goals, s.maneuvering,
+                        s.stalled, s.turn_at_goal, s.recovering, s.last_twist, s.rest_pose, s.rest_waited,
+                        s.distance_to_goal, s.dwa_mode, s.dwa_status, s.dwa_commands, s.clearance, s.best,
+                        s.best_heading, s.progress_waited, s.blocked_waited, s.escape_active, s.start_xy, s.elapsed,
+                        s.done, s.timed_out, s.blocked_behind, s.period, s.progress_params, s.blocked_params,
+                        s.goal_tolerances, s.rest_params, s.trigger_clearance, s.escape_params, s.field, s.frame,
+                        s.grid_params, s.circles, s.resolution, s.margin)
+
+
 @dataclass(frozen=True)
 class DriverDecision:
     """What the optimal driver decided this tick, per wheelchair."""
@@ -318,6 +368,7 @@ class OptimalDriver:
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
         self._kernel_state = self._gather_kernel_state()
+        self._kernel_struct = _kernel_state_of(*self._kernel_state)
 
     def _gather_kernel_state(self) -> tuple:
         """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
@@ -358,26 +409,27 @@ class OptimalDriver:
 
     def act(self, observation: RobotObservation, active: np.ndarray | None = None) -> DriverDecision:
         """The intended commands for this tick; wheelchairs not ``active (B,)`` get a zero command."""
-        n = self.batch_size
-        active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        goals, trackers = self.goals, self._trackers
+        n = len(goals)
+        active = np.ones(n, _BOOL) if active is None else np.asarray(active, _BOOL)
         poses, velocities, time = observation.poses, observation.velocities, observation.time
-        replanned = np.zeros(n, dtype=bool)
+        replanned = np.zeros(n, _BOOL)
         maneuvering = self._maneuvering
         # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
         any_maneuvering = False
         paths = []
         fresh = []  # wheelchairs with a fresh plan, neither maneuvering nor escaping: anticipation's candidates
         for b, replanner in enumerate(self._replanners):
-            maneuvering[b] = tracking = self._trackers[b] is not None
+            maneuvering[b] = tracking = trackers[b] is not None
             any_maneuvering = any_maneuvering or tracking
-            if active[b] and replanner.due(time, self.goals[b]):
-                replanner.update(time, poses[b], self.goals[b])
+            if active[b] and replanner.due(time, goals[b]):
+                replanner.update(time, poses[b], goals[b])
                 replanned[b] = True
                 if self._reference[b] is None:
                     self._reference[b] = replanner.path
                 if not tracking and not self.escape.active[b]:
                     fresh.append(b)
-            paths.append(replanner.path if replanner.path is not None else self.goals[b:b + 1, :2])
+            paths.append(replanner.path if replanner.path is not None else goals[b:b + 1, :2])
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
         result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
@@ -391,10 +443,10 @@ class OptimalDriver:
         # recoveries do.
         stalled, turn_at_goal = self._stalled, self._turn_at_goal
         twist = np.empty((n, 2))
-        status = np.empty(n, dtype=np.int8)
-        arrived, escaping = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
-                            *self._kernel_state):
+        status = np.empty(n, _INT8)
+        arrived, escaping = np.empty(n, _BOOL), np.empty(n, _BOOL)
+        if not _bookkeeping_of(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
+                               self._kernel_struct):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])
@@ -415,9 +467,9 @@ class OptimalDriver:
                     twist[b] = 0.0
                 self._last_twist[b] = twist[b]
         path_distance = np.empty(n)
-        for b in range(n):
-            reference = self._reference[b] if self._reference[b] is not None else paths[b]
-            path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1], reference)
+        for b, reference in enumerate(self._reference):
+            path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1],
+                                                      reference if reference is not None else paths[b])
         return DriverDecision.of(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
