@@ -14,14 +14,11 @@ from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import (
     _ARRIVED,
     _ESCAPING,
-    _KERNEL_STATE,
     DriverDecision,
     OptimalDriver,
     _bookkeeping,
-    _bookkeeping_of,
     _compose,
     _find_stalls,
-    _kernel_state_of,
 )
 from lad.control.dwa import DriveLimits
 from lad.control.failures import ControlStatus
@@ -157,27 +154,6 @@ def test_one_call_does_both_steps_unless_a_maneuver_is_to_be_planned(driver):
         if not fired:
             _call(_compose, stepwise)
         _assert_same(state, stepwise)
-        outcomes.add(both)
-    assert outcomes == {True, False}
-
-
-def test_the_state_passed_as_one_object_is_the_same_arrays(driver):
-    """_bookkeeping_of on a _KernelState changes the very arrays it was made of, as _bookkeeping does."""
-    assert _KERNEL_STATE == tuple(_names(_bookkeeping)[8:])
-    outcomes = set()
-    for seed in range(20):
-        state = _random_state(driver, np.random.default_rng(seed))
-        if seed % 2:  # turns no way round is clear for: stalls, and step 2 is left to the caller
-            state["active"][:], state["maneuvering"][:], state["escape_active"][:] = True, False, False
-            state["dwa_mode"][:] = MODE_TURN_BLOCKED
-        state["twist"][:] = 0.0
-        explicit = _copy(state)
-        packed = _kernel_state_of(*(state[name] for name in _KERNEL_STATE))
-        both = _bookkeeping_of(*(state[name] for name in _names(_bookkeeping)[:8]), packed)
-        assert both is _call(_bookkeeping, explicit)
-        _assert_same(state, explicit)
-        # (the arrays were written through the object: its best distances restart where a recovery runs)
-        assert np.isinf(state["best"]).any()
         outcomes.add(both)
     assert outcomes == {True, False}
 

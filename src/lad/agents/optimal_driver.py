@@ -21,8 +21,6 @@ from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
-from numba.core import types as nb_types
-from numba.experimental import structref
 
 from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController, DWAResult
@@ -215,52 +213,6 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
     return True
 
 
-# _bookkeeping's arguments after the tick's own eight (poses ... escaping), in order: what
-# OptimalDriver._gather_kernel_state gathers once per reset.
-_KERNEL_STATE = ("goals", "maneuvering", "stalled", "turn_at_goal", "recovering", "last_twist", "rest_pose",
-                 "rest_waited", "distance_to_goal", "dwa_mode", "dwa_status", "dwa_commands", "clearance", "best",
-                 "best_heading", "progress_waited", "blocked_waited", "escape_active", "start_xy", "elapsed", "done",
-                 "timed_out", "blocked_behind", "period", "progress_params", "blocked_params", "goal_tolerances",
-                 "rest_params", "trigger_clearance", "escape_params", "field", "frame", "grid_params", "circles",
-                 "resolution", "margin")
-
-
-@structref.register
-class _KernelStateType(nb_types.StructRef):
-    """The numba type of :class:`_KernelState`."""
-
-    def preprocess_fields(self, fields):
-        return tuple((name, nb_types.unliteral(kind)) for name, kind in fields)
-
-
-class _KernelState(structref.StructRefProxy):
-    """:meth:`OptimalDriver._gather_kernel_state`'s arrays and constants in one object that numba passes as one
-    argument (~0.4 µs, where its 36 items as arguments cost ~2.3 µs a call). It holds the same arrays, not
-    copies: the kernel changes them in place. Made by :func:`_kernel_state_of` (the proxy's own constructor is
-    compiled afresh in every process)."""
-
-
-structref.define_proxy(_KernelState, _KernelStateType, list(_KERNEL_STATE))
-
-
-@nb.njit(cache=True)
-def _kernel_state_of(*items):
-    """A :class:`_KernelState` of the items named in :data:`_KERNEL_STATE`, in order."""
-    return _KernelState(*items)
-
-
-@nb.njit(cache=True)
-def _bookkeeping_of(poses, velocities, active, contact, twist, status, arrived, escaping, s) -> bool:
-    """:func:`_bookkeeping` with its state as one :class:`_KernelState` ``s``."""
-    return _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, s.goals, s.maneuvering,
-                        s.stalled, s.turn_at_goal, s.recovering, s.last_twist, s.rest_pose, s.rest_waited,
-                        s.distance_to_goal, s.dwa_mode, s.dwa_status, s.dwa_commands, s.clearance, s.best,
-                        s.best_heading, s.progress_waited, s.blocked_waited, s.escape_active, s.start_xy, s.elapsed,
-                        s.done, s.timed_out, s.blocked_behind, s.period, s.progress_params, s.blocked_params,
-                        s.goal_tolerances, s.rest_params, s.trigger_clearance, s.escape_params, s.field, s.frame,
-                        s.grid_params, s.circles, s.resolution, s.margin)
-
-
 @dataclass(frozen=True)
 class DriverDecision:
     """What the optimal driver decided this tick, per wheelchair."""
@@ -368,7 +320,6 @@ class OptimalDriver:
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
         self._kernel_state = self._gather_kernel_state()
-        self._kernel_struct = _kernel_state_of(*self._kernel_state)
 
     def _gather_kernel_state(self) -> tuple:
         """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
@@ -445,8 +396,8 @@ class OptimalDriver:
         twist = np.empty((n, 2))
         status = np.empty(n, _INT8)
         arrived, escaping = np.empty(n, _BOOL), np.empty(n, _BOOL)
-        if not _bookkeeping_of(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
-                               self._kernel_struct):
+        if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
+                            *self._kernel_state):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])
