@@ -444,11 +444,9 @@ def filter_batch(commands, scans, velocities, trig, halfplanes, hull, edges, par
     free ``(B,)``; action ``(B,)`` int8. Returns False when a command, velocity or pose is not finite (the
     outputs are then incomplete).
     """
-    # (The arguments written out twice rather than packed into a tuple: this runs every tick.)
-    if commands.shape[0] < PARALLEL_MIN_BATCH:
-        return _filter_rows(0, commands.shape[0], commands, scans, velocities, trig, halfplanes, hull, edges, params,
-                            mem_points, mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows,
-                            new_points, new_live, new_counts, out, scale, nearest, free, action)
-    return _filter_parallel(nb.get_num_threads(), commands, scans, velocities, trig, halfplanes, hull, edges, params,
-                            mem_points, mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows,
-                            new_points, new_live, new_counts, out, scale, nearest, free, action)
+    args = (commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points, mem_live, mem_counts,
+            mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live, new_counts, out, scale, nearest,
+            free, action)
+    if commands.shape[0] >= PARALLEL_MIN_BATCH:
+        return _filter_parallel(nb.get_num_threads(), *args)
+    return _filter_rows(0, commands.shape[0], *args)
