@@ -219,6 +219,17 @@ def line_cost(costs: np.ndarray, x0: float, y0: float, x1: float, y1: float, res
     return total, clear
 
 
+@nb.njit(cache=True, inline="always")
+def _grid_step(points, i):
+    """Whether ``points[i]`` and ``points[i + 1]`` are cell centres one of the 8 grid moves apart."""
+    x0, y0, x1, y1 = points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1]
+    if (x0 - math.floor(x0) != 0.5 or y0 - math.floor(y0) != 0.5 or x1 - math.floor(x1) != 0.5
+            or y1 - math.floor(y1) != 0.5):
+        return False
+    dx, dy = abs(x1 - x0), abs(y1 - y0)
+    return (dx == 1.0 or dx == 0.0) and (dy == 1.0 or dy == 0.0) and dx + dy > 0.0
+
+
 @nb.njit(cache=True)
 def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: float, exempt_a: int,
              exempt_b: int, tolerance: float, patience: int) -> np.ndarray:
@@ -229,13 +240,30 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
     replaces (both measured with :func:`line_cost`), so shortcuts remove the grid's staircase without trading
     clearance for length any more than the wavefront did. From each kept vertex the farthest acceptable
     vertex is taken, looking ``patience`` vertices beyond the last acceptable one.
+
+    A line along a straight run of the polyline (cell centres one and the same grid move apart, every step
+    clear) is accepted without tracing it: it crosses exactly the cells, corners and fractions of cells of
+    the steps it replaces, so its cost equals theirs up to rounding, which :func:`_run_rounding` bounds far
+    below the comparison's 1e-9 slack; traced, it would be accepted all the same (half the traced cells of a
+    typical plan).
     """
     k = points.shape[0]
     to_go = np.zeros(k)  # cost along the polyline from each vertex to the end
+    run_end = np.arange(k)  # the last vertex of the straight run of clear grid moves starting at each vertex
+    steps = np.zeros(k)  # the sum of the (capped) cost steps between the cells of consecutive grid moves to the end
     for i in range(k - 2, -1, -1):
-        cost, _ = line_cost(costs, points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1], resolution,
-                            weight, exempt_a, exempt_b)
+        cost, clear = line_cost(costs, points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1], resolution,
+                                weight, exempt_a, exempt_b)
         to_go[i] = to_go[i + 1] + cost
+        steps[i] = steps[i + 1]
+        if clear and _grid_step(points, i):  # (clear: both cells lie on the grid)
+            here = min(costs[int(math.floor(points[i, 1])), int(math.floor(points[i, 0]))], MAX_NON_LETHAL)
+            there = min(costs[int(math.floor(points[i + 1, 1])), int(math.floor(points[i + 1, 0]))], MAX_NON_LETHAL)
+            steps[i] += abs(float(here) - float(there))
+            run_end[i] = i + 1
+            if (run_end[i + 1] > i + 1 and points[i + 2, 0] - points[i + 1, 0] == points[i + 1, 0] - points[i, 0]
+                    and points[i + 2, 1] - points[i + 1, 1] == points[i + 1, 1] - points[i, 1]):
+                run_end[i] = run_end[i + 1]
     kept = np.empty(k, dtype=np.int64)
     kept[0] = 0
     n_kept = 1
@@ -245,9 +273,13 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
         j = i + 2
         misses = 0
         while j < k and misses <= patience:
-            cost, clear = line_cost(costs, points[i, 0], points[i, 1], points[j, 0], points[j, 1], resolution,
-                                    weight, exempt_a, exempt_b)
-            if clear and cost <= (to_go[i] - to_go[j]) * (1.0 + tolerance) + 1e-9:
+            if j <= run_end[i] and _run_rounding(j - i, resolution, weight, to_go[i], steps[i] - steps[j]) < 1e-9:
+                accept = True  # a straight run: see the docstring
+            else:
+                cost, clear = line_cost(costs, points[i, 0], points[i, 1], points[j, 0], points[j, 1], resolution,
+                                        weight, exempt_a, exempt_b)
+                accept = clear and cost <= (to_go[i] - to_go[j]) * (1.0 + tolerance) + 1e-9
+            if accept:
                 best = j
                 misses = 0
             else:
@@ -257,3 +289,22 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
         n_kept += 1
         i = best
     return points[kept[:n_kept]].copy()
+
+
+@nb.njit(cache=True, inline="always")
+def _run_rounding(m, resolution, weight, to_go, variation):
+    """A bound [m-equivalent] on how far rounding can set :func:`line_cost` of a straight line of ``m`` grid moves
+    apart from the ``to_go`` difference of its steps (the same sum in exact arithmetic).
+
+    With ``u`` the unit roundoff: the line's cell fractions come from ``t`` accumulated over ``m`` steps, each
+    off by at most ``(m + 2) u``, and such errors shift length between neighbouring cells, so they cost at most
+    ``(m + 2) u length`` times the total variation of ``1 + weight * cost / 252`` along the cells
+    (``variation``: the sum of the cost steps, capped at 252); products and the sum round by at most
+    ``(m + 10) u length (1 + weight)``; the steps' ``to_go`` difference by at most ``(m + 10) u to_go``.
+    Bounded here with a factor 4 to spare.
+    """
+    u = 1.1102230246251565e-16  # 2 ** -53
+    length = (m + 1.0) * 1.5 * resolution  # > m sqrt(2) resolution, the longest such line [m]
+    scale = weight / MAX_NON_LETHAL
+    return 4.0 * u * ((m + 10.0) * length * (1.0 + weight) + (m + 2.0) * length * scale * variation
+                      + (m + 10.0) * to_go)
