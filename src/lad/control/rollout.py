@@ -115,7 +115,9 @@ def path_speed_limit(local_xy, local_s, n, goal_arc, to_go, stop_before, max_spe
     last = -1.0
     previous = 0.0
     for k in range(n - 1):
-        if local_s[k] >= goal_arc:
+        # local_s only grows, so once braking from the cap meets vertex k's limit with no bend at all, no bend
+        # from here on can lower the cap (each limit is at least that): the atan2s beyond are skipped.
+        if local_s[k] >= goal_arc or math.sqrt(2.0 * deceleration * local_s[k]) >= cap:
             break
         dx, dy = local_xy[k + 1, 0] - local_xy[k, 0], local_xy[k + 1, 1] - local_xy[k, 1]
         if dx * dx + dy * dy < 1e-12:
