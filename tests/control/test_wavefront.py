@@ -135,3 +135,48 @@ def test_run_rounding_bounds_the_gap_between_a_straight_line_and_its_steps(seed)
         assert abs(cost - (to_go[0] - to_go[-1])) <= bound / 4, (m, move, weight, resolution)
         worst = max(worst, abs(cost - (to_go[0] - to_go[-1])) / bound)
     assert worst > 0.0  # the lines do round differently: the bound is exercised, not vacuous
+
+
+def reference_descend(field, costs, source, start, resolution, weight):
+    """:func:`descend` as it was: every neighbour's edge checked before whether it lies downhill."""
+    h, w = costs.shape
+    scale, diagonal = weight / (2.0 * 252), math.sqrt(2.0) * resolution
+    moves = [(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+    r, c = start
+    out = [(r, c)]
+    while (r, c) != source and len(out) < h * w:
+        best, best_k = field[r, c], -1
+        for k, (dr, dc) in enumerate(moves):
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < h and 0 <= nc < w) or (costs[nr, nc] >= 253 and (nr, nc) != source):
+                continue
+            if dr and dc and not (costs[r, nc] < 253 and costs[nr, c] < 253):
+                continue
+            step = diagonal if k >= 4 else resolution
+            value = field[nr, nc] + step * (1.0 + scale * (float(costs[r, c]) + float(costs[nr, nc])))
+            if field[nr, nc] < field[r, c] and value <= best + 1e-9 * (1.0 + best):
+                best, best_k = value, k
+        if best_k < 0:
+            break
+        r, c = r + moves[best_k][0], c + moves[best_k][1]
+        out.append((r, c))
+    return np.array(out, dtype=np.int64)
+
+
+def test_descend_equals_the_plain_walk():
+    course = get_course("test")
+    planner = Planner(course.grid, ARTA)
+    costs = planner._costs
+    rng = np.random.default_rng(5)
+    for goal in course.goal_array()[:4]:
+        field = planner.goal_field(goal)
+        values = field.values.copy()
+        values[rng.random(values.shape) < 0.001] = np.nan  # a corrupted field: the walk stops the same way
+        for values_here in (field.values, values):
+            for _ in range(25):
+                start = (int(rng.integers(0, costs.shape[0])), int(rng.integers(0, costs.shape[1])))
+                for weight in (planner.config.cost_weight, 0.0):
+                    got = descend(values_here, costs, *field.goal_cell, *start, course.grid.resolution, weight)
+                    expected = reference_descend(values_here, costs, field.goal_cell, start,
+                                                 course.grid.resolution, weight)
+                    np.testing.assert_array_equal(got, expected)

@@ -151,15 +151,20 @@ def descend(field: np.ndarray, costs: np.ndarray, source_row: int, source_col: i
         count += 1
         if r * w + c == source or count >= h * w:
             break
-        best, best_k = field[r, c], -1
+        here = field[r, c]
+        best, best_k = here, -1
         cu = float(costs[r, c])
         for k in range(8):
             dr, dc = _D_ROW[k], _D_COL[k]
+            nr, nc = r + dr, c + dc
+            # Downhill first (the cheapest test, failed by most neighbours), then whether the edge exists.
+            if nr < 0 or nr >= h or nc < 0 or nc >= w or not field[nr, nc] < here:
+                continue
             if not _passable(costs, source, h, w, r, c, dr, dc):
                 continue
             step = diagonal if k >= 4 else resolution
-            value = field[r + dr, c + dc] + step * (1.0 + scale * (cu + float(costs[r + dr, c + dc])))
-            if field[r + dr, c + dc] < field[r, c] and value <= best + 1e-9 * (1.0 + best):
+            value = field[nr, nc] + step * (1.0 + scale * (cu + float(costs[nr, nc])))
+            if value <= best + 1e-9 * (1.0 + best):
                 best, best_k = value, k
         if best_k < 0:  # not on the tree (an unreachable start): the caller checks for this
             break
