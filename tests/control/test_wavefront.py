@@ -9,7 +9,7 @@ import pytest
 
 from lad.control.costmap import LETHAL
 from lad.control.planner import Planner
-from lad.control.wavefront import _run_rounding, descend, line_cost, shortcut
+from lad.control.wavefront import _move_cost, _run_rounding, descend, line_cost, shortcut
 from lad.sim.spec_yaml import get_spec
 from lad.world.catalogue import get_course
 
@@ -180,3 +180,21 @@ def test_descend_equals_the_plain_walk():
                     expected = reference_descend(values_here, costs, field.goal_cell, start,
                                                  course.grid.resolution, weight)
                     np.testing.assert_array_equal(got, expected)
+
+
+def test_move_cost_equals_line_cost_for_every_grid_move():
+    rng = np.random.default_rng(11)
+    h, w = 6, 7
+    moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+    for _ in range(300):
+        costs = rng.choice([0, 17, 130, 252, 253, 254], (h, w)).astype(np.uint8)
+        weight, resolution = float(rng.choice([0.0, 1.0, 5.0, 33.3])), float(rng.choice([0.05, 0.1, 0.37]))
+        for row in range(-1, h + 1):  # from every cell and from just off the grid
+            for col in range(-1, w + 1):
+                # Exempt cells: none, the two cells of a move, a side cell, an off-grid side cell's flat index.
+                exempts = [(-1, -1), (row * w + col, -1), (-1, rng.integers(0, h * w)), (row * w + col - w - 1, -1)]
+                for dx, dy in moves:
+                    for exempt_a, exempt_b in exempts:
+                        args = (costs, col + 0.5, row + 0.5, col + dx + 0.5, row + dy + 0.5, resolution, weight,
+                                int(exempt_a), int(exempt_b))
+                        assert _move_cost(*args) == line_cost(*args), args[1:]

@@ -225,6 +225,35 @@ def line_cost(costs: np.ndarray, x0: float, y0: float, x1: float, y1: float, res
 
 
 @nb.njit(cache=True, inline="always")
+def _move_cost(costs, x0, y0, x1, y1, resolution, weight, exempt_a, exempt_b):
+    """:func:`line_cost` of one grid move between cell centres (:func:`_grid_step`), the same arithmetic without
+    the traversal's set-up: the line spends half its length in each cell (``t`` is 0.5 exactly at the border
+    or corner), and a diagonal checks the two cells beside the corner."""
+    h, w = costs.shape
+    length = math.hypot(x1 - x0, y1 - y0) * resolution  # [m]
+    row, col = int(math.floor(y0)), int(math.floor(x0))
+    row1, col1 = int(math.floor(y1)), int(math.floor(x1))
+    if row < 0 or row >= h or col < 0 or col >= w:
+        return np.inf, False
+    scale = weight / MAX_NON_LETHAL
+    cost = costs[row, col]
+    clear = not (cost >= INSCRIBED and row * w + col != exempt_a and row * w + col != exempt_b)
+    total = 0.5 * length * (1.0 + scale * min(float(cost), float(MAX_NON_LETHAL)))
+    if row1 != row and col1 != col:  # through a corner
+        for rr, cc in ((row1, col), (row, col1)):
+            if rr < 0 or rr >= h or cc < 0 or cc >= w or costs[rr, cc] >= INSCRIBED:
+                if rr * w + cc != exempt_a and rr * w + cc != exempt_b:
+                    clear = False
+    if row1 < 0 or row1 >= h or col1 < 0 or col1 >= w:
+        return np.inf, False
+    cost = costs[row1, col1]
+    if cost >= INSCRIBED and row1 * w + col1 != exempt_a and row1 * w + col1 != exempt_b:
+        clear = False
+    total += 0.5 * length * (1.0 + scale * min(float(cost), float(MAX_NON_LETHAL)))
+    return total, clear
+
+
+@nb.njit(cache=True, inline="always")
 def _grid_step(points, i):
     """Whether ``points[i]`` and ``points[i + 1]`` are cell centres one of the 8 grid moves apart."""
     x0, y0, x1, y1 = points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1]
@@ -257,11 +286,15 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
     run_end = np.arange(k)  # the last vertex of the straight run of clear grid moves starting at each vertex
     steps = np.zeros(k)  # the sum of the (capped) cost steps between the cells of consecutive grid moves to the end
     for i in range(k - 2, -1, -1):
-        cost, clear = line_cost(costs, points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1], resolution,
-                                weight, exempt_a, exempt_b)
+        move = _grid_step(points, i)
+        x0, y0, x1, y1 = points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1]
+        if move:
+            cost, clear = _move_cost(costs, x0, y0, x1, y1, resolution, weight, exempt_a, exempt_b)
+        else:
+            cost, clear = line_cost(costs, x0, y0, x1, y1, resolution, weight, exempt_a, exempt_b)
         to_go[i] = to_go[i + 1] + cost
         steps[i] = steps[i + 1]
-        if clear and _grid_step(points, i):  # (clear: both cells lie on the grid)
+        if clear and move:  # (clear: both cells lie on the grid)
             here = min(costs[int(math.floor(points[i, 1])), int(math.floor(points[i, 0]))], MAX_NON_LETHAL)
             there = min(costs[int(math.floor(points[i + 1, 1])), int(math.floor(points[i + 1, 0]))], MAX_NON_LETHAL)
             steps[i] += abs(float(here) - float(there))
