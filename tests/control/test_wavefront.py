@@ -62,7 +62,7 @@ def test_shortcut_equals_the_plain_search_on_course_plans():
                 continue
             raw = polyline(field.values, costs, field.goal_cell, cell, g[0], g[1], res, weight)
             own, goal_flat = cell[0] * w + cell[1], field.goal_cell[0] * w + field.goal_cell[1]
-            for tolerance, patience in ((0.0, 10), (0.05, 3), (0.0, 0)):
+            for tolerance, patience in ((0.0, 10), (0.05, 3), (0.0, 0), (-1e-12, 10)):  # (< 0: no runs taken)
                 expected = reference_shortcut(raw, costs, res, weight, own, goal_flat, tolerance, patience)
                 got = shortcut(raw, costs, res, weight, own, goal_flat, tolerance, patience)
                 np.testing.assert_array_equal(got, expected)
@@ -104,7 +104,7 @@ def test_shortcut_equals_the_plain_search_on_long_straight_runs(seed):
     blocked = on_grid[rng.integers(1, len(on_grid), 4)]
     costs[blocked[:, 1], blocked[:, 0]] = LETHAL  # obstacles on the runs themselves
     exempt = int(math.floor(points[0, 1])) * w + int(math.floor(points[0, 0]))
-    for weight in (0.0, 5.0, 60.0):
+    for weight in (0.0, 5.0, 60.0, -0.5):  # (a negative weight, which the planner refuses: no runs taken)
         for resolution in (0.05, 0.5):
             expected = reference_shortcut(points, costs, resolution, weight, exempt, -1, 0.0, 10)
             np.testing.assert_array_equal(shortcut(points, costs, resolution, weight, exempt, -1, 0.0, 10), expected)

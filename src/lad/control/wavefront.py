@@ -302,6 +302,8 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
             if (run_end[i + 1] > i + 1 and points[i + 2, 0] - points[i + 1, 0] == points[i + 1, 0] - points[i, 0]
                     and points[i + 2, 1] - points[i + 1, 1] == points[i + 1, 1] - points[i, 1]):
                 run_end[i] = run_end[i + 1]
+    # The bound assumes cell costs that only lengthen a line, and a budget no smaller than the stretch it replaces.
+    runs_proven = weight >= 0.0 and tolerance >= 0.0
     kept = np.empty(k, dtype=np.int64)
     kept[0] = 0
     n_kept = 1
@@ -311,7 +313,8 @@ def shortcut(points: np.ndarray, costs: np.ndarray, resolution: float, weight: f
         j = i + 2
         misses = 0
         while j < k and misses <= patience:
-            if j <= run_end[i] and _run_rounding(j - i, resolution, weight, to_go[i], steps[i] - steps[j]) < 1e-9:
+            if (j <= run_end[i] and runs_proven
+                    and _run_rounding(j - i, resolution, weight, to_go[i], steps[i] - steps[j]) < 1e-9):
                 accept = True  # a straight run: see the docstring
             else:
                 cost, clear = line_cost(costs, points[i, 0], points[i, 1], points[j, 0], points[j, 1], resolution,
