@@ -328,10 +328,8 @@ _FLOAT64 = np.dtype(np.float64)  # ``dtype == _FLOAT64`` costs half of ``dtype =
 
 def _rows(array, width: int) -> np.ndarray:
     """``array`` as C-contiguous float64 ``(B, width)`` (itself when it already is: this runs every tick)."""
-    if (type(array) is np.ndarray and array.dtype == _FLOAT64 and array.ndim == 2 and array.shape[1] == width
-            and array.flags.c_contiguous):
-        return array
-    return np.ascontiguousarray(array, dtype=np.float64).reshape(-1, width)
+    array = np.ascontiguousarray(array, _FLOAT64)  # (no copy when it already is, cheaper than checking first)
+    return array if array.ndim == 2 and array.shape[1] == width else array.reshape(-1, width)
 
 
 _ONE_PATH = np.array([0, 0], dtype=np.int64)
@@ -340,11 +338,11 @@ _ONE_PATH = np.array([0, 0], dtype=np.int64)
 def _stack_paths(paths, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The paths as one ``(sum K, 2)`` array and ``(B + 1,)`` row offsets; an empty path becomes its goal."""
     if len(paths) == 1:  # one wheelchair, a plan as the planner makes it: no copies
-        path = paths[0]
-        if (type(path) is np.ndarray and path.dtype == _FLOAT64 and path.ndim == 2 and path.shape[1] == 2
-                and len(path) and path.flags.c_contiguous):
+        path = np.ascontiguousarray(paths[0], _FLOAT64)  # (no copy when it already is, cheaper than checking)
+        shape = path.shape
+        if len(shape) == 2 and shape[1] == 2 and shape[0]:
             offsets = _ONE_PATH.copy()
-            offsets[1] = len(path)
+            offsets[1] = shape[0]
             return path, offsets
     arrays = []
     for b, path in enumerate(paths):

@@ -55,6 +55,8 @@ from lad.core.geometry import polygon_area
 
 # dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
 _FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
+# The tick's named tuples made without their generated __new__ (a Python function around this one call).
+_new_tuple = tuple.__new__
 
 __all__ = ["SafetyAction", "SafetyConfig", "SafetyDebrief", "SafetyFilter", "SafetyMemory", "SafetyMode"]
 
@@ -321,12 +323,12 @@ class SafetyFilter:
                               self._params_memory, memory.points, memory.live_from, memory.counts, memory.poses,
                               poses, blind.mask, blind.viewer, blind.mounts, self.windows, new_points, new_live,
                               new_counts, out, scale, nearest, free, action)
-            new_memory = SafetyMemory(new_points, new_live, new_counts, poses)
+            new_memory = _new_tuple(SafetyMemory, (new_points, new_live, new_counts, poses))
         if not ok:
             for name, array in (("commands", commands), ("velocities", velocities), ("odom_poses", odom_poses)):
                 if array is not None and not np.isfinite(array).all():
                     raise InputError("SafetyFilter.filter", name, np.asarray(array).tolist(), "finite values")
-        return out, SafetyDebrief(scale, nearest, free, action, new_memory)
+        return out, _new_tuple(SafetyDebrief, (scale, nearest, free, action, new_memory))
 
 
 def _batch(name: str, value, width: int, n: int | None = None) -> np.ndarray:

@@ -143,7 +143,10 @@ def _step_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_
 def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.ndarray) -> SimState:
     state = object.__new__(SimState)
     fields = state.__dict__
-    fields["time"], fields["poses"], fields["velocities"], fields["contact"] = time, poses, velocities, contact
+    fields["time"] = time  # (one store per field: a tuple assignment packs and unpacks a tuple first)
+    fields["poses"] = poses
+    fields["velocities"] = velocities
+    fields["contact"] = contact
     return state
 
 
@@ -151,7 +154,10 @@ def _observation_of(time: float, scan: np.ndarray, odometry: np.ndarray, contact
                     poses: np.ndarray) -> SimObservation:
     observation = object.__new__(SimObservation)
     fields = observation.__dict__
-    fields["time"], fields["scan"], fields["odometry"], fields["contact"] = time, scan, odometry, contact
+    fields["time"] = time
+    fields["scan"] = scan
+    fields["odometry"] = odometry
+    fields["contact"] = contact
     fields["poses"] = poses
     return observation
 
