@@ -60,7 +60,7 @@ class SimulatedAssistant:
         """The intended angular command ``(B,)``."""
         if observation.intended is None:
             raise ValueError("the simulated assistant needs the driver's intended command (observation.intended)")
-        return np.asarray(observation.intended[:, 1], dtype=np.float64).copy()
+        return np.asarray(observation.intended[:, 1], _FLOAT64).copy()
 
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The whole intended stick ``(B, 2)`` (for takeover and blending)."""

@@ -36,6 +36,9 @@ import numpy as np
 
 from lad.core.errors import ConfigError, InputError
 
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (apply runs every tick).
+_FLOAT64 = np.dtype(np.float64)
+
 
 @runtime_checkable
 class DisabilityComponent(Protocol):
@@ -182,7 +185,7 @@ def clip_to_stick(commands: np.ndarray) -> tuple[np.ndarray, bool]:
 def _clipped_commands(commands, source: str) -> np.ndarray:
     """Commands as a new float64 ``(B, 2)`` array clipped to the joystick square; a malformed or non-finite stick
     is a typed error."""
-    array = np.asarray(commands, dtype=np.float64)
+    array = np.asarray(commands, _FLOAT64)
     if array.ndim == 1 and array.shape[0] == 2:
         array = array[None, :]
     if array.ndim != 2 or array.shape[1] != 2:

@@ -53,6 +53,8 @@ class GazeState:
 _NO_PATH = np.zeros((0, 2))
 _NO_POSES = np.zeros((0, 3))  # (the gaze kernel's targets are already in base_link)
 _NO_NOISE = np.zeros(0)
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (these run every tick).
+_FLOAT64 = np.dtype(np.float64)
 
 
 def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np.ndarray:
@@ -75,9 +77,9 @@ def lookahead_yaw(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np
 def _lookahead_directions(poses: np.ndarray, paths, goals: np.ndarray, ahead: int) -> np.ndarray:
     """Direction ``(B,)`` [rad] in the map frame from each of ``poses`` (float64, C-contiguous) to its lookahead
     point (see :func:`lookahead_yaw`), a new array."""
-    goals = np.ascontiguousarray(goals, dtype=np.float64)
+    goals = np.ascontiguousarray(goals, _FLOAT64)
     if len(paths) == 1:
-        path_xy = _NO_PATH if paths[0] is None else np.ascontiguousarray(paths[0], dtype=np.float64)
+        path_xy = _NO_PATH if paths[0] is None else np.ascontiguousarray(paths[0], _FLOAT64)
         path_start = _one_plan_bounds(len(path_xy))
     else:
         arrays = [_NO_PATH if p is None else np.asarray(p, dtype=np.float64) for p in paths]
@@ -163,7 +165,7 @@ def gaze_tick(state: GazeState, config: GazeConfig, *, poses: np.ndarray, paths,
     Args: those of the three functions (``poses`` ``(B, 3)``, ``paths``, ``goals`` and ``ahead`` as in
     :func:`lookahead_yaw`). Returns ``(state, observed gaze (B,) [rad])``.
     """
-    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    poses = np.ascontiguousarray(poses, _FLOAT64)
     directions = _lookahead_directions(poses, paths, goals, ahead)  # map frame: the kernel makes them relative
     n = len(scans)
     draws = rng.random(n)

@@ -19,6 +19,9 @@ from lad.core.errors import ConfigError
 from lad.core.types import Pose2D
 from lad.world.reachability import ConfigurationSpace
 
+# Dtype objects, not the scalar types: numpy converts a type to a dtype on every call (stuck runs every tick).
+_FLOAT64, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)
+
 
 @dataclass(frozen=True, kw_only=True)
 class InstructorConfig:
@@ -74,11 +77,11 @@ class Instructor:
         assert self._history is not None, "Instructor.reset(positions) first"
         self._ticks += 1
         if self._ticks % self.every:
-            return np.zeros(len(positions), dtype=bool)
-        positions = np.asarray(positions, dtype=np.float64)[:, :2]
+            return np.zeros(len(positions), _BOOL)
+        positions = np.asarray(positions, _FLOAT64)[:, :2]
         if positions.shape != self._history.shape[1:]:
             positions = np.broadcast_to(positions, self._history.shape[1:])  # (the kernel reads B rows)
-        quiet = np.empty(len(self._watched), dtype=bool)
+        quiet = np.empty(len(self._watched), _BOOL)
         _look(self._history, self._count % self.window, positions, self._watched, self.config.min_progress, quiet)
         self._count += 1
         return quiet & active

@@ -28,7 +28,7 @@ from lad.sim.lidar import LidarRig, all_finite
 from lad.sim.lidar_sweep import as_segments
 from lad.sim.spec import WheelchairSpec
 
-_FLOAT64 = np.dtype(np.float64)
+_FLOAT64, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)  # (dtype objects: numpy converts a type every call)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -104,7 +104,7 @@ def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: Wheelc
           config: SimConfig, rng: np.random.Generator | None) -> tuple[SimState, SimObservation]:
     """:func:`simulate_tick` for C-contiguous float64 ``twist`` and ``segments`` (the simulator's loop)."""
     n = len(state.poses)
-    poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, dtype=np.bool_)
+    poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, _BOOL)
     # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done here, once).
     kernel = _step_parallel if n >= PARALLEL_MIN_BATCH else _step_serial
     if twist.shape != (n, 2) or not kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits,

@@ -49,6 +49,8 @@ if TYPE_CHECKING:
     from lad.triad.loop import Seat, Triad
 
 OPTIMAL = "optimal"
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (step runs every tick).
+_BOOL = np.dtype(np.bool_)
 
 
 def make_assistant(seat: Seat, make_remote: Callable[[], Assistant] | None) -> Assistant:
@@ -355,7 +357,7 @@ class TriadSession:
         self.gaze, gaze = gaze_tick(self.gaze, cfg.gaze, poses=obs.poses, paths=driver.paths, goals=driver.goals,
                                     ahead=self._lookahead_vertices, time=obs.time, dt=self.dt, scans=obs.scan,
                                     rng=self._agent_rng)
-        moved = np.zeros(n, dtype=bool)
+        moved = np.zeros(n, _BOOL)
         tick_time = obs.time
         escape = decision.escaping
         if people is not None and people.driver is not None:
