@@ -297,38 +297,58 @@ class SafetyFilter:
         n = commands.shape[0]
         scans = _batch("scans", scans, self.trig.shape[1], n)
         velocities = _batch("velocities", velocities, 2, n)
-        out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
-        action = np.empty(n, _INT8)
-        if odom_poses is None:
-            none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
-            ok = filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
-                              self._params, none, counts, counts, velocities, velocities, self._no_blind.mask,
-                              self._no_blind.viewer, self._no_blind.mounts, self._no_windows, none, counts, counts,
-                              out, scale, nearest, free, action)
-            new_memory = None
-        else:
-            blind = self.blind
-            if blind is None:
+        if odom_poses is not None:
+            if self.blind is None:
                 raise InputError("SafetyFilter.filter", "odom_poses", "given",
                                  "a filter built with the wheelchair's scanners (SafetyFilter(..., scanners=...)) "
                                  "to remember readings in blind spots")
-            poses = _batch("odom_poses", odom_poses, 3, n).copy()
+            poses = _batch("odom_poses", odom_poses, 3, n)
             if memory is None:
                 memory = self.empty_memory(poses)
             elif memory.points.shape[0] != n:
                 raise InputError("SafetyFilter.filter", "memory", memory.points.shape[0],
                                  f"the memory of a batch of {n} (debrief.memory of the previous call)")
-            new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
-            ok = filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
-                              self._params_memory, memory.points, memory.live_from, memory.counts, memory.poses,
-                              poses, blind.mask, blind.viewer, blind.mounts, self.windows, new_points, new_live,
-                              new_counts, out, scale, nearest, free, action)
-            new_memory = _new_tuple(SafetyMemory, (new_points, new_live, new_counts, poses))
-        if not ok:
-            for name, array in (("commands", commands), ("velocities", velocities), ("odom_poses", odom_poses)):
-                if array is not None and not np.isfinite(array).all():
-                    raise InputError("SafetyFilter.filter", name, np.asarray(array).tolist(), "finite values")
+            return self.filter_prepared(commands, scans, velocities, poses, memory)
+        out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
+        action = np.empty(n, _INT8)
+        none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
+        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
+                            self._params, none, counts, counts, velocities, velocities, self._no_blind.mask,
+                            self._no_blind.viewer, self._no_blind.mounts, self._no_windows, none, counts, counts, out,
+                            scale, nearest, free, action):
+            _raise_non_finite(commands, velocities, None)
+        return out, _new_tuple(SafetyDebrief, (scale, nearest, free, action, None))
+
+    def filter_prepared(self, commands: np.ndarray, scans: np.ndarray, velocities: np.ndarray,
+                        odom_poses: np.ndarray, memory: SafetyMemory) -> tuple[np.ndarray, SafetyDebrief]:
+        """:meth:`filter` with ``odom_poses`` and a ``memory``, for arrays already as :meth:`filter` makes them:
+        a loop's own, whose shapes it checks once (``TriadSession`` does), not every tick (~0.8 µs).
+
+        Only their finiteness is checked here: ``commands``, ``velocities`` must be float64 C-contiguous
+        ``(B, 2)``, ``scans`` ``(B, C)`` with C the filter's channels, ``odom_poses`` ``(B, 3)`` (copied into
+        the new memory), ``memory`` a memory of B wheelchairs, and the filter built with its scanners; other
+        arrays read out of bounds.
+        """
+        n = commands.shape[0]
+        blind = self.blind
+        poses = odom_poses.copy()  # (the new memory keeps it; the caller may change its own array)
+        out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
+        action = np.empty(n, _INT8)
+        new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
+        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
+                            self._params_memory, memory.points, memory.live_from, memory.counts, memory.poses, poses,
+                            blind.mask, blind.viewer, blind.mounts, self.windows, new_points, new_live, new_counts, out,
+                            scale, nearest, free, action):
+            _raise_non_finite(commands, velocities, odom_poses)
+        new_memory = _new_tuple(SafetyMemory, (new_points, new_live, new_counts, poses))
         return out, _new_tuple(SafetyDebrief, (scale, nearest, free, action, new_memory))
+
+
+def _raise_non_finite(commands: np.ndarray, velocities: np.ndarray, odom_poses: np.ndarray | None) -> None:
+    """Raise for the first of the arrays with a value that is not finite (the kernel found one)."""
+    for name, array in (("commands", commands), ("velocities", velocities), ("odom_poses", odom_poses)):
+        if array is not None and not np.isfinite(array).all():
+            raise InputError("SafetyFilter.filter", name, np.asarray(array).tolist(), "finite values")
 
 
 def _batch(name: str, value, width: int, n: int | None = None) -> np.ndarray:

@@ -346,8 +346,12 @@ class TriadSession:
         if people is not None and people.takeover is not None:
             arbitrated[people.takeover] = assistant[people.takeover]
             steering[people.takeover] = Steering.ASSISTANT
-        command, safety_debrief = triad.safety.filter(spec.joystick_to_twist(arbitrated), obs.scan, obs.odometry,
-                                                      odom_poses=obs.poses, memory=self._safety_memory)
+        twist = spec.joystick_to_twist(arbitrated)
+        if self._safety_memory is None:
+            command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses)
+        else:  # the first tick's filter checked these arrays' shapes and types, which stay the same all session
+            command, safety_debrief = triad.safety.filter_prepared(twist, obs.scan, obs.odometry, obs.poses,
+                                                                   self._safety_memory)
         self._safety_memory = safety_debrief.memory
         every_lap_on = np.count_nonzero(active) == n
         if not every_lap_on:
