@@ -122,9 +122,12 @@ _BLEND_MODE, _ASK_MODE = ArbitrationMode.BLEND, ArbitrationMode.ASK_FOR_HELP
 
 def _commands(name: str, value, n: int | None = None) -> np.ndarray:
     array = np.ascontiguousarray(value, _FLOAT64)
-    if array.ndim == 1 and array.shape[0] == 2:
-        array = array.reshape(1, 2)
     shape = array.shape
+    if len(shape) == 2 and shape[1] == 2 and (n is None or shape[0] == n):  # (B, 2), every tick: checked first
+        return array
+    if shape == (2,):
+        array = array.reshape(1, 2)
+        shape = array.shape
     if len(shape) != 2 or shape[1] != 2 or (n is not None and shape[0] != n):
         shape = "(B, 2)" if n is None else f"({n}, 2), like the driver's"
         raise InputError("arbitration", name, array.shape, f"an array of shape {shape} [linear, angular]")
@@ -132,11 +135,12 @@ def _commands(name: str, value, n: int | None = None) -> np.ndarray:
 
 
 def _per_wheelchair(name: str, value, n: int, dtype) -> np.ndarray:
-    array = np.asarray(value, dtype)
-    array = np.full(n, array, dtype) if array.ndim == 0 else np.ascontiguousarray(array)
-    if array.shape != (n,):
-        raise InputError("arbitration", name, array.shape, f"a scalar or an array of shape ({n},)")
-    return array
+    array = np.ascontiguousarray(value, dtype)  # (a scalar comes as (1,))
+    if array.shape == (n,):  # (B,), every tick: checked first
+        return array
+    if np.ndim(value) == 0:
+        return np.full(n, array[0], dtype)
+    raise InputError("arbitration", name, array.shape, f"a scalar or an array of shape ({n},)")
 
 
 def _switched(driver, assistant, help_on, mode: int) -> tuple[np.ndarray, np.ndarray]:
@@ -222,4 +226,4 @@ def arbitrate(driver, assistant, help_on, config: ArbitrationConfig | None = Non
         return blend(driver, assistant, config.blend_alpha if alpha is None else alpha)
     if alpha is not None:
         raise InputError("arbitrate", "alpha", alpha, f"None in {mode.value!r} mode (only blend uses it)")
-    return (ask_for_help if mode is _ASK_MODE else takeover)(driver, assistant, help_on)
+    return _switched(driver, assistant, help_on, _ASK if mode is _ASK_MODE else _TAKEOVER)  # (ask_for_help, takeover)
