@@ -112,7 +112,9 @@ def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: Wheelc
                                            velocities, contact):
         raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
     new_state = _state(state.time + config.dt, poses, velocities, contact)
-    return new_state, _observe(new_state, segments, rig, config, rng)
+    # observe(new_state, ...) for the tick's own arrays and C-contiguous float64 segments
+    scan = rig.scan_validated(segments, poses, rng if config.scan_noise else None)
+    return new_state, _readings(new_state, scan, config, rng)
 
 
 @nb.njit(cache=True)
@@ -150,29 +152,10 @@ def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.n
     return state
 
 
-def _observation_of(time: float, scan: np.ndarray, odometry: np.ndarray, contact: np.ndarray,
-                    poses: np.ndarray) -> SimObservation:
-    observation = object.__new__(SimObservation)
-    fields = observation.__dict__
-    fields["time"] = time
-    fields["scan"] = scan
-    fields["odometry"] = odometry
-    fields["contact"] = contact
-    fields["poses"] = poses
-    return observation
-
-
 def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: SimConfig,
             rng: np.random.Generator | None) -> SimObservation:
     """The sensor readings for ``state``: merged scan, odometry and bumper."""
     return _readings(state, rig.scan(segments, state.poses, rng if config.scan_noise else None), config, rng)
-
-
-def _observe(state: SimState, segments: np.ndarray, rig: LidarRig, config: SimConfig,
-             rng: np.random.Generator | None) -> SimObservation:
-    """:func:`observe` for a state of the tick's own arrays and C-contiguous float64 ``segments (N, 4)``."""
-    scan = rig.scan_validated(segments, state.poses, rng if config.scan_noise else None)
-    return _readings(state, scan, config, rng)
 
 
 def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
@@ -181,7 +164,14 @@ def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
     if rng is not None and (config.odometry_linear_noise_std > 0 or config.odometry_angular_noise_std > 0):
         odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
                         angular_noise_std=config.odometry_angular_noise_std)
-    return _observation_of(state.time, scan, odom, state.contact, state.poses)
+    observation = object.__new__(SimObservation)  # (see _state)
+    fields = observation.__dict__
+    fields["time"] = state.time
+    fields["scan"] = scan
+    fields["odometry"] = odom
+    fields["contact"] = state.contact
+    fields["poses"] = state.poses
+    return observation
 
 
 class Simulator:
