@@ -162,6 +162,7 @@ class Triad:
             progress: called as ``progress(goals_reached, goals_total)`` when a wheelchair reaches a goal.
         """
         session = self.start_lap(track, seed=seed, progress=progress)
-        while not session.done:
-            session.step()
+        done = session.done
+        while not done:
+            done = session.step().done  # (the tick's own copy of session.done: one property call less a tick)
         return session.trace()
