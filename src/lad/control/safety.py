@@ -322,12 +322,12 @@ class SafetyFilter:
     def filter_prepared(self, commands: np.ndarray, scans: np.ndarray, velocities: np.ndarray,
                         odom_poses: np.ndarray, memory: SafetyMemory) -> tuple[np.ndarray, SafetyDebrief]:
         """:meth:`filter` with ``odom_poses`` and a ``memory``, for arrays already as :meth:`filter` makes them:
-        a loop's own, whose shapes it checks once (``TriadSession`` does), not every tick (~0.8 µs).
+        a loop's own, whose shapes it checks once (``TriadSession`` does), not every tick (~1 µs).
 
         Only their finiteness is checked here: ``commands``, ``velocities`` must be float64 C-contiguous
         ``(B, 2)``, ``scans`` ``(B, C)`` with C the filter's channels, ``odom_poses`` ``(B, 3)`` (copied into
-        the new memory), ``memory`` a memory of B wheelchairs, and the filter built with its scanners; other
-        arrays read out of bounds.
+        the new memory), ``memory`` a memory of B wheelchairs, and the filter built with its scanners; arrays
+        of other shapes make the kernel read out of bounds.
         """
         n = commands.shape[0]
         blind = self.blind
