@@ -28,7 +28,7 @@ from lad.sim.lidar import LidarRig, all_finite
 from lad.sim.lidar_sweep import as_segments
 from lad.sim.spec import WheelchairSpec
 
-_FLOAT64 = np.dtype(np.float64)
+_FLOAT64, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)  # (dtype objects: numpy converts a type every call)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -104,7 +104,7 @@ def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: Wheelc
           config: SimConfig, rng: np.random.Generator | None) -> tuple[SimState, SimObservation]:
     """:func:`simulate_tick` for C-contiguous float64 ``twist`` and ``segments`` (the simulator's loop)."""
     n = len(state.poses)
-    poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, dtype=np.bool_)
+    poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, _BOOL)
     # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done here, once).
     kernel = _step_parallel if n >= PARALLEL_MIN_BATCH else _step_serial
     if twist.shape != (n, 2) or not kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits,
@@ -112,7 +112,9 @@ def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: Wheelc
                                            velocities, contact):
         raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
     new_state = _state(state.time + config.dt, poses, velocities, contact)
-    return new_state, _observe(new_state, segments, rig, config, rng)
+    # observe(new_state, ...) for the tick's own arrays and C-contiguous float64 segments
+    scan = rig.scan_validated(segments, poses, rng if config.scan_noise else None)
+    return new_state, _readings(new_state, scan, config, rng)
 
 
 @nb.njit(cache=True)
@@ -143,17 +145,11 @@ def _step_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_
 def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.ndarray) -> SimState:
     state = object.__new__(SimState)
     fields = state.__dict__
-    fields["time"], fields["poses"], fields["velocities"], fields["contact"] = time, poses, velocities, contact
-    return state
-
-
-def _observation_of(time: float, scan: np.ndarray, odometry: np.ndarray, contact: np.ndarray,
-                    poses: np.ndarray) -> SimObservation:
-    observation = object.__new__(SimObservation)
-    fields = observation.__dict__
-    fields["time"], fields["scan"], fields["odometry"], fields["contact"] = time, scan, odometry, contact
+    fields["time"] = time  # (one store per field: a tuple assignment packs and unpacks a tuple first)
     fields["poses"] = poses
-    return observation
+    fields["velocities"] = velocities
+    fields["contact"] = contact
+    return state
 
 
 def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: SimConfig,
@@ -162,20 +158,20 @@ def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: Sim
     return _readings(state, rig.scan(segments, state.poses, rng if config.scan_noise else None), config, rng)
 
 
-def _observe(state: SimState, segments: np.ndarray, rig: LidarRig, config: SimConfig,
-             rng: np.random.Generator | None) -> SimObservation:
-    """:func:`observe` for a state of the tick's own arrays and C-contiguous float64 ``segments (N, 4)``."""
-    scan = rig.scan_validated(segments, state.poses, rng if config.scan_noise else None)
-    return _readings(state, scan, config, rng)
-
-
 def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
               rng: np.random.Generator | None) -> SimObservation:
     odom = state.velocities
     if rng is not None and (config.odometry_linear_noise_std > 0 or config.odometry_angular_noise_std > 0):
         odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
                         angular_noise_std=config.odometry_angular_noise_std)
-    return _observation_of(state.time, scan, odom, state.contact, state.poses)
+    observation = object.__new__(SimObservation)  # (see _state)
+    fields = observation.__dict__
+    fields["time"] = state.time
+    fields["scan"] = scan
+    fields["odometry"] = odom
+    fields["contact"] = state.contact
+    fields["poses"] = state.poses
+    return observation
 
 
 class Simulator:

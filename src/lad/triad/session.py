@@ -49,6 +49,8 @@ if TYPE_CHECKING:
     from lad.triad.loop import Seat, Triad
 
 OPTIMAL = "optimal"
+# A dtype object, not the scalar type: numpy converts a type to a dtype on every call (step runs every tick).
+_BOOL = np.dtype(np.bool_)
 
 
 def make_assistant(seat: Seat, make_remote: Callable[[], Assistant] | None) -> Assistant:
@@ -137,9 +139,16 @@ class Tick:
     def of(cls, index: int, time: float, values: dict[str, np.ndarray], reached: tuple[tuple[int, int], ...],
            plans: tuple[tuple[int, int, np.ndarray], ...], done: bool) -> Tick:
         """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``, and a session makes one every tick."""
+        through ``object.__setattr__``, and a session makes one every tick. (One store per field: cheaper than
+        ``__dict__.update`` with keywords, which builds a dict first.)"""
         tick = object.__new__(cls)
-        tick.__dict__.update(index=index, time=time, values=values, reached=reached, plans=plans, done=done)
+        fields = tick.__dict__
+        fields["index"] = index
+        fields["time"] = time
+        fields["values"] = values
+        fields["reached"] = reached
+        fields["plans"] = plans
+        fields["done"] = done
         return tick
 
 
@@ -337,8 +346,12 @@ class TriadSession:
         if people is not None and people.takeover is not None:
             arbitrated[people.takeover] = assistant[people.takeover]
             steering[people.takeover] = Steering.ASSISTANT
-        command, safety_debrief = triad.safety.filter(spec.joystick_to_twist(arbitrated), obs.scan, obs.odometry,
-                                                      odom_poses=obs.poses, memory=self._safety_memory)
+        twist = spec.joystick_to_twist(arbitrated)
+        if self._safety_memory is None:
+            command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses)
+        else:  # the first tick's filter checked these arrays' shapes and types, which stay the same all session
+            command, safety_debrief = triad.safety.filter_prepared(twist, obs.scan, obs.odometry, obs.poses,
+                                                                   self._safety_memory)
         self._safety_memory = safety_debrief.memory
         every_lap_on = np.count_nonzero(active) == n
         if not every_lap_on:
@@ -348,7 +361,7 @@ class TriadSession:
         self.gaze, gaze = gaze_tick(self.gaze, cfg.gaze, poses=obs.poses, paths=driver.paths, goals=driver.goals,
                                     ahead=self._lookahead_vertices, time=obs.time, dt=self.dt, scans=obs.scan,
                                     rng=self._agent_rng)
-        moved = np.zeros(n, dtype=bool)
+        moved = np.zeros(n, _BOOL)
         tick_time = obs.time
         escape = decision.escaping
         if people is not None and people.driver is not None:
