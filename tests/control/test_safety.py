@@ -368,6 +368,12 @@ def test_filter_prepared_equals_filter_over_a_drive_and_checks_finiteness():
         poses = poses + rng.uniform(-0.02, 0.02, poses.shape)
     with pytest.raises(InputError, match="odom_poses"):
         SAFETY.filter_prepared(commands, scans_, velocities, np.full((3, 3), np.nan), prepared)
+    for bad in ({"scans": scans_[:, :100]}, {"commands": commands[:2]}, {"odom_poses": poses[:, :2].copy()},
+                {"memory": SAFETY.empty_memory(poses[:2])}):
+        args = {"commands": commands, "scans": scans_, "velocities": velocities, "odom_poses": poses,
+                "memory": prepared} | bad
+        with pytest.raises(InputError, match="shapes"):  # refused, not read out of bounds
+            SAFETY.filter_prepared(**args)
 
 
 def test_off_passes_commands_through():

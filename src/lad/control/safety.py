@@ -324,12 +324,18 @@ class SafetyFilter:
         """:meth:`filter` with ``odom_poses`` and a ``memory``, for arrays already as :meth:`filter` makes them:
         a loop's own, whose shapes it checks once (``TriadSession`` does), not every tick (~1 µs).
 
-        Only their finiteness is checked here: ``commands``, ``velocities`` must be float64 C-contiguous
-        ``(B, 2)``, ``scans`` ``(B, C)`` with C the filter's channels, ``odom_poses`` ``(B, 3)`` (copied into
-        the new memory), ``memory`` a memory of B wheelchairs, and the filter built with its scanners; arrays
-        of other shapes make the kernel read out of bounds.
+        Only their shapes (a few tuple comparisons: the kernel must not read out of bounds) and finiteness are
+        checked here: ``commands``, ``velocities`` float64 C-contiguous ``(B, 2)``, ``scans`` ``(B, C)`` with C
+        the filter's channels, ``odom_poses`` ``(B, 3)`` (copied into the new memory), ``memory`` a memory of B
+        wheelchairs, and the filter built with its scanners.
         """
         n = commands.shape[0]
+        if (commands.shape != (n, 2) or velocities.shape != (n, 2) or scans.shape != (n, self.trig.shape[1])
+                or odom_poses.shape != (n, 3) or memory.points.shape[0] != n):
+            raise InputError("SafetyFilter.filter_prepared", "shapes",
+                             [a.shape for a in (commands, scans, velocities, odom_poses, memory.points)],
+                             f"commands and velocities ({n}, 2), scans ({n}, {self.trig.shape[1]}), odom_poses "
+                             f"({n}, 3) and a memory of {n} wheelchairs")
         blind = self.blind
         poses = odom_poses.copy()  # (the new memory keeps it; the caller may change its own array)
         out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
