@@ -24,15 +24,9 @@ class RobotObservation:
     def of(cls, time: float, poses: np.ndarray, velocities: np.ndarray, scans: np.ndarray,
            contact: np.ndarray) -> RobotObservation:
         """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``, and the triad makes one every tick. (One store per field: cheaper than
-        ``__dict__.update`` with keywords, which builds a dict first.)"""
+        through ``object.__setattr__``, and the triad makes one every tick."""
         observation = object.__new__(cls)
-        fields = observation.__dict__
-        fields["time"] = time
-        fields["poses"] = poses
-        fields["velocities"] = velocities
-        fields["scans"] = scans
-        fields["contact"] = contact
+        observation.__dict__.update(time=time, poses=poses, velocities=velocities, scans=scans, contact=contact)
         return observation
 
     @property
@@ -58,8 +52,5 @@ class AssistantObservation:
            ) -> AssistantObservation:
         """The same as the constructor, in two thirds of the time (see :meth:`RobotObservation.of`)."""
         observation = object.__new__(cls)
-        fields = observation.__dict__
-        fields["robot"] = robot
-        fields["driver"] = driver
-        fields["intended"] = intended
+        observation.__dict__.update(robot=robot, driver=driver, intended=intended)
         return observation

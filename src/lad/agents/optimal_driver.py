@@ -227,16 +227,10 @@ class DriverDecision:
     @classmethod
     def of(cls, twist, status, arrived, escaping, replanned, path_distance) -> DriverDecision:
         """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__`` (~0.8 µs for six), and the driver makes one every tick. (One store per
-        field: cheaper than ``__dict__.update`` with keywords, which builds a dict first.)"""
+        through ``object.__setattr__`` (~0.8 µs for six), and the driver makes one every tick."""
         decision = object.__new__(cls)
-        fields = decision.__dict__
-        fields["twist"] = twist
-        fields["status"] = status
-        fields["arrived"] = arrived
-        fields["escaping"] = escaping
-        fields["replanned"] = replanned
-        fields["path_distance"] = path_distance
+        decision.__dict__.update(twist=twist, status=status, arrived=arrived, escaping=escaping, replanned=replanned,
+                                 path_distance=path_distance)
         return decision
 
 

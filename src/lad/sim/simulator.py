@@ -144,11 +144,7 @@ def _step_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_
 
 def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.ndarray) -> SimState:
     state = object.__new__(SimState)
-    fields = state.__dict__
-    fields["time"] = time  # (one store per field: a tuple assignment packs and unpacks a tuple first)
-    fields["poses"] = poses
-    fields["velocities"] = velocities
-    fields["contact"] = contact
+    state.__dict__.update(time=time, poses=poses, velocities=velocities, contact=contact)
     return state
 
 
@@ -165,12 +161,7 @@ def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
         odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
                         angular_noise_std=config.odometry_angular_noise_std)
     observation = object.__new__(SimObservation)  # (see _state)
-    fields = observation.__dict__
-    fields["time"] = state.time
-    fields["scan"] = scan
-    fields["odometry"] = odom
-    fields["contact"] = state.contact
-    fields["poses"] = state.poses
+    observation.__dict__.update(time=state.time, scan=scan, odometry=odom, contact=state.contact, poses=state.poses)
     return observation
 
 

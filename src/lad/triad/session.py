@@ -139,16 +139,9 @@ class Tick:
     def of(cls, index: int, time: float, values: dict[str, np.ndarray], reached: tuple[tuple[int, int], ...],
            plans: tuple[tuple[int, int, np.ndarray], ...], done: bool) -> Tick:
         """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``, and a session makes one every tick. (One store per field: cheaper than
-        ``__dict__.update`` with keywords, which builds a dict first.)"""
+        through ``object.__setattr__``, and a session makes one every tick."""
         tick = object.__new__(cls)
-        fields = tick.__dict__
-        fields["index"] = index
-        fields["time"] = time
-        fields["values"] = values
-        fields["reached"] = reached
-        fields["plans"] = plans
-        fields["done"] = done
+        tick.__dict__.update(index=index, time=time, values=values, reached=reached, plans=plans, done=done)
         return tick
 
 
