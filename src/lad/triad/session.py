@@ -157,6 +157,13 @@ class _Groups:
     policies: list[tuple[HelpPolicy, np.ndarray]]
     needs_nearest: bool
     states: dict[str, object] = field(default_factory=dict)
+    unassisted: np.ndarray | None = None  # (B,) bool: seats served by NoAssistant; None when there are none
+
+
+def unassisted_seats(assistants: Sequence[tuple[Assistant, np.ndarray]]) -> np.ndarray | None:
+    """``(B,)`` bool: the seats whose assistant is :class:`NoAssistant`, or ``None`` when there are none."""
+    masks = [members for helper, members in assistants if isinstance(helper, NoAssistant)]
+    return np.logical_or.reduce(masks) if masks else None
 
 
 class TriadSession:
@@ -209,7 +216,8 @@ class TriadSession:
             everyone={name: bool(mask.all()) for name, mask in rows.items()},
             assistants=list(triad._assistant_groups),
             assistant_keys=[assistant_key(self.seats[int(np.flatnonzero(m)[0])]) for _, m in triad._assistant_groups],
-            policies=list(triad._policy_groups), needs_nearest=triad._needs_nearest, states=states)
+            policies=list(triad._policy_groups), needs_nearest=triad._needs_nearest, states=states,
+            unassisted=unassisted_seats(triad._assistant_groups))
         self.gaze = GazeState.initial(n)
         self._held_until = np.full(n, -np.inf)
         self._safety_memory = None
@@ -291,6 +299,7 @@ class TriadSession:
                 groups.append((helper, np.zeros(n, dtype=bool)))
                 keys.append(key)
         g.assistants, g.assistant_keys = groups, keys
+        g.unassisted = unassisted_seats(groups)
         g.policies = policy_groups(self.seats)
         g.needs_nearest = any(policy.uses_obstacle_distance for policy, _ in g.policies)
 
@@ -339,6 +348,13 @@ class TriadSession:
         if people is not None and people.takeover is not None:
             arbitrated[people.takeover] = assistant[people.takeover]
             steering[people.takeover] = Steering.ASSISTANT
+        if g.unassisted is not None:
+            # Arbitration marks help as the assistant's, but NoAssistant only repeats the driver's own stick:
+            # the driver steered these seats, unless a person gave the assistant's stick this tick.
+            unassisted = g.unassisted
+            if people is not None and people.assistant is not None:
+                unassisted = unassisted & ~people.assistant
+            steering[unassisted] = Steering.DRIVER
         twist = spec.joystick_to_twist(arbitrated)
         if self._safety_memory is None:
             command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses)
