@@ -3,9 +3,11 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.env_checker import check_env, data_equivalence
 
+from lad.core.errors import ConfigError, InputError
 from lad.sim.env import ENV_ID, EnvConfig, WheelchairEnv, WheelchairVectorEnv
+from lad.sim.simulator import SimConfig
 
 
 @pytest.fixture(scope="module")
@@ -86,3 +88,73 @@ def test_make_vec_uses_the_batched_entry_point():
     assert isinstance(venv.unwrapped, WheelchairVectorEnv)
     obs, _ = venv.reset(seed=2)
     assert obs["velocity"].shape == (3, 2)
+
+
+# -- episode length and seeds ---------------------------------------------------------------------------------
+
+def test_the_spec_registers_the_step_limit_the_env_truncates_at():
+    assert gym.spec(ENV_ID).max_episode_steps == EnvConfig().max_episode_steps
+    made = gym.make(ENV_ID, course="test")
+    made.reset(seed=0, options={"start": 1, "goal": 2})
+    still = np.zeros(2, dtype=np.float32)  # standing still never arrives
+    ends = [made.step(still)[3] for _ in range(EnvConfig().max_episode_steps)]
+    assert ends[-1] and not any(ends[:-1])
+    made.close()
+
+
+def test_make_vec_truncates_at_the_spec_limit_or_a_shorter_one():
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
+    assert venv.unwrapped._task.config.max_episode_steps == gym.spec(ENV_ID).max_episode_steps
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=3)
+    venv.reset(seed=0)
+    truncated = [venv.step(np.zeros((2, 2), dtype=np.float32))[3] for _ in range(3)]
+    assert truncated[-1].all() and not np.any(truncated[:-1])
+    with pytest.raises(ConfigError, match="max_episode_steps"):
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=5000)
+
+
+NOISELESS = SimConfig(scan_noise=False)  # (the batch's noise is one stream; without it, episodes are comparable)
+
+
+def _sync_and_batched(n: int, steps: int = 4, **kwargs):
+    make = lambda: WheelchairEnv(course="test", config=EnvConfig(max_episode_steps=steps),  # noqa: E731
+                                 sim_config=NOISELESS, **kwargs)
+    sync = gym.vector.SyncVectorEnv([make for _ in range(n)])
+    batched = WheelchairVectorEnv(n, course="test", config=EnvConfig(max_episode_steps=steps),
+                                  sim_config=NOISELESS, **kwargs)
+    return sync, batched
+
+
+@pytest.mark.parametrize("seed", [[1, 2, 3], 7, [5, None, 9]])
+def test_vector_env_takes_seeds_and_drives_the_episodes_of_gymnasiums_sync_vector_env(seed):
+    sync, batched = _sync_and_batched(3)
+    expected, got = sync.reset(seed=seed), batched.reset(seed=seed)
+    if isinstance(seed, list) and None in seed:  # an unseeded wheelchair's episode is its own draw
+        seeded = [i for i, s in enumerate(seed) if s is not None]
+        for key in ("scan", "goal"):
+            np.testing.assert_array_equal(got[0][key][seeded], expected[0][key][seeded], err_msg=key)
+        return
+    assert data_equivalence(got, expected, exact=True)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(14, 3, 2)).astype(np.float32)
+    for a in actions:  # episodes of 4 steps: three autoresets each
+        expected, got = sync.step(a), batched.step(a)
+        assert data_equivalence(got, expected, exact=True)
+
+
+def test_vector_env_refuses_a_seed_list_of_the_wrong_length_as_sync_vector_env_does():
+    sync, batched = _sync_and_batched(3)
+    with pytest.raises(ValueError):
+        sync.reset(seed=[1, 2])
+    with pytest.raises(InputError, match="3 non-negative ints"):
+        batched.reset(seed=[1, 2])
+    with pytest.raises(InputError, match="seed"):
+        batched.reset(seed="12")
+
+
+def test_vector_env_seed_none_goes_on_with_each_wheelchairs_stream():
+    _, batched = _sync_and_batched(2)
+    batched.reset(seed=[3, 4])
+    first = batched.reset()[0]["goal"]
+    again = _sync_and_batched(2)[1]
+    again.reset(seed=[3, 4])
+    np.testing.assert_array_equal(again.reset()[0]["goal"], first)
