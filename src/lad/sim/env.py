@@ -206,7 +206,7 @@ class _Task:
         if self.planner is not None and self.plans[b] is None:
             self.plans[b] = np.asarray(self.planner.plan(self.start[b], self.goal[b]), dtype=np.float64)
         obs = self.last
-        caption = (f"t {self.clock[b]:5.1f} s   step {int(self.steps[b])}   "
+        caption = (f"t {self.clock[b]:.1f} s   step {int(self.steps[b])}   "
                    f"goal {self.distance[b]:.2f} m")
         return self.renderer.frame(obs.poses[b], scan=obs.scan[b], goal=self.goal[b],
                                    goal_radius=self.config.goal_tolerance, plan=self.plans[b],
