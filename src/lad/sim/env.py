@@ -50,7 +50,7 @@ from lad.world.catalogue import get_course
 from lad.world.course import Course
 
 ENV_ID = "lad/Wheelchair-v0"
-RENDER_MODES = ["rgb_array"]
+RENDER_MODES = ("rgb_array",)
 
 
 class PathPlanner(Protocol):
@@ -91,7 +91,7 @@ class _Task:
     def __init__(self, course: Course, spec: WheelchairSpec, config: EnvConfig, sim_config: SimConfig | None,
                  batch_size: int, *, render_mode: str | None = None, planner: PathPlanner | None = None):
         if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ConfigError(ENV_ID, "render_mode", render_mode, f"None or one of {RENDER_MODES}")
+            raise ConfigError(ENV_ID, "render_mode", render_mode, f"None or one of {list(RENDER_MODES)}")
         if planner is not None and not callable(getattr(planner, "plan", None)):
             raise ConfigError(ENV_ID, "planner", planner, "an object with plan(pose, goal) -> (K, 2), e.g. "
                               "lad.control.planner.Planner(course.grid, spec.footprint)")
@@ -233,7 +233,7 @@ class WheelchairEnv(gym.Env):
         (['goal', 'scan', 'velocity'], (720,), (672, 640, 3))
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 10}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10}
 
     def __init__(self, course: str | Course = "test", wheelchair: str | WheelchairSpec = "arta", *,
                  config: EnvConfig | None = None, sim_config: SimConfig | None = None,
@@ -286,7 +286,7 @@ class WheelchairVectorEnv(VectorEnv):
             step; it may not exceed ``config.max_episode_steps`` (set that to drive longer).
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 8, course: str | Course = "test", wheelchair: str | WheelchairSpec = "arta",
                  *, config: EnvConfig | None = None, sim_config: SimConfig | None = None,
@@ -332,8 +332,8 @@ class WheelchairVectorEnv(VectorEnv):
         for b, s in enumerate(seeds):
             if s is not None or self._episode_rngs[b] is None:
                 self._episode_rngs[b] = seeding.np_random(s)[0]
-        if isinstance(seed, int):
-            super().reset(seed=seed)  # the noise stream, seeded as VectorEnv seeds it
+        if isinstance(seed, (int, np.integer)):
+            super().reset(seed=int(seed))  # the noise stream, seeded as VectorEnv seeds it
         elif any(s is not None for s in seeds):
             entropy = [s for s in seeds if s is not None]
             self._np_random, self._np_random_seed = np.random.default_rng(entropy), -1
