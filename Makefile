@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render]'
 	@touch $(STAMP)
 
 ## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
