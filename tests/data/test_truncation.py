@@ -50,7 +50,8 @@ def test_a_truncated_bag_never_yields_a_partial_dataset(bags, intact, fraction, 
         try:
             report = repair_bag(bag)
         except BagError as error:
-            assert any(text in str(error) for text in ("no complete chunk", "not an MCAP", "cannot be repaired"))
+            expected = ("no complete chunk", "not an MCAP", "cannot be repaired", "is empty")
+            assert any(text in str(error) for text in expected)
             return
         assert report.messages > 0
         try:

@@ -42,15 +42,21 @@ def info(bag: Path = typer.Argument(..., help="A ROS 1 .bag file, a ROS 2 bag di
 
 
 @app.command("repair")
-def repair(bag: Path = typer.Argument(..., help="The directory of an interrupted MCAP recording."),
-           out: Path = typer.Option(None, help="Write the repaired bag here instead of replacing the old one."),
+def repair(bag: Path = typer.Argument(..., help="The bag directory (every .mcap file in it) or a bare .mcap file."),
+           out: Path = typer.Option(None, help="Write the repaired bag here (a new directory) instead of replacing "
+                                    "the old one."),
            ) -> None:
-    """Recover every complete chunk of an interrupted recording (no metadata.yaml, truncated MCAP file).
+    """Recover an interrupted recording (truncated MCAP file, no metadata.yaml) or index a split bag whose
+    metadata.yaml was lost: every whole chunk of every MCAP file becomes one complete bag.
+
+    The old files are replaced only after the new bag has been written and read back; a complete bag is
+    refused (nothing to repair).
 
     Example: lad bag repair out/record/test/track-1/driver-3-simulated/lap-1
     """
     from lad.data.bag_repair import repair_bag
 
     report = repair_bag(bag, out=out)
-    print(f"repaired {report.path}: {report.messages} messages kept, {report.dropped_bytes} bytes at the end "
-          f"dropped; topics: " + ", ".join(f"{t} {n}" for t, n in report.topics.items()))
+    dropped = f", {report.dropped_bytes} bytes at the end dropped" if report.dropped_bytes else ""
+    print(f"repaired {report.path}: {report.messages} messages kept from {report.files} MCAP file(s){dropped}; "
+          "topics: " + ", ".join(f"{t} {n}" for t, n in report.topics.items()))

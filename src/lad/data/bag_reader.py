@@ -1,8 +1,10 @@
 """Reading bags: ROS 1 ``.bag`` files, ROS 2 bag directories (sqlite3 or MCAP) and bare ``.mcap``/``.db3``
 files, through rosbags' readers, into a :class:`~lad.data.demonstration.Demonstration`.
 
-Every failure of a reader — a missing file, a corrupt or truncated bag, a topic the topic map names but the
-bag lacks — is a :class:`~lad.core.errors.BagError` that names the bag and says what to do.
+Every failure of a reader — a missing file, a bag it cannot open (:func:`lad.data.bag_diagnosis.diagnose` says
+why: an LFS pointer, a truncated or unindexed recording, a serialisation other than CDR, service events), a topic
+the topic map names but the bag lacks — is a :class:`~lad.core.errors.BagError` that names the bag and says what
+to do.
 """
 
 from __future__ import annotations
@@ -17,12 +19,13 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from lad.core.errors import BagError
+from lad.data.bag_diagnosis import diagnose
 from lad.data.demonstration import Demonstration, ScanSource, Signal
 from lad.data.messages import BASE_FRAME, typestore, yaw_of_quaternion
 from lad.data.topic_map import Source, TopicMap
 from lad.sim.scanner import ScannerSpec
 
-REPAIR_HINT = "the bag is corrupt or truncated; if it is an interrupted lad recording, run `lad bag repair {path}`"
+REPAIR_HINT = "the bag is cut short or damaged; if it is an interrupted recording, run `lad bag repair {path}`"
 
 
 @dataclass(frozen=True)
@@ -69,13 +72,12 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
     if not path.exists():
         raise BagError(path, "no such bag", "give a ROS 1 .bag file, a ROS 2 bag directory, or a .mcap/.db3 file")
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        hint = REPAIR_HINT.format(path=path) if any(path.glob("*.mcap")) else "a ROS 2 bag directory has one"
-        raise BagError(path, "no metadata.yaml in the bag directory", hint)
+        raise diagnose(path)
     reader = AnyReader([path], default_typestore=typestore())
     try:
         reader.open()
     except Exception as error:  # rosbags raises many kinds (ReaderError, struct.error, sqlite3, zstd...)
-        raise BagError(path, f"cannot be opened ({_reason(error)})", REPAIR_HINT.format(path=path)) from None
+        raise diagnose(path, _reason(error)) from None
     try:
         yield reader
     finally:

@@ -86,12 +86,13 @@ class McapBagWriter:
 
     # -- topics -----------------------------------------------------------------------------------------
     def add_connection(self, topic: str, msgtype: str, msgdef: str, rihs01: str,
-                       qos: Sequence[Mapping] = ()) -> int:
-        """Register ``topic`` of ``msgtype`` (``msgdef`` in ros2msg format); returns its channel id."""
+                       qos: Sequence[Mapping] = (), *, encoding: str = "cdr", schema_encoding: str = "ros2msg") -> int:
+        """Register ``topic`` of ``msgtype`` (``msgdef`` in ``schema_encoding``, messages in ``encoding``);
+        returns its channel id."""
         if msgtype not in self._schema_ids:
             sid = len(self._schemas) + 1
             self._schema_ids[msgtype] = sid
-            record = _record(0x03, _u16(sid) + _string(msgtype) + _string("ros2msg") + _string(msgdef))
+            record = _record(0x03, _u16(sid) + _string(msgtype) + _string(schema_encoding) + _string(msgdef))
             self._schemas.append(record)
             self._chunk.write(record)
         cid = len(self._channels) + 1
@@ -101,11 +102,11 @@ class McapBagWriter:
         else:
             qos_value = list(qos)
         meta = _string("offered_qos_profiles") + _string(qos_text)
-        record = _record(0x04, _u16(cid) + _u16(self._schema_ids[msgtype]) + _string(topic) + _string("cdr")
+        record = _record(0x04, _u16(cid) + _u16(self._schema_ids[msgtype]) + _string(topic) + _string(encoding)
                          + _u32(len(meta)) + meta)
         self._channels.append(record)
         self._chunk.write(record)
-        self.topics.append({"name": topic, "type": msgtype, "serialization_format": "cdr",
+        self.topics.append({"name": topic, "type": msgtype, "serialization_format": encoding,
                             "offered_qos_profiles": qos_value, "type_description_hash": rihs01})
         self.counts = np.append(self.counts, 0)
         return cid
@@ -271,6 +272,14 @@ class McapBagWriter:
         tmp = self.path / "metadata.yaml.tmp"
         tmp.write_text(dump_yaml({"rosbag2_bagfile_information": info}), encoding="utf-8")
         tmp.replace(self.path / "metadata.yaml")
+
+    def abort(self) -> None:
+        """Close the file as it is, without the summary or ``metadata.yaml`` (after a write failed, e.g. on a
+        full disk): the chunks that reached the disk stay recoverable with ``lad bag repair``."""
+        try:
+            self._file.close()
+        except OSError:
+            pass
 
     def __enter__(self) -> McapBagWriter:
         return self
