@@ -113,6 +113,19 @@ def test_a_directory_that_is_not_a_dataset_is_a_clear_error(tmp_path):
         LadDataset(tmp_path)
 
 
+@pytest.mark.parametrize("deleted", ["data/chunk-000/file-000.parquet", "meta/episodes/chunk-000/file-000.parquet"])
+def test_a_dataset_with_a_deleted_parquet_file_is_one_line_naming_it(tmp_path, trace, spec, capsys, deleted):
+    from lad.apps.cli import main
+
+    root = build_dataset([demonstration_from_trace(trace, 0, spec)], tmp_path / "ds", splits=ALL_TRAIN)
+    (root / deleted).unlink()
+    for command in (["dataset", "info", str(root)], ["dataset", "show", str(root), "--out", str(tmp_path / "s.png")],
+                    ["train", str(root), "--model", "glad", "--out", str(tmp_path / "run")]):
+        assert main(command) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "is incomplete" in err[0] and deleted in err[0], err
+
+
 def test_the_intended_stick_becomes_the_privileged_column_beside_an_imperfect_assistants_target(tmp_path, spec):
     """LUPI's privileged signal: with the remote assistant (who must infer the goal) the target and the
     optimal command differ; the dataset keeps both, and the privileged one is never a model input."""

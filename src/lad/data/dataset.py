@@ -40,6 +40,8 @@ from lad.data.demonstration import DATASET_RATE, Demonstration, Frames, synchron
 from lad.data.preprocess import PreprocessConfig, frame_features, window_indices
 
 SPLITS = ("train", "validation", "test")
+INFO_FILE = "meta/info.json"
+STATS_FILE = "meta/stats.json"
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 FEATURE_COLUMNS = {"scan": "observation.scan", "driver": "observation.driver", "gaze": "observation.gaze",
@@ -288,6 +290,11 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
     (root / "meta/stats.json").write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
 
 
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return (text.splitlines()[0] if text else type(error).__name__)[:200]
+
+
 class LadDataset:
     """A dataset directory, read with pyarrow.
 
@@ -298,16 +305,21 @@ class LadDataset:
 
     def __init__(self, root: str | Path):
         self.root = Path(root)
+        if not (self.root / INFO_FILE).is_file():
+            raise DatasetError(self.root, f"is not a LAD dataset (no {INFO_FILE})",
+                               "build one with `lad dataset build`")
+        missing = [name for name in (STATS_FILE, EPISODES_FILE, DATA_FILE) if not (self.root / name).is_file()]
+        if missing:
+            raise DatasetError(self.root, f"is incomplete: {', '.join(missing)} is missing",
+                               "build it again with `lad dataset build` (or restore the file)")
         try:
-            self.info = json.loads((self.root / "meta/info.json").read_text(encoding="utf-8"))
-            self.stats = json.loads((self.root / "meta/stats.json").read_text(encoding="utf-8"))
+            self.info = json.loads((self.root / INFO_FILE).read_text(encoding="utf-8"))
+            self.stats = json.loads((self.root / STATS_FILE).read_text(encoding="utf-8"))
             self.episodes = pq.read_table(self.root / EPISODES_FILE).to_pylist()
             self._table = pq.read_table(self.root / DATA_FILE)
-        except FileNotFoundError as error:
-            raise DatasetError(self.root, f"is not a LAD dataset (no {Path(error.filename).name})",
-                               "build one with `lad dataset build`") from None
         except (json.JSONDecodeError, pa.ArrowException, OSError) as error:
-            raise DatasetError(self.root, f"is damaged ({error})", "build it again with `lad dataset build`") from None
+            raise DatasetError(self.root, f"is damaged ({_first_line(error)})",
+                               "build it again with `lad dataset build`") from None
 
     @property
     def window(self) -> int:
