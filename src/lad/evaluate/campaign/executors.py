@@ -10,7 +10,11 @@ files of the jobs in flight (see :mod:`.store`), so the laps bar moves while job
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable
@@ -45,15 +49,45 @@ class Executor(Protocol):
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
-def single_threaded_worker() -> None:
-    """Set :data:`SINGLE_THREAD_ENV` in a fresh worker, before any job imports numpy, torch or scikit-learn."""
+PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent dies (Linux)
+WATCHDOG_SECONDS = 1.0  # [s] how often a worker without PR_SET_PDEATHSIG checks that its parent lives
+
+
+def die_with_parent(parent: int) -> None:
+    """Make this worker process end when ``parent`` does, however it ends (``kill -9`` included): on Linux
+    ``PR_SET_PDEATHSIG`` has the kernel send SIGKILL; elsewhere a daemon thread polls ``os.getppid()``. A parent
+    that died before this call is caught by the same check. Without it, a killed ``lad campaign run`` leaves
+    its workers (hundreds of MB each) and the resource tracker running under init."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+                if os.getppid() != parent:  # the parent died before prctl took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(WATCHDOG_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="lad-parent-watchdog", daemon=True).start()
+
+
+def single_threaded_worker(parent: int | None = None) -> None:
+    """A pool worker's initializer: set :data:`SINGLE_THREAD_ENV` before any job imports numpy, torch or
+    scikit-learn, and :func:`die_with_parent` (``parent``: the pool's process id, default this worker's parent)."""
     for name, value in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(name, value)
+    die_with_parent(os.getppid() if parent is None else parent)
 
 
 class LocalExecutor:
     """A pool of ``workers`` processes (default: the CPU count), started with ``spawn`` so that no thread
-    state (progress bars, Ray, numba) is forked; each single-threaded (:data:`SINGLE_THREAD_ENV`)."""
+    state (progress bars, Ray, numba) is forked; each single-threaded (:data:`SINGLE_THREAD_ENV`), and each ends
+    with this process (:func:`die_with_parent`)."""
 
     name = "local"
 
@@ -65,7 +99,7 @@ class LocalExecutor:
             raise ConfigError("LocalExecutor", "workers", workers, "a positive number of processes")
         self.capacity = self.workers
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=single_threaded_worker)
+                                         initializer=single_threaded_worker, initargs=(os.getpid(),))
 
     def submit(self, args: tuple) -> Future:
         return self._pool.submit(execute_job, *args)
