@@ -1,11 +1,14 @@
 """The ``lad`` command: one entry point, one sub-command group per topic.
 
 Errors caused by bad input (:class:`lad.core.errors.LadError`) are printed in one line and exit with status 2;
-``lad --debug ...`` shows the full traceback instead.
+so is a full disk (or quota) wherever a writer did not name its own file: the writers of bags, datasets and
+campaign results say which file and keep what they finished. ``lad --debug ...`` shows the full traceback instead.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import sys
 
 import typer
@@ -62,6 +65,9 @@ def _register_groups() -> None:
     app.add_typer(study_cli.app, name="study")
 
 
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)  # the file system is out of room, not a bug of lad
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used by the console script)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -73,6 +79,13 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        if debug or error.errno not in DISK_FULL:
+            raise
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"error: {where}cannot write ({os.strerror(error.errno)}); free space on that disk and run the same "
+              "command again", file=sys.stderr)
         return 2
     except typer.Exit as done:
         return int(done.exit_code or 0)

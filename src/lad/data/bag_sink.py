@@ -98,5 +98,13 @@ class StreamedLaps:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        # Every bag is closed even when one cannot be (a full disk fails them all): the first error is raised,
+        # unless an error is on its way out already.
+        first: BagError | None = None
         for recorder in self.recorders:
-            recorder.close(complete=exc_type is None)
+            try:
+                recorder.close(complete=exc_type is None)
+            except BagError as error:
+                first = first or error
+        if first is not None and exc_type is None:
+            raise first

@@ -18,8 +18,11 @@ Example:
 
 from __future__ import annotations
 
+import errno
 import math
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +51,16 @@ from lad.world.course import Course
 N_CHANNELS = 720  # channels of the merged scan (DESIGN.md)
 SIDECAR = "lad-recording.yaml"  # what was run, written when the bag is opened
 BAG_VERSION = 9  # rosbag2 metadata version (Jazzy and later; rosbags writes 8 or 9)
+
+
+def recording_error(path: Path, error: OSError) -> BagError:
+    """The one-line error of a recording that could not write to ``path``: the bag, the cause, what to do."""
+    cause = os.strerror(error.errno) if error.errno else str(error)
+    where = f" ({error.filename})" if getattr(error, "filename", None) else ""
+    fix = f"what reached the disk is kept: recover it with `lad bag repair {path}`"
+    if error.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        fix = f"free space on that disk or record elsewhere; {fix}"
+    return BagError(path, f"recording stopped: cannot write the bag ({cause}){where}", fix)
 
 
 def scan_range_limits(spec: WheelchairSpec) -> tuple[float, float]:
@@ -86,6 +99,7 @@ class BagRecorder:
         self._channels: dict[str, int] = {}
         self._goal = None
         self._started = False
+        self.error: BagError | None = None  # why the recording stopped, after a failed write
         self.n_ticks = 0
         self.range_min, self.range_max = scan_range_limits(spec)
         self._buffer = _TickBuffer(self.flush_every)
@@ -99,18 +113,32 @@ class BagRecorder:
                          "/cmd_vel": cdr.twist_layout(), "/gaze": cdr.gaze_layout(BASE_FRAME)}
 
     # -- lifecycle --------------------------------------------------------------------------------------
+    @contextmanager
+    def _disk(self) -> Iterator[None]:
+        """File system errors (a full disk, a lost mount) stop the recording: the file is closed as it is, so the
+        chunks already on disk stay recoverable, and one :class:`BagError` names the bag and the cause."""
+        try:
+            yield
+        except OSError as error:
+            writer, self._writer = self._writer, None
+            if writer is not None:
+                writer.abort()
+            self.error = recording_error(self.path, error)
+            raise self.error from None
+
     def open(self) -> BagRecorder:
         """Create the bag directory and its topics."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        writer = McapBagWriter(self.path, version=BAG_VERSION)
-        for topic, msgtype in TOPICS.items():
-            if topic == "/map" and self.course is None:
-                continue
-            qos = dump_qos_v9([LATCHED_QOS]) if topic in LATCHED_TOPICS else []
-            self._channels[topic] = writer.add_connection(topic, msgtype, *message_definition(msgtype), qos)
-        self._writer = writer
-        # What was run, beside the bag: metadata.yaml is written only at close, so a repair reads it from here.
-        (self.path / SIDECAR).write_text(yaml.safe_dump(self.metadata, sort_keys=True), encoding="utf-8")
+        with self._disk():
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            writer = McapBagWriter(self.path, version=BAG_VERSION)
+            self._writer = writer
+            for topic, msgtype in TOPICS.items():
+                if topic == "/map" and self.course is None:
+                    continue
+                qos = dump_qos_v9([LATCHED_QOS]) if topic in LATCHED_TOPICS else []
+                self._channels[topic] = writer.add_connection(topic, msgtype, *message_definition(msgtype), qos)
+            # What was run, beside the bag: metadata.yaml is written only at close, so a repair reads it from here.
+            (self.path / SIDECAR).write_text(yaml.safe_dump(self.metadata, sort_keys=True), encoding="utf-8")
         return self
 
     def flush(self) -> None:
@@ -118,18 +146,23 @@ class BagRecorder:
         recover after a crash)."""
         if self._writer is None:
             return
-        self._write_buffered()
-        self._writer.close_chunk()
+        with self._disk():
+            self._write_buffered()
+            self._writer.close_chunk()
 
     def close(self, *, complete: bool = True) -> Path:
-        """Finish the bag (MCAP summary and ``metadata.yaml``); returns its path."""
+        """Finish the bag (MCAP summary and ``metadata.yaml``); returns its path. After a failed write (see
+        :attr:`error`) there is nothing left to close: the bag stays as the failure left it, for ``lad bag
+        repair``."""
         if self._writer is not None:
-            self._write_buffered()
-            writer, self._writer = self._writer, None
-            writer.custom_data = {key: str(value) for key, value in {
-                **self.metadata, "lad.complete": "true" if complete else "false",
-                "lad.ticks": str(self.n_ticks)}.items()}
-            writer.close()
+            with self._disk():
+                self._write_buffered()
+                writer = self._writer
+                writer.custom_data = {key: str(value) for key, value in {
+                    **self.metadata, "lad.complete": "true" if complete else "false",
+                    "lad.ticks": str(self.n_ticks)}.items()}
+                writer.close()
+                self._writer = None
         return self.path
 
     def __enter__(self) -> BagRecorder:
@@ -186,6 +219,8 @@ class BagRecorder:
                     gaze, goal) -> None:
         """``n`` ticks in time order: the arguments of :meth:`write_tick` with a leading axis ``(n, ...)``."""
         if self._writer is None:
+            if self.error is not None:
+                raise self.error
             raise BagError(self.path, "write_tick on a recorder that is not open", "use it in a with block")
         stamps = np.rint(np.asarray(times, dtype=np.float64) * 1e9).astype(np.int64)  # as seconds_to_ns
         n = len(stamps)

@@ -121,10 +121,22 @@ def plan_cells(campaign: Campaign) -> list[Cell]:
 
 
 def _write_manifest(path: Path, manifest: dict) -> None:
-    """Replace ``path`` atomically: a reader (or a crash) sees the old manifest or the new one, never half."""
+    """Replace ``path`` atomically: a reader (or a crash) sees the old manifest or the new one, never half.
+
+    Raises:
+        DatasetError: the file system refused (a full disk): the previous manifest stays as it was.
+    """
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        cause = os.strerror(error.errno) if error.errno else str(error)
+        raise DatasetError(path, f"cannot be written ({cause})",
+                           "free space on that disk, then run the same command again: the bags it lists are kept"
+                           ) from None
 
 
 def _previous_manifest(out: Path, campaign: Campaign, resume: bool) -> dict | None:
@@ -236,6 +248,5 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             progress(i + 1, len(cells))
         laps_driven(i + 1)
     manifest["complete"] = True
-    out.mkdir(parents=True, exist_ok=True)
     _write_manifest(path, manifest)
     return path

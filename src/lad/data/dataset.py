@@ -202,6 +202,11 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
         else:
             out.parent.mkdir(parents=True, exist_ok=True)
             tmp.rename(out)
+    except OSError as error:
+        shutil.rmtree(tmp, ignore_errors=True)
+        cause = os.strerror(error.errno) if error.errno else str(error)
+        raise DatasetError(out, f"cannot be written ({cause})",
+                           "free space on that disk or choose another --out; nothing was left at --out") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

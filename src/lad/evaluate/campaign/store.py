@@ -35,6 +35,7 @@ from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
 
+from lad.core.errors import LadError
 from lad.evaluate.campaign.jobs import JobContext, JobResult, get_job_kind
 
 RESULT = "result.json"
@@ -51,6 +52,15 @@ def _write_json_synced(path: Path, value: Any) -> None:
         handle.write("\n")
         handle.flush()
         os.fsync(handle.fileno())
+
+
+class RunDirectoryError(LadError):
+    """The run directory cannot be written (a full disk, a lost mount): the finished jobs in it are kept."""
+
+    def __init__(self, path: Path, error: OSError):
+        cause = os.strerror(error.errno) if error.errno else str(error)
+        super().__init__(f"{path}: cannot be written ({cause}); free space on that disk, then run the same "
+                         "command again: the finished jobs are kept")
 
 
 class JobStore:
@@ -122,11 +132,18 @@ class JobStore:
         return out
 
     def log(self, session: str, event: str, key: str, **extra: Any) -> None:
-        """Append one event line (small appends with O_APPEND do not interleave)."""
-        self.root.mkdir(parents=True, exist_ok=True)
+        """Append one event line (small appends with O_APPEND do not interleave).
+
+        Raises:
+            RunDirectoryError: the file system refused the line (a full disk).
+        """
         line = json.dumps({"session": session, "event": event, "job": key, "time": round(time.time(), 3), **extra})
-        with open(self.root / EVENTS, "a", encoding="utf-8") as handle:
-            handle.write(line + "\n")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            with open(self.root / EVENTS, "a", encoding="utf-8") as handle:
+                handle.write(line + "\n")
+        except OSError as error:
+            raise RunDirectoryError(self.root / EVENTS, error) from None
 
     def events(self) -> list[dict]:
         """Every event logged so far (a line cut short by a kill is skipped)."""
