@@ -165,3 +165,55 @@ def test_missing_topics_are_an_error_that_lists_what_the_bag_has(ros1_bag):
 def test_a_bag_that_does_not_exist_is_named(tmp_path):
     with pytest.raises(BagError, match="no such bag"):
         bag_info(tmp_path / "nowhere.bag")
+
+
+def _lab_map(tmp_path, spec, **changes) -> str:
+    rear = spec.scanners[2]
+    text = LAB_MAP.format(x=rear.x, y=rear.y, yaw=repr(rear.yaw), scale=1 / 0.8)
+    for key, value in changes.items():
+        text = "\n".join(f"{key}: {value}" if line.startswith(f"{key}:") else line for line in text.splitlines())
+    path = tmp_path / "lab-map.yaml"
+    path.write_text(text + "\n")
+    return str(path)
+
+
+def test_a_scale_that_is_not_a_number_names_the_field(ros1_bag, tmp_path, spec, capsys):
+    from lad.apps.cli import main
+    from lad.core.errors import InputError
+
+    path = _lab_map(tmp_path, spec, assistant="{topic: /lab/assistant/cmd_vel, scale: fast}")
+    with pytest.raises(InputError, match=r"assistant\.scale = 'fast'"):
+        load_topic_map(path)
+    assert main(["dataset", "build", str(ros1_bag), "--topic-map", path, "--out", str(tmp_path / "ds")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "assistant.scale" in err[0]
+
+
+def test_a_wrong_scale_is_refused_with_the_count_and_the_largest_value(ros1_bag, tmp_path, trace, spec):
+    path = _lab_map(tmp_path, spec, assistant="{topic: /lab/assistant/cmd_vel, scale: 5.0}")
+    ticks = np.flatnonzero(trace.lap_ticks(0))
+    values = np.abs(trace.assistant[ticks, 0, 0].astype(np.float32) * np.float32(0.8)) * 5.0
+    assert (values > 1.001).any()
+    with pytest.raises(BagError) as caught:
+        read_demonstration(ros1_bag, load_topic_map(path))
+    message = str(caught.value)
+    assert f"{int((values > 1.001).sum())} of {len(ticks)} samples leave the stick range [-1, 1]" in message
+    assert f"largest |value| {values.max():.3g}" in message and "assistant.scale" in message
+
+
+def test_a_driver_only_teleop_bag_imports_in_one_command(ros1_bag, tmp_path, spec, capsys):
+    from lad.apps.cli import main
+
+    path = _lab_map(tmp_path, spec, assistant="null", help="null")
+    ds = tmp_path / "ds"
+    assert main(["dataset", "build", str(ros1_bag), "--topic-map", path, "--out", str(ds), "--window", "5"]) == 0
+    shown = capsys.readouterr().out
+    assert "driver-only" in shown and "not for training an assistant" in shown
+    assert "lab-corridor is not a built-in course" in shown and "training split" in shown
+    data = LadDataset(ds)
+    assert not data.has_action and "action" not in data.info["features"]
+    assert data.info["lad"]["assistant"] is False
+    assert data.column("observation.driver").shape[1] == 2 and not data.column("help").any()
+    assert main(["train", str(ds), "--model", "glad", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "action" in err[0]

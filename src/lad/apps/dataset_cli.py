@@ -60,7 +60,13 @@ def build(
 ) -> None:
     """Synchronise bags to 10 Hz, preprocess, split by course and write the dataset atomically.
 
+    Built-in courses take their catalogue's split; other courses train unless --train/--validation/--test name
+    them. Bags recorded without an assistant (topic map `assistant: null`) make a driver-only dataset: the driver
+    columns without the assistant's target, not for lad train.
+
     Example: lad dataset build out/record --out out/dataset --validation validation --test test
+
+    A lab's teleop bags: lad dataset build lab-bags/ --topic-map lab.yaml --course lab-corridor --out out/lab
     """
     from lad.data.bag_reader import read_demonstration
     from lad.data.dataset import DatasetConfig, LadDataset, SplitRule, build_dataset
@@ -78,7 +84,13 @@ def build(
         sources = [lambda p=p: read_demonstration(p, tm, course=course) for p in paths]
         build_dataset(sources, out, config=config, splits=rule, overwrite=overwrite,
                       progress=lambda done: bar.update(task, completed=done))
-    _print_info(LadDataset(out))
+    ds = LadDataset(out)
+    _print_info(ds)
+    unnamed = rule.unnamed_courses(e["course"] for e in ds.episodes)
+    if unnamed:
+        print(f"note: {', '.join(unnamed)} {'is not a built-in course' if len(unnamed) == 1 else 'are not built-in'}"
+              " and no split was named, so every episode is in the training split; hold courses out with "
+              "--validation COURSE --test COURSE (lad train needs a validation split)")
 
 
 def _print_info(ds) -> None:
@@ -103,6 +115,10 @@ def _print_info(ds) -> None:
         shown = "" if names is None else ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
         shapes.add_row(name, feature["dtype"], str(tuple(feature["shape"])), shown)
     console.print(shapes)
+    if not ds.has_action:
+        from lad.data.dataset import DRIVER_ONLY_NOTE
+
+        console.print(f"note: {DRIVER_ONLY_NOTE}")
 
 
 @app.command("info")

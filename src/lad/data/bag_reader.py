@@ -288,15 +288,39 @@ def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
     driver = signal("driver", np.float32)
     if help_signal is None:  # help: null, the button was never pressed
         help_signal = Signal(driver.stamps, np.zeros(len(driver), dtype=bool))
-    assistant = signal("assistant", np.float32)
-    if assistant is None:
-        raise BagError(path, "the topic map names no assistant", "set `assistant:` in the topic map")
+    assistant = signal("assistant", np.float32)  # None: assistant: null, a driver-only recording
     intended = signal("intended", np.float32)
+    for role, sig in (("driver", driver), ("assistant", assistant), ("intended", intended)):
+        if sig is not None:
+            check_stick_range(path, role, getattr(tm, role), sig.values)
     return Demonstration(source=str(path), course=str(course), scans=tuple(sources), range_max=float(range_max),
                          driver=Signal(driver.stamps, driver.values.reshape(-1, 2)),
                          assistant=assistant, help=help_signal, gaze=signal("gaze", np.float64),
                          intended=None if intended is None else Signal(intended.stamps, intended.values.reshape(-1, 2)),
                          metadata=info.custom)
+
+
+STICK_TOLERANCE = 1e-3  # how far past [-1, 1] a stick may read (float rounding of a scaled Twist)
+
+
+def check_stick_range(path: Path, role: str, source: Source, values: np.ndarray) -> None:
+    """Refuse a stick signal that leaves [-1, 1]: its topic map's ``scale`` does not turn the topic's values into
+    stick units (e.g. a Twist in m/s read with scale 1), and a model would learn from values it never sees.
+
+    Raises:
+        BagError: naming the role, topic, how many samples are out of range, the largest and the scale to use.
+    """
+    magnitude = np.abs(np.asarray(values, dtype=np.float64))
+    outside = magnitude > 1.0 + STICK_TOLERANCE
+    if not outside.any():
+        return
+    largest = float(magnitude.max())
+    rows = int(outside.reshape(len(outside), -1).any(axis=1).sum())
+    suggested = ", ".join(f"{v / largest:.3g}" for v in source.scale)
+    raise BagError(path, f"{role} ({source.topic}): {rows} of {len(values)} samples leave the stick range [-1, 1] "
+                   f"after scale {list(source.scale)} (largest |value| {largest:.3g})",
+                   f"set {role}.scale in the topic map to 1 / the topic's full deflection or top speed "
+                   f"(at most [{suggested}] for this bag)")
 
 
 def _signal(stamps: list[int], values: np.ndarray) -> Signal:

@@ -46,6 +46,9 @@ DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 FEATURE_COLUMNS = {"scan": "observation.scan", "driver": "observation.driver", "gaze": "observation.gaze",
                    "intended": "privileged.intended"}
+DRIVER_ONLY_NOTE = ("driver-only: recorded without an assistant, so there is no action (target) column; good for "
+                    "the driver's signals (observation.scan, observation.driver, help), not for training an "
+                    "assistant with lad train")
 INDEX_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 
@@ -86,6 +89,8 @@ class SplitRule:
         train: courses of the training split; when given, every course must be named somewhere.
         validation: the validation course(s).
         test: the test course(s).
+
+    With nothing named, the built-in courses take their catalogue role and any other course trains.
     """
 
     train: tuple[str, ...] | None = None
@@ -93,7 +98,8 @@ class SplitRule:
     test: tuple[str, ...] = ()
 
     def split_of(self, course: str) -> str:
-        """``train``, ``validation`` or ``test``."""
+        """``train``, ``validation`` or ``test``; a course that is neither built in nor named goes to ``train``
+        (nothing is held out unless asked: see :meth:`unnamed_courses`)."""
         if course in self.validation:
             return "validation"
         if course in self.test:
@@ -110,8 +116,22 @@ class SplitRule:
         try:
             return role_of(course)
         except NotFoundError:
-            raise DatasetError(f"course {course!r}", "is not a built-in course, so its split is unknown",
-                               "name the splits with --validation COURSE --test COURSE (the rest train)") from None
+            return "train"  # a lab's own course with no split named: see unnamed_courses
+
+
+    def unnamed_courses(self, courses: Iterable[str]) -> list[str]:
+        """Those of ``courses`` whose split came from no rule (not built in, no split named): they train."""
+        if self.train is not None or self.validation or self.test:
+            return []
+        from lad.world.catalogue import role_of
+
+        out = []
+        for course in dict.fromkeys(courses):
+            try:
+                role_of(course)
+            except NotFoundError:
+                out.append(course)
+        return out
 
 
 @dataclass(frozen=True)
@@ -134,7 +154,8 @@ def episode_features(frames: Frames, config: DatasetConfig, *, with_gaze: bool,
                               range_max=frames.range_max, config=config.preprocess)
     if with_intended:
         features["intended"] = frames.intended.astype(np.float32).reshape(-1, 2)
-    features["action"] = frames.assistant.astype(np.float32).reshape(-1, 1)
+    if frames.assistant is not None:
+        features["action"] = frames.assistant.astype(np.float32).reshape(-1, 1)
     features["help"] = frames.help.astype(bool)
     features["weight"] = np.where(frames.help, config.help_weight, config.no_help_weight).astype(np.float32)
     return features
@@ -183,17 +204,24 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
         raise DatasetError(missing, "has no gaze", "record /gaze, map it in the topic map, or use --gaze auto")
     with_gaze = config.gaze != "no" and all(have_gaze)
     with_intended = all(f.intended is not None for _, f, _ in demos)
+    have_action = [f.assistant is not None for _, f, _ in demos]
+    if any(have_action) and not all(have_action):
+        driver_only = next(d.source for (d, _, _), a in zip(demos, have_action, strict=True) if not a)
+        raise DatasetError(driver_only, "has no assistant while other bags have one",
+                           "build driver-only recordings (assistant: null) into a dataset of their own")
+    with_action = all(have_action)
     for demo, frames, split in demos:
         features = episode_features(frames, config, with_gaze=with_gaze, with_intended=with_intended)
         episodes.append(Episode(demo.course, split, demo.source, frames, features, demo.metadata))
     episodes.sort(key=lambda e: SPLITS.index(e.split))
     if not any(e.split == "train" for e in episodes):
-        raise DatasetError(out, "no episode in the training split (statistics come from it)",
-                           "add bags of a training course, or name one with --train")
+        held = ", ".join(f"{c} ({s})" for c, s in dict.fromkeys((e.course, e.split) for e in episodes))
+        raise DatasetError(out, f"no episode in the training split (statistics come from it): every course is "
+                           f"held out: {held}", "add bags of a training course, or name one with --train")
     tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        _write(tmp, episodes, config, with_gaze, with_intended, robot_type)
+        _write(tmp, episodes, config, with_gaze, with_intended, with_action, robot_type)
         if out.exists():
             old = out.with_name(f".{out.name}.old-{os.getpid()}")
             out.rename(old)
@@ -214,13 +242,14 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
 
 
 def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_gaze: bool, with_intended: bool,
-           robot_type: str) -> None:
+           with_action: bool, robot_type: str) -> None:
     (root / "data/chunk-000").mkdir(parents=True)
     (root / "meta/episodes/chunk-000").mkdir(parents=True)
     tasks = list(dict.fromkeys(e.course for e in episodes))
     names = ["scan", "driver"] + (["gaze"] if with_gaze else [])
     privileged = ["intended"] if with_intended else []
-    columns: dict[str, list[np.ndarray]] = {n: [] for n in [*names, "action", *privileged, "help", "weight"]}
+    target = ["action"] if with_action else []
+    columns: dict[str, list[np.ndarray]] = {n: [] for n in [*names, *target, *privileged, "help", "weight"]}
     index_cols: dict[str, list[np.ndarray]] = {k: [] for k in ("timestamp", "frame_index", "episode_index",
                                                                 "task_index")}
     rows = []
@@ -256,13 +285,13 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
                              "task": pa.array(tasks)}), root / "meta/tasks.parquet")
     train = np.concatenate([np.full(len(e.frames), e.split == "train") for e in episodes])
     stats = {FEATURE_COLUMNS.get(name, name): _stats(arrays[name][train])
-             for name in [*names, "action", *privileged, "weight"]}
+             for name in [*names, *target, *privileged, "weight"]}
     K = config.preprocess.n_channels
     features = {
         "observation.scan": {"dtype": "float32", "shape": [K], "names": [f"group_{j}" for j in range(K)]},
         "observation.driver": {"dtype": "float32", "shape": [2], "names": ["linear", "angular"]},
         **({"observation.gaze": {"dtype": "float32", "shape": [1], "names": ["yaw"]}} if with_gaze else {}),
-        "action": {"dtype": "float32", "shape": [1], "names": ["angular"]},
+        **({"action": {"dtype": "float32", "shape": [1], "names": ["angular"]}} if with_action else {}),
         **({"privileged.intended": {"dtype": "float32", "shape": [2], "names": ["linear", "angular"]}}
            if with_intended else {}),
         "help": {"dtype": "bool", "shape": [1], "names": None},
@@ -289,7 +318,9 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
                     "no_help_weight": config.no_help_weight, "gaze": with_gaze,
                     "range_max": sorted({float(e.frames.range_max) for e in episodes}),
                     "scan": "valid average of 720 channels, inverted and normalised: near obstacles 1, none 0",
-                    "target": "action: the assistant's angular stick in [-1, 1]",
+                    "target": "action: the assistant's angular stick in [-1, 1]" if with_action else None,
+                    "assistant": with_action,
+                    **({} if with_action else {"note": DRIVER_ONLY_NOTE}),
                     "privileged": ["privileged.intended"] if with_intended else []}}
     (root / "meta/info.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
     (root / "meta/stats.json").write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
@@ -325,6 +356,11 @@ class LadDataset:
         except (json.JSONDecodeError, pa.ArrowException, OSError) as error:
             raise DatasetError(self.root, f"is damaged ({_first_line(error)})",
                                "build it again with `lad dataset build`") from None
+
+    @property
+    def has_action(self) -> bool:
+        """Whether the dataset has the assistant's target (``False``: a driver-only dataset)."""
+        return "action" in self._table.column_names
 
     @property
     def window(self) -> int:

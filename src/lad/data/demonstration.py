@@ -56,7 +56,9 @@ class Demonstration:
         scans: one or more scanners.
         range_max: [m] the scan's nominal maximum range (what an empty group of channels reads).
         driver: values (N, 2) float32 ``[linear, angular]`` the driver's stick in [-1, 1].
-        assistant: values (N,) float32 the assistant's angular stick in [-1, 1] (the target).
+        assistant: values (N,) float32 the assistant's angular stick in [-1, 1] (the target), or None for a
+            driver-only recording (people driving without an assistant: good for the driver columns, not for
+            learning an assistant).
         help: values (N,) bool, the help button.
         gaze: values (N,) float64 [rad] the driver's gaze yaw in base_link, or None.
         intended: values (N, 2) float32 ``[linear, angular]`` the driver's intended stick before the disability
@@ -69,7 +71,7 @@ class Demonstration:
     scans: tuple[ScanSource, ...]
     range_max: float
     driver: Signal
-    assistant: Signal
+    assistant: Signal | None
     help: Signal
     gaze: Signal | None = None
     intended: Signal | None = None
@@ -83,7 +85,7 @@ class Frames:
     time: np.ndarray  # (N,) [s] since the first frame
     scan: np.ndarray  # (N, 720) float32 [m] merged, inf/nan kept
     driver: np.ndarray  # (N, 2) float32 [-1, 1]
-    assistant: np.ndarray  # (N,) float32 [-1, 1]
+    assistant: np.ndarray | None  # (N,) float32 [-1, 1]; None: a driver-only recording
     help: np.ndarray  # (N,) bool
     gaze: np.ndarray | None  # (N,) float32 [rad]
     range_max: float  # [m]
@@ -148,7 +150,9 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
         BagError: a signal has no samples, or the signals do not overlap in time.
     """
     period = int(round(1e9 / rate))  # [ns]
-    named = {"driver": demo.driver, "assistant": demo.assistant, "help": demo.help}
+    named = {"driver": demo.driver, "help": demo.help}
+    if demo.assistant is not None:
+        named["assistant"] = demo.assistant
     named.update({f"scan {s.scanner.name}": s.signal for s in demo.scans})
     if demo.gaze is not None:
         named["gaze"] = demo.gaze
@@ -171,12 +175,14 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
     gaze = None
     if demo.gaze is not None:
         gaze = demo.gaze.values[nearest_index(demo.gaze.stamps, grid)].astype(np.float32)
-    intended = None
+    intended = assistant = None
     if demo.intended is not None:
         intended = demo.intended.values[previous_index(demo.intended.stamps, grid)].astype(np.float32)
+    if demo.assistant is not None:
+        assistant = demo.assistant.values[previous_index(demo.assistant.stamps, grid)].astype(np.float32)
     return Frames(time=(grid - grid[0]) / 1e9, scan=scan,
                   driver=demo.driver.values[previous_index(demo.driver.stamps, grid)].astype(np.float32),
-                  assistant=demo.assistant.values[previous_index(demo.assistant.stamps, grid)].astype(np.float32),
+                  assistant=assistant,
                   help=demo.help.values[previous_index(demo.help.stamps, grid)].astype(bool),
                   gaze=gaze, range_max=float(demo.range_max), intended=intended)
 

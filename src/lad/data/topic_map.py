@@ -17,15 +17,28 @@ A topic map (YAML; every key optional, the defaults are lad's recordings)::
     gaze:      {topic: /gaze}     # or null: no gaze
     intended:  {topic: /joy_intended}  # or null: the driver's intended (optimal) stick, LUPI's privileged signal
 
+A lab's teleoperation bags without an assistant (people driving alone) set ``assistant: null`` and usually
+``help: null``: they give the driver columns (``observation.scan``, ``observation.driver``) of a driver-only
+dataset, which has no ``action`` (the assistant's target), so it cannot train an assistant (``lad train``)::
+
+    course: lab-corridor
+    driver: {topic: /joy, linear_axis: 1, angular_axis: 0}
+    assistant: null
+    help: null
+
+    lad dataset build lab-bags/ --topic-map lab.yaml --out out/lab-driver
+
 The message type decides how a value is read: ``sensor_msgs/Joy`` (axes, buttons), ``geometry_msgs/Twist``
 or ``TwistStamped`` (linear.x, angular.z), ``std_msgs/Bool``, ``std_msgs/Float32``/``Float64`` (data),
 ``lad_msgs/Gaze`` (yaw). ``scale`` multiplies the values, e.g. ``1 / max speed`` turns a Twist [m/s, rad/s] into
-the stick units [-1, 1] of the dataset. A help topic that the bag lacks is an error unless ``help: null``
+the stick units [-1, 1] of the dataset; a stick that still leaves [-1, 1] is refused with its count and maximum
+(the scale is wrong). A help topic that the bag lacks is an error unless ``help: null``
 (the button was never pressed). Gaze and the intended stick are read when the bag has their topics.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,7 +107,12 @@ def _source(data, src: str, name: str) -> Source | None:
                          f"only the keys {sorted(_SOURCE_KEYS)}")
     kwargs = dict(data)
     scale = kwargs.get("scale", (1.0, 1.0))
-    kwargs["scale"] = tuple(float(v) for v in (scale if isinstance(scale, (list, tuple)) else [scale]))
+    values = list(scale) if isinstance(scale, (list, tuple)) else [scale]
+    if not (1 <= len(values) <= 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                           and math.isfinite(v) and v != 0 for v in values)):
+        raise InputError(src, f"{name}.scale", scale, "a non-zero number or [linear, angular] numbers that turn "
+                         "the topic's values into stick units [-1, 1], e.g. 1 / max speed for a Twist")
+    kwargs["scale"] = tuple(float(v) for v in values)
     for key in ("linear_axis", "angular_axis", "button"):
         if key in kwargs and (not isinstance(kwargs[key], int) or kwargs[key] < 0):
             raise InputError(src, f"{name}.{key}", kwargs[key], "a non-negative index")
