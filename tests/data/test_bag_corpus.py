@@ -64,11 +64,14 @@ def test_repair_refuses_a_complete_lad_bag_and_leaves_it_as_it_was(bags, tmp_pat
 
 def test_an_interrupted_lad_recording_is_repaired_under_its_own_name_and_marked_incomplete(bags, tmp_path):
     bag = corpus.truncated_bag(tmp_path, bags[0], 0.6)
+    (bag / "notes.txt").write_text("driver tired after lap 3\n")
     message = _error(bag)
     assert "is truncated" in message and "without the MCAP footer" in message and "lad bag repair" in message
     report = repair_bag(bag)
     assert report.dropped_bytes > 0 and report.messages > 0
-    assert sorted(p.name for p in bag.iterdir()) == ["lad-recording.yaml", "lap-1-cut.mcap", "metadata.yaml"]
+    assert sorted(p.name for p in bag.iterdir()) == ["lad-recording.yaml", "lap-1-cut.mcap", "metadata.yaml",
+                                                     "notes.txt"]
+    assert (bag / "notes.txt").read_text() == "driver tired after lap 3\n"
     custom = bag_info(bag).custom
     assert custom["lad.complete"] == "false" and custom["lad.course"] == "test" and "lad.repaired" in custom
 

@@ -73,7 +73,7 @@ def test_record_onto_a_full_disk_is_one_line_and_a_rerun_keeps_every_finished_ba
     args = "record --courses test --random-goals 3 --laps 2 --max-lap-time 20 --drivers driver-3,optimal"
     status, err = on_full_disk(tmp_path, "3m", f'$LAD {args} --out "$DISK/rec"', keep="rec")
     line = _one_line(err)
-    assert status == 2 and "No space left on device" in line
+    assert status == 2 and "No space left on device" in line and "run the same command again" in line
     kept = tmp_path / "kept"
     manifest = json.loads((kept / "manifest.json").read_text())
     finished = {e["bag"]: {p.name: p.read_bytes() for p in (kept / e["bag"]).iterdir()} for e in manifest["bags"]}

@@ -222,8 +222,14 @@ def repair_bag(path: str | Path, *, out: str | Path | None = None) -> RepairRepo
     try:
         staging.mkdir(parents=True)
         counts = _write(target, contents, custom)
-        if directory is not None and (directory / SIDECAR).is_file():
-            shutil.copy2(directory / SIDECAR, target / SIDECAR)
+        if directory is not None:  # what else the bag directory holds (lad's sidecar, a lab's notes) comes along
+            for item in directory.iterdir():
+                if item.suffix in (".mcap", ".db3") or item.name == "metadata.yaml":
+                    continue
+                if item.is_dir():
+                    shutil.copytree(item, target / item.name, symlinks=True)
+                else:
+                    shutil.copy2(item, target / item.name, follow_symlinks=False)
         _verify(target, counts)
         if in_place:
             old = destination.parent / f".{destination.name}.original-{uuid.uuid4().hex[:6]}"

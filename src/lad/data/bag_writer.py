@@ -53,14 +53,22 @@ SIDECAR = "lad-recording.yaml"  # what was run, written when the bag is opened
 BAG_VERSION = 9  # rosbag2 metadata version (Jazzy and later; rosbags writes 8 or 9)
 
 
-def recording_error(path: Path, error: OSError) -> BagError:
+class RecordingStoppedError(BagError):
+    """A recording could not write its bag (a full disk, a lost mount); what reached the disk is repairable."""
+
+    def __init__(self, path, problem: str, fix: str, cause: str):
+        super().__init__(path, problem, fix)
+        self.cause = cause  # the file system's words, e.g. "No space left on device"
+
+
+def recording_error(path: Path, error: OSError) -> RecordingStoppedError:
     """The one-line error of a recording that could not write to ``path``: the bag, the cause, what to do."""
     cause = os.strerror(error.errno) if error.errno else str(error)
     where = f" ({error.filename})" if getattr(error, "filename", None) else ""
     fix = f"what reached the disk is kept: recover it with `lad bag repair {path}`"
     if error.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
         fix = f"free space on that disk or record elsewhere; {fix}"
-    return BagError(path, f"recording stopped: cannot write the bag ({cause}){where}", fix)
+    return RecordingStoppedError(path, f"recording stopped: cannot write the bag ({cause}){where}", fix, cause)
 
 
 def scan_range_limits(spec: WheelchairSpec) -> tuple[float, float]:
@@ -99,7 +107,7 @@ class BagRecorder:
         self._channels: dict[str, int] = {}
         self._goal = None
         self._started = False
-        self.error: BagError | None = None  # why the recording stopped, after a failed write
+        self.error: RecordingStoppedError | None = None  # why the recording stopped, after a failed write
         self.n_ticks = 0
         self.range_min, self.range_max = scan_range_limits(spec)
         self._buffer = _TickBuffer(self.flush_every)

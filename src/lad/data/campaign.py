@@ -176,7 +176,7 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
         DatasetError: ``out`` holds a different campaign, or any campaign when ``resume`` is off.
     """
     from lad.agents.help_policy import HelpPolicy
-    from lad.data.bag_writer import record_lap
+    from lad.data.bag_writer import RecordingStoppedError, record_lap
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
@@ -234,7 +234,14 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             t1 = time.perf_counter()
             if record:
                 shutil.rmtree(out / name, ignore_errors=True)  # a partial bag of an interrupted run
-                record_lap(trace, b, out / name, spec=spec, course=course, metadata=extra)
+                try:
+                    record_lap(trace, b, out / name, spec=spec, course=course, metadata=extra)
+                except RecordingStoppedError as error:
+                    kept = len(manifest["bags"])
+                    raise DatasetError(out / name, f"recording stopped: cannot write the bag ({error.cause})",
+                                       f"free space on that disk, then run the same command again: the {kept} "
+                                       "bag(s) manifest.json lists are kept and this lap is recorded again"
+                                       ) from None
             manifest["record_seconds"] = round(manifest["record_seconds"] + time.perf_counter() - t1, 3)
             manifest["bags"].append(
                 {"bag": name if record else None, "course": cell.course, "goals_name": cell.goals_name,
