@@ -66,3 +66,14 @@ def test_drive_records_its_laps(tmp_path):
     assert main(["drive", "--course", "test", "--laps", "2", "--out", str(tmp_path / "again"),
                  "--record", str(bag)]) == 2
     assert not (tmp_path / "again").exists()
+
+
+def test_dataset_build_names_the_folders_it_skips_for_want_of_metadata(tmp_path, bags, capsys):
+    root = tmp_path / "rec"
+    shutil.copytree(bags[0], root / "lap-1")
+    shutil.copytree(bags[1], root / "lap-2")
+    (root / "lap-2" / "metadata.yaml").unlink()  # a lap killed before it closed
+    assert main(["dataset", "build", str(root), "--out", str(tmp_path / "ds"), "--train", "test",
+                 "--window", "5"]) == 0
+    err = capsys.readouterr().err
+    assert "skipped 1 folder(s) with MCAP files but no metadata.yaml" in err and str(root / "lap-2") in err

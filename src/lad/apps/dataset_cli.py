@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
@@ -31,7 +32,13 @@ def find_bags(paths: list[Path]) -> list[Path]:
     found: list[Path] = []
     for path in paths:
         if path.is_dir() and not (path / "metadata.yaml").exists() and not any(path.glob("*.mcap")):
-            found += sorted({p.parent for p in path.rglob("metadata.yaml")} | set(path.rglob("*.bag")))
+            indexed = {p.parent for p in path.rglob("metadata.yaml")}
+            found += sorted(indexed | set(path.rglob("*.bag")))
+            unindexed = sorted({p.parent for p in path.rglob("*.mcap")} - indexed)
+            if unindexed:
+                print(f"note: skipped {len(unindexed)} folder(s) with MCAP files but no metadata.yaml (interrupted "
+                      f"recordings or split bags), e.g. {unindexed[0]}; `lad bag repair FOLDER` recovers one",
+                      file=sys.stderr)
         elif path.exists():
             found.append(path)
         else:
