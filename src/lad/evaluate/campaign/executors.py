@@ -57,7 +57,9 @@ def die_with_parent(parent: int) -> None:
     """Make this worker process end when ``parent`` does, however it ends (``kill -9`` included): on Linux
     ``PR_SET_PDEATHSIG`` has the kernel send SIGKILL; elsewhere a daemon thread polls ``os.getppid()``. A parent
     that died before this call is caught by the same check. Without it, a killed ``lad campaign run`` leaves
-    its workers (hundreds of MB each) and the resource tracker running under init."""
+    its workers (hundreds of MB each) and the resource tracker running under init. (The kernel ties the signal
+    to the thread that started the worker: :class:`LocalExecutor`'s pool starts them from the thread that
+    submits, which is the one that runs :func:`run_graph` and closes the pool.)"""
     if sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
