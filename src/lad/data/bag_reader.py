@@ -1,8 +1,10 @@
 """Reading bags: ROS 1 ``.bag`` files, ROS 2 bag directories (sqlite3 or MCAP) and bare ``.mcap``/``.db3``
 files, through rosbags' readers, into a :class:`~lad.data.demonstration.Demonstration`.
 
-Every failure of a reader — a missing file, a corrupt or truncated bag, a topic the topic map names but the
-bag lacks — is a :class:`~lad.core.errors.BagError` that names the bag and says what to do.
+Every failure of a reader — a missing file, a bag it cannot open (:func:`lad.data.bag_diagnosis.diagnose` says
+why: an LFS pointer, a truncated or unindexed recording, a serialisation other than CDR, service events), a topic
+the topic map names but the bag lacks — is a :class:`~lad.core.errors.BagError` that names the bag and says what
+to do.
 """
 
 from __future__ import annotations
@@ -17,12 +19,13 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from lad.core.errors import BagError
+from lad.data.bag_diagnosis import diagnose
 from lad.data.demonstration import Demonstration, ScanSource, Signal
 from lad.data.messages import BASE_FRAME, typestore, yaw_of_quaternion
 from lad.data.topic_map import Source, TopicMap
 from lad.sim.scanner import ScannerSpec
 
-REPAIR_HINT = "the bag is corrupt or truncated; if it is an interrupted lad recording, run `lad bag repair {path}`"
+REPAIR_HINT = "the bag is cut short or damaged; if it is an interrupted recording, run `lad bag repair {path}`"
 
 
 @dataclass(frozen=True)
@@ -69,13 +72,12 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
     if not path.exists():
         raise BagError(path, "no such bag", "give a ROS 1 .bag file, a ROS 2 bag directory, or a .mcap/.db3 file")
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        hint = REPAIR_HINT.format(path=path) if any(path.glob("*.mcap")) else "a ROS 2 bag directory has one"
-        raise BagError(path, "no metadata.yaml in the bag directory", hint)
+        raise diagnose(path)
     reader = AnyReader([path], default_typestore=typestore())
     try:
         reader.open()
     except Exception as error:  # rosbags raises many kinds (ReaderError, struct.error, sqlite3, zstd...)
-        raise BagError(path, f"cannot be opened ({_reason(error)})", REPAIR_HINT.format(path=path)) from None
+        raise diagnose(path, _reason(error)) from None
     try:
         yield reader
     finally:
@@ -286,15 +288,39 @@ def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
     driver = signal("driver", np.float32)
     if help_signal is None:  # help: null, the button was never pressed
         help_signal = Signal(driver.stamps, np.zeros(len(driver), dtype=bool))
-    assistant = signal("assistant", np.float32)
-    if assistant is None:
-        raise BagError(path, "the topic map names no assistant", "set `assistant:` in the topic map")
+    assistant = signal("assistant", np.float32)  # None: assistant: null, a driver-only recording
     intended = signal("intended", np.float32)
+    for role, sig in (("driver", driver), ("assistant", assistant), ("intended", intended)):
+        if sig is not None:
+            check_stick_range(path, role, getattr(tm, role), sig.values)
     return Demonstration(source=str(path), course=str(course), scans=tuple(sources), range_max=float(range_max),
                          driver=Signal(driver.stamps, driver.values.reshape(-1, 2)),
                          assistant=assistant, help=help_signal, gaze=signal("gaze", np.float64),
                          intended=None if intended is None else Signal(intended.stamps, intended.values.reshape(-1, 2)),
                          metadata=info.custom)
+
+
+STICK_TOLERANCE = 1e-3  # how far past [-1, 1] a stick may read (float rounding of a scaled Twist)
+
+
+def check_stick_range(path: Path, role: str, source: Source, values: np.ndarray) -> None:
+    """Refuse a stick signal that leaves [-1, 1]: its topic map's ``scale`` does not turn the topic's values into
+    stick units (e.g. a Twist in m/s read with scale 1), and a model would learn from values it never sees.
+
+    Raises:
+        BagError: naming the role, topic, how many samples are out of range, the largest and the scale to use.
+    """
+    magnitude = np.abs(np.asarray(values, dtype=np.float64))
+    outside = magnitude > 1.0 + STICK_TOLERANCE
+    if not outside.any():
+        return
+    largest = float(magnitude.max())
+    rows = int(outside.reshape(len(outside), -1).any(axis=1).sum())
+    suggested = ", ".join(f"{v / largest:.3g}" for v in source.scale)
+    raise BagError(path, f"{role} ({source.topic}): {rows} of {len(values)} samples leave the stick range [-1, 1] "
+                   f"after scale {list(source.scale)} (largest |value| {largest:.3g})",
+                   f"set {role}.scale in the topic map to 1 / the topic's full deflection or top speed "
+                   f"(at most [{suggested}] for this bag)")
 
 
 def _signal(stamps: list[int], values: np.ndarray) -> Signal:

@@ -121,10 +121,22 @@ def plan_cells(campaign: Campaign) -> list[Cell]:
 
 
 def _write_manifest(path: Path, manifest: dict) -> None:
-    """Replace ``path`` atomically: a reader (or a crash) sees the old manifest or the new one, never half."""
+    """Replace ``path`` atomically: a reader (or a crash) sees the old manifest or the new one, never half.
+
+    Raises:
+        DatasetError: the file system refused (a full disk): the previous manifest stays as it was.
+    """
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        cause = os.strerror(error.errno) if error.errno else str(error)
+        raise DatasetError(path, f"cannot be written ({cause})",
+                           "free space on that disk, then run the same command again: the bags it lists are kept"
+                           ) from None
 
 
 def _previous_manifest(out: Path, campaign: Campaign, resume: bool) -> dict | None:
@@ -164,7 +176,7 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
         DatasetError: ``out`` holds a different campaign, or any campaign when ``resume`` is off.
     """
     from lad.agents.help_policy import HelpPolicy
-    from lad.data.bag_writer import record_lap
+    from lad.data.bag_writer import RecordingStoppedError, record_lap
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
@@ -222,7 +234,14 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             t1 = time.perf_counter()
             if record:
                 shutil.rmtree(out / name, ignore_errors=True)  # a partial bag of an interrupted run
-                record_lap(trace, b, out / name, spec=spec, course=course, metadata=extra)
+                try:
+                    record_lap(trace, b, out / name, spec=spec, course=course, metadata=extra)
+                except RecordingStoppedError as error:
+                    kept = len(manifest["bags"])
+                    raise DatasetError(out / name, f"recording stopped: cannot write the bag ({error.cause})",
+                                       f"free space on that disk, then run the same command again: the {kept} "
+                                       "bag(s) manifest.json lists are kept and this lap is recorded again"
+                                       ) from None
             manifest["record_seconds"] = round(manifest["record_seconds"] + time.perf_counter() - t1, 3)
             manifest["bags"].append(
                 {"bag": name if record else None, "course": cell.course, "goals_name": cell.goals_name,
@@ -236,6 +255,5 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             progress(i + 1, len(cells))
         laps_driven(i + 1)
     manifest["complete"] = True
-    out.mkdir(parents=True, exist_ok=True)
     _write_manifest(path, manifest)
     return path
