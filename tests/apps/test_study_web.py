@@ -97,10 +97,10 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
                        json={"goal": 9}).status_code == 409  # not played yet
     shown, times = {}, {}
     for k in range(session["trials"]):
-        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}").json()
+        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}", headers=headers).json()
         assert "goal" not in trial and "frames" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]
         frames, reply = play(client, sid, k, frames_before=2 + k)
-        stand = client.get(f"/study/api/sessions/{sid}").json()
+        stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
         assert stand["next"] == k and stand["takeovers"] == {str(k): reply["time"]}  # what a reloaded page resumes
         assert [f["i"] for f in frames] == list(range(len(frames)))
         assert reply["time"] == frames[-1]["t"] and not reply["ended"]  # the last frame shown is the take-over
@@ -115,7 +115,7 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         assert answer.status_code == 200, answer.text
         assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
-    assert client.get(f"/study/api/sessions/{sid}").json() == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
+    assert client.get(f"/study/api/sessions/{sid}", headers=headers).json() == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
     again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
     with pytest.raises(WebSocketDisconnect) as closed:  # and played once only
@@ -134,7 +134,7 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
     assert [r["combination"] for r in summary] == list(COMBINATIONS) and all(int(r["n"]) == 1 for r in summary)
     text = (tmp_path / "summary.md").read_text()
     assert "IIHS" in text and f"| {sid} |" in text
-    assert client.get("/study/api/summary").json()["combinations"][0]["n"] == 1
+    assert client.get("/study/api/summary", headers=headers).json()["combinations"][0]["n"] == 1
 
 
 def test_bad_answers_are_refused(drives, tmp_path):
@@ -147,8 +147,8 @@ def test_bad_answers_are_refused(drives, tmp_path):
     assert client.post(url, headers=headers, json={"goal": "nine"}).status_code == 422
     assert client.post(url, headers=headers, content=b'{"goal": NaN}').status_code == 422
     assert client.post(url, headers=headers, json={}).status_code == 422
-    assert client.get(f"/study/api/sessions/{sid}/trials/99").status_code == 404
-    assert client.get("/study/api/sessions/nobody/trials/0").status_code == 404
+    assert client.get(f"/study/api/sessions/{sid}/trials/99", headers=headers).status_code == 404
+    assert client.get("/study/api/sessions/nobody/trials/0", headers=headers).status_code == 404
     assert client.post(url, headers=headers, json={"goal": 9}).status_code == 200
 
 
@@ -310,7 +310,7 @@ def test_mount_study_without_a_server_builds_the_default_stimuli(tmp_path):
     """What `lad serve` does: mount_study(app, token=, out_dir=) alone; the default drives are made on first use."""
     app = FastAPI()
     assert mount_study(app, token=TOKEN, out_dir=tmp_path) is None
-    client = TestClient(app)
+    client = TestClient(app, headers={"X-Lad-Token": TOKEN})
     assert client.get("/study/api/map").json()["cells"]
     session = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()
     assert session["trials"] == 20

@@ -11,7 +11,11 @@ import typer
 def serve(
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The track the drive starts on; then random goals (free driving)."),
-    host: str = typer.Option("127.0.0.1", help="Address to listen on (127.0.0.1: this machine only)."),
+    host: str = typer.Option("127.0.0.1", help="Address to listen on (127.0.0.1: this machine only; 0.0.0.0: every "
+                             "interface)."),
+    allow_host: list[str] = typer.Option([], help="Another name the pages may be opened under (a host name or "
+                                         "address of this machine; repeat). The loopback names and --host are "
+                                         "always allowed; any other Host is refused (DNS rebinding)."),
     port: int = typer.Option(8000, help="Port to listen on (0: any free port)."),
     wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
     driver: str = typer.Option("person", help="person | optimal | a disability (simulated driver)."),
@@ -33,11 +37,13 @@ def serve(
     browser with a gamepad, the keyboard or an on-screen stick. Prints the URL with the access token.
 
     Example: lad serve --course test --disability driver-3 --assistant simulated --record out/web
+
+    Example (a phone on the lab's network): lad serve --host 0.0.0.0 --allow-host 192.168.1.20
     """
     import uvicorn
 
     from lad.apps.web.runtime import Roles, Teleop
-    from lad.apps.web.security import new_token
+    from lad.apps.web.security import AllowedHosts, is_loopback, new_token
     from lad.apps.web.server import create_app
 
     roles = Roles(driver=driver, disability=disability, assistant=assistant, help_policy=help_policy)
@@ -45,7 +51,8 @@ def serve(
     teleop = Teleop.build(course=course, track=track, wheelchair=wheelchair, roles=roles, models=model, seed=seed,
                           map_mode=map_mode, record=record, safety=safety, arbitration=arbitration)
     token = new_token()
-    app = create_app(teleop, token=token, study_out=study_out)
+    hosts = AllowedHosts.for_listening(host, allow_host)
+    app = create_app(teleop, token=token, study_out=study_out, hosts=hosts)
     sock = _listen(host, port)
     bound = sock.getsockname()[1]
     shown = f"[{host}]" if ":" in host else host
@@ -55,8 +62,9 @@ def serve(
     print(f"  view only: http://{shown}:{bound}/view")
     print(f"  start:     http://{shown}:{bound}/?token={token}")
     print(f"  study:     http://{shown}:{bound}/study?token={token}", flush=True)
-    if host not in ("127.0.0.1", "localhost", "::1"):
-        print("  warning: listening beyond this machine; anyone with the token can drive", flush=True)
+    if not is_loopback(host):
+        print(f"  warning: listening beyond this machine; anyone with the token can drive (pages may be opened "
+              f"as {hosts.describe()})", flush=True)
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws_max_size=65536, ws_ping_interval=5.0))
     server.run(sockets=[sock])
 

@@ -20,7 +20,8 @@ def teleop(tmp_path_factory):
 
 
 class Pages:
-    """Two pages that answer every tick at once (a 10 ms round trip) until told to go quiet."""
+    """Two pages that answer every tick at once (a 10 ms round trip) until told to go quiet. Like a real page,
+    each first sends its stick at rest (the dead-man switch wants that before a stick moves the chair)."""
 
     def __init__(self, teleop):
         self.teleop, self.now = teleop, 100.0
@@ -29,15 +30,18 @@ class Pages:
         self.driver_on = self.assistant_on = True
         self.teleop.claim("driver", 1)
         self.teleop.claim("assistant", 2)
+        self.at_rest = True  # the next replies are the sticks at rest
 
     def tick(self):
         tick = self.teleop.tick(self.now)
         self.teleop.sent(tick, self.now)
         reply = self.now + 0.01
+        driver, assistant = ((0.0, 0.0), (0.0, 0.0)) if self.at_rest else (self.driver, self.assistant)
+        self.at_rest = False
         if self.driver_on:
-            self.teleop.driver_input(InputMessage(tick.index, self.driver, help=self.help), reply, 1)
+            self.teleop.driver_input(InputMessage(tick.index, driver, help=self.help), reply, 1)
         if self.assistant_on:
-            self.teleop.assistant_input(InputMessage(tick.index, self.assistant, takeover=self.takeover), reply, 2)
+            self.teleop.assistant_input(InputMessage(tick.index, assistant, takeover=self.takeover), reply, 2)
         self.now += 0.1
         return tick.values
 
@@ -57,6 +61,62 @@ def test_a_quiet_driver_stops_the_wheelchair(teleop):
         stale.append(teleop.failsafe["driver_stale"])
     assert stale[:2] == [False, False] and all(stale[3:])  # 0.3 s after its last input
     assert np.all(v["command"][0] == 0)
+
+
+def test_after_a_failsafe_stop_the_stick_must_come_back_to_neutral(teleop):
+    """A dead-man switch: a page frozen with a key held down (SIGSTOP) and then resumed does not drive again
+    until its stick has been at rest once."""
+    teleop.new_run()
+    pages = Pages(teleop)
+    for _ in range(4):  # a short drive: the wall ahead stays beyond the safety layer's reach
+        v = pages.tick()
+    assert v["command"][0, 0] > 0
+    pages.driver_on = False  # frozen
+    for _ in range(5):
+        v = pages.tick()
+    assert teleop.failsafe["driver_stale"] and np.all(v["command"][0] == 0)
+    pages.driver_on = True  # resumed, the key still held
+    pages.tick()  # its first reply comes after this tick
+    for _ in range(10):
+        v = pages.tick()
+        assert not teleop.failsafe["driver_stale"] and teleop.failsafe["driver_latched"]
+        assert np.all(v["intended"][0] == 0) and np.all(v["command"][0] == 0)
+    pages.at_rest = True  # the key released once
+    for _ in range(10):
+        v = pages.tick()
+    assert not teleop.failsafe["driver_latched"] and v["intended"][0, 0] == 1.0 and v["command"][0, 0] > 0
+
+
+def test_the_failsafe_deadline_is_300_ms_after_the_tick_the_input_had_seen(teleop):
+    teleop.new_run()
+    pages = Pages(teleop)
+    assert teleop.stale_at("driver") is None  # nothing received yet
+    pages.tick()
+    last = pages.now - 0.1  # the tick the reply named was sent then
+    assert teleop.stale_at("driver") == pytest.approx(last + 0.3)
+    assert teleop.stale_at("assistant") == pytest.approx(last + 0.3)
+    teleop.set_roles(Roles(driver="driver-3", assistant="person"))
+    assert teleop.stale_at("driver") is None  # a simulated driver has no link to lose
+    teleop.set_roles(Roles(driver="person", assistant="person"))
+
+
+def test_a_run_in_which_the_wheelchair_never_moved_is_not_kept(tmp_path):
+    out = tmp_path / "bags"
+    teleop = Teleop.build(course="test", track=1, roles=Roles(driver="person", assistant="simulated"), record=out)
+    try:
+        for run in range(5):  # nobody drives: every tick is stopped by the failsafe
+            for k in range(3):
+                teleop.tick(10.0 * run + 0.1 * k)
+            teleop.new_run()
+        teleop.set_roles(Roles(driver="driver-3", assistant="simulated"))
+        for k in range(20):
+            teleop.tick(100.0 + 0.1 * k)
+        teleop.new_run()  # a run with a moving wheelchair: kept
+        teleop.new_run()  # and one without a single tick: not kept
+    finally:
+        teleop.close()  # the open run, without a tick: not kept either
+    assert [p.name for p in out.iterdir()] == [teleop.bags[0].name] and len(teleop.bags) == 1
+    assert teleop.dropped_bags == 8  # the first run, 5 stopped ones, the one before the change of roles, 2 at the end
 
 
 def test_a_quiet_assistant_loses_their_say_and_the_driver_keeps_control(teleop):

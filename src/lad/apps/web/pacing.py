@@ -37,6 +37,10 @@ class TickClock:
         """[s] to wait at ``now`` before the next tick is due (0 when it is due or late)."""
         return max(0.0, self.deadline - now)
 
+    def restart(self, now: float) -> None:
+        """A tick is due at once (an event, not the schedule): the schedule starts again from ``now``."""
+        self.deadline = float(now)
+
     def advance(self, now: float) -> int:
         """A tick was done at ``now``: the next deadline is one period after the last one. Returns how many
         deadlines were skipped because the schedule fell more than ``max_behind`` behind (usually 0)."""

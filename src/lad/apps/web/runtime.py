@@ -27,6 +27,7 @@ from lad.triad.loop import OPTIMAL, Seat, SeatInput, Tick, Triad, TriadConfig
 PERSON = "person"
 BUILT_IN_ASSISTANTS = ("none", "simulated", "remote")
 MAP_EVERY = 10  # ticks between pictures of the scan-built map (1 s)
+NEUTRAL = 0.1  # largest |axis| of a stick at rest: a gamepad's rest noise stays below it
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,9 +77,19 @@ class Roles:
                 "help_policy": self.help_policy}
 
 
+def stick_neutral(stick: tuple[float, float]) -> bool:
+    """Whether a stick is at rest (every axis within :data:`NEUTRAL` of 0)."""
+    return max(abs(stick[0]), abs(stick[1])) <= NEUTRAL
+
+
 @dataclass
 class _Person:
-    """A seat's person: their latest stick and buttons, and how fresh they are."""
+    """A seat's person: their latest stick and buttons, and how fresh they are.
+
+    ``latched`` is the dead-man switch: set whenever the seat's link is stale (a new page, a page that went
+    quiet or lagged); while it is set the person's stick counts as neutral, and it clears only when the page
+    sends a stick at rest. So a key held down while a browser froze does not drive the chair on its resumption.
+    """
 
     link: LinkMonitor = field(default_factory=LinkMonitor)
     stick: tuple[float, float] = (0.0, 0.0)
@@ -86,6 +97,7 @@ class _Person:
     assistance: bool = True
     takeover: bool = False
     owner: int | None = None  # the connection whose inputs count (the newest page for this seat)
+    latched: bool = True
 
 
 def _floats(values, digits: int = 4) -> list:
@@ -107,7 +119,8 @@ class Teleop:
         models: learned assistants the roles may name, by name (``"model:RUN"`` -> assistant).
         seed: the run's seed.
         map_mode: ``"scan"`` (the assistant's map built from the scans) or ``"localisation"`` (the course's map).
-        record: a directory for bags (one per run and per change of roles), or ``None``.
+        record: a directory for bags (one per run and per change of roles), or ``None``. A run in which the
+            wheelchair never moved is not kept (its bag is deleted when it closes): it shows nothing to learn.
     """
 
     def __init__(self, triad: Triad, track: tuple[int, ...], *, roles: Roles,
@@ -124,10 +137,13 @@ class Teleop:
         self.driver, self.assistant = _Person(), _Person()
         self.run = 0
         self.bags: list[Path] = []
+        self.dropped_bags = 0  # runs not kept because the wheelchair never moved in them
         self._recorder = None
+        self._bag_moved = False
         self.tick_times: deque[float] = deque(maxlen=50)
         self.last: Tick | None = None
-        self.failsafe: dict[str, bool] = {"driver_stale": False, "assistant_stale": False}
+        self.failsafe: dict[str, bool] = {"driver_stale": False, "assistant_stale": False,
+                                          "driver_latched": False, "assistant_latched": False}
         self.new_run()
 
     @classmethod
@@ -209,16 +225,26 @@ class Teleop:
         from lad.data.bag_sink import BagSink
 
         self._bag_sink = BagSink(self._recorder)
+        self._bag_moved = False
         self.bags.append(path)
 
     def _close_bag(self) -> None:
         if self._recorder is not None:
             recorder, self._recorder = self._recorder, None
             recorder.close()
+            if not self._bag_moved:  # an empty run: nothing to learn from, and it would stop a dataset build
+                import shutil
+
+                shutil.rmtree(recorder.path, ignore_errors=True)
+                self.bags.remove(recorder.path)
+                self.dropped_bags += 1
 
     def _sink(self, tick: Tick) -> None:
         if self._recorder is not None:
             self._bag_sink(tick)
+            v = tick.values
+            if v["active"][0] and (np.any(v["command"][0] != 0) or np.any(v["velocity"][0] != 0)):
+                self._bag_moved = True
 
     def close(self) -> None:
         """Finish the recording."""
@@ -226,8 +252,8 @@ class Teleop:
 
     @property
     def recording(self) -> str | None:
-        """The bag being written, if any."""
-        return str(self.bags[-1]) if self._recorder is not None else None
+        """The name of the bag being written (not its path: pages without the token see it), if any."""
+        return self.bags[-1].name if self._recorder is not None else None
 
     # -- people ---------------------------------------------------------------------------------------
     def claim(self, seat: str, connection: int) -> None:
@@ -236,6 +262,7 @@ class Teleop:
         person = self._person(seat)
         person.owner = connection
         person.link.forget()
+        person.latched = True
 
     def release(self, seat: str, connection: int) -> None:
         """Connection ``connection`` left; if it held ``seat``, nothing it sent counts any more."""
@@ -243,6 +270,13 @@ class Teleop:
         if person.owner == connection:
             person.owner = None
             person.link.forget()
+
+    def stale_at(self, seat: str) -> float | None:
+        """[s] when the seat's newest input stops counting (``None``: no input counts, or nobody sits there),
+        so that the server can stop the wheelchair at that moment rather than at the next tick."""
+        if getattr(self.roles, seat) != PERSON:
+            return None
+        return self._person(seat).link.deadline()
 
     def _person(self, seat: str) -> _Person:
         if seat not in ("driver", "assistant"):
@@ -263,7 +297,9 @@ class Teleop:
             return False
         if not person.link.received(message.seen_tick, now):
             return False
-        person.stick = message.stick
+        if person.latched and stick_neutral(message.stick):
+            person.latched = False
+        person.stick = (0.0, 0.0) if person.latched else message.stick
         if message.help is not None:
             person.help = message.help
         if message.assistance is not None:
@@ -278,7 +314,12 @@ class Teleop:
         roles, d, a = self.roles, self.driver, self.assistant
         driver_stale = roles.driver == PERSON and not d.link.fresh(now)
         assistant_stale = roles.assistant == PERSON and not a.link.fresh(now)
-        self.failsafe = {"driver_stale": driver_stale, "assistant_stale": assistant_stale}
+        for person, stale in ((d, driver_stale), (a, assistant_stale)):
+            if stale:
+                person.latched, person.stick = True, (0.0, 0.0)
+        self.failsafe = {"driver_stale": driver_stale, "assistant_stale": assistant_stale,
+                         "driver_latched": roles.driver == PERSON and d.latched,
+                         "assistant_latched": roles.assistant == PERSON and a.latched}
         parts: dict = {}
         if roles.driver == PERSON:
             if driver_stale:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import hmac
 import json
 import math
+import re
 import secrets
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -41,7 +42,8 @@ def token_matches(presented: str | None, expected: str) -> bool:
 
 
 def require_token(expected: str):
-    """A FastAPI dependency that accepts a request or WebSocket only with ``?token=`` equal to ``expected``.
+    """A FastAPI dependency that accepts a request or WebSocket only with its token (:func:`presented_token`)
+    equal to ``expected``.
 
     Use it on any route that can act (``Depends(require_token(token))``); it raises
     :class:`fastapi.WebSocketException` (policy violation, 1008) for a WebSocket and
@@ -51,7 +53,7 @@ def require_token(expected: str):
     from starlette.requests import HTTPConnection
 
     def check(connection) -> None:
-        if token_matches(connection.query_params.get("token"), expected):
+        if token_matches(presented_token(connection), expected):
             return
         if connection.scope["type"] == "websocket":
             raise WebSocketException(code=status.WS_1008_POLICY_VIOLATION, reason="a valid token is required")
@@ -61,21 +63,193 @@ def require_token(expected: str):
     return check
 
 
-def origin_allowed(origin: str | None, host: str | None) -> bool:
-    """Whether a WebSocket's ``Origin`` header may connect to the server at ``host`` (the ``Host`` header).
+LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")  # plus every address of 127.0.0.0/8
 
-    A browser names the page that opened the connection; a page served by another site (cross-site WebSocket
-    hijacking: any site a person visits can try ``ws://127.0.0.1:8000``) is refused even before the token is
-    looked at. Clients that are not browsers send no ``Origin`` and are judged by the token alone.
+
+def is_loopback(name: str) -> bool:
+    """Whether ``name`` (a host name or address, without a port) reaches this machine only: ``localhost``,
+    ``::1`` or any address of 127.0.0.0/8.
+
+    Example:
+        >>> [is_loopback(n) for n in ("localhost", "127.0.0.2", "::1", "0.0.0.0", "192.168.1.4", "example.org")]
+        [True, True, True, False, False, False]
     """
-    if origin is None:
-        return True
-    if not host:
-        return False
-    from urllib.parse import urlsplit
+    import ipaddress
 
-    parts = urlsplit(origin)
-    return parts.scheme in ("http", "https") and parts.netloc.lower() == host.lower()
+    name = name.strip().strip("[]").rstrip(".").lower()
+    if name == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+def host_name(header: str | None) -> str | None:
+    """The name in a ``Host`` header (``name``, ``name:port``, ``[v6]`` or ``[v6]:port``), lower case and
+    without a trailing dot; ``None`` when the header is missing or malformed.
+
+    Example:
+        >>> host_name("LocalHost.:8000"), host_name("[::1]:8000"), host_name("a b"), host_name(None)
+        ('localhost', '::1', None, None)
+    """
+    if not header or len(header) > 255:
+        return None
+    header = header.strip().lower()
+    if header.startswith("["):
+        end = header.find("]")
+        if end < 0 or not re.fullmatch(r"(:\d{1,5})?", header[end + 1:]):
+            return None
+        name = header[1:end]
+    else:
+        name, _, port = header.partition(":")
+        if port and not port.isdigit():
+            return None
+    name = name.rstrip(".")
+    if not name or not re.fullmatch(r"[a-z0-9._:-]+", name):
+        return None
+    return name
+
+
+class AllowedHosts:
+    """The names a server answers to (against DNS rebinding): the loopback names and addresses, plus the names
+    given (what ``--host`` names, and ``--allow-host``). A request whose ``Host`` is another name came through a
+    name an attacker controls, even if it reached this machine.
+
+    Args:
+        names: extra host names or addresses (``0.0.0.0`` and ``::``, "every interface", add nothing: a
+            request names the address it reached, so list those with ``--allow-host``).
+
+    Example:
+        >>> hosts = AllowedHosts(["wheelchair-lab.local"])
+        >>> [hosts.allows(h) for h in ("127.0.0.1:8000", "wheelchair-lab.local", "evil.example:8000")]
+        [True, True, False]
+    """
+
+    def __init__(self, names=()):
+        extra = {host_name(str(n)) for n in names} - {None, "0.0.0.0", "::"}
+        self.names = frozenset(extra)
+
+    @classmethod
+    def for_listening(cls, host: str, extra=()) -> AllowedHosts:
+        """The names a server listening on ``host`` answers to: the loopback names, ``host`` itself, ``extra``,
+        and, listening on every interface (``0.0.0.0``, ``::``), this machine's host name."""
+        import socket
+
+        names = [host, *extra]
+        if host in ("0.0.0.0", "::", ""):
+            names += [socket.gethostname(), socket.getfqdn()]
+        return cls(names)
+
+    def allows(self, host: str | None) -> bool:
+        """Whether a ``Host`` header names this server."""
+        name = host_name(host)
+        return name is not None and (is_loopback(name) or name in self.names)
+
+    def origin_allowed(self, origin: str | None, host: str | None) -> bool:
+        """Whether a browser's ``Origin`` header is a page of this server, reached at ``host`` (the ``Host``
+        header): one of the allowed names, on the same port. A page of any other site or of another server of
+        this machine, or an opaque ``null`` origin, may not connect (cross-site WebSocket hijacking, DNS
+        rebinding). Clients that are not browsers send no ``Origin`` and are judged by the Host and the token
+        alone."""
+        if origin is None:
+            return True
+        from urllib.parse import urlsplit
+
+        try:
+            parts = urlsplit(origin)
+            default = {"http": 80, "https": 443}.get(parts.scheme)
+            port = parts.port or default
+        except ValueError:
+            return False
+        if default is None or not self.allows(parts.netloc):
+            return False
+        host_port = (host or "").rpartition("]")[2].rpartition(":")[2]
+        return port == (int(host_port) if host_port.isdigit() else default)
+
+    def describe(self) -> str:
+        """The allowed names, for an error message."""
+        return ", ".join(["localhost", "127.0.0.0/8", "::1", *sorted(self.names)])
+
+
+WS_REFUSED = 4403  # close codes of a WebSocket refused after its accept, so that a page can read why
+WS_NOT_FOUND = 4404
+WS_CONFLICT = 4409
+
+
+class HostGuard:
+    """ASGI middleware that refuses, before any route runs, a request or WebSocket whose ``Host`` is not one
+    of ``hosts`` (HTTP 421) or whose ``Origin`` is a page of another site (HTTP 403). A refused WebSocket is
+    accepted and at once closed with code 4403 and the reason, since a browser shows a page nothing of a
+    refused handshake.
+
+    Args:
+        app: the ASGI app to guard.
+        hosts: the names the server answers to.
+    """
+
+    def __init__(self, app, hosts: AllowedHosts):
+        self.app, self.hosts = app, hosts
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] not in ("http", "websocket"):
+            return await self.app(scope, receive, send)
+        headers = {}
+        for key, value in scope.get("headers", ()):
+            headers.setdefault(key.decode("latin-1").lower(), value.decode("latin-1"))
+        host, origin = headers.get("host"), headers.get("origin")
+        if not self.hosts.allows(host):
+            status, reason = 421, (f"Host {host!r} is not a name of this server ({self.hosts.describe()}): open "
+                                   "the URL the server printed, or start it with --allow-host NAME")
+        elif not self.hosts.origin_allowed(origin, host):
+            status, reason = 403, f"pages of another site ({origin!r}) may not use this server"
+        else:
+            return await self.app(scope, receive, send)
+        if scope["type"] == "websocket":
+            message = await receive()
+            if message["type"] == "websocket.connect":
+                await send({"type": "websocket.accept"})
+                await send({"type": "websocket.close", "code": WS_REFUSED, "reason": close_reason(reason)})
+            return None
+        body = json.dumps({"detail": reason}).encode()
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.body", "body": body})
+        return None
+
+
+def close_reason(text: str) -> str:
+    """``text`` cut to the 123 bytes (UTF-8) a WebSocket close frame's reason may hold."""
+    return text.encode()[:123].decode(errors="ignore")
+
+
+def presented_token(connection) -> str | None:
+    """The token a request or WebSocket presents: the ``X-Lad-Token`` header or the ``token`` query parameter
+    (browsers cannot set headers on a WebSocket)."""
+    return connection.headers.get("x-lad-token") or connection.query_params.get("token")
+
+
+def install_json_errors(app) -> None:
+    """Make ``app`` answer a request that fails FastAPI's validation (a path parameter of the wrong type, say)
+    with 422 and what was wrong, without echoing the input: an echoed ``1e400`` or NaN cannot be written as
+    JSON, and FastAPI's default handler then fails with a 500."""
+    from fastapi.exceptions import RequestValidationError
+    from fastapi.responses import JSONResponse
+
+    async def invalid(_request, error: RequestValidationError):
+        found = [{"loc": [str(part) for part in e.get("loc", ())], "msg": str(e.get("msg", ""))}
+                 for e in error.errors()]
+        return JSONResponse({"detail": found}, status_code=422)
+
+    app.add_exception_handler(RequestValidationError, invalid)
+
+
+def origin_allowed(origin: str | None, host: str | None, hosts: AllowedHosts | None = None) -> bool:
+    """Whether a request with this ``Origin`` and ``Host`` may reach the server: the Host must be one of
+    ``hosts`` (default: the loopback names) and so must the Origin's (Origin equal to Host is not enough: with DNS
+    rebinding both are the attacker's name)."""
+    hosts = hosts or AllowedHosts()
+    return hosts.allows(host) and hosts.origin_allowed(origin, host)
 
 
 class MessageError(ValueError):
@@ -131,18 +305,38 @@ def _optional_bool(message: Mapping, key: str) -> bool | None:
     return value
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 1e400 is a JSON number that Python reads as infinity
+        raise MessageError(f"{text} is not a finite number")
+    return value
+
+
+def parse_json(data: str | bytes, *, limit: int = MAX_MESSAGE_BYTES):
+    """A JSON document parsed strictly: at most ``limit`` bytes (UTF-8; a ``str`` is counted as its encoding),
+    no NaN, Infinity or numbers too large to be finite, nesting no deeper than Python's recursion allows.
+
+    Raises:
+        MessageError: too large, not UTF-8 or not such JSON.
+    """
+    size = len(data.encode("utf-8", "surrogatepass")) if isinstance(data, str) else len(data)
+    if size > limit:
+        raise MessageError(f"message of {size} bytes: at most {limit}")
+    try:
+        return json.loads(data, parse_constant=_reject_constant, parse_float=_finite_float)
+    except MessageError:
+        raise
+    except (ValueError, RecursionError) as error:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        raise MessageError(f"not JSON: {error}") from None
+
+
 def parse_message(text: str | bytes) -> dict:
-    """A page's message as a dict with a ``type``, parsed strictly (no NaN/Infinity, at most 4 KiB).
+    """A page's message as a dict with a ``type``, parsed strictly (:func:`parse_json`: at most 4 KiB in bytes).
 
     Raises:
         MessageError: too large, not JSON, not an object, or without a string ``type``.
     """
-    if len(text) > MAX_MESSAGE_BYTES:
-        raise MessageError(f"message of {len(text)} bytes: at most {MAX_MESSAGE_BYTES}")
-    try:
-        message = json.loads(text, parse_constant=_reject_constant)
-    except (ValueError, RecursionError) as error:
-        raise MessageError(f"not JSON: {error}") from None
+    message = parse_json(text)
     if not isinstance(message, dict) or not isinstance(message.get("type"), str):
         raise MessageError("expected a JSON object with a string 'type'")
     return message
@@ -236,8 +430,12 @@ class LinkMonitor:
         return math.inf if self._stamp is None else now - self._stamp
 
     def fresh(self, now: float) -> bool:
-        """Whether the newest input still counts at ``now``."""
-        return self.age(now) <= self.stale_after
+        """Whether the newest input still counts at ``now`` (it is younger than ``stale_after``)."""
+        return self.age(now) < self.stale_after
+
+    def deadline(self) -> float | None:
+        """[s] the moment the newest input stops counting (``None`` before any)."""
+        return None if self._stamp is None else self._stamp + self.stale_after
 
     def forget(self) -> None:
         """The page left: nothing it sent counts any more."""

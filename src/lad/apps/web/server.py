@@ -3,12 +3,19 @@
 The simulation runs in the server, 10 ticks a second on real time (:class:`~lad.apps.web.pacing.TickClock`);
 pages connect over WebSocket and get each tick as JSON:
 
-- ``/ws/driver?token=…`` and ``/ws/assistant?token=…``: the control connections (the token is required,
-  :func:`~lad.apps.web.security.require_token`); they send ``input`` (stick and buttons), ``roles`` and
-  ``new_run`` messages;
-- ``/ws/view``: view-only (no token); whatever it sends is read and dropped.
+- ``/ws/driver?token=…`` and ``/ws/assistant?token=…``: the control connections (without the token they are
+  accepted and closed at once with code 4403 and the reason); they send ``input`` (stick and buttons), ``roles``
+  and ``new_run`` messages;
+- ``/ws/view``: view-only (no token); whatever it sends is read and dropped;
+- ``GET /api/status``: the tick, rate, roles and counts; with the token also the bags' paths.
 
-A browser's connection from a page of another site (its ``Origin``) is refused outright.
+Every request and WebSocket must name this server in its ``Host`` (the loopback names, plus ``--host`` and
+``--allow-host``), and a browser's must come from a page of one of those names (its ``Origin``):
+:class:`~lad.apps.web.security.HostGuard`, against DNS rebinding and cross-site WebSocket hijacking.
+
+The failsafes act at the moment an input goes stale, not at the next tick: each counted input (re)arms a timer
+at its deadline (:meth:`~lad.apps.web.runtime.Teleop.stale_at`), and the timer runs a tick at once, which
+stops the wheelchair (or takes the assistant's say away) and sends that tick to the pages.
 
 Every page is a static file of the package (``static/``): nothing is fetched from the internet. A slow page
 never holds up the ticks: each connection has a short queue and loses its oldest messages first.
@@ -21,23 +28,29 @@ import contextlib
 import itertools
 import json
 import logging
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fastapi import Depends, FastAPI, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from lad.apps.web.pacing import TickClock
 from lad.apps.web.runtime import MAP_EVERY, Teleop
 from lad.apps.web.security import (
+    WS_REFUSED,
+    AllowedHosts,
+    HostGuard,
     MessageError,
     RateLimiter,
-    origin_allowed,
+    close_reason,
+    install_json_errors,
     parse_input,
     parse_message,
-    require_token,
+    presented_token,
+    token_matches,
 )
 from lad.core.errors import LadError
 
@@ -45,6 +58,7 @@ STATIC = Path(__file__).parent / "static"
 PAGES = {"/": "index.html", "/driver": "driver.html", "/assistant": "assistant.html",
          "/view": "assistant.html"}  # the view page is the assistant's without controls (assistant.js)
 QUEUE = 8  # messages waiting for a page before its oldest are dropped
+NEW_RUN_RATE, NEW_RUN_BURST = 1.0, 3  # [1/s] new runs and changes of roles (each opens a bag when recording)
 log = logging.getLogger("lad.serve")
 
 
@@ -75,6 +89,24 @@ class Hub:
         self.task: asyncio.Task | None = None
         self.errors = 0  # ticks that raised
         self.rate_limited = 0  # control messages dropped for coming too often
+        self.runs = RateLimiter(rate=NEW_RUN_RATE, burst=NEW_RUN_BURST)  # shared by every control page
+        self.wake = asyncio.Event()  # set by a failsafe timer: tick now
+        self._due = -math.inf  # [s] the deadline that set it
+        self._timers: dict[str, asyncio.TimerHandle] = {}
+
+    def arm_failsafe(self, seat: str) -> None:
+        """(Re)arm the seat's failsafe timer at its newest input's deadline (call after each counted input)."""
+        deadline = self.teleop.stale_at(seat)
+        old = self._timers.pop(seat, None)
+        if old is not None:
+            old.cancel()
+        loop = asyncio.get_running_loop()
+        if deadline is not None and deadline > loop.time():  # one already past is the ticks' to see
+            self._timers[seat] = loop.call_at(deadline, self._deadline_passed, deadline)
+
+    def _deadline_passed(self, deadline: float) -> None:
+        self._due = max(self._due, deadline)
+        self.wake.set()
 
     def join(self, role: str) -> Client:
         client = Client(next(self._ids), role)
@@ -98,9 +130,15 @@ class Hub:
         teleop = self.teleop
         clock = TickClock(teleop.session.dt, start=loop.time())
         while True:
-            await asyncio.sleep(clock.delay(loop.time()))
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self.wake.wait(), clock.delay(loop.time()))
+            now = loop.time()
+            if self.wake.is_set():  # a failsafe's deadline: this tick stops the wheelchair, then on schedule again
+                self.wake.clear()
+                now = max(now, self._due)  # asyncio may run a timer up to its clock's resolution early
+                clock.restart(now)
             try:
-                tick = teleop.tick(loop.time())
+                tick = teleop.tick(now)
                 messages = teleop.tick_messages(tick)
                 for client in list(self.clients.values()):
                     client.offer(messages["driver" if client.role == "driver" else "assistant"])
@@ -114,14 +152,18 @@ class Hub:
                 log.exception("tick failed")
             clock.advance(loop.time())
 
-    def status(self) -> dict:
+    def status(self, *, private: bool = False) -> dict:
+        """The server's state; ``private`` (the token was shown) adds the paths of the bags."""
         teleop = self.teleop
         roles = [c.role for c in self.clients.values()]
-        return {"tick": -1 if teleop.last is None else teleop.last.index, "rate": round(teleop.tick_rate(), 3),
-                "roles": teleop.roles.as_dict(), "viewers": roles.count("view"), "drivers": roles.count("driver"),
-                "assistants": roles.count("assistant"), "recording": teleop.recording,
-                "bags": [str(b) for b in teleop.bags], "errors": self.errors, "rate_limited": self.rate_limited,
-                "failsafe": teleop.failsafe}
+        out = {"tick": -1 if teleop.last is None else teleop.last.index, "rate": round(teleop.tick_rate(), 3),
+               "roles": teleop.roles.as_dict(), "viewers": roles.count("view"), "drivers": roles.count("driver"),
+               "assistants": roles.count("assistant"), "recording": teleop.recording, "bags": len(teleop.bags),
+               "dropped_bags": teleop.dropped_bags, "errors": self.errors, "rate_limited": self.rate_limited,
+               "failsafe": teleop.failsafe}
+        if private:
+            out["bag_paths"] = [str(b) for b in teleop.bags]
+        return out
 
 
 def _page(path: Path):
@@ -136,10 +178,12 @@ async def _send_loop(websocket: WebSocket, client: Client) -> None:
         await websocket.send_text(await client.queue.get())
 
 
-def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None) -> FastAPI:
+def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None,
+               hosts: AllowedHosts | None = None) -> FastAPI:
     """The FastAPI app of ``lad serve`` around ``teleop``; control connections need ``token``. With
     ``study_out``, the intention-inference study's pages too (``/study``, :func:`lad.apps.web.study.mount_study`;
-    its drives are generated on the first visit), writing their answers there.
+    its drives are generated on the first visit), writing their answers there. ``hosts``: the names the server
+    answers to (default: the loopback names only).
 
     The app owns the tick loop (started and stopped with the app's lifespan) and closes ``teleop``'s
     recording when it stops. ``app.state.hub`` is the :class:`Hub`, ``app.state.token`` the token.
@@ -159,6 +203,8 @@ def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None) -> 
 
     app = FastAPI(title="lad serve", lifespan=lifespan, docs_url=None, redoc_url=None, openapi_url=None)
     app.state.hub, app.state.token = hub, token
+    app.add_middleware(HostGuard, hosts=hosts or AllowedHosts())
+    install_json_errors(app)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     if study_out is not None:
         from lad.apps.web.study import mount_study
@@ -168,14 +214,15 @@ def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None) -> 
         app.add_api_route(route, _page(STATIC / page), methods=["GET"], include_in_schema=False)
 
     @app.get("/api/status", include_in_schema=False)
-    def status() -> JSONResponse:
-        return JSONResponse(hub.status())
+    def status(request: Request) -> JSONResponse:
+        return JSONResponse(hub.status(private=token_matches(presented_token(request), token)))
 
     async def serve(websocket: WebSocket, role: str) -> None:
-        if not origin_allowed(websocket.headers.get("origin"), websocket.headers.get("host")):
-            await websocket.close(code=1008, reason="pages of another site may not connect")
-            return
         await websocket.accept()
+        if role != "view" and not token_matches(presented_token(websocket), token):
+            await websocket.close(code=WS_REFUSED, reason=close_reason(
+                "a valid token is required: open the URL lad serve printed (…?token=…)"))
+            return
         client = hub.join(role)
         if role != "view":
             teleop.claim(role, client.id)
@@ -193,8 +240,12 @@ def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None) -> 
                 if received["type"] == "websocket.disconnect":
                     break
                 text = received.get("text")
-                if text is None or role == "view":
+                if role == "view":
                     continue  # view-only pages act on nothing
+                if text is None:
+                    client.offer(json.dumps({"type": "error", "message": "binary messages are not understood: "
+                                                                          "send JSON text"}))
+                    continue
                 if not limiter.allow(loop.time()):
                     hub.rate_limited += 1  # a flood is dropped unread
                     continue
@@ -211,11 +262,11 @@ def create_app(teleop: Teleop, *, token: str, study_out: Path | None = None) -> 
     async def view(websocket: WebSocket) -> None:
         await serve(websocket, "view")
 
-    @app.websocket("/ws/driver", dependencies=[Depends(require_token(token))])
+    @app.websocket("/ws/driver")
     async def driver(websocket: WebSocket) -> None:
         await serve(websocket, "driver")
 
-    @app.websocket("/ws/assistant", dependencies=[Depends(require_token(token))])
+    @app.websocket("/ws/assistant")
     async def assistant(websocket: WebSocket) -> None:
         await serve(websocket, "assistant")
 
@@ -230,15 +281,22 @@ def _handle(hub: Hub, client: Client, text: str, now: float) -> dict | None:
         kind = message["type"]
         if kind == "input":
             seat_input = teleop.driver_input if client.role == "driver" else teleop.assistant_input
-            seat_input(parse_input(message), now, client.id)
+            if seat_input(parse_input(message), now, client.id):
+                hub.arm_failsafe(client.role)
             return None
-        if kind == "roles":
-            teleop.set_roles(teleop.roles_from(message))
-            hub.broadcast(json.dumps({"type": "roles", "roles": teleop.roles.as_dict(),
-                                      "recording": teleop.recording}))
-            return None
-        if kind == "new_run":
-            teleop.new_run()
+        if kind in ("roles", "new_run"):
+            roles = teleop.roles_from(message) if kind == "roles" else None
+            if roles == teleop.roles:
+                return None  # nothing changes, no new bag
+            if not hub.runs.allow(now):
+                raise MessageError(f"{kind}: at most {NEW_RUN_RATE:g} new run or change of roles a second "
+                                   "(each starts a new bag); try again in a moment")
+            if kind == "roles":
+                teleop.set_roles(roles)
+                hub.broadcast(json.dumps({"type": "roles", "roles": teleop.roles.as_dict(),
+                                          "recording": teleop.recording}))
+            else:
+                teleop.new_run()
             return None
         if kind == "ping":
             return {"type": "pong", "t": message.get("t") if isinstance(message.get("t"), (int, float)) else None}

@@ -23,8 +23,13 @@ Routes (all under ``/study``):
 - ``POST /study/api/sessions/{id}/trials/{k}/answer`` (token) ``{"goal": id}`` once the trial was taken over;
 - ``GET /study/api/summary`` the summary table so far.
 
-The token travels in the ``X-Lad-Token`` header or the ``token`` query parameter; requests that would change
-anything are refused without it (403).
+Every ``/study/api`` route needs the token, in the ``X-Lad-Token`` header or the ``token`` query parameter
+(403 without it; the play socket is accepted and closed with 4403); only the page and its static files are
+public. Bodies are parsed strictly (at most 4 KiB, JSON without NaN or infinities: 413 or 422). The play
+socket closes with a code that says why: 4403 (token), 4404 (no such trial), 4409 (played already), 1003 (a
+binary frame), 1007 (not JSON), 1009 (too large). An answer that cannot be written (a full disk) is refused
+with 507 and not counted, so the participant can answer again once there is room; what was written before
+stays whole (files are replaced, never rewritten in place).
 """
 
 from __future__ import annotations
@@ -38,16 +43,29 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fastapi import APIRouter, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel
 
+from lad.apps.web.security import (
+    MAX_MESSAGE_BYTES,
+    WS_CONFLICT,
+    WS_NOT_FOUND,
+    WS_REFUSED,
+    MessageError,
+    close_reason,
+    install_json_errors,
+    parse_json,
+    presented_token,
+    require_token,
+    token_matches,
+)
 from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, Trial, session_trials
 from lad.evaluate.study.scores import (
     TrialResult,
     participants_markdown,
     read_results_csv,
+    replace_text,
     summarise,
     summary_markdown,
     write_results_csv,
@@ -117,10 +135,29 @@ def frame_payloads(trial: Trial, drive: Drive) -> list[dict]:
             for i in range(drive.n_ticks)]
 
 
-class Answer(BaseModel):
+@dataclass(frozen=True)
+class Answer:
     """A participant's answer: the goal they picked (the take-over time is the server's, from the playback)."""
 
     goal: int
+
+    @classmethod
+    def parse(cls, body: bytes) -> Answer:
+        """An answer from a request body ``{"goal": <integer>}`` (at most 4 KiB).
+
+        Raises:
+            HTTPException: 413 too large, 422 not such an object.
+        """
+        if len(body) > MAX_MESSAGE_BYTES:
+            raise HTTPException(413, f"an answer of {len(body)} bytes: at most {MAX_MESSAGE_BYTES}")
+        try:
+            message = parse_json(body)
+        except MessageError as error:
+            raise HTTPException(422, f"the answer is not JSON the study reads: {error}") from None
+        goal = message.get("goal") if isinstance(message, dict) else None
+        if isinstance(goal, bool) or not isinstance(goal, int):
+            raise HTTPException(422, f"expected {{\"goal\": <the goal's number>}}, got {str(message)[:80]}")
+        return cls(goal=goal)
 
 
 @dataclass
@@ -222,9 +259,19 @@ class StudyServer:
                                  takeover_time=round(min(session.takeovers[k], drive.duration), 3),
                                  duration=drive.duration, analysed=trial.analysed)
             session.results[k] = result
-            write_results_csv([session.results[i] for i in sorted(session.results)],
-                              self.out_dir / f"participant-{sid}.csv")
-            self._write_summary()
+            path = self.out_dir / f"participant-{sid}.csv"
+            try:
+                write_results_csv([session.results[i] for i in sorted(session.results)], path)
+            except OSError as error:
+                del session.results[k]  # not counted: the participant answers again once there is room
+                raise HTTPException(507, f"could not write {path}: {error.strerror or error}; the answer was "
+                                         "not recorded: free some space and answer again") from None
+            try:
+                self._write_summary()
+            except OSError as error:  # the answer is safe in its participant's file; the summary is redone
+                raise HTTPException(507, f"the answer was recorded in {path}, but the summary in {self.out_dir} "
+                                         f"could not be written: {error.strerror or error}; free some "
+                                         "space (the next answer rewrites it)") from None
         return result
 
     def all_results(self) -> list[TrialResult]:
@@ -239,19 +286,20 @@ class StudyServer:
         summary = summarise(results, list(COMBINATIONS))
         write_summary(summary, self.out_dir / "summary.csv")
         n_people = len({r.participant for r in results})
-        (self.out_dir / "summary.md").write_text(
-            f"# Intention-inference study: {n_people} participant(s), {len(results)} trial(s)\n\n"
-            f"Analysed trials (the recurring goals):\n\n{summary_markdown(summary)}\n"
-            f"IIHS per participant:\n\n{participants_markdown(results, list(COMBINATIONS))}")
+        replace_text(self.out_dir / "summary.md",
+                     f"# Intention-inference study: {n_people} participant(s), {len(results)} trial(s)\n\n"
+                     f"Analysed trials (the recurring goals):\n\n{summary_markdown(summary)}\n"
+                     f"IIHS per participant:\n\n{participants_markdown(results, list(COMBINATIONS))}")
 
 
-def _token_ok(given: str | None, token: str) -> bool:
-    return secrets.compare_digest((given or "").encode(), token.encode())
-
-
-def _check_token(request: Request, token: str) -> None:
-    if not _token_ok(request.headers.get("x-lad-token") or request.query_params.get("token"), token):
-        raise HTTPException(403, "a valid token is needed: open the URL printed by the server (…?token=…)")
+async def read_body(request: Request, limit: int = MAX_MESSAGE_BYTES) -> bytes:
+    """A request's body, read no further than ``limit`` bytes (413 beyond: a flood is not held in memory)."""
+    body = bytearray()
+    async for chunk in request.stream():
+        body += chunk
+        if len(body) > limit:
+            raise HTTPException(413, f"a body of more than {limit} bytes: at most {limit}")
+    return bytes(body)
 
 
 async def play_trial(ws: WebSocket, server: StudyServer, sid: str, k: int, speed: float) -> None:
@@ -263,7 +311,7 @@ async def play_trial(ws: WebSocket, server: StudyServer, sid: str, k: int, speed
     frames = frame_payloads(trial, drive)
     loop = asyncio.get_running_loop()
     start = loop.time()
-    receiver = asyncio.ensure_future(ws.receive_json())
+    receiver = asyncio.ensure_future(ws.receive())
     shown, asked = 0.0, False
     try:
         for frame, t in zip(frames, drive.time, strict=True):
@@ -271,17 +319,43 @@ async def play_trial(ws: WebSocket, server: StudyServer, sid: str, k: int, speed
             if delay > 0:
                 done, _ = await asyncio.wait({receiver}, timeout=delay)
                 if done:
-                    message = receiver.result()  # raises WebSocketDisconnect when the page went away
-                    if isinstance(message, dict) and message.get("type") == "takeover":
+                    if _play_message(receiver.result()) == "takeover":
                         asked = True
                         break
-                    receiver = asyncio.ensure_future(ws.receive_json())  # anything else is ignored
+                    receiver = asyncio.ensure_future(ws.receive())  # anything else is ignored
             await ws.send_json(frame)
             shown = float(frame["t"])  # the time the page saw (rounded to 10 ms)
         time = shown if asked else drive.duration
         await ws.send_json({"type": "takeover", "time": server.take_over(sid, k, time), "ended": not asked})
     finally:
         receiver.cancel()
+
+
+class PlayClosed(Exception):
+    """The play socket must close with ``code`` (a frame it cannot read, or the page went away)."""
+
+    def __init__(self, code: int, reason: str = ""):
+        super().__init__(reason)
+        self.code, self.reason = code, reason
+
+
+def _play_message(received: dict) -> str | None:
+    """The ``type`` of a message the page sent on the play socket (``None``: a JSON value without one).
+
+    Raises:
+        WebSocketDisconnect: the page went away.
+        PlayClosed: a binary frame (1003), not JSON (1007), or too large (1009).
+    """
+    if received["type"] == "websocket.disconnect":
+        raise WebSocketDisconnect(received.get("code", 1000))
+    text = received.get("text")
+    if text is None:
+        raise PlayClosed(1003, "binary frames are not understood: send {\"type\": \"takeover\"}")
+    try:
+        message = parse_json(text)
+    except MessageError as error:
+        raise PlayClosed(1009 if "bytes: at most" in str(error) else 1007, str(error)) from None
+    return message.get("type") if isinstance(message, dict) else None
 
 
 def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer | None = None) -> StudyServer | None:
@@ -308,9 +382,11 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
                 holder["server"] = StudyServer.default(out_dir)
             return holder["server"]
 
-    router = APIRouter(prefix="/study")
+    install_json_errors(app)
+    page_router = APIRouter(prefix="/study")
+    router = APIRouter(prefix="/study", dependencies=[Depends(require_token(token))])
 
-    @router.get("", include_in_schema=False)
+    @page_router.get("", include_in_schema=False)
     def page() -> FileResponse:
         return FileResponse(STATIC / "study.html")
 
@@ -320,8 +396,7 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         return {**s.map, "extent": list(s.course.grid.size_m)}
 
     @router.post("/api/sessions")
-    def post_session(request: Request) -> dict:
-        _check_token(request, token)
+    def post_session() -> dict:
         session = study().new_session()
         return {"id": session.id, "trials": len(session.trials),
                 "combinations": list(dict.fromkeys(t.combination for t in session.trials))}
@@ -340,34 +415,40 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         return {**trial_payload(trial, s.drives[trial.drive], s.course, s.goals), "of": len(session.trials),
                 "answered": k in session.results}
 
-    @router.websocket("/api/sessions/{sid}/trials/{k}/play")
-    async def play(ws: WebSocket, sid: str, k: int) -> None:
-        # Browsers cannot set headers on a WebSocket: the token comes as ?token=.
-        if not _token_ok(ws.query_params.get("token"), token):
-            await ws.close(code=4403, reason="a valid token is needed")
+    # A WebSocket route outside the token-checking router: it is accepted first and then closed with a code
+    # the page can read (a browser sees nothing of a handshake refused with HTTP 403).
+    @page_router.websocket("/api/sessions/{sid}/trials/{k}/play")
+    async def play(ws: WebSocket, sid: str, k: str) -> None:
+        await ws.accept()
+        if not token_matches(presented_token(ws), token):
+            await ws.close(code=WS_REFUSED, reason="a valid token is needed: open the URL the server printed")
             return
         s = study()
         try:
+            k = int(k) if k.isascii() and k.isdigit() and len(k) < 10 else -1
             session, _ = s.trial(sid, k)
             speed = float(ws.query_params.get("speed", "1"))
         except (HTTPException, ValueError):
-            await ws.close(code=4404, reason=f"no trial {k} in session {sid!r}, or a bad speed")
+            await ws.close(code=WS_NOT_FOUND, reason=close_reason(f"no trial {k} in session {sid!r}, or a bad "
+                                                                   "speed"))
             return
         if k in session.takeovers:
-            await ws.close(code=4409, reason=f"trial {k} was played to its take-over already")
+            await ws.close(code=WS_CONFLICT, reason=f"trial {k} was played to its take-over already")
             return
-        await ws.accept()
         try:
             await play_trial(ws, s, sid, k, min(max(speed, 0.25), 8.0) if math.isfinite(speed) else 1.0)
         except WebSocketDisconnect:
             return  # the page went away before the take-over: the trial can be played again
+        except PlayClosed as closing:
+            await ws.close(code=closing.code, reason=close_reason(closing.reason))
+            return
         await ws.close()
 
     @router.post("/api/sessions/{sid}/trials/{k}/answer")
-    def post_answer(sid: str, k: int, answer: Answer, request: Request) -> dict:
-        _check_token(request, token)
+    async def post_answer(sid: str, k: int, request: Request) -> dict:
+        answer = Answer.parse(await read_body(request))
         s = study()
-        s.answer(sid, k, answer)
+        await asyncio.to_thread(s.answer, sid, k, answer)
         session = s.session(sid)
         return {"recorded": True, "next": k + 1 if k + 1 < len(session.trials) else None}
 
@@ -380,6 +461,7 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
                                                       ("fraction_of_time", c.fraction_of_time),
                                                       ("iihs", c.iihs))}} for c in summary]}
 
+    app.include_router(page_router)
     app.include_router(router)
     app.mount("/study/static", StaticFiles(directory=STATIC), name="study-static")
     return server

@@ -14,7 +14,9 @@ correctly inferred divided by three").
 from __future__ import annotations
 
 import csv
+import io
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -61,23 +63,41 @@ class TrialResult:
 
     def row(self) -> dict[str, object]:
         """The CSV row: the fields plus accuracy, fraction of time and IIHS."""
-        return {**asdict(self), "accuracy": int(self.correct), "fraction_of_time": round(self.fraction_of_time, 6),
+        # Times to the millisecond: a drive's duration is a sum of ticks (34.30000000000022), not a measurement.
+        return {**asdict(self), "takeover_time": round(self.takeover_time, 3), "duration": round(self.duration, 3),
+                "accuracy": int(self.correct), "fraction_of_time": round(self.fraction_of_time, 6),
                 "iihs": round(self.iihs, 6)}
 
 
 CSV_COLUMNS = [f.name for f in fields(TrialResult)] + ["accuracy", "fraction_of_time", "iihs"]
 
 
-def write_results_csv(results: Iterable[TrialResult], path: str | Path) -> Path:
-    """All trials as a CSV with a header (:data:`CSV_COLUMNS`)."""
+def replace_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` whole or not at all: into ``path.tmp``, flushed to disk, then renamed over
+    ``path``. A full disk or a crash leaves the old file as it was (and raises :class:`OSError`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-        writer.writeheader()
-        for r in results:
-            writer.writerow(r.row())
+    temporary = path.with_name(path.name + ".tmp")
+    try:
+        with temporary.open("w", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
     return path
+
+
+def write_results_csv(results: Iterable[TrialResult], path: str | Path) -> Path:
+    """All trials as a CSV with a header (:data:`CSV_COLUMNS`), replacing ``path`` whole (:func:`replace_text`)."""
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=CSV_COLUMNS)
+    writer.writeheader()
+    for r in results:
+        writer.writerow(r.row())
+    return replace_text(path, text.getvalue())
 
 
 def read_results_csv(path: str | Path) -> list[TrialResult]:
@@ -183,17 +203,15 @@ def participants_markdown(results: Iterable[TrialResult], combinations: Sequence
 
 def write_summary(summary: Sequence[CombinationSummary], path: str | Path) -> Path:
     """The summary as a CSV, one row per combination (mean, std, ci95 of each score, and n)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        writer = csv.writer(f)
-        header = ["combination"]
-        for score in ("accuracy", "fraction_of_time", "iihs"):
-            header += [f"{score}_mean", f"{score}_std", f"{score}_ci95"]
-        writer.writerow([*header, "n"])
-        for s in summary:
-            row: list[object] = [s.combination]
-            for stat in (s.accuracy, s.fraction_of_time, s.iihs):
-                row += [round(stat.mean, 6), round(stat.std, 6), round(stat.ci95, 6)]
-            writer.writerow([*row, s.n])
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    header = ["combination"]
+    for score in ("accuracy", "fraction_of_time", "iihs"):
+        header += [f"{score}_mean", f"{score}_std", f"{score}_ci95"]
+    writer.writerow([*header, "n"])
+    for s in summary:
+        row: list[object] = [s.combination]
+        for stat in (s.accuracy, s.fraction_of_time, s.iihs):
+            row += [round(stat.mean, 6), round(stat.std, 6), round(stat.ci95, 6)]
+        writer.writerow([*row, s.n])
+    return replace_text(path, text.getvalue())
