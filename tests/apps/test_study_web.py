@@ -115,7 +115,8 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         assert answer.status_code == 200, answer.text
         assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
-    assert client.get(f"/study/api/sessions/{sid}", headers=headers).json() == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
+    stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
+    assert stand == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
     again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
     with pytest.raises(WebSocketDisconnect) as closed:  # and played once only

@@ -167,7 +167,19 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
     episodes: list[Episode] = []
     demos: list[tuple[Demonstration, Frames, str]] = []
     for k, item in enumerate(sources):
-        demo = item() if callable(item) else item
+        try:
+            demo = item() if callable(item) else item
+        except LadError as error:  # an empty bag (a run stopped before its first tick) has nothing to learn
+            import warnings
+
+            from lad.core.errors import BagError
+
+            if not (isinstance(error, BagError) and str(error.problem).endswith("has no messages")):
+                raise
+            warnings.warn(f"skipped {error.args[0].split(';')[0]} (an empty bag)", stacklevel=2)
+            if progress is not None:
+                progress(k + 1)
+            continue
         frames = synchronise(demo, config.rate)
         split = splits.split_of(demo.course)
         demos.append((demo, frames, split))

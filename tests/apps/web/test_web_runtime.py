@@ -190,3 +190,23 @@ def test_recorded_runs_build_a_dataset(teleop, tmp_path):
     out = build_dataset([demo], tmp_path / "dataset", splits=SplitRule(train=("test",)))
     ds = LadDataset(out)
     assert ds.info["total_episodes"] == 1 and ds.info["total_frames"] >= 35
+
+
+def test_a_dataset_build_skips_an_empty_bag_with_a_warning(teleop, tmp_path):
+    from lad.data.bag_reader import read_demonstration
+    from lad.data.bag_writer import BagRecorder
+    from lad.data.dataset import LadDataset, SplitRule, build_dataset
+
+    teleop.new_run()
+    teleop.set_roles(Roles(driver="driver-3", assistant="simulated", help_policy="threshold"))
+    for k in range(30):
+        teleop.tick(800.0 + 0.1 * k)
+    bag = teleop.bags[-1]
+    teleop.new_run()
+    empty = tmp_path / "web-empty"  # what a run stopped before its first tick leaves
+    BagRecorder(empty, spec=teleop.triad.spec, course=teleop.triad.course, metadata={"lad.source": "lad serve"},
+                dt=0.1).open().close()
+    sources = [lambda p=p: read_demonstration(p) for p in (empty, bag)]
+    with pytest.warns(UserWarning, match=r"skipped .*web-empty.*has no messages \(an empty bag\)"):
+        out = build_dataset(sources, tmp_path / "dataset", splits=SplitRule(train=("test",)))
+    assert LadDataset(out).info["total_episodes"] == 1

@@ -7,7 +7,7 @@ import json
 import time
 
 import pytest
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 TICKS = 40  # bound on the ticks a test waits for anything
@@ -34,6 +34,19 @@ def latest_tick(ws):
             return newest
         if message["type"] == "tick":
             newest = message
+
+
+def at_rest(ws):
+    """Send the stick at rest once, as a page does when it opens (the dead-man switch wants it)."""
+    tick = next(ticks(ws, 1))
+    ws.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [0.0, 0.0]}))
+
+
+def refused(url, **options):
+    """The close code and reason of a socket the server accepts and at once closes."""
+    with connect(url, open_timeout=5, **options) as ws, pytest.raises(ConnectionClosed) as closed:
+        ws.recv(timeout=5)
+    return closed.value.rcvd.code, closed.value.rcvd.reason
 
 
 def set_roles(server, **roles):
@@ -63,11 +76,10 @@ def test_the_study_pages_are_served_beside_the_teleoperation_and_need_the_token(
 
 def test_without_the_token_nothing_can_control(server):
     for url in (f"{server.ws}/ws/driver", f"{server.ws}/ws/assistant?token=wrong", f"{server.ws}/ws/driver?token="):
-        with pytest.raises(InvalidStatus) as refused:
-            connect(url, open_timeout=5)
-        assert refused.value.response.status_code == 403
-    with pytest.raises(InvalidStatus):  # the token, but from a page of another site
-        connect(f"{server.ws}/ws/driver?token={server.token}", origin="http://evil.example", open_timeout=5)
+        code, reason = refused(url)
+        assert code == 4403 and "token" in reason
+    code, _ = refused(f"{server.ws}/ws/driver?token={server.token}", origin="http://evil.example")
+    assert code == 4403  # the token, but from a page of another site
     set_roles(server, driver="person", assistant="simulated")
     # A view-only page may send what it likes: the wheelchair stays where the stale-driver failsafe holds it.
     with connect(f"{server.ws}/ws/view") as view:
@@ -82,6 +94,7 @@ def test_without_the_token_nothing_can_control(server):
 def test_a_driver_input_older_than_300_ms_stops_the_wheelchair(server):
     set_roles(server, driver="person", assistant="simulated")
     with connect(f"{server.ws}/ws/driver?token={server.token}") as ws:
+        at_rest(ws)
         for tick in ticks(ws, 15):
             ws.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [1.0, 0.4], "help": False}))
         assert not tick["failsafe"]["driver_stale"] and tick["intended"] == [1.0, 0.4]
@@ -92,6 +105,7 @@ def test_a_driver_input_older_than_300_ms_stops_the_wheelchair(server):
                 break
         assert tick["failsafe"]["driver_stale"] and tick["command"] == [0.0, 0.0]
         # Lagging: inputs keep coming, but name a tick seen long ago.
+        at_rest(ws)
         for tick in ticks(ws, 10):
             ws.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [1.0, 0.4]}))
         assert not tick["failsafe"]["driver_stale"]
@@ -107,6 +121,8 @@ def test_an_assistant_link_lost_for_300_ms_stops_assistance_and_the_driver_keeps
     set_roles(server, driver="person", assistant="person")
     with connect(f"{server.ws}/ws/driver?token={server.token}") as driver, \
             connect(f"{server.ws}/ws/assistant?token={server.token}") as assistant:
+        at_rest(driver)
+        at_rest(assistant)
         def drive(assist: bool, listening: bool = True):
             tick = latest_tick(driver)
             driver.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [0.5, 0.0], "help": True}))
@@ -175,3 +191,31 @@ def test_twenty_viewers_at_10_hz_keep_the_tick_rate(server):
     assert rate >= 9.5, f"{rate:.2f} ticks/s with {viewers} viewers"
     assert min(counts) >= 0.9 * 10 * seconds * 0.9, counts  # every viewer got (nearly) every tick
     assert server.status()["errors"] == 0
+
+
+def test_the_failsafe_stops_the_wheelchair_within_300_ms_of_the_last_input(server):
+    """Ten trials: drive, then go quiet; the tick that stops the wheelchair (failsafe set, command zero) must
+    arrive within 300 ms of the last input sent, plus a scheduling tolerance.
+
+    The tolerance, 60 ms, is for what lies outside the server's contract: waking this test's thread and the
+    server's event loop on a shared two-core machine, one tick's computation (about 1 ms) and loopback; with
+    about seven busy processes per core it measured 0-46 ms. The server's timer fires 300 ms after the send
+    time of the tick the input had seen, which is before the input itself was sent; a server that checks the
+    age only at its 10 Hz ticks stops 300-400 ms after, plus the same overhead.
+    """
+    tolerance = 0.06  # [s]
+    set_roles(server, driver="person", assistant="simulated")
+    delays = []
+    with connect(f"{server.ws}/ws/driver?token={server.token}") as ws:
+        for _ in range(10):
+            at_rest(ws)
+            for tick in ticks(ws, 5):
+                ws.send(json.dumps({"type": "input", "tick": tick["tick"], "stick": [0.6, 0.0]}))
+                last = time.monotonic()
+            for tick in ticks(ws, 10):
+                if tick["failsafe"]["driver_stale"]:
+                    delays.append(time.monotonic() - last)
+                    break
+            assert tick["failsafe"]["driver_stale"] and tick["command"] == [0.0, 0.0]
+    print("failsafe stops after the last input [s]:", [round(d, 3) for d in delays])
+    assert max(delays) <= 0.3 + tolerance, [round(d, 3) for d in delays]
