@@ -318,3 +318,41 @@ def test_mount_study_without_a_server_builds_the_default_stimuli(tmp_path):
     trial = client.get(f"/study/api/sessions/{session['id']}/trials/0").json()
     assert [g["id"] for g in trial["goals"]] == [1, 2, 4, 5, 6, 7, 8, 9, 10]
     assert len(list((tmp_path / "stimuli").glob("*.npz"))) == 18
+
+
+def test_an_answer_on_a_full_disk_is_refused_with_507_and_nothing_written_is_lost(drives, tmp_path):
+    """/dev/full stands in for the full disk: every write to it fails with ENOSPC."""
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    headers = {"X-Lad-Token": TOKEN}
+    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    for k in (0, 1):
+        play(client, sid, k)
+    url = f"/study/api/sessions/{sid}/trials/{{k}}/answer"
+    assert client.post(url.format(k=0), headers=headers, json={"goal": 9}).status_code == 200
+    participant = tmp_path / f"participant-{sid}.csv"
+    before = participant.read_text()
+    full = participant.with_name(participant.name + ".tmp")
+    full.symlink_to("/dev/full")
+    reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
+    assert reply.status_code == 507, reply.text
+    assert str(participant) in reply.json()["detail"] and "No space left" in reply.json()["detail"]
+    assert participant.read_text() == before and 1 not in server.sessions[sid].results  # not counted
+    full.unlink(missing_ok=True)
+    (tmp_path / "summary.csv.tmp").symlink_to("/dev/full")  # room for the answer, none for the summary
+    reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
+    assert reply.status_code == 507 and "was recorded" in reply.json()["detail"]
+    assert len(list(csv.DictReader(participant.open()))) == 2
+    (tmp_path / "summary.csv.tmp").unlink(missing_ok=True)
+
+
+def test_the_csv_has_times_to_the_millisecond(drives, tmp_path):
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    headers = {"X-Lad-Token": TOKEN}
+    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    play(client, sid, 0)
+    assert client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9}).is_success
+    row = next(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
+    for name in ("takeover_time", "duration"):
+        assert len(row[name].partition(".")[2]) <= 3, row[name]  # not 34.30000000000022
