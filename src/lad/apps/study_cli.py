@@ -180,6 +180,8 @@ def sweep(out: Path = typer.Option(Path("out/study/sweep"), "--out", help="Direc
 @app.command()
 def serve(host: str = typer.Option("127.0.0.1", help="Address to bind (loopback by default)."),
           port: int = typer.Option(8010, help="TCP port."),
+          allow_host: list[str] = typer.Option([], help="Another name the page may be opened under (repeat); the "
+                                               "loopback names and --host are always allowed."),
           out: Path = typer.Option(Path("out/study/web"), "--out", help="Directory for the participants' CSVs "
                                                                           "and the summary."),
           course: str = _COURSE, start: int = _START, goals: str = _GOALS, drives: int = _DRIVES,
@@ -193,15 +195,19 @@ def serve(host: str = typer.Option("127.0.0.1", help="Address to bind (loopback 
     import uvicorn
     from fastapi import FastAPI
 
+    from lad.apps.web.security import AllowedHosts, HostGuard, is_loopback
     from lad.apps.web.study import StudyServer, mount_study
 
     console = Console()
     found = load_stimuli(course, start, goals, drives, driver, seed, cache, recorded, console)
     token = secrets.token_urlsafe(16)
-    web = FastAPI(title="lad study")
+    web = FastAPI(title="lad study", docs_url=None, redoc_url=None, openapi_url=None)
+    hosts = AllowedHosts.for_listening(host, allow_host)
+    web.add_middleware(HostGuard, hosts=hosts)
     mount_study(web, token=token, out_dir=out,
                 server=StudyServer.build(found.course, found.drives, goals=found.goals, out_dir=out, seed=seed))
-    if host not in ("127.0.0.1", "localhost", "::1"):
-        console.print(f"[yellow]warning: binding {host} lets other machines reach the study page[/]")
+    if not is_loopback(host):
+        console.print(f"[yellow]warning: binding {escape(host)} lets other machines reach the study page (it may be "
+                      f"opened as {escape(hosts.describe())})[/]")
     console.print(f"study page: http://{host}:{port}/study?token={token}")
     uvicorn.run(web, host=host, port=port, log_level="warning")
