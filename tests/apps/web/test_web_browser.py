@@ -111,3 +111,55 @@ def test_the_view_page_watches_without_controls(server, browser):
     assert page.is_hidden("#takeover") and page.is_hidden("details.control")
     assert "cannot drive" in page.text_content(".hint")
     page.close()
+
+
+def test_the_driver_page_fits_a_phone(server, browser):
+    """390 x 844 (a phone held upright): the header stays one line, the map takes the screen's width, and the
+    stick and the help button are on the page without sideways scrolling."""
+    page = browser.new_page(viewport={"width": 390, "height": 844}, device_scale_factor=2, has_touch=True)
+    page.goto(f"{server.base}/driver?token={server.token}")
+    page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
+    header = page.locator("header").bounding_box()
+    assert header["height"] <= 40, header  # one line (it wrapped into five)
+    board = page.locator("#map").bounding_box()
+    assert board["width"] >= 370 and board["height"] >= 300, board  # (it was about 90 px wide)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    for element in ("#stick", "#help"):
+        box = page.locator(element).bounding_box()
+        assert box["x"] >= 0 and box["x"] + box["width"] <= 390, (element, box)
+    page.close()
+
+
+def test_the_3d_view_does_not_cover_the_map(server, browser):
+    page = browser.new_page(viewport={"width": 1200, "height": 720})
+    page.goto(f"{server.base}/assistant?token={server.token}")
+    page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
+    page.click("#show3d")
+    page.wait_for_function("!document.getElementById('view3d').hidden", timeout=5_000)
+    board, panel = page.locator("#map").bounding_box(), page.locator("#view3d").bounding_box()
+    assert board["y"] + board["height"] <= panel["y"] + 1, (board, panel)  # below the map, not over it
+    assert board["height"] >= 300
+    page.close()
+
+
+@pytest.mark.parametrize("path", ["/assistant", "/driver"])
+def test_a_page_without_the_token_says_what_to_do(server, browser, path):
+    page = browser.new_page(viewport={"width": 1200, "height": 720})
+    page.goto(f"{server.base}{path}")
+    page.wait_for_selector("#notice", state="visible", timeout=10_000)
+    text = page.text_content("#notice")
+    assert "token" in text and "lad serve" in text and f"{path}?token=" in text
+    assert page.locator("#notice").bounding_box()["height"] > 60  # not small header text over a blank map
+    page.goto(f"{server.base}{path}?token=wrong")
+    page.wait_for_selector("#notice", state="visible", timeout=10_000)
+    assert "token" in page.text_content("#notice")
+    page.close()
+
+
+def test_the_study_page_without_the_token_names_both_servers(server, browser):
+    page = browser.new_page()
+    page.goto(f"{server.base}/study")
+    page.wait_for_function("document.getElementById('status').textContent.includes('token')", timeout=10_000)
+    text = page.text_content("#status")
+    assert "lad serve" in text and "lad study serve" in text
+    page.close()

@@ -61,6 +61,7 @@ window.addEventListener("keydown", (e) => {
 document.getElementById("show3d").onchange = async (event) => {
   const canvas = document.getElementById("view3d");
   canvas.hidden = !event.target.checked;
+  view.resize(); // the map gives the 3-D view the bottom of the stage (or takes it back)
   if (!event.target.checked || state.firstPerson) { if (state.firstPerson) state.firstPerson.resize(); return; }
   try {
     const module = await import("/static/view3d.js");
@@ -96,10 +97,12 @@ function frame() {
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("driver", `${m.driver_stick[0].toFixed(2)}, ${m.driver_stick[1].toFixed(2)}`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
-    setText("recording", m.recording ? `● recording ${m.recording.split("/").pop()}` : "");
+    setText("recording", m.recording ? `● recording ${m.recording}` : "");
     const banner = document.getElementById("banner");
-    banner.hidden = !(m.failsafe.assistant_stale && m.roles.assistant === "person" && control);
-    banner.textContent = "your link is late: assistance stopped, the driver keeps control";
+    const mine = m.roles.assistant === "person" && control;
+    banner.hidden = !(mine && (m.failsafe.assistant_stale || m.failsafe.assistant_latched));
+    banner.textContent = m.failsafe.assistant_stale ? "your link is late: assistance stopped, the driver keeps control"
+      : "let go of your stick once to assist again (the failsafe took your say away)";
   }
   stick.draw();
   requestAnimationFrame(frame);

@@ -7,21 +7,41 @@ export const token = new URLSearchParams(location.search).get("token") || "";
 // Opens /ws/<role>; calls handlers[message.type](message). Control pages send `input` messages on every
 // tick received (and when a button changes), naming the newest tick seen: the server's 300 ms failsafes
 // measure the input's age from that tick.
+// The server refuses a page (no token, a name it does not answer to, a page of another site) by accepting its
+// socket and closing it at once with 4403 and the reason; the page then says what to do, and stops retrying.
+export const REFUSED = 4403;
+
 export function connect(role, handlers) {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   const query = role === "view" ? "" : `?token=${encodeURIComponent(token)}`;
   const link = { socket: null, lastTick: -1, open: false, send: () => {} };
   const status = document.getElementById("link");
+  const refuse = (reason) => {
+    if (status) status.textContent = `refused: ${reason || "no access token"}`;
+    notice(`<b>This page cannot ${role === "driver" ? "drive" : "assist"} without its access token.</b><br>` +
+      `Open the <b>${role}</b> URL that <code>lad serve</code> printed when it started — it ends in ` +
+      `<code>/${role}?token=…</code>. To watch without controls, open <a href="/view">/view</a>.` +
+      (reason ? `<br><small>The server said: ${escapeHtml(reason)}</small>` : ""));
+  };
+  if (role !== "view" && !token) { refuse(""); return link; }
   const open = () => {
     const socket = new WebSocket(`${scheme}://${location.host}/ws/${role}${query}`);
     link.socket = socket;
     let opened = false;
     socket.onopen = () => { opened = link.open = true; if (status) status.textContent = "connected"; };
-    socket.onclose = () => {
+    socket.onclose = (event) => {
       link.open = false;
-      // A handshake refused for want of the token never opens (browsers do not say why).
+      if (event.code === REFUSED) {
+        if (event.reason.includes("token")) refuse(event.reason);
+        else {
+          if (status) status.textContent = `refused: ${event.reason}`;
+          notice(`<b>The server refused this page.</b><br>${escapeHtml(event.reason)}`);
+        }
+        return;
+      }
+      // A handshake that never opened: the server is down or unreachable.
       if (status) status.textContent = opened ? "disconnected — retrying"
-        : "refused or unreachable: use the URL lad serve printed (with its token) — retrying";
+        : "unreachable: is lad serve running? Use the URL it printed — retrying";
       setTimeout(open, opened ? 1000 : 3000);
     };
     socket.onmessage = (event) => {
@@ -36,6 +56,24 @@ export function connect(role, handlers) {
   };
   open();
   return link;
+}
+
+export function escapeHtml(text) {
+  return String(text).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;",
+                                                    "'": "&#39;" })[c]);
+}
+
+// A large message over the map saying what the person should do (markup from this file only, never the server's).
+export function notice(html) {
+  const stage = document.querySelector(".stage") || document.body;
+  let box = document.getElementById("notice");
+  if (!box) {
+    box = document.createElement("div");
+    box.id = "notice"; box.className = "notice"; box.setAttribute("role", "alert");
+    stage.appendChild(box);
+  }
+  box.innerHTML = html;
+  box.hidden = false;
 }
 
 // A merged scan arrives as base64 little-endian float32 (720 channels; Infinity and NaN kept).
@@ -163,14 +201,24 @@ export class MapView {
         i ? c.lineTo(px, py) : c.moveTo(px, py); });
       c.stroke();
     }
-    c.font = `${Math.max(11, 0.35 * s)}px sans-serif`; c.textAlign = "center"; c.textBaseline = "middle";
     for (const [id, p] of Object.entries(goals)) {
       const [px, py] = this.toCanvas(p[0], p[1]);
       const on = Number(id) === current;
       c.fillStyle = on ? "#1e8c3c" : "rgba(255,255,255,0.85)";
       c.strokeStyle = "#1e8c3c"; c.lineWidth = on ? 3 : 1.5;
       c.beginPath(); c.arc(px, py, (on ? 0.32 : 0.24) * s, 0, 2 * Math.PI); c.fill(); c.stroke();
-      c.fillStyle = on ? "#fff" : "#1e8c3c"; c.fillText(id, px, py);
+    }
+  }
+  // The goals' numbers, drawn after the wheelchair so that a goal under the chair stays readable: each on a
+  // white halo.
+  goalLabels(goals, current) {
+    const c = this.ctx, s = this.scale;
+    c.font = `bold ${Math.max(12, 0.35 * s)}px sans-serif`; c.textAlign = "center"; c.textBaseline = "middle";
+    c.lineJoin = "round";
+    for (const [id, p] of Object.entries(goals)) {
+      const [px, py] = this.toCanvas(p[0], p[1]);
+      c.strokeStyle = "rgba(255, 255, 255, 0.95)"; c.lineWidth = 4; c.strokeText(id, px, py);
+      c.fillStyle = Number(id) === current ? "#0d5c24" : "#1e8c3c"; c.fillText(id, px, py);
     }
   }
 }

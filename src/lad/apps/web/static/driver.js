@@ -52,6 +52,7 @@ function frame() {
   }
   if (m && hello) {
     view.wheelchair(m.pose, hello.footprint, m.gaze);
+    view.goalLabels(hello.goals, m.goal);
     const helping = m.steering !== 0;
     stick.ghost = helping ? m.arbitrated : null;
     stick.ghostLabel = "assistant";
@@ -60,11 +61,13 @@ function frame() {
     setText("steering", STEERING[m.steering] + (m.takeover ? " (took over)" : ""));
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
-    setText("recording", m.recording ? `● recording ${m.recording.split("/").pop()}` : "");
+    setText("recording", m.recording ? `● recording ${m.recording}` : "");
     const banner = document.getElementById("banner");
-    const stale = m.failsafe.driver_stale, lost = m.failsafe.assistant_stale;
-    banner.hidden = !(stale || lost);
-    banner.textContent = stale ? "your input is late: the wheelchair stops" : "the assistant's link is down: you drive alone";
+    const stale = m.failsafe.driver_stale, lost = m.failsafe.assistant_stale, latched = m.failsafe.driver_latched;
+    banner.hidden = !(stale || lost || latched);
+    banner.textContent = stale ? "your input is late: the wheelchair stops"
+      : latched ? "let go of the stick once to drive again (the failsafe stopped the wheelchair)"
+        : "the assistant's link is down: you drive alone";
   }
   setText("own", `${stick.value[0].toFixed(2)}, ${stick.value[1].toFixed(2)} (${stick.source})`);
   stick.draw();

@@ -68,8 +68,12 @@ function drawMap() {
     const [cx, cy] = toCanvas(x + r * Math.cos(a), y + r * Math.sin(a));
     ctx.fillRect(cx - 1, cy - 1, 3, 3);
   });
-  for (const g of trial.goals) drawGoal(ctx, toCanvas, scale, g);
   drawChair(ctx, toCanvas, scale, x, y, yaw, frame.gaze === undefined ? null : frame.gaze);
+  // The goals over the chair, see-through, so that the one the chair stands on keeps its number readable.
+  ctx.save();
+  ctx.globalAlpha = 0.8;
+  for (const g of trial.goals) drawGoal(ctx, toCanvas, scale, g);
+  ctx.restore();
 }
 
 function drawGoal(ctx, toCanvas, scale, g) {
@@ -350,7 +354,11 @@ $("show3d").addEventListener("change", (event) => {
 window.addEventListener("resize", () => { if (view3d) view3d.resize(); });
 
 (async () => {
-  if (!token) { status("This page needs its token: open the URL printed by `lad study serve`."); return; }
+  if (!token) {
+    status("This page needs its access token: open the study URL the server printed when it started (the " +
+           "“study:” line of lad serve, or lad study serve's), which ends in /study?token=…");
+    return;
+  }
   try {
     state.map = await api("/map");
     drawMap();
