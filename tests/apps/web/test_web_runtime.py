@@ -210,3 +210,40 @@ def test_a_dataset_build_skips_an_empty_bag_with_a_warning(teleop, tmp_path):
     with pytest.warns(UserWarning, match=r"skipped .*web-empty.*has no messages \(an empty bag\)"):
         out = build_dataset(sources, tmp_path / "dataset", splits=SplitRule(train=("test",)))
     assert LadDataset(out).info["total_episodes"] == 1
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 512 KiB tmpfs (root only: skipped elsewhere), unmounted afterwards."""
+    import subprocess
+
+    mount = tmp_path / "small"
+    mount.mkdir()
+    made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(mount)], capture_output=True)
+    if made.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here ({made.stderr.decode().strip()})")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def test_a_full_disk_stops_the_recording_says_so_and_the_drive_goes_on(full_disk, caplog):
+    teleop = Teleop.build(course="test", track=1, roles=Roles(driver="driver-3", assistant="simulated"),
+                          record=full_disk / "bags")
+    try:
+        with caplog.at_level("ERROR", logger="lad.serve"):
+            for k in range(3000):  # bounded: 512 KiB fill within a few hundred ticks
+                tick = teleop.tick(0.1 * k)
+                if teleop.recording_error:
+                    break
+            assert teleop.recording is None and "No space left on device" in teleop.recording_error
+            assert str(teleop.bags[0]) in teleop.recording_error
+            for k in range(20):  # still driving, nothing raised, no traceback per tick
+                tick = teleop.tick(400.0 + 0.1 * k)
+        message = json.loads(teleop.tick_messages(tick)["assistant"])
+        assert message["recording"] is None and message["recording_error"].startswith("recording stopped: web-001")
+        assert str(full_disk) not in message["recording_error"]  # no path for pages without the token
+        assert len(caplog.records) == 1 and caplog.records[0].exc_info is None  # one line, not a traceback
+    finally:
+        teleop.close()

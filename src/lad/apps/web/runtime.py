@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
@@ -21,13 +22,14 @@ from lad.agents.disabilities import list_disabilities
 from lad.agents.help_policy import POLICIES, HelpPolicy
 from lad.apps.web.scanmap import ScanMap, grey_png, occupancy_grey
 from lad.apps.web.security import InputMessage, LinkMonitor
-from lad.core.errors import InputError
+from lad.core.errors import InputError, LadError
 from lad.triad.loop import OPTIMAL, Seat, SeatInput, Tick, Triad, TriadConfig
 
 PERSON = "person"
 BUILT_IN_ASSISTANTS = ("none", "simulated", "remote")
 MAP_EVERY = 10  # ticks between pictures of the scan-built map (1 s)
 NEUTRAL = 0.1  # largest |axis| of a stick at rest: a gamepad's rest noise stays below it
+log = logging.getLogger("lad.serve")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,6 +140,7 @@ class Teleop:
         self.run = 0
         self.bags: list[Path] = []
         self.dropped_bags = 0  # runs not kept because the wheelchair never moved in them
+        self.recording_error: str | None = None  # why the recording stopped (a full disk), for the pages
         self._recorder = None
         self._bag_moved = False
         self.tick_times: deque[float] = deque(maxlen=50)
@@ -220,18 +223,41 @@ class Teleop:
                     "lad.assistant": roles.assistant, "lad.dt": repr(self.session.dt), "lad.source": "lad serve",
                     "lad.seed": str(self.seed + self.run - 1), "lad.help_policy": roles.help_policy,
                     **{f"lad.role.{k}": v for k, v in roles.as_dict().items()}}
-        self._recorder = BagRecorder(path, spec=self.triad.spec, course=self.triad.course, metadata=metadata,
-                                     dt=self.session.dt).open()
         from lad.data.bag_sink import BagSink
 
-        self._bag_sink = BagSink(self._recorder)
-        self._bag_moved = False
+        recorder = BagRecorder(path, spec=self.triad.spec, course=self.triad.course, metadata=metadata,
+                               dt=self.session.dt)
         self.bags.append(path)
+        self._bag_moved = False
+        try:
+            self._recorder = recorder.open()
+        except (OSError, LadError) as error:
+            self._recording_failed(recorder, error)
+            return
+        self._bag_sink = BagSink(self._recorder)
+        self.recording_error = None
+
+    def _recording_failed(self, recorder, error: Exception) -> None:
+        """A write failed (a full disk): stop this bag, keep driving, and say so in every message. What was
+        flushed stays in the bag for ``lad bag repair``; the next run tries to record again."""
+        self._recorder = None
+        try:
+            recorder.close(complete=False)
+        except (OSError, LadError):
+            pass  # the disk is still full: the bag stays as it was flushed
+        reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+        self.recording_error = f"recording stopped: {recorder.path}: {reason}"
+        log.error("%s; the drive goes on unrecorded (free some space: the next run records again; "
+                  "`lad bag repair %s` recovers what was flushed)", self.recording_error, recorder.path)
 
     def _close_bag(self) -> None:
         if self._recorder is not None:
             recorder, self._recorder = self._recorder, None
-            recorder.close()
+            try:
+                recorder.close()
+            except (OSError, LadError) as error:
+                self._recording_failed(recorder, error)
+                return
             if not self._bag_moved:  # an empty run: nothing to learn from, and it would stop a dataset build
                 import shutil
 
@@ -241,7 +267,11 @@ class Teleop:
 
     def _sink(self, tick: Tick) -> None:
         if self._recorder is not None:
-            self._bag_sink(tick)
+            try:
+                self._bag_sink(tick)
+            except (OSError, LadError) as error:
+                self._recording_failed(self._recorder, error)
+                return
             v = tick.values
             if v["active"][0] and (np.any(v["command"][0] != 0) or np.any(v["velocity"][0] != 0)):
                 self._bag_moved = True
@@ -376,6 +406,7 @@ class Teleop:
                                                      h * grid.resolution],
                    "footprint": [_floats(p) for p in spec.footprint], "roles": self.roles.as_dict(),
                    "choices": self.choices(), "map_mode": self.map_mode, "recording": self.recording,
+                   "recording_error": self.public_recording_error(),
                    "range_max": float(max((s.range_max for s in spec.scanners), default=10.0))}
         if role == "driver":
             message["segments"] = [_floats(s, 3) for s in course.segments]
@@ -415,9 +446,16 @@ class Teleop:
                   "failsafe": self.failsafe, "roles": self.roles.as_dict(), "recording": self.recording,
                   "takeover": bool(self.roles.assistant == PERSON and self.assistant.takeover
                                    and not self.failsafe["assistant_stale"]),
-                  "assistance": bool(self.driver.assistance), "rate": round(self.tick_rate(), 2)}
+                  "assistance": bool(self.driver.assistance), "rate": round(self.tick_rate(), 2),
+                  "recording_error": self.public_recording_error()}
         driver = dict(common, goal=int(v["goal"][0]), reached=[g for _, g in tick.reached])
         return {"assistant": json.dumps(common), "driver": json.dumps(driver)}
+
+    def public_recording_error(self) -> str | None:
+        """Why the recording stopped, without the bag's directory (pages without the token see it)."""
+        if self.recording_error is None:
+            return None
+        return self.recording_error.replace(f"{self.record_dir}/", "") if self.record_dir else self.recording_error
 
     def roles_from(self, message: Mapping) -> Roles:
         """Roles from a page's ``{"type": "roles", ...}`` message (missing names keep their current value)."""

@@ -160,9 +160,10 @@ class Hub:
                "roles": teleop.roles.as_dict(), "viewers": roles.count("view"), "drivers": roles.count("driver"),
                "assistants": roles.count("assistant"), "recording": teleop.recording, "bags": len(teleop.bags),
                "dropped_bags": teleop.dropped_bags, "errors": self.errors, "rate_limited": self.rate_limited,
-               "failsafe": teleop.failsafe}
+               "failsafe": teleop.failsafe, "recording_error": teleop.public_recording_error()}
         if private:
             out["bag_paths"] = [str(b) for b in teleop.bags]
+            out["recording_error"] = teleop.recording_error
         return out
 
 

@@ -97,7 +97,7 @@ function frame() {
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("driver", `${m.driver_stick[0].toFixed(2)}, ${m.driver_stick[1].toFixed(2)}`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
-    setText("recording", m.recording ? `● recording ${m.recording}` : "");
+    setText("recording", m.recording ? `● recording ${m.recording}` : (m.recording_error ? `■ ${m.recording_error}` : ""));
     const banner = document.getElementById("banner");
     const mine = m.roles.assistant === "person" && control;
     banner.hidden = !(mine && (m.failsafe.assistant_stale || m.failsafe.assistant_latched));

@@ -61,7 +61,7 @@ function frame() {
     setText("steering", STEERING[m.steering] + (m.takeover ? " (took over)" : ""));
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
-    setText("recording", m.recording ? `● recording ${m.recording}` : "");
+    setText("recording", m.recording ? `● recording ${m.recording}` : (m.recording_error ? `■ ${m.recording_error}` : ""));
     const banner = document.getElementById("banner");
     const stale = m.failsafe.driver_stale, lost = m.failsafe.assistant_stale, latched = m.failsafe.driver_latched;
     banner.hidden = !(stale || lost || latched);
