@@ -2,12 +2,16 @@
 failsafes. Everything here is a pure function or a small class with the clock passed in, so it is tested
 without a server.
 
+- **Hosts**: every request and WebSocket must name the server in its ``Host`` (loopback, ``--host``,
+  ``--allow-host``) and a browser's ``Origin`` must be a page of one of those names on the same port
+  (:class:`AllowedHosts`, :class:`HostGuard`): against DNS rebinding and cross-site WebSocket hijacking.
 - **Token**: a random token is made at start and printed in the page's URL; every *control* connection (a
-  WebSocket that may send commands) must present it (:func:`token_matches`, :func:`require_token`). View-only
-  connections need none and can send nothing that acts.
-- **Validation**: every message is parsed strictly (:func:`parse_message`): JSON without NaN or infinity, a
-  size limit, known fields of the right types; sticks are clamped to the joystick square (:func:`clamp_stick`)
-  and a stick with a non-finite value is refused outright.
+  WebSocket that may send commands) and every route that acts or reveals anything must present it
+  (:func:`token_matches`, :func:`presented_token`, :func:`require_token`). View-only connections need none and
+  can send nothing that acts.
+- **Validation**: every message is parsed strictly (:func:`parse_message`, :func:`parse_json`): JSON without NaN
+  or infinity, a size limit in bytes, known fields of the right types; sticks are clamped to the joystick
+  square (:func:`clamp_stick`) and a stick with a non-finite value is refused outright.
 - **Rate**: a token bucket per connection (:class:`RateLimiter`) drops messages that come too often.
 - **Failsafes** (:class:`LinkMonitor`): an input is *fresh* while it is younger than 300 ms, measured from when
   the server sent the newest tick the page had seen when it sent the input, so a page that lags is as stale as
