@@ -97,10 +97,10 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
                        json={"goal": 9}).status_code == 409  # not played yet
     shown, times = {}, {}
     for k in range(session["trials"]):
-        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}").json()
+        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}", headers=headers).json()
         assert "goal" not in trial and "frames" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]
         frames, reply = play(client, sid, k, frames_before=2 + k)
-        stand = client.get(f"/study/api/sessions/{sid}").json()
+        stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
         assert stand["next"] == k and stand["takeovers"] == {str(k): reply["time"]}  # what a reloaded page resumes
         assert [f["i"] for f in frames] == list(range(len(frames)))
         assert reply["time"] == frames[-1]["t"] and not reply["ended"]  # the last frame shown is the take-over
@@ -115,7 +115,8 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
         assert answer.status_code == 200, answer.text
         assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
-    assert client.get(f"/study/api/sessions/{sid}").json() == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
+    stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
+    assert stand == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
     again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
     with pytest.raises(WebSocketDisconnect) as closed:  # and played once only
@@ -134,7 +135,7 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
     assert [r["combination"] for r in summary] == list(COMBINATIONS) and all(int(r["n"]) == 1 for r in summary)
     text = (tmp_path / "summary.md").read_text()
     assert "IIHS" in text and f"| {sid} |" in text
-    assert client.get("/study/api/summary").json()["combinations"][0]["n"] == 1
+    assert client.get("/study/api/summary", headers=headers).json()["combinations"][0]["n"] == 1
 
 
 def test_bad_answers_are_refused(drives, tmp_path):
@@ -147,8 +148,8 @@ def test_bad_answers_are_refused(drives, tmp_path):
     assert client.post(url, headers=headers, json={"goal": "nine"}).status_code == 422
     assert client.post(url, headers=headers, content=b'{"goal": NaN}').status_code == 422
     assert client.post(url, headers=headers, json={}).status_code == 422
-    assert client.get(f"/study/api/sessions/{sid}/trials/99").status_code == 404
-    assert client.get("/study/api/sessions/nobody/trials/0").status_code == 404
+    assert client.get(f"/study/api/sessions/{sid}/trials/99", headers=headers).status_code == 404
+    assert client.get("/study/api/sessions/nobody/trials/0", headers=headers).status_code == 404
     assert client.post(url, headers=headers, json={"goal": 9}).status_code == 200
 
 
@@ -310,10 +311,48 @@ def test_mount_study_without_a_server_builds_the_default_stimuli(tmp_path):
     """What `lad serve` does: mount_study(app, token=, out_dir=) alone; the default drives are made on first use."""
     app = FastAPI()
     assert mount_study(app, token=TOKEN, out_dir=tmp_path) is None
-    client = TestClient(app)
+    client = TestClient(app, headers={"X-Lad-Token": TOKEN})
     assert client.get("/study/api/map").json()["cells"]
     session = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()
     assert session["trials"] == 20
     trial = client.get(f"/study/api/sessions/{session['id']}/trials/0").json()
     assert [g["id"] for g in trial["goals"]] == [1, 2, 4, 5, 6, 7, 8, 9, 10]
     assert len(list((tmp_path / "stimuli").glob("*.npz"))) == 18
+
+
+def test_an_answer_on_a_full_disk_is_refused_with_507_and_nothing_written_is_lost(drives, tmp_path):
+    """/dev/full stands in for the full disk: every write to it fails with ENOSPC."""
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    headers = {"X-Lad-Token": TOKEN}
+    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    for k in (0, 1):
+        play(client, sid, k)
+    url = f"/study/api/sessions/{sid}/trials/{{k}}/answer"
+    assert client.post(url.format(k=0), headers=headers, json={"goal": 9}).status_code == 200
+    participant = tmp_path / f"participant-{sid}.csv"
+    before = participant.read_text()
+    full = participant.with_name(participant.name + ".tmp")
+    full.symlink_to("/dev/full")
+    reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
+    assert reply.status_code == 507, reply.text
+    assert str(participant) in reply.json()["detail"] and "No space left" in reply.json()["detail"]
+    assert participant.read_text() == before and 1 not in server.sessions[sid].results  # not counted
+    full.unlink(missing_ok=True)
+    (tmp_path / "summary.csv.tmp").symlink_to("/dev/full")  # room for the answer, none for the summary
+    reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
+    assert reply.status_code == 507 and "was recorded" in reply.json()["detail"]
+    assert len(list(csv.DictReader(participant.open()))) == 2
+    (tmp_path / "summary.csv.tmp").unlink(missing_ok=True)
+
+
+def test_the_csv_has_times_to_the_millisecond(drives, tmp_path):
+    app, server = make_app(drives, tmp_path)
+    client = TestClient(app)
+    headers = {"X-Lad-Token": TOKEN}
+    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    play(client, sid, 0)
+    assert client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9}).is_success
+    row = next(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
+    for name in ("takeover_time", "duration"):
+        assert len(row[name].partition(".")[2]) <= 3, row[name]  # not 34.30000000000022
