@@ -21,6 +21,11 @@ from lad.evaluate.campaign.assistive import (
     _driver_table,
     _interval,
     _summary_table,
+    cap_text,
+    capped,
+    check_lap_cap,
+    finished_text,
+    lap_records,
     save_lap_dots_png,
 )
 from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
@@ -47,9 +52,18 @@ class LadOptions:
         collect_help_policy: when the driver asks for help while recording (samples with help weigh 10×).
         seeds: training seeds per reference driver (thesis: predictive MSE over 10 seeds).
         other_seeds: training seeds for the other drivers.
-        epochs, patience, learning_rate, max_train_samples: GLAD's training (early stopping on validation).
+        collect_random_goals: with it, each course's lap is this many random goals (thesis §4.2: "an endless
+            list of goals ... for approximately 10 minutes"); a lap cut by ``collect_max_lap_time`` before
+            its last goal still gives every sample it drove.
+        epochs, patience, learning_rate, max_train_samples: GLAD's training (early stopping on validation;
+            ``max_train_samples`` 0: every training sample).
+        weighting: the train jobs' sample weights: ``dataset`` (help : no help) or ``lupi`` (those times the
+            agreement of the demonstrator with the privileged ``lupi_signal``; :mod:`lad.learn.lupi`).
         course, track, goals: where the assistive laps are driven (the unseen test course).
-        laps: assistive laps per driver and assistant (thesis: 5); ``max_lap_time`` [s].
+        laps: assistive laps per driver and assistant (thesis: 5), side by side with their own draws.
+        max_lap_time: [s] the optimal driver's cap, and everyone's when ``lap_cap_factor`` is 0.
+        lap_cap_factor: if positive, every other lap's cap is this × the optimal driver's longest lap on the
+            same goals (a job of the campaign); unfinished laps are censored at the cap and counted.
         help_policy: when the driver asks for help while assisted (thesis: always on).
         personalisation: drivers of table 5.3's swap matrix (default: the reference drivers).
         references: driver -> thesis table whose published values are printed beside ours.
@@ -71,11 +85,14 @@ class LadOptions:
     patience: int = 5
     learning_rate: float = 1e-3
     max_train_samples: int = 0
+    weighting: str = "dataset"
+    lupi_signal: str = "privileged.intended"
     course: str = "test"
     track: int = 1
     goals: tuple[int, ...] = ()
     laps: int = 5
     max_lap_time: float = 600.0
+    lap_cap_factor: float = 0.0
     help_policy: str = "always"
     personalisation: tuple[str, ...] = ()
     references: dict = field(default_factory=lambda: {"driver-1": "table-5.1", "driver-2": "table-5.2"})
@@ -83,6 +100,9 @@ class LadOptions:
     def __post_init__(self) -> None:
         if self.demonstrator not in ("simulated", "remote"):
             raise ConfigError("lad", "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
+        check_lap_cap("lad", self.max_lap_time, self.lap_cap_factor)
+        if self.weighting not in ("dataset", "lupi"):
+            raise ConfigError("lad", "weighting", self.weighting, "'dataset' or 'lupi' (with lupi_signal)")
         if not self.drivers or not self.train_courses:
             raise ConfigError("lad", "drivers/train_courses", (self.drivers, self.train_courses), "non-empty lists")
         for name in ("seeds", "other_seeds", "epochs", "patience", "laps", "collect_laps"):
@@ -110,6 +130,7 @@ class LadOptions:
         return AssistiveOptions(course=self.course, track=self.track, goals=self.goals, drivers=self.drivers,
                                 assistants=("none", LAD), optimal=True, laps=self.laps, seeds=1,
                                 help_policy=self.help_policy, max_lap_time=self.max_lap_time,
+                                lap_cap_factor=self.lap_cap_factor,
                                 references={d: t for d, t in self.references.items() if d in self.drivers})
 
 
@@ -130,23 +151,26 @@ def _plan(o: LadOptions, ctx: ExperimentContext) -> _Plan:
                                                 help_policy=o.collect_help_policy) for c in courses}
         data = dataset_job(collects, train=list(o.train_courses), validation=[o.validation_course],
                            test=[o.test_course], label=f"{ctx.name}: dataset of {driver}+{o.demonstrator}")
+        weighting = {"weighting": "lupi", "lupi_signal": o.lupi_signal} if o.weighting == "lupi" else {}
         trains[driver] = [glad_job(data, replicate=s, epochs=o.epochs, patience=o.patience,
                                    learning_rate=o.learning_rate, max_train_samples=o.max_train_samples,
-                                   label=f"{ctx.name}: GLAD for {driver} (seed {s})")
+                                   extra=weighting, label=f"{ctx.name}: GLAD for {driver} (seed {s})")
                           for s in range(o.seeds_of(driver))]
         models[driver] = select_job(trains[driver], label=f"{ctx.name}: select {driver}'s model")
     where = {"goals": list(o.goals)} if o.goals else {"track": o.track}
     base = {"course": o.course, **where, "help_policy": o.help_policy, "laps": o.laps, "max_lap_time": o.max_lap_time,
             "wheelchair": ctx.wheelchair, "campaign_seed": ctx.seed, "replicate": 0}
-    laps[(OPTIMAL, "none")] = Job("evaluate", {**base, "driver": OPTIMAL, "assistant": "none"},
-                                  label=f"{ctx.name}: optimal")
+    optimal = laps[(OPTIMAL, "none")] = Job("evaluate", {**base, "driver": OPTIMAL, "assistant": "none"},
+                                            label=f"{ctx.name}: optimal")
     pairs = [(d, d) for d in o.drivers] + [(d, m) for d in o.swap_drivers for m in o.swap_drivers if m != d]
     for driver in o.drivers:
-        laps[(driver, "none")] = Job("evaluate", {**base, "driver": driver, "assistant": "none"},
-                                     label=f"{ctx.name}: {driver} unassisted")
+        params, deps = capped({**base, "driver": driver, "assistant": "none"}, optimal, o.lap_cap_factor)
+        laps[(driver, "none")] = Job("evaluate", params, deps, label=f"{ctx.name}: {driver} unassisted")
     for driver, model in pairs:
-        laps[(driver, model)] = Job("evaluate", {**base, "driver": driver, "assistant": "learned", "model_of": model},
-                                    {"model": models[model]}, label=f"{ctx.name}: {driver} + {model}'s model")
+        params, deps = capped({**base, "driver": driver, "assistant": "learned", "model_of": model}, optimal,
+                              o.lap_cap_factor)
+        laps[(driver, model)] = Job("evaluate", params, {"model": models[model], **deps},
+                                    label=f"{ctx.name}: {driver} + {model}'s model")
     return _Plan(trains, models, laps)
 
 
@@ -161,10 +185,10 @@ def _lap_rows(o: LadOptions, ctx: ExperimentContext, p: _Plan) -> list[dict]:
     rows = []
     for (driver, model), job in p.laps.items():
         assistant = "none" if model == "none" else (LAD if model == driver else f"model of {model}")
-        for lap in ctx.result(job).value["laps"]:
-            rows.append({"experiment": ctx.name, "demonstrator": o.demonstrator, "course": o.course, "driver": driver,
-                         "assistant": assistant, "model_of": model, "seed": 0, "lap": lap["lap"],
-                         "finished": lap["finished"], **{m: lap[m] for m in METRICS}})
+        for lap in lap_records(ctx.result(job).value, job.params):
+            rows.append({"experiment": ctx.name, "demonstrator": o.demonstrator, "weighting": o.weighting,
+                         "course": o.course, "driver": driver, "assistant": assistant, "model_of": model, "seed": 0,
+                         **lap})
     return rows
 
 
@@ -209,14 +233,17 @@ def _personalisation(o: LadOptions, ctx: ExperimentContext, laps: list[dict]) ->
     drivers = o.swap_drivers
     numbers = {d: int(d.rsplit("-", 1)[1]) if d.rsplit("-", 1)[-1].isdigit() else None for d in drivers}
     with_ref = all(numbers[d] in (1, 2) for d in drivers) and o.demonstrator == "simulated"
-    columns = ["metric", "driver", *(f"{m}'s model" for m in drivers)]
+    columns = ["metric", "driver", "finished (unassisted; " + "; ".join(f"{m}'s model" for m in drivers) + ")",
+               *(f"{m}'s model" for m in drivers)]
     if with_ref:
         columns += [f"thesis: model {numbers[m]} (ref.)" for m in drivers]
     rows, records = [], []
     for metric in METRICS:
         for driver in drivers:
             alone = [r[metric] for r in laps if r["driver"] == driver and r["model_of"] == "none"]
-            row = [LABELS[metric], driver]
+            finished = "; ".join(finished_text([r for r in laps if r["driver"] == driver and r["model_of"] == m])
+                                 for m in ("none", *drivers))
+            row = [LABELS[metric], driver, finished]
             for model in drivers:
                 helped = [r[metric] for r in laps if r["driver"] == driver and r["model_of"] == model]
                 improvement = lad_improvement(estimate(alone).mean, estimate(helped).mean)
@@ -234,21 +261,49 @@ def _personalisation(o: LadOptions, ctx: ExperimentContext, laps: list[dict]) ->
             rows.append(row)
     return Table(f"{ctx.name}-personalisation", "Table 5.3 style: LAD improvement of each driver with each driver's "
                  "model (own model in bold)", columns, rows,
-                 f"improvement = (unassisted − assisted) / unassisted of the mean over n = {o.laps} laps each; "
+                 f"improvement = (unassisted − assisted) / unassisted of the mean over n = {o.laps} laps each, "
+                 "every lap counted (an unfinished lap's lap time is censored at the cap); "
                  "* marks p < 0.05 in a one-sided Welch t-test that the model lowers the metric; p shown. "
                  + ("Columns marked (ref.) are the reference thesis' published table 5.3, not ours." if with_ref
                     else "No published values for these drivers/demonstrator."), records)
 
 
+TICK = 0.1  # [s] a recorded sample: the triad's tick, 10 Hz
+
+
+def _demonstrations(o: LadOptions, ctx: ExperimentContext, p: _Plan) -> Table:
+    """Minutes of demonstrations per driver and course (the thesis drove about 10 minutes per course, §4.2)."""
+    rows, records = [], []
+    for driver, jobs in p.trains.items():
+        dataset = jobs[0].deps["dataset"]
+        for collect in dataset.deps.values():
+            bags = ctx.result(collect).value["bags"]
+            seconds = sum(lap["ticks"] for lap in bags) * TICK
+            course = collect.params["courses"][0]
+            split = ("train" if course in o.train_courses else "validation" if course == o.validation_course
+                     else "test")
+            rows.append([driver, course, split, f"{sum(lap['finish_time'] is not None for lap in bags)}/{len(bags)}",
+                         f"{seconds / 60:.1f}"])
+            records.append({"driver": driver, "demonstrator": o.demonstrator, "course": course, "split": split,
+                            "laps": len(bags), "finished": sum(lap["finish_time"] is not None for lap in bags),
+                            "seconds": seconds})
+    return Table(f"{ctx.name}-demonstrations", "Demonstrations recorded per driver and course", ["driver", "course",
+                 "split", "laps finished", "minutes"], rows,
+                 f"{o.collect_laps} lap(s) per course"
+                 + (f" of {o.collect_random_goals} random goals" if o.collect_random_goals else
+                    f" of track {o.collect_track}") + f", cut at {o.collect_max_lap_time:g} s; minutes of driving "
+                 f"recorded at 10 Hz (the thesis: about 10 minutes per course, §4.2).", records)
+
+
 def report(o: LadOptions, ctx: ExperimentContext, jobs: list[Job]) -> Section:
-    """Predictive MSE, tables 5.1/5.2 per driver, the summary, fig. 5.10 and table 5.3."""
+    """Demonstrations, predictive MSE, tables 5.1/5.2 per driver, the summary, fig. 5.10 and table 5.3."""
     p = _plan(o, ctx)
     laps = _lap_rows(o, ctx, p)
     a = o.assistive()
     own = [r for r in laps if r["model_of"] in ("none", r["driver"]) or r["driver"] == OPTIMAL]
     predictive, per_seed = _predictive(o, ctx, p)
     tables = [Table(f"{ctx.name}-laps", "Every lap", list(laps[0]), [], "one row per lap", laps, shown=False),
-              predictive, per_seed, _summary_table(a, ctx, own)]
+              _demonstrations(o, ctx, p), predictive, per_seed, _summary_table(a, ctx, own)]
     claims = []
     for driver in o.drivers:
         table, found = _driver_table(a, ctx, own, driver)
@@ -260,19 +315,27 @@ def report(o: LadOptions, ctx: ExperimentContext, jobs: list[Job]) -> Section:
     save_lap_dots_png(a, own, figure)
     significant = sum(1 for c in claims if c[3])
     where = f"goals {list(o.goals)}" if o.goals else f"track {o.track}"
+    optimal = ctx.result(p.laps[(OPTIMAL, "none")]).value
+    weighting = (f" with LUPI weights (privileged signal {o.lupi_signal})" if o.weighting == "lupi" else "")
+    cap_note = o.max_train_samples
     text = [f"Demonstrations by the {o.demonstrator} assistant for {len(o.drivers)} driver(s) on "
             f"{', '.join(o.train_courses)} (training), {o.validation_course} (early stopping and model choice) and "
             f"{o.test_course} (predictive test): {o.collect_laps} lap(s) per course, cut at "
             f"{o.collect_max_lap_time:g} s. GLAD trained with {o.seeds} seed(s) for "
             f"{', '.join(d for d in o.drivers if d in o.references) or 'no driver'} and {o.other_seeds} for the others "
-            f"(at most {o.epochs} epochs, patience {o.patience}); the seed with the lowest validation loss drives.",
-            f"Assistive laps: {o.laps} per driver and assistant on {o.course}, {where}, help '{o.help_policy}', cut at "
-            f"{o.max_lap_time:g} s. LAD improves {significant} of {len(claims)} (driver, metric) comparisons with the "
-            "unassisted driver at p < 0.05 (one-sided Welch t-test); the tables say which."]
+            f"(at most {o.epochs} epochs, patience {o.patience}"
+            + (f", at most {cap_note:,} training samples" if cap_note else ", on every training sample")
+            + f"){weighting}; the seed with the lowest validation loss drives.",
+            f"Assistive laps: {o.laps} per driver and assistant on {o.course}, {where}, help '{o.help_policy}', "
+            f"{cap_text(o, optimal)}; {sum(not r['finished'] for r in own)} of {len(own)} laps unfinished, "
+            f"censored at the cap and counted in every table. LAD improves {significant} of {len(claims)} (driver, "
+            "metric) comparisons with the unassisted driver at p < 0.05 (one-sided Welch t-test); the tables say "
+            "which, and their power lines how large an improvement these n could detect."]
     caption = (f"One dot per lap (n = {o.laps} per driver and assistant), one panel per metric, as the thesis' "
                f"fig. 5.10; 'LAD' is each driver's own model trained on the {o.demonstrator} assistant's "
-               "demonstrations.")
-    return Section(f"LAD with GLAD models, demonstrations by the {o.demonstrator} assistant ({ctx.name})", text,
+               "demonstrations. An open triangle is an unfinished lap, its lap time censored at the cap.")
+    return Section(f"LAD with GLAD models{weighting}, demonstrations by the {o.demonstrator} assistant ({ctx.name})",
+                   text,
                    tables, [Figure(figure, "Fig. 5.10: every lap, every driver, with and without LAD", caption)])
 
 

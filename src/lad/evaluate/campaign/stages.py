@@ -91,13 +91,33 @@ def build_dataset_job(ctx: JobContext) -> dict:
     return {"dataset": "dataset", "frames": int(ds.info["total_frames"]), "splits": splits}
 
 
+def lap_cap(reference: JobResult, factor: float) -> float:
+    """[s] a lap-time cap of ``factor`` × the longest lap of a finished ``evaluate`` job (the optimal driver's
+    laps on the same course and goals): every lap of that reference counts, so the cap is at least ``factor``
+    times each of them.
+
+    Raises:
+        ConfigError: ``factor`` is not positive, or a reference lap did not finish (its time is unknown).
+    """
+    if not factor > 0:
+        raise ConfigError("evaluate", "lap_cap_factor", factor, "a positive multiple of the reference lap time")
+    times = [lap["lap_time"] for lap in reference.value["laps"]]
+    if not times or any(t is None for t in times):
+        raise ConfigError("evaluate", "lap_cap", f"{sum(t is None for t in times)} of {len(times)} reference laps "
+                          "unfinished", "a reference (the optimal driver) that finishes every lap: raise its "
+                          "max_lap_time")
+    return float(factor) * max(times)
+
+
 @register_job_kind("evaluate", units=lambda params: int(params.get("laps", 1)),
                    summary="laps of a driver with an assistant; the assistive metrics per lap")
 def evaluate(ctx: JobContext) -> dict:
     """Laps of one driver with one assistant: ``course``, ``goals`` (goal ids) or ``track``, ``driver``,
     ``assistant``, ``help_policy``, ``laps`` (side by side), ``wheelchair``, ``max_lap_time`` [s],
-    ``arbitration``, ``safety``. Returns the four assistive metrics per lap (``None`` where a lap did not
-    finish) and whether each lap finished."""
+    ``arbitration``, ``safety``. With ``lap_cap_factor`` and a dependency named ``lap_cap`` (an ``evaluate``
+    job of the optimal driver on the same goals), the cap is that factor × its longest lap
+    (:func:`lap_cap`) instead of ``max_lap_time``. Returns the four assistive metrics per lap (``None`` where a
+    lap did not finish), whether each lap finished, and the cap [s] it ran with."""
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
     from lad.control.safety import SafetyConfig
@@ -123,9 +143,11 @@ def evaluate(ctx: JobContext) -> dict:
                                 f"nor registered with register_assistant_loader")
         assistant = _LOADERS[assistant_name](ctx.inputs["model"], p)
     laps = int(p.get("laps", 1))
+    cap = (lap_cap(ctx.inputs["lap_cap"], float(p["lap_cap_factor"])) if "lap_cap_factor" in p
+           else float(p.get("max_lap_time", 600.0)))
     config = TriadConfig(arbitration=ArbitrationConfig(mode=p.get("arbitration", "ask_for_help")),
                          safety=SafetyConfig(mode=p.get("safety", "collision_avoidance")),
-                         max_lap_time=float(p.get("max_lap_time", 600.0)), record_scans=False)
+                         max_lap_time=cap, record_scans=False)
     seat = Seat(driver=p["driver"], assistant=assistant, help_policy=HelpPolicy(kind=p.get("help_policy", "always")))
     triad = Triad(course, spec, [seat] * laps, config, make_remote=make_remote)
     segments = len(goals) - 1
@@ -133,4 +155,4 @@ def evaluate(ctx: JobContext) -> dict:
     metrics = lap_metrics(trace)
     return {"laps": [{"lap": b + 1, "finished": bool(np.isfinite(metrics["lap_time"][b])),
                       **{name: finite_or_none(metrics[name][b]) for name in METRICS}} for b in range(laps)],
-            "ticks": int(trace.time.shape[0])}
+            "ticks": int(trace.time.shape[0]), "max_lap_time": cap}

@@ -95,7 +95,8 @@ def train(ctx: JobContext) -> dict:
 
     Parameters: ``model`` (``glad`` or a baseline of :data:`lad.learn.baselines.MODELS`), ``replicate`` (the
     training seed comes from the job's seed, so replicates differ), ``epochs``, ``patience``,
-    ``learning_rate``, ``max_train_samples``, ``equal_to`` (dependency names: cap the training samples to the
+    ``learning_rate``, ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights,
+    :class:`lad.learn.train.TrainConfig`), ``equal_to`` (dependency names: cap the training samples to the
     smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
     baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
@@ -122,7 +123,8 @@ def train(ctx: JobContext) -> dict:
         epochs = int(p.get("epochs", EPOCHS))
         config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", 5)),
                              learning_rate=float(p.get("learning_rate", 1e-3)), seed=seed, threads=1,
-                             max_train_samples=cap)
+                             max_train_samples=cap, weighting=p.get("weighting", "dataset"),
+                             lupi_signal=p.get("lupi_signal", "privileged.intended"))
         result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
                             extra_config={"dataset": str(dataset_path(ctx.inputs["dataset"]))})
