@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import typer
@@ -45,11 +47,11 @@ def run(
 
     the_spec = load_spec(spec)
     run_with_progress(the_spec, out or Path("out/campaign") / the_spec.name, executor=executor, workers=workers,
-                      ray_address=ray_address)
+                      ray_address=ray_address, command=" ".join(["lad", "campaign", "run", *sys.argv[3:]]))
 
 
 def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ray_address: str | None,
-                      console: Console | None = None):
+                      console: Console | None = None, command: str | None = None):
     """Run ``spec`` in ``out`` with progress bars for jobs and for laps and epochs (those of finished jobs and
     those that running jobs have reported so far); print the summary, the time per stage and where the report is.
     Returns the :class:`~lad.evaluate.campaign.RunSummary`."""
@@ -68,7 +70,7 @@ def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ra
             bar.update(laps, total=p.units_total, completed=p.units_done)
 
         summary = run_campaign(spec, out, executor=executor, workers=workers, ray_address=ray_address,
-                               on_progress=show)
+                               on_progress=show, command=command)
     console.print(f"{summary.jobs} jobs: {summary.ran} run, {summary.cached} from the cache, "
                   f"in {summary.seconds:.1f} s on {executor}")
     stages = stage_times(out)
@@ -115,3 +117,109 @@ def specs() -> None:
     console.print(f"built-in specs ({SPECS_DIR}): " + ", ".join(builtin_specs()))
     console.print("experiment kinds: " + "; ".join(f"{k.name} ({k.summary})" for k in experiment_kinds()))
     console.print("job kinds: " + "; ".join(f"{k.name} ({k.summary})" for k in job_kinds()))
+
+
+def print_size(spec, console: Console, *, workers: int | None = None, train_rate: float | None = None,
+               out: Path | None = None, measure_caps: bool = False) -> None:
+    """Print the size of ``spec`` without running it: per experiment and job kind the jobs, laps, driving,
+    GLAD models and their samples, and a rough time (:mod:`lad.evaluate.campaign.sizing`). With
+    ``measure_caps``, first drive the optimal driver's reference laps (cached in ``out``, where the real run
+    finds them) so that the lap caps are known."""
+    from lad.evaluate.campaign import JobStore, code_version, make_executor, run_graph, topological
+    from lad.evaluate.campaign.runner import plan_campaign
+    from lad.evaluate.campaign.sizing import Rates, campaign_size, reference_jobs, total_estimate
+
+    rates = Rates(train=train_rate) if train_rate else Rates()
+    version = code_version()
+    planned = [(ctx.name, jobs) for ctx, _, jobs in plan_campaign(spec, out or Path("."), version)]
+    references = reference_jobs(planned)
+    if measure_caps and references:
+        if out is None:
+            raise typer.BadParameter("--measure-caps needs --out (the run directory that keeps the laps)")
+        console.print(f"driving the {len(references)} reference job(s) of the lap caps into {out} ...")
+        run_graph(topological(references, version), JobStore(out), make_executor("local", workers=workers),
+                  version=version)
+    sizes = campaign_size(planned, rates, out)
+    if references:
+        store = JobStore(out) if out is not None else None
+        known = [r for r in references if store is not None and store.done(r.key_with(version))]
+        laps = [max(lap["lap_time"] or float("inf") for lap in store.load(r.key_with(version)).value["laps"])
+                for r in known] if store is not None else []
+        console.print(f"lap caps: a multiple of the optimal driver's lap in {len(references)} reference job(s), "
+                      + (f"{len(known)} of them driven already (longest optimal lap: "
+                         + ", ".join(f"{t:.1f} s" for t in laps) + ")" if known else
+                         "none driven yet: the bounds below use the reference's own cap × the factor "
+                         "(--measure-caps --out RUN drives them first, in seconds)"))
+    table = Table(title=f"campaign {spec.name}: size before running (upper bounds)", title_justify="left",
+                  show_lines=False, pad_edge=False)
+    for column in ("experiment", "kind", "jobs", "laps", "driving [min]", "GLAD models", "baseline fits",
+                   "samples per model", "samples × epochs", "work [min]"):
+        table.add_column(escape(column), justify="left" if column in ("experiment", "kind") else "right")
+    for s in sizes:
+        table.add_row(s.experiment, s.kind, str(s.jobs), str(s.laps or ""), f"{s.driving / 60:,.0f}" if s.driving
+                      else "", str(s.models or ""), str(s.fits or ""), f"{s.samples:,}" if s.samples else "",
+                      f"{s.sample_epochs:,}" if s.sample_epochs else "", f"{s.estimate / 60:,.1f}")
+    console.print(table)
+    n = workers or os.cpu_count() or 1
+    by_kind: dict[str, float] = {}
+    for s in sizes:
+        by_kind[s.kind] = by_kind.get(s.kind, 0.0) + s.estimate
+    console.print(f"{sum(s.jobs for s in sizes)} jobs; work by kind: " + ", ".join(
+        f"{kind} {seconds / 60:,.1f} min" for kind, seconds in by_kind.items()))
+    console.print(f"estimate: about {total_estimate(sizes, n) / 60:,.0f} min on {n} worker(s), at {rates.drive:g} "
+                  f"simulated s per s driving, {rates.train:,.0f} GLAD samples/s (--train-rate), "
+                  f"{rates.baseline_fit:g} s per baseline fit, per worker; upper bounds of laps (to the cap) and "
+                  "epochs (no early stopping), so the run is usually shorter; numba compiling from cold adds about "
+                  "a minute per worker.")
+
+
+@app.command("plan")
+def plan(
+    spec: str = typer.Argument(..., help="A campaign spec YAML file, or a built-in spec's name (lad campaign specs)."),
+    workers: int = typer.Option(None, min=1, help="Workers the estimate spreads the work over (default: cores)."),
+    train_rate: float = typer.Option(None, min=1, help="GLAD samples/s of one worker for the estimate "
+                                     "(default 1,800; `lad bench train` measures it)."),
+    out: Path = typer.Option(None, help="A run directory of this spec: its finished jobs make lap caps exact."),
+    measure_caps: bool = typer.Option(False, "--measure-caps", help="Drive the optimal driver's reference laps "
+                                      "first (into --out; the real run reuses them) so the lap caps are exact."),
+) -> None:
+    """The size of a campaign before running it: jobs, laps, minutes of driving, GLAD models and samples per
+    model, and a rough time estimate. Nothing runs.
+
+    Examples:
+
+      lad campaign plan reproduce-full
+
+      lad campaign plan my-spec.yaml --workers 8 --train-rate 6000
+
+      lad campaign plan reproduce-full --measure-caps --out out/reproduce/full
+    """
+    from lad.evaluate.campaign import load_spec
+
+    print_size(load_spec(spec), Console(width=max(Console().width, 150)), workers=workers, train_rate=train_rate,
+               out=out, measure_caps=measure_caps)
+
+
+@app.command("report")
+def report(
+    directory: Path = typer.Argument(..., help="A finished campaign run directory."),
+    results: Path = typer.Option(None, help="Also write the results page here (e.g. docs/results.md), its "
+                                 "figures beside it in <stem>-figures/."),
+) -> None:
+    """Write a finished run's report again from its jobs (after a change to a report-only module), and
+    optionally the project's results page with the command, date and machine of the run.
+
+    Examples:
+
+      lad campaign report out/reproduce/full --results docs/results.md
+
+      lad campaign report out/campaign/assistive
+    """
+    from lad.evaluate.campaign.results import write_results
+    from lad.evaluate.campaign.runner import report_campaign
+
+    console = Console()
+    paths, sections = report_campaign(directory)
+    console.print(f"report: {paths['html']}\n        {paths['markdown']}")
+    if results is not None:
+        console.print(f"results page: {write_results(directory, results, sections)}")

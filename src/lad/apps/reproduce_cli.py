@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import typer
@@ -12,8 +13,10 @@ PROFILES = {"quick": "reproduce-quick", "full": "reproduce-full", "tiny": "repro
 
 
 def reproduce_profile(profile: str, out: Path | None = None, *, executor: str = "local", workers: int | None = None,
-                      ray_address: str | None = None, console: Console | None = None):
-    """Run (or resume) the built-in spec of ``profile`` with progress bars; returns its RunSummary.
+                      ray_address: str | None = None, console: Console | None = None, results: Path | None = None,
+                      command: str | None = None):
+    """Run (or resume) the built-in spec of ``profile`` with progress bars, and write the results page
+    ``results`` if given; returns its RunSummary.
 
     Raises:
         InputError: an unknown profile.
@@ -27,8 +30,16 @@ def reproduce_profile(profile: str, out: Path | None = None, *, executor: str = 
     spec = load_spec(PROFILES[profile])
     console = console or Console()
     console.print(f"lad reproduce --profile {profile}: {spec.description}")
-    return run_with_progress(spec, out or Path("out/reproduce") / profile, executor=executor, workers=workers,
-                             ray_address=ray_address, console=console)
+    out = out or Path("out/reproduce") / profile
+    summary = run_with_progress(spec, out, executor=executor, workers=workers, ray_address=ray_address,
+                                console=console, command=command or f"lad reproduce --profile {profile} --out {out}")
+    if results is not None:
+        from lad.evaluate.campaign.results import write_results
+        from lad.evaluate.campaign.runner import report_campaign
+
+        _, sections = report_campaign(out)
+        console.print(f"results page: {write_results(out, results, sections)}")
+    return summary
 
 
 def reproduce(
@@ -39,6 +50,15 @@ def reproduce(
     workers: int = typer.Option(None, min=1, help="Processes (local) or CPUs of a local Ray (default: all cores)."),
     ray_address: str = typer.Option(None, help="A Ray cluster (auto, or ray://head:10001); without it "
                                     "--executor ray starts a local Ray."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Print the profile's size (jobs, laps, driving, GLAD "
+                                 "models and samples) and a time estimate; run nothing."),
+    train_rate: float = typer.Option(None, min=1, help="With --dry-run: GLAD samples/s of one worker (default "
+                                     "1,800; `lad bench train` measures it)."),
+    measure_caps: bool = typer.Option(False, "--measure-caps", help="With --dry-run: drive the optimal driver's "
+                                      "reference laps first (seconds; cached in --out for the real run) so the "
+                                      "lap caps in the estimate are exact."),
+    results: Path = typer.Option(None, help="After the run, also write the results page here (e.g. "
+                                 "docs/results.md), labelled with the profile, command, date and machine."),
 ) -> None:
     """Reproduce the thesis' experiments: figs. 5.7, 5.8, 5.10, tables 5.1–5.3 (perfect and remote
     demonstrators) and table 4.2, each beside the thesis' published values, in RUN/report.md and report.html.
@@ -51,7 +71,24 @@ def reproduce(
 
       lad reproduce --profile full --executor ray --ray-address auto --out /shared/reproduce
 
+      lad reproduce --profile full --dry-run          (its size and a time estimate; nothing runs)
+
+      lad reproduce --profile full --dry-run --measure-caps   (drives the optimal laps first: exact caps)
+
+      lad reproduce --profile full --results docs/results.md
+
     Demonstrations, datasets, trainings and laps are cached jobs: an interrupted run resumes where it stopped
     (run the same command again); `lad campaign status RUN` shows how far it got.
     """
-    reproduce_profile(profile, out, executor=executor, workers=workers, ray_address=ray_address)
+    if dry_run:
+        from lad.apps.campaign_cli import print_size
+        from lad.core.errors import InputError
+        from lad.evaluate.campaign import load_spec
+
+        if profile not in PROFILES:
+            raise InputError("lad reproduce", "--profile", profile, " | ".join(PROFILES))
+        print_size(load_spec(PROFILES[profile]), Console(width=max(Console().width, 150)), workers=workers,
+                   train_rate=train_rate, out=out or Path("out/reproduce") / profile, measure_caps=measure_caps)
+        return
+    reproduce_profile(profile, out, executor=executor, workers=workers, ray_address=ray_address, results=results,
+                      command=" ".join(["lad", "reproduce", *sys.argv[2:]]) if len(sys.argv) > 1 else None)

@@ -57,7 +57,7 @@ def canonical_json(value: Any) -> str:
 _SOURCE_SUFFIXES = (".py", ".yaml", ".yml", ".json", ".pgm", ".urdf", ".csv")
 _NOT_SOURCE = ("apps", "evaluate/campaign/specs", *(f"evaluate/campaign/{name}.py" for name in (
     "__init__", "assistive", "demonstrations", "executors", "experiments", "generalisation", "learned", "learning",
-    "reducers_grid", "references", "report", "runner", "spec", "stats")))
+    "reducers_grid", "references", "report", "results", "runner", "sizing", "spec", "stats")))
 
 
 def source_files(package: Path | None = None) -> list[Path]:

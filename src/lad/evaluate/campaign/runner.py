@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -59,9 +60,23 @@ def plan_campaign(spec: CampaignSpec, out: Path, version: str) -> list[tuple[Exp
     return planned
 
 
+def machine() -> dict:
+    """The machine a run ran on, for its report and results page: CPU model, cores, OS, Python."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "os": platform.platform(terse=True),
+            "python": platform.python_version()}
+
+
 def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "local", workers: int | None = None,
-                 ray_address: str | None = None, on_progress: Callable[[Progress], None] | None = None
-                 ) -> RunSummary:
+                 ray_address: str | None = None, on_progress: Callable[[Progress], None] | None = None,
+                 command: str | None = None) -> RunSummary:
     """Run (or resume) ``spec`` in ``out`` on ``executor`` and write the report.
 
     Args:
@@ -71,6 +86,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "local"
             ``workers`` CPUs).
         on_progress: called after every job event, and while jobs run as they report laps or epochs (a
             ``progress`` event; see :func:`~.executors.run_graph`): the CLI draws its progress bars from it.
+        command: the command line that ran it, kept in ``campaign.json`` for the results page.
 
     Raises:
         JobFailed: a job failed (the finished ones are kept: run again after fixing the cause).
@@ -88,21 +104,57 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "local"
     _atomic_write(out / "spec.yaml", spec.text)
     _atomic_write(out / PLAN, json.dumps({
         "name": spec.name, "source": spec.source, "code_version": version, "executor": executor,
-        "jobs": [{"key": key, "kind": job.kind, "label": job.describe(), "experiment": experiment_of[key],
-                  "units": job.units} for key, job in order]}, indent=1) + "\n")
+        "workers": workers or os.cpu_count(), "command": command, "started": time.strftime("%Y-%m-%d %H:%M UTC",
+                                                                                            time.gmtime()),
+        "machine": machine(), "jobs": [{"key": key, "kind": job.kind, "label": job.describe(),
+                                        "experiment": experiment_of[key], "units": job.units}
+                                       for key, job in order]}, indent=1) + "\n")
     store = JobStore(out)
     before = store.finished_keys()
     run_graph(order, store, make_executor(executor, workers=workers, ray_address=ray_address), version=version,
               on_progress=on_progress)
-    sections: list[Section] = [experiment.kind.report(experiment.options, ctx, jobs)
-                               for ctx, experiment, jobs in planned]
-    preamble = [spec.description] if spec.description else []
-    preamble.append(f"Code version {version}; campaign seed {spec.seed}; wheelchair {spec.wheelchair}; "
-                    f"{len(order)} jobs. Every number below is computed from this run directory's jobs/.")
-    paths = write_report(out, f"Campaign {spec.name}", preamble, sections)
+    paths, _ = _write(spec, out, planned, version, len(order))
     cached = sum(1 for key, _ in order if key in before)
     return RunSummary(out, paths["markdown"], paths["html"], len(order), len(order) - cached, cached,
                       time.perf_counter() - started)
+
+
+def _write(spec: CampaignSpec, out: Path, planned, version: str, jobs: int
+           ) -> tuple[dict[str, Path], list[Section]]:
+    sections: list[Section] = [experiment.kind.report(experiment.options, ctx, exp_jobs)
+                               for ctx, experiment, exp_jobs in planned]
+    preamble = [spec.description] if spec.description else []
+    preamble.append(f"Code version {version}; campaign seed {spec.seed}; wheelchair {spec.wheelchair}; "
+                    f"{jobs} jobs. Every number below is computed from this run directory's jobs/.")
+    return write_report(out, f"Campaign {spec.name}", preamble, sections), sections
+
+
+def report_campaign(out: str | Path) -> tuple[dict[str, Path], list[Section]]:
+    """Write the report of a finished run directory again from its jobs (after a change of a report-only
+    module: :mod:`.report`, :mod:`.assistive`, ...; their results stay valid); returns the report's paths and
+    the sections.
+
+    Raises:
+        NotFoundError: ``out`` holds no campaign.
+        InputError: some of its jobs are not finished under the current code (run the spec again).
+    """
+    from lad.core.errors import InputError, NotFoundError
+    from lad.evaluate.campaign.spec import parse_spec
+
+    out = Path(out)
+    if not (out / PLAN).is_file() or not (out / "spec.yaml").is_file():
+        raise NotFoundError(f"{out}: no {PLAN} and spec.yaml here; is it a campaign run directory?")
+    spec = parse_spec((out / "spec.yaml").read_text(encoding="utf-8"), str(out / "spec.yaml"))
+    version = code_version()
+    planned = plan_campaign(spec, out, version)
+    order = topological([job for _, _, jobs in planned for job in jobs], version)
+    missing = [job for key, job in order if not JobStore(out).done(key)]
+    if missing:
+        ran = json.loads((out / PLAN).read_text(encoding="utf-8"))["code_version"]
+        raise InputError(str(out), "jobs", f"{len(missing)} of {len(order)} unfinished under code {version}",
+                         f"a finished run: `lad campaign run {out / 'spec.yaml'} --out {out}` finishes it"
+                         + (f" (it ran with code {ran})" if ran != version else ""))
+    return _write(spec, out, planned, version, len(order))
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,21 @@
-# `lad reproduce --profile full`: the thesis' chapter-5 experiments and the chapter-4 grid at sizes measured to run
-# in about half an hour on two cores (docs/benchmarks.md). Against the thesis:
-#   - demonstrations: one lap of track 1 per course, cut at 150 s (the thesis drove whole laps);
-#   - GLAD: at most 12 epochs, patience 3, at most 2,000 training samples per model;
-#   - tables 5.1/5.2: 10 training seeds for drivers 1 and 2 (as the thesis), 2 for drivers 3-5; 5 laps of the
-#     whole test track 1 per driver and assistant (as the thesis), cut at 400 s;
-#   - fig. 5.8: 3 seeds per training set; table 4.2: the full 14 × 11 grid on 2,000 samples (GPs and SVRs on 300);
-#   - the remote demonstrator: drivers 1 and 2, 3 seeds each.
-# On a cluster (--executor ray) raise seeds, epochs and lap times: the jobs spread over every worker.
+# `lad reproduce --profile full`: the thesis' chapter-5 experiments at the thesis' sizes, and the chapter-4 grid.
+# Against the thesis (§4.2, §5.4):
+#   - demonstrations: one lap per course of 100 random goals (the thesis: "an endless list of goals ... for
+#     approximately 10 minutes"), cut at 610 s: at least 10 minutes per training course per driver, unless a
+#     lap reaches its last goal sooner (the report's demonstrations table gives the minutes recorded);
+#   - GLAD: trained on every training sample (no cap), at most 12 epochs, patience 3, 10 seeds for drivers 1-2
+#     (as the thesis) and 3 for drivers 3-5;
+#   - tables 5.1/5.2: 10 laps of the whole test track 1 per driver and model, side by side with their own draws;
+#     the cap is 3 × the optimal driver's longest lap there (its job runs first; its own cap is 400 s), and an
+#     unfinished lap is censored at the cap and counted in every table;
+#   - the remote (imperfect) demonstrator at the same sizes for drivers 1 and 2, once with the dataset's weights
+#     and once with LUPI weights (privileged signal: the driver's intended, goal-aware stick);
+#   - fig. 5.8: 3 seeds per training set; table 4.2: the full 14 × 11 grid on 2,000 samples (GPs and SVRs on 300)
+#     of one lap per course cut at 150 s (the chapter-4 grid, not the chapter-5 models).
+# `lad reproduce --profile full --dry-run` prints its size and a time estimate without running it. On a cluster
+# (--executor ray) the jobs spread over every worker.
 name: reproduce-full
-description: The thesis' experiments (figs. 5.7, 5.8, 5.10, tables 5.1-5.3, 4.2) at the full profile's size.
+description: The thesis' experiments (figs. 5.7, 5.8, 5.10, tables 5.1-5.3, 4.2) at the thesis' sizes (about 10 minutes of demonstrations per course, 10 laps per cell, a cap of 3x the optimal lap).
 seed: 0
 wheelchair: arta
 experiments:
@@ -28,28 +35,46 @@ experiments:
   lad:
     kind: lad
     drivers: [driver-1, driver-2, driver-3, driver-4, driver-5]
-    collect_max_lap_time: 150
+    collect_random_goals: 100
+    collect_max_lap_time: 610
     seeds: 10
-    other_seeds: 2
+    other_seeds: 3
     epochs: 12
     patience: 3
-    max_train_samples: 2000
     track: 1
-    laps: 5
+    laps: 10
     max_lap_time: 400
+    lap_cap_factor: 3
   lad-remote:
     kind: lad
     demonstrator: remote
     drivers: [driver-1, driver-2]
-    collect_max_lap_time: 150
-    seeds: 3
-    other_seeds: 1
+    collect_random_goals: 100
+    collect_max_lap_time: 610
+    seeds: 10
+    other_seeds: 3
     epochs: 12
     patience: 3
-    max_train_samples: 2000
     track: 1
-    laps: 5
+    laps: 10
     max_lap_time: 400
+    lap_cap_factor: 3
+  lad-remote-lupi:
+    kind: lad
+    demonstrator: remote
+    weighting: lupi
+    lupi_signal: privileged.intended
+    drivers: [driver-1, driver-2]
+    collect_random_goals: 100
+    collect_max_lap_time: 610
+    seeds: 10
+    other_seeds: 3
+    epochs: 12
+    patience: 3
+    track: 1
+    laps: 10
+    max_lap_time: 400
+    lap_cap_factor: 3
   table-4.2:
     kind: reducers_grid
     max_lap_time: 150

@@ -2,10 +2,12 @@
 # that runs in a few minutes on two cores. The subset, against the full profile (reproduce-full.yaml):
 #   - demonstrations: laps cut at 60 s (full: 150 s); fig. 5.8 laps at 40 s;
 #   - GLAD: at most 6 epochs (full: 12), 3 seeds for drivers 1 and 2 (full: 10), 2 for fig. 5.8 (full: 3);
-#   - tables 5.1/5.2/5.3 and fig. 5.10: drivers 1 and 2 only (full: five drivers), 3 laps (full: 5) of the first
-#     leg of the test track, goal 12 to goal 1, cut at 240 s (full: the whole track 1) — the optimal driver
-#     takes 33 s there, driver-1 about 95-140 s and driver-2 about 200 s unassisted;
-#   - the remote demonstrator: 2 seeds (full: 3);
+#   - tables 5.1/5.2/5.3 and fig. 5.10: drivers 1 and 2 only (full: five drivers), 3 laps (full: 10) of the first
+#     leg of the test track, goal 12 to goal 1 (full: the whole track 1), cut at 7 × the optimal driver's longest
+#     lap there (full: 3 ×) — the optimal driver takes about 33 s on this short leg, driver-1 about 95-140 s and
+#     driver-2 about 200 s unassisted, so 3 × would censor nearly every unassisted lap; unfinished laps are
+#     censored at the cap and counted, as in the full profile;
+#   - the remote demonstrator: 2 seeds (full: 10), with the dataset's weights and with LUPI weights;
 #   - table 4.2: 5 reducers × 5 models (full: the thesis' 14 × 11) on 1,500 samples (full: 2,000).
 # Its numbers show the pipeline and the direction of the effects; the full profile is the reproduction.
 name: reproduce-quick
@@ -36,7 +38,8 @@ experiments:
     patience: 3
     goals: [12, 1]
     laps: 3
-    max_lap_time: 240
+    max_lap_time: 120
+    lap_cap_factor: 7
   lad-remote:
     kind: lad
     demonstrator: remote
@@ -48,7 +51,22 @@ experiments:
     patience: 3
     goals: [12, 1]
     laps: 3
-    max_lap_time: 240
+    max_lap_time: 120
+    lap_cap_factor: 7
+  lad-remote-lupi:
+    kind: lad
+    demonstrator: remote
+    weighting: lupi
+    drivers: [driver-1, driver-2]
+    collect_max_lap_time: 60
+    seeds: 2
+    other_seeds: 1
+    epochs: 6
+    patience: 3
+    goals: [12, 1]
+    laps: 3
+    max_lap_time: 120
+    lap_cap_factor: 7
   table-4.2:
     kind: reducers_grid
     reducers: [full, subsample-16, none, pca-90, autoencoder-16]
