@@ -85,3 +85,32 @@ def test_a_censored_lap_keeps_its_other_metrics_and_takes_the_cap_as_lap_time():
     first, second = lap_records(value, {})
     assert first["lap_time"] == 35.0 and not first["censored"]
     assert second["lap_time"] == 40.0 and second["censored"] and second["interventions"] == 2.0
+
+
+def test_the_results_page_comes_from_the_run_with_its_command_machine_and_profile(capped_run, tmp_path, capsys):
+    from lad.apps.cli import main
+
+    page = tmp_path / "docs" / "results.md"
+    assert main(["campaign", "report", str(capped_run), "--results", str(page)]) == 0
+    text = page.read_text()
+    assert "not the full profile" in text and "`capped`" in text  # labelled with the campaign it came from
+    for row in ("| command |", "| run started |", "| machine |", "| code version |", "| jobs |"):
+        assert row in text, row
+    report = (capped_run / "report.md").read_text()
+    body = report[report.index("## "):]
+    assert body.replace("](figures/", "](results-figures/") in text  # the run's tables, unchanged
+    assert (tmp_path / "docs" / "results-figures" / "assistive-laps.png").read_bytes()[:4] == b"\x89PNG"
+    assert "Power: the smallest improvement" in text and "finished (disability; assisted)" in text
+
+
+def test_a_report_of_an_unfinished_run_says_how_to_finish_it(capped_run, tmp_path, capsys):
+    import shutil
+
+    from lad.apps.cli import main
+
+    copy = tmp_path / "run"
+    shutil.copytree(capped_run, copy)
+    shutil.rmtree(next(p for p in (copy / "jobs").iterdir() if p.is_dir()))
+    assert main(["campaign", "report", str(copy)]) != 0
+    err = capsys.readouterr().err.strip()
+    assert "unfinished" in err and "lad campaign run" in err and err.count("\n") == 0

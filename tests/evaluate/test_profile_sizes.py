@@ -1,0 +1,78 @@
+"""The full profile has the thesis' sizes (§4.2, §5.4), and a campaign's size can be read before it runs."""
+
+from __future__ import annotations
+
+from lad.evaluate.campaign import code_version, load_spec, parse_spec
+from lad.evaluate.campaign.runner import plan_campaign
+from lad.evaluate.campaign.sizing import SAMPLE_RATE, campaign_size, reference_jobs
+
+THESIS_SECONDS_PER_COURSE = 600  # "for approximately 10 minutes" per course (thesis §4.2)
+
+
+def _lad_experiments(spec):
+    return {e.name: e.options for e in spec.experiments if e.kind.name == "lad"}
+
+
+def test_the_full_profile_has_the_thesis_sizes():
+    spec = load_spec("reproduce-full")
+    lad = _lad_experiments(spec)
+    assert {o.demonstrator for o in lad.values()} == {"simulated", "remote"}
+    assert {o.weighting for o in lad.values() if o.demonstrator == "remote"} == {"dataset", "lupi"}
+    for name, o in lad.items():
+        assert o.collect_random_goals >= 2, name  # an endless list of random goals, cut at the lap cap
+        assert o.collect_laps * o.collect_max_lap_time >= THESIS_SECONDS_PER_COURSE, name
+        assert o.max_train_samples == 0, name  # every model on every sample
+        assert o.seeds_of("driver-1") >= 10 and o.seeds_of("driver-2") >= 10, name
+        assert all(o.seeds_of(d) >= 3 for d in o.drivers), name
+        assert o.laps >= 10 and o.lap_cap_factor >= 3, name
+        assert o.course == "test" and not o.goals, name  # the whole track of the unseen course
+    assert lad["lad"].drivers == ("driver-1", "driver-2", "driver-3", "driver-4", "driver-5")
+    assert all(o.drivers == ("driver-1", "driver-2") for o in lad.values() if o.demonstrator == "remote")
+    lupi = next(o for o in lad.values() if o.weighting == "lupi")
+    assert lupi.lupi_signal == "privileged.intended"
+
+
+def test_the_size_of_a_plan_counts_its_models_samples_and_laps():
+    spec = parse_spec("""
+name: sized
+experiments:
+  lad:
+    kind: lad
+    drivers: [driver-1, driver-3]
+    train_courses: [train-apartment, train-office]
+    collect_random_goals: 20
+    collect_laps: 2
+    collect_max_lap_time: 50
+    seeds: 3
+    other_seeds: 2
+    epochs: 4
+    goals: [12, 1]
+    laps: 4
+    max_lap_time: 60
+    lap_cap_factor: 3
+""", "sized.yaml")
+    planned = [(ctx.name, jobs) for ctx, _, jobs in plan_campaign(spec, __import__("pathlib").Path("."),
+                                                                  code_version())]
+    sizes = {s.kind: s for s in campaign_size(planned)}
+    samples = int(2 * 2 * 50 * SAMPLE_RATE)  # two training courses × two laps × 50 s at 10 Hz
+    assert sizes["train"].models == 3 + 2 and sizes["train"].samples == samples
+    assert sizes["train"].sample_epochs == 5 * samples * 4
+    assert sizes["collect"].jobs == 2 * 4  # two drivers × (two training courses, validation, test)
+    assert sizes["collect"].driving == 8 * 2 * 50
+    # optimal, two unassisted, two own models, two swapped (driver-1 is the only reference: no swap) -> 5 jobs
+    evaluate = sizes["evaluate"]
+    assert evaluate.laps == 4 * evaluate.jobs
+    # the optimal driver's job is the reference: its cap is 60 s, the others' at most 3 × 60 s before it runs
+    assert evaluate.driving == 4 * 60 + 4 * 3 * 60 * (evaluate.jobs - 1)
+    assert len(reference_jobs(planned)) == 1
+
+
+def test_the_dry_run_prints_the_full_profile_size_and_runs_nothing(capsys, tmp_path):
+    from lad.apps.cli import main
+
+    out = tmp_path / "full"
+    assert main(["reproduce", "--profile", "full", "--dry-run", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "GLAD models" in text and "samples per model" in text and "estimate: about" in text
+    assert "lad-remote-lupi" in text and "18,300" in text  # 3 training courses × 610 s at 10 Hz
+    assert not out.exists()
