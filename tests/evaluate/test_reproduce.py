@@ -166,8 +166,9 @@ def test_the_tiny_profile_on_both_executors_gives_the_same_numbers_and_a_complet
     _assert_complete_report(local, ["fig-5.7-summary", "fig-5.8-summary", "fig-5.8-seeds", "lad-predictive",
                                     "lad-summary", "lad-driver-1", "lad-driver-2", "lad-personalisation",
                                     "lad-remote-predictive", "lad-remote-driver-1", "lad-remote-personalisation",
+                                    "lad-demonstrations", "lad-remote-lupi-predictive", "lad-remote-lupi-driver-1",
                                     "table-4.2-validation", "thesis-table-4.2"],
-                            ["fig-5.7-curves", "fig-5.8-sets", "lad-laps", "lad-remote-laps"])
+                            ["fig-5.7-curves", "fig-5.8-sets", "lad-laps", "lad-remote-laps", "lad-remote-lupi-laps"])
     assert (local / "report.md").read_text() == (ray / "report.md").read_text()
 
 
@@ -209,11 +210,13 @@ def test_reproduce_on_the_command_line_names_its_profiles(capsys):
     assert main(["reproduce", "--help"]) == 0
     out = capsys.readouterr().out
     assert "--profile" in out and "--ray-address" in out and "lad reproduce --profile full" in out
+    assert "--dry-run" in out and "--results" in out
     for profile in ("quick", "full", "tiny"):
         spec = load_spec(f"reproduce-{profile}")
         kinds = {e.kind.name for e in spec.experiments}
         assert kinds == {"validation_sets", "training_courses", "lad", "reducers_grid"}, profile
         assert {e.options.demonstrator for e in spec.experiments if e.kind.name == "lad"} == {"simulated", "remote"}
+        assert {e.options.weighting for e in spec.experiments if e.kind.name == "lad"} == {"dataset", "lupi"}
 
 
 def test_the_investigation_specs_in_the_docs_load_and_plan(tmp_path):
