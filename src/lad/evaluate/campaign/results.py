@@ -16,6 +16,7 @@ from pathlib import Path
 
 from lad.evaluate.campaign.report import Section, render_markdown
 from lad.evaluate.campaign.runner import PLAN, stage_times
+from lad.evaluate.campaign.spec import SPECS_DIR
 from lad.evaluate.campaign.store import JobStore
 
 FULL = "reproduce-full"
@@ -28,6 +29,14 @@ def _wall_time(out: Path) -> tuple[float, int]:
         if e["event"] in ("started", "done"):
             spans.setdefault(e["session"], []).append(e["time"])
     return sum(max(t) - min(t) for t in spans.values()), len(spans)
+
+
+def _spec_source(source: str) -> str:
+    """A built-in spec by its place in the repository, any other by the path it was read from."""
+    path = Path(source)
+    if path.parent.resolve() == SPECS_DIR.resolve():
+        return f"src/lad/evaluate/campaign/specs/{path.name}"
+    return source
 
 
 def _header(out: Path, page: Path) -> list[str]:
@@ -44,7 +53,7 @@ def _header(out: Path, page: Path) -> list[str]:
                   "that shows the pipeline and the direction of the effects. The reproduction is "
                   "`lad reproduce --profile full`; regenerate this page from its run directory.", ""]
     lines += ["| | |", "|---|---|",
-              f"| campaign | `{profile}` ({plan.get('source', '')}) |",
+              f"| campaign | `{profile}` ({_spec_source(plan.get('source', ''))}) |",
               f"| command | `{command}` |",
               f"| run started | {plan.get('started', 'unknown')} |",
               f"| page written | {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} from `{out}` |",
