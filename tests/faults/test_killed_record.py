@@ -16,7 +16,8 @@ import pytest
 
 from lad.data.bag_reader import bag_info
 
-ARGS = ["record", "--courses", "test", "--random-goals", "3", "--laps", "3", "--max-lap-time", "20",
+LAPS = 6  # enough bags after the kill point that the run cannot finish between the poll and the kill
+ARGS = ["record", "--courses", "test", "--random-goals", "3", "--laps", str(LAPS), "--max-lap-time", "20",
         "--drivers", "driver-3,optimal"]
 
 
@@ -24,7 +25,7 @@ def _files(bag):
     return {p.name: p.read_bytes() for p in bag.iterdir()}
 
 
-@pytest.mark.parametrize("listed", [1, 4])  # within the first cell's bags, within the second cell's
+@pytest.mark.parametrize("listed", [1, LAPS + 2])  # within the first cell's bags, within the second cell's
 def test_a_killed_record_resumes_and_keeps_every_finished_bag(tmp_path, listed):
     out = tmp_path / "rec"
     command = [sys.executable, "-m", "lad.apps.cli", *ARGS, "--out", str(out)]
@@ -51,7 +52,7 @@ def test_a_killed_record_resumes_and_keeps_every_finished_bag(tmp_path, listed):
     done = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     after = json.loads(manifest.read_text())
-    assert after["complete"] and len(after["bags"]) == 6
+    assert after["complete"] and len(after["bags"]) == 2 * LAPS
     assert after["bags"][:len(before["bags"])] == before["bags"]
     for bag, files in finished.items():
         assert _files(out / bag) == files
