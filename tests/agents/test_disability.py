@@ -359,3 +359,55 @@ def test_composite_clips_like_numpy():
     executed, _ = disability.apply(commands, state, time=0.0, rng=np.random.default_rng(0))
     np.testing.assert_array_equal(executed, commands.clip(-1.0, 1.0))
     assert np.signbit(executed[1, 0])
+
+
+def test_scaled_multiplies_every_amplitude_and_keeps_the_character():
+    character = Composite(name="mix", description="d", components=(
+        Tremor(frequency_hz=6.0, amplitude=0.1, rest_gain=2.0, linear_fraction=0.3),
+        PerlinDistortion(base=4, amplitude=0.5, input_scale=1.5), WhiteNoise(linear_std=0.02, angular_std=0.1),
+        RightTurnWeakness(strength=0.4)))
+    half = character.scaled(0.5)
+    tremor, perlin, noise, weak = half.components
+    assert (tremor.amplitude, tremor.frequency_hz, tremor.rest_gain, tremor.linear_fraction) == (0.05, 6.0, 2.0, 0.3)
+    assert (perlin.amplitude, perlin.base, perlin.input_scale) == (0.25, 4, 1.5)
+    assert (noise.linear_std, noise.angular_std, weak.strength) == (0.01, 0.05, 0.2)
+    assert (half.name, half.description, half.level_names) == ("mix", "d", character.level_names)
+    # the deterministic map scales with it (Perlin's offset is linear in its amplitude)
+    map_of = Composite(components=(PerlinDistortion(base=4, amplitude=0.3),))
+    np.testing.assert_allclose(distortion_map(map_of.scaled(0.5), 41), 0.5 * distortion_map(map_of, 41), atol=1e-12)
+    # scale 0 leaves the stick alone, noise and tremor included
+    commands = random_commands(8)
+    np.testing.assert_array_equal(run(character.scaled(0.0), commands, np.arange(5) * 0.1, seed=3)[-1], commands)
+    assert character.scaled(1.0) == character
+
+
+def test_scaled_right_turn_weakness_stops_at_no_right_turn_and_bad_factors_are_refused():
+    assert RightTurnWeakness(strength=0.7).scaled(2.0).strength == 1.0
+    with pytest.raises(ConfigError, match="-1"):
+        WhiteNoise().scaled(-1.0)
+
+    class Plain:
+        name = "plain"
+
+        def initial_state(self, batch_size, rng):
+            return np.zeros((batch_size, 0))
+
+        def apply(self, commands, levels, params, time, rng):
+            return commands
+
+        def apply_mean(self, commands, levels):
+            return commands
+
+    with pytest.raises(ConfigError, match="Plain"):
+        Composite(components=(Plain(),)).scaled(0.5)
+
+
+def test_the_catalogue_is_each_character_at_its_calibrated_scale():
+    from lad.agents.disabilities import CATALOGUE_SCALES, catalogue_scale, get_character
+
+    for name in list_disabilities():
+        scale = catalogue_scale(name)
+        assert scale == CATALOGUE_SCALES[name] and 0.0 < scale
+        assert get_disability(name) == get_character(name).scaled(scale)
+    with pytest.raises(NotFoundError, match="driver-1"):
+        get_character("driver-9")

@@ -32,7 +32,8 @@ from lad.core.registry import Registry
 
 DISABILITIES: Registry[Composite] = Registry("disability")
 
-_CATALOGUE = (
+# Each driver's character: which components, in which order, pushing which way, at scale 1.
+_CHARACTERS = (
     Composite(name="driver-1", description="overshoots forward-left turns (Perlin distortion, fig. 5.3 left)",
               components=(PerlinDistortion(base=1, amplitude=0.8),
                           WhiteNoise(linear_std=0.02, angular_std=0.05))),
@@ -49,14 +50,39 @@ _CATALOGUE = (
               components=(PerlinDistortion(base=6, amplitude=0.9, input_scale=1.5),
                           WhiteNoise(linear_std=0.05, angular_std=0.2))),
 )
-for _disability in _CATALOGUE:
-    DISABILITIES.register(_disability.name, _disability)
-del _disability
+CHARACTERS: dict[str, Composite] = {c.name: c for c in _CHARACTERS}
+
+# The amplitude scale of each character in the catalogue (`Composite.scaled`), set by
+#   lad disability calibrate driver-N --ratio 2.0 --laps 2
+# on the training courses; `lad disability severity driver-N` measures the result on training + validation.
+CATALOGUE_SCALES: dict[str, float] = {
+    "driver-1": 1.0,
+    "driver-2": 1.0,
+    "driver-3": 1.0,
+    "driver-4": 1.0,
+    "driver-5": 1.0,
+}
+for _name, _character in CHARACTERS.items():
+    DISABILITIES.register(_name, _character.scaled(CATALOGUE_SCALES[_name]))
+del _name, _character
 
 
 def get_disability(name: str) -> Composite:
     """The built-in disability called ``name``; :class:`lad.core.errors.NotFoundError` lists the known ones."""
     return DISABILITIES.get(name)
+
+
+def get_character(name: str) -> Composite:
+    """A built-in disability at amplitude scale 1 (its character); the catalogue holds it scaled by
+    ``catalogue_scale(name)``."""
+    get_disability(name)  # the catalogue's error for an unknown name
+    return CHARACTERS[name]
+
+
+def catalogue_scale(name: str) -> float:
+    """The amplitude scale of a built-in disability's character in the catalogue (``lad disability calibrate``)."""
+    get_disability(name)
+    return CATALOGUE_SCALES[name]
 
 
 def list_disabilities() -> list[str]:

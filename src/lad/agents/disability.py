@@ -294,6 +294,26 @@ class Composite:
                 own = _stick_shaped(commands)
         return commands, state
 
+    def scaled(self, factor: float) -> Composite:
+        """The same disability with every component's amplitudes multiplied by ``factor`` (its ``scaled``).
+
+        Which components, in which order, pushing which way (its character) stay; only how strongly changes.
+        ``factor`` 0 is the optimal driver's stick. A component without a ``scaled`` method is a ConfigError.
+
+        Example:
+            >>> from lad.agents.disability_components import WhiteNoise
+            >>> Composite(components=(WhiteNoise(angular_std=0.2),)).scaled(0.5).components[0].angular_std
+            0.1
+        """
+        components = []
+        for c in self.components:
+            scale = getattr(c, "scaled", None)
+            if not callable(scale):
+                raise ConfigError(self.name, "components", type(c).__name__,
+                                  "components with a scaled(factor) method to scale their amplitudes")
+            components.append(scale(factor))
+        return Composite(components=tuple(components), name=self.name, description=self.description)
+
     def mean_command(self, commands, levels: Mapping[str, float] | None = None) -> np.ndarray:
         """The deterministic part of the mapping (no noise, no tremor), ``(N, 2)`` clipped to [-1, 1].
 

@@ -3,11 +3,13 @@
 Each is a frozen config implementing :class:`lad.agents.disability.DisabilityComponent`; chain them with
 :class:`lad.agents.disability.Composite`. Commands are normalised joystick units, (linear, angular) in [-1, 1],
 angular positive to the left (counter-clockwise). Every amplitude is scaled by the component's *level* (a gain
-kept per wheelchair in the disability's state; 1 = as configured).
+kept per wheelchair in the disability's state; 1 = as configured). ``scaled(factor)`` gives the same component
+with its amplitudes multiplied, which is how ``lad disability calibrate`` sets a disability's severity.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -27,6 +29,12 @@ def _require(ok: bool, owner: str, name: str, value, expected: str) -> None:
 def _finite(value) -> bool:
     number = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
     return number and math.isfinite(value)
+
+
+def _scale_factor(factor) -> float:
+    """A component's ``scaled`` factor, checked: finite and ≥ 0."""
+    _require(_finite(factor) and factor >= 0, "scaled", "factor", factor, "a finite amplitude factor ≥ 0")
+    return float(factor)
 
 
 def _no_params(batch_size: int) -> np.ndarray:
@@ -260,6 +268,10 @@ class PerlinDistortion(_Deterministic):
             table.flags.writeable = False
         object.__setattr__(self, "table", table)
 
+    def scaled(self, factor: float) -> PerlinDistortion:
+        """The same map (base, lattice, offsets) with ``amplitude × factor``."""
+        return dataclasses.replace(self, amplitude=self.amplitude * _scale_factor(factor))
+
     def noise(self, linear, angular) -> np.ndarray:
         """The unit noise (before amplitude) at commands ``linear``, ``angular`` (same shapes), evaluated directly."""
         return pnoise2(np.asarray(linear, dtype=np.float64) * self.input_scale + self.offset_linear,
@@ -313,6 +325,11 @@ class WhiteNoise:
             value = getattr(self, key)
             _require(_finite(value) and value >= 0, "WhiteNoise", key, value, "a finite std ≥ 0 [joystick units]")
 
+    def scaled(self, factor: float) -> WhiteNoise:
+        """The same noise with both standard deviations × ``factor``."""
+        factor = _scale_factor(factor)
+        return dataclasses.replace(self, linear_std=self.linear_std * factor, angular_std=self.angular_std * factor)
+
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
         """No per-wheelchair parameters: ``(B, 0)``."""
         return _no_params(batch_size)
@@ -353,6 +370,10 @@ class RightTurnWeakness(_Deterministic):
     def __post_init__(self) -> None:
         _require(_finite(self.strength) and 0.0 <= self.strength <= 1.0, "RightTurnWeakness", "strength",
                  self.strength, "a fraction in [0, 1] of the right-turn command lost")
+
+    def scaled(self, factor: float) -> RightTurnWeakness:
+        """The same weakness with ``strength × factor``, at most 1 (no right turn at all), as a level clips it."""
+        return dataclasses.replace(self, strength=min(1.0, self.strength * _scale_factor(factor)))
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Shrink negative angular commands (deterministic)."""
@@ -403,6 +424,10 @@ class Tremor:
                  "a gain ≥ 1 (the tremor is strongest at rest)")
         _require(_finite(self.linear_fraction) and 0.0 <= self.linear_fraction <= 1.0, "Tremor",
                  "linear_fraction", self.linear_fraction, "a fraction in [0, 1]")
+
+    def scaled(self, factor: float) -> Tremor:
+        """The same tremor (frequency, rest gain, shape) with ``amplitude × factor``."""
+        return dataclasses.replace(self, amplitude=self.amplitude * _scale_factor(factor))
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
         """Each wheelchair's phase φ [rad], uniform in [0, 2π): ``(B, 1)``."""

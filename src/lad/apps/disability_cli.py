@@ -92,3 +92,176 @@ def show_command(
 
         save_distortion_png(disability, out, n=samples, levels=levels, dpi=dpi)
         typer.echo(f"wrote {out}", err=True)
+
+
+LapsOption = Annotated[int, typer.Option("--laps", "-n", min=1, max=50,
+                                         help="Laps per track, driven side by side in one run (as lad drive).")]
+SeedOption = Annotated[int, typer.Option("--seed", min=0, help="The runs' seed: the same seed gives the same "
+                                                               "laps.")]
+CapOption = Annotated[float, typer.Option("--cap-factor", min=1.01, max=20.0,
+                                          help="A lap still running at this many times the optimal driver's lap "
+                                               "time (same track, same seed) is censored there.")]
+WorkersOption = Annotated[int, typer.Option("--workers", "-w", min=1, help="Worker processes (one track each).")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print the results as JSON instead of a table.")]
+
+
+def _courses(text: str, default: list[str]) -> list[str]:
+    from lad.evaluate.severity import check_courses
+
+    return check_courses(default if text == "default" else [c.strip() for c in text.split(",") if c.strip()])
+
+
+def _lap_bar(console: Console):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=console, transient=True)
+
+
+def _severity_table(rows: list[dict], title: str) -> Table:
+    table = Table(title=title, title_justify="left")
+    for column in ("course", "laps", "censored", "ratio", "lap time [s]", "optimal [s]", "interventions/lap",
+                   "escape fraction"):
+        table.add_column(escape(column), justify="left" if column == "course" else "right")
+
+    def cell(stat: dict, digits: str) -> str:
+        return f"{stat['mean']:{digits}} ± {stat['std']:{digits}}"
+
+    for row in rows:
+        table.add_row(row["course"], str(row["n"]), str(row["censored"]), cell(row["ratio"], ".2f"),
+                      cell(row["lap_time"], ".0f"), cell(row["optimal_time"], ".0f"),
+                      cell(row["interventions"], ".2f"), cell(row["escape_fraction"], ".3f"))
+    return table
+
+
+@app.command("severity")
+def severity_command(
+    name: NameArgument,
+    laps: LapsOption = 3,
+    seed: SeedOption = 0,
+    courses: Annotated[str, typer.Option(help="Comma-separated training/validation courses, or 'default' (all "
+                                              "of them; never the test course).")] = "default",
+    cap_factor: CapOption = 4.0,
+    workers: WorkersOption = 2,
+    json_out: JsonOption = False,
+) -> None:
+    """Measure a disability's severity: unassisted laps beside the optimal driver's on the same tracks and seeds.
+
+    Per course and overall: the lap time ÷ the optimal driver's (the severity ratio), instructor interventions
+    per lap and the fraction of time in escape sequences, mean ± sample std over n laps. Each track of the
+    training and validation courses is one run of --laps wheelchairs (ARTA, no assistant) side by side, beside
+    the optimal driver's run with the same seed. A lap still running at the cap (--cap-factor × the track's
+    optimal lap time) counts with the cap as its lap time (censored), never dropped.
+
+    Example: lad disability severity driver-1 --laps 3 --json
+    """
+    import json
+
+    from lad.evaluate.severity import laps_as_dicts, measure_severity, severity_courses, summarise_severity
+
+    disability = get_disability(name)
+    chosen = _courses(courses, severity_courses())
+    console = Console(stderr=json_out)
+    with _lap_bar(console) as bar:
+        task = bar.add_task(f"{name}: optimal, then disabled laps", total=None)
+        measured = measure_severity(disability, chosen, laps, seed, cap_factor=cap_factor, workers=workers,
+                                    progress=lambda done, total: bar.update(task, completed=done, total=total))
+    rows = summarise_severity(measured)
+    if json_out:
+        typer.echo(json.dumps({"disability": name, "courses": chosen, "laps_per_track": laps, "seed": seed,
+                               "cap_factor": cap_factor,
+                               "rows": rows, "laps": laps_as_dicts(measured)}, indent=2))
+        return
+    console.print(_severity_table(rows, f"{name}: severity, {laps} lap(s) per track, seed {seed}, mean ± std; laps "
+                                        f"capped at {cap_factor:g}× the track's optimal lap time (censored there)"))
+
+
+def _component_values(component) -> dict:
+    import dataclasses
+
+    values = {"kind": type(component).__name__}
+    for f in dataclasses.fields(component):
+        if f.init and f.name != "table_size":
+            value = getattr(component, f.name)
+            values[f.name] = float(value) if isinstance(value, float) else value
+    return values
+
+
+@app.command("calibrate")
+def calibrate_command(
+    name: NameArgument,
+    ratio: Annotated[float, typer.Option("--ratio", "-r", help="The severity ratio to reach: unassisted lap time "
+                                                               "÷ the optimal driver's, > 1.")],
+    laps: LapsOption = 2,
+    seed: SeedOption = 0,
+    courses: Annotated[str, typer.Option(help="Comma-separated training/validation courses, or 'default' (the "
+                                              "training courses).")] = "default",
+    cap_factor: CapOption = 4.0,
+    tolerance: Annotated[float, typer.Option(min=0.001, max=0.5, help="Stop within this fraction of the "
+                                                                      "ratio.")] = 0.03,
+    max_evaluations: Annotated[int, typer.Option(min=1, max=40, help="At most this many severity "
+                                                                     "measurements.")] = 10,
+    workers: WorkersOption = 2,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="The YAML file to write (default: "
+                                                                 "out/calibration/NAME.yaml).")] = None,
+) -> None:
+    """Scale a disability's amplitudes (one factor on all of them) until its severity ratio reaches --ratio.
+
+    Which components and which direction (the driver's character) stay; the scale multiplies the character
+    at scale 1 (the catalogue ships each driver at a scale of its own, the search starts there). Every step
+    measures the same laps as `lad disability severity` on the training courses (the optimal laps once).
+    Writes the calibrated components, the scale, the ratio reached, n and the command to a YAML file and prints
+    it; to ship it, put the scale in lad.agents.disabilities.CATALOGUE_SCALES.
+
+    Example: lad disability calibrate driver-1 --ratio 2.0 --laps 2
+    """
+    import shlex
+    import sys
+
+    import yaml
+
+    from lad.agents.disabilities import catalogue_scale, get_character
+    from lad.evaluate.severity import summarise_severity, training_courses
+    from lad.evaluate.severity_calibration import calibrate
+
+    character = get_character(name)
+    if not ratio > 1.0:
+        raise InputError("lad disability calibrate", "--ratio", ratio,
+                         "a severity ratio > 1 (1 is the optimal driver's lap time), e.g. 2.0")
+    chosen = _courses(courses, training_courses())
+    console = Console(stderr=True)
+    with _lap_bar(console) as bar:
+        task = bar.add_task(f"{name}: optimal laps", total=None)
+
+        def on_step(step) -> None:
+            console.print(f"  scale {step.scale:.4g} → ratio {step.ratio:.3f}")
+            bar.update(task, description=f"{name}: laps at the next scale", completed=0)
+
+        result = calibrate(character, ratio, chosen, laps, seed, cap_factor=cap_factor, tolerance=tolerance,
+                           max_evaluations=max_evaluations, initial_scale=catalogue_scale(name), workers=workers,
+                           on_laps=lambda done, total: bar.update(task, completed=done, total=total),
+                           on_step=on_step)
+    search = result.search
+    overall = summarise_severity(result.laps)[-1]
+    command = "lad disability calibrate " + " ".join(shlex.quote(a) for a in sys.argv[3:]) \
+        if sys.argv[1:3] == ["disability", "calibrate"] else \
+        f"lad disability calibrate {name} --ratio {ratio:g} --laps {laps} --seed {seed}"
+    document = {
+        "disability": name, "description": character.description,
+        "scale": round(search.scale, 6), "catalogue_scale": catalogue_scale(name),
+        "target_ratio": ratio, "ratio": round(search.ratio, 4), "ratio_std": round(overall["ratio"]["std"], 4),
+        "converged": search.converged, "tolerance": tolerance, "n": overall["n"], "censored": overall["censored"],
+        "interventions_per_lap": round(overall["interventions"]["mean"], 3),
+        "escape_fraction": round(overall["escape_fraction"]["mean"], 4),
+        "courses": chosen, "laps_per_track": laps, "seed": seed, "cap_factor": cap_factor, "command": command,
+        "components": [_component_values(c) for c in result.disability.components],
+        "steps": [{"scale": round(s.scale, 6), "ratio": round(s.ratio, 4)} for s in search.steps],
+    }
+    text = yaml.safe_dump(document, sort_keys=False, allow_unicode=True)
+    path = out or Path("out/calibration") / f"{name}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    typer.echo(text, nl=False)
+    verdict = "reached" if search.converged else f"NOT reached within {tolerance:g} (closest shown)"
+    console.print(f"{name}: ratio {ratio:g} {verdict}: scale {search.scale:.4g} → {search.ratio:.3f} "
+                  f"± {overall['ratio']['std']:.3f} over {overall['n']} laps; wrote {path}")

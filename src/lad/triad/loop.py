@@ -20,13 +20,14 @@ and a per-tick sink (``lad serve``).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from lad.agents.assistant import Assistant
 from lad.agents.disabilities import get_disability
+from lad.agents.disability import Disability
 from lad.agents.gaze import GazeConfig
 from lad.agents.help_policy import HelpPolicy
 from lad.agents.instructor import InstructorConfig
@@ -93,6 +94,8 @@ class Triad:
         seats: one per wheelchair.
         config: the interaction's settings.
         make_remote: builds a remote assistant for seats that ask for one (see ``lad.agents.remote_assistant``).
+        disabilities: disabilities by the drivers' names, used instead of the catalogue's for seats naming them
+            (e.g. a candidate scale of ``lad disability calibrate``).
 
     Example:
         >>> from lad.world.catalogue import get_course
@@ -103,7 +106,8 @@ class Triad:
     """
 
     def __init__(self, course: Course, spec: WheelchairSpec, seats: Sequence[Seat],
-                 config: TriadConfig | None = None, *, make_remote: Callable[[], Assistant] | None = None):
+                 config: TriadConfig | None = None, *, make_remote: Callable[[], Assistant] | None = None,
+                 disabilities: Mapping[str, Disability] | None = None):
         if not seats:
             raise InputError("Triad", "seats", seats, "at least one Seat")
         self.course, self.spec, self.seats = course, spec, tuple(seats)
@@ -115,7 +119,9 @@ class Triad:
         scan_angles = 2 * np.pi * np.arange(720) / 720  # the merged scan's channels in base_link
         self.safety = SafetyFilter(spec.footprint, scan_angles, self.limits.as_array(), self.config.safety,
                                    scanners=spec.scanners)
-        self.disabilities = {s.driver: get_disability(s.driver) for s in self.seats if s.driver != OPTIMAL}
+        given = dict(disabilities or {})
+        self.disabilities = {s.driver: given[s.driver] if s.driver in given else get_disability(s.driver)
+                             for s in self.seats if s.driver != OPTIMAL}
         # One assistant per kind, serving all the seats that name it (a remote assistant keeps one belief per
         # wheelchair); an Assistant object given in a seat serves that seat.
         kinds: dict[object, list[int]] = {}
