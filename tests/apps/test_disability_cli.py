@@ -42,3 +42,13 @@ def test_unknown_names_and_bad_levels_are_one_line_with_exit_2(capsys):
     assert "perlin=lots" in capsys.readouterr().err
     assert main(["disability", "show", "driver-1", "--level", "tremor=1"]) == 2
     assert "tremor" in capsys.readouterr().err
+
+
+def test_severity_and_calibrate_refuse_bad_input_in_one_line(capsys):
+    for argv, words in ((["disability", "severity", "driver-42"], "driver-1"),
+                        (["disability", "calibrate", "driver-42", "--ratio", "2"], "driver-1"),
+                        (["disability", "calibrate", "driver-1", "--ratio", "1.0"], "--ratio"),
+                        (["disability", "severity", "driver-1", "--courses", "test"], "test course")):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and err.startswith("error: ") and words in err, (argv, err)

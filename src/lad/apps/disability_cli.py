@@ -134,9 +134,23 @@ def _severity_table(rows: list[dict], title: str) -> Table:
     return table
 
 
+def _severity_markdown(results: dict[str, list[dict]], command: str) -> str:
+    lines = [f"Measured with `{command}`: mean ± sample std over n laps; a lap still running at the cap is counted "
+             "at the cap (censored).", "",
+             "| driver | severity ratio | interventions / lap | escape fraction | n | censored |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for name, rows in results.items():
+        row = rows[-1]
+        lines.append(f"| {name} | {row['ratio']['mean']:.2f} ± {row['ratio']['std']:.2f} | "
+                     f"{row['interventions']['mean']:.2f} ± {row['interventions']['std']:.2f} | "
+                     f"{row['escape_fraction']['mean']:.3f} ± {row['escape_fraction']['std']:.3f} | {row['n']} | "
+                     f"{row['censored']} |")
+    return "\n".join(lines) + "\n"
+
+
 @app.command("severity")
 def severity_command(
-    name: NameArgument,
+    names: Annotated[list[str], typer.Argument(help="Disability names (see `lad disability list`), or 'all'.")],
     laps: LapsOption = 3,
     seed: SeedOption = 0,
     courses: Annotated[str, typer.Option(help="Comma-separated training/validation courses, or 'default' (all "
@@ -144,36 +158,62 @@ def severity_command(
     cap_factor: CapOption = 4.0,
     workers: WorkersOption = 2,
     json_out: JsonOption = False,
+    markdown: Annotated[bool, typer.Option("--markdown", help="Also print one row per disability as a markdown "
+                                                              "table (for the docs).")] = False,
 ) -> None:
-    """Measure a disability's severity: unassisted laps beside the optimal driver's on the same tracks and seeds.
+    """Measure disabilities' severity: unassisted laps beside the optimal driver's on the same tracks and seed.
 
     Per course and overall: the lap time ÷ the optimal driver's (the severity ratio), instructor interventions
     per lap and the fraction of time in escape sequences, mean ± sample std over n laps. Each track of the
     training and validation courses is one run of --laps wheelchairs (ARTA, no assistant) side by side, beside
-    the optimal driver's run with the same seed. A lap still running at the cap (--cap-factor × the track's
-    optimal lap time) counts with the cap as its lap time (censored), never dropped.
+    the optimal driver's run with the same seed (driven once for all the disabilities named). A lap still
+    running at the cap (--cap-factor × the track's optimal lap time) counts with the cap as its lap time
+    (censored), never dropped.
 
-    Example: lad disability severity driver-1 --laps 3 --json
+    Example: lad disability severity driver-1 --laps 3
+
+    The whole catalogue, as a markdown table: lad disability severity all --laps 2 --markdown
     """
     import json
+    import shlex
+    import sys
 
-    from lad.evaluate.severity import laps_as_dicts, measure_severity, severity_courses, summarise_severity
+    from lad.evaluate.severity import (
+        laps_as_dicts,
+        measure_severity,
+        optimal_lap_times,
+        severity_courses,
+        summarise_severity,
+    )
 
-    disability = get_disability(name)
+    chosen_names = list_disabilities() if names == ["all"] else names
+    disabilities = [get_disability(name) for name in chosen_names]
     chosen = _courses(courses, severity_courses())
     console = Console(stderr=json_out)
+    measured: dict[str, list] = {}
     with _lap_bar(console) as bar:
-        task = bar.add_task(f"{name}: optimal, then disabled laps", total=None)
-        measured = measure_severity(disability, chosen, laps, seed, cap_factor=cap_factor, workers=workers,
+        task = bar.add_task("optimal driver's laps", total=None)
+        optimal = optimal_lap_times(chosen, laps, seed, workers=workers,
                                     progress=lambda done, total: bar.update(task, completed=done, total=total))
-    rows = summarise_severity(measured)
+        for disability in disabilities:
+            bar.update(task, description=f"{disability.name}'s laps", completed=0)
+            measured[disability.name] = measure_severity(
+                disability, chosen, laps, seed, cap_factor=cap_factor, optimal_times=optimal, workers=workers,
+                progress=lambda done, total: bar.update(task, completed=done, total=total))
+    results = {name: summarise_severity(found) for name, found in measured.items()}
     if json_out:
-        typer.echo(json.dumps({"disability": name, "courses": chosen, "laps_per_track": laps, "seed": seed,
-                               "cap_factor": cap_factor,
-                               "rows": rows, "laps": laps_as_dicts(measured)}, indent=2))
+        typer.echo(json.dumps({"courses": chosen, "laps_per_track": laps, "seed": seed, "cap_factor": cap_factor,
+                               "disabilities": {name: {"rows": results[name], "laps": laps_as_dicts(found)}
+                                                for name, found in measured.items()}}, indent=2))
         return
-    console.print(_severity_table(rows, f"{name}: severity, {laps} lap(s) per track, seed {seed}, mean ± std; laps "
-                                        f"capped at {cap_factor:g}× the track's optimal lap time (censored there)"))
+    for name, rows in results.items():
+        console.print(_severity_table(rows, f"{name}: severity, {laps} lap(s) per track, seed {seed}, mean ± std; "
+                                            f"laps capped at {cap_factor:g}× the track's optimal lap time "
+                                            "(censored there)"))
+    if markdown:
+        command = "lad disability severity " + " ".join(shlex.quote(a) for a in sys.argv[3:]) \
+            if sys.argv[1:3] == ["disability", "severity"] else f"lad disability severity {' '.join(names)}"
+        typer.echo(_severity_markdown(results, command))
 
 
 def _component_values(component) -> dict:
