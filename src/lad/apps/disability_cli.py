@@ -241,6 +241,8 @@ def calibrate_command(
                                                                       "ratio.")] = 0.03,
     max_evaluations: Annotated[int, typer.Option(min=1, max=40, help="At most this many severity "
                                                                      "measurements.")] = 10,
+    initial_scale: Annotated[float | None, typer.Option(min=0.001, max=16.0, help="The first scale tried "
+                                                        "(default: the catalogue's).")] = None,
     workers: WorkersOption = 2,
     out: Annotated[Path | None, typer.Option("--out", "-o", help="The YAML file to write (default: "
                                                                  "out/calibration/NAME.yaml).")] = None,
@@ -278,7 +280,8 @@ def calibrate_command(
             bar.update(task, description=f"{name}: laps at the next scale", completed=0)
 
         result = calibrate(character, ratio, chosen, laps, seed, cap_factor=cap_factor, tolerance=tolerance,
-                           max_evaluations=max_evaluations, initial_scale=catalogue_scale(name), workers=workers,
+                           max_evaluations=max_evaluations, initial_scale=initial_scale or catalogue_scale(name),
+                           workers=workers,
                            on_laps=lambda done, total: bar.update(task, completed=done, total=total),
                            on_step=on_step)
     search = result.search
