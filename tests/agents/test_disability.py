@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from lad.agents.disabilities import DISABILITIES, component_summary, get_disability, list_disabilities
+from lad.agents.disabilities import DISABILITIES, component_summary, get_character, get_disability, list_disabilities
 from lad.agents.disability import Composite, Disability, distortion_map, joystick_axis
 from lad.agents.disability_components import (
     PerlinDistortion,
@@ -35,6 +35,9 @@ def run(disability: Composite, commands: np.ndarray, times: np.ndarray, seed: in
         out.append(executed)
     return np.stack(out)
 
+
+# The calibrated catalogue's driver-1 and driver-2 at their scales (about 0.6 of the characters' 0.31 and -0.29).
+FL_ONE, FS_TWO = 0.15, -0.1
 
 MIXED = Composite(components=(Tremor(frequency_hz=5.5, amplitude=0.1), PerlinDistortion(base=3, amplitude=0.5),
                               WhiteNoise(linear_std=0.05, angular_std=0.1)))
@@ -276,15 +279,18 @@ def test_distortion_map_rows_are_angular_and_columns_linear():
 def test_the_catalogue_has_five_clearly_different_drivers():
     names = list_disabilities()
     assert names == ["driver-1", "driver-2", "driver-3", "driver-4", "driver-5"]
-    maps = {}
+    characters, maps = {}, {}
     for name in names:
         disability = get_disability(name)
         assert isinstance(disability, Disability) and disability.name == name and disability.description
+        characters[name] = distortion_map(get_character(name), 61)
         maps[name] = distortion_map(disability, 61)
-        assert 0.2 <= np.max(np.abs(maps[name])) <= 0.75, name  # a marked but drivable distortion
+        assert 0.2 <= np.max(np.abs(characters[name])) <= 0.75, name  # a marked but drivable distortion at scale 1
+        assert 0.1 <= np.max(np.abs(maps[name])) <= 0.75, name  # and still a marked one as calibrated
         assert all(component_summary(c).startswith(type(c).__name__) for c in disability.components)
     for a, b in itertools.combinations(names, 2):
-        assert np.sqrt(np.mean((maps[a] - maps[b]) ** 2)) > 0.1, (a, b)
+        assert np.sqrt(np.mean((characters[a] - characters[b]) ** 2)) > 0.1, (a, b)
+        assert np.sqrt(np.mean((maps[a] - maps[b]) ** 2)) > 0.05, (a, b)
     with pytest.raises(NotFoundError, match="driver-1"):
         get_disability("driver-9")
     assert len(DISABILITIES) == 5
@@ -294,10 +300,11 @@ def test_the_catalogue_drivers_do_what_their_descriptions_say():
     axis = joystick_axis(61)
     forward, left = axis[None, :] > 0.2, axis[:, None] > 0.2  # columns linear, rows angular
     straight = np.abs(axis[:, None]) < 0.05
-    one, two, three = (distortion_map(get_disability(f"driver-{k}"), 61) for k in (1, 2, 3))
-    assert one[forward & left].mean() > 0.25  # overshoots forward-left turns
-    assert two[forward & straight].mean() < -0.2  # pulls right when driving straight
-    assert np.all(three[axis < 0] > -1e-12) and np.all(three[axis >= 0] == 0.0)  # right turns only, weakened
+    for make, (fl_one, fs_two) in ((get_character, (0.25, -0.2)), (get_disability, (FL_ONE, FS_TWO))):
+        one, two, three = (distortion_map(make(f"driver-{k}"), 61) for k in (1, 2, 3))
+        assert one[forward & left].mean() > fl_one  # overshoots forward-left turns
+        assert two[forward & straight].mean() < fs_two  # pulls right when driving straight
+        assert np.all(three[axis < 0] > -1e-12) and np.all(three[axis >= 0] == 0.0)  # right turns only, weakened
     kinds = {name: {type(c) for c in get_disability(name).components} for name in list_disabilities()}
     assert Tremor in kinds["driver-4"] and RightTurnWeakness in kinds["driver-3"]
     assert WhiteNoise in kinds["driver-5"] and PerlinDistortion in kinds["driver-5"]
@@ -403,7 +410,7 @@ def test_scaled_right_turn_weakness_stops_at_no_right_turn_and_bad_factors_are_r
 
 
 def test_the_catalogue_is_each_character_at_its_calibrated_scale():
-    from lad.agents.disabilities import CATALOGUE_SCALES, catalogue_scale, get_character
+    from lad.agents.disabilities import CATALOGUE_SCALES, catalogue_scale
 
     for name in list_disabilities():
         scale = catalogue_scale(name)

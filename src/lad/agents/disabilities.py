@@ -1,7 +1,7 @@
 """The built-in disabilities ``driver-1`` … ``driver-5``: five clearly different simulated drivers (thesis fig. 5.10).
 
 ========= ============================================ ==================================================
-name      impairment                                   components (in order)
+name      impairment                                   components (in order), at scale 1
 ========= ============================================ ==================================================
 driver-1  overshoots forward-left turns                Perlin base 1 (×0.8), light white noise
 driver-2  pulls to the right when driving straight     Perlin base 2 (×0.9), light white noise
@@ -10,10 +10,13 @@ driver-4  6 Hz rest tremor, mild distortion (ch. 3)    tremor 6 Hz (×3 at rest)
 driver-5  strong, busy distortion, very noisy hand     Perlin base 6 (×0.9, 1.5 cells per unit), noise
 ========= ============================================ ==================================================
 
-The Perlin maps and the right-turn weakness take up to about 0.3–0.6 of the stick's angular range, enough to
-make the optimal driver markedly slower and less precise while the laps stay finishable with help. The first
-two mirror the two maps of the thesis' fig. 5.3. driver-4's tremor is at 6 Hz rather than 5 Hz: 5 Hz is the
-Nyquist frequency of the 10 Hz control loop (see :class:`lad.agents.disability_components.Tremor`).
+The table gives each driver's *character* (:data:`CHARACTERS`): which components, in which order, pushing which
+way. The catalogue holds each character with all its amplitudes multiplied by one scale
+(:data:`CATALOGUE_SCALES`, :meth:`lad.agents.disability.Composite.scaled`), calibrated so that every driver's
+unassisted laps take about twice the optimal driver's on the training courses (``lad disability calibrate``;
+the measured severities are in docs/disabilities.md). The first two mirror the two maps of the thesis'
+fig. 5.3. driver-4's tremor is at 6 Hz rather than 5 Hz: 5 Hz is the Nyquist frequency of the 10 Hz control
+loop (see :class:`lad.agents.disability_components.Tremor`).
 
 Example:
     >>> list_disabilities()
@@ -52,13 +55,14 @@ _CHARACTERS = (
 )
 CHARACTERS: dict[str, Composite] = {c.name: c for c in _CHARACTERS}
 
-# The amplitude scale of each character in the catalogue (`Composite.scaled`), set by
-#   lad disability calibrate driver-N --ratio 2.0 --laps 2
-# on the training courses; `lad disability severity driver-N` measures the result on training + validation.
+# The amplitude scale of each character in the catalogue (`Composite.scaled`): where its mean severity ratio
+# (unassisted lap time / the optimal driver's) on the training courses, 2 laps per track with seed 0, is 2.0.
+# Each was found by the command beside it; `lad disability severity all --laps 2` measures the result on the
+# training and validation courses (docs/disabilities.md).
 CATALOGUE_SCALES: dict[str, float] = {
-    "driver-1": 1.0,
-    "driver-2": 1.0,
-    "driver-3": 1.0,
+    "driver-1": 0.5893,  # lad disability calibrate driver-1 --ratio 2.0 --laps 2 --max-evaluations 8
+    "driver-2": 0.5555,  # lad disability calibrate driver-2 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
+    "driver-3": 0.9355,  # lad disability calibrate driver-3 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
     "driver-4": 1.0,
     "driver-5": 1.0,
 }
