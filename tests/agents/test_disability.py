@@ -290,7 +290,7 @@ def test_the_catalogue_has_five_clearly_different_drivers():
         assert all(component_summary(c).startswith(type(c).__name__) for c in disability.components)
     for a, b in itertools.combinations(names, 2):
         assert np.sqrt(np.mean((characters[a] - characters[b]) ** 2)) > 0.1, (a, b)
-        assert np.sqrt(np.mean((maps[a] - maps[b]) ** 2)) > 0.05, (a, b)
+        assert np.sqrt(np.mean((maps[a] - maps[b]) ** 2)) > 0.1, (a, b)
     with pytest.raises(NotFoundError, match="driver-1"):
         get_disability("driver-9")
     assert len(DISABILITIES) == 5

@@ -63,8 +63,8 @@ CATALOGUE_SCALES: dict[str, float] = {
     "driver-1": 0.5893,  # lad disability calibrate driver-1 --ratio 2.0 --laps 2 --max-evaluations 8
     "driver-2": 0.5555,  # lad disability calibrate driver-2 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
     "driver-3": 0.9355,  # lad disability calibrate driver-3 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
-    "driver-4": 1.0,
-    "driver-5": 1.0,
+    "driver-4": 0.54,  # lad disability calibrate driver-4 --ratio 2.0 --laps 2 --tolerance 0.08 --initial-scale 0.54
+    "driver-5": 0.5,  # lad disability calibrate driver-5 --ratio 2.0 --laps 2 --tolerance 0.08 --initial-scale 0.5
 }
 for _name, _character in CHARACTERS.items():
     DISABILITIES.register(_name, _character.scaled(CATALOGUE_SCALES[_name]))
