@@ -122,8 +122,7 @@ def _track_laps(course_name: str, track: int, laps: int, seed: int, disability: 
 
 
 def _run_jobs(jobs: list[tuple], workers: int, progress: Callable[[int, int], None] | None,
-              laps_per_job: Sequence[int],
-              ) -> list:
+              laps_per_job: Sequence[int]) -> list:
     """``_track_laps(*job)`` for every job, in a pool of ``workers`` processes (1: here), results in job order."""
     results: dict[int, list] = {}
     total, done = sum(laps_per_job), 0
