@@ -66,6 +66,8 @@ class DisabilityComponent(Protocol):
     # writes ``clip(apply(commands, ...), -1, 1)`` into ``commands`` (float64 ``(B, 2)``) with the same draws from
     # ``rng``, ``time`` [s] being a float or ``(B,)``; :class:`Composite` takes it to make no new array per component
     # when the component's own class defines it (a subclass that changes ``apply`` is not bypassed).
+    # Optional too: ``scaled(factor) -> component``, the same component with its amplitudes × ``factor``, which
+    # :meth:`Composite.scaled` (severity calibration) needs of every component.
 
 
 @runtime_checkable
