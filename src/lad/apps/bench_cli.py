@@ -308,3 +308,57 @@ def _driver_cells(row: dict) -> list[str]:
             str(row["interventions"]), str(row["contact_ticks"]), str(row["over_time"]),
             seconds(row["mean_lap_time"]), seconds(row["max_lap_time"]),
             ", ".join(map(str, row["seeds_not_clean"])) or ("" if row["course"] == "all" else "—")]
+
+
+_MARK_BEGIN_TRAIN, _MARK_END_TRAIN = "<!-- bench:train:begin -->", "<!-- bench:train:end -->"
+
+
+@app.command("train")
+def train(
+    dataset: Path = typer.Option(None, help="A LAD dataset with train and validation splits; default: record one "
+                                 "(--laps laps of --lap-time s on each training course and the validation course)."),
+    epochs: int = typer.Option(3, min=1, help="Epochs of every model (both paths the same)."),
+    seeds: int = typer.Option(10, min=1, help="Models of the seed sweep."),
+    workers: int = typer.Option(2, min=1, help="Torch threads of the one-model runs, processes of the sweep."),
+    max_train_samples: int = typer.Option(0, min=0, help="Train on at most this many samples (0: all)."),
+    laps: int = typer.Option(2, min=1, help="Laps per course of the recorded dataset."),
+    lap_time: float = typer.Option(120.0, min=1.0, help="Seconds of each recorded lap."),
+    json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """GLAD training samples/s of wall time, the reference loop (batches of 32 windows, each convolved on its
+    own) against the training path (each frame convolved once per batch of runs of windows), in one run: one
+    model on --workers threads and a --seeds sweep on --workers processes, each with its validation loss after
+    the same epochs; speedup = new / reference (target for the sweep: >= 3x).
+
+    Example: lad bench train --record docs/benchmarks.md
+    """
+    from lad.learn.train_bench import bench_train, format_train_report
+
+    console = Console(stderr=True)
+    with console.status("benchmarking") as status:
+        result = bench_train(dataset, epochs=epochs, seeds=seeds, workers=workers,
+                             max_train_samples=max_train_samples, laps=laps, lap_time=lap_time,
+                             progress=lambda m: status.update(f"benchmarking: {escape(m)}"))
+    rows = format_train_report(result)
+    if json_out:
+        print(json.dumps(result, indent=2))
+    else:
+        Console().print(_report_table(rows, title="lad bench train", title_justify="left"))
+    if record_to is not None:
+        m, d = result["machine"], result["dataset"]
+        options = [("--epochs", epochs, 3), ("--seeds", seeds, 10), ("--workers", workers, 2),
+                   ("--max-train-samples", max_train_samples, 0), ("--laps", laps, 2), ("--lap-time", lap_time, 120.0)]
+        command = " ".join(["lad bench train"] + ([f"--dataset {dataset}"] if dataset else [])
+                           + [f"{f} {v:g}" for f, v, default in options if v != default])
+        source = (f"a dataset recorded for it ({d['laps']} laps of {d['lap_time']:g} s of {', '.join(d['courses'])}; "
+                  "driver-1, simulated assistant)") if d["recorded"] else f"the dataset `{d['path']}`"
+        lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
+                 f"Python {m['python']}, torch {m['torch']}, load average {m['load_average'][0]} at the start and "
+                 f"{m['load_average'][1]} at the end.", "",
+                 f"On {source}: {d['train_samples']:,} training samples, {d['validation_samples']:,} validation "
+                 f"samples, {result['epochs']} epoch(s) per model. Samples/s = training samples x epochs x models "
+                 "/ wall seconds, the per-epoch validation included; the validation loss is after the last epoch, "
+                 "mean ± sd over the sweep's seeds.", ""]
+        _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRAIN, _MARK_END_TRAIN))
+        console.print(f"recorded in {record_to}")

@@ -121,11 +121,31 @@ class GladNet(nn.Module):
         head.append(nn.Linear(previous, 1))
         self.head = nn.Sequential(*head)
 
-    def forward(self, scan: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
-        B, T, K = scan.shape
-        features = self.scan_conv(scan.reshape(B * T, 1, K))  # (B T, C, 4)
-        features = features.reshape(B, T, -1)  # (B, T, 4 C)
+    def scan_features(self, frames: torch.Tensor) -> torch.Tensor:
+        """The scan path's per-frame features: ``frames (N, K) -> (N, C L)`` (C filters at L final positions)."""
+        return self.scan_conv(frames[:, None, :]).flatten(1)
+
+    def decide(self, features: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
+        """The rest of the network: ``features (B, T, C L)``, ``driver (B, T, 2) -> (B,)`` angular stick."""
         _, scan_state = self.scan_gru(features)  # (1, B, H_s)
         _, driver_state = self.driver_gru(driver)  # (1, B, H_d)
         merged = torch.cat([scan_state[0], driver_state[0]], dim=-1)  # (B, H_s + H_d)
         return self.head(merged)[:, 0]
+
+    def forward(self, scan: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
+        B, T, K = scan.shape
+        return self.decide(self.scan_features(scan.reshape(B * T, K)).reshape(B, T, -1), driver)
+
+    def forward_frames(self, frames: torch.Tensor, windows: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
+        """The output for windows given as rows of distinct frames: each frame is convolved once, however many
+        windows hold it, and autograd sums its gradient over them; equal to ``forward(frames[windows], driver)``.
+
+        Args:
+            frames: ``(U, K)`` the scans of the frames the windows use.
+            windows: ``(B, T)`` int64 rows of ``frames`` of each window (oldest first).
+            driver: ``(B, T, 2)`` the driver's stick over each window.
+
+        Returns:
+            ``(B,)`` the angular stick of each window.
+        """
+        return self.decide(self.scan_features(frames)[windows], driver)

@@ -79,11 +79,12 @@ def bench_inference(run: str | Path | None = None, *, ticks: int = 2000, repeats
     return {"source": source, "parameters": parameters, "ticks": ticks, "repeats": repeats,
             "tick_ms": float(np.median(per_tick)), "tick_ms_range": [float(min(per_tick)), float(max(per_tick))],
             "preprocess_ms": float(np.median(pre_only)), "target_ms": 0.5,
-            "machine": {"cpu": _cpu(), "python": platform.python_version(), "onnxruntime": onnxruntime.__version__,
+            "machine": {"cpu": cpu_name(), "python": platform.python_version(), "onnxruntime": onnxruntime.__version__,
                         "torch": torch.__version__, "load_average": round(os.getloadavg()[0], 2)}}
 
 
-def _cpu() -> str:
+def cpu_name() -> str:
+    """The CPU's model name (from /proc/cpuinfo where there is one)."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):

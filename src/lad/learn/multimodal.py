@@ -21,7 +21,7 @@ from lad.learn.inputs import SplitData
 
 def _encode(model: GladNet, scan: torch.Tensor, driver: torch.Tensor) -> torch.Tensor:
     B, T, K = scan.shape
-    features = model.scan_conv(scan.reshape(B * T, 1, K)).reshape(B, T, -1)
+    features = model.scan_features(scan.reshape(B * T, K)).reshape(B, T, -1)
     _, scan_state = model.scan_gru(features)
     _, driver_state = model.driver_gru(driver)
     return torch.cat([scan_state[0], driver_state[0]], dim=-1)  # (B, H_s + H_d)

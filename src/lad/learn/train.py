@@ -1,5 +1,10 @@
-"""Training GLAD (thesis §5.3.3): Adam on the MSE weighted by the sample weights, batches of 32, early stopping
-on the validation course, explicit seeds, deterministic on CPU.
+"""Training GLAD (thesis §5.3.3): Adam on the MSE weighted by the sample weights, early stopping on the
+validation course, explicit seeds, deterministic on CPU.
+
+Batches are runs of consecutive windows (:mod:`lad.learn.batches`): each frame of a batch is convolved once
+however many of its windows hold it, which makes an epoch several times cheaper than convolving every window's
+20 frames (``lad bench train`` measures it against :mod:`lad.learn.reference`, the loop of batches of 32
+independent windows, whose loss and gradients on a batch it equals).
 
 One epoch is one pass over the training samples in an order drawn from the run's seed; after each epoch the
 model is scored on the validation split (all its courses together, which decides early stopping, and each
@@ -24,6 +29,7 @@ import numpy as np
 import torch
 
 from lad.core.errors import ConfigError
+from lad.learn.batches import epoch_batches, gather
 from lad.learn.glad import GladConfig, GladNet
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
 from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
@@ -35,7 +41,9 @@ class TrainConfig:
 
     Args:
         learning_rate: Adam's step size.
-        batch_size: samples per step (thesis: 32).
+        batch_size: samples per step (the thesis drew 32 independent windows; here runs of windows, see ``run_length``).
+        run_length: consecutive windows per run of a batch (:func:`lad.learn.batches.epoch_batches`); 1 gives
+            batches of independent windows, as the thesis drew them.
         max_epochs: upper bound on epochs.
         patience: epochs without a better validation loss before stopping.
         min_delta: how much lower a validation loss must be to count as better.
@@ -51,7 +59,8 @@ class TrainConfig:
     """
 
     learning_rate: float = 1e-3
-    batch_size: int = 32
+    batch_size: int = 256
+    run_length: int = 32
     max_epochs: int = 40
     patience: int = 5
     min_delta: float = 0.0
@@ -67,7 +76,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ConfigError("TrainConfig", "learning_rate", self.learning_rate, "a positive step size")
-        for name in ("batch_size", "max_epochs", "patience", "threads"):
+        for name in ("batch_size", "run_length", "max_epochs", "patience", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError("TrainConfig", name, getattr(self, name), "a positive integer")
         for name in ("min_delta", "weight_decay", "max_train_samples", "pretrain_epochs"):
@@ -96,15 +105,22 @@ class Pruned(Exception):  # noqa: N818 -- raised by a tuner's per-epoch callback
 
 
 def predict(model: GladNet, data: SplitData, samples: np.ndarray | None = None, batch: int = 1024) -> np.ndarray:
-    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None)."""
+    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None), ``batch``
+    consecutive samples at a time (each distinct frame of them convolved once)."""
     samples = np.arange(len(data)) if samples is None else samples
     model.eval()
     out = np.empty(len(samples), dtype=np.float32)
     with torch.no_grad():
         for start in range(0, len(samples), batch):
-            b = data.batch(samples[start:start + batch])
-            out[start:start + batch] = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"])).numpy()
+            b = gather(data, samples[start:start + batch])
+            out[start:start + batch] = model.forward_frames(b.frames, b.windows, b.driver).numpy()
     return out
+
+
+def batch_loss(model: GladNet, batch) -> torch.Tensor:
+    """The training objective on a :class:`lad.learn.batches.FrameBatch`: ``sum(w (p - y)^2) / sum(w)``."""
+    prediction = model.forward_frames(batch.frames, batch.windows, batch.driver)  # (B,)
+    return torch.sum(batch.weight * (prediction - batch.target) ** 2) / torch.sum(batch.weight)
 
 
 def driver_baseline(data: SplitData) -> np.ndarray:
@@ -199,20 +215,18 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         best_state, stale = copy.deepcopy(model.state_dict()), 0
         for epoch in range(1, cfg.max_epochs + 1):
             model.train()
-            order = rng.permutation(samples)
             total, total_weight = 0.0, 0.0
-            for start in range(0, len(order), cfg.batch_size):
-                b = train.batch(order[start:start + cfg.batch_size])
-                w = torch.from_numpy(frame_weight[train.windows[order[start:start + cfg.batch_size], -1]])
-                if float(w.sum()) <= 0:
+            for chunk in epoch_batches(samples, rng, batch_size=cfg.batch_size, run_length=cfg.run_length):
+                b = gather(train, chunk, frame_weight)
+                batch_weight = float(b.weight.sum())
+                if batch_weight <= 0:
                     continue
-                prediction = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"]))
-                loss = torch.sum(w * (prediction - torch.from_numpy(b["target"])) ** 2) / torch.sum(w)
+                loss = batch_loss(model, b)
                 optimiser.zero_grad()
                 loss.backward()
                 optimiser.step()
-                total += loss.item() * float(w.sum())
-                total_weight += float(w.sum())
+                total += loss.item() * batch_weight
+                total_weight += batch_weight
             row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data, monitors)}
             result.history.append(row)
             if out is not None:

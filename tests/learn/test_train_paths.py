@@ -1,0 +1,103 @@
+"""The training path against the reference loop: the same loss and gradients on a batch (each frame convolved
+once instead of once per window), the same predictions, every sample in exactly one batch; and `lad bench
+train` run tiny, its JSON consistent."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lad.apps.cli import main
+from lad.learn.batches import epoch_batches, gather
+from lad.learn.glad import GladConfig, GladNet
+from lad.learn.inputs import load_training_data
+from lad.learn.reference import reference_loss, reference_predict
+from lad.learn.train import batch_loss, predict
+
+
+@pytest.fixture(scope="module")
+def data(small_dataset):
+    return load_training_data(small_dataset)
+
+
+def _loss_and_gradients(model: GladNet, loss_of) -> tuple[float, dict[str, torch.Tensor]]:
+    model.zero_grad()
+    torch.manual_seed(7)  # the same dropout masks on both paths: the head draws them in the same order
+    loss = loss_of()
+    loss.backward()
+    return float(loss.detach()), {name: p.grad.clone() for name, p in model.named_parameters()}
+
+
+@pytest.mark.parametrize("run_length", [1, 8, 32])
+def test_the_training_loss_and_gradients_equal_the_reference_loops_on_a_batch(data, run_length):
+    train = data.split("train")
+    torch.manual_seed(0)
+    model = GladNet(GladConfig(), channels=data.channels).train()
+    # A training batch as train_glad draws it: runs of consecutive windows, some near an episode's start
+    # (padded with its first frame), from a random epoch order.
+    chunk = epoch_batches(np.arange(len(train)), np.random.default_rng(3), batch_size=128,
+                          run_length=run_length)[0]
+    batch = gather(train, chunk)
+    if run_length > 1:
+        assert len(batch.frames) < batch.windows.numel() / 4  # the frames are shared, not copied per window
+    new_loss, new_grads = _loss_and_gradients(model, lambda: batch_loss(model, batch))
+    ref_loss, ref_grads = _loss_and_gradients(model, lambda: reference_loss(model, train, chunk))
+    assert new_loss == pytest.approx(ref_loss, rel=1e-5)
+    for name, grad in ref_grads.items():
+        torch.testing.assert_close(new_grads[name], grad, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_the_loss_on_the_first_windows_of_an_episode_equals_the_reference_loops(data):
+    train = data.split("train")
+    torch.manual_seed(1)
+    model = GladNet(GladConfig(), channels=data.channels).eval()
+    first = np.flatnonzero(np.r_[True, np.diff(train.episode[train.last]) != 0])
+    chunk = np.concatenate([np.arange(start, start + 25) for start in first])  # every frame-0 padding case
+    batch = gather(train, chunk)
+    new_loss, new_grads = _loss_and_gradients(model, lambda: batch_loss(model, batch))
+    ref_loss, ref_grads = _loss_and_gradients(model, lambda: reference_loss(model, train, chunk))
+    assert new_loss == pytest.approx(ref_loss, rel=1e-5)
+    for name, grad in ref_grads.items():
+        torch.testing.assert_close(new_grads[name], grad, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_predictions_equal_the_reference_loops_on_every_validation_window(data):
+    val = data.split("validation")
+    torch.manual_seed(2)
+    model = GladNet(GladConfig(), channels=data.channels)
+    np.testing.assert_allclose(predict(model, val, batch=100), reference_predict(model, val), atol=1e-6)
+
+
+def test_an_epoch_holds_every_sample_once_in_runs_of_consecutive_samples():
+    samples = np.arange(3, 1000, 2)  # a subset, as max_train_samples takes
+    batches = epoch_batches(samples, np.random.default_rng(0), batch_size=96, run_length=32)
+    assert sorted(np.concatenate(batches).tolist()) == samples.tolist()
+    assert all(len(b) <= 96 for b in batches)
+    # Each batch is at most 3 runs: at most 3 stretches of consecutive samples (adjacent runs may join).
+    assert all(len(np.flatnonzero(np.diff(b) != 2)) <= 2 for b in batches)
+    other = epoch_batches(samples, np.random.default_rng(1), batch_size=96, run_length=32)
+    assert [b.tolist() for b in batches] != [b.tolist() for b in other]  # the order and the cuts follow the rng
+
+
+def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_path, capsys):
+    record = tmp_path / "benchmarks.md"
+    record.write_text("# Benchmarks\n\nkept\n")
+    assert main(["bench", "train", "--dataset", str(small_dataset), "--epochs", "1", "--seeds", "2",
+                 "--workers", "2", "--max-train-samples", "300", "--json", "--record", str(record)]) in (0, None)
+    result = json.loads(capsys.readouterr().out)
+    assert result["dataset"]["train_samples"] == 300 and not result["dataset"]["recorded"]
+    for path in ("reference", "new"):
+        for kind, models in (("one_model", 1), ("sweep", 2)):
+            entry = result[path][kind]
+            assert entry["models"] == models == len(entry["validation"])
+            assert entry["samples_per_s"] == pytest.approx(300 * 1 * models / entry["seconds"], rel=1e-2)
+            assert all(np.isfinite(entry["validation"]))
+    assert result["reference"]["batch_size"] == 32 and result["new"]["run_length"] > 1
+    for kind in ("one_model", "sweep"):
+        assert result["speedup"][kind] == pytest.approx(
+            result["new"][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"])
+    text = record.read_text()
+    assert "kept" in text and "<!-- bench:train:begin -->" in text and "10-seed" not in text and "2-seed" in text
