@@ -40,8 +40,10 @@ class TrainConfig:
     """How a network is trained.
 
     Args:
-        learning_rate: Adam's step size.
-        batch_size: samples per step (the thesis drew 32 independent windows; here runs of windows, see ``run_length``).
+        learning_rate: Adam's step size: the thesis' 1e-3 at batch 32 scaled with the batch (the same step per
+            sample); ``lad bench train`` gives the validation loss it reaches beside batch 32's after equal epochs.
+        batch_size: samples per step (the thesis drew 32 independent windows; here 16 runs of 8, see
+            ``run_length``).
         run_length: consecutive windows per run of a batch (:func:`lad.learn.batches.epoch_batches`); 1 gives
             batches of independent windows, as the thesis drew them.
         max_epochs: upper bound on epochs.
@@ -58,9 +60,9 @@ class TrainConfig:
         pretrain_epochs: epochs of multimodal-autoencoder pre-training of the scan path (0: none).
     """
 
-    learning_rate: float = 1e-3
-    batch_size: int = 256
-    run_length: int = 32
+    learning_rate: float = 4e-3
+    batch_size: int = 128
+    run_length: int = 8
     max_epochs: int = 40
     patience: int = 5
     min_delta: float = 0.0

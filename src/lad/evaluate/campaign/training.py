@@ -89,13 +89,14 @@ def _units(params: Mapping[str, Any]) -> int:
     return int(params.get("epochs", EPOCHS)) if params.get("model", "glad") == "glad" else 1
 
 
-@register_job_kind("train", version="1", units=_units, summary="fit GLAD or a baseline on a dataset job's data")
+@register_job_kind("train", version="2", units=_units, summary="fit GLAD or a baseline on a dataset job's data")
 def train(ctx: JobContext) -> dict:
     """Fit a model on the ``dataset`` dependency's training split (early stopping on its validation split).
 
     Parameters: ``model`` (``glad`` or a baseline of :data:`lad.learn.baselines.MODELS`), ``replicate`` (the
     training seed comes from the job's seed, so replicates differ), ``epochs``, ``patience``,
-    ``learning_rate``, ``max_train_samples``, ``equal_to`` (dependency names: cap the training samples to the
+    ``learning_rate``, ``batch_size``, ``run_length`` (:class:`lad.learn.train.TrainConfig`'s defaults when
+    absent), ``max_train_samples``, ``equal_to`` (dependency names: cap the training samples to the
     smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
     baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
@@ -120,8 +121,11 @@ def train(ctx: JobContext) -> dict:
         glad = GladConfig(**p.get("glad", {}))
         glad.check_channels(data.channels)
         epochs = int(p.get("epochs", EPOCHS))
-        config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", 5)),
-                             learning_rate=float(p.get("learning_rate", 1e-3)), seed=seed, threads=1,
+        defaults = TrainConfig()
+        config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", defaults.patience)),
+                             learning_rate=float(p.get("learning_rate", defaults.learning_rate)),
+                             batch_size=int(p.get("batch_size", defaults.batch_size)),
+                             run_length=int(p.get("run_length", defaults.run_length)), seed=seed, threads=1,
                              max_train_samples=cap)
         result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
