@@ -14,8 +14,11 @@ from lad.apps.cli import main
 from lad.learn.batches import epoch_batches, gather
 from lad.learn.glad import GladConfig, GladNet
 from lad.learn.inputs import load_training_data
-from lad.learn.reference import reference_loss, reference_predict
-from lad.learn.train import batch_loss, predict
+from lad.learn.reference import reference_loss, reference_predict, train_reference
+from lad.learn.train import TrainConfig, batch_loss, predict, train_glad, train_samples
+
+SMALL = GladConfig(conv_filters=(8, 16, 16), conv_kernels=(9, 5, 3), scan_hidden=24, driver_hidden=8, dense=(32,),
+                   dropout=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +72,24 @@ def test_predictions_equal_the_reference_loops_on_every_validation_window(data):
     torch.manual_seed(2)
     model = GladNet(GladConfig(), channels=data.channels)
     np.testing.assert_allclose(predict(model, val, batch=100), reference_predict(model, val), atol=1e-6)
+
+
+def test_train_glad_with_the_theses_batches_gives_the_reference_loops_weights(data):
+    # Batches of 32 independent windows at the thesis' step: the same order, dropout masks and steps as the
+    # reference loop, so the same weights after an epoch (to float summation order).
+    cfg = TrainConfig(batch_size=32, run_length=1, learning_rate=1e-3, max_epochs=1, patience=1, seed=4,
+                      max_train_samples=320)
+    new = train_glad(data, None, model_config=SMALL, train_config=cfg, score_splits=False)
+    reference, validation = train_reference(data, model_config=SMALL, epochs=1, seed=4,
+                                            samples=train_samples(len(data.split("train")), 320))
+    for name, value in reference.state_dict().items():
+        torch.testing.assert_close(new.model.state_dict()[name], value, rtol=1e-4, atol=2e-6, msg=name)
+    assert new.history[0]["validation"] == pytest.approx(validation[0], rel=1e-4)
+
+
+def test_the_learning_rate_is_given_for_a_batch_of_32_and_scaled_with_the_batch():
+    assert TrainConfig(learning_rate=1e-3, batch_size=32).step_size == pytest.approx(1e-3)
+    assert TrainConfig(learning_rate=1e-3, batch_size=128).step_size == pytest.approx(4e-3)
 
 
 def test_an_epoch_holds_every_sample_once_in_runs_of_consecutive_samples():

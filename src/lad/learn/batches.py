@@ -75,7 +75,8 @@ def epoch_batches(samples: np.ndarray, rng: np.random.Generator, *, batch_size: 
     gives them: episode by episode, frame by frame).
     """
     samples = np.asarray(samples)
-    offset = int(rng.integers(run_length)) if len(samples) > run_length else 0
+    # Runs of one sample need no offset: the epoch is then rng.permutation(samples), as the thesis drew it.
+    offset = int(rng.integers(run_length)) if 1 < run_length < len(samples) else 0
     cuts = np.arange(offset or run_length, len(samples), run_length)
     runs = [run for run in np.split(samples, cuts) if len(run)]
     order = rng.permutation(len(runs))

@@ -34,14 +34,18 @@ from lad.learn.glad import GladConfig, GladNet
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
 from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
 
+LR_BATCH = 32  # the batch that TrainConfig.learning_rate is given for (the thesis')
+
 
 @dataclass(frozen=True, kw_only=True)
 class TrainConfig:
     """How a network is trained.
 
     Args:
-        learning_rate: Adam's step size: the thesis' 1e-3 at batch 32 scaled with the batch (the same step per
-            sample); ``lad bench train`` gives the validation loss it reaches beside batch 32's after equal epochs.
+        learning_rate: Adam's step size for a batch of ``LR_BATCH`` (32, the thesis' batch); the step used is
+            ``learning_rate * batch_size / 32`` (:attr:`step_size`), the same step per sample whatever the
+            batch (the linear scaling rule, as timm's ``--lr-base``). ``lad bench train`` gives the validation
+            loss it reaches beside batch 32's after equal epochs.
         batch_size: samples per step (the thesis drew 32 independent windows; here 16 runs of 8, see
             ``run_length``).
         run_length: consecutive windows per run of a batch (:func:`lad.learn.batches.epoch_batches`); 1 gives
@@ -60,7 +64,7 @@ class TrainConfig:
         pretrain_epochs: epochs of multimodal-autoencoder pre-training of the scan path (0: none).
     """
 
-    learning_rate: float = 4e-3
+    learning_rate: float = 1e-3
     batch_size: int = 128
     run_length: int = 8
     max_epochs: int = 40
@@ -74,6 +78,11 @@ class TrainConfig:
     lupi_signal: str = "privileged.intended"
     lupi_scale: float = 0.2
     pretrain_epochs: int = 0
+
+    @property
+    def step_size(self) -> float:
+        """Adam's step size for ``batch_size``: ``learning_rate`` scaled from a batch of ``LR_BATCH``."""
+        return self.learning_rate * self.batch_size / LR_BATCH
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.learning_rate) and self.learning_rate > 0):
@@ -117,6 +126,13 @@ def predict(model: GladNet, data: SplitData, samples: np.ndarray | None = None, 
             b = gather(data, samples[start:start + batch])
             out[start:start + batch] = model.forward_frames(b.frames, b.windows, b.driver).numpy()
     return out
+
+
+def train_samples(n: int, cap: int) -> np.ndarray:
+    """The training samples used of ``n``: all, or ``cap`` evenly spaced ones (``TrainConfig.max_train_samples``)."""
+    if cap and n > cap:
+        return np.unique(np.linspace(0, n - 1, cap).round().astype(np.int64))
+    return np.arange(n)
 
 
 def batch_loss(model: GladNet, batch) -> torch.Tensor:
@@ -201,16 +217,14 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         torch.manual_seed(cfg.seed)
         rng = np.random.default_rng(cfg.seed)
         model = GladNet(model_config, channels=data.channels)
-        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
-        samples = np.arange(len(train))
-        if cfg.max_train_samples and len(samples) > cfg.max_train_samples:
-            samples = np.unique(np.linspace(0, len(samples) - 1, cfg.max_train_samples).round().astype(np.int64))
+        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.step_size, weight_decay=cfg.weight_decay)
+        samples = train_samples(len(train), cfg.max_train_samples)
         pretrain_losses: list[float] = []
         if cfg.pretrain_epochs:
             from lad.learn.multimodal import pretrain_multimodal
 
             pretrain_losses = pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
-                                                  batch_size=cfg.batch_size, learning_rate=cfg.learning_rate,
+                                                  batch_size=cfg.batch_size, learning_rate=cfg.step_size,
                                                   samples=samples)
         frame_weight = train.weight if weights is None else np.asarray(weights, dtype=np.float32)
         result = TrainResult(model=model)

@@ -84,10 +84,10 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
     :func:`time.perf_counter` (one clock for every process of the machine)."""
     from lad.learn.glad import GladConfig
     from lad.learn.reference import train_reference
-    from lad.learn.train import TrainConfig, train_glad
+    from lad.learn.train import TrainConfig, train_glad, train_samples
 
     data, config = _load(root), GladConfig(**glad)
-    samples = _samples(len(data.split("train")), max_train_samples)
+    samples = train_samples(len(data.split("train")), max_train_samples)
     start = time.perf_counter()
     if path == "reference":
         _, validation = train_reference(data, model_config=config, epochs=epochs, seed=seed, threads=threads,
@@ -99,13 +99,6 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
         last = train_glad(data, None, model_config=config, train_config=cfg, score_splits=False).history[-1][
             "validation"]
     return start, time.perf_counter(), float(last)
-
-
-def _samples(n: int, cap: int) -> np.ndarray:
-    """The training samples used: all, or ``cap`` evenly spaced ones (as ``TrainConfig.max_train_samples``)."""
-    if cap and n > cap:
-        return np.unique(np.linspace(0, n - 1, cap).round().astype(np.int64))
-    return np.arange(n)
 
 
 def _rate(samples: int, epochs: int, seconds: float, validation: list[float], **extra) -> dict:
@@ -137,7 +130,7 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
     """
     from lad.learn.glad import GladConfig
     from lad.learn.reference import BATCH_SIZE, LEARNING_RATE
-    from lad.learn.train import TrainConfig
+    from lad.learn.train import TrainConfig, train_samples
 
     for name, value, least in (("epochs", epochs, 1), ("seeds", seeds, 1), ("workers", workers, 1),
                                ("max_train_samples", max_train_samples, 0), ("laps", laps, 1)):
@@ -150,7 +143,7 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
         root = record_dataset(Path(tmp) / "dataset", laps=laps, lap_time=lap_time, progress=say) if recorded \
             else Path(dataset)
         data = _load(str(root))
-        n = len(_samples(len(data.split("train")), max_train_samples))
+        n = len(train_samples(len(data.split("train")), max_train_samples))
         glad = dataclasses.asdict(GladConfig())
         result = {"epochs": epochs, "seeds": seeds, "workers": workers, "model": glad}
         for path in ("reference", "new"):
@@ -176,7 +169,7 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
         loads.append(round(os.getloadavg()[0], 2))
         cfg = TrainConfig()
         result["reference"].update(batch_size=BATCH_SIZE, learning_rate=LEARNING_RATE, run_length=1)
-        result["new"].update(batch_size=cfg.batch_size, learning_rate=cfg.learning_rate, run_length=cfg.run_length)
+        result["new"].update(batch_size=cfg.batch_size, learning_rate=cfg.step_size, run_length=cfg.run_length)
         result["speedup"] = {kind: result["new"][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"]
                              for kind in ("one_model", "sweep")}
         result["target_speedup"] = TARGET_SPEEDUP

@@ -63,10 +63,7 @@ def suggest(trial, base: GladConfig, train: TrainConfig) -> tuple[GladConfig, Tr
         driver_hidden=trial.suggest_categorical("driver_hidden", [8, 16, 32]),
         dense=tuple(max(8, units // 2 ** i) for i in range(layers)),
         dropout=trial.suggest_float("dropout", 0.0, 0.5))
-    # The thesis-sized range 1e-4..3e-3 at batch 32, scaled with the batch (the same step per sample).
-    scale = train.batch_size / 32
-    learning_rate = trial.suggest_float("learning_rate", 1e-4 * scale, 3e-3 * scale, log=True)
-    return glad, dataclasses.replace(train, learning_rate=learning_rate)
+    return glad, dataclasses.replace(train, learning_rate=trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True))
 
 
 def tune_glad(data: TrainingData, out: str | Path, *, trials: int, storage: str | None = None,
