@@ -46,7 +46,8 @@ def train(
     epochs: int = typer.Option(None, help="GLAD: maximum epochs (overrides the config)."),
     patience: int = typer.Option(None, help="GLAD: early-stopping patience in epochs."),
     seed: int = typer.Option(None, help="Seed of weights, dropout and sample order."),
-    learning_rate: float = typer.Option(None, help="GLAD: Adam's step size."),
+    learning_rate: float = typer.Option(None, help="GLAD: Adam's step size for a batch of 32 (scaled with "
+                                       "the batch: 4x at the default 128)."),
     max_train_samples: int = typer.Option(None, help="Use at most this many training samples (0: all)."),
     memory: int = typer.Option(None, help="Baselines: frames of the window fed, flattened (1: the last)."),
     search: int = typer.Option(None, help="Baselines: trials of cross-validated hyperparameter search (0: none)."),
