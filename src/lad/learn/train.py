@@ -1,5 +1,10 @@
-"""Training GLAD (thesis §5.3.3): Adam on the MSE weighted by the sample weights, batches of 32, early stopping
-on the validation course, explicit seeds, deterministic on CPU.
+"""Training GLAD (thesis §5.3.3): Adam on the MSE weighted by the sample weights, early stopping on the
+validation course, explicit seeds, deterministic on CPU.
+
+Batches are runs of consecutive windows (:mod:`lad.learn.batches`): each frame of a batch is convolved once
+however many of its windows hold it, which makes an epoch several times cheaper than convolving every window's
+20 frames (``lad bench train`` measures it against :mod:`lad.learn.reference`, the loop of batches of 32
+independent windows, whose loss and gradients on a batch it equals).
 
 One epoch is one pass over the training samples in an order drawn from the run's seed; after each epoch the
 model is scored on the validation split (all its courses together, which decides early stopping, and each
@@ -24,9 +29,12 @@ import numpy as np
 import torch
 
 from lad.core.errors import ConfigError
+from lad.learn.batches import epoch_batches, gather
 from lad.learn.glad import GladConfig, GladNet
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
 from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
+
+LR_BATCH = 32  # the batch that TrainConfig.learning_rate is given for (the thesis')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -34,8 +42,14 @@ class TrainConfig:
     """How a network is trained.
 
     Args:
-        learning_rate: Adam's step size.
-        batch_size: samples per step (thesis: 32).
+        learning_rate: Adam's step size for a batch of ``LR_BATCH`` (32, the thesis' batch); the step used is
+            ``learning_rate * batch_size / 32`` (:attr:`step_size`), the same step per sample whatever the
+            batch (the linear scaling rule, as timm's ``--lr-base``). ``lad bench train`` gives the validation
+            loss it reaches beside batch 32's after equal epochs.
+        batch_size: samples per step (the thesis drew 32 independent windows; here 16 runs of 8, see
+            ``run_length``).
+        run_length: consecutive windows per run of a batch (:func:`lad.learn.batches.epoch_batches`); 1 gives
+            batches of independent windows, as the thesis drew them.
         max_epochs: upper bound on epochs.
         patience: epochs without a better validation loss before stopping.
         min_delta: how much lower a validation loss must be to count as better.
@@ -51,7 +65,8 @@ class TrainConfig:
     """
 
     learning_rate: float = 1e-3
-    batch_size: int = 32
+    batch_size: int = 128
+    run_length: int = 8
     max_epochs: int = 40
     patience: int = 5
     min_delta: float = 0.0
@@ -64,10 +79,15 @@ class TrainConfig:
     lupi_scale: float = 0.2
     pretrain_epochs: int = 0
 
+    @property
+    def step_size(self) -> float:
+        """Adam's step size for ``batch_size``: ``learning_rate`` scaled from a batch of ``LR_BATCH``."""
+        return self.learning_rate * self.batch_size / LR_BATCH
+
     def __post_init__(self) -> None:
         if not (np.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ConfigError("TrainConfig", "learning_rate", self.learning_rate, "a positive step size")
-        for name in ("batch_size", "max_epochs", "patience", "threads"):
+        for name in ("batch_size", "run_length", "max_epochs", "patience", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError("TrainConfig", name, getattr(self, name), "a positive integer")
         for name in ("min_delta", "weight_decay", "max_train_samples", "pretrain_epochs"):
@@ -96,15 +116,29 @@ class Pruned(Exception):  # noqa: N818 -- raised by a tuner's per-epoch callback
 
 
 def predict(model: GladNet, data: SplitData, samples: np.ndarray | None = None, batch: int = 1024) -> np.ndarray:
-    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None)."""
+    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None), ``batch``
+    consecutive samples at a time (each distinct frame of them convolved once)."""
     samples = np.arange(len(data)) if samples is None else samples
     model.eval()
     out = np.empty(len(samples), dtype=np.float32)
     with torch.no_grad():
         for start in range(0, len(samples), batch):
-            b = data.batch(samples[start:start + batch])
-            out[start:start + batch] = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"])).numpy()
+            b = gather(data, samples[start:start + batch])
+            out[start:start + batch] = model.forward_frames(b.frames, b.windows, b.driver).numpy()
     return out
+
+
+def train_samples(n: int, cap: int) -> np.ndarray:
+    """The training samples used of ``n``: all, or ``cap`` evenly spaced ones (``TrainConfig.max_train_samples``)."""
+    if cap and n > cap:
+        return np.unique(np.linspace(0, n - 1, cap).round().astype(np.int64))
+    return np.arange(n)
+
+
+def batch_loss(model: GladNet, batch) -> torch.Tensor:
+    """The training objective on a :class:`lad.learn.batches.FrameBatch`: ``sum(w (p - y)^2) / sum(w)``."""
+    prediction = model.forward_frames(batch.frames, batch.windows, batch.driver)  # (B,)
+    return torch.sum(batch.weight * (prediction - batch.target) ** 2) / torch.sum(batch.weight)
 
 
 def driver_baseline(data: SplitData) -> np.ndarray:
@@ -183,36 +217,32 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         torch.manual_seed(cfg.seed)
         rng = np.random.default_rng(cfg.seed)
         model = GladNet(model_config, channels=data.channels)
-        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
-        samples = np.arange(len(train))
-        if cfg.max_train_samples and len(samples) > cfg.max_train_samples:
-            samples = np.unique(np.linspace(0, len(samples) - 1, cfg.max_train_samples).round().astype(np.int64))
+        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.step_size, weight_decay=cfg.weight_decay)
+        samples = train_samples(len(train), cfg.max_train_samples)
         pretrain_losses: list[float] = []
         if cfg.pretrain_epochs:
             from lad.learn.multimodal import pretrain_multimodal
 
             pretrain_losses = pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
-                                                  batch_size=cfg.batch_size, learning_rate=cfg.learning_rate,
+                                                  batch_size=cfg.batch_size, learning_rate=cfg.step_size,
                                                   samples=samples)
         frame_weight = train.weight if weights is None else np.asarray(weights, dtype=np.float32)
         result = TrainResult(model=model)
         best_state, stale = copy.deepcopy(model.state_dict()), 0
         for epoch in range(1, cfg.max_epochs + 1):
             model.train()
-            order = rng.permutation(samples)
             total, total_weight = 0.0, 0.0
-            for start in range(0, len(order), cfg.batch_size):
-                b = train.batch(order[start:start + cfg.batch_size])
-                w = torch.from_numpy(frame_weight[train.windows[order[start:start + cfg.batch_size], -1]])
-                if float(w.sum()) <= 0:
+            for chunk in epoch_batches(samples, rng, batch_size=cfg.batch_size, run_length=cfg.run_length):
+                b = gather(train, chunk, frame_weight)
+                batch_weight = float(b.weight.sum())
+                if batch_weight <= 0:
                     continue
-                prediction = model(torch.from_numpy(b["scan"]), torch.from_numpy(b["driver"]))
-                loss = torch.sum(w * (prediction - torch.from_numpy(b["target"])) ** 2) / torch.sum(w)
+                loss = batch_loss(model, b)
                 optimiser.zero_grad()
                 loss.backward()
                 optimiser.step()
-                total += loss.item() * float(w.sum())
-                total_weight += float(w.sum())
+                total += loss.item() * batch_weight
+                total_weight += batch_weight
             row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data, monitors)}
             result.history.append(row)
             if out is not None:

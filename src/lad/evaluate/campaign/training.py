@@ -89,15 +89,15 @@ def _units(params: Mapping[str, Any]) -> int:
     return int(params.get("epochs", EPOCHS)) if params.get("model", "glad") == "glad" else 1
 
 
-@register_job_kind("train", version="1", units=_units, summary="fit GLAD or a baseline on a dataset job's data")
+@register_job_kind("train", version="2", units=_units, summary="fit GLAD or a baseline on a dataset job's data")
 def train(ctx: JobContext) -> dict:
     """Fit a model on the ``dataset`` dependency's training split (early stopping on its validation split).
 
     Parameters: ``model`` (``glad`` or a baseline of :data:`lad.learn.baselines.MODELS`), ``replicate`` (the
     training seed comes from the job's seed, so replicates differ), ``epochs``, ``patience``,
-    ``learning_rate``, ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights,
-    :class:`lad.learn.train.TrainConfig`), ``equal_to`` (dependency names: cap the training samples to the
-    smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
+    ``learning_rate``, ``batch_size``, ``run_length`` (:class:`lad.learn.train.TrainConfig`'s defaults when
+    absent), ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights), ``equal_to``
+    (dependency names: cap the training samples to the smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
     baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
@@ -121,10 +121,13 @@ def train(ctx: JobContext) -> dict:
         glad = GladConfig(**p.get("glad", {}))
         glad.check_channels(data.channels)
         epochs = int(p.get("epochs", EPOCHS))
-        config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", 5)),
-                             learning_rate=float(p.get("learning_rate", 1e-3)), seed=seed, threads=1,
-                             max_train_samples=cap, weighting=p.get("weighting", "dataset"),
-                             lupi_signal=p.get("lupi_signal", "privileged.intended"))
+        defaults = TrainConfig()
+        config = TrainConfig(max_epochs=epochs, patience=int(p.get("patience", defaults.patience)),
+                             learning_rate=float(p.get("learning_rate", defaults.learning_rate)),
+                             batch_size=int(p.get("batch_size", defaults.batch_size)),
+                             run_length=int(p.get("run_length", defaults.run_length)), seed=seed, threads=1,
+                             max_train_samples=cap, weighting=p.get("weighting", defaults.weighting),
+                             lupi_signal=p.get("lupi_signal", defaults.lupi_signal))
         result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
                             extra_config={"dataset": str(dataset_path(ctx.inputs["dataset"]))})
