@@ -97,8 +97,9 @@ def train(ctx: JobContext) -> dict:
     training seed comes from the job's seed, so replicates differ), ``epochs``, ``patience``,
     ``learning_rate``, ``batch_size``, ``run_length`` (:class:`lad.learn.train.TrainConfig`'s defaults when
     absent), ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights), ``equal_to``
-    (dependency names: cap the training samples to the smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
-    baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
+    (dependency names: cap the training samples to the smallest of their training splits), ``monitors`` (see
+    :func:`_monitors`), ``glad`` (GladConfig fields); baselines: ``reducer``, ``memory``, ``max_kernel_points``,
+    ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
     scores of the best model on every split (weighted and help-only MSE; the driver-input baseline).
