@@ -41,16 +41,22 @@ class AssistantObservation:
 
     ``intended`` is what the driver means to do; only the simulated assistant, which stands in for a perfect
     assistant who knows the driver's goal, reads it. Remote and learned assistants must infer intention.
+    ``help`` is the driver's help button as the assistant's station shows it (``None``: not shown).
     """
 
     robot: RobotObservation
     driver: np.ndarray  # (B, 2) normalised joystick the driver executes (after the disability)
     intended: np.ndarray | None = None  # (B, 2) normalised joystick the driver intends (privileged)
+    help: np.ndarray | None = None  # (B,) bool the help button
 
     @classmethod
-    def of(cls, robot: RobotObservation, driver: np.ndarray, intended: np.ndarray | None = None
-           ) -> AssistantObservation:
+    def of(cls, robot: RobotObservation, driver: np.ndarray, intended: np.ndarray | None = None,
+           help: np.ndarray | None = None) -> AssistantObservation:
         """The same as the constructor, in two thirds of the time (see :meth:`RobotObservation.of`)."""
         observation = object.__new__(cls)
-        observation.__dict__.update(robot=robot, driver=driver, intended=intended)
+        observation.__dict__.update(robot=robot, driver=driver, intended=intended, help=help)
         return observation
+
+    def without_privileges(self) -> AssistantObservation:
+        """The same observation without ``intended``: what an assistant who must infer intention receives."""
+        return AssistantObservation.of(self.robot, self.driver, None, self.help)

@@ -1,24 +1,36 @@
 """A remote assistant who does not know the goal (thesis §3.3, §4.1): it infers it, then helps towards it.
 
-Like the thesis' human assistant at a base station, it sees the wheelchair on the course's map (localisation)
-and how it moves, but not the driver's goal or intention. Each tick it updates a belief over the course's goals
-from the motion the driver produces: moving along the best route to a goal (the goal's cost-to-go falls as fast
-as the chair moves) is evidence for that goal; moving away is evidence against. Evidence fades (people revise
-their guesses), so the belief follows a driver who changes goal. The assistant then drives as the optimal
-driver would towards its best guess — as firmly as it is sure: its angular stick is the confidence-weighted
-mix of its own and the driver's — and its stick reaches the wheelchair late (latency) and imprecisely (noise):
-demonstrations as imperfect as a person's.
+Like the thesis' human assistant at a base station, it sees the wheelchair on the course's map and how it
+moves, feels the driver's stick through the paired joystick and sees the help button, but never the driver's
+goal or intended command. Each tick:
+
+1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`: progress
+   along each goal's cost-to-go that the *driver* caused, and where the driver's stick points); its guess is
+   the most probable goal, changed only when another is clearly more probable (``switch_margin``);
+2. **decide** — it drives as the optimal driver would towards its guess (plan, local controller, maneuvers at
+   doors and at a goal's heading), with a hand that is not perfectly steady (``noise_std``);
+3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is: nothing below
+   ``commit`` (the paired stick lets the driver's command through), all of it from ``sure`` on. It takes none
+   until it has noticed the help request (``notice_time`` after the button is pressed), and none while the
+   driver's stick drives the other way (forward against its backing up, or back against its forward): its
+   angular command is meant for one direction of travel;
+4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
+   it is mixed with the driver's stick of that moment.
+
+Every imperfection is a parameter of :class:`RemoteAssistantConfig` with its source.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from lad.agents.observation import AssistantObservation, RobotObservation
+from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig
+from lad.agents.observation import AssistantObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
@@ -27,34 +39,69 @@ from lad.world.course import Course
 
 @dataclass(frozen=True, kw_only=True)
 class RemoteAssistantConfig:
-    """How the remote assistant infers the goal and how late and noisy its help is."""
+    """The remote assistant's imperfections and how it hands steering over.
+
+    Sources of the defaults:
+
+    - ``latency`` 0.3 s: a person's visuomotor reaction to a continuous tracking display, ~0.2 s (the
+      human-operator crossover model of McRuer & Jex 1967 puts the effective delay at 0.1-0.3 s), plus the
+      WiFi/ROS link from the wheelchair to the base station (thesis §3.2) and back, ~0.1 s (judgement);
+    - ``notice_time`` 1.0 s: from the help button to the first help, the time a supervising operator takes to
+      notice an alert and act on it (brake-reaction and alarm-response times of ~0.7-1.5 s, Green 2000,
+      "How long does it take to stop?"); judgement within that range;
+    - ``noise_std`` 0.05: the jitter of an unimpaired hand on a joystick, a few per cent of its range
+      (judgement);
+    - ``commit`` 0.5 and ``sure`` 0.8: it starts to steer when it believes one goal more than all others
+      together, and steers fully at the study's take-over threshold (the simulated participant's 0.8, thesis
+      §3.4's people took over at 77-80 % of a drive with accuracies 0.83-0.92);
+    - ``switch_margin`` 0.15: hysteresis of the guess (judgement: people stick to a guess until it is clearly
+      wrong);
+    - ``conflict_deadband`` 0.15: sticks below this are not a direction of travel (judgement, above the
+      catalogue drivers' linear noise of 0.02-0.05).
+    """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
+    notice_time: float = 1.0  # [s] from the help request to the first help
     noise_std: float = 0.05  # [-] Gaussian noise on its angular stick (joystick units)
-    evidence_gain: float = 4.0  # [1/m] log-belief gained per metre of progress along a goal's best route
-    reached_radius: float = 1.0  # [m] a goal this close is where the driver is, not where they are going
-    forgetting: float = 0.97  # [-] per tick, the share of past evidence kept
+    commit: float = 0.5  # [-] posterior of its guess below which it leaves the steering to the driver
+    sure: float = 0.8  # [-] posterior from which it steers fully
+    switch_margin: float = 0.15  # [-] another goal must be this much more probable to change the guess
+    route_lookahead: float = 3.0  # [m] how far along the way to each goal it looks for where the ways part
+    route_tolerance: float = 0.35  # [rad] ways to two goals this close in direction are the same way here
+    conflict_deadband: float = 0.15  # [-] joystick units: a linear stick beyond this is a direction of travel
+    inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
     def __post_init__(self) -> None:
-        for name in ("latency", "noise_std", "evidence_gain"):
+        for name in ("latency", "notice_time", "noise_std", "switch_margin", "conflict_deadband", "route_lookahead",
+                     "route_tolerance"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ConfigError("RemoteAssistantConfig", name, value, "a non-negative number")
-        if not 0.0 < self.forgetting <= 1.0:
-            raise ConfigError("RemoteAssistantConfig", "forgetting", self.forgetting, "a fraction in (0, 1]")
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError("RemoteAssistantConfig", name, value, "a finite number >= 0")
+        if not 0.0 <= self.commit < self.sure <= 1.0:
+            raise ConfigError("RemoteAssistantConfig", "commit/sure", (self.commit, self.sure),
+                              "probabilities with 0 <= commit < sure <= 1")
         if not self.dt > 0:
             raise ConfigError("RemoteAssistantConfig", "dt", self.dt, "a positive tick [s]")
+
+    def share_of(self, confidence: np.ndarray) -> np.ndarray:
+        """The share of the steering ``(B,)`` in [0, 1] it takes at a posterior ``confidence (B,)`` of its guess."""
+        return np.clip((np.asarray(confidence) - self.commit) / (self.sure - self.commit), 0.0, 1.0)
 
 
 class RemoteAssistant:
     """An assistant that infers the driver's goal among the course's goals (see the module docstring).
 
+    Attributes (per tick, ``(B,)``): ``guess`` (index into ``goal_ids``, -1 for none), ``confidence`` (the
+    posterior of the guess), ``agreement`` (the posterior of the goals whose way runs with the guess's for the
+    next ``route_lookahead``), ``share`` (the share of the steering decided this tick).
+
     Args:
         course: the course (its map and its goals: the candidates).
         limits: the wheelchair's limits and footprint.
-        joystick: converts twists to the stick (``twist_to_joystick``; a WheelchairSpec has it).
-        config: latency, noise and inference settings.
+        joystick: converts twists to the stick and back (``twist_to_joystick``, ``joystick_to_twist``; a
+            WheelchairSpec has both).
+        config: imperfections and hand-over.
         driver_config: the planner and controller it drives with.
     """
 
@@ -66,69 +113,82 @@ class RemoteAssistant:
         self.course = course
         self.joystick = joystick
         self.driver = OptimalDriver(course, limits, driver_config)
-        self.goal_ids = np.array(sorted(course.goals))
-        self.goal_poses = np.array([course.goals[g].as_array() for g in self.goal_ids])  # (G, 3)
-        self._fields = [self.driver.planner.goal_field(goal) for goal in self.goal_poses]
-        self.log_belief = np.zeros((0, len(self.goal_ids)))  # (B, G)
-        self.guess = np.zeros(0, dtype=np.int64)  # (B,) index of the believed goal
-        self.confidence = np.zeros(0)  # (B,) belief in the guess
-        self._previous: np.ndarray | None = None  # (B, 2) positions at the last tick
-        self._queue: deque[np.ndarray] = deque()
-        self._rng = np.random.default_rng(0)
+        fields = CandidateFields(course, sorted(course.goals), limits.footprint)
+        self.goal_ids = fields.goal_ids  # (G,)
+        self.goal_poses = fields.goal_poses  # (G, 3)
+        self.inference = GoalInference(fields, self.config.inference, self.config.dt)
+        self.reset(0, np.random.default_rng(0))
 
     def reset(self, batch_size: int, rng: np.random.Generator) -> None:
-        """A fresh run: uniform belief, an empty latency queue."""
-        self.log_belief = np.zeros((batch_size, len(self.goal_ids)))
+        """A fresh run: uniform belief, no guess, nothing noticed, an empty latency queue."""
+        self.inference.reset(batch_size)
         self.guess = np.full(batch_size, -1, dtype=np.int64)
         self.confidence = np.zeros(batch_size)
-        self._previous = None
-        self._queue = deque()
+        self.agreement = np.zeros(batch_size)  # (B,) the posterior of the goals whose way runs with the guess's
+        self.share = np.zeros(batch_size)
+        self.pinned = np.full(batch_size, -1, dtype=np.int64)  # (B,) goal indices fixed by pin()
+        self._pressed_since = np.full(batch_size, np.inf)  # (B,) [s] when the current help request began
+        self._applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
+        self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque()
         self._rng = rng
         self.driver.reset(np.repeat(self.goal_poses[:1], batch_size, axis=0))
 
+    def pin(self, goal_ids) -> None:
+        """Fix the belief of each wheelchair to goal ids ``(B,)`` (0: infer as usual): an ablation and a test of
+        everything but the inference."""
+        goal_ids = np.asarray(goal_ids, dtype=np.int64).reshape(-1)
+        for b, goal in enumerate(goal_ids):
+            if goal and goal not in self.goal_ids:
+                raise ConfigError("RemoteAssistant.pin", "goal_ids", int(goal), f"goal ids {self.goal_ids.tolist()}")
+            self.pinned[b] = -1 if not goal else int(np.flatnonzero(self.goal_ids == goal)[0])
+
     def belief(self) -> np.ndarray:
         """``(B, G)`` probabilities of the goals ``goal_ids``."""
-        z = self.log_belief - self.log_belief.max(axis=1, keepdims=True)
-        p = np.exp(z)
-        return p / p.sum(axis=1, keepdims=True)
+        return self.inference.posterior
 
-    def _update_belief(self, robot: RobotObservation) -> None:
-        xy = robot.poses[:, :2]
-        if self._previous is not None:
-            step = np.hypot(*(xy - self._previous).T)  # (B,) [m]
-            before = np.stack([f.cost_to_go(self._previous) for f in self._fields], axis=1)  # (B, G)
-            after = np.stack([f.cost_to_go(xy) for f in self._fields], axis=1)
-            progress = np.where(np.isfinite(before) & np.isfinite(after), before - after, -step[:, None])
-            # On the best route to g, g's cost-to-go falls by about the distance moved: no evidence against.
-            evidence = self.config.evidence_gain * (progress - step[:, None])
-            self.log_belief = self.config.forgetting * self.log_belief + evidence
-        self._previous = xy.copy()
-        offsets = xy[:, None, :] - self.goal_poses[None, :, :2]  # (B, G, 2)
-        here = np.hypot(offsets[..., 0], offsets[..., 1]) < self.config.reached_radius
-        candidates = np.where(here, -np.inf, self.log_belief)  # (B, G)
-        z = candidates - candidates.max(axis=1, keepdims=True)
-        p = np.exp(z)
-        self.confidence = (p / p.sum(axis=1, keepdims=True)).max(axis=1)  # (B,)
-        guess = np.argmax(candidates, axis=1)
+    def _infer(self, observation: AssistantObservation) -> None:
+        robot, cfg = observation.robot, self.config
+        stick_twist = np.asarray(self.joystick.joystick_to_twist(observation.driver), dtype=np.float64)
+        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self._applied)
+        best = np.argmax(posterior, axis=1)
+        rows = np.arange(len(best))
+        current = np.where(self.guess >= 0, posterior[rows, np.clip(self.guess, 0, None)], -1.0)
+        switch = (self.guess < 0) | (posterior[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
+        guess = np.where(switch, best, self.guess)
+        guess = np.where(self.pinned >= 0, self.pinned, guess)
         for b in np.flatnonzero(guess != self.guess):
             self.driver.set_goal(int(b), self.goal_poses[guess[b]])
         self.guess = guess
+        self.confidence = np.where(self.pinned >= 0, 1.0, posterior[rows, guess])
+        # Wherever the driver is going, if the likely goals' ways run together here, steering along the guess's
+        # way helps: the probability that the next stretch of the guess's way is the driver's.
+        points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
+        heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
+        apart = np.abs((heading - heading[rows, guess][:, None] + np.pi) % (2 * np.pi) - np.pi)  # (B, G)
+        self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
 
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""
-        robot = observation.robot
-        self._update_belief(robot)
-        decision = self.driver.act(robot)
-        stick = np.asarray(self.joystick.twist_to_joystick(decision.twist), dtype=np.float64)
-        stick[:, 1] = self.confidence * stick[:, 1] + (1.0 - self.confidence) * observation.driver[:, 1]
-        if self.config.noise_std:
-            stick[:, 1] += self._rng.normal(0.0, self.config.noise_std, size=len(stick))
-        stick = np.clip(stick, -1.0, 1.0)
-        self._queue.append(stick)
-        delay = int(round(self.config.latency / self.config.dt))
+        cfg, robot, driver = self.config, observation.robot, observation.driver
+        self._infer(observation)
+        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(robot).twist), dtype=np.float64)
+        if cfg.noise_std:
+            own[:, 1] += self._rng.normal(0.0, cfg.noise_std, size=len(own))
+        share = cfg.share_of(self.agreement)
+        pressed = np.ones(len(own), dtype=bool) if observation.help is None else np.asarray(observation.help, bool)
+        self._pressed_since = np.where(pressed, np.minimum(self._pressed_since, robot.time), np.inf)
+        share = np.where(robot.time - self._pressed_since >= cfg.notice_time - 1e-9, share, 0.0)
+        band = cfg.conflict_deadband
+        opposed = ((driver[:, 0] > band) & (own[:, 0] < -band)) | ((driver[:, 0] < -band) & (own[:, 0] > band))
+        self.share = np.where(opposed, 0.0, share)
+        self._queue.append((np.clip(own, -1.0, 1.0), self.share))
+        delay = int(round(cfg.latency / cfg.dt))
         if len(self._queue) > delay:
-            return self._queue.popleft()
-        return np.stack([observation.driver[:, 0], np.zeros(len(stick))], axis=1)  # nothing has arrived yet
+            late, applied = self._queue.popleft()
+        else:  # nothing has arrived yet
+            late, applied = np.zeros_like(own), np.zeros(len(own))
+        self._applied = applied
+        return applied[:, None] * late + (1.0 - applied[:, None]) * driver
 
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular stick ``(B,)``."""

@@ -29,6 +29,7 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show full traceback
 def _register_groups() -> None:
     # Sub-command groups live beside this file, one per topic; imported here so `lad --help` lists them.
     from lad.apps import (
+        assistant_cli,
         bag_cli,
         bench_cli,
         campaign_cli,
@@ -60,6 +61,7 @@ def _register_groups() -> None:
     app.command("tune")(learn_cli.tune)
     app.command("serve")(serve_cli.serve)
     app.add_typer(study_cli.app, name="study")
+    app.add_typer(assistant_cli.app, name="assistant")
 
 
 def main(argv: list[str] | None = None) -> int:

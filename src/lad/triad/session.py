@@ -323,8 +323,11 @@ class TriadSession:
             else:
                 executed = executed.copy() if executed is intended else executed
                 executed[g.rows[name]] = out[g.rows[name]]
+        help_on, self._held_until = self._help(decision.path_distance, obs.scan, obs.time)
+        if people is not None:
+            help_on = people.press(help_on)
         # The simulated assistant knows what the optimal driver means, whoever holds the stick.
-        seen = AssistantObservation.of(robot, executed, optimal)
+        seen = AssistantObservation.of(robot, executed, optimal, help_on)
         if len(g.assistants) == 1:
             assistant = assistant_command(g.assistants[0][0], seen)
         else:
@@ -332,9 +335,8 @@ class TriadSession:
             for helper, members in g.assistants:
                 if members.any():
                     assistant[members] = assistant_command(helper, seen)[members]
-        help_on, self._held_until = self._help(decision.path_distance, obs.scan, obs.time)
         if people is not None:
-            assistant, help_on = people.assist(assistant, help_on)
+            assistant = people.assist(assistant)
         arbitrated, steering = arbitrate(executed, assistant, help_on, cfg.arbitration)
         if people is not None and people.takeover is not None:
             arbitrated[people.takeover] = assistant[people.takeover]
@@ -489,14 +491,18 @@ class _People:
         """The intended sticks ``(B, 2)``: a person's where one drives, else the optimal driver's."""
         return np.where(self.driver[:, None], self.driver_sticks, optimal)
 
-    def assist(self, assistant: np.ndarray, help_on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The assistant sticks and help buttons after the people's part."""
+    def assist(self, assistant: np.ndarray) -> np.ndarray:
+        """The assistant sticks after the people's part."""
         if self.assistant is not None:
             assistant = np.where(self.assistant[:, None], self.assistant_sticks, assistant)
+        return assistant
+
+    def press(self, help_on: np.ndarray) -> np.ndarray:
+        """The help buttons after the people's part (a person's button, take-over, assistance off)."""
         if self.help is not None:
             help_on = np.where(self.help, self.help_values, help_on)
         if self.takeover is not None:
             help_on = help_on | self.takeover
         if self.off is not None:
             help_on = help_on & ~self.off
-        return assistant, help_on
+        return help_on

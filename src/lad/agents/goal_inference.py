@@ -1,0 +1,213 @@
+"""Goal inference as a remote assistant does it (thesis §3.3–3.4): from the map and the paired stick only.
+
+The assistant at the base station sees the wheelchair on the map and feels the driver's stick through the
+haptically paired joystick (thesis §3.2; "even when asking for help, the driver's commands are still
+transmitted to the assistant, being used to inform them of the driver's intention", §4.1.3). It never sees
+the driver's goal or intended command. The belief over the candidate goals (the course's goals, which the
+assistant's map shows) weighs two cues, as the study's simulated participant does
+(:mod:`lad.evaluate.study.participant`, the same likelihoods):
+
+- **map**: a Boltzmann-rational driver makes progress along the cost-to-go ``V_g`` [m] of its goal. The point
+  where the odometry carries the chair in ``motion_horizon`` seconds moves down ``V_g``; the log-likelihood
+  gains ``beta_motion`` per metre of that progress. Motion the assistant caused itself is no evidence of the
+  driver's goal: each tick's progress is weighed by the driver's share of the steering (``driver_share``). The
+  evidence fades with the time constant ``memory`` (people revise their guesses; a driver who has reached a
+  goal starts afresh).
+- **haptic**: where the driver's stick, averaged over ``stick_window`` seconds, would carry the chair in
+  ``stick_horizon`` seconds: ``beta_haptic * (V_g(x) - V_g(x_stick))``, the intention ahead of the motion.
+
+When the chair stops at a goal's pose (within ``arrival_radius`` and ``arrival_yaw``) the driver has reached it:
+the map evidence starts again from nothing, and that goal is not where the driver goes next until the chair
+has left it (by ``here_radius``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from lad.control.planner import Planner, PlannerConfig
+from lad.core.errors import ConfigError
+from lad.world.course import Course
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalInferenceConfig:
+    """The cues' weights and the assistant's memory.
+
+    Defaults: ``beta_motion``, ``motion_horizon``, ``beta_haptic``, ``stick_window`` and ``stick_horizon`` are the
+    study's simulated participant's (:class:`lad.evaluate.study.participant.ParticipantConfig`, whose map +
+    haptic accuracy is compared with the thesis' people in §3.4); ``memory`` and the radii are judgements.
+    """
+
+    beta_motion: float = 1.0  # [1/m] log-likelihood per metre of progress along a goal's cost-to-go
+    motion_horizon: float = 1.0  # [s] look-ahead of the odometry's motion
+    beta_haptic: float = 1.0  # [1/m] weight of the stick's implied progress
+    stick_window: float = 1.0  # [s] time constant of the stick's average
+    stick_horizon: float = 1.5  # [s] where the averaged stick carries the chair
+    memory: float = 20.0  # [s] time constant of the map evidence (judgement: a leg of a lap lasts 20-60 s)
+    here_radius: float = 1.0  # [m] a goal just reached is not the next one until the chair is this far from it
+    arrival_radius: float = 0.4  # [m] at a goal's position within this ...
+    arrival_yaw: float = 0.5  # [rad] ... and its heading within this: the driver has reached it
+    forward_speed: float = 0.05  # [m/s] motion and sticks slower than this forwards are no evidence (judgement)
+
+    def __post_init__(self) -> None:
+        for name in ("beta_motion", "motion_horizon", "beta_haptic", "stick_window", "stick_horizon", "here_radius",
+                     "arrival_radius", "arrival_yaw", "forward_speed"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError("GoalInferenceConfig", name, value, "a finite number >= 0")
+        if not (isinstance(self.memory, (int, float)) and self.memory > 0):
+            raise ConfigError("GoalInferenceConfig", "memory", self.memory, "a time constant > 0 [s]")
+
+
+def predict_positions(poses: np.ndarray, twists: np.ndarray, horizon: float, steps: int = 10) -> np.ndarray:
+    """Positions ``(B, 2)`` [m] after driving ``twists (B, 2)`` [m/s, rad/s] for ``horizon`` [s] from ``poses
+    (B, 3)`` (unicycle, ``steps`` Euler steps)."""
+    x, y, yaw = poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy()
+    dt = horizon / steps
+    for _ in range(steps):
+        x += twists[:, 0] * np.cos(yaw) * dt
+        y += twists[:, 0] * np.sin(yaw) * dt
+        yaw += twists[:, 1] * dt
+    return np.stack([x, y], axis=1)
+
+
+class CandidateFields:
+    """Geodesic cost-to-go ``V_g`` [m] of candidate goals for a footprint, defined on every cell of the grid.
+
+    The planner's wavefront with ``cost_weight=0`` (metres of travel around the obstacles); cells from which a
+    goal cannot be reached take the nearest reachable cell's value plus the distance to it, so that a pose
+    brushing a wall still reads sensibly.
+
+    Args:
+        course: the course.
+        goals: the candidate goal ids.
+        footprint: ``(M, 2)`` [m] the wheelchair's outline (the planner's inflation).
+    """
+
+    def __init__(self, course: Course, goals: Sequence[int], footprint: np.ndarray):
+        planner = Planner(course.grid, footprint, PlannerConfig(cost_weight=0.0))
+        self.grid = course.grid
+        self.goal_ids = np.array([int(g) for g in goals])  # (G,)
+        self.goal_poses = np.array([course.goals[int(g)].as_array() for g in self.goal_ids])  # (G, 3)
+        fields = []
+        for pose in self.goal_poses:
+            values = np.array(planner.goal_field(pose).values)
+            bad = ~np.isfinite(values)
+            if bad.any():
+                dist, (ri, ci) = ndimage.distance_transform_edt(bad, return_indices=True)
+                values = values[ri, ci] + dist * self.grid.resolution
+            fields.append(values)
+        self.values = np.stack(fields)  # (G, H, W) [m]
+
+    def at(self, xy: np.ndarray) -> np.ndarray:
+        """``V_g`` at map points ``(N, 2)``: ``(N, G)`` [m] (off the grid: the nearest edge cell)."""
+        cr = self.grid.map_to_grid(np.asarray(xy, dtype=np.float64).reshape(-1, 2))  # (N, 2) (col, row)
+        _, h, w = self.values.shape
+        cols = np.clip(np.floor(cr[:, 0]).astype(np.int64), 0, w - 1)
+        rows = np.clip(np.floor(cr[:, 1]).astype(np.int64), 0, h - 1)
+        return self.values[:, rows, cols].T
+
+    def ahead(self, xy: np.ndarray, distance: float, step: float = 0.25) -> np.ndarray:
+        """The points ``distance`` [m] down each goal's field from ``xy (N, 2)``: ``(N, G, 2)`` [m] (the way to
+        each goal, as far as ``distance``; never past the goal)."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        n, g = len(xy), len(self.goal_ids)
+        points = np.repeat(xy[:, None, :], g, axis=1)  # (N, G, 2)
+        h = self.grid.resolution
+        own = np.arange(n * g) % g  # the field each flattened point descends
+        for _ in range(int(round(distance / step))):
+            flat = points.reshape(-1, 2)
+            rows = np.arange(n * g)
+            dx = self.at(flat + [h, 0.0])[rows, own] - self.at(flat - [h, 0.0])[rows, own]
+            dy = self.at(flat + [0.0, h])[rows, own] - self.at(flat - [0.0, h])[rows, own]
+            grad = np.stack([dx, dy], axis=-1).reshape(n, g, 2)
+            norm = np.linalg.norm(grad, axis=-1, keepdims=True)
+            move = np.where(norm > 1e-12, -grad / np.maximum(norm, 1e-12), 0.0)
+            left = np.linalg.norm(self.goal_poses[None, :, :2] - points, axis=-1, keepdims=True)
+            points = points + move * np.minimum(step, left)
+        return points
+
+
+class GoalInference:
+    """A batch of beliefs over the candidate goals, updated one tick at a time (see the module docstring).
+
+    Args:
+        fields: the candidate goals' cost-to-go fields.
+        config: the cues' weights and the memory.
+        dt: [s] the tick.
+    """
+
+    def __init__(self, fields: CandidateFields, config: GoalInferenceConfig | None = None, dt: float = 0.1):
+        if not dt > 0:
+            raise ConfigError("GoalInference", "dt", dt, "a positive tick [s]")
+        self.fields, self.config, self.dt = fields, config or GoalInferenceConfig(), float(dt)
+        self.reset(0)
+
+    @property
+    def n_goals(self) -> int:
+        """G."""
+        return len(self.fields.goal_ids)
+
+    def reset(self, batch_size: int) -> None:
+        """Uniform beliefs for ``batch_size`` wheelchairs."""
+        g = self.n_goals
+        self.log_motion = np.zeros((batch_size, g))  # (B, G) the faded map evidence
+        self.haptic = np.zeros((batch_size, g))  # (B, G) this tick's stick evidence
+        self.posterior = np.full((batch_size, g), 1.0 / max(g, 1))  # (B, G)
+        self._ahead: np.ndarray | None = None  # (B, G) V_g at the last tick's look-ahead point
+        self._stick: np.ndarray | None = None  # (B, 2) the averaged stick
+        self._at_goal = np.zeros((batch_size, g), dtype=bool)  # (B, G) standing at the goal's pose
+        self._left = np.zeros((batch_size, g), dtype=bool)  # (B, G) the goal just reached, until the chair leaves
+
+    def update(self, poses: np.ndarray, velocities: np.ndarray, stick_twists: np.ndarray | None,
+               driver_share: np.ndarray | float = 1.0) -> np.ndarray:
+        """One tick's evidence; returns the posterior ``(B, G)`` over ``fields.goal_ids``.
+
+        Args:
+            poses: ``(B, 3)`` [m, m, rad] the chair on the map.
+            velocities: ``(B, 2)`` [m/s, rad/s] odometry.
+            stick_twists: ``(B, 2)`` [m/s, rad/s] the driver's stick as a twist (``joystick_to_twist`` of the
+                stick the paired joystick feels), or ``None`` without the haptic cue.
+            driver_share: ``(B,)`` or one number in [0, 1]: how much of the last tick's motion the driver
+                steered (1: the driver alone; 0: the assistant).
+        """
+        cfg, fields = self.config, self.fields
+        ahead = fields.at(predict_positions(poses, velocities, cfg.motion_horizon))  # (B, G)
+        if self._ahead is not None:
+            # Backing up (an escape, a maneuver) says where the chair cannot go, not where the driver is going.
+            forward = velocities[:, 0] > cfg.forward_speed
+            share = np.broadcast_to(np.asarray(driver_share, dtype=np.float64), (len(poses),)) * forward
+            fade = math.exp(-self.dt / cfg.memory)
+            self.log_motion = fade * self.log_motion + cfg.beta_motion * share[:, None] * (self._ahead - ahead)
+        self._ahead = ahead
+        here = fields.at(poses[:, :2])  # (B, G)
+        if stick_twists is not None and cfg.beta_haptic > 0:
+            a = 1.0 - math.exp(-self.dt / cfg.stick_window) if cfg.stick_window > 0 else 1.0
+            twists = np.asarray(stick_twists, dtype=np.float64)
+            self._stick = twists.copy() if self._stick is None else self._stick + a * (twists - self._stick)
+            reach = fields.at(predict_positions(poses, self._stick, cfg.stick_horizon))
+            pushing = (self._stick[:, 0] > cfg.forward_speed)[:, None]
+            self.haptic = np.where(pushing, cfg.beta_haptic * (here - reach), 0.0)
+        offsets = poses[:, None, :2] - fields.goal_poses[None, :, :2]  # (B, G, 2)
+        distance = np.hypot(offsets[..., 0], offsets[..., 1])
+        yaw_error = np.abs((poses[:, None, 2] - fields.goal_poses[None, :, 2] + np.pi) % (2 * np.pi) - np.pi)
+        at_goal = (distance < cfg.arrival_radius) & (yaw_error < cfg.arrival_yaw)
+        arrived = at_goal & ~self._at_goal  # (B, G) reached this tick: a new leg begins, to another goal
+        reached = arrived.any(axis=1)
+        self.log_motion[reached] = 0.0
+        self._left = np.where(reached[:, None], arrived, self._left & (distance < cfg.here_radius))
+        self._at_goal = at_goal
+        logit = np.where(self._left, -np.inf, self.log_motion + self.haptic)
+        if self.n_goals:
+            top = logit.max(axis=1, keepdims=True)
+            top = np.where(np.isfinite(top), top, 0.0)
+            p = np.exp(logit - top)
+            total = p.sum(axis=1, keepdims=True)
+            self.posterior = np.where(total > 0, p / np.where(total > 0, total, 1.0), 1.0 / self.n_goals)
+        return self.posterior
