@@ -71,3 +71,59 @@ def diagnose(course: str = _COURSE, track: int = _TRACK,
         return
     console.print(title)
     console.print(diagnosis.table())
+
+
+@app.command()
+def compare(course: str = _COURSE, track: int = _TRACK,
+            drivers: str = typer.Option("driver-1,driver-2,driver-3,driver-4,driver-5",
+                                        help="Comma-separated disabilities (lad disability list)."),
+            laps: int = typer.Option(10, min=2, help="Laps per (driver, assistant) cell."),
+            seed: int = _SEED, max_lap_time: float = _MAX_LAP, wheelchair: str = _WHEELCHAIR,
+            out: Path = typer.Option(Path("out/assistant-compare"), help="Directory for compare.md, compare.json "
+                                                                        "and compare.png."),
+            as_json: bool = typer.Option(False, "--json", help="Print every lap's values, the statistics and the "
+                                                               "tests as JSON."),
+            ) -> None:
+    """The four metrics (lap time, path distance, escape fraction, interventions) with no, the remote and the
+    simulated (perfect) assistant for each driver, help always: a table with 95 % intervals and n, one-sided
+    Welch tests of the remote assistant against both, and one figure.
+
+    Example: lad assistant compare --course test --track 1 --laps 10 --out out/assistant-compare
+    """
+    from lad.agents.disabilities import get_disability
+    from lad.agents.remote_assistant import remote_assistant_factory
+    from lad.evaluate.assistant_compare import (
+        compare_assistants,
+        comparison_record,
+        comparison_table,
+        save_comparison_png,
+    )
+    from lad.sim.spec_yaml import get_spec
+
+    the_course, goals = _course_and_track(course, track)
+    names = tuple(d.strip() for d in drivers.split(",") if d.strip())
+    for name in names:
+        get_disability(name)  # an unknown name fails here, in one line, before any lap is driven
+    spec = get_spec(wheelchair)
+    console = Console(stderr=as_json)
+    total = len(names) * 3 * laps
+    with Progress(*_COLUMNS, console=console, transient=True) as bar:
+        task = bar.add_task(f"{total} laps of track {track}: goals reached", total=total * (len(goals) - 1))
+        comparison = compare_assistants(the_course, spec, names, goals, laps=laps, seed=seed,
+                                        max_lap_time=max_lap_time,
+                                        make_remote=remote_assistant_factory(the_course, spec),
+                                        progress=lambda done, _total: bar.update(task, completed=done))
+    table = comparison_table(comparison)
+    record = comparison_record(comparison)
+    out.mkdir(parents=True, exist_ok=True)
+    title = (f"{the_course.name}, track {track}, help always, {laps} laps per cell, seed {seed}, "
+             f"cap {max_lap_time:g} s (mean ± 95 % half-width)")
+    (out / "compare.md").write_text(f"# {title}\n\n{table}")
+    (out / "compare.json").write_text(json.dumps(record, indent=1))
+    figure = save_comparison_png(comparison, out / "compare.png")
+    if as_json:
+        print(json.dumps(record, indent=1))
+        return
+    console.print(title)
+    console.print(table)
+    console.print(f"wrote {out / 'compare.md'}, {out / 'compare.json'}, {figure}")

@@ -83,14 +83,20 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
                                                        "takes over."),
              gaze_reference: str = typer.Option("goal", help="Gaze compared with the bearing of the goal "
                                                              "('goal') or of the way to it ('path')."),
-             wheelchair: str = typer.Option("arta", help="Wheelchair preset (the planner's footprint).")) -> None:
+             wheelchair: str = typer.Option("arta", help="Wheelchair preset (the planner's footprint)."),
+             participant: str = typer.Option("bayes", help="'bayes' (the study's participant) or 'remote' (the "
+                                                           "remote assistant's goal inference: map and stick, no "
+                                                           "gaze).")) -> None:
     """Run the study with simulated participants (Bayesian goal inference from the shown cues).
 
     Writes trials.csv (every trial), summary.csv and summary.md (per combination, analysed trials),
     every_drive.csv (each drive under each combination once) and summary.png.
 
     Example: lad study simulate --participants 12 --drives 2 --seed 0 --out out/study
+
+    The remote assistant as participant: lad study simulate --participant remote --out out/study-remote
     """
+    from lad.core.errors import InputError
     from lad.evaluate.study.participant import ParticipantConfig
     from lad.evaluate.study.plots import save_summary_png
     from lad.evaluate.study.protocol import COMBINATIONS
@@ -100,22 +106,31 @@ def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Director
     console = Console()
     config = ParticipantConfig(threshold=threshold, gaze_reference=gaze_reference)
     found = load_stimuli(course, start, goals, drives, driver, seed, cache, recorded, console)
+    if participant not in ("bayes", "remote"):
+        raise InputError("lad study simulate", "--participant", participant, "'bayes' or 'remote'")
     with console.status("cost-to-go fields of the goals"):
         context = StudyContext.build(found.course, found.drives, wheelchair, found.goals)
+        answering = None
+        if participant == "remote":
+            from lad.evaluate.study.remote_participant import RemoteParticipant
+            from lad.sim.spec_yaml import get_spec
+
+            answering = RemoteParticipant(found.course, context.fields.goals, get_spec(wheelchair))
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task("participants", total=participants)
         results = simulate_study(context, participants=participants, seed=seed, config=config,
-                                 progress=lambda done, total: progress.update(task, completed=done))
+                                 progress=lambda done, total: progress.update(task, completed=done),
+                                 participant=answering)
     out.mkdir(parents=True, exist_ok=True)
     write_results_csv(results, out / "trials.csv")
     summary = summarise(results, list(COMBINATIONS))
     write_summary(summary, out / "summary.csv")
-    all_drives = every_drive(context, config=config)
+    all_drives = every_drive(context, config=config, participant=answering)
     write_results_csv(all_drives, out / "every_drive.csv")
     table = summary_markdown(summary)
     every = summary_markdown(summarise(all_drives, list(COMBINATIONS)))
     (out / "summary.md").write_text(
-        f"# Simulated participants ({participants}, seed {seed}, threshold {threshold}, gaze reference "
+        f"# Simulated participants ({participant}, {participants}, seed {seed}, threshold {threshold}, gaze reference "
         f"{gaze_reference})\n\nAnalysed trials of the protocol:\n\n{table}\nEvery drive under every combination "
         f"once:\n\n{every}")
     save_summary_png(summary, out / "summary.png")

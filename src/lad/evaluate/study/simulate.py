@@ -50,11 +50,13 @@ class StudyContext:
 
 def simulate_study(context: StudyContext, *, participants: int, seed: int, config: ParticipantConfig | None = None,
                    protocol: ProtocolConfig | None = None, combinations: Sequence[str] = tuple(COMBINATIONS),
-                   progress: Callable[[int, int], None] | None = None) -> list[TrialResult]:
+                   progress: Callable[[int, int], None] | None = None, participant=None) -> list[TrialResult]:
     """Every trial of ``participants`` simulated sessions (the thesis' protocol), answered by the participant.
 
     Inferences are memoised per (drive, combination): a simulated participant answers a drive the same way
     every time it sees it (it does not learn), so sessions differ by their goals, drives and orders only.
+    ``participant``: an object whose ``infer(drive, cues)`` answers instead of the Bayesian participant of
+    ``config`` (e.g. :class:`lad.evaluate.study.remote_participant.RemoteParticipant`).
     """
     config = config or ParticipantConfig()
     by_goal = drives_by_goal(list(context.drives.values()))
@@ -64,8 +66,7 @@ def simulate_study(context: StudyContext, *, participants: int, seed: int, confi
         for trial in session_trials(p, by_goal, seed=seed, config=protocol, combinations=tuple(combinations)):
             key = (trial.drive, trial.combination)
             if key not in cache:
-                inference = infer_goal(context.drives[trial.drive], COMBINATIONS[trial.combination],
-                                       context.fields, config, context.joystick_to_twist)
+                inference = _answer(context, context.drives[trial.drive], trial.combination, config, participant)
                 cache[key] = (inference.picked, inference.takeover_time)
             picked, takeover = cache[key]
             drive = context.drives[trial.drive]
@@ -78,15 +79,21 @@ def simulate_study(context: StudyContext, *, participants: int, seed: int, confi
     return results
 
 
+def _answer(context: StudyContext, drive: Drive, combination: str, config: ParticipantConfig, participant):
+    if participant is not None:
+        return participant.infer(drive, COMBINATIONS[combination])
+    return infer_goal(drive, COMBINATIONS[combination], context.fields, config, context.joystick_to_twist)
+
+
 def every_drive(context: StudyContext, *, config: ParticipantConfig | None = None,
-                combinations: Sequence[str] = tuple(COMBINATIONS)) -> list[TrialResult]:
-    """Every drive under every combination once (no protocol sampling): the cues' effect on all goals alike."""
+                combinations: Sequence[str] = tuple(COMBINATIONS), participant=None) -> list[TrialResult]:
+    """Every drive under every combination once (no protocol sampling): the cues' effect on all goals alike.
+    ``participant`` as in :func:`simulate_study`."""
     config = config or ParticipantConfig()
     results = []
     for i, drive in enumerate(context.drives.values()):
         for combination in combinations:
-            inference = infer_goal(drive, COMBINATIONS[combination], context.fields, config,
-                                   context.joystick_to_twist)
+            inference = _answer(context, drive, combination, config, participant)
             results.append(TrialResult(participant="sim", trial=i, combination=combination, drive=drive.name,
                                        goal=drive.goal, picked=inference.picked,
                                        takeover_time=round(inference.takeover_time, 3), duration=drive.duration,
