@@ -9,8 +9,9 @@ intervention and names one cause, the first that applies, in this order:
 ========================== ============================================================================
 cause                      the window before the intervention
 ========================== ============================================================================
-``wrong_goal``             help on and the assistant's guess was not the driver's goal for at least
-                           ``wrong_share`` of the ticks
+``wrong_goal``             the assistant steered (a share of at least ``steered``, help on) for
+                           ``steered_share`` of the window, and its guess was not the driver's goal for at
+                           least ``wrong_share`` of those ticks
 ``stuck_at_goal``          the right goal, and the chair within ``goal_radius`` of it at the intervention
                            (the turn to a goal's heading in a dead end, the last door)
 ``linear_angular_conflict`` the driver's linear and the optimal linear of opposite signs (one forward,
@@ -46,7 +47,9 @@ class DiagnosisConfig:
     """The thresholds of :func:`classify_interventions` (see the module docstring)."""
 
     window: float = 10.0  # [s] looked at before each intervention
-    wrong_share: float = 0.5  # [-] of the window's helped ticks with a wrong guess
+    steered: float = 0.3  # [-] a share of the steering from which the assistant counts as steering
+    steered_share: float = 0.2  # [-] of the window's ticks the assistant must have steered for a wrong goal ...
+    wrong_share: float = 0.5  # [-] ... and of those ticks, the share with a wrong guess
     goal_radius: float = 2.0  # [m]
     deadband: float = 0.1  # [-] joystick units below which a command has no sign
     conflict_share: float = 0.2  # [-] of the window's ticks
@@ -142,12 +145,15 @@ def classify_interventions(trace: Trace, beliefs: BeliefTrace, course_goals: dic
         executed = trace.executed[ticks, b]
         pose = trace.pose[t, b]
         near = goal in course_goals and np.hypot(*(pose[:2] - course_goals[goal][:2])) < config.goal_radius
-        opposed = (_sign(executed[:, 0], config.deadband) * _sign(intended[:, 0], config.deadband) < 0) & (share > 0.3)
+        opposed = (_sign(executed[:, 0], config.deadband) * _sign(intended[:, 0], config.deadband) < 0) & (
+            share >= config.steered)
         signs = _sign(assistant, config.deadband)
         signs = signs[(signs != 0) & helped]
         flips = int(np.count_nonzero(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
         off = float(np.mean(np.abs(assistant - intended[:, 1])[helped])) if helped.any() else 0.0
-        if helped.any() and np.count_nonzero(wrong) >= config.wrong_share * np.count_nonzero(helped):
+        steered = share >= config.steered
+        if np.mean(steered) >= config.steered_share and np.count_nonzero(wrong & steered) >= (
+                config.wrong_share * np.count_nonzero(steered)):
             cause = "wrong_goal"
         elif near:
             cause = "stuck_at_goal"
@@ -157,7 +163,7 @@ def classify_interventions(trace: Trace, beliefs: BeliefTrace, course_goals: dic
             cause = "latency_oscillation"
         elif off >= config.off_plan:
             cause = "assistant_off_plan"
-        elif float(np.mean(share)) < 0.3:
+        elif float(np.mean(share)) < config.steered:
             cause = "driver_alone"
         else:
             cause = "other"

@@ -1,0 +1,160 @@
+"""The remote assistant: what it may see, that it drives like the perfect assistant once it knows the goal, and
+that it infers the goal a driver heads for."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lad.agents.help_policy import HelpPolicy
+from lad.agents.remote_assistant import RemoteAssistant, RemoteAssistantConfig
+from lad.control.dwa import DriveLimits
+from lad.core.errors import ConfigError
+from lad.sim.spec_yaml import get_spec
+from lad.triad.loop import Seat, Triad, TriadConfig
+from lad.world.catalogue import get_course
+from lad.world.course import Course
+
+ARTA = get_spec("arta")
+PERFECT_HAND = RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0)
+
+
+def _t_corridor() -> Course:
+    """A 2 m wide corridor east from the start into a T: one goal at the end of each arm (north, south)."""
+    def loop(corners):
+        return [(*a, *b) for a, b in zip(corners, corners[1:] + corners[:1], strict=True)]
+
+    inside = [(0, 4), (8, 4), (8, 0), (10, 0), (10, 10), (8, 10), (8, 6), (0, 6)]
+    outside = [(-0.2, 3.8), (7.8, 3.8), (7.8, -0.2), (10.2, -0.2), (10.2, 10.2), (7.8, 10.2), (7.8, 6.2), (-0.2, 6.2)]
+    segments = loop(outside) + loop(inside[::-1])  # 0.2 m walls: the outline counter-clockwise, the hole clockwise
+    return Course.from_segments(name="t-corridor", segments=np.array(segments, dtype=np.float64),
+                                goals={1: [1.0, 5.0, 0.0], 2: [9.0, 8.5, np.pi / 2], 3: [9.0, 1.5, -np.pi / 2]},
+                                tracks={1: (1, 2), 2: (1, 3)})
+
+
+class _Sealed:
+    """An observation holding only what a remote assistant may see; reading anything else fails the test."""
+
+    def __init__(self, observation):
+        self.robot, self.driver, self.help = observation.robot, observation.driver, observation.help
+
+    def __getattr__(self, name):
+        raise AssertionError(f"the remote assistant read observation.{name}")
+
+
+class _SealedRemote:
+    """The remote assistant behind :class:`_Sealed` observations; records its sticks and the driver's."""
+
+    name = "remote"
+
+    def __init__(self, inner: RemoteAssistant):
+        self.inner, self.sticks, self.drivers, self.helps = inner, [], [], []
+
+    def reset(self, batch_size, rng):
+        self.inner.reset(batch_size, rng)
+
+    def command(self, observation):
+        stick = self.inner.command(_Sealed(observation))
+        self.sticks.append(stick.copy())
+        self.drivers.append(np.array(observation.driver))
+        self.helps.append(np.array(observation.help))
+        return stick
+
+    def act(self, observation):
+        return self.command(observation)[:, 1]
+
+
+def _remote(course, config=None) -> RemoteAssistant:
+    return RemoteAssistant(course, DriveLimits.from_spec(ARTA), ARTA, config)
+
+
+@pytest.fixture(scope="module")
+def corridor():
+    return _t_corridor()
+
+
+def test_it_sees_only_the_robot_the_stick_and_the_button_and_waits_to_notice_a_request(corridor):
+    """Never the goal or the intended command (the course is all it is given; a sealed observation); and with
+    the button up, or before it has noticed the request, its stick is the driver's."""
+    notice = 1.0  # (latency 0: a decision made while the button was down cannot arrive after it is up)
+    sealed = _SealedRemote(_remote(corridor, RemoteAssistantConfig(notice_time=notice, latency=0.0)))
+    seat = Seat(driver="driver-3", assistant=sealed, help_policy=HelpPolicy(kind="threshold", path_distance=0.15))
+    trace = Triad(corridor, ARTA, [seat], TriadConfig(max_lap_time=40.0)).run_lap((1, 2), seed=3)
+    sticks, drivers, helps = (np.concatenate(x) for x in (sealed.sticks, sealed.drivers, sealed.helps))
+    assert len(sticks) == trace.n_ticks and not helps.all() and helps.any()
+    # Up to `notice` seconds into each request (and without one), the driver's own stick passes through.
+    pressed_for = np.zeros(len(helps))
+    for t in range(1, len(helps)):
+        pressed_for[t] = pressed_for[t - 1] + trace.dt if helps[t] and helps[t - 1] else 0.0
+    unnoticed = ~helps | (pressed_for < notice - 1e-9)
+    np.testing.assert_array_equal(sticks[unnoticed], drivers[unnoticed])
+
+
+def test_with_a_perfect_hand_and_the_goal_known_it_drives_like_the_simulated_assistant():
+    """Noise, latency and notice time 0, the belief pinned to the true goal: the same commands as the simulated
+    (perfect) assistant, tick by tick, and the same lap."""
+    course = get_course("train-apartment")
+    track = course.tracks[1][:2]
+    policy = HelpPolicy(kind="always")
+    config = TriadConfig(max_lap_time=120.0)
+    perfect = Triad(course, ARTA, [Seat(driver="driver-3", assistant="simulated", help_policy=policy)], config)
+    reference = perfect.run_lap(track, seed=1)
+    remote = _remote(course, PERFECT_HAND)
+
+    class Pinned:
+        name = "remote"
+
+        def reset(self, batch_size, rng):
+            remote.reset(batch_size, rng)
+            remote.pin([track[1]])
+
+        def command(self, observation):
+            return remote.command(_Sealed(observation))
+
+        def act(self, observation):
+            return self.command(observation)[:, 1]
+
+    trace = Triad(course, ARTA, [Seat(driver="driver-3", assistant=Pinned(), help_policy=policy)],
+                  config).run_lap(track, seed=1)
+    assert np.isfinite(reference.finish_time[0])
+    assert trace.finish_time[0] == pytest.approx(reference.finish_time[0], abs=0.05)
+    np.testing.assert_allclose(trace.assistant[:, 0, 0], trace.intended[:, 0, 1], atol=1e-9)
+
+
+@pytest.mark.parametrize("track", [1, 2])
+def test_on_a_two_goal_corridor_it_infers_the_goal_the_driver_heads_for_before_the_fork(corridor, track):
+    """Help always (the assistant steers as soon as it is sure, so a wrong early guess could confirm itself): by
+    the time the chair reaches the junction (x = 8 m, where the arms begin) it believes the driver's goal."""
+    remote = _remote(corridor)
+    goal = corridor.tracks[track][1]
+    beliefs = []
+
+    class Watched:
+        name = "remote"
+
+        def reset(self, batch_size, rng):
+            remote.reset(batch_size, rng)
+
+        def command(self, observation):
+            stick = remote.command(_Sealed(observation))
+            beliefs.append((observation.robot.poses[0, 0], remote.goal_ids[remote.guess[0]] if remote.guess[0] >= 0
+                            else 0, float(remote.confidence[0])))
+            return stick
+
+        def act(self, observation):
+            return self.command(observation)[:, 1]
+
+    seat = Seat(driver="driver-1", assistant=Watched(), help_policy=HelpPolicy(kind="always"))
+    trace = Triad(corridor, ARTA, [seat], TriadConfig(max_lap_time=60.0)).run_lap(corridor.tracks[track], seed=0)
+    assert np.isfinite(trace.finish_time[0])
+    x, guess, confidence = (np.array(v) for v in zip(*beliefs, strict=True))
+    at_fork = int(np.argmax(x >= 8.0))
+    assert x[at_fork] >= 8.0
+    assert guess[at_fork] == goal and confidence[at_fork] > 0.5
+
+
+def test_its_config_names_a_bad_value():
+    with pytest.raises(ConfigError, match="commit/sure"):
+        RemoteAssistantConfig(commit=0.9, sure=0.8)
+    with pytest.raises(ConfigError, match="latency"):
+        RemoteAssistantConfig(latency=-0.1)
