@@ -12,6 +12,7 @@ censored value: the true one is longer), and the table gives the number finished
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
@@ -71,7 +72,9 @@ def welch_less(a: np.ndarray, b: np.ndarray) -> float:
         return math.nan
     if a.std() == 0 and b.std() == 0:
         return 0.0 if a.mean() < b.mean() else 1.0
-    return float(stats.ttest_ind(a, b, equal_var=False, alternative="less").pvalue)
+    with warnings.catch_warnings():  # one constant side (every lap cut off at the cap) is a valid sample
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(a, b, equal_var=False, alternative="less").pvalue)
 
 
 def tested_values(comparison: Comparison, driver: str, assistant: str, metric: str) -> np.ndarray:
