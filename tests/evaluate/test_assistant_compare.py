@@ -86,3 +86,14 @@ def test_each_cause_is_named_from_the_window_before_the_intervention(case):
     diagnosis = classify_interventions(trace, beliefs, goals)
     assert [i.cause for i in diagnosis.interventions] == [case]
     assert diagnosis.counts[case] == 1 and sum(diagnosis.counts.values()) == 1
+
+
+def test_a_record_reads_back_as_the_same_comparison():
+    from lad.evaluate.assistant_compare import comparison_from_records, comparison_record, comparison_table
+
+    comparison = _comparison({"lap_time": 0.8, "path_distance": 0.7, "escape_fraction": 1.0, "interventions": 1.3})
+    comparison.values["driver-x"]["remote"]["lap_time"][0] = np.nan
+    again = comparison_from_records([comparison_record(comparison)])
+    assert comparison_table(again) == comparison_table(comparison)
+    np.testing.assert_array_equal(again.values["driver-x"]["remote"]["lap_time"],
+                                  comparison.values["driver-x"]["remote"]["lap_time"])

@@ -193,3 +193,22 @@ def save_comparison_png(comparison: Comparison, path) -> object:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def comparison_from_records(records: Sequence[dict]) -> Comparison:
+    """The :class:`Comparison` of one or more :func:`comparison_record` s (e.g. ``compare.json`` files of runs
+    with different ``--drivers`` on the same course, track, laps and cap), to table or plot them together."""
+    first = records[0]
+    for key in ("course", "track", "laps", "max_lap_time"):
+        if any(r[key] != first[key] for r in records):
+            from lad.core.errors import InputError
+
+            raise InputError("comparison records", key, [r[key] for r in records], "the same value in every record")
+    values, finished = {}, {}
+    for record in records:
+        for d, cells in record["cells"].items():
+            values[d] = {a: {m: np.array([np.nan if x is None else x for x in cells[a][m]["values"]])
+                             for m in METRICS} for a in ASSISTANTS}
+            finished[d] = {a: int(cells[a]["finished"]) for a in ASSISTANTS}
+    return Comparison(first["course"], tuple(first["track"]), tuple(values), int(first["laps"]), int(first["seed"]),
+                      float(first["max_lap_time"]), values, finished)
