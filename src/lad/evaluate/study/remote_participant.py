@@ -4,10 +4,14 @@
 remote assistant steers by in the triad — tick by tick, with the driver steering alone (the study's drives
 have no assistant), and takes over when its posterior of one goal reaches the assistant's ``sure`` (where it
 steers fully), ``latency`` later. It uses the map and, where the combination shows it, the paired stick; it
-has no gaze cue, so under ``gaze`` it answers as under ``map`` and under ``both`` as under ``haptic``.
+has no gaze cue, so under ``gaze`` it answers as under ``map`` and under ``both`` as under ``haptic``. A drive
+is one leg: arriving at a goal's pose does not exclude that goal (``arrival_radius`` 0), as it would in the
+triad for the next leg.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -31,13 +35,16 @@ class RemoteParticipant:
 
     def __init__(self, course, goals, spec, config: RemoteAssistantConfig | None = None):
         self.config = config or RemoteAssistantConfig()
+        # A study drive is one leg, ending where the driver arrives: no next leg begins there, so arriving at
+        # a goal's pose does not exclude it (in the triad it would, for the leg after it).
+        self.inference_config = replace(self.config.inference, arrival_radius=0.0)
         self.fields = CandidateFields(course, goals, spec.footprint)
         self.joystick_to_twist = spec.joystick_to_twist
         self.decision = ParticipantConfig(threshold=self.config.sure, reaction_time=self.config.latency)
 
     def posterior(self, drive: Drive, cues: frozenset[str]) -> np.ndarray:
         """The belief ``(T, G)`` over the candidate goals at every tick of ``drive``."""
-        inference = GoalInference(self.fields, self.config.inference, drive.dt)
+        inference = GoalInference(self.fields, self.inference_config, drive.dt)
         inference.reset(1)
         twists = np.asarray(self.joystick_to_twist(drive.stick), dtype=np.float64) if "haptic" in cues else None
         out = np.empty((len(drive.time), len(self.fields.goal_ids)))
