@@ -56,7 +56,3 @@ class AssistantObservation:
         observation = object.__new__(cls)
         observation.__dict__.update(robot=robot, driver=driver, intended=intended, help=help)
         return observation
-
-    def without_privileges(self) -> AssistantObservation:
-        """The same observation without ``intended``: what an assistant who must infer intention receives."""
-        return AssistantObservation.of(self.robot, self.driver, None, self.help)
