@@ -195,13 +195,13 @@ def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
                         ("sweep", f"{s}-seed sweep, {w} worker(s) x 1 thread")):
         rows.append((f"reference loop (batch {ref['batch_size']}), {label}", "samples/s",
                      f"{ref[kind]['samples_per_s']:,.0f}", "", ""))
-        rows.append((f"new path (batch {new['batch_size']} = runs of {new['run_length']}), {label}", "samples/s",
+        rows.append((f"training path (batch {new['batch_size']} = runs of {new['run_length']}), {label}", "samples/s",
                      f"{new[kind]['samples_per_s']:,.0f}", "", ""))
         target = result["target_speedup"] if kind == "sweep" else None
         verdict = "" if target is None else ("met" if result["speedup"][kind] >= target else "missed")
         rows.append((f"speedup, {label}", "x", f"{result['speedup'][kind]:.2f}",
                      "" if target is None else f">= {target:g}", verdict))
-    for name, entry in (("reference loop", ref), ("new path", new)):
+    for name, entry in (("reference loop", ref), ("training path", new)):
         sweep = entry["sweep"]
         rows.append((f"validation loss after {e} epoch(s), {name}", "weighted MSE",
                      f"{sweep['validation_mean']:.4f} ± {sweep['validation_sd']:.4f} (n = {sweep['models']})", "", ""))

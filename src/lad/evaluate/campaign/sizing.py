@@ -31,7 +31,7 @@ class Rates:
         train: [samples / s] GLAD training, one sample through one epoch (default: the per-sample loop at
             batch 32 on one thread, about 1,800 samples/s; give the learner's measured rate, `lad bench train`).
         baseline_fit: [s] one chapter-4 baseline fit (table 4.2): 154 fits took 914 s of job time in the
-            previous full profile (docs/benchmarks.md).
+            full profile of 2026-12-14 (docs/benchmarks.md).
     """
 
     drive: float = 50.0
