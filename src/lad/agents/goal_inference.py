@@ -41,7 +41,8 @@ class GoalInferenceConfig:
 
     Defaults: ``beta_motion``, ``motion_horizon``, ``beta_haptic``, ``stick_window`` and ``stick_horizon`` are the
     study's simulated participant's (:class:`lad.evaluate.study.participant.ParticipantConfig`, whose map +
-    haptic accuracy is compared with the thesis' people in §3.4); ``memory`` and the radii are judgements.
+    haptic accuracy is compared with the thesis' people in §3.4); ``memory`` and the radii are judgements; the
+    arrival speeds are the goal checker's (:class:`lad.control.goal_checker.GoalChecker`).
     """
 
     beta_motion: float = 1.0  # [1/m] log-likelihood per metre of progress along a goal's cost-to-go
@@ -52,12 +53,14 @@ class GoalInferenceConfig:
     memory: float = 20.0  # [s] time constant of the map evidence (judgement: a leg of a lap lasts 20-60 s)
     here_radius: float = 1.0  # [m] a goal just reached is not the next one until the chair is this far from it
     arrival_radius: float = 0.4  # [m] at a goal's position within this ...
-    arrival_yaw: float = 0.5  # [rad] ... and its heading within this: the driver has reached it
+    arrival_yaw: float = 0.5  # [rad] ... and its heading within this ...
+    arrival_speed: float = 0.05  # [m/s] ... and slower than this ...
+    arrival_turn_rate: float = 0.1  # [rad/s] ... and turning slower than this (stopped): the driver has reached it
     forward_speed: float = 0.05  # [m/s] motion and sticks slower than this forwards are no evidence (judgement)
 
     def __post_init__(self) -> None:
         for name in ("beta_motion", "motion_horizon", "beta_haptic", "stick_window", "stick_horizon", "here_radius",
-                     "arrival_radius", "arrival_yaw", "forward_speed"):
+                     "arrival_radius", "arrival_yaw", "arrival_speed", "arrival_turn_rate", "forward_speed"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("GoalInferenceConfig", name, value, "a finite number >= 0")
@@ -197,7 +200,11 @@ class GoalInference:
         offsets = poses[:, None, :2] - fields.goal_poses[None, :, :2]  # (B, G, 2)
         distance = np.hypot(offsets[..., 0], offsets[..., 1])
         yaw_error = np.abs((poses[:, None, 2] - fields.goal_poses[None, :, 2] + np.pi) % (2 * np.pi) - np.pi)
-        at_goal = (distance < cfg.arrival_radius) & (yaw_error < cfg.arrival_yaw)
+        # A chair still moving or turning near a goal is arriving, not there yet: only a stop at the goal's pose
+        # (what an observer sees, and what the goal checker itself requires) ends the leg.
+        speeds = np.asarray(velocities, dtype=np.float64)
+        stopped = (np.abs(speeds[:, 0]) < cfg.arrival_speed) & (np.abs(speeds[:, 1]) < cfg.arrival_turn_rate)
+        at_goal = (distance < cfg.arrival_radius) & (yaw_error < cfg.arrival_yaw) & stopped[:, None]
         arrived = at_goal & ~self._at_goal  # (B, G) reached this tick: a new leg begins, to another goal
         reached = arrived.any(axis=1)
         self.log_motion[reached] = 0.0
