@@ -23,7 +23,8 @@ FULL = "reproduce-full"
 
 
 def _wall_time(out: Path) -> tuple[float, int]:
-    """[s] the sum over sessions of each one's first job start to last job end, and the number of sessions."""
+    """[s] the sum over the command's runs (a resumed campaign has several) of each one's first job start to last
+    job end, and the number of runs."""
     spans: dict[str, list[float]] = {}
     for e in JobStore(out).events():
         if e["event"] in ("started", "done"):
@@ -34,7 +35,9 @@ def _wall_time(out: Path) -> tuple[float, int]:
 def _spec_source(source: str) -> str:
     """A built-in spec by its place in the repository, any other by the path it was read from."""
     path = Path(source)
-    if path.parent.resolve() == SPECS_DIR.resolve():
+    built_in = path.parent.resolve() == SPECS_DIR.resolve() or (
+        path.parts[-5:-1] == ("lad", "evaluate", "campaign", "specs") and (SPECS_DIR / path.name).is_file())
+    if built_in:  # also a run made from another checkout of the repository
         return f"src/lad/evaluate/campaign/specs/{path.name}"
     return source
 
@@ -42,7 +45,7 @@ def _spec_source(source: str) -> str:
 def _header(out: Path, page: Path) -> list[str]:
     plan = json.loads((out / PLAN).read_text(encoding="utf-8"))
     machine = plan.get("machine") or {}
-    wall, sessions = _wall_time(out)
+    wall, runs = _wall_time(out)
     command = plan.get("command") or f"lad campaign run {out / 'spec.yaml'} --out {out}"
     stages = "; ".join(f"{s.kind} {s.jobs} job(s), {s.seconds:.0f} s of job time over {s.span:.0f} s"
                        for s in stage_times(out))
@@ -56,15 +59,15 @@ def _header(out: Path, page: Path) -> list[str]:
               f"| campaign | `{profile}` ({_spec_source(plan.get('source', ''))}) |",
               f"| command | `{command}` |",
               f"| run started | {plan.get('started', 'unknown')} |",
-              f"| page written | {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} from `{out}` |",
+              f"| page written | {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} |",
               f"| machine | {machine.get('cpu', 'unknown')}, {machine.get('cores', '?')} cores; "
               f"{machine.get('os', '')}; Python {machine.get('python', '')} |",
               f"| executor | {plan.get('executor', '?')}, {plan.get('workers', '?')} worker(s) |",
               f"| code version | `{plan['code_version']}` |",
               f"| jobs | {len(plan['jobs'])}; {wall / 60:.1f} min from the first job's start to the last one's end, "
-              f"summed over {sessions} session(s) (imports and the report not included) |"]
+              f"summed over {runs} run(s) of the command (imports and the report not included) |"]
     if stages:
-        lines.append(f"| last session, per stage | {stages} |")
+        lines.append(f"| last run, per stage | {stages} |")
     lines += ["", "How to read the tables: every mean is over the n stated beside it (laps or training seeds), "
               "intervals are 95 % (Student t for a mean, bootstrap for a difference); 'improves' means a one-sided "
               "Welch t-test gives p < 0.05; each driver table's power line gives the smallest improvement its n and "
