@@ -116,6 +116,26 @@ def test_the_micro_report_holds_every_table_and_figure_and_no_nan(micro_local):
     assert "seeds scored (n)" in md and "2 of 2" in md
 
 
+def test_the_results_page_carries_the_report_its_provenance_and_its_figures(micro_local, tmp_path):
+    """``lad campaign report RUN --results PAGE``: every table of the run's report, the run's command, machine and
+    code version, a banner for a profile that is not the full one, and the figures copied beside the page and
+    linked relative to it (so the page works where it is committed)."""
+    from lad.evaluate.campaign.results import write_results
+    from lad.evaluate.campaign.runner import report_campaign
+
+    _, sections = report_campaign(micro_local)
+    page = write_results(micro_local, tmp_path / "docs" / "results.md", sections)
+    text, report = page.read_text(), (micro_local / "report.md").read_text()
+    assert "not the full profile" in text and code_version() in text
+    rules = [len(re.findall(r"^\|---", t, re.MULTILINE)) for t in (text, report)]
+    assert rules[0] == rules[1] + 1  # the report's tables and the provenance table
+    links = re.findall(r"\]\((results-figures/[^)]+\.png)\)", text)
+    assert links and len(links) == len(list((micro_local / "figures").glob("*.png")))
+    for link in links:
+        assert (page.parent / link).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not re.search(r"\bnan\b", text, re.IGNORECASE)
+
+
 def test_a_rerun_takes_every_job_from_the_cache(micro_local):
     before = _values(micro_local)
     summary = run_campaign(parse_spec(MICRO, "micro.yaml"), micro_local, workers=1)
