@@ -30,12 +30,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
+from lad.agents.goal_inference import CandidateFields, predict_positions
 from lad.core.errors import ConfigError
 from lad.evaluate.study.stimuli import Drive
 from lad.world.course import Course
-from lad.world.grid import OccupancyGrid
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,11 +66,10 @@ class ParticipantConfig:
             raise ConfigError("ParticipantConfig", "gaze_reference", self.gaze_reference, "'goal' or 'path'")
 
 
-class GoalFields:
-    """Cost-to-go fields ``V_g`` [m] of the candidate goals of one course, defined everywhere on the grid.
-
-    Cells from which the planner cannot reach a goal (walls, the inflated zone around them) take the value of
-    the nearest reachable cell plus the distance to it, so that a pose brushing a wall still reads sensibly.
+class GoalFields(CandidateFields):
+    """Cost-to-go fields ``V_g`` [m] of the candidate goals of one course, defined everywhere on the grid: the
+    remote assistant's :class:`lad.agents.goal_inference.CandidateFields`, with the goals as the study's tuple
+    ``goals`` and their positions ``goal_xy (G, 2)`` [m], and the gaze cue's walk down the fields (:meth:`along`).
 
     Args:
         course: the course.
@@ -80,30 +78,9 @@ class GoalFields:
     """
 
     def __init__(self, course: Course, goals: Sequence[int], footprint: np.ndarray):
-        from lad.control.planner import Planner, PlannerConfig
-
-        planner = Planner(course.grid, footprint, PlannerConfig(cost_weight=0.0))
-        self.grid: OccupancyGrid = course.grid
-        self.goals = tuple(int(g) for g in goals)
-        self.goal_xy = np.array([[course.goals[g].x, course.goals[g].y] for g in self.goals])  # (G, 2) [m]
-        fields = []
-        for g in self.goals:
-            values = np.array(planner.goal_field(course.goals[g].as_array()).values)
-            bad = ~np.isfinite(values)
-            if bad.any():
-                dist, (ri, ci) = ndimage.distance_transform_edt(bad, return_indices=True)
-                values = values[ri, ci] + dist * self.grid.resolution
-            fields.append(values)
-        self.values = np.stack(fields)  # (G, H, W) [m]
-
-    def at(self, xy: np.ndarray) -> np.ndarray:
-        """``V_g`` at map points ``(N, 2)``: ``(N, G)`` [m] (off the grid: the nearest edge cell)."""
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        cr = self.grid.map_to_grid(xy)  # (N, 2) (col, row) [cells]
-        _, h, w = self.values.shape
-        cols = np.clip(np.floor(cr[:, 0]).astype(np.int64), 0, w - 1)
-        rows = np.clip(np.floor(cr[:, 1]).astype(np.int64), 0, h - 1)
-        return self.values[:, rows, cols].T
+        super().__init__(course, goals, footprint)
+        self.goals = tuple(int(g) for g in self.goal_ids)
+        self.goal_xy = self.goal_poses[:, :2]  # (G, 2) [m]
 
     def along(self, xy: np.ndarray, distance: float, step: float = 0.1) -> np.ndarray:
         """The points ``distance`` metres down each goal's field from ``xy (N, 2)``: ``(N, G, 2)`` [m]."""
@@ -129,18 +106,6 @@ class GoalFields:
         g = len(self.goals)
         values = self.at(flat)  # (N*G, G)
         return values[np.arange(len(flat)), np.arange(len(flat)) % g]
-
-
-def _predict(pose: np.ndarray, twist: np.ndarray, horizon: float, steps: int = 10) -> np.ndarray:
-    """Positions ``(T, 2)`` [m] after driving ``twist (T, 2)`` [m/s, rad/s] for ``horizon`` seconds from ``pose
-    (T, 3)`` (unicycle, Euler steps)."""
-    x, y, yaw = pose[:, 0].copy(), pose[:, 1].copy(), pose[:, 2].copy()
-    dt = horizon / steps
-    for _ in range(steps):
-        x += twist[:, 0] * np.cos(yaw) * dt
-        y += twist[:, 0] * np.sin(yaw) * dt
-        yaw += twist[:, 1] * dt
-    return np.stack([x, y], axis=1)
 
 
 def _trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -189,12 +154,12 @@ def cue_loglik(drive: Drive, cues: frozenset[str], fields: GoalFields, config: P
         joystick_to_twist: the wheelchair's stick mapping (``WheelchairSpec.joystick_to_twist``).
     """
     pose, dt = drive.pose, drive.dt
-    ahead = _predict(pose, drive.velocity, config.motion_horizon)
+    ahead = predict_positions(pose, drive.velocity, config.motion_horizon)
     v0 = fields.at(pose[:1, :2])  # (1, G)
     loglik = config.beta_map * (v0 - fields.at(ahead))  # (T, G)
     if "haptic" in cues:
         stick = _trailing_mean(drive.stick, max(1, int(round(config.stick_window / dt))))
-        reach = _predict(pose, joystick_to_twist(stick), config.stick_horizon)
+        reach = predict_positions(pose, joystick_to_twist(stick), config.stick_horizon)
         loglik = loglik + config.beta_haptic * (fields.at(pose[:, :2]) - fields.at(reach))
     if "gaze" in cues:
         if config.gaze_reference == "goal":
