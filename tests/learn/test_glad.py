@@ -14,7 +14,8 @@ import torch
 
 from lad.apps.cli import main
 from lad.core.errors import ConfigError, DatasetError
-from lad.learn.glad import GladConfig, GladNet
+from lad.learn.glad import GladNet
+from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import load_training_data
 from lad.learn.run import read_config
 from lad.learn.train import TrainConfig, train_glad

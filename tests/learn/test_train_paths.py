@@ -12,7 +12,8 @@ import torch
 
 from lad.apps.cli import main
 from lad.learn.batches import epoch_batches, gather
-from lad.learn.glad import GladConfig, GladNet
+from lad.learn.glad import GladNet
+from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import load_training_data
 from lad.learn.reference import reference_loss, reference_predict, train_reference
 from lad.learn.train import TrainConfig, batch_loss, predict, train_glad, train_samples

@@ -69,7 +69,7 @@ def train(
 
     from lad.core.errors import DatasetError, InputError
     from lad.learn.baselines import MODELS, REDUCERS, BaselineConfig, train_baseline
-    from lad.learn.glad import GladConfig
+    from lad.learn.glad_config import GladConfig
     from lad.learn.inputs import load_training_data
     from lad.learn.run import from_plain, read_config
     from lad.learn.train import TrainConfig, train_glad

@@ -20,65 +20,10 @@ Example:
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import torch
 from torch import nn
 
-from lad.core.errors import ConfigError
-
-
-@dataclass(frozen=True, kw_only=True)
-class GladConfig:
-    """GLAD's architecture.
-
-    Args:
-        conv_filters: filters of each convolution, first to last (more filters deeper).
-        conv_kernels: kernel size of each convolution (odd: circular "same" padding), large first.
-        pools: max-pool size (= stride) after each convolution; their product must reduce K to
-            ``final_positions``.
-        final_positions: positions left after the last pool (thesis: 4).
-        scan_hidden: hidden units of the scan GRU.
-        driver_hidden: hidden units of the driver GRU.
-        dense: units of each dense layer after the merge.
-        dropout: dropout probability after each dense layer.
-    """
-
-    conv_filters: tuple[int, ...] = (8, 16, 32)
-    conv_kernels: tuple[int, ...] = (9, 5, 3)
-    pools: tuple[int, ...] = (3, 3, 2)
-    final_positions: int = 4
-    scan_hidden: int = 32
-    driver_hidden: int = 16
-    dense: tuple[int, ...] = (64, 32)
-    dropout: float = 0.2
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "conv_filters", tuple(int(v) for v in self.conv_filters))
-        object.__setattr__(self, "conv_kernels", tuple(int(v) for v in self.conv_kernels))
-        object.__setattr__(self, "pools", tuple(int(v) for v in self.pools))
-        object.__setattr__(self, "dense", tuple(int(v) for v in self.dense))
-        n = len(self.conv_filters)
-        if n == 0 or len(self.conv_kernels) != n or len(self.pools) != n:
-            raise ConfigError("GladConfig", "conv_filters/conv_kernels/pools", (self.conv_filters, self.conv_kernels,
-                              self.pools), "as many kernels and pools as filters, at least one of each")
-        if any(k < 1 or k % 2 == 0 for k in self.conv_kernels):
-            raise ConfigError("GladConfig", "conv_kernels", self.conv_kernels, "odd kernel sizes (circular padding)")
-        if any(v < 1 for v in (*self.conv_filters, *self.pools, *self.dense)):
-            raise ConfigError("GladConfig", "conv_filters/pools/dense", (self.conv_filters, self.pools, self.dense),
-                              "positive sizes")
-        for name in ("final_positions", "scan_hidden", "driver_hidden"):
-            if getattr(self, name) < 1:
-                raise ConfigError("GladConfig", name, getattr(self, name), "a positive size")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ConfigError("GladConfig", "dropout", self.dropout, "a probability in [0, 1)")
-
-    def check_channels(self, channels: int) -> None:
-        """Raise :class:`ConfigError` unless the pools take ``channels`` (K) to ``final_positions``."""
-        if channels % math.prod(self.pools) or channels // math.prod(self.pools) != self.final_positions:
-            raise ConfigError("GladConfig", "pools", self.pools, f"pools whose product is K / final_positions = "
-                              f"{channels} / {self.final_positions} (K = the dataset's scan channels)")
+from lad.learn.glad_config import GladConfig
 
 
 class CircularConv1d(nn.Module):

@@ -41,7 +41,8 @@ def bench_inference(run: str | Path | None = None, *, ticks: int = 2000, repeats
     from lad.data.preprocess import PreprocessConfig, RuntimePreprocessor
     from lad.learn.assistant import LearnedAssistant
     from lad.learn.export import export_onnx
-    from lad.learn.glad import GladConfig, GladNet
+    from lad.learn.glad import GladNet
+    from lad.learn.glad_config import GladConfig
 
     rng = np.random.default_rng(0)
     observations = _observations(256, rng)

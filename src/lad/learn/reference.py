@@ -18,7 +18,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from lad.learn.glad import GladConfig, GladNet
+from lad.learn.glad import GladNet
+from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import SplitData, TrainingData, weighted_mse
 
 BATCH_SIZE = 32  # the thesis' batch

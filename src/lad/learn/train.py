@@ -30,7 +30,8 @@ import torch
 
 from lad.core.errors import ConfigError
 from lad.learn.batches import epoch_batches, gather
-from lad.learn.glad import GladConfig, GladNet
+from lad.learn.glad import GladNet
+from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
 from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
 

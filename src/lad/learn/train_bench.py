@@ -82,7 +82,7 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
                ) -> tuple[float, float, float]:
     """Train one model on one path; ``(start, stop, validation loss after the last epoch)``, times from
     :func:`time.perf_counter` (one clock for every process of the machine)."""
-    from lad.learn.glad import GladConfig
+    from lad.learn.glad_config import GladConfig
     from lad.learn.reference import train_reference
     from lad.learn.train import TrainConfig, train_glad, train_samples
 
@@ -128,7 +128,7 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
         The JSON-ready result: ``machine``, ``dataset``, ``reference`` and ``new`` (each with ``one_model`` and
         ``sweep``: seconds, samples/s, validation losses) and ``speedup``.
     """
-    from lad.learn.glad import GladConfig
+    from lad.learn.glad_config import GladConfig
     from lad.learn.reference import BATCH_SIZE, LEARNING_RATE
     from lad.learn.train import TrainConfig, train_samples
 

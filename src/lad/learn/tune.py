@@ -24,7 +24,7 @@ from pathlib import Path
 import yaml
 
 from lad.core.errors import ConfigError
-from lad.learn.glad import GladConfig
+from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import TrainingData
 from lad.learn.run import to_plain
 from lad.learn.train import Pruned, TrainConfig, train_glad

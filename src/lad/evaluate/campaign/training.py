@@ -116,7 +116,7 @@ def train(ctx: JobContext) -> dict:
     history: list[dict] = []
     monitors = _monitors(ctx, data)
     if model == "glad":
-        from lad.learn.glad import GladConfig
+        from lad.learn.glad_config import GladConfig
         from lad.learn.train import TrainConfig, train_glad
 
         glad = GladConfig(**p.get("glad", {}))
