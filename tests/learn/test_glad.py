@@ -131,3 +131,12 @@ def test_a_bad_dataset_fails_before_training_with_a_one_line_error(case, small_d
     err = capsys.readouterr().err.strip()
     assert err.startswith("error:") and message in err and "\n" not in err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("config", [GladConfig(), GladConfig(conv_filters=(4, 6), conv_kernels=(7, 3), pools=(6, 3),
+                                                            dense=(16,), scan_hidden=8, driver_hidden=4)])
+def test_param_shapes_are_the_torch_networks_state_dict(config):
+    from lad.learn.glad_config import param_shapes
+
+    net = GladNet(config, channels=72)
+    assert param_shapes(config, 72) == {name: tuple(t.shape) for name, t in net.state_dict().items()}

@@ -64,3 +64,34 @@ class GladConfig:
         if channels % math.prod(self.pools) or channels // math.prod(self.pools) != self.final_positions:
             raise ConfigError("GladConfig", "pools", self.pools, f"pools whose product is K / final_positions = "
                               f"{channels} / {self.final_positions} (K = the dataset's scan channels)")
+
+
+def param_shapes(config: GladConfig, channels: int) -> dict[str, tuple[int, ...]]:
+    """Every parameter of GLAD by name, with its shape: the names and layout of the torch network's
+    ``state_dict`` (:class:`lad.learn.glad.GladNet`), which every backend and the ONNX export share.
+
+    Convolution weights are ``(filters, in, kernel)``; each GRU's gates are stacked as torch stacks them
+    (reset, update, new) in ``weight_ih_l0 (3H, in)``, ``weight_hh_l0 (3H, H)`` and their biases; dense weights
+    are ``(out, in)``.
+
+    Example:
+        >>> param_shapes(GladConfig(), 72)["scan_gru.weight_ih_l0"]
+        (96, 128)
+    """
+    config.check_channels(channels)
+    shapes: dict[str, tuple[int, ...]] = {}
+    previous = 1
+    for i, (filters, kernel) in enumerate(zip(config.conv_filters, config.conv_kernels, strict=True)):
+        shapes[f"scan_conv.{3 * i}.conv.weight"] = (filters, previous, kernel)
+        shapes[f"scan_conv.{3 * i}.conv.bias"] = (filters,)
+        previous = filters
+    for name, inputs, hidden in (("scan_gru", previous * config.final_positions, config.scan_hidden),
+                                 ("driver_gru", 2, config.driver_hidden)):
+        shapes.update({f"{name}.weight_ih_l0": (3 * hidden, inputs), f"{name}.weight_hh_l0": (3 * hidden, hidden),
+                       f"{name}.bias_ih_l0": (3 * hidden,), f"{name}.bias_hh_l0": (3 * hidden,)})
+    previous = config.scan_hidden + config.driver_hidden
+    for i, units in enumerate((*config.dense, 1)):
+        shapes[f"head.{3 * i}.weight"] = (units, previous)
+        shapes[f"head.{3 * i}.bias"] = (units,)
+        previous = units
+    return shapes
