@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from lad.evaluate.campaign import code_version, load_spec, parse_spec
 from lad.evaluate.campaign.runner import plan_campaign
-from lad.evaluate.campaign.sizing import SAMPLE_RATE, campaign_size, reference_jobs
+from lad.evaluate.campaign.sizing import SAMPLE_RATE, Rates, campaign_size, reference_jobs
 
 THESIS_SECONDS_PER_COURSE = 600  # "for approximately 10 minutes" per course (thesis §4.2)
 
@@ -65,6 +65,11 @@ experiments:
     # the optimal driver's job is the reference: its cap is 60 s, the others' at most 3 × 60 s before it runs
     assert evaluate.driving == 4 * 60 + 4 * 3 * 60 * (evaluate.jobs - 1)
     assert len(reference_jobs(planned)) == 1
+    # assistive laps are timed at the side-by-side rate, recordings at the one-wheelchair rate
+    rates = Rates(drive=10.0, evaluate=1000.0, train=100.0)
+    timed = {s.kind: s for s in campaign_size(planned, rates)}
+    assert timed["evaluate"].estimate == evaluate.driving / 1000.0
+    assert timed["collect"].estimate == sizes["collect"].driving / 10.0
 
 
 def test_the_dry_run_prints_the_full_profile_size_and_runs_nothing(capsys, tmp_path):

@@ -167,7 +167,8 @@ def print_size(spec, console: Console, *, workers: int | None = None, train_rate
     console.print(f"{sum(s.jobs for s in sizes)} jobs; work by kind: " + ", ".join(
         f"{kind} {seconds / 60:,.1f} min" for kind, seconds in by_kind.items()))
     console.print(f"estimate: about {total_estimate(sizes, n) / 60:,.0f} min on {n} worker(s), at {rates.drive:g} "
-                  f"simulated s per s driving, {rates.train:,.0f} GLAD samples/s (--train-rate), "
+                  f"simulated s per s recording, {rates.evaluate:g} lap-s per s of assistive laps side by side, "
+                  f"{rates.train:,.0f} GLAD samples/s (--train-rate), "
                   f"{rates.baseline_fit:g} s per baseline fit, per worker; upper bounds of laps (to the cap) and "
                   "epochs (no early stopping), so the run is usually shorter; numba compiling from cold adds about "
                   "a minute per worker.")

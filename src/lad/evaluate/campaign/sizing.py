@@ -25,9 +25,14 @@ class Rates:
     """Throughputs behind the time estimate, per worker (one process on one core).
 
     Attributes:
-        drive: [simulated s / wall s] recording and evaluating laps (bags, assistants, learned models); the
-            default is a 610 s demonstration lap (driver-2 with the simulated assistant, bags written) on a
-            training course, 10-13 s of wall time on one core of the 2-core machine under load.
+        drive: [simulated s / wall s] recording demonstrations (``collect``: one wheelchair, bags written); the
+            default is a 610 s demonstration lap (driver-2 with the simulated assistant) on a training course,
+            10-13 s of wall time on one core of the 2-core machine under load.
+        evaluate: [lap-seconds / wall s] assistive laps (``evaluate``), which drive side by side (a job's laps
+            are one batch): Σ over the batch's laps of their simulated time, per second. Measured on 2026-12-23
+            with 10 laps of driver-1 on the test course's track 1 on one core (CPU time): about 600 unassisted,
+            290 with a learned assistant (its network runs on every chair's 20-frame window each tick); the
+            default takes the slower.
         train: [samples / s] GLAD training, one sample through one epoch (default: the per-sample loop at
             batch 32 on one thread, about 1,800 samples/s; give the learner's measured rate, `lad bench train`).
         baseline_fit: [s] one chapter-4 baseline fit (table 4.2): 154 fits took 914 s of job time in the
@@ -35,6 +40,7 @@ class Rates:
     """
 
     drive: float = 50.0
+    evaluate: float = 250.0
     train: float = 1800.0
     baseline_fit: float = 6.0
 
@@ -142,7 +148,7 @@ def campaign_size(planned: list[tuple[str, list[Job]]], rates: Rates = Rates(), 
                 seconds = job.units * _evaluate_cap(job, store, version)
                 cell["laps"] += job.units
                 cell["driving"] += seconds
-                cell["estimate"] += seconds / rates.drive
+                cell["estimate"] += seconds / rates.evaluate
             elif job.kind == "train":
                 samples = _train_samples(job)
                 cell["samples"] = max(cell["samples"], samples)
