@@ -158,7 +158,7 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
         peer = measure_irsim_steps_per_second(segments, starts[0], n_steps=irsim_steps)
     arta_rays = sum(s.n_beams for s in arta.scanners)
     return {
-        "machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
+        "machine": {"cpu": cpu_name(), "cores": threads, "python": platform.python_version(),
                     "numpy": np.__version__, "numba": nb.__version__},
         "scene_a": {"segments": int(len(segments)), "beams": 720, "range_max": 10.0, "robot": "disc r=0.3 m"},
         "scene_b": {"course": "test", "segments": int(len(test.segments)), "wheelchair": "arta",
@@ -177,7 +177,7 @@ def _spread(starts: np.ndarray, n: int) -> np.ndarray:
     return poses[:n]
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
@@ -194,7 +194,7 @@ def format_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     lidar = result["lidar"]
     target = result["targets"]["lidar_rays_per_second"]
     rows.append(("lidar (a), 1 core", "M rays/s", f"{lidar['rays_per_second_single_thread'] / 1e6:.1f}",
-                 f"≥ {target / 1e6:.0f}", _verdict(lidar["rays_per_second_single_thread"] >= target)))
+                 f"≥ {target / 1e6:.0f}", met_text(lidar["rays_per_second_single_thread"] >= target)))
     rows.append((f"lidar (a), {lidar['threads']} threads", "M rays/s",
                  f"{lidar['rays_per_second_all_threads'] / 1e6:.1f}", "", ""))
     one_core_a = None
@@ -205,7 +205,7 @@ def format_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         if r["scene"] == "a" and r["batch"] == 1:
             one_core_a = r["ticks_per_second"]
             t = result["targets"]["scene_a_ticks_per_second_one_core"]
-            target_text, verdict = f"≥ {t:,}", _verdict(r["ticks_per_second"] >= t)
+            target_text, verdict = f"≥ {t:,}", met_text(r["ticks_per_second"] >= t)
         runs = r["ticks_per_second_runs"]
         spread = f" ({runs[0]:,.0f}–{runs[-1]:,.0f})" if len(runs) > 1 else ""
         rows.append((label, "ticks/s", f"{r['ticks_per_second']:,.0f}{spread}", target_text, verdict))
@@ -227,7 +227,7 @@ def _span(rate: dict) -> str:
     return f"{runs[0]:,.0f}–{runs[-1]:,.0f}"
 
 
-def _verdict(ok: bool) -> str:
+def met_text(ok: bool) -> str:
     return "met" if ok else "MISSED"
 
 
@@ -296,7 +296,7 @@ def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5,
     single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats))
     say(f"triad: {batch} wheelchairs, {threads} threads")
     many = measure_triad(batch=batch, threads=threads, lap_time=lap_time, repeats=int(repeats))
-    return {"machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
+    return {"machine": {"cpu": cpu_name(), "cores": threads, "python": platform.python_version(),
                         "numpy": np.__version__, "numba": nb.__version__},
             "single": single, "batch": many, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
 
@@ -307,13 +307,13 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     speedup = many["ticks_per_second"] / single["ticks_per_second"]
     rows = [
         ("triad, B=1, 1 core", "ticks/s", f"{single['ticks_per_second']:,.0f} ({_span(single)})",
-         f"≥ {targets['single_ticks_per_second']:,}", _verdict(single["ticks_per_second"]
+         f"≥ {targets['single_ticks_per_second']:,}", met_text(single["ticks_per_second"]
                                                                 >= targets["single_ticks_per_second"])),
         ("triad, B=1, 1 core", "× real time", f"{single['real_time_factor']:,.0f}", "≥ 500", ""),
         (f"triad, B={many['batch']}, {many['threads']} threads", "ticks/s",
          f"{many['ticks_per_second']:,.0f} ({_span(many)})", "", ""),
         (f"triad, B={many['batch']} ÷ B=1", "ratio", f"{speedup:.2f}×", f"≥ {targets['batch_speedup']}×",
-         _verdict(speedup >= targets["batch_speedup"])),
+         met_text(speedup >= targets["batch_speedup"])),
     ]
     if "ticks_per_cpu_second" in single:  # results recorded before CPU times were measured lack them
         runs = single["ticks_per_cpu_second_runs"]

@@ -25,7 +25,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from lad.evaluate.bench import _cpu_name, _verdict
+from lad.evaluate.bench import cpu_name, met_text
 
 TARGETS = {"recording_overhead": 0.20, "build_samples_per_second": 50_000}
 
@@ -141,7 +141,7 @@ def bench_data(*, laps: int = 20, lap_time: float = 120.0, campaign_laps: int = 
         build = measure_build(many, repeats=repeats, workdir=workdir)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    return {"machine": {"cpu": _cpu_name(), "cores": nb.config.NUMBA_NUM_THREADS,
+    return {"machine": {"cpu": cpu_name(), "cores": nb.config.NUMBA_NUM_THREADS,
                         "python": platform.python_version(), "numpy": np.__version__, "numba": nb.__version__,
                         "rosbags": version("rosbags"), "pyarrow": version("pyarrow")},
             "campaign": {"course": "test", "track": 1, "wheelchair": "arta", "driver": "driver-3",
@@ -163,7 +163,7 @@ def format_data_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     return [
         (f"campaign ({c['laps']} lap, {rec['ticks']:,} ticks): with ÷ without recording − 1", "overhead",
          pct(rec["overhead"]) + span(rec["overhead_runs"], pct), f"≤ {pct(limit)}",
-         _verdict(rec["overhead"] <= limit)),
+         met_text(rec["overhead"] <= limit)),
         ("campaign: fastest run with ÷ fastest run without − 1", "overhead", pct(rec["overhead_of_fastest"]),
          "", ""),
         ("recording alone ÷ driving, same run (manifest seconds)", "overhead",
@@ -172,7 +172,7 @@ def format_data_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         (f"dataset build, {build['laps']} laps = {build['samples']:,} samples, 1 core", "samples/s",
          rate(build["samples_per_second"]) + span(build["samples_per_second_runs"], rate),
          f"≥ {rate(targets['build_samples_per_second'])}",
-         _verdict(build["samples_per_second"] >= targets["build_samples_per_second"])),
+         met_text(build["samples_per_second"] >= targets["build_samples_per_second"])),
         ("reading those bags into demonstrations (rosbags)", "samples/s", rate(build["read_samples_per_second"]),
          "", ""),
         ("dataset size", "MB", f"{build['dataset_mb']:.1f}", "", ""),

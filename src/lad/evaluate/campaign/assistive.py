@@ -169,14 +169,14 @@ def _values(laps: list[dict], driver: str, assistant: str, metric: str) -> list:
     return [r[metric] for r in laps if r["driver"] == driver and r["assistant"] == assistant]
 
 
-def _interval(values) -> tuple[str, dict]:
+def interval_text(values) -> tuple[str, dict]:
     e = estimate(values)
     text = f"{format_number(e.mean)} ± {format_number(e.std, 2)} [{format_number(e.low)}, {format_number(e.high)}]"
     return text, {"mean": e.mean if e.n else None, "std": e.std if e.n else None,
                   "ci_low": e.low if e.n else None, "ci_high": e.high if e.n else None, "n": e.n}
 
 
-def _summary_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict]) -> Table:
+def summary_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict]) -> Table:
     rows, records = [], []
     for driver, assistant in _cells(o):
         mine = [r for r in laps if r["driver"] == driver and r["assistant"] == assistant]
@@ -184,7 +184,7 @@ def _summary_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict]
         record = {"driver": driver, "assistant": assistant, "laps": len(mine),
                   "finished": sum(r["finished"] for r in mine), "seeds": o.seeds}
         for m in METRICS:
-            text, numbers = _interval([r[m] for r in mine])
+            text, numbers = interval_text([r[m] for r in mine])
             row.append(text)
             record |= {f"{m}_{k}": v for k, v in numbers.items()}
         rows.append(row)
@@ -196,7 +196,7 @@ def _summary_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict]
                  "underestimates the true one; interval: Student t, 95 %.", records)
 
 
-def _driver_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict], driver: str) -> tuple[Table, list]:
+def driver_table(o: AssistiveOptions, ctx: ExperimentContext, laps: list[dict], driver: str) -> tuple[Table, list]:
     reference = THESIS_ASSISTIVE.get(o.references.get(driver, ""))
     columns = ["metric", "assistant", "finished (disability; assisted)", "optimal", "disability", "assisted",
                "improvement", "optimal recovery", "p (Welch, one-sided)", "Δ 95 % CI (bootstrap)",
@@ -340,10 +340,10 @@ def report(o: AssistiveOptions, ctx: ExperimentContext, jobs: list[Job]) -> Sect
     """Per-lap data, the summary, one thesis-style table per driver, fig. 5.10 and the reference's table 5.3."""
     laps = _laps(o, ctx, jobs)
     tables = [Table(f"{ctx.name}-laps", "Every lap", list(laps[0]), [], "one row per lap", laps, shown=False),
-              _summary_table(o, ctx, laps)]
+              summary_table(o, ctx, laps)]
     claims = []
     for driver in o.drivers:
-        table, found = _driver_table(o, ctx, laps, driver)
+        table, found = driver_table(o, ctx, laps, driver)
         tables.append(table)
         claims += found
     tables.append(_personalisation_reference())

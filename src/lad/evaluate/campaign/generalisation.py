@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.assistive import _interval
+from lad.evaluate.campaign.assistive import interval_text
 from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.jobs import Job
 from lad.evaluate.campaign.learning import collect_job, dataset_job, glad_job
@@ -237,7 +237,7 @@ def report_training_courses(o: TrainingCoursesOptions, ctx: ExperimentContext, j
     test = {name: [v["splits"]["test"]["model"]["help_mse"] for v in vs] for name, vs in results.items()}
     rows, records, seeds = [], [], []
     for name, vs in results.items():
-        text, numbers = _interval(test[name])
+        text, numbers = interval_text(test[name])
         if name == COMBINED:
             claim, p_text, p_value = "—", "—", None
         else:

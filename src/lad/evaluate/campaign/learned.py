@@ -18,15 +18,15 @@ from lad.evaluate.campaign.assistive import (
     LABELS,
     OPTIMAL,
     AssistiveOptions,
-    _driver_table,
-    _interval,
-    _summary_table,
     cap_text,
     capped,
     check_lap_cap,
+    driver_table,
     finished_text,
+    interval_text,
     lap_records,
     save_lap_dots_png,
+    summary_table,
 )
 from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.jobs import Job, derive_seed
@@ -206,7 +206,7 @@ def _predictive(o: LadOptions, ctx: ExperimentContext, p: _Plan) -> tuple[Table,
         test = estimate([v["splits"]["test"]["model"]["help_mse"] for v in values])
         driver_input = values[0]["splits"]["test"]["driver_input"]["help_mse"]
         epochs = estimate([v["best_epoch"] for v in values])
-        text, numbers = _interval([v["splits"]["test"]["model"]["help_mse"] for v in values])
+        text, numbers = interval_text([v["splits"]["test"]["model"]["help_mse"] for v in values])
         beats = test.n > 1 and driver_input is not None and test.high < driver_input
         rows.append([driver, o.demonstrator, f"{test.n} of {len(values)}", str(values[0]["train_samples"]),
                      format_number(epochs.mean), text, format_number(driver_input), "yes" if beats else "not shown",
@@ -303,10 +303,10 @@ def report(o: LadOptions, ctx: ExperimentContext, jobs: list[Job]) -> Section:
     own = [r for r in laps if r["model_of"] in ("none", r["driver"]) or r["driver"] == OPTIMAL]
     predictive, per_seed = _predictive(o, ctx, p)
     tables = [Table(f"{ctx.name}-laps", "Every lap", list(laps[0]), [], "one row per lap", laps, shown=False),
-              _demonstrations(o, ctx, p), predictive, per_seed, _summary_table(a, ctx, own)]
+              _demonstrations(o, ctx, p), predictive, per_seed, summary_table(a, ctx, own)]
     claims = []
     for driver in o.drivers:
-        table, found = _driver_table(a, ctx, own, driver)
+        table, found = driver_table(a, ctx, own, driver)
         tables.append(table)
         claims += found
     if len(o.swap_drivers) > 1:
