@@ -197,11 +197,11 @@ def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:
         raise ConfigError("resample_path", "spacing", spacing, "a positive distance in metres")
     if len(path) < 2:
         return path.copy()
-    return _resample(np.ascontiguousarray(path), float(spacing))
+    return resample_kernel(np.ascontiguousarray(path), float(spacing))
 
 
 @nb.njit(cache=True)
-def _resample(path: np.ndarray, spacing: float) -> np.ndarray:
+def resample_kernel(path: np.ndarray, spacing: float) -> np.ndarray:
     """Kernel of :func:`resample_path` for ``K >= 2``: segment ``i`` cut into ``max(1, ceil(length / spacing))``
     pieces at ``path[i] + (j / n) * (path[i + 1] - path[i])``, with the arithmetic of ``np.linspace``."""
     k = path.shape[0]

@@ -30,18 +30,18 @@ import numpy as np
 
 from lad.control.costmap import INSCRIBED, LETHAL, Costmap, CostmapConfig, build_costmap
 from lad.control.path_geometry import (
-    _resample,
     closest_point_on_path,
     cumulative_length,
     distance_to_path,
     path_length,
     point_along_path,
+    resample_kernel,
     resample_path,
 )
 from lad.control.wavefront import cost_to_go, descend, shortcut
 from lad.core.errors import ConfigError, LadError
 from lad.core.types import Pose2D
-from lad.world.grid import OccupancyGrid, _grid_to_map, _map_to_grid
+from lad.world.grid import OccupancyGrid, grid_to_map_kernel, map_to_grid_kernel
 
 __all__ = [
     "GoalField", "NoPathError", "Planner", "PlannerConfig", "Replanner", "closest_point_on_path",
@@ -173,8 +173,8 @@ def _finish_plan(values, costs, goal_row, goal_col, start_row, start_col, ends_g
     w = costs.shape[1]
     own = int(math.floor(ends_g[0, 1])) * w + int(math.floor(ends_g[0, 0]))
     kept = shortcut(raw, costs, resolution, weight, own, goal_row * w + goal_col, tolerance, patience)
-    points = _grid_to_map(kept, frame[0], frame[1], frame[2], frame[3], resolution)
-    path = _resample(points, spacing) if points.shape[0] >= 2 else points.copy()
+    points = grid_to_map_kernel(kept, frame[0], frame[1], frame[2], frame[3], resolution)
+    path = resample_kernel(points, spacing) if points.shape[0] >= 2 else points.copy()
     n = path.shape[0]
     path[0, 0], path[0, 1] = ends_xy[0, 0], ends_xy[0, 1]
     path[n - 1, 0], path[n - 1, 1] = ends_xy[1, 0], ends_xy[1, 1]
@@ -262,7 +262,8 @@ class Planner:
         grid, frame = self.grid, self._frame
         ends_xy = np.empty((2, 2))
         ends_xy[0], ends_xy[1] = start_xy, goal_xy
-        ends_g = _map_to_grid(ends_xy, frame[0], frame[1], frame[2], frame[3], float(grid.resolution))  # (col, row)
+        # (col, row) of the start and the goal
+        ends_g = map_to_grid_kernel(ends_xy, frame[0], frame[1], frame[2], frame[3], float(grid.resolution))
         start_cell = self._start_cell(start_xy, ends_g[0], goal_xy, goal_field)
         gr, gc = goal_field.goal_cell
         path = _finish_plan(goal_field.values, self._costs, gr, gc, start_cell[0], start_cell[1], ends_g, ends_xy,

@@ -29,7 +29,7 @@ _INT_MIN = -(2**63)  # what numpy's float -> int64 cast gives for nan, inf and o
 # (a plan converts a few points per call, where numpy would spend ~10 µs in call overhead).
 
 @nb.njit(cache=True)
-def _map_to_grid(points, ox, oy, c, s, resolution):
+def map_to_grid_kernel(points, ox, oy, c, s, resolution):
     out = np.empty((points.shape[0], 2))
     for i in range(points.shape[0]):
         px, py = points[i, 0] - ox, points[i, 1] - oy
@@ -39,7 +39,7 @@ def _map_to_grid(points, ox, oy, c, s, resolution):
 
 
 @nb.njit(cache=True)
-def _grid_to_map(cols_rows, ox, oy, c, s, resolution):
+def grid_to_map_kernel(cols_rows, ox, oy, c, s, resolution):
     out = np.empty((cols_rows.shape[0], 2))
     for i in range(cols_rows.shape[0]):
         lx, ly = cols_rows[i, 0] * resolution, cols_rows[i, 1] * resolution
@@ -121,7 +121,7 @@ class OccupancyGrid:
         if p is None:  # let numpy say what is wrong with the shape
             p = np.atleast_2d(np.asarray(points_map, dtype=np.float64)) - [self.origin.x, self.origin.y]
             return np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1) / self.resolution
-        return _map_to_grid(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
+        return map_to_grid_kernel(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
                             float(self.resolution))
 
     def grid_to_map(self, cols_rows: np.ndarray) -> np.ndarray:
@@ -132,7 +132,7 @@ class OccupancyGrid:
             local = np.atleast_2d(np.asarray(cols_rows, dtype=np.float64)) * self.resolution
             return np.stack([c * local[:, 0] - s * local[:, 1] + self.origin.x,
                              s * local[:, 0] + c * local[:, 1] + self.origin.y], axis=1)
-        return _grid_to_map(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
+        return grid_to_map_kernel(p, float(self.origin.x), float(self.origin.y), float(c), float(s),
                             float(self.resolution))
 
     def cell_of(self, points_map: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
