@@ -43,6 +43,7 @@ def _register_groups() -> None:
         learn_cli,
         record_cli,
         reproduce_cli,
+        ros_cli,
         serve_cli,
         study_cli,
         wheelchair_cli,
@@ -65,6 +66,7 @@ def _register_groups() -> None:
     app.command("serve")(serve_cli.serve)
     app.add_typer(study_cli.app, name="study")
     app.add_typer(assistant_cli.app, name="assistant")
+    app.add_typer(ros_cli.app, name="ros")
 
 
 DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)  # the file system is out of room, not a bug of lad
