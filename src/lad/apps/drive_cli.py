@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import time
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,9 @@ def drive(
     out: Path = typer.Option(Path("out/drive"), help="Directory for the trace and the lap pictures."),
     record: Path = typer.Option(None, help="Also record the laps as a ROS 2 bag (MCAP): BAG for one lap, "
                                 "BAG/lap-N for several."),
+    live: int = typer.Option(None, help="Stream lap 1's topics to Foxglove / Lichtblick on this port (Foxglove "
+                             "WebSocket, ws://HOST:PORT) and drive in real time, 10 ticks/s."),
+    live_host: str = typer.Option("127.0.0.1", help="The live view's address (127.0.0.1: this machine only)."),
 ) -> None:
     """Drive laps of a track and report lap time, path distance, escape time and interventions.
 
@@ -54,6 +58,8 @@ def drive(
     Recording: lad drive --course test --laps 1 --record out/bags/test-lap
 
     Learned assistant: lad drive --course test --driver driver-3 --assistant model:out/runs/glad --help-policy always
+
+    Live view in Foxglove (open ws://127.0.0.1:8765): lad drive --course test --laps 1 --live 8765
     """
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
@@ -85,12 +91,32 @@ def drive(
                             metadata={"lad.seed": str(seed), "lad.help_policy": help_policy, "lad.driver": driver,
                                       "lad.assistant": seat.assistant_name,
                                       "lad.track": " ".join(str(g) for g in goals)})
+    sinks = [] if bags is None else [bags.sink]
+    view = None
+    if live is not None:
+        from lad.apps.live import LiveView
+
+        view = LiveView(the_course, spec, port=live, host=live_host, dt=config.sim.dt)
+        sinks.append(view)
+        console.print(f"live view: open ws://{live_host}:{view.port} in Foxglove or Lichtblick (Foxglove WebSocket)")
+
+    def sink(tick) -> None:
+        for each in sinks:
+            each(tick)
+
     with Progress(*columns, console=console, transient=True) as bar, bags or contextlib.nullcontext():
         task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
         session = triad.start_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done),
-                                  sink=None if bags is None else bags.sink)
-        while not session.done:
-            session.step()
+                                  sink=sink if sinks else None)
+        start = time.monotonic()
+        try:
+            while not session.done:
+                session.step()
+                if view is not None:  # real time: tick k is shown at start + k * dt
+                    time.sleep(max(0.0, start + session.n_ticks * config.sim.dt - time.monotonic()))
+        finally:
+            if view is not None:
+                view.close()
         trace = session.trace()
         if bags is not None:
             bags.finish(trace)

@@ -32,6 +32,8 @@ def serve(
     study_out: Path = typer.Option(Path("out/study/web"), help="Where the intention-inference study page (/study) "
                                    "writes its participants' CSVs."),
     seed: int = typer.Option(0, help="Seed of the run."),
+    foxglove: int = typer.Option(None, help="Also stream the drive's topics to Foxglove / Lichtblick on this port "
+                                 "(Foxglove WebSocket on --host, ws://HOST:PORT)."),
 ) -> None:
     """Serve the teleoperation pages: the simulation runs here at 10 ticks/s; a person drives or assists in a
     browser with a gamepad, the keyboard or an on-screen stick. Prints the URL with the access token.
@@ -39,6 +41,8 @@ def serve(
     Example: lad serve --course test --disability driver-3 --assistant simulated --record out/web
 
     Example (a phone on the lab's network): lad serve --host 0.0.0.0 --allow-host 192.168.1.20
+
+    Example (a live view in Foxglove, ws://127.0.0.1:8765): lad serve --foxglove 8765
     """
     import uvicorn
 
@@ -50,6 +54,11 @@ def serve(
     print("preparing the course and the wheelchair ...", flush=True)
     teleop = Teleop.build(course=course, track=track, wheelchair=wheelchair, roles=roles, models=model, seed=seed,
                           map_mode=map_mode, record=record, safety=safety, arbitration=arbitration)
+    if foxglove is not None:
+        from lad.apps.live import LiveView
+
+        teleop.live = LiveView(teleop.triad.course, teleop.triad.spec, port=foxglove, host=host,
+                               dt=teleop.session.dt)
     token = new_token()
     hosts = AllowedHosts.for_listening(host, allow_host)
     app = create_app(teleop, token=token, study_out=study_out, hosts=hosts)
@@ -62,11 +71,18 @@ def serve(
     print(f"  view only: http://{shown}:{bound}/view")
     print(f"  start:     http://{shown}:{bound}/?token={token}")
     print(f"  study:     http://{shown}:{bound}/study?token={token}", flush=True)
+    if teleop.live is not None:
+        print(f"  foxglove:  ws://{shown}:{teleop.live.port} (Foxglove / Lichtblick: open a Foxglove WebSocket "
+              "connection)", flush=True)
     if not is_loopback(host):
         print(f"  warning: listening beyond this machine; anyone with the token can drive (pages may be opened "
               f"as {hosts.describe()})", flush=True)
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws_max_size=65536, ws_ping_interval=5.0))
-    server.run(sockets=[sock])
+    try:
+        server.run(sockets=[sock])
+    finally:
+        if teleop.live is not None:
+            teleop.live.close()
 
 
 def _listen(host: str, port: int) -> socket.socket:

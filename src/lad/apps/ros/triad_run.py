@@ -33,7 +33,8 @@ import yaml
 from lad.core.errors import LadError
 
 BAG_TOPICS = ("/front_left/scan", "/front_right/scan", "/rear/scan", "/tf", "/tf_static", "/odom", "/map", "/joy",
-              "/joy_assist", "/joy_intended", "/cmd_vel", "/cmd_vel_assist", "/goal", "/clock")
+              "/joy_assist", "/joy_intended", "/cmd_vel", "/cmd_vel_assist", "/goal", "/clock",
+              "/lad/assist/status")
 
 
 class RunFailed(LadError):
@@ -53,6 +54,7 @@ class RosRunReport:
         stop_rest: [s] from killing the driver to the chair at rest (|v| < 0.01 m/s, |ω| < 0.01 rad/s).
         assist_last_command: the last cmd_vel the base received after ``lad ros assist`` was stopped.
         assist_moving_before_stop: [m/s] the chair's speed when assist was stopped.
+        driver_kill_speed: [m/s] the chair's speed when the driver was killed.
         bag: the ``rosbag record`` file.
         logs: the nodes' output files.
     """
@@ -65,6 +67,7 @@ class RosRunReport:
     stop_rest: float = float("nan")
     assist_last_command: list[float] | None = None
     assist_moving_before_stop: float = float("nan")
+    driver_kill_speed: float = float("nan")
     bag: str | None = None
     logs: dict[str, str] = field(default_factory=dict)
 
@@ -82,7 +85,8 @@ class RosRunReport:
                 "latency_ms_max": round(float(lat.max()), 2) if len(lat) else None, "latency_n": len(lat),
                 "stop_command_ms": round(self.stop_command * 1e3, 1), "stop_rest_ms": round(self.stop_rest * 1e3, 1),
                 "assist_last_command": self.assist_last_command,
-                "assist_speed_at_stop": round(self.assist_moving_before_stop, 3)}
+                "assist_speed_at_stop": round(self.assist_moving_before_stop, 3),
+                "driver_kill_speed": round(self.driver_kill_speed, 3)}
 
     def as_dict(self) -> dict:
         """Everything, for ``--json``."""
@@ -259,7 +263,7 @@ def run_ros_triad(out: Path, *, assistant: str, course: str = "test", goals: Seq
         mark = len(procs.text("assist"))
         procs.start("assist", assist_args)
         procs.wait_for("assist", "lad ros assist:", start_timeout, after=mark)
-        _wait_moving(sim_log, time.monotonic(), 30.0)
+        report.driver_kill_speed = _wait_moving(sim_log, time.monotonic(), 30.0)
         killed = procs.signal("driver", signal.SIGKILL)
         time.sleep(1.5)
         later = _events(sim_log)

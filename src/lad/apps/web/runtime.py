@@ -145,6 +145,7 @@ class Teleop:
         self._bag_moved = False
         self.tick_times: deque[float] = deque(maxlen=50)
         self.last: Tick | None = None
+        self.live = None  # a live view (lad.apps.live.LiveView) given every tick, or None
         self.failsafe: dict[str, bool] = {"driver_stale": False, "assistant_stale": False,
                                           "driver_latched": False, "assistant_latched": False}
         self.new_run()
@@ -376,6 +377,8 @@ class Teleop:
             self.scan_map.add(v["pose"][0], v["scan"][0])
         self.last = tick
         self.tick_times.append(now)
+        if self.live is not None:
+            self.live(tick)
         return tick
 
     def sent(self, tick: Tick, now: float) -> None:
