@@ -5,13 +5,13 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: demo test test-all lint bench clean browser
+.PHONY: demo test test-all lint bench clean browser ros
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render,live]'
 	@touch $(STAMP)
 
 ## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
@@ -20,11 +20,11 @@ demo: $(STAMP)
 	$(BIN)/lad reproduce --profile quick --out $(OUT)/reproduce
 
 ## test: layer contracts, lint, and the fast test suite.
-test: $(STAMP) lint browser
+test: $(STAMP) lint browser ros
 	$(BIN)/python -m pytest -q
 
 ## test-all: also the slow end-to-end tests.
-test-all: $(STAMP) lint browser
+test-all: $(STAMP) lint browser ros
 	$(BIN)/python -m pytest -q -m ''
 
 ## browser: Debian's chromium for the browser tests (lad serve's pages), installed with apt-get when it is
@@ -34,6 +34,18 @@ browser:
 		echo "installing chromium for the browser tests (apt-get)"; \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 			|| echo "could not install chromium: the browser tests will be skipped"; \
+	fi
+
+## ros: Debian's ROS 1 packages for the ROS nodes' integration tests (lad ros), installed with apt-get when
+## roscore is missing and this is root on a machine with apt-get; otherwise those tests skip and say why.
+## The nodes run in the venv and find rospy in /usr/lib/python3/dist-packages (lad.apps.ros.rosenv).
+ROS_PACKAGES := ros-core python3-rospy python3-rosbag python3-sensor-msgs python3-geometry-msgs python3-nav-msgs \
+	python3-tf2-msgs
+ros:
+	@if [ ! -x /usr/bin/roscore ] && command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+		echo "installing ROS 1 for the ROS tests (apt-get)"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+			$(ROS_PACKAGES) >/dev/null) || echo "could not install ROS 1: the ROS tests will be skipped"; \
 	fi
 
 lint: $(STAMP)

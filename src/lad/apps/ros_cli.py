@@ -148,3 +148,46 @@ def sim_topic_map(spec):
     from lad.data.topic_map import ScanTopic, TopicMap
 
     return TopicMap(scans=tuple(ScanTopic(topic=f"/{s.name}/scan") for s in spec.scanners))
+
+
+@app.command()
+def bench(
+    assistant: str = typer.Option("simulated", help="model:RUN (a GLAD run of lad train) | simulated | none."),
+    out: Path = typer.Option(Path("out/bench/ros"), help="Directory for the nodes' logs, the bag and report.json."),
+    course: str = typer.Option("test", help="The course."),
+    goals: str = typer.Option("12 10", help="The short track: goal ids, the first is the start."),
+    disability: str = typer.Option("driver-3", help="The simulated driver's disability."),
+    help_policy: str = typer.Option("never", help="When the simulated driver asks for help."),
+) -> None:
+    """The triad on a real roscore (started here on a free loopback port): cmd_vel rate, scan-to-cmd_vel
+    latency, the stop after the driver is killed, the command left when the assistant is stopped.
+
+    Example: lad ros bench --assistant model:out/runs/glad --out out/bench/ros
+    """
+    import json
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from lad.apps.ros.rosenv import RosUnavailableError, ros_unavailable_reason
+    from lad.apps.ros.triad_run import run_ros_triad
+    from lad.core.errors import InputError
+
+    reason = ros_unavailable_reason()
+    if reason is not None:
+        raise RosUnavailableError(reason)
+    try:
+        chosen = [int(g) for g in goals.replace(",", " ").split()]
+    except ValueError:
+        raise InputError("lad ros bench", "goals", goals, "goal ids separated by spaces, e.g. '12 10'") from None
+    report = run_ros_triad(out, assistant=assistant, course=course, goals=chosen, disability=disability,
+                           help_policy=help_policy)
+    (Path(out) / "report.json").write_text(json.dumps(report.as_dict(), indent=1), encoding="utf-8")
+    summary = report.summary()
+    table = Table(title=f"lad ros: {course} goals {goals}, {disability}, assistant {assistant}", title_justify="left")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key, value in summary.items():
+        table.add_row(key, str(value))
+    Console().print(table)
+    print(f"report: {Path(out) / 'report.json'}")

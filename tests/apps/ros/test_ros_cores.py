@@ -29,19 +29,19 @@ def robot(arta):
     return core, core.initial()
 
 
-def values(scanner, ranges) -> LaserScanValues:
+def values(scanner, ranges, stamp=float("nan")) -> LaserScanValues:
     return LaserScanValues(scanner.name, scanner.angle_min, scanner.angle_increment, scanner.range_min,
-                           scanner.range_max, ranges)
+                           scanner.range_max, ranges, stamp)
 
 
 def mounts(spec):
     return [("base_link", s.name, s.x, s.y, s.yaw) for s in spec.scanners]
 
 
-def feed(core_or_set, tick, now, add):
+def feed(core_or_set, tick, now, add, stamp=float("nan")):
     out = None
     for scanner, ranges in tick.scans:
-        out = add(f"/{scanner.name}/scan", values(scanner, ranges), now)
+        out = add(f"/{scanner.name}/scan", values(scanner, ranges, stamp), now)
     return out
 
 
@@ -171,3 +171,19 @@ def test_the_simulated_base_forgets_an_old_command(arta):
     assert not np.any(core.step(0.6).command)  # older than cmd_timeout (0.5 s): the watchdog stops the base
     with pytest.raises(InputError):
         core.on_cmd_vel(float("nan"), 0.0, now=1.0)
+
+
+def test_a_tick_handled_late_does_not_make_the_next_one_be_skipped(arta, robot):
+    core = assist(arta)
+    _, tick = robot
+
+    def at(stamp, now):
+        core.on_joy([0.0, 0.5], [0], now)
+        core.on_odom(tick.pose, tick.velocity, now)
+        return feed(core, tick, now, core.on_scan, stamp=stamp)
+
+    assert at(0.0, 0.0) is not None
+    assert at(0.1, 0.16) is not None  # handled 60 ms late
+    assert at(0.2, 0.2) is not None  # 40 ms after the last by the clock, 100 ms by the stamps: a tick
+    assert at(0.25, 0.25) is None  # a faster scanner's set 50 ms later: decimated to the model's 10 Hz
+    assert at(0.3, 0.3) is not None

@@ -1,8 +1,8 @@
 """The logic of ``lad ros assist``, free of rospy: the chair's scans, the driver's joystick and odometry in,
 the command for the wheelchair out, with the failsafes.
 
-Each complete set of scans (every scanner has delivered a new one, no sooner than ``0.8 / rate`` after the last
-command) is one tick, the triad's order on a real chair::
+Each complete set of scans (every scanner has delivered a new one, stamped no sooner than ``0.8 / rate`` after
+the last tick's) is one tick, the triad's order on a real chair::
 
     merged scan (scan_merge) + joystick (topic map) + odometry
       -> assistant (ONNX model or the simulated one)          model failure: the driver keeps control, reported
@@ -176,6 +176,7 @@ class AssistCore:
         self.odom = _Input((np.zeros(3), np.zeros(2)))  # (pose [m, m, rad] in odom, velocity [m/s, rad/s])
         self.min_period = 0.8 / config.rate
         self.last_tick = -math.inf
+        self.last_tick_stamp = -math.inf  # [s] the stamp (or arrival) of the last tick's scans
         self.last_command = np.zeros(2)
         self.last_output = -math.inf
         self.ticks = 0
@@ -216,8 +217,15 @@ class AssistCore:
     def on_scan(self, topic: str, scan: LaserScanValues, now: float) -> AssistOutput | None:
         """A ``LaserScan`` of ``topic`` at arrival ``now`` [s]: a tick when the set is complete."""
         merged = self.scans.add(topic, scan, now)
-        if merged is None or now - self.last_tick < self.min_period:
+        if merged is None:
             return None
+        # The decimation goes by the scans' stamps where they have them (sensor time, not delayed by a busy
+        # machine: a tick handled late must not make the next one look too early), else by arrival.
+        stamp = self.scans.newest_stamp()
+        when = stamp if math.isfinite(stamp) else now
+        if when - self.last_tick_stamp < self.min_period:
+            return None
+        self.last_tick_stamp = when
         return self.tick(merged, now)
 
     # -- the tick -------------------------------------------------------------------------------------

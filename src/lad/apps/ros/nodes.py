@@ -66,7 +66,7 @@ def _init_node(ros: _Ros, name: str) -> None:
 def scan_values(msg) -> LaserScanValues:
     """A ``sensor_msgs/LaserScan`` as :class:`LaserScanValues`."""
     return LaserScanValues(msg.header.frame_id, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
-                           np.asarray(msg.ranges, dtype=np.float32))
+                           np.asarray(msg.ranges, dtype=np.float32), msg.header.stamp.to_sec())
 
 
 def transforms_of(msg) -> list[tuple[str, str, float, float, float]]:
@@ -231,16 +231,17 @@ def ros_param_overrides(keys) -> dict:
 
 
 # -- lad ros sim ------------------------------------------------------------------------------------------
-def set_use_sim_time(value: bool) -> None:
-    """Set ``/use_sim_time`` on the master before any node of the run starts (they read it at init)."""
+def set_use_sim_time(value: bool, master_uri: str | None = None) -> None:
+    """Set ``/use_sim_time`` on the master (``ROS_MASTER_URI`` unless given) before any node of the run starts
+    (nodes read it once, when they start)."""
     import_rospy()
     import rosgraph
 
+    uri = master_uri or rosgraph.get_master_uri()
     try:
-        rosgraph.Master("/lad_ros_sim").setParam("/use_sim_time", bool(value))
+        rosgraph.Master("/lad_ros_sim", master_uri=uri).setParam("/use_sim_time", bool(value))
     except Exception as error:
-        raise LadError(f"cannot reach the ROS master at {rosgraph.get_master_uri()} ({error}): start roscore "
-                       "first") from None
+        raise LadError(f"cannot reach the ROS master at {uri} ({error}): start roscore first") from None
 
 
 def run_sim(core, *, use_sim_time: bool = True, log: Path | None = None, max_time: float | None = None,

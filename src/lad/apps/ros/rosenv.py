@@ -58,8 +58,9 @@ def import_rospy():
 
 def ros_unavailable_reason() -> str | None:
     """Why the ROS nodes cannot run here (no roscore, no rospy), or ``None`` when they can."""
-    if shutil.which("roscore") is None:
-        return f"no roscore on PATH: {INSTALL_HINT}"
+    for command in ("roscore", "rosbag"):
+        if shutil.which(command) is None:
+            return f"no {command} on PATH: {INSTALL_HINT}"
     try:
         import_rospy()
     except RosUnavailableError as error:

@@ -33,6 +33,7 @@ class LaserScanValues:
     range_min: float
     range_max: float
     ranges: np.ndarray  # (n_beams,) float32
+    stamp: float = math.nan  # [s] the header's stamp (sensor time)
 
 
 def mount_in_base(frame: str, transforms: Mapping[str, tuple[str, float, float, float]],
@@ -104,7 +105,7 @@ class ScanSet:
         frame = self.topics[topic].frame or scan.frame or BASE_FRAME
         if frame != scan.frame:
             scan = LaserScanValues(frame, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max,
-                                   scan.ranges)
+                                   scan.ranges, scan.stamp)
         self._latest[topic] = (now, scan)
         self._fresh.add(topic)
         if len(self._fresh) < len(self.topics):
@@ -137,6 +138,11 @@ class ScanSet:
         if self.missing_mounts:
             return None
         return merge_scans(ranges, scanners, N_CHANNELS)[0]
+
+    def newest_stamp(self) -> float:
+        """[s] the newest header stamp among the scanners' latest scans (``nan`` when they have none)."""
+        stamps = [scan.stamp for _, scan in self._latest.values()]
+        return max(stamps) if stamps else math.nan
 
     def oldest_arrival(self) -> float:
         """[s] the arrival of the oldest of the scanners' latest scans (``-inf`` until each has one)."""

@@ -3,8 +3,9 @@ checks.
 
 One run, every process on loopback and bounded in time:
 
-1. ``roscore`` on a free port (never 11311: runs side by side do not meet), ``lad ros sim`` (with ``--log``),
-   ``rosbag record`` of the run, ``lad ros assist`` and ``lad ros driver`` on a short track;
+1. ``roscore`` on a free port (never 11311: runs side by side do not meet), ``/use_sim_time`` set, then side by
+   side ``lad ros sim`` (with ``--log``), ``rosbag record`` of the run, ``lad ros assist`` and ``lad ros driver``
+   on a short track;
 2. the chair drives the track (``track done`` from the driver): *rate* of cmd_vel and *latency* from each tick's
    scans leaving the simulator to the cmd_vel they cause arriving there (the simulator's monotonic clock);
 3. the driver drives on; ``lad ros assist`` is stopped (SIGTERM) while the chair moves: the last command the
@@ -22,6 +23,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -209,13 +211,14 @@ def write_sim_topic_map(path: Path, course: str, spec) -> Path:
 
 
 def run_ros_triad(out: Path, *, assistant: str, course: str = "test", goals: Sequence[int] = (12, 10),
-                  disability: str = "driver-3", help_policy: str = "always", wheelchair: str = "arta",
+                  disability: str = "driver-3", help_policy: str = "never", wheelchair: str = "arta",
                   track_timeout: float = 90.0, start_timeout: float = 60.0) -> RosRunReport:
     """Run the triad on ROS in ``out`` (logs, the bag, the topic map) and measure it (see the module docstring).
 
     Raises:
         RunFailed: a step did not happen in time (the message quotes the node's output).
     """
+    from lad.apps.ros.nodes import set_use_sim_time
     from lad.sim.spec_yaml import get_spec
 
     out = Path(out)
@@ -228,19 +231,23 @@ def run_ros_triad(out: Path, *, assistant: str, course: str = "test", goals: Seq
     sim_log = out / "sim-events.jsonl"
     report = RosRunReport(bag=str(out / "run.bag"))
     goal_text = " ".join(str(g) for g in goals)
+    previous = None
+    if threading.current_thread() is threading.main_thread():  # SIGTERM (timeout, a CI's cancel) ends it cleanly
+        previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         procs.start("roscore", ["roscore", "-p", str(port)])
         procs.wait_for("roscore", "started core service", start_timeout)
+        set_use_sim_time(True, env["ROS_MASTER_URI"])  # nodes read it once at their start: they start side by side
         procs.start("sim", _lad("ros", "sim", "--course", course, "--start", str(goals[0]), "--wheelchair", wheelchair,
                                 "--log", str(sim_log)))
-        procs.wait_for("sim", "ready", start_timeout)
         procs.start("rosbag", ["rosbag", "record", "-O", str(out / "run.bag"), *BAG_TOPICS, "__name:=lad_record"])
         assist_args = _lad("ros", "assist", "--topic-map", str(topic_map), "--assistant", assistant,
                            "--wheelchair", wheelchair)
         procs.start("assist", assist_args)
-        procs.wait_for("assist", "lad ros assist:", start_timeout)
         procs.start("driver", _lad("ros", "driver", "--course", course, "--goals", goal_text, "--disability",
                                    disability, "--help-policy", help_policy, "--wheelchair", wheelchair, "--endless"))
+        procs.wait_for("sim", "ready", start_timeout)
+        procs.wait_for("assist", "lad ros assist:", start_timeout)
         procs.wait_for("driver", "lad ros driver:", start_timeout)
         started = time.monotonic()
         procs.wait_for("driver", "track done", track_timeout)
@@ -275,4 +282,10 @@ def run_ros_triad(out: Path, *, assistant: str, course: str = "test", goals: Seq
     finally:
         procs.stop_all()
         report.logs = {name: str(path) for name, path in procs.logs.items()}
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return report
+
+
+def _interrupt(signum, frame):  # noqa: ARG001 - signal's signature
+    raise KeyboardInterrupt(f"signal {signum}")
