@@ -187,3 +187,29 @@ def test_a_tick_handled_late_does_not_make_the_next_one_be_skipped(arta, robot):
     assert at(0.2, 0.2) is not None  # 40 ms after the last by the clock, 100 ms by the stamps: a tick
     assert at(0.25, 0.25) is None  # a faster scanner's set 50 ms later: decimated to the model's 10 Hz
     assert at(0.3, 0.3) is not None
+
+
+def test_without_ros_the_reason_says_how_to_install_it(monkeypatch):
+    from lad.apps.ros import rosenv
+
+    monkeypatch.setattr(rosenv.shutil, "which", lambda name: None)
+    reason = rosenv.ros_unavailable_reason()
+    assert reason is not None and "roscore" in reason and "apt-get install" in reason and "python3-rospy" in reason
+
+
+def test_the_cores_are_free_of_rospy():
+    """Only lad.apps.ros.nodes (and rosenv, which finds rospy) may import ROS: a ROS 2 wrapper reuses the rest."""
+    import ast
+    from pathlib import Path
+
+    import lad.apps.ros as package
+
+    ros_modules = {"rospy", "rosgraph", "genpy", "rosbag", "roslib", "sensor_msgs", "nav_msgs", "geometry_msgs",
+                   "tf2_msgs", "std_msgs", "rosgraph_msgs"}
+    for path in Path(package.__file__).parent.glob("*.py"):
+        if path.name in ("nodes.py", "rosenv.py"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            assert not {n.split(".")[0] for n in names} & ros_modules, f"{path.name} imports {names}"
