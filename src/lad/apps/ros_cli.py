@@ -7,12 +7,26 @@ from pathlib import Path
 
 import typer
 
+# roslaunch and `rosrun`-style calls append ROS arguments (`__name:=lad_assist`, `_rate:=10`, `scan:=/front`);
+# rospy reads them from sys.argv itself, so the node commands let them through and refuse anything else.
+ROS_ARGS = {"allow_extra_args": True, "ignore_unknown_options": True}
+
 app = typer.Typer(help="lad as live ROS 1 nodes: assist (on the chair), sim (the robot), driver (a simulated "
                   "driver).\n\nExample: lad ros assist --config chair.yaml", no_args_is_help=True)
 
 
-@app.command()
+def _check_ros_args(ctx: typer.Context) -> None:
+    from lad.core.errors import InputError
+
+    for arg in ctx.args:
+        if ":=" not in arg:
+            raise InputError(ctx.command_path, "argument", arg, "an option of --help, or a ROS argument NAME:=VALUE "
+                             "(a remapping, _param:=value, __name:=node)")
+
+
+@app.command(context_settings=ROS_ARGS)
 def assist(
+    ctx: typer.Context,
     config: Path = typer.Option(None, help="A YAML file of the node's parameters (docs/ros.md); ROS private params "
                                 "(~assistant, ~rate, ...) override it, and the options below override both."),
     topic_map: Path = typer.Option(None, help="The topic map YAML (as for `lad dataset build`): scans, mounts, "
@@ -34,16 +48,25 @@ def assist(
     """
     from lad.apps.ros.nodes import ros_param_overrides, run_assist
 
+    _check_ros_args(ctx)
     options = {"topic_map": None if topic_map is None else str(topic_map), "assistant": assistant,
                "wheelchair": wheelchair, "rate": rate, "safety": safety, "arbitration": arbitration}
 
     def make_core():
-        from lad.apps.ros.assist_core import _KEYS, AssistConfig
+        from lad.apps.ros.assist_core import _KEYS
 
-        cfg = AssistConfig.load(config, {**ros_param_overrides(sorted(_KEYS)), **options})
-        return build_assist_core(cfg)
+        return build_assist_core(assist_config(config, ros_param_overrides(sorted(_KEYS)), options))
 
     run_assist(make_core, name=name)
+
+
+def assist_config(path, ros_params: dict, options: dict):
+    """The assist node's parameters: the YAML file, then the ROS params, then the options given (``None``: not
+    given, so the ROS param or the file's value stays)."""
+    from lad.apps.ros.assist_core import AssistConfig
+
+    given = {k: v for k, v in options.items() if v is not None}
+    return AssistConfig.load(path, {**ros_params, **given})
 
 
 def build_assist_core(cfg):
@@ -65,8 +88,9 @@ def build_assist_core(cfg):
     return AssistCore(cfg, spec, topic_map, helper)
 
 
-@app.command()
+@app.command(context_settings=ROS_ARGS)
 def sim(
+    ctx: typer.Context,
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     start: int = typer.Option(None, help="The goal id to start at (default: the first goal of --track)."),
     track: int = typer.Option(1, help="The course's track whose first goal is the start."),
@@ -87,6 +111,8 @@ def sim(
     from lad.apps.ros.sim_core import SimCore
     from lad.core.errors import InputError
     from lad.sim.spec_yaml import get_spec
+
+    _check_ros_args(ctx)
     from lad.world.catalogue import get_course
 
     the_course = get_course(course)
@@ -98,8 +124,9 @@ def sim(
     run_sim(core, use_sim_time=use_sim_time, log=log, max_time=max_time)
 
 
-@app.command()
+@app.command(context_settings=ROS_ARGS)
 def driver(
+    ctx: typer.Context,
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The course's track to drive."),
     goals: str = typer.Option(None, help="Goal ids to drive instead of a track, e.g. '12 1' (the first is the "
@@ -124,6 +151,8 @@ def driver(
     from lad.core.errors import InputError
     from lad.data.topic_map import load_topic_map
     from lad.sim.spec_yaml import get_spec
+
+    _check_ros_args(ctx)
     from lad.world.catalogue import get_course
 
     the_course, spec = get_course(course), get_spec(wheelchair)

@@ -213,3 +213,12 @@ def test_the_cores_are_free_of_rospy():
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [node.module or ""] if isinstance(node, ast.ImportFrom) else []
             assert not {n.split(".")[0] for n in names} & ros_modules, f"{path.name} imports {names}"
+
+
+def test_assist_parameters_come_from_the_file_then_ros_params_then_options(tmp_path):
+    from lad.apps.ros_cli import assist_config
+
+    path = tmp_path / "chair.yaml"
+    path.write_text("rate: 12\nstale_after: 0.25\nsafety: obstacle_avoidance\n")
+    cfg = assist_config(path, {"rate": 5, "stale_after": 0.2}, {"rate": None, "stale_after": 0.3, "safety": None})
+    assert (cfg.rate, cfg.stale_after, cfg.safety) == (5.0, 0.3, "obstacle_avoidance")

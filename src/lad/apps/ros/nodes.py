@@ -200,7 +200,8 @@ def run_assist(make_core: Callable[[], object], *, name: str = "lad_assist") -> 
     subscribers.append(rospy.Subscriber(cfg.odom, ros.Odometry, guarded(on_odom), queue_size=1, tcp_nodelay=True))
     subscribers += [rospy.Subscriber(t, ros.TFMessage, guarded(on_tf), queue_size=10) for t in ("/tf_static",)]
     _log(f"lad ros assist: {core.spec.name}, assistant {cfg.assistant}, scans {', '.join(s.topic for s in tm.scans)}"
-         f", joy {tm.driver.topic} -> {cfg.cmd_vel}")
+         f", joy {tm.driver.topic} -> {cfg.cmd_vel} (rate {cfg.rate:g} Hz, stale after {cfg.stale_after:g} s, "
+         f"safety {cfg.safety}, {cfg.arbitration})")
     try:
         while not stop.is_set() and not rospy.is_shutdown():
             with lock:
