@@ -61,8 +61,13 @@ class LiveView:
 
     def __init__(self, course, spec, *, port: int = 8765, host: str = "127.0.0.1", wheelchair: int = 0,
                  dt: float = 0.1, name: str = "lad"):
-        import foxglove
+        try:
+            import foxglove
+        except ImportError:
+            from lad.core.errors import LadError
 
+            raise LadError("the live view needs foxglove-sdk: pip install 'lad-toolkit[live]' (make installs it)") \
+                from None
         self.course, self.spec, self.b, self.dt = course, spec, int(wheelchair), float(dt)
         self.msg = MessageFactory()
         self._lock = threading.Lock()
