@@ -131,7 +131,8 @@ def driver(
     track: int = typer.Option(1, help="The course's track to drive."),
     goals: str = typer.Option(None, help="Goal ids to drive instead of a track, e.g. '12 1' (the first is the "
                               "start: give `lad ros sim --start` the same)."),
-    disability: str = typer.Option("driver-3", help="'optimal' or a catalogue disability (lad disability list)."),
+    disability: str = typer.Option("driver-3", help="'optimal', a catalogue disability (lad disability list) or a "
+                                   "`lad disability calibrate` YAML file (a disability at another scale)."),
     help_policy: str = typer.Option("always", help="When the driver presses the help button: always | never | "
                                     "threshold."),
     wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
@@ -166,6 +167,10 @@ def driver(
     else:
         raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
     tm = load_topic_map(topic_map) if topic_map is not None else sim_topic_map(spec)
+    if disability.endswith((".yaml", ".yml")) or Path(disability).is_file():
+        from lad.apps.ros.driver_core import disability_from_file
+
+        disability = disability_from_file(disability)
     core = DriverCore(the_course, spec, chosen, disability=disability, help_policy=HelpPolicy(kind=help_policy),
                       seed=seed, endless=endless)
     run_driver(core, tm)

@@ -222,3 +222,23 @@ def test_assist_parameters_come_from_the_file_then_ros_params_then_options(tmp_p
     path.write_text("rate: 12\nstale_after: 0.25\nsafety: obstacle_avoidance\n")
     cfg = assist_config(path, {"rate": 5, "stale_after": 0.2}, {"rate": None, "stale_after": 0.3, "safety": None})
     assert (cfg.rate, cfg.stale_after, cfg.safety) == (5.0, 0.3, "obstacle_avoidance")
+
+
+def test_a_calibration_file_is_a_disability_at_its_scale(tmp_path):
+    from lad.agents.disabilities import catalogue_scale, get_disability
+    from lad.apps.ros.driver_core import disability_from_file
+
+    path = tmp_path / "driver-3.yaml"
+    path.write_text(f"disability: driver-3\nscale: {catalogue_scale('driver-3')}\n")
+    sticks = np.array([[0.5, 0.2], [0.8, -0.4]])
+
+    def apply(d):
+        rng = np.random.default_rng(7)
+        return d.apply(sticks, d.initial_state(2, rng), time=1.0, rng=rng)[0]
+
+    np.testing.assert_allclose(apply(disability_from_file(path)), apply(get_disability("driver-3")))
+    path.write_text("disability: driver-3\nscale: 2.0\n")
+    assert not np.allclose(apply(disability_from_file(path)), apply(get_disability("driver-3")))
+    path.write_text("disability: driver-3\n")
+    with pytest.raises(InputError, match="scale"):
+        disability_from_file(path)

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import yaml
 
-from lad.agents.disabilities import get_disability
+from lad.agents.disabilities import get_character, get_disability
 from lad.agents.help_policy import HelpPolicy, nearest_reading, request_help
 from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
@@ -56,13 +58,15 @@ class DriverCore:
         course: the course the chair drives on (its map and goals).
         spec: the wheelchair (limits and joystick mapping).
         track: goal ids; the chair starts at the first and drives to each next one.
-        disability: ``optimal`` or a catalogue disability (``lad disability list``).
+        disability: ``optimal``, a catalogue disability (``lad disability list``) or a disability object (e.g.
+            :func:`disability_from_file`).
         help_policy: when the driver presses the help button.
         seed: the disability's and the endless goals' random streams.
         endless: after the track, drive on to random goals; else stand still once the track is done.
     """
 
-    def __init__(self, course: Course, spec: WheelchairSpec, track: Sequence[int], *, disability: str = OPTIMAL,
+    def __init__(self, course: Course, spec: WheelchairSpec, track: Sequence[int], *,
+                 disability: str | object = OPTIMAL,
                  help_policy: HelpPolicy | None = None, seed: int = 0, endless: bool = False):
         track = tuple(int(g) for g in track)
         for g in track:
@@ -75,7 +79,10 @@ class DriverCore:
         self.driver = OptimalDriver(course, DriveLimits.from_spec(spec), OptimalDriverConfig())
         self.driver.planner.precompute(np.array([g.as_array() for g in course.goals.values()]))
         self._disability_rng, self._goal_rng = spawn_rngs(seed, 2)
-        self.disability = None if disability == OPTIMAL else get_disability(disability)
+        if isinstance(disability, str):
+            self.disability = None if disability == OPTIMAL else get_disability(disability)
+        else:
+            self.disability = disability
         self.disability_state = None if self.disability is None else self.disability.initial_state(
             1, self._disability_rng)
         self.index = 1
@@ -129,3 +136,26 @@ class DriverCore:
             self.goal = 0
             return
         self.driver.set_goal(0, self.course.goals[self.goal].as_array())
+
+
+def disability_from_file(path: str | Path):
+    """A disability from a ``lad disability calibrate`` YAML file: its ``disability``'s character at its
+    ``scale`` (the catalogue holds each at its catalogue scale).
+
+    Raises:
+        InputError: no such file, not YAML, or without a known ``disability`` and a positive ``scale``.
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(str(path), "", problem="no such file", expected="a `lad disability calibrate` YAML") from None
+    except yaml.YAMLError as error:
+        raise InputError(str(path), "", problem=f"not valid YAML ({error})", expected="YAML") from None
+    if not isinstance(data, dict) or not isinstance(data.get("disability"), str):
+        raise InputError(str(path), "disability", None if not isinstance(data, dict) else data.get("disability"),
+                         "the name of a catalogue disability (lad disability list)")
+    scale = data.get("scale")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0:
+        raise InputError(str(path), "scale", scale, "a positive amplitude scale")
+    return get_character(data["disability"]).scaled(float(scale))
