@@ -10,6 +10,8 @@ driver-4  6 Hz rest tremor, mild distortion (ch. 3)    tremor 6 Hz (×3 at rest)
 driver-5  strong, busy distortion, very noisy hand     Perlin base 6 (×0.9, 1.5 cells per unit), noise
 ========= ============================================ ==================================================
 
+Each is a disability file in the package (``lad/agents/drivers/driver-N.yaml``, :mod:`lad.agents.disability_yaml`),
+the same format as a user's own; wherever a driver is named, a file path names one too (:func:`get_disability`).
 The table gives each driver's *character* (:data:`CHARACTERS`): which components, in which order, pushing which
 way. The catalogue holds each character with all its amplitudes multiplied by one scale
 (:data:`CATALOGUE_SCALES`, :meth:`lad.agents.disability.Composite.scaled`), calibrated so that every driver's
@@ -28,65 +30,69 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from lad.agents.disability import Composite, DisabilityComponent
-from lad.agents.disability_components import PerlinDistortion, RightTurnWeakness, Tremor, WhiteNoise
+from lad.agents.disability_yaml import is_disability_file, load_disability, read_disability_file
 from lad.core.registry import Registry
+
+DRIVERS_DIR = Path(__file__).parent / "drivers"  # the catalogue's disability files, driver-1.yaml … driver-5.yaml
+CATALOGUE_NAMES = ("driver-1", "driver-2", "driver-3", "driver-4", "driver-5")
 
 DISABILITIES: Registry[Composite] = Registry("disability")
 
-# Each driver's character: which components, in which order, pushing which way, at scale 1.
-_CHARACTERS = (
-    Composite(name="driver-1", description="overshoots forward-left turns (Perlin distortion, fig. 5.3 left)",
-              components=(PerlinDistortion(base=1, amplitude=0.8),
-                          WhiteNoise(linear_std=0.02, angular_std=0.05))),
-    Composite(name="driver-2", description="pulls to the right when driving straight (Perlin, fig. 5.3 right)",
-              components=(PerlinDistortion(base=2, amplitude=0.9),
-                          WhiteNoise(linear_std=0.02, angular_std=0.05))),
-    Composite(name="driver-3", description="weak right turns and a jittery hand (Erb-palsy-like, thesis ch. 4)",
-              components=(RightTurnWeakness(strength=0.7),
-                          WhiteNoise(linear_std=0.05, angular_std=0.15))),
-    Composite(name="driver-4", description="6 Hz tremor strongest at rest, mild distortion (Parkinson-like, ch. 3)",
-              components=(Tremor(frequency_hz=6.0, amplitude=0.12, rest_gain=3.0, linear_fraction=0.5),
-                          PerlinDistortion(base=13, amplitude=0.4))),
-    Composite(name="driver-5", description="strong, busy distortion and a very noisy hand (Perlin + white noise)",
-              components=(PerlinDistortion(base=6, amplitude=0.9, input_scale=1.5),
-                          WhiteNoise(linear_std=0.05, angular_std=0.2))),
-)
-CHARACTERS: dict[str, Composite] = {c.name: c for c in _CHARACTERS}
-
-# The amplitude scale of each character in the catalogue (`Composite.scaled`): where its mean severity ratio
-# (unassisted lap time / the optimal driver's) on the training courses, 2 laps per track with seed 0, is 2.0.
-# Each was found by the command beside it; `lad disability severity all --laps 2` measures the result on the
-# training and validation courses (docs/disabilities.md).
-CATALOGUE_SCALES: dict[str, float] = {
-    "driver-1": 0.5893,  # lad disability calibrate driver-1 --ratio 2.0 --laps 2 --max-evaluations 8
-    "driver-2": 0.5555,  # lad disability calibrate driver-2 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
-    "driver-3": 0.9355,  # lad disability calibrate driver-3 --ratio 2.0 --laps 2 --tolerance 0.05 --initial-scale 0.6
-    "driver-4": 0.54,  # lad disability calibrate driver-4 --ratio 2.0 --laps 2 --tolerance 0.08 --initial-scale 0.54
-    "driver-5": 0.5,  # lad disability calibrate driver-5 --ratio 2.0 --laps 2 --tolerance 0.08 --initial-scale 0.5
-}
-for _name, _character in CHARACTERS.items():
-    DISABILITIES.register(_name, _character.scaled(CATALOGUE_SCALES[_name]))
-del _name, _character
+# Each driver's character (which components, in which order, pushing which way, at scale 1) and the amplitude
+# scale of its catalogue version (`Composite.scaled`): where its mean severity ratio (unassisted lap time / the
+# optimal driver's) on the training courses, 2 laps per track with seed 0, is 2.0. Each file names the command
+# that found its scale; `lad disability severity all --laps 2` measures the result on the training and
+# validation courses (docs/disabilities.md).
+_FILES = {name: read_disability_file(DRIVERS_DIR / f"{name}.yaml") for name in CATALOGUE_NAMES}
+CHARACTERS: dict[str, Composite] = {name: f.character for name, f in _FILES.items()}
+CATALOGUE_SCALES: dict[str, float] = {name: f.scale for name, f in _FILES.items()}
+for _name, _file in _FILES.items():
+    DISABILITIES.register(_name, _file.disability)
+del _name, _file
 
 
-def get_disability(name: str) -> Composite:
-    """The built-in disability called ``name``; :class:`lad.core.errors.NotFoundError` lists the known ones."""
-    return DISABILITIES.get(name)
+def get_disability(name: str | Path) -> Composite:
+    """The disability a driver reference names: a built-in one by name, or a disability file (``*.yaml``).
+
+    Raises:
+        NotFoundError: an unknown name (the message lists the known ones and says a file would do).
+        DisabilityFileError: the file is missing or malformed (the message names the field and value).
+    """
+    if is_disability_file(name):
+        return load_disability(name)
+    if str(name) not in DISABILITIES:
+        from lad.core.errors import NotFoundError
+
+        raise NotFoundError(f"unknown disability {str(name)!r}; known: {', '.join(DISABILITIES.names())}, "
+                            "or a disability file (NAME.yaml, see lad disability check)")
+    return DISABILITIES.get(str(name))
 
 
-def get_character(name: str) -> Composite:
-    """A built-in disability at amplitude scale 1 (its character); the catalogue holds it scaled by
-    ``catalogue_scale(name)``."""
+def get_character(name: str | Path) -> Composite:
+    """A disability at amplitude scale 1 (its character): a built-in one, held in the catalogue scaled by
+    ``catalogue_scale(name)``, or a disability file's components as written (before its ``scale``)."""
+    if is_disability_file(name):
+        return read_disability_file(name).character
     get_disability(name)  # the catalogue's error for an unknown name
-    return CHARACTERS[name]
+    return CHARACTERS[str(name)]
 
 
-def catalogue_scale(name: str) -> float:
-    """The amplitude scale of a built-in disability's character in the catalogue (``lad disability calibrate``)."""
+def catalogue_scale(name: str | Path) -> float:
+    """The amplitude scale of a disability's character: the catalogue's (``lad disability calibrate``), or a
+    file's ``scale``."""
+    if is_disability_file(name):
+        return read_disability_file(name).scale
     get_disability(name)
-    return CATALOGUE_SCALES[name]
+    return CATALOGUE_SCALES[str(name)]
+
+
+def driver_label(reference: str | Path) -> str:
+    """A short name for a driver reference, safe in file paths and tables: a catalogue name as is, a
+    disability file by its stem (``people/anna.yaml`` -> ``anna``)."""
+    return Path(str(reference)).stem if is_disability_file(reference) else str(reference)
 
 
 def list_disabilities() -> list[str]:

@@ -1,4 +1,4 @@
-"""``lad disability``: list the built-in disabilities and draw their distortion maps.
+"""``lad disability``: the built-in disabilities and disability files: list, check, show, generate, measure.
 
 Errors (unknown names, malformed levels) are raised as :mod:`lad.core.errors` types; the root CLI prints them.
 """
@@ -16,16 +16,18 @@ from rich.table import Table
 
 from lad.agents.disabilities import component_summary, get_disability, list_disabilities
 from lad.agents.disability import distortion_map
+from lad.agents.disability_yaml import is_disability_file, read_disability_file
 from lad.core.errors import InputError
 
 app = typer.Typer(
-    help="Simulated hand-control disabilities: the catalogue and their distortion maps.\n\n"
-         "Example: lad disability show driver-1 --out driver-1.png",
+    help="Simulated hand-control disabilities: the catalogue, disability files (NAME.yaml) and generated "
+         "ones.\n\nExample: lad disability show driver-1 --out driver-1.png",
     no_args_is_help=True,
     add_completion=False,
 )
 
-NameArgument = Annotated[str, typer.Argument(help="A disability name (see `lad disability list`).")]
+NameArgument = Annotated[str, typer.Argument(help="A disability name (see `lad disability list`) or a disability "
+                                                  "file (NAME.yaml).")]
 OutOption = Annotated[Path | None, typer.Option("--out", "-o", help="Write the distortion map to this PNG file.")]
 LevelOption = Annotated[list[str] | None, typer.Option(
     "--level", "-l", help="A component's gain as NAME=VALUE (1 = as configured, 0 = off); repeatable.")]
@@ -47,6 +49,43 @@ def _parse_levels(items: list[str] | None) -> dict[str, float]:
 
 def _max_offset(name: str) -> float:
     return float(np.max(np.abs(distortion_map(get_disability(name), 101))))
+
+
+def _describe(name: str, levels: dict[str, float] | None = None, samples: int = 201) -> None:
+    """Print a disability's name, description, scale and origin (a file's), components and map offsets."""
+    from lad.agents.disabilities import catalogue_scale
+
+    disability = get_disability(name)
+    levels = levels or {}
+    offsets = distortion_map(disability, samples, levels=levels)
+    typer.echo(f"{disability.name}: {disability.description}")
+    typer.echo(f"  amplitude scale {catalogue_scale(name):g} on its character (components below are scaled)")
+    if is_disability_file(name):
+        origin = read_disability_file(name).origin
+        if origin:
+            typer.echo("  origin: " + ", ".join(f"{k}={v}" for k, v in origin.items()))
+    for k, component in enumerate(disability.components):
+        gain = levels.get(component.name, 1.0)
+        typer.echo(f"  {k + 1}. [{component.name}, level {gain:g}] {component_summary(component)}")
+    typer.echo(f"  angular offset over the joystick square: min {offsets.min():+.3f}, max {offsets.max():+.3f}, "
+               f"mean |offset| {np.mean(np.abs(offsets)):.3f}")
+
+
+@app.command("check")
+def check_command(
+    file: Annotated[Path, typer.Argument(help="A disability file (NAME.yaml).")],
+) -> None:
+    """Check a disability file: every field, kind and parameter (exits 2 naming the first bad one).
+
+    The format: name, description, optional scale (amplitude factor, default 1), components (a list of
+    {kind: perlin | noise | right-turn | tremor, parameter: value}) and an optional free-form origin.
+
+    Example: lad disability check my-driver.yaml
+    """
+    if not is_disability_file(file):
+        raise InputError("lad disability check", "FILE", str(file), "a disability file ending in .yaml or .yml")
+    _describe(str(file))
+    typer.echo(f"{file}: a valid disability file; drive it with lad drive --driver {file}")
 
 
 @app.command("list")
@@ -77,16 +116,12 @@ def show_command(
     """Describe a disability and, with --out, draw its distortion map over the joystick square (fig. 5.3).
 
     Example: lad disability show driver-2 --out driver-2.png --level perlin=0.5
+
+    A file, e.g. a generated one: lad disability show my-driver.yaml --out my-driver.png
     """
     disability = get_disability(name)
     levels = _parse_levels(level)
-    offsets = distortion_map(disability, samples, levels=levels)
-    typer.echo(f"{disability.name}: {disability.description}")
-    for k, component in enumerate(disability.components):
-        gain = levels.get(component.name, 1.0)
-        typer.echo(f"  {k + 1}. [{component.name}, level {gain:g}] {component_summary(component)}")
-    typer.echo(f"  angular offset over the joystick square: min {offsets.min():+.3f}, max {offsets.max():+.3f}, "
-               f"mean |offset| {np.mean(np.abs(offsets)):.3f}")
+    _describe(name, levels, samples)
     if out is not None:
         from lad.evaluate.disability_plots import save_distortion_png  # matplotlib only when drawing
 
@@ -308,3 +343,83 @@ def calibrate_command(
     verdict = "reached" if search.converged else f"NOT reached within {tolerance:g} (closest shown)"
     console.print(f"{name}: ratio {ratio:g} {verdict}: scale {search.scale:.4g} → {search.ratio:.3f} "
                   f"± {overall['ratio']['std']:.3f} over {overall['n']} laps; wrote {path}")
+
+
+@app.command("generate")
+def generate_command(
+    seed: Annotated[int, typer.Option("--seed", min=0, help="The draw's seed: the same seed (and kinds) gives the "
+                                                            "same driver.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The disability file to write (NAME.yaml).")],
+    severity: Annotated[float | None, typer.Option("--severity", help="Calibrate the amplitude scale to this "
+                                                   "severity ratio (unassisted lap time ÷ the optimal driver's, "
+                                                   "e.g. 2.0), measured as lad disability calibrate does; "
+                                                   "default: scale 1, no laps driven.")] = None,
+    kinds: Annotated[str, typer.Option(help="Comma-separated component kinds to draw from: perlin, noise, "
+                                            "right-turn, tremor.")] = "perlin,noise,right-turn,tremor",
+    name: Annotated[str | None, typer.Option(help="The driver's name (default: generated-SEED).")] = None,
+    laps: LapsOption = 2,
+    courses: Annotated[str, typer.Option(help="With --severity: comma-separated training/validation courses, or "
+                                              "'default' (the training courses).")] = "default",
+    cap_factor: CapOption = 4.0,
+    tolerance: Annotated[float, typer.Option(min=0.001, max=0.5, help="With --severity: stop within this "
+                                                                      "fraction of the ratio.")] = 0.05,
+    max_evaluations: Annotated[int, typer.Option(min=1, max=40, help="With --severity: at most this many "
+                                                                     "severity measurements.")] = 8,
+    workers: WorkersOption = 2,
+) -> None:
+    """Draw a random disability (a valid composite of the chosen kinds) and write it as a disability file.
+
+    With --severity R its one amplitude scale is searched, as lad disability calibrate does, until its
+    unassisted laps on the training courses (seed 0, as the catalogue's were calibrated) take R times the
+    optimal driver's; the file records the ratio reached, n and the search in its origin.
+
+    Example: lad disability generate --seed 7 --severity 2.0 --out gen-7.yaml
+
+    No laps, scale 1: lad disability generate --seed 7 --kinds perlin,noise --out gen-7.yaml
+    """
+    from lad.agents.disability_generator import check_kinds, generate_character
+    from lad.agents.disability_yaml import save_disability
+
+    if not is_disability_file(out):
+        raise InputError("lad disability generate", "--out", str(out), "a file name ending in .yaml or .yml")
+    chosen = check_kinds([k.strip() for k in kinds.split(",") if k.strip()], "lad disability generate --kinds")
+    character = generate_character(seed, kinds=chosen, name=name)
+    origin: dict = {"generator": "lad disability generate", "seed": seed, "kinds": list(chosen)}
+    scale = 1.0
+    if severity is not None:
+        from lad.evaluate.severity import summarise_severity, training_courses
+        from lad.evaluate.severity_calibration import calibrate
+
+        if not severity > 1.0:
+            raise InputError("lad disability generate", "--severity", severity,
+                             "a severity ratio > 1 (1 is the optimal driver's lap time), e.g. 2.0")
+        chosen_courses = _courses(courses, training_courses())
+        console = Console(stderr=True)
+        with _lap_bar(console) as bar:
+            task = bar.add_task(f"{character.name}: optimal laps", total=None)
+
+            def on_step(step) -> None:
+                console.print(f"  scale {step.scale:.4g} → ratio {step.ratio:.3f}")
+                bar.update(task, description=f"{character.name}: laps at the next scale", completed=0)
+
+            result = calibrate(character, severity, chosen_courses, laps, 0, cap_factor=cap_factor,
+                               tolerance=tolerance, max_evaluations=max_evaluations, initial_scale=0.6,
+                               workers=workers, on_laps=lambda done, total: bar.update(task, completed=done,
+                                                                                       total=total),
+                               on_step=on_step)
+        overall = summarise_severity(result.laps)[-1]
+        scale = round(result.search.scale, 6)
+        origin["calibration"] = {
+            "target_ratio": severity, "ratio": round(result.search.ratio, 4),
+            "ratio_std": round(overall["ratio"]["std"], 4), "n": overall["n"], "censored": overall["censored"],
+            "converged": result.search.converged, "tolerance": tolerance, "courses": chosen_courses,
+            "laps_per_track": laps, "lap_seed": 0, "cap_factor": cap_factor,
+            "steps": [{"scale": round(s.scale, 6), "ratio": round(s.ratio, 4)} for s in result.search.steps]}
+    save_disability(out, character, scale=scale, origin=origin)
+    _describe(str(out))
+    verdict = ""
+    if severity is not None:
+        c = origin["calibration"]
+        verdict = (f"; severity {c['ratio']:.3f} ± {c['ratio_std']:.3f} over {c['n']} laps (target {severity:g}"
+                   f"{'' if c['converged'] else ', NOT reached within the tolerance: closest shown'})")
+    typer.echo(f"wrote {out}{verdict}", err=True)

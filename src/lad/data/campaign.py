@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from lad import __version__
+from lad.agents.disabilities import driver_label
 from lad.core.errors import ConfigError, DatasetError, InputError
 
 MANIFEST = "manifest.json"
@@ -38,7 +39,7 @@ class Campaign:
         tracks: track ids driven on every course (ignored when ``random_goals`` is set).
         random_goals: drive this many random goals per lap instead of the tracks (0: use the tracks).
         sequences: random goal sequences per course (each with its own draw).
-        drivers: ``optimal`` or disability names.
+        drivers: ``optimal``, disability names or disability files (``*.yaml``; bags go under the file's stem).
         assistants: ``none`` | ``simulated`` | ``remote``.
         help_policy: when the driver asks for help (``always``, ``never``, ``threshold``).
         laps: laps per cell, driven side by side.
@@ -203,7 +204,7 @@ def run_campaign(campaign: Campaign, out: str | Path, *, record: bool = True, re
             lap_progress(cell_index * campaign.laps + min(goals_reached // goals_per_lap, campaign.laps), laps_total)
 
     for i, cell in enumerate(cells):
-        where = out / cell.course / cell.goals_name / f"{cell.driver}-{cell.assistant}"
+        where = out / cell.course / cell.goals_name / f"{driver_label(cell.driver)}-{cell.assistant}"
         names = [str((where / f"lap-{b + 1}").relative_to(out)) for b in range(campaign.laps)]
         if record and all(name in done for name in names):
             manifest["bags"] += [done[name] for name in names]

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lad.agents.disabilities import list_disabilities
+from lad.agents.disabilities import get_disability, list_disabilities
+from lad.agents.disability_yaml import is_disability_file
 from lad.agents.help_policy import POLICIES, HelpPolicy
 from lad.apps.web.scanmap import ScanMap, grey_png, occupancy_grey
 from lad.apps.web.security import InputMessage, LinkMonitor
@@ -37,8 +38,8 @@ class Roles:
     """Who sits where.
 
     Args:
-        driver: ``"person"`` (a page's stick) or a catalogue driver driving on its own (``"optimal"`` or a
-            disability, ``lad disability list``).
+        driver: ``"person"`` (a page's stick) or a simulated driver driving on its own (``"optimal"``, a
+            disability of ``lad disability list`` or a disability file ``NAME.yaml``).
         disability: the impairment a person's stick goes through (``"optimal"``: none), as the thesis imposed
             a simulated impairment on a real joystick.
         assistant: ``"person"`` (a page's stick), ``"none"``, ``"simulated"``, ``"remote"`` or ``"model:RUN"``.
@@ -53,10 +54,12 @@ class Roles:
     def check(self, models: Mapping[str, object]) -> Roles:
         """``self`` if every name is known; raises :class:`InputError` naming the bad one and the choices."""
         drivers = [PERSON, OPTIMAL, *list_disabilities()]
-        if self.driver not in drivers:
-            raise InputError("roles", "driver", self.driver, "one of " + ", ".join(drivers))
-        if self.disability not in drivers[1:]:
-            raise InputError("roles", "disability", self.disability, "one of " + ", ".join(drivers[1:]))
+        for role, value, choices in (("driver", self.driver, drivers), ("disability", self.disability, drivers[1:])):
+            if is_disability_file(value):
+                get_disability(value)  # a missing or malformed file fails here, naming its field
+            elif value not in choices:
+                raise InputError("roles", role, value, "one of " + ", ".join(choices) + ", or a disability file "
+                                 "(NAME.yaml)")
         assistants = [PERSON, *BUILT_IN_ASSISTANTS, *models]
         if self.assistant not in assistants:
             raise InputError("roles", "assistant", self.assistant, "one of " + ", ".join(assistants))
@@ -393,7 +396,9 @@ class Teleop:
     # -- messages -------------------------------------------------------------------------------------
     def choices(self) -> dict:
         """The names the role menus offer."""
-        return {"drivers": [PERSON, OPTIMAL, *list_disabilities()], "disabilities": [OPTIMAL, *list_disabilities()],
+        files = [name for name in (self.roles.driver, self.roles.disability) if is_disability_file(name)]
+        return {"drivers": [PERSON, OPTIMAL, *list_disabilities(), *files],
+                "disabilities": [OPTIMAL, *list_disabilities(), *files],
                 "assistants": [PERSON, *BUILT_IN_ASSISTANTS, *self.models], "help_policies": POLICIES.names()}
 
     def hello(self, role: str) -> str:

@@ -204,7 +204,7 @@ class StimulusSpec:
         start: the start goal id.
         goals: the candidate goals shown numbered to participants; one drive set per goal.
         repetitions: drives per goal (the thesis recorded two drivers).
-        driver: the catalogue driver (``lad disability list``); the default has a tremor.
+        driver: the catalogue driver (``lad disability list``) or a disability file; the default has a tremor.
         wheelchair: the wheelchair spec.
         seed: the seed of the first repetition (repetition ``r`` of goal ``g`` uses a seed derived from both).
         max_drive_time: [s] a drive not finished by then is recorded with the next seed instead.
