@@ -60,7 +60,8 @@ def _draw(kind: str, rng: np.random.Generator):
                           angular_std=round(float(rng.uniform(0.05, 0.2)), 4))
     if kind == "right-turn":
         return RightTurnWeakness(strength=round(float(rng.uniform(0.4, 0.9)), 4))
-    return Tremor(frequency_hz=round(float(rng.uniform(5.5, 7.5)), 3), amplitude=round(float(rng.uniform(0.06, 0.15)), 4),
+    return Tremor(frequency_hz=round(float(rng.uniform(5.5, 7.5)), 3),
+                  amplitude=round(float(rng.uniform(0.06, 0.15)), 4),
                   rest_gain=round(float(rng.uniform(1.5, 3.5)), 3),
                   linear_fraction=round(float(rng.uniform(0.2, 0.8)), 3))
 

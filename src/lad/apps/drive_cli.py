@@ -34,7 +34,8 @@ def resolve_assistant(name: str, course, spec):
 def drive(
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The course's track number."),
-    driver: str = typer.Option("driver-3", help="'optimal', a disability (lad disability list) or a disability file (NAME.yaml, lad disability check)."),
+    driver: str = typer.Option("driver-3", help="'optimal', a disability (lad disability list) or a disability file "
+                                                 "(NAME.yaml, lad disability check)."),
     assistant: str = typer.Option("none", help="none | simulated | remote | model:RUN (a GLAD run of lad train)."),
     help_policy: str = typer.Option("always", help="When the driver asks for help: always | never | threshold."),
     arbitration: str = typer.Option("ask_for_help", help="ask_for_help | takeover | blend"),

@@ -21,7 +21,8 @@ def record(
     random_goals: int = typer.Option(0, help="Drive N random goals per lap instead of the tracks (thesis §4.2.1)."),
     sequences: int = typer.Option(1, help="Random goal sequences per course (with --random-goals)."),
     laps: int = typer.Option(1, min=1, help="Laps per course, goals, driver and assistant (side by side)."),
-    drivers: str = typer.Option("driver-3", help="Comma-separated drivers: optimal, disabilities (lad disability list) or disability files (NAME.yaml)."),
+    drivers: str = typer.Option("driver-3", help="Comma-separated drivers: optimal, disabilities (lad disability "
+                                                        "list) or disability files (NAME.yaml)."),
     assistants: str = typer.Option("simulated", help="Comma-separated assistants: none | simulated | remote."),
     help_policy: str = typer.Option("threshold", help="When the driver asks for help: always | never | threshold."),
     wheelchair: str = typer.Option("arta", help="A wheelchair preset or spec YAML."),

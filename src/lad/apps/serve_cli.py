@@ -18,8 +18,10 @@ def serve(
                                          "always allowed; any other Host is refused (DNS rebinding)."),
     port: int = typer.Option(8000, help="Port to listen on (0: any free port)."),
     wheelchair: str = typer.Option("arta", help="A wheelchair preset (lad wheelchair list) or a spec YAML file."),
-    driver: str = typer.Option("person", help="person | optimal | a disability or a disability file NAME.yaml (simulated driver)."),
-    disability: str = typer.Option("optimal", help="The impairment a person's stick goes through ('optimal': none; a name or NAME.yaml)."),
+    driver: str = typer.Option("person", help="person | optimal | a disability or a disability file "
+                                                "NAME.yaml (simulated driver)."),
+    disability: str = typer.Option("optimal", help="The impairment a person's stick goes through "
+                                                        "('optimal': none; a name or NAME.yaml)."),
     assistant: str = typer.Option("simulated", help="person | none | simulated | remote | model:RUN."),
     model: list[str] = typer.Option([], help="More model:RUN assistants to offer in the pages' menus (repeat)."),
     help_policy: str = typer.Option("threshold", help="When a simulated driver asks for help: always | never | "

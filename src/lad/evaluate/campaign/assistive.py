@@ -18,10 +18,12 @@ LAD model learns to imitate; the learned-model experiment replaces it with a tra
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from lad.core.errors import ConfigError
+from lad.evaluate.campaign.drivers import CampaignDrivers, resolve_drivers
 from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.jobs import Job, derive_seed
 from lad.evaluate.campaign.references import THESIS_ASSISTIVE, THESIS_LAPS, THESIS_PERSONALISATION
@@ -41,7 +43,9 @@ class AssistiveOptions:
     Args:
         course: the course every lap is driven on (thesis: the unseen test course).
         track: its track; or ``goals``: explicit goal ids (a short lap for quick runs).
-        drivers: disabled drivers (``lad disability list``).
+        drivers: disabled drivers: catalogue names (``lad disability list``) and disability files (``*.yaml``),
+            or a generated population ``{generate: {count: 20, seed: S, severity: [1.6, 2.4]}}``
+            (:mod:`.drivers`); the tables name each by its label (a file's stem, ``generated-SEED``).
         assistants: ``none``, ``simulated``, ``remote`` (or a registered assistant loader's name).
         optimal: also drive the optimal driver unassisted (the reference of *optimal recovery*).
         laps: laps per (driver, assistant, seed), side by side.
@@ -57,7 +61,7 @@ class AssistiveOptions:
     course: str = "test"
     track: int = 1
     goals: tuple[int, ...] = ()
-    drivers: tuple[str, ...] = ("driver-1", "driver-2", "driver-3", "driver-4", "driver-5")
+    drivers: Any = ("driver-1", "driver-2", "driver-3", "driver-4", "driver-5")
     assistants: tuple[str, ...] = ("none", "simulated", "remote")
     optimal: bool = True
     laps: int = 5
@@ -66,8 +70,12 @@ class AssistiveOptions:
     max_lap_time: float = 600.0
     lap_cap_factor: float = 0.0
     references: dict = field(default_factory=lambda: {"driver-1": "table-5.1", "driver-2": "table-5.2"})
+    roster: CampaignDrivers = field(init=False, repr=False, compare=False)  # the drivers resolved
 
     def __post_init__(self) -> None:
+        roster = resolve_drivers(self.drivers, "assistive")
+        object.__setattr__(self, "roster", roster)
+        object.__setattr__(self, "drivers", roster.labels)
         check_lap_cap("assistive", self.max_lap_time, self.lap_cap_factor, self.optimal)
         if self.laps < 1 or self.seeds < 1:
             raise ConfigError("assistive", "laps/seeds", (self.laps, self.seeds), "positive numbers")
@@ -144,6 +152,7 @@ def plan(o: AssistiveOptions, ctx: ExperimentContext) -> list[Job]:
                 "campaign_seed": ctx.seed, "replicate": s}
 
     jobs = []
+    generated = o.roster.generate_jobs()
     optimal = Job("evaluate", params(OPTIMAL, "none", 0), label=f"{ctx.name}: {OPTIMAL} + none (seed 0)")
     for driver, assistant in _cells(o):
         for s in range(o.seeds):
@@ -152,7 +161,9 @@ def plan(o: AssistiveOptions, ctx: ExperimentContext) -> list[Job]:
                                                        label=f"{ctx.name}: {driver} + {assistant} (seed {s})"))
                 continue
             p, deps = capped(params(driver, assistant, s), optimal, o.lap_cap_factor)
-            jobs.append(Job("evaluate", p, deps, label=f"{ctx.name}: {driver} + {assistant} (seed {s})"))
+            extra, driver_deps = o.roster.job_inputs(driver, generated)
+            jobs.append(Job("evaluate", p | extra, deps | driver_deps,
+                            label=f"{ctx.name}: {driver} + {assistant} (seed {s})"))
     return jobs
 
 

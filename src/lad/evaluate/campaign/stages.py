@@ -116,11 +116,14 @@ def evaluate(ctx: JobContext) -> dict:
     ``assistant``, ``help_policy``, ``laps`` (side by side), ``wheelchair``, ``max_lap_time`` [s],
     ``arbitration``, ``safety``. With ``lap_cap_factor`` and a dependency named ``lap_cap`` (an ``evaluate``
     job of the optimal driver on the same goals), the cap is that factor × its longest lap
-    (:func:`lap_cap`) instead of ``max_lap_time``. Returns the four assistive metrics per lap (``None`` where a
-    lap did not finish), whether each lap finished, and the cap [s] it ran with."""
+    (:func:`lap_cap`) instead of ``max_lap_time``. The driver's disability is a dependency ``disability``'s (a
+    ``generate_driver`` job) or a ``disability`` document in the parameters, when there is one
+    (:func:`.drivers.job_disability`); else the catalogue's of that name. Returns the four assistive metrics
+    per lap (``None`` where a lap did not finish), whether each lap finished, and the cap [s] it ran with."""
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
     from lad.control.safety import SafetyConfig
+    from lad.evaluate.campaign.drivers import job_disability
     from lad.evaluate.metrics import METRICS, lap_metrics
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig
@@ -148,8 +151,11 @@ def evaluate(ctx: JobContext) -> dict:
     config = TriadConfig(arbitration=ArbitrationConfig(mode=p.get("arbitration", "ask_for_help")),
                          safety=SafetyConfig(mode=p.get("safety", "collision_avoidance")),
                          max_lap_time=cap, record_scans=False)
-    seat = Seat(driver=p["driver"], assistant=assistant, help_policy=HelpPolicy(kind=p.get("help_policy", "always")))
-    triad = Triad(course, spec, [seat] * laps, config, make_remote=make_remote)
+    seat = Seat(driver=p["driver"], assistant=assistant,
+                help_policy=HelpPolicy(kind=p.get("help_policy", "always")))
+    own = job_disability(ctx)  # a generated driver's or a disability file's; None: the catalogue's by name
+    triad = Triad(course, spec, [seat] * laps, config, make_remote=make_remote,
+                  disabilities=None if own is None else {p["driver"]: own})
     segments = len(goals) - 1
     trace = triad.run_lap(goals, seed=ctx.seed, progress=lambda done, total: ctx.progress(done // segments, laps))
     metrics = lap_metrics(trace)

@@ -1,0 +1,80 @@
+"""Campaign drivers beyond the catalogue: a disability file and a generated population, each in an assistive
+experiment (fig. 5.10), on a short lap."""
+
+from __future__ import annotations
+
+import pytest
+
+from lad.agents.disability_generator import generate_character
+from lad.agents.disability_yaml import save_disability
+from lad.core.errors import ConfigError
+from lad.evaluate.campaign import JobStore, parse_spec, run_campaign
+from lad.evaluate.campaign.drivers import resolve_drivers
+
+SPEC = """
+name: own-drivers
+seed: 1
+experiments:
+  files:
+    kind: assistive
+    course: test
+    goals: [12, 1]
+    drivers: [{file}]
+    assistants: [none]
+    optimal: false
+    laps: 1
+    max_lap_time: 40
+  population:
+    kind: assistive
+    course: test
+    goals: [12, 1]
+    drivers: {{generate: {{count: 2, seed: 40, kinds: [perlin, noise]}}}}
+    assistants: [none]
+    optimal: false
+    laps: 1
+    max_lap_time: 40
+"""
+
+
+def test_a_file_and_generated_drivers_drive_in_a_campaign(tmp_path):
+    path = save_disability(tmp_path / "anna.yaml", generate_character(3, kinds=("right-turn", "noise")), scale=0.8)
+    out = tmp_path / "campaign"
+    summary = run_campaign(parse_spec(SPEC.format(file=path)), out, executor="local", workers=1)
+    assert summary.jobs == 1 + 2 + 2  # one evaluate for the file; per generated driver a generate + an evaluate
+    store = JobStore(out)
+    values = [store.load(key).value for key in store.finished_keys()]
+    generated = sorted(v["disability"]["name"] for v in values if "disability" in v)
+    assert generated == ["generated-40", "generated-41"]
+    laps = [lap for v in values if "laps" in v for lap in v["laps"]]
+    assert len(laps) == 3 and all(lap["lap_time"] is None or lap["lap_time"] > 0 for lap in laps)
+    report = (out / "report.md").read_text()
+    for label in ("anna", "generated-40", "generated-41"):
+        assert label in report
+
+
+def test_an_edited_file_reruns_its_jobs(tmp_path):
+    path = save_disability(tmp_path / "anna.yaml", generate_character(3), scale=0.8)
+    first = resolve_drivers([str(path)], "spec").documents["anna"]
+    save_disability(path, generate_character(3), scale=0.5)
+    assert resolve_drivers([str(path)], "spec").documents["anna"] != first
+
+
+@pytest.mark.parametrize(("drivers", "field"), [
+    ({"generate": {"seed": 1}}, "count"),
+    ({"generate": {"count": 2, "severity": [2.4, 1.6]}}, "severity"),
+    ({"generate": {"count": 2, "colour": 1}}, "colour"),
+    ({"generate": {"count": 2, "kinds": ["wobble"]}}, "kinds"),
+    ({"make": {}}, "drivers"),
+])
+def test_bad_populations_name_the_key(drivers, field):
+    with pytest.raises(ConfigError) as error:
+        resolve_drivers(drivers, "spec")
+    assert error.value.field == field
+
+
+def test_population_targets_are_spread_over_the_range():
+    drivers = resolve_drivers({"generate": {"count": 5, "seed": 7, "severity": [1.6, 2.4]}}, "spec")
+    assert drivers.labels == tuple(f"generated-{s}" for s in range(7, 12))
+    assert drivers.generated.targets() == [1.6, 1.8, 2.0, 2.2, 2.4]
+    jobs = drivers.generate_jobs()
+    assert [j.params["severity"] for j in jobs.values()] == [1.6, 1.8, 2.0, 2.2, 2.4]
