@@ -6,6 +6,7 @@ one line and exits with status 2.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -49,7 +50,8 @@ def list_cmd() -> None:
 
 @app.command("show")
 def show_cmd(
-    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    name: str = typer.Argument(..., help="A built-in course name, a course YAML file or a bare map_server "
+                                         "MAP.yaml."),
     out: Path = typer.Option(Path("course.png"), "--out", "-o", help="PNG file to write."),
     dpi: int = typer.Option(150, help="Resolution of the picture [dots per inch]."),
     tracks: bool = typer.Option(True, help="Draw the tracks."),
@@ -58,6 +60,8 @@ def show_cmd(
     """Draw a course (obstacles, goals, tracks, scale) to a PNG and print a summary.
 
     Example: lad world show test --out test.png
+
+    A SLAM map as it is: lad world show maps/lab.yaml --out lab.png
     """
     from lad.evaluate.plots import save_course_png
     from lad.world.catalogue import get_course
@@ -69,6 +73,13 @@ def show_cmd(
     console.print(f"[bold]{course.name}[/bold]: {course.description}")
     console.print(f"  map {w:g} x {h:g} m ({course.map_source.kind}), {len(course.segments)} segments, "
                   f"{len(course.goals)} goals, {len(course.tracks)} tracks")
+    from lad.evaluate.plots import grey_free_of
+
+    grey = grey_free_of(course)
+    if grey is not None and grey.any():
+        console.print(f"  {int(grey.sum())} cells ({grey.sum() * course.grid.resolution ** 2:.0f} m²) are unknown grey "
+                      "that the map's free_thresh counts as free (pale amber in the picture; lad world goals avoids "
+                      "them)")
     for tid, track in course.tracks.items():
         legs = course.leg_lengths(tid)
         console.print(f"  track {tid}: {list(track)}  ({legs.sum():.0f} m straight-line, {legs.mean():.1f} m per leg)")
@@ -77,7 +88,8 @@ def show_cmd(
 
 @app.command("export")
 def export_cmd(
-    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    name: str = typer.Argument(..., help="A built-in course name, a course YAML file or a bare map_server "
+                                         "MAP.yaml."),
     directory: Path = typer.Argument(..., help="Directory to write into (created if missing)."),
     as_name: str = typer.Option(None, "--name", help="File stem to use instead of the course's name."),
 ) -> None:
@@ -129,7 +141,8 @@ def generate_cmd(
 
 @app.command("check")
 def check_cmd(
-    name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
+    name: str = typer.Argument(..., help="A built-in course name, a course YAML file or a bare map_server "
+                                         "MAP.yaml."),
     wheelchair: str = typer.Option("arta", help="Wheelchair spec (name or YAML file) whose footprint must fit."),
     headings: int = typer.Option(32, help="Sampled headings of the configuration-space search (multiple of 4)."),
 ) -> None:
@@ -143,7 +156,76 @@ def check_cmd(
 
     course = get_course(name)
     spec = get_spec(wheelchair)
+    if not course.goals:
+        _console().print(f"{course.name}: a map without goals, nothing to check; place some with lad world goals "
+                         f"{name} --count 8 --out course.yaml")
+        return
     start = time.perf_counter()
     check_goals_reachable(course, spec.footprint, n_headings=headings)
     _console().print(f"{course.name}: all {len(course.goals)} goals reachable for {spec.name} "
                      f"({time.perf_counter() - start:.2f} s)")
+
+
+@app.command("goals")
+def goals_cmd(
+    map_file: Path = typer.Argument(..., help="A map_server map (MAP.yaml, as SLAM writes it) or a course file."),
+    count: int = typer.Option(..., "--count", "-n", min=2, max=200, help="Goals to place."),
+    out: Path = typer.Option(..., "--out", "-o", help="The course YAML file to write (it references the map)."),
+    clearance: float = typer.Option(None, min=0.0, help="[m] Least distance from a goal to any obstacle or unknown "
+                                                        "cell (default: the footprint's radius + 0.15 m)."),
+    wheelchair: str = typer.Option("arta", help="Wheelchair spec (name or YAML file) whose footprint must fit."),
+    unknown_free: bool = typer.Option(False, "--unknown-free", help="Allow goals on grey (unknown-looking) cells "
+                                                                    "that the map's free_thresh counts as free."),
+    seed: int = typer.Option(0, min=0, help="Seed of track 2's order."),
+    name: str = typer.Option(None, help="Course name (default: the output file's stem)."),
+    picture: Path = typer.Option(None, "--png", help="Also draw the course to this PNG."),
+) -> None:
+    """Place N reachable, well-spread goals facing into free space on a map, plus two tracks through them.
+
+    Every goal is a collision-free pose of the wheelchair's footprint, all in one connected component of its
+    configuration space (each reachable from the others), spread by farthest-point sampling at least two
+    footprint radii apart. Track 1 is a nearest-neighbour tour, track 2 a seeded random order. Refuses, in
+    one line, when the wheelchair fits nowhere or fewer goals fit.
+
+    Example: lad world goals maps/lab.yaml --count 8 --out lab.course.yaml --png lab.png
+    """
+    from lad.sim.spec_yaml import get_spec
+    from lad.world.catalogue import get_course
+    from lad.world.course import save_course
+    from lad.world.goal_placement import place_goals
+
+    base = get_course(map_file)
+    spec = get_spec(wheelchair)
+    start = time.perf_counter()
+    course = place_goals(base, spec.footprint, count, clearance=clearance, unknown_free=unknown_free, seed=seed)
+    course = dataclasses.replace(course, name=name or out.name.split(".")[0],
+                                 description=f"{count} goals placed by lad world goals on {Path(map_file).name}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_course(course, out)
+    console = _console()
+    console.print(f"wrote {out}: {count} goals reachable for {spec.name}, tracks 1 ({len(course.tracks[1]) - 1} "
+                  f"legs, {course.leg_lengths(1).sum():.0f} m) and 2 ({course.leg_lengths(2).sum():.0f} m) "
+                  f"({time.perf_counter() - start:.1f} s)")
+    if picture is not None:
+        from lad.evaluate.plots import save_course_png
+
+        console.print(f"wrote {save_course_png(course, picture)}")
+
+
+@app.command("slam-example")
+def slam_example_cmd(
+    directory: Path = typer.Argument(..., help="Directory to write NAME.pgm and NAME.yaml into."),
+    seed: int = typer.Option(0, min=0, help="The building's and the scan noise's seed."),
+    kind: str = typer.Option("apartment", help="The building's generator (see lad world generate --help)."),
+    resolution: float = typer.Option(0.05, min=0.01, max=0.5, help="[m / pixel]."),
+    name: str = typer.Option("slam-example", help="The files' stem."),
+) -> None:
+    """Write a map in nav2_bringup's SLAM style (grey unknown, ragged walls, free_thresh 0.25) of a generated
+    building: a bare map_server map to try lad world show, check and goals on.
+
+    Example: lad world slam-example out/maps && lad world goals out/maps/slam-example.yaml --count 8 --out a.yaml
+    """
+    from lad.world.slam_example import write_slam_example
+
+    path = write_slam_example(directory, seed=seed, kind=kind, resolution=resolution, name=name)
+    _console().print(f"wrote {path} and {path.with_suffix('.pgm')}")

@@ -21,7 +21,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import FancyArrowPatch  # noqa: E402
+from matplotlib.patches import FancyArrowPatch, Patch  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
 
@@ -30,6 +30,7 @@ from lad.world.course import Course  # noqa: E402
 TRACK_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 _OBSTACLE = "#3a3a3a"
 _UNKNOWN = "#c8c8c8"
+_GREY_FREE = "#f3dcae"  # grey in the map's image, free under its own free_thresh
 _GOAL = "#f2b600"
 
 
@@ -42,11 +43,23 @@ def _scale_length(extent: float) -> float:
     return float(10 ** math.ceil(math.log10(target)))
 
 
+def grey_free_of(course: Course) -> np.ndarray | None:
+    """``(H, W)`` the cells of a map_server course that its thresholds count free though their pixels are as grey
+    as map_saver's unknown (:func:`lad.world.mapserver.grey_free_cells`); None for other courses."""
+    if course.map_source.kind != "map_server":
+        return None
+    from lad.world.mapserver import grey_free_cells
+
+    return grey_free_cells(course.map_source.map_server)
+
+
 def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, goals: bool = True,
                 scale_bar: bool = True, labels: bool = True, title: bool = True) -> Axes:
     """Draw ``course`` into ``ax`` (a new figure when None) and return the axes.
 
-    Obstacles are filled from the grid (unknown cells light grey) and outlined by the exact segments; goals
+    Obstacles are filled from the grid (unknown cells light grey; on a map_server map, cells whose pixels are
+    unknown grey but that the map's own ``free_thresh`` counts as free in pale amber, with a legend saying so)
+    and outlined by the exact segments; goals
     are numbered discs with an arrow along their heading and their label; each track is a chain of arrows
     from goal to goal in its own colour, listed in the legend with its length.
 
@@ -65,11 +78,25 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
         aspect = height / max(width, 1e-9)
         _, ax = plt.subplots(figsize=(10.0, max(4.0, min(16.0, 10.0 * aspect)) + 1.2))
     o = grid.origin
-    cells = np.zeros(grid.shape, dtype=np.int8)  # 0 free, 1 obstacle, 2 unknown
+    cells = np.zeros(grid.shape, dtype=np.int8)  # 0 free, 1 obstacle, 2 unknown, 3 grey but free
     cells[grid.occupancy > 0] = 1
     cells[grid.occupancy < 0] = 2
+    grey_free = grey_free_of(course)
+    grey_text = ""
+    if grey_free is not None:
+        from lad.world.mapserver import read_map_yaml
+
+        cells[grey_free] = 3
+        grey_text = (f"unknown grey, free under the map's free_thresh "
+                     f"{read_map_yaml(course.map_source.map_server).free_thresh:g}")
     image = ax.imshow(cells, origin="lower", extent=(o.x, o.x + width, o.y, o.y + height), interpolation="nearest",
-                      cmap=ListedColormap(["white", _OBSTACLE, _UNKNOWN]), vmin=0, vmax=2, zorder=0)
+                      cmap=ListedColormap(["white", _OBSTACLE, _UNKNOWN, _GREY_FREE]), vmin=0, vmax=3, zorder=0)
+    kinds = [(2, _UNKNOWN, "unknown"), (3, _GREY_FREE, grey_text)]
+    shown = [Patch(facecolor=colour, edgecolor="#888888", label=text) for value, colour, text in kinds
+             if (cells == value).any()]
+    if shown:
+        ax.add_artist(ax.legend(handles=shown, loc="upper right", bbox_to_anchor=(1.0, -0.12), fontsize=8,
+                                frameon=False, borderaxespad=0.0))
     if o.yaw:
         image.set_transform(Affine2D().rotate_around(o.x, o.y, o.yaw) + ax.transData)
     seg = course.segments

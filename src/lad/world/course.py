@@ -65,7 +65,7 @@ class Course:
         description: one line for people.
         segments: ``(N, 4)`` [m] closed obstacle outlines, obstacle on the left; read-only.
         grid: the occupancy grid of the course (rasterised from ``segments``, or the loaded map_server map).
-        goals: goal id (>= 1) -> pose in the map frame.
+        goals: goal id (>= 1) -> pose in the map frame; none for a bare map (``lad world goals`` places some).
         labels: goal id -> short label (``"kitchen"``); goals without one are absent.
         tracks: track id (>= 1) -> ordered goal ids (at least 2, no goal twice in a row).
         map_source: where the geometry came from (for saving and reports).
@@ -206,9 +206,7 @@ def _ids(goals: Mapping[int, Any]) -> str:
 def _checked_goals(goals: Mapping[int, Any], grid: OccupancyGrid, src: str) -> dict[int, Pose2D]:
     if not isinstance(goals, Mapping):
         raise CourseError(src, "goals", goals, "a mapping of goal id -> [x, y, yaw]")
-    if not goals:
-        raise CourseError(src, "goals", {}, "at least one goal")
-    out: dict[int, Pose2D] = {}
+    out: dict[int, Pose2D] = {}  # (none: a bare map, see lad.world.course_yaml.course_from_map)
     (xmin, ymin), = grid.grid_to_map([[0.0, 0.0]])
     xmax, ymax = xmin + grid.size_m[0], ymin + grid.size_m[1]
     for key, value in goals.items():

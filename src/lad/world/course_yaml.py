@@ -17,6 +17,9 @@ Format (every field but ``description`` and ``tracks`` is required)::
     tracks:                       # id -> ordered goal ids (at least 2, no goal twice in a row)
       1: [1, 2, 1]
 
+A bare map_server YAML file (``image``, ``resolution``, ``origin``, ... as SLAM writes it) loads too, as a course
+of that map without goals (:func:`course_from_map`).
+
 Generated geometry is regenerated on load (deterministic for the seed); a map_server map is loaded as is and
 its outlines traced from it.
 """
@@ -67,12 +70,33 @@ def load_course(path, *, footprint=None) -> Course:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         raise CourseError(path, "", problem=f"not valid YAML{where}: {getattr(error, 'problem', error)}",
                           expected="a YAML mapping") from None
-    course = course_from_dict(data, source=str(path), base_dir=path.parent)
+    if isinstance(data, Mapping) and "image" in data and "map" not in data:
+        course = course_from_map(path)
+    else:
+        course = course_from_dict(data, source=str(path), base_dir=path.parent)
     if footprint is not None:
         from lad.world.reachability import check_goals_reachable
 
         check_goals_reachable(course, footprint)
     return course
+
+
+def course_from_map(map_path) -> Course:
+    """A bare map_server map (``MAP.yaml`` + its image, as SLAM writes them) as a course without goals or tracks,
+    named after the file; ``lad world goals`` places goals on it.
+
+    Raises:
+        MapError: the map is malformed (as :func:`lad.world.mapserver.load_map`).
+    """
+    from lad.world.mapserver import load_map
+
+    map_path = Path(map_path).resolve()
+    grid = load_map(map_path)
+    segments = trace_outlines(grid)
+    check_closed(segments, map_path)
+    return Course(name=map_path.stem, description=f"the map_server map {map_path.name}, without goals",
+                  segments=segments, grid=grid, goals={},
+                  map_source=MapSource(map_server=map_path, resolution=grid.resolution), source=str(map_path))
 
 
 def course_from_dict(data: Any, *, source: str = "<dict>", base_dir: Path | None = None) -> Course:
@@ -89,6 +113,8 @@ def course_from_dict(data: Any, *, source: str = "<dict>", base_dir: Path | None
             raise CourseError(source, key, expected=_EXPECTED[key])
     segments, grid, map_source = _read_map(data["map"], source, base_dir or Path("."))
     goals, labels = _read_goals(data["goals"], source)
+    if not goals:
+        raise CourseError(source, "goals", {}, "at least one goal (lad world goals places some on a map)")
     tracks = _read_tracks(data.get("tracks") or {}, source)
     name = data["name"]
     if not isinstance(name, str):

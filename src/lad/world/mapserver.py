@@ -410,3 +410,26 @@ def _yaml_float(x: float) -> str:
 
 def _yaml_str(text: str) -> str:
     return yaml.safe_dump(text, default_style='"').strip()
+
+
+def grey_free_cells(yaml_path) -> np.ndarray:
+    """``(H, W)`` bool in grid orientation: cells the map's own thresholds count as free whose pixels are as
+    grey as map_saver's unknown (occupancy probability ≥ :data:`SAVE_FREE_THRESH`, the 205 grey).
+
+    nav2_bringup's maps carry ``free_thresh: 0.25``, under which map_server reads the unknown grey 205 as free
+    (exactly as lad does): the unknown outside of a building becomes free space. These are those cells, for
+    drawings to show and goal placement to avoid. All False for ``raw`` maps and thresholds at or below
+    :data:`SAVE_FREE_THRESH`.
+
+    Raises:
+        MapError: as :func:`load_map`.
+    """
+    import dataclasses
+
+    meta = read_map_yaml(yaml_path)
+    pixels, alpha, maxval = _read_image(meta.image)
+    as_given = occupancy_from_pixels(pixels, alpha, maxval, meta)
+    if meta.mode == "raw" or meta.free_thresh <= SAVE_FREE_THRESH:
+        return np.zeros(as_given.shape, dtype=bool)[::-1]
+    strict = occupancy_from_pixels(pixels, alpha, maxval, dataclasses.replace(meta, free_thresh=SAVE_FREE_THRESH))
+    return ((as_given == FREE) & (strict != FREE))[::-1]
