@@ -1,0 +1,61 @@
+"""``lad disability check|show|generate`` on files, ``--driver FILE.yaml`` in ``lad drive``, and ``lad world
+goals|show|slam-example`` on a bare map: exit codes, what they print and write, one-line errors."""
+
+from __future__ import annotations
+
+import yaml
+
+from lad.agents.disability_yaml import load_disability
+from lad.apps.cli import main
+
+
+def test_generate_check_and_show_a_file(tmp_path, capsys):
+    path = tmp_path / "gen.yaml"
+    assert main(["disability", "generate", "--seed", "11", "--kinds", "perlin,tremor", "--out", str(path)]) == 0
+    document = yaml.safe_load(path.read_text())
+    assert document["name"] == "generated-11" and document["origin"]["seed"] == 11
+    assert {c["kind"] for c in document["components"]} <= {"perlin", "tremor"}
+    assert main(["disability", "check", str(path)]) == 0
+    assert "a valid disability file" in capsys.readouterr().out
+    png = tmp_path / "gen.png"
+    assert main(["disability", "show", str(path), "--out", str(png), "--samples", "21", "--dpi", "40"]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    again = tmp_path / "again.yaml"
+    assert main(["disability", "generate", "--seed", "11", "--kinds", "perlin,tremor", "--out", str(again)]) == 0
+    assert load_disability(again).components == load_disability(path).components
+
+
+def test_a_bad_file_is_one_line_naming_the_field(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\ncomponents:\n  - {kind: tremor, frequency_hz: 12}\n")
+    assert main(["disability", "check", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "components[0].frequency_hz = 12" in err and "[4, 8]" in err
+    assert main(["drive", "--driver", str(path), "--laps", "1"]) == 2
+    assert "components[0].frequency_hz" in capsys.readouterr().err
+    assert main(["disability", "generate", "--seed", "1", "--kinds", "wobble", "--out", str(path)]) == 2
+    assert "wobble" in capsys.readouterr().err
+
+
+def test_a_file_drives_a_lap(tmp_path, capsys):
+    path = tmp_path / "anna.yaml"
+    path.write_text("name: anna\ndescription: weak right turns\ncomponents:\n"
+                    "  - {kind: right-turn, strength: 0.5}\n  - {kind: noise, angular_std: 0.05}\n")
+    out = tmp_path / "drive"
+    assert main(["drive", "--course", "test", "--driver", str(path), "--laps", "1", "--max-lap-time", "20",
+                 "--out", str(out)]) == 0
+    assert "anna" in capsys.readouterr().out
+
+
+def test_goals_on_a_bare_slam_map(tmp_path, capsys):
+    assert main(["world", "slam-example", str(tmp_path)]) == 0
+    bare = tmp_path / "slam-example.yaml"
+    assert main(["world", "show", str(bare), "--out", str(tmp_path / "bare.png")]) == 0
+    assert "unknown grey" in capsys.readouterr().out
+    course = tmp_path / "lab.yaml"
+    assert main(["world", "goals", str(bare), "--count", "4", "--out", str(course)]) == 0
+    assert main(["world", "check", str(course)]) == 0
+    assert "all 4 goals reachable" in capsys.readouterr().out
+    assert main(["world", "goals", str(bare), "--count", "4", "--clearance", "30", "--out", str(course)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "fits nowhere" in err
