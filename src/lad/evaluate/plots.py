@@ -94,16 +94,16 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
     kinds = [(2, _UNKNOWN, "unknown"), (3, _GREY_FREE, grey_text)]
     shown = [Patch(facecolor=colour, edgecolor="#888888", label=text) for value, colour, text in kinds
              if (cells == value).any()]
-    if shown:
-        ax.add_artist(ax.legend(handles=shown, loc="upper right", bbox_to_anchor=(1.0, -0.12), fontsize=8,
-                                frameon=False, borderaxespad=0.0))
+
     if o.yaw:
         image.set_transform(Affine2D().rotate_around(o.x, o.y, o.yaw) + ax.transData)
     seg = course.segments
     ax.add_collection(LineCollection(seg.reshape(-1, 2, 2), colors="black", linewidths=0.6, zorder=1))
     size = max(width, height)
-    if tracks and course.tracks:
-        _draw_tracks(ax, course, size)
+    handles = _draw_tracks(ax, course, size) if tracks and course.tracks else []
+    if handles or shown:
+        ax.legend(handles=handles + shown, loc="upper left", bbox_to_anchor=(0.0, -0.075), ncol=2, fontsize=8,
+                  frameon=False, borderaxespad=0.0)
     if goals:
         _draw_goals(ax, course, size, labels)
     corners = np.array([[0, 0], [width, 0], [width, height], [0, height]])
@@ -154,9 +154,9 @@ def _draw_goals(ax: Axes, course: Course, size: float, labels: bool) -> None:
                     bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
 
 
-def _draw_tracks(ax: Axes, course: Course, size: float) -> None:
+def _draw_tracks(ax: Axes, course: Course, size: float) -> list[Line2D]:
+    """Draw each track's arrows; returns their legend entries."""
     handles = []
-    n = len(course.tracks)
     for k, (tid, track) in enumerate(course.tracks.items()):
         colour = TRACK_COLOURS[k % len(TRACK_COLOURS)]
         bend = 0.12 + 0.1 * k  # separate the tracks' arrows where they share a leg
@@ -168,8 +168,7 @@ def _draw_tracks(ax: Axes, course: Course, size: float) -> None:
         length = float(course.leg_lengths(tid).sum())
         handles.append(Line2D([], [], color=colour, lw=1.5,
                               label=f"track {tid}: {len(track)} goals, {length:.0f} m straight-line"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.075), ncol=min(n, 2), fontsize=8,
-              frameon=False, borderaxespad=0.0)
+    return handles
 
 
 def save_course_png(course: Course, path, *, dpi: int = 150, **kwargs) -> Path:
