@@ -59,3 +59,27 @@ def test_goals_on_a_bare_slam_map(tmp_path, capsys):
     assert main(["world", "goals", str(bare), "--count", "4", "--clearance", "30", "--out", str(course)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "fits nowhere" in err
+
+
+def test_serve_roles_take_a_disability_file(tmp_path):
+    import pytest
+
+    from lad.agents.disability_yaml import DisabilityFileError
+    from lad.apps.web.runtime import Roles
+    from lad.core.errors import InputError
+
+    path = tmp_path / "anna.yaml"
+    path.write_text("name: anna\ncomponents:\n  - {kind: tremor, amplitude: 0.1}\n")
+    roles = Roles(driver="person", disability=str(path))
+    assert roles.check({}) is roles
+    assert roles.seat({}).driver == str(path)
+    with pytest.raises(DisabilityFileError, match="file not found"):
+        Roles(driver=str(tmp_path / "nobody.yaml")).check({})
+    with pytest.raises(InputError, match="or a disability file"):
+        Roles(disability="driver-9").check({})
+
+
+def test_calibration_output_never_overwrites_the_file(tmp_path):
+    from lad.agents.disabilities import driver_label
+
+    assert driver_label(str(tmp_path / "anna.yaml")) == "anna" and driver_label("driver-3") == "driver-3"

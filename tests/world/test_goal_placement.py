@@ -76,3 +76,11 @@ def test_refuses_when_the_wheelchair_fits_nowhere(slam_map):
     assert error.value.field == "--clearance"
     with pytest.raises(CourseError, match="only .* goals fit"):
         place_goals(course, get_spec("arta").footprint, 200)
+
+
+def test_a_bare_map_exports_as_a_map_alone(slam_map, tmp_path):
+    from lad.world.course import export_course
+
+    paths = export_course(get_course(slam_map), tmp_path, "copy")
+    assert set(paths) == {"map", "image"}
+    assert np.array_equal(load_map(paths["map"]).occupancy, load_map(slam_map).occupancy)

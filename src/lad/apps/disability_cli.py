@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from lad.agents.disabilities import component_summary, get_disability, list_disabilities
+from lad.agents.disabilities import component_summary, driver_label, get_disability, list_disabilities
 from lad.agents.disability import distortion_map
 from lad.agents.disability_yaml import is_disability_file, read_disability_file
 from lad.core.errors import InputError
@@ -336,7 +336,7 @@ def calibrate_command(
         "steps": [{"scale": round(s.scale, 6), "ratio": round(s.ratio, 4)} for s in search.steps],
     }
     text = yaml.safe_dump(document, sort_keys=False, allow_unicode=True)
-    path = out or Path("out/calibration") / f"{name}.yaml"
+    path = out or Path("out/calibration") / f"{driver_label(name)}.yaml"  # (never a file's own path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     typer.echo(text, nl=False)

@@ -321,10 +321,11 @@ def export_course(course: Course, directory, name: str | None = None) -> dict[st
     """Write ``course`` as a ROS map_server map plus a course file that references it.
 
     Writes ``DIR/NAME.yaml`` and ``DIR/NAME.pgm`` (the map) and ``DIR/NAME.course.yaml``. Loading the course
-    file back gives the same grid, goals and tracks, and outlines equal to the course's as a set.
+    file back gives the same grid, goals and tracks, and outlines equal to the course's as a set. A bare map
+    (no goals) is written as the map alone.
 
     Returns:
-        ``{"map": ..., "image": ..., "course": ...}`` paths.
+        ``{"map": ..., "image": ..., "course": ...}`` paths (no ``"course"`` for a bare map).
     """
     from lad.world.mapserver import save_map
 
@@ -332,5 +333,7 @@ def export_course(course: Course, directory, name: str | None = None) -> dict[st
     directory.mkdir(parents=True, exist_ok=True)
     name = name or course.name
     map_yaml = save_map(course.grid, directory / f"{name}.yaml")
+    if not course.goals:
+        return {"map": map_yaml, "image": directory / f"{name}.pgm"}
     course_path = save_course(course, directory / f"{name}.course.yaml", map_path=map_yaml)
     return {"map": map_yaml, "image": directory / f"{name}.pgm", "course": course_path}
