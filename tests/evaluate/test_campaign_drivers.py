@@ -78,3 +78,16 @@ def test_population_targets_are_spread_over_the_range():
     assert drivers.generated.targets() == [1.6, 1.8, 2.0, 2.2, 2.4]
     jobs = drivers.generate_jobs()
     assert [j.params["severity"] for j in jobs.values()] == [1.6, 1.8, 2.0, 2.2, 2.4]
+
+
+def test_a_population_outside_assistive_experiments_is_refused():
+    spec = """
+experiments:
+  demos:
+    kind: demonstrations
+    courses: [test]
+    drivers: {generate: {count: 2}}
+"""
+    with pytest.raises(ConfigError, match="assistive experiments") as error:
+        parse_spec(spec)
+    assert error.value.field == "drivers"

@@ -36,6 +36,9 @@ class DemonstrationOptions:
     def __post_init__(self) -> None:
         if not self.courses:
             raise ConfigError("demonstrations", "courses", self.courses, "at least one course")
+        if isinstance(self.drivers, str | dict) or not all(isinstance(d, str) for d in self.drivers):
+            raise ConfigError("demonstrations", "drivers", self.drivers, "a list of driver names or disability files "
+                              "(a generated population is for assistive experiments)")
 
 
 def collect_jobs(o: DemonstrationOptions, ctx: ExperimentContext) -> list[Job]:

@@ -105,6 +105,9 @@ class LadOptions:
             raise ConfigError("lad", "weighting", self.weighting, "'dataset' or 'lupi' (with lupi_signal)")
         if not self.drivers or not self.train_courses:
             raise ConfigError("lad", "drivers/train_courses", (self.drivers, self.train_courses), "non-empty lists")
+        if isinstance(self.drivers, str | dict) or not all(isinstance(d, str) for d in self.drivers):
+            raise ConfigError("lad", "drivers", self.drivers, "a list of driver names or disability files (a "
+                              "generated population is for assistive experiments)")
         for name in ("seeds", "other_seeds", "epochs", "patience", "laps", "collect_laps"):
             if getattr(self, name) < 1:
                 raise ConfigError("lad", name, getattr(self, name), "a positive integer")
