@@ -50,6 +50,7 @@ def test_a_file_and_generated_drivers_drive_in_a_campaign(tmp_path):
     report = (out / "report.md").read_text()
     for label in ("anna", "generated-40", "generated-41"):
         assert label in report
+    assert "Generated drivers" in report and "not calibrated" in report
 
 
 def test_an_edited_file_reruns_its_jobs(tmp_path):

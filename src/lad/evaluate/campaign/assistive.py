@@ -312,6 +312,35 @@ def _personalisation_reference() -> Table:
                  "(the learned-model stage of lad.learn).", records)
 
 
+def _generated_table(o: AssistiveOptions, ctx: ExperimentContext, jobs: list[Job]) -> Table | None:
+    """The generated drivers: components, scale, and when calibrated the target and the severity reached."""
+    found = {}
+    for job in jobs:
+        dep = job.deps.get("disability")
+        if dep is not None and dep.kind == "generate_driver":
+            found.setdefault(job.params["driver"], dep)
+    if not found:
+        return None
+    rows, records = [], []
+    for label in o.drivers:
+        if label not in found:
+            continue
+        value = ctx.result(found[label]).value
+        kinds = ", ".join(c["kind"] for c in value["disability"]["components"])
+        c = value.get("calibration") or {}
+        target = c.get("target_ratio")
+        reached = (f"{c['ratio']:.2f} ± {c['ratio_std']:.2f} (n = {c['n']}"
+                   f"{'' if c['converged'] else ', not within tolerance'})") if c else "not calibrated"
+        rows.append([label, kinds, f"{value['scale']:.4g}", "–" if target is None else f"{target:g}", reached])
+        records.append({"driver": label, "kinds": kinds, "scale": value["scale"], "target_ratio": target,
+                        "ratio": c.get("ratio"), "ratio_std": c.get("ratio_std"), "n": c.get("n"),
+                        "converged": c.get("converged"), "seed": found[label].params["seed"]})
+    return Table(f"{ctx.name}-generated-drivers", "Generated drivers (lad disability generate --seed SEED)",
+                 ["driver", "components", "scale", "target severity", "severity reached (mean ± std)"], rows,
+                 "severity: unassisted lap time ÷ the optimal driver's on the calibration courses, seed 0, mean ± "
+                 "sample std over n laps (lad.evaluate.severity).", records)
+
+
 def save_lap_dots_png(o: AssistiveOptions, laps: list[dict], path) -> None:
     """Fig. 5.10 style: one panel per metric, one column of dots per driver, one dot per lap, a colour per
     assistant; an unfinished lap's lap time is an open triangle at its cap (censored)."""
@@ -357,6 +386,9 @@ def report(o: AssistiveOptions, ctx: ExperimentContext, jobs: list[Job]) -> Sect
         table, found = _driver_table(o, ctx, laps, driver)
         tables.append(table)
         claims += found
+    generated = _generated_table(o, ctx, jobs)
+    if generated is not None:
+        tables.insert(2, generated)
     tables.append(_personalisation_reference())
     figure = ctx.figures / f"{ctx.name}-laps.png"
     save_lap_dots_png(o, laps, figure)
