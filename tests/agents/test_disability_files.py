@@ -107,3 +107,10 @@ def test_yaml_in_the_package_is_plain(tmp_path):
 
     for path in sorted(DRIVERS_DIR.glob("*.yaml")):
         assert set(yaml.safe_load(path.read_text())) <= {"name", "description", "scale", "components"}
+
+
+def test_the_order_kinds_are_listed_in_does_not_change_the_driver():
+    for seed in range(10):
+        a = generate_character(seed, kinds=("perlin", "noise", "right-turn", "tremor"))
+        b = generate_character(seed, kinds=("tremor", "right-turn", "noise", "perlin"))
+        assert a.components == b.components == generate_character(seed).components

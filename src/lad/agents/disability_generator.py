@@ -71,8 +71,8 @@ def generate_character(seed: int, *, kinds: Sequence[str] = DEFAULT_KINDS, name:
 
     Args:
         seed: any non-negative integer.
-        kinds: the component kinds it may be made of (``perlin``, ``noise``, ``right-turn``, ``tremor``); each is
-            taken with probability 1/2, at least one.
+        kinds: the component kinds it may be made of (``perlin``, ``noise``, ``right-turn``, ``tremor``, in any
+            order: the same set gives the same driver); each is taken with probability 1/2, at least one.
         name: the disability's name (default ``generated-SEED``).
 
     Parameters are rounded to 4 significant decimals, so a file written from the character reads back exactly.
@@ -80,11 +80,11 @@ def generate_character(seed: int, *, kinds: Sequence[str] = DEFAULT_KINDS, name:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ConfigError("generate_character", "seed", seed, "a non-negative integer")
     kinds = check_kinds(kinds)
+    kinds = tuple(kind for kind in KINDS if kind in kinds)  # the draw does not depend on how they were listed
     rng = np.random.default_rng([int(seed), 0x6D15AB1E])
     chosen = [kind for kind in kinds if rng.random() < 0.5]
     if not chosen:
         chosen = [kinds[int(rng.integers(0, len(kinds)))]]
-    chosen = [kind for kind in KINDS if kind in chosen]
     components = tuple(_draw(kind, rng) for kind in chosen)
     return Composite(components=components, name=name or f"generated-{int(seed)}",
                      description=f"generated from seed {int(seed)}: " + ", ".join(chosen))
