@@ -76,6 +76,9 @@ def test_a_file_round_trips_and_is_named_by_path(tmp_path):
     ({"name": "x", "scale": -1, "components": [{"kind": "noise"}]}, "scale", "≥ 0"),
     ({"name": "x", "colour": "red", "components": [{"kind": "noise"}]}, "colour", "one of the fields"),
     ({"name": "x", "components": [{"kind": "noise"}, {"kind": "noise"}]}, "components[1].name", "unique"),
+    ({"name": "x", "components": [{"kind": ["noise"]}]}, "components[0].kind", "one of"),
+    ({"name": "x", "components": [{"kind": "noise", "name": 3}]}, "components[0].name", "non-empty string"),
+    ({"name": "x", "components": [{"kind": "perlin", "base": 1.5}]}, "components[0].base", "integer"),
 ])
 def test_errors_name_the_field_the_value_and_what_is_valid(document, field, expected):
     with pytest.raises(DisabilityFileError) as error:

@@ -92,3 +92,22 @@ experiments:
     with pytest.raises(ConfigError, match="assistive experiments") as error:
         parse_spec(spec)
     assert error.value.field == "drivers"
+
+
+@pytest.mark.slow
+def test_a_calibrated_generated_driver_carries_the_severity_its_disability_has(tmp_path):
+    from lad.agents.disability_yaml import disability_from_dict
+    from lad.evaluate.campaign.drivers import generate_driver
+    from lad.evaluate.campaign.jobs import JobContext
+    from lad.evaluate.severity import mean_ratio, measure_severity
+
+    params = {"seed": 5, "kinds": ["perlin", "noise", "right-turn", "tremor"], "name": "generated-5",
+              "severity": 2.0, "laps": 1, "courses": ["train-office"], "tolerance": 0.05, "max_evaluations": 1,
+              "cap_factor": 4.0}
+    value = generate_driver(JobContext(params=params, inputs={}, workdir=tmp_path, seed=0))
+    calibration = value["calibration"]
+    assert value["scale"] == 0.6 and calibration["target_ratio"] == 2.0 and calibration["n"] >= 2
+    disability = disability_from_dict(value["disability"])
+    assert disability.components == generate_character(5).scaled(0.6).components
+    again = measure_severity(disability, ["train-office"], 1, seed=0, workers=1)
+    assert mean_ratio(again) == pytest.approx(calibration["ratio"], abs=1e-4)

@@ -161,7 +161,7 @@ def _component(row: Any, k: int, source: str):
         raise DisabilityFileError(source, where, row, "a mapping {kind: KIND, parameter: value, ...}; kinds: "
                                   + ", ".join(KINDS))
     kind = row["kind"]
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise DisabilityFileError(source, f"{where}.kind", kind, "one of " + ", ".join(KINDS))
     allowed = parameter_names(kind)
     params = {}
@@ -172,6 +172,8 @@ def _component(row: Any, k: int, source: str):
             raise DisabilityFileError(source, f"{where}.{key}", value,
                                       f"a parameter of {kind}: " + ", ".join(allowed), "unknown parameter")
         params[key] = value
+    if "name" in params and (not isinstance(params["name"], str) or not params["name"].strip()):
+        raise DisabilityFileError(source, f"{where}.name", params["name"], "a level name: a non-empty string")
     try:
         return KINDS[kind](**params)
     except InputError as error:  # the component's own check names the parameter and what is valid
