@@ -111,3 +111,13 @@ def test_a_calibrated_generated_driver_carries_the_severity_its_disability_has(t
     assert disability.components == generate_character(5).scaled(0.6).components
     again = measure_severity(disability, ["train-office"], 1, seed=0, workers=1)
     assert mean_ratio(again) == pytest.approx(calibration["ratio"], abs=1e-4)
+
+
+def test_study_stimuli_cache_follows_a_disability_files_contents(tmp_path):
+    from lad.evaluate.study.stimuli import StimulusSpec
+
+    path = save_disability(tmp_path / "anna.yaml", generate_character(3), scale=0.8)
+    first = StimulusSpec(driver=str(path)).key()
+    save_disability(path, generate_character(3), scale=0.5)
+    assert StimulusSpec(driver=str(path)).key() != first
+    assert StimulusSpec().key() == "9478a1485b"  # a catalogue driver's cache keeps its name

@@ -236,8 +236,15 @@ class StimulusSpec:
             raise InputError("StimulusSpec", "candidates", self.candidates, "at least 1")
 
     def key(self) -> str:
-        """A short hash of everything that decides the drives (the cache's file names)."""
-        text = repr((self.course, self.start, self.driver, self.wheelchair, self.seed, self.max_drive_time,
+        """A short hash of everything that decides the drives (the cache's file names); a disability file's
+        contents count, so an edited file makes new drives."""
+        from lad.agents.disability_yaml import disability_document, is_disability_file, read_disability_file
+
+        driver: object = self.driver
+        if is_disability_file(driver):
+            file = read_disability_file(driver)
+            driver = (driver, repr(disability_document(file.character, scale=file.scale)))
+        text = repr((self.course, self.start, driver, self.wheelchair, self.seed, self.max_drive_time,
                      self.candidates))
         return hashlib.sha1(text.encode()).hexdigest()[:10]
 
