@@ -84,3 +84,16 @@ def test_a_bare_map_exports_as_a_map_alone(slam_map, tmp_path):
     paths = export_course(get_course(slam_map), tmp_path, "copy")
     assert set(paths) == {"map", "image"}
     assert np.array_equal(load_map(paths["map"]).occupancy, load_map(slam_map).occupancy)
+
+
+def test_a_large_map_places_on_a_coarser_space_and_its_goals_hold_at_full_resolution(slam_map, monkeypatch):
+    import lad.world.goal_placement as placement
+
+    monkeypatch.setattr(placement, "MAX_SPACE_CELLS", 20_000)  # the example map (100,800 cells) counts as large
+    built = []
+    real_build = placement.ConfigurationSpace.build
+    monkeypatch.setattr(placement.ConfigurationSpace, "build",
+                        lambda *a, **k: built.append(k.get("resolution")) or real_build(*a, **k))
+    course = place_goals(get_course(slam_map), get_spec("arta").footprint, 5)
+    assert built == [pytest.approx(0.05 * 3)]
+    check_goals_reachable(course, get_spec("arta").footprint)

@@ -37,6 +37,7 @@ from lad.world.reachability import ConfigurationSpace
 
 N_DIRECTIONS = 16
 RAY_REACH = 6.0  # [m] a longer free ray counts as this long
+MAX_SPACE_CELLS = 1_000_000  # a larger map's configuration space is built on a coarser grid (conservatively)
 
 
 def default_clearance(footprint: np.ndarray) -> float:
@@ -87,7 +88,9 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
         min_spacing: [m] the least distance between two goals (default: twice the footprint's radius).
         unknown_free: let goals stand on grey cells the map's thresholds count as free.
         seed: track 2's order.
-        n_headings: headings of the configuration space (a multiple of 4).
+        n_headings: headings of the configuration space (a multiple of 4). A map of more than
+            :data:`MAX_SPACE_CELLS` cells gets its configuration space on a coarser grid (an integer multiple of
+            its cell, a coarse cell blocked if any of its cells is), which bounds the memory it takes.
         grey_free: ``(H, W)`` the grey-but-free cells (default: read from the course's map_server file).
 
     Raises:
@@ -119,12 +122,14 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
                           f"the most open free cell is {widest:.2f} m from the nearest obstacle or unknown cell "
                           "(lower --clearance, check the map's thresholds, or pass --unknown-free)",
                           "the wheelchair fits nowhere on this map")
-    space = ConfigurationSpace.build(grid, footprint, n_headings=n_headings)
-    scale = space.grid.resolution / grid.resolution  # 1 unless the space is coarser
+    factor = max(1, math.ceil(math.sqrt(grid.occupancy.size / MAX_SPACE_CELLS)))
+    space = ConfigurationSpace.build(grid, footprint, n_headings=n_headings,
+                                     resolution=None if factor == 1 else factor * grid.resolution)
+    scale = factor  # fine cells per configuration-space cell
     centres = grid.grid_to_map(candidates[:, ::-1] + 0.5)  # (N, 2) [m]
     layer = 1  # the rotation layer at heading 0: free there = the chair can turn from heading 0
-    rows = np.minimum((candidates[:, 0] / scale).astype(int), space.free.shape[1] - 1)
-    cols = np.minimum((candidates[:, 1] / scale).astype(int), space.free.shape[2] - 1)
+    rows = np.minimum(candidates[:, 0] // scale, space.free.shape[1] - 1)
+    cols = np.minimum(candidates[:, 1] // scale, space.free.shape[2] - 1)
     labels = space.component_ids[space.raw_labels[layer, rows, cols]]
     if not (labels > 0).any():
         raise CourseError(source, "--clearance", round(clearance, 3), "a map where the wheelchair can turn on the "
