@@ -13,6 +13,7 @@ import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,7 +114,7 @@ def _one_plan_bounds(length: int) -> np.ndarray:
 @nb.njit(cache=True, inline="always")
 def _relative(direction, heading):
     """A map-frame direction [rad] relative to a heading [rad], wrapped to [-pi, pi)."""
-    return (direction - heading + np.pi) % (2 * np.pi) - np.pi
+    return wrap_angle(direction - heading)
 
 
 @nb.njit(cache=True)
@@ -220,10 +221,10 @@ def _gaze_kernel(yaw0, until0, glance0, target, poses, scans, draws, noise, time
                     nearest, k_near = r, k
             if nearest < glance_distance:
                 until[b] = time + glance_duration
-                glance[b] = (2 * np.pi * k_near / channels + np.pi) % (2 * np.pi) - np.pi
+                glance[b] = wrap_angle(2 * np.pi * k_near / channels)
         ahead = _relative(target[b], poses[b, 2]) if poses.shape[0] else target[b]
         goal = glance[b] if time < until[b] else ahead
-        goal = min(max((goal + np.pi) % (2 * np.pi) - np.pi, -max_yaw), max_yaw)
+        goal = min(max(wrap_angle(goal), -max_yaw), max_yaw)
         yaw[b] = yaw0[b] + alpha * (goal - yaw0[b])
         if noise.shape[0]:
             stepped[3, b] = yaw[b] + noise[b]

@@ -32,6 +32,7 @@ from scipy import ndimage
 
 from lad.control.planner import Planner, PlannerConfig
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 from lad.world.course import Course
 
 
@@ -199,7 +200,7 @@ class GoalInference:
             self.haptic = np.where(pushing, cfg.beta_haptic * (here - reach), 0.0)
         offsets = poses[:, None, :2] - fields.goal_poses[None, :, :2]  # (B, G, 2)
         distance = np.hypot(offsets[..., 0], offsets[..., 1])
-        yaw_error = np.abs((poses[:, None, 2] - fields.goal_poses[None, :, 2] + np.pi) % (2 * np.pi) - np.pi)
+        yaw_error = np.abs(wrap_angle(poses[:, None, 2] - fields.goal_poses[None, :, 2]))
         # A chair still moving or turning near a goal is arriving, not there yet: only a stop at the goal's pose
         # (what an observer sees, and what the goal checker itself requires) ends the leg.
         speeds = np.asarray(velocities, dtype=np.float64)

@@ -41,6 +41,7 @@ from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
 from lad.control.recovery import EscapeConfig, EscapeRecovery, escape_step, needs_escape_one
 from lad.control.rollout import MODE_TURN_BLOCKED, MODE_TURN_TO_GOAL, back_up_clear
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 from lad.world.course import Course
 
 
@@ -122,7 +123,7 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
     asking numpy)."""
     fired = False
     for b in range(poses.shape[0]):
-        heading_error = (goals[b, 2] - poses[b, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        heading_error = wrap_angle(goals[b, 2] - poses[b, 2])
         # Where the DWA itself turns to the goal's heading: near its position, or stopped within the tolerance.
         distance = math.hypot(goals[b, 0] - poses[b, 0], goals[b, 1] - poses[b, 1])
         at_goal = distance < goal_tolerances[0] or (distance < goal_tolerances[1]
@@ -139,7 +140,7 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
         # the spot and every other rollout are refused beside a wall) is as much a stall as the safety layer
         # holding it, and noticed as soon: long before the progress checker would.
         moved = math.hypot(poses[b, 0] - rest_pose[b, 0], poses[b, 1] - rest_pose[b, 1]) > rest_params[0] or abs(
-            (poses[b, 2] - rest_pose[b, 2] + math.pi) % (2.0 * math.pi) - math.pi) > rest_params[1]
+            wrap_angle(poses[b, 2] - rest_pose[b, 2])) > rest_params[1]
         if moved or dwa_status[b] != _OK:
             rest_pose[b, 0], rest_pose[b, 1], rest_pose[b, 2] = poses[b, 0], poses[b, 1], poses[b, 2]
             rest_waited[b] = 0.0
@@ -479,7 +480,7 @@ class OptimalDriver:
         # footprint and its margins is not the search's, refused its first motion) would only be found again.
         refused = self._refused[b]
         banned = refused[1] if refused is not None and np.hypot(*(pose[:2] - refused[0][:2])) < 0.05 and abs(
-            (pose[2] - refused[0][2] + np.pi) % (2.0 * np.pi) - np.pi) < 0.05 else 0
+            wrap_angle(pose[2] - refused[0][2])) < 0.05 else 0
         maneuver = None if target is None else self.maneuver_planner.plan(pose, target, banned=banned)
         if maneuver is None:
             return False
@@ -525,7 +526,7 @@ class OptimalDriver:
         # forward arc and then a turn must not be offered the forward arc again).
         start = tracker.maneuver.poses[0]
         here = np.hypot(*(pose[:2] - start[:2])) < 0.02 and abs(
-            (pose[2] - start[2] + np.pi) % (2.0 * np.pi) - np.pi) < 0.02
+            wrap_angle(pose[2] - start[2])) < 0.02
         refused = tracker.refused if here else ()
         if tracker.failed and tracker.held_kind not in refused:
             refused = (*refused, tracker.held_kind)

@@ -34,6 +34,7 @@ from lad.agents.observation import AssistantObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 from lad.world.course import Course
 
 
@@ -164,7 +165,7 @@ class RemoteAssistant:
         # way helps: the probability that the next stretch of the guess's way is the driver's.
         points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
         heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
-        apart = np.abs((heading - heading[rows, guess][:, None] + np.pi) % (2 * np.pi) - np.pi)  # (B, G)
+        apart = np.abs(wrap_angle(heading - heading[rows, guess][:, None]))  # (B, G)
         self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
 
     def command(self, observation: AssistantObservation) -> np.ndarray:

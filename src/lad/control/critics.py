@@ -17,6 +17,8 @@ import math
 import numba as nb
 import numpy as np
 
+from lad.core.kinematics import wrap_angle
+
 #: Critic names, in the order of ``DWAResult.critic_costs``'s last axis.
 CRITICS = ("path_align", "path_dist", "goal_dist", "goal_align", "path_angle", "footprint_clearance",
            "oscillation", "prefer_forward", "rotate_to_goal")
@@ -353,4 +355,4 @@ def rotate_to_goal_cost(stop_yaw: float, target_yaw: float) -> float:
     target is the direction to it). Aiming the *stopping* heading at the target turns as fast as the
     acceleration limit allows without overshooting.
     """
-    return abs((stop_yaw - target_yaw + math.pi) % (2.0 * math.pi) - math.pi)
+    return abs(wrap_angle(stop_yaw - target_yaw))

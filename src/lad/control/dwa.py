@@ -35,7 +35,7 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
@@ -67,12 +67,17 @@ class DriveLimits:
     max_linear_acceleration: float  # [m/s²], also deceleration
     max_angular_acceleration: float  # [rad/s²], also deceleration
     footprint: np.ndarray  # (M, 2) [m] polygon in base_link
+    max_wheel_speed: float | None = None  # [m/s] shared: |v| + |w| * wheel_separation / 2 <= it; None: independent
+    wheel_separation: float = 0.0  # [m] between the drive wheels (needed with max_wheel_speed)
 
     def __post_init__(self) -> None:
         for name in ("max_linear_speed", "max_angular_speed", "max_linear_acceleration",
                      "max_angular_acceleration"):
             _positive("DriveLimits", name, getattr(self, name))
         _positive("DriveLimits", "max_reverse_speed", self.max_reverse_speed, allow_zero=True, unit="[m/s]")
+        if self.max_wheel_speed is not None:
+            _positive("DriveLimits", "max_wheel_speed", self.max_wheel_speed, unit="[m/s]")
+            _positive("DriveLimits", "wheel_separation", self.wheel_separation, unit="[m]")
         footprint = np.array(self.footprint, dtype=np.float64)
         if footprint.ndim != 2 or footprint.shape[1] != 2 or len(footprint) < 3 or not np.isfinite(footprint).all():
             raise ConfigError("DriveLimits", "footprint", self.footprint, "a finite (M, 2) polygon, M >= 3 [m]")
@@ -81,19 +86,24 @@ class DriveLimits:
 
     @classmethod
     def from_spec(cls, spec) -> DriveLimits:
-        """The limits of ``spec``: any object with the five limit attributes and ``footprint``."""
-        names = [f.name for f in fields(cls)]
+        """The limits of ``spec``: any object with the five limit attributes and ``footprint`` (and, for wheels
+        sharing one speed limit, ``max_wheel_speed`` and ``wheel_separation``)."""
+        names = [f.name for f in fields(cls) if f.default is MISSING]
         missing = [n for n in names if not hasattr(spec, n)]
         if missing:
             raise ConfigError("DriveLimits.from_spec", "spec", type(spec).__name__,
                               f"an object with attributes {', '.join(names)}", problem=f"lacks {missing}")
-        return cls(**{n: getattr(spec, n) for n in names})
+        optional = {f.name: getattr(spec, f.name) for f in fields(cls) if f.default is not MISSING
+                    and hasattr(spec, f.name)}
+        return cls(**{n: getattr(spec, n) for n in names}, **optional)
 
     def as_array(self) -> np.ndarray:
-        """``(5,)`` ``[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration,
-        max_angular_acceleration]``, the order the kernels (and the simulator's dynamics) take."""
+        """``(7,)`` ``[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration,
+        max_angular_acceleration, max_wheel_speed (0: none), half_track]``, the order the kernels (and the
+        simulator's dynamics) take (:data:`lad.core.kinematics.N_LIMITS`)."""
         return np.array([self.max_linear_speed, self.max_reverse_speed, self.max_angular_speed,
-                         self.max_linear_acceleration, self.max_angular_acceleration])
+                         self.max_linear_acceleration, self.max_angular_acceleration, self.max_wheel_speed or 0.0,
+                         0.5 * self.wheel_separation])
 
 
 @dataclass(frozen=True, kw_only=True)

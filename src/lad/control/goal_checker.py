@@ -14,6 +14,7 @@ import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 
 
 def _check(owner: str, name: str, value, expected: str = "a finite number > 0") -> None:
@@ -28,7 +29,7 @@ def goal_reached_one(x, y, yaw, v, w, gx, gy, gyaw, xy_tolerance, yaw_tolerance,
     """One wheelchair's arrival test (the kernel of :meth:`GoalChecker.reached`, shared with the DWA)."""
     if (x - gx) ** 2 + (y - gy) ** 2 > xy_tolerance * xy_tolerance:
         return False
-    if abs((yaw - gyaw + math.pi) % (2.0 * math.pi) - math.pi) > yaw_tolerance:
+    if abs(wrap_angle(yaw - gyaw)) > yaw_tolerance:
         return False
     return abs(v) <= stopped_speed and abs(w) <= stopped_angular_speed
 

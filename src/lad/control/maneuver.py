@@ -47,6 +47,7 @@ import numpy as np
 from lad.control.critics import cover_footprint, footprint_clearance_at
 from lad.control.path_geometry import closest_point_on_path, cumulative_length, point_along_path
 from lad.core.errors import ConfigError
+from lad.core.kinematics import diff_drive_step_one, wrap_angle
 
 #: Segment kinds of a maneuver: driving forwards, backwards, or turning on the spot.
 FORWARD, BACKWARD, ROTATE = 1, -1, 0
@@ -154,11 +155,6 @@ class Maneuver:
 
 
 @nb.njit(cache=True, inline="always")
-def _wrap(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@nb.njit(cache=True, inline="always")
 def _clearance(field, frame, grid_params, circles, x, y, yaw):
     """Footprint clearance [m] at a map-frame pose (``frame``: the grid origin's x, y, cos, sin, yaw)."""
     rx, ry = x - frame[0], y - frame[1]
@@ -179,10 +175,7 @@ def _poses_clearance(field, frame, grid_params, circles, poses):
 @nb.njit(cache=True)
 def _arc_end(x, y, yaw, kappa, s):
     """Pose after driving arc length ``s`` [m] (negative: backwards) at curvature ``kappa`` [1/m]."""
-    if abs(kappa) < 1e-9:
-        return x + s * math.cos(yaw), y + s * math.sin(yaw), yaw
-    yaw1 = yaw + kappa * s
-    return x + (math.sin(yaw1) - math.sin(yaw)) / kappa, y - (math.cos(yaw1) - math.cos(yaw)) / kappa, yaw1
+    return diff_drive_step_one(x, y, yaw, s, kappa * s, 1.0)
 
 
 @nb.njit(cache=True)
@@ -271,7 +264,7 @@ def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, 
         x, y, yaw, g = nx[node], ny[node], nyaw[node], ng[node]
         dx, dy = target[0] - x, target[1] - y
         if dx * dx + dy * dy <= xy_tol * xy_tol:
-            turn = _wrap(target[2] - yaw)
+            turn = wrap_angle(target[2] - yaw)
             sweep = turn + math.copysign(rot_lead, turn)
             n_final = max(1, int(math.ceil(abs(sweep) * reach / spacing)))
             c = _motion_clearance(field, frame, grid_params, circles, x, y, yaw, 0.0, 0.0, sweep, n_final) \
@@ -324,7 +317,7 @@ def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, 
             if k == 0:
                 kind[count] = kind[node]
             hx, hy = target[0] - ex, target[1] - ey
-            h = math.sqrt(hx * hx + hy * hy) + rot_cost * abs(_wrap(target[2] - eyaw))
+            h = math.sqrt(hx * hx + hy * hy) + rot_cost * abs(wrap_angle(target[2] - eyaw))
             heapq.heappush(heap, (g1 + h_weight * h, count))
             count += 1
     if found < 0:
@@ -401,7 +394,7 @@ class ManeuverPlanner:
                                                       ban_mask(banned))
         if len(poses) == 0:
             return None
-        poses[:, 2] = (poses[:, 2] + math.pi) % (2.0 * math.pi) - math.pi
+        poses[:, 2] = wrap_angle(poses[:, 2])
         return Maneuver(poses, kinds, float(cost), int(expansions), self.clearances(poses))
 
     def target_along(self, pose, path, goal, *, ahead: float, goal_within: float) -> np.ndarray | None:
@@ -486,7 +479,7 @@ class ManeuverTracker:
                 cost += cfg.rotation_cost * abs(float(np.sum(np.abs(np.diff(np.unwrap(poses[:, 2]))))))
                 continue
             chords = np.hypot(*np.diff(poses[:, :2], axis=0).T)
-            half_turns = 0.5 * np.abs((np.diff(poses[:, 2]) + np.pi) % (2.0 * np.pi) - np.pi)
+            half_turns = 0.5 * np.abs(wrap_angle(np.diff(poses[:, 2])))
             # an arc's length from its chord and the heading it turns through
             length = float(np.sum(chords * np.where(half_turns > 1e-9, half_turns / np.maximum(np.sin(half_turns),
                                                                                               1e-12), 1.0)))
@@ -505,7 +498,7 @@ class ManeuverTracker:
         cfg = self.config
         pose = np.asarray(pose, dtype=np.float64)
         moved = math.hypot(pose[0] - self._last[0], pose[1] - self._last[1]) + 0.5 * abs(
-            _wrap_py(pose[2] - self._last[2]))
+            wrap_angle(pose[2] - self._last[2]))
         self._still = 0.0 if moved > 0.01 else self._still + self.period
         if moved > 0.01:
             self._last = pose.copy()
@@ -527,7 +520,7 @@ class ManeuverTracker:
                 # end a fresh search finds nothing better.
                 if math.hypot(pose[0] - self.target[0], pose[1] - self.target[1]) > 0.25 and (
                         math.hypot(pose[0] - start[0], pose[1] - start[1]) > cfg.replan_xy
-                        or (kind != ROTATE and abs(_wrap_py(pose[2] - start[2])) > cfg.replan_yaw)):
+                        or (kind != ROTATE and abs(wrap_angle(pose[2] - start[2])) > cfg.replan_yaw)):
                     self.off_plan = True
                     return np.zeros(2)
             twist = self._follow(kind, poses, pose, velocity)
@@ -542,7 +535,7 @@ class ManeuverTracker:
         cfg = self.config
         stopped = _stopped(velocity)
         if kind == ROTATE:
-            error = _wrap_py(poses[-1, 2] - pose[2])
+            error = wrap_angle(poses[-1, 2] - pose[2])
             if abs(error) <= cfg.heading_tolerance:
                 return None if stopped else np.zeros(2)
             # As fast as braking at half the wheelchair's angular deceleration allows, to stop on the heading.
@@ -567,7 +560,7 @@ class ManeuverTracker:
         i = min(i, len(poses) - 2)
         chord = max(lengths[i + 1] - lengths[i], 1e-9)
         t = min(max((arc - lengths[i]) / chord, 0.0), 1.0)
-        turn = _wrap_py(poses[i + 1, 2] - poses[i, 2])
+        turn = wrap_angle(poses[i + 1, 2] - poses[i, 2])
         curvature = turn / chord  # [1/m] of the planned motion, per metre driven
         # Slow enough on tight arcs to turn at the planned rate, with a fifth of the top turn rate to spare.
         speed = min(speed, 0.8 * cfg.angular_speed / max(abs(curvature), 1e-9))
@@ -575,7 +568,7 @@ class ManeuverTracker:
         direction = poses[i, 2] if kind == FORWARD else poses[i, 2] + math.pi
         lateral = -math.sin(direction) * (pose[0] - closest[0]) + math.cos(direction) * (pose[1] - closest[1])
         v = sign * speed
-        w = (speed * curvature + cfg.heading_gain * _wrap_py(planned_yaw - pose[2])
+        w = (speed * curvature + cfg.heading_gain * wrap_angle(planned_yaw - pose[2])
              - cfg.lateral_gain * speed * lateral)
         return np.array([v, max(-cfg.angular_speed, min(cfg.angular_speed, w))])
 
@@ -588,7 +581,7 @@ def first_motion(maneuver: Maneuver) -> int:
     kind = int(maneuver.kinds[1])
     if kind != ROTATE:
         return kind
-    return 2 if _wrap_py(maneuver.poses[1, 2] - maneuver.poses[0, 2]) > 0 else -2
+    return 2 if wrap_angle(maneuver.poses[1, 2] - maneuver.poses[0, 2]) > 0 else -2
 
 
 def _stopped(velocity) -> bool:
@@ -599,11 +592,7 @@ def _segment_motion(kind: int, poses: np.ndarray) -> int:
     """A segment's kind as :func:`first_motion` names it (turns on the spot by their sense)."""
     if kind != ROTATE:
         return kind
-    return 2 if _wrap_py(poses[-1, 2] - poses[0, 2]) > 0 else -2
-
-
-def _wrap_py(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    return 2 if wrap_angle(poses[-1, 2] - poses[0, 2]) > 0 else -2
 
 
 def _segment_rows(maneuver: Maneuver, index: int) -> slice:

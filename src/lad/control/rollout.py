@@ -41,7 +41,7 @@ from lad.control.critics import (
 )
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import goal_reached_one
-from lad.core.kinematics import approach, diff_drive_step_one
+from lad.core.kinematics import approach, diff_drive_step_one, wrap_angle
 
 N_CRITICS = len(CRITICS)
 
@@ -124,7 +124,7 @@ def path_speed_limit(local_xy, local_s, n, goal_arc, to_go, stop_before, max_spe
             continue
         heading = math.atan2(dy, dx)
         if last >= 0.0:
-            turn = abs((heading - previous + math.pi) % (2.0 * math.pi) - math.pi)
+            turn = abs(wrap_angle(heading - previous))
             bend = turn + last  # over the two segments around vertex k
             length = local_s[k + 1] - local_s[k - 1] if k >= 1 else local_s[k + 1] - local_s[k]
             if bend > 1e-3 and length > 0.0:
@@ -307,7 +307,7 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
     the current turn (``w_now`` [rad/s] beyond the oscillation deadband) when it is at most ``_KEEP_TURNING``
     longer than the short way, else the short way, else the long way round, the first whose whole swing
     keeps ``threshold`` [m] of clearance (:func:`swing_clear`); 0.0 when none does."""
-    short_way = (target_yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+    short_way = wrap_angle(target_yaw - yaw0)
     long_way = short_way - math.copysign(2.0 * math.pi, short_way)
     keep_turning = (abs(w_now) > OSCILLATION_ANGULAR_DEADBAND and w_now * short_way < 0.0
                     and abs(long_way) <= abs(short_way) + _KEEP_TURNING)
@@ -395,7 +395,7 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
         if not rotate and to_go > angle_lookahead:  # close to the goal, the path ahead is no guide
             tx, ty = point_at_arc(local_xy, local_s, n_path, min(angle_lookahead, goal_arc))
             toward = math.atan2(ty - y0, tx - x0)
-            error = (toward - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+            error = wrap_angle(toward - yaw0)
             # Once turning towards it, keep turning until nearly facing it (the measured angular velocity is
             # the hysteresis), so the turn is not cut short into a diagonal approach.
             settling = (w_now * error > 0.0 and abs(w_now) > OSCILLATION_ANGULAR_DEADBAND
@@ -457,7 +457,7 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
                         if turn == 0.0:
                             raw[ROTATE_TO_GOAL] = rotate_to_goal_cost(stop_yaw, target_yaw)
                         else:  # what is left of the chosen turn (turning the other way adds to it)
-                            raw[ROTATE_TO_GOAL] = abs(turn - ((stop_yaw - yaw0 + math.pi) % (2.0 * math.pi) - math.pi))
+                            raw[ROTATE_TO_GOAL] = abs(turn - (wrap_angle(stop_yaw - yaw0)))
                     else:
                         v_mean = ramp_mean(v_now, v, limits[3], period)
                         step_length = abs(v) * math.hypot(ix, iy)

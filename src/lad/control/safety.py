@@ -52,6 +52,7 @@ from lad.control.safety_kernels import SAMPLE_SPACING, filter_batch, parameter_v
 from lad.control.safety_memory import CAPACITY, BlindZone, SafetyMemory, blind_zone_grid, channel_windows
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
+from lad.core.kinematics import N_LIMITS
 
 # dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
 _FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
@@ -190,7 +191,9 @@ class SafetyFilter:
         scan_angles: ``(C,)`` [rad] direction of each channel of the merged scan in base_link (lad's merged
             scan: ``k * 2 pi / 720``).
         limits: ``(5,)`` ``[max_linear_speed [m/s], max_reverse_speed [m/s], max_angular_speed [rad/s],
-            max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]`` (``spec.limits``).
+            max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]``, or ``(7,)`` with
+            ``max_wheel_speed [m/s]`` (0: none) and ``half_track [m]`` (``spec.limits``;
+            :func:`lad.core.kinematics.limit_command`).
         config: zones, margins and mode.
         scanners: the wheelchair's scanners (``spec.scanners``, or anything with ``x, y, yaw, angle_min,
             angle_increment, n_beams, range_min, range_max``); needed only to remember readings in blind
@@ -227,11 +230,11 @@ class SafetyFilter:
         if angles.ndim != 1 or len(angles) < 1 or not np.isfinite(angles).all():
             raise InputError("SafetyFilter", "scan_angles", angles.shape, "a finite (C,) array of angles [rad]")
         limits = np.array(limits, dtype=np.float64)
-        if limits.shape != (5,) or not np.isfinite(limits).all() or (limits[[0, 2, 3, 4]] <= 0).any() \
-                or limits[1] < 0:
+        if limits.shape not in ((5,), (N_LIMITS,)) or not np.isfinite(limits).all() \
+                or (limits[[0, 2, 3, 4]] <= 0).any() or (limits[[1, *range(5, len(limits))]] < 0).any():
             raise InputError("SafetyFilter", "limits", limits.tolist(),
                              "[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration, "
-                             "max_angular_acceleration], positive (reverse >= 0)")
+                             "max_angular_acceleration(, max_wheel_speed, half_track)], positive (reverse, wheel >= 0)")
         self.footprint = polygon  # (M, 2)
         self.hull = hull  # (H, 2) counter-clockwise
         self.halfplanes = np.ascontiguousarray(np.column_stack([normals, offsets]))  # (H, 3) n·p <= offset inside

@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from lad.control.safety_memory import MIN_SHADOW_STEP, SHADOW_DEPTH, recall_one, remember_one
+from lad.core.kinematics import N_LIMITS, arc_increment, kernel_limits, limit_command, ramp
 
 PREDICTION_SUBSTEP = 0.02  # [s] integration step of predicted trajectories (the simulator's default)
 SAMPLE_SPACING = 0.02  # [m] the most any footprint point moves between two checked poses
@@ -29,7 +30,7 @@ _SEED_STRIDE = 16  # the nearest reading's search starts from the nearest of eve
 # Layout of the parameter vector (see parameter_vector).
 _STOP, _SLOW, _MARGIN, _PERIOD, _LIN_DEC, _ANG_DEC, _GAIN, _RHO, _SPACING, _N_SUB = range(10)
 _MODE, _N_SAMPLES, _MEMORY, _MEMORY_RADIUS, _BOX, _LIMITS = 10, 11, 12, 13, 14, 18
-N_PARAMS = 23
+N_PARAMS = _LIMITS + N_LIMITS
 # Modes and action flags (SafetyMode / SafetyAction).
 _CA, _OA, _OFF = 0, 1, 2
 _LINEAR_LIMITED, _ANGULAR_LIMITED, _STOPPED, _BENT, _UNAVOIDABLE, _MEMORY_FULL = 1, 2, 4, 8, 16, 32
@@ -46,7 +47,7 @@ def parameter_vector(*, stop, slow, margin, period, lin_dec, ang_dec, gain, rho,
     params[_MEMORY] = 1.0 if memory else 0.0
     params[_MEMORY_RADIUS] = memory_radius
     params[_BOX:_BOX + 4] = box
-    params[_LIMITS:_LIMITS + 5] = limits
+    params[_LIMITS:] = kernel_limits(limits)
     params.flags.writeable = False
     return params
 
@@ -58,34 +59,6 @@ def _sample_capacity(limits, lin_dec: float, ang_dec: float, period: float, n_su
     brake_steps = math.ceil(max(v / (lin_dec * h), w / (ang_dec * h))) + 2
     travel = v * period + v * v / (2 * lin_dec) + (w * period + w * w / (2 * ang_dec)) * rho
     return int(math.ceil(travel / SAMPLE_SPACING)) + n_sub + brake_steps + 4
-
-
-@nb.njit(cache=True, inline="always")
-def _ramp_mean(current, target, max_delta):
-    """Velocity after a step of bounded acceleration, and its mean over the step (ramp, then constant)."""
-    gap = target - current
-    if abs(gap) <= max_delta:
-        f = abs(gap) / max_delta if max_delta > 0.0 else 0.0
-        return target, 0.5 * (current + target) * f + target * (1.0 - f)
-    new = current + max_delta if gap > 0.0 else current - max_delta
-    return new, 0.5 * (current + new)
-
-
-@nb.njit(cache=True, inline="always")
-def _arc(v, w, t):
-    """Motion at constant ``(v, w)`` for ``t``: displacement ``(dx, dy)`` in the start frame, cos and sin of
-    the rotation. Series for small angles (every substep's), exact to ~1e-11 and free of trigonometry."""
-    a = w * t
-    if abs(a) < 0.05:
-        a2 = a * a
-        sinc = 1.0 - a2 / 6.0 + a2 * a2 / 120.0  # sin(a) / a
-        cosc = a * (0.5 - a2 / 24.0 + a2 * a2 / 720.0)  # (1 - cos(a)) / a
-        s, c = a * sinc, 1.0 - a * cosc
-    else:
-        s, c = math.sin(a), math.cos(a)
-        sinc, cosc = s / a, (1.0 - c) / a
-    d = v * t
-    return d * sinc, d * cosc, c, s
 
 
 @nb.njit(cache=True)
@@ -110,15 +83,15 @@ def _predict(v0, w0, vc, wc, limits, params, samples) -> int:
             tv, tw, dv, dw = 0.0, 0.0, params[_LIN_DEC] * h, params[_ANG_DEC] * h
             steps = int(math.ceil(max(abs(v) / dv, abs(w) / dw))) + 1
         for _ in range(steps):
-            v, vm = _ramp_mean(v, tv, dv)
-            w, wm = _ramp_mean(w, tw, dw)
+            v, vm = ramp(v, tv, dv)
+            w, wm = ramp(w, tw, dw)
             delta = (abs(vm) + abs(wm) * rho) * h  # bound on any footprint point's travel in the step
             if delta == 0.0:
                 continue
             pieces = int(math.ceil(delta / spacing))
             # Usually one piece: skip the divisions by 1 (exact, so the same values), on the critical path.
             dp = delta if pieces == 1 else delta / pieces
-            dx, dy, dc, ds = _arc(vm, wm, h if pieces == 1 else h / pieces)
+            dx, dy, dc, ds = arc_increment(vm, wm, h if pieces == 1 else h / pieces)
             for _ in range(pieces):
                 if travelled + dp > spacing and travelled > 0.0:  # sample before the spacing is exceeded
                     if k == samples.shape[0]:
@@ -258,10 +231,9 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
     stop, slow, margin, period = params[_STOP], params[_SLOW], params[_MARGIN], params[_PERIOD]
     lin_dec, ang_dec, rho, pad = params[_LIN_DEC], params[_ANG_DEC], params[_RHO], 0.5 * params[_SPACING]
     mode = int(params[_MODE])
-    box, limits = params[_BOX:_BOX + 4], params[_LIMITS:_LIMITS + 5]
+    box, limits = params[_BOX:_BOX + 4], params[_LIMITS:_LIMITS + N_LIMITS]
     v0, w0 = vel[0], vel[1]
-    v_u = min(max(cmd[0], -limits[1]), limits[0])
-    w_u = min(max(cmd[1], -limits[2]), limits[2])
+    v_u, w_u = limit_command(cmd[0], cmd[1], limits, limits[5], limits[6])
     big_v, big_w = max(abs(v0), abs(v_u)), max(abs(w0), limits[2] if mode == _OA else abs(w_u))
     reach = (big_v * period + big_v * big_v / (2.0 * lin_dec)
              + (big_w * period + big_w * big_w / (2.0 * ang_dec)) * rho + margin + 2.0 * pad)
@@ -319,20 +291,22 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
         return cmd[0], cmd[1], 1.0, 1.0, nearest, free, 0
 
     action = 0
-    w_b = w_u
+    v_b, w_b = v_u, w_u
     if mode == _OA and v_u != 0.0:
         w_b = w_u - (1.0 if forward else -1.0) * params[_GAIN] * limits[2] * (push_left - push_right)
         w_b = min(max(w_b, -limits[2]), limits[2])
+        if limits[5] > 0.0:  # wheels sharing one speed limit: turning harder leaves less speed
+            v_b, w_b = limit_command(v_u, w_b, limits, limits[5], limits[6])
         if w_b != w_u:
             action |= _BENT
-    v_c = v_u
+    v_c = v_b
     if v_u != 0.0 and free < np.inf:
         room = free - stop
         cap = 0.0
         if room > 0.0:
             cap = lin_dec * (-period + math.sqrt(period * period + 2.0 * room / lin_dec))
             cap = min(cap, (limits[0] if forward else limits[1]) * min(1.0, room / (slow - stop)))
-        if abs(v_u) > cap:
+        if abs(v_b) > cap:
             v_c = cap if forward else -cap
 
     # Stage 2: verify the trajectory; degrade along the family when it fails.

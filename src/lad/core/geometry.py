@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def wrap_angle(angle):
-    """Wrap angles [rad] to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+from lad.core.kinematics import wrap_angle
 
 
 def rotation(yaw: float) -> np.ndarray:

@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 
 from lad.core.errors import InputError
-from lad.core.kinematics import approach, diff_drive_step_one
+from lad.core.kinematics import diff_drive_step_one, limit_command, ramp, wrap_angle
 from lad.sim.collision import (
     BROAD_PHASE_MARGIN,
     circumscribed_radius_of,
@@ -57,19 +57,6 @@ def dynamics_limits(spec) -> np.ndarray:
     max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]``.
     """
     return spec.limits
-
-
-@nb.njit(cache=True, inline="always")
-def _ramp(current, target, max_delta):
-    """Velocity after a substep of bounded acceleration, and its mean over the substep."""
-    new = approach(current, target, max_delta)
-    gap = abs(target - current)
-    if gap <= max_delta:
-        if max_delta <= 0.0:
-            return new, target
-        f = gap / max_delta  # fraction of the substep spent ramping, then constant
-        return new, 0.5 * (current + target) * f + target * (1.0 - f)
-    return new, 0.5 * (current + new)
 
 
 @nb.njit(cache=True)
@@ -163,8 +150,7 @@ def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, t
     """Advance one wheelchair by one tick into ``out_pose (3,)``, ``out_velocity (2,)``; returns contact."""
     x, y, yaw = pose[0], pose[1], pose[2]
     v, w = velocity[0], velocity[1]
-    v_cmd = min(max(command[0], -limits[1]), limits[0])
-    w_cmd = min(max(command[1], -limits[2]), limits[2])
+    v_cmd, w_cmd = limit_command(command[0], command[1], limits, limits[5], limits[6])
     h = dt / n_sub
     dv = limits[3] * h
     dw = limits[4] * h
@@ -191,8 +177,8 @@ def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, t
         d_now = _distance_at(footprint, x, y, yaw, 0.0, 0.0, 0.0, segments, index, count, fx, fy)
         overlapping = d_now == 0.0
     for _ in range(n_sub):
-        v_new, v_mean = _ramp(v, v_cmd, dv)
-        w_new, w_mean = _ramp(w, w_cmd, dw)
+        v_new, v_mean = ramp(v, v_cmd, dv)
+        w_new, w_mean = ramp(w, w_cmd, dw)
         nx, ny, nyaw = diff_drive_step_one(x, y, yaw, v_mean, w_mean, h)
         if count > 0:
             # The footprint stays inside the circle of `radius` around a centre that moves at most
@@ -238,7 +224,7 @@ def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, t
 
     out_pose[0] = x
     out_pose[1] = y
-    out_pose[2] = (yaw + np.pi) % (2.0 * np.pi) - np.pi
+    out_pose[2] = wrap_angle(yaw)
     out_velocity[0] = v
     out_velocity[1] = w
     return contact

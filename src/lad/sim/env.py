@@ -42,6 +42,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from lad.core.errors import ConfigError, InputError
+from lad.core.kinematics import wrap_angle
 from lad.sim.render import CourseRenderer
 from lad.sim.simulator import SimConfig, SimObservation, SimState, Simulator, observe
 from lad.sim.spec import WheelchairSpec
@@ -164,7 +165,7 @@ class _Task:
         """The current goals in each wheelchair's base_link, ``(B, 3)``."""
         d = self.goal[:, :2] - poses[:, :2]
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        dyaw = (self.goal[:, 2] - poses[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        dyaw = wrap_angle(self.goal[:, 2] - poses[:, 2])
         return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], dyaw], axis=1)
 
     def encode(self, obs: SimObservation, rows: slice | np.ndarray = slice(None)) -> dict[str, np.ndarray]:

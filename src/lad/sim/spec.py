@@ -159,6 +159,10 @@ class WheelchairSpec:
         joystick_deadzone: fraction of each joystick axis around 0 that reads as 0, in [0, 0.5].
         joystick_exponent: response curve of each axis beyond the deadzone (1 = linear, 2 = gentle near 0).
         scanners: the laser scanners, each with its mount in base_link.
+        max_wheel_speed: [m/s] the speed limit each drive wheel's rim shares between linear and angular motion,
+            ``|v| + |w| * wheel_separation / 2 <= max_wheel_speed``, as on a real chair (turning while driving
+            at full speed is then slower, and a command beyond it is scaled down, keeping its curvature);
+            ``None`` limits the linear and angular speeds independently.
     """
 
     name: str
@@ -174,6 +178,7 @@ class WheelchairSpec:
     joystick_deadzone: float = 0.05  # [-] fraction of each axis
     joystick_exponent: float = 1.0  # [-] 1 = linear response
     scanners: tuple[ScannerSpec, ...] = field(default_factory=tuple)
+    max_wheel_speed: float | None = None  # [m/s] shared by linear and angular motion; None: independent
 
     def __post_init__(self) -> None:
         src = f"WheelchairSpec {self.name!r}"
@@ -222,6 +227,8 @@ class WheelchairSpec:
         check("max_angular_acceleration", 0.0, MAX_PLAUSIBLE_ANGULAR_ACCELERATION, "rad/s²")
         check("joystick_deadzone", 0.0, 0.5, "(fraction of the axis)", low_open=False)
         check("joystick_exponent", 0.0, 5.0, "(1 = linear)")
+        if self.max_wheel_speed is not None:
+            check("max_wheel_speed", 0.0, MAX_PLAUSIBLE_SPEED, "m/s (or None: independent linear and angular limits)")
 
     def _check_scanners(self, src: str) -> None:
         scanners = self.scanners
@@ -264,13 +271,15 @@ class WheelchairSpec:
 
     @cached_property
     def limits(self) -> np.ndarray:
-        """Read-only ``(5,)`` float64 array of the limits the dynamics kernels take.
+        """Read-only ``(7,)`` float64 array of the limits the kernels take (:mod:`lad.core.kinematics`).
 
         ``[max_linear_speed [m/s], max_reverse_speed [m/s], max_angular_speed [rad/s],
-        max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]``.
+        max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²], max_wheel_speed [m/s] (0: none),
+        half_track [m] (half the wheel separation)]``.
         """
         limits = np.array([self.max_linear_speed, self.max_reverse_speed, self.max_angular_speed,
-                           self.max_linear_acceleration, self.max_angular_acceleration], dtype=np.float64)
+                           self.max_linear_acceleration, self.max_angular_acceleration,
+                           self.max_wheel_speed or 0.0, 0.5 * self.wheel_separation], dtype=np.float64)
         limits.setflags(write=False)
         return limits
 

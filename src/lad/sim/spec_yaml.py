@@ -19,6 +19,8 @@ degrees)::
     max_angular_acceleration: 1.5     # [rad/s²] also deceleration
     joystick_deadzone: 0.05           # optional, fraction of each axis (default 0.05)
     joystick_exponent: 1.0            # optional, 1 = linear (default 1.0)
+    max_wheel_speed: null             # optional [m/s] limit the wheels share: |v| + |w| * wheel_separation / 2
+                                      #     <= max_wheel_speed; null (default): linear and angular independent
     scanners:                         # optional list
       - name: front_left
         x: 0.76                       # [m] mount in base_link
@@ -51,7 +53,7 @@ from lad.sim.spec import MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, WheelchairSpec
 
 _REQUIRED = ("name", "footprint", "wheel_separation", "wheel_radius", "max_linear_speed", "max_reverse_speed",
              "max_angular_speed", "max_linear_acceleration", "max_angular_acceleration")
-_OPTIONAL = ("description", "joystick_deadzone", "joystick_exponent", "scanners")
+_OPTIONAL = ("description", "joystick_deadzone", "joystick_exponent", "scanners", "max_wheel_speed")
 _SCANNER_REQUIRED = ("name", "x", "y", "yaw_deg", "fov_deg", "range_max")
 _SCANNER_DEFAULTS = {"resolution_deg": 0.5, "range_min": 0.02, "noise_std": 0.0, "angle_min_deg": None}
 _UNITS = {"wheel_separation": "m", "wheel_radius": "m", "max_linear_speed": "m/s forward",
@@ -216,6 +218,9 @@ def spec_from_dict(data: Any, source: str = "<dict>") -> WheelchairSpec:
             kwargs[key] = tuple(_scanner_from_dict(s, source, f"scanners[{i}]") for i, s in enumerate(value))
         elif key == "description" and value is None:
             kwargs[key] = ""
+        elif key == "max_wheel_speed":
+            kwargs[key] = None if value is None else _as_number(
+                source, key, value, "a number [m/s], or null for independent linear and angular limits")
         else:
             kwargs[key] = value
     try:
@@ -236,6 +241,8 @@ def spec_to_yaml(spec: WheelchairSpec) -> str:
     lines += [f"  - [{_fmt(x)}, {_fmt(y)}]" for x, y in spec.footprint]
     for key, unit in _UNITS.items():
         lines.append(f"{key}: {_fmt(getattr(spec, key))}  # [{unit}]")
+    wheel = "null" if spec.max_wheel_speed is None else _fmt(spec.max_wheel_speed)
+    lines.append(f"max_wheel_speed: {wheel}  # [m/s] shared by |v| + |w| * wheel_separation / 2; null: independent")
     if not spec.scanners:
         lines.append("scanners: []")
     else:

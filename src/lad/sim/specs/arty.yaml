@@ -15,6 +15,9 @@ max_reverse_speed: 0.3  # [m/s] backwards
 max_angular_speed: 0.8  # [rad/s]
 max_linear_acceleration: 0.6  # [m/s²], also deceleration
 max_angular_acceleration: 1.2  # [rad/s²], also deceleration
+# How the limits combine: null keeps the linear and angular speed limits independent (lad's model so far,
+# and the thesis'); a number [m/s] makes the wheels share it, |v| + |w| * wheel_separation / 2 <= it.
+max_wheel_speed: null
 joystick_deadzone: 0.05  # fraction of each joystick axis that reads as zero
 joystick_exponent: 1.0  # response curve beyond the deadzone, 1 = linear
 scanners:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from lad.core.errors import ConfigError
+from lad.core.kinematics import wrap_angle
 
 SIDES = ("S", "E", "N", "W")
 _COMPASS = re.compile(r"\b(north|south|east|west)\b")
@@ -172,7 +173,7 @@ class FloorPlan:
                 x, yaw = self.width - x, math.pi - yaw
             if vertical:
                 y, yaw = self.height - y, -yaw
-            yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
+            yaw = wrap_angle(yaw)
             label = mirror_label(s.label, horizontal=horizontal, vertical=vertical)
             out.spots.append(GoalSpot(x, y, yaw, label, s.required))
         return out
