@@ -307,7 +307,8 @@ class OptimalDriver:
         self.progress = ProgressChecker(len(self.goals), self.config.progress)
         self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
         self._last_twist = np.zeros((len(self.goals), 2))
-        self._dwa = DWAResult.empty(len(self.goals), self.controller.config.weights)  # overwritten each tick
+        config = self.controller.config
+        self._dwa = DWAResult.empty(len(self.goals), config.weights, config.critic_names)  # overwritten each tick
         self._maneuvering = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by act
         self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
         self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise

@@ -35,11 +35,13 @@ Example:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
-from lad.control.critics import CRITICS, cover_footprint
+from lad.control.critics import BUILT_IN, CRITIC_REGISTRY, CRITICS, cover_footprint
+from lad.control.critics.base import no_score, parameter_table
 from lad.control.failures import raise_for_status
 from lad.control.goal_checker import GoalChecker
 from lad.control.rollout import back_up_clear, dwa_batch, first_non_finite, pack_params, straight_line_clearance
@@ -142,6 +144,9 @@ class DWAConfig:
     oscillation: float = 0.3  # weight per reversed axis
     prefer_forward: float = 2.0  # weight of the reverse-speed fraction
     rotate_to_goal: float = 1.0  # weight of the heading error where a turn on the spot stops [1/rad]
+    #: weights of critics registered beyond the built-in ones (lad.control.critics.register_critic), by name:
+    #: a mapping, kept as ``((name, weight), ...)``
+    critics: Mapping[str, float] | tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("control_period", "sim_time", "sim_dt", "clearance_influence", "forward_point_distance",
@@ -162,11 +167,29 @@ class DWAConfig:
         if self.sim_time < self.control_period:
             raise ConfigError("DWAConfig", "sim_time", self.sim_time,
                               f"at least control_period = {self.control_period} s")
+        try:
+            pairs = tuple((name, weight) for name, weight in dict(self.critics).items())
+        except (TypeError, ValueError):
+            raise ConfigError("DWAConfig", "critics", self.critics,
+                              "a mapping of registered critic names to weights") from None
+        for name, weight in pairs:
+            if name in CRITICS:
+                raise ConfigError("DWAConfig", f"critics[{name!r}]", weight,
+                                  f"a critic beyond the built-in ones; weight {name!r} with DWAConfig({name}=...)")
+            CRITIC_REGISTRY.get(name)  # raises NotFoundError listing the registered critics
+            _positive("DWAConfig", f"critics[{name!r}]", weight, allow_zero=True)
+        object.__setattr__(self, "critics", pairs)
+
+    @property
+    def critic_names(self) -> tuple[str, ...]:
+        """Every critic the controller sums: the built-in ones (:data:`lad.control.critics.CRITICS`), then the
+        registered ones of :attr:`critics`."""
+        return CRITICS + tuple(name for name, _ in self.critics)
 
     @property
     def weights(self) -> np.ndarray:
-        """``(C,)`` the critics' weights in the order of :data:`lad.control.critics.CRITICS`."""
-        return np.array([getattr(self, name) for name in CRITICS], dtype=np.float64)
+        """``(C,)`` the critics' weights in the order of :attr:`critic_names`."""
+        return np.array([getattr(self, name) for name in CRITICS] + [w for _, w in self.critics], dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,11 +215,13 @@ class DWAResult:
     critic_names: tuple[str, ...] = CRITICS
 
     @classmethod
-    def empty(cls, batch_size: int, weights: np.ndarray) -> DWAResult:
-        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill."""
+    def empty(cls, batch_size: int, weights: np.ndarray, names: tuple[str, ...] = CRITICS) -> DWAResult:
+        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill; ``names`` are
+        the critics of ``weights (C,)`` (``DWAConfig.critic_names``)."""
         b = batch_size
-        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(CRITICS))),
-                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights)
+        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(weights))),
+                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights,
+                   tuple(names))
 
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
@@ -251,6 +276,12 @@ class DWAController:
         self._limits = limits.as_array()
         self._params = pack_params(cfg, self.goal_checker, max(limits.max_linear_speed, limits.max_reverse_speed))
         self._weights = cfg.weights
+        # The critics' parameters and, for those registered beyond the built-in ones, their function pointers
+        # (the kernel's tuple holds at least one; ``n_extra`` says how many are real).
+        extra = [CRITIC_REGISTRY.get(name) for name, _ in cfg.critics]
+        pointers = tuple(c.compiled() for c in extra) or (no_score,)
+        self._critics = (parameter_table([*BUILT_IN, *extra], cfg, limits), self._weights, pointers, len(extra),
+                         np.array([c.uses_forward_point for c in extra] or [False]))
 
     def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
@@ -281,10 +312,10 @@ class DWAController:
         except InputError:
             _check_finite(poses, velocities, goals, first_non_finite(poses, velocities, goals))  # reported first
             raise
-        result = DWAResult.empty(b, self._weights) if out is None else out
+        result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
         bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
-                        self.circles, self._limits, self._params, self._weights, result.commands, result.status,
+                        self.circles, self._limits, self._params, self._critics, result.commands, result.status,
                         result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
                         result.admissible, result.mode)
         if bad >= 0:  # (tested here: a call that returns at once still costs ~0.1 µs a tick)

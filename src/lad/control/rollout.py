@@ -1,49 +1,45 @@
 """The DWA's numba kernel: dynamic window, rollouts, admissibility and critic scoring for a batch.
 
-:class:`lad.control.dwa.DWAController` validates its inputs and calls :func:`dwa_batch`; the function reads
-top to bottom like the controller's lifecycle (prepare → score → debrief), one wheelchair at a time.
+:class:`lad.control.dwa.DWAController` validates its inputs and calls :func:`dwa_batch`, which runs the
+controller's lifecycle for one wheelchair at a time, each step a function inlined into it: :func:`prepare`
+(the local path and the poses in the grid frame), :func:`choose_mode` (follow the path, or turn on the spot
+and which way round), :func:`score_window` (roll out every sample of the dynamic window, reject the
+inadmissible ones, sum the critics of :mod:`lad.control.critics` over the others, keep the cheapest) and
+:func:`debrief` (the critics skipped while scoring, for the chosen sample).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numba as nb
 import numpy as np
+from numba import literal_unroll
 
 from lad.control.critics import (
-    CRITICS,
-    FOOTPRINT_CLEARANCE,
-    GOAL_ALIGN,
-    GOAL_DIST,
-    OSCILLATION,
+    BUILT_IN_FORWARD,
+    BUILT_IN_SCORES,
     OSCILLATION_ANGULAR_DEADBAND,
-    PATH_ALIGN,
-    PATH_ANGLE,
-    PATH_DIST,
-    PREFER_FORWARD,
     ROTATE_TO_GOAL,
+    Rollout,
     field_at,
     footprint_clearance_at,
     footprint_clearance_cost,
-    goal_align_cost,
-    goal_dist_cost,
     local_path_segments,
     nearest_on_local_path,
-    oscillation_cost,
-    path_align_cost,
-    path_angle_cost,
-    path_dist_cost,
     point_at_arc,
-    prefer_forward_cost,
     prepare_local_path,
-    rotate_to_goal_cost,
 )
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import goal_reached_one
-from lad.core.kinematics import approach, diff_drive_step_one, wrap_angle
+from lad.core.kinematics import approach, diff_drive_step_one, limit_command, ramp_mean, wrap_angle
 
-N_CRITICS = len(CRITICS)
+N_BUILT_IN = len(BUILT_IN_SCORES)
+# The kernel calls registered critics through numba's first-class function type, which numba flags as
+# experimental when it compiles such a call; the feature is what the critics rely on, so the notice is not shown.
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=nb.errors.NumbaExperimentalFeatureWarning)
 
 #: Layout of the ``params`` array the kernel takes (see :func:`pack_params`).
 PARAMS = ("control_period", "sim_dt", "n_steps", "linear_samples", "angular_samples", "clearance_margin",
@@ -145,13 +141,6 @@ def sample(lo, hi, i, n):
     return lo + (hi - lo) * i / (n - 1)
 
 
-@nb.njit(cache=True, inline="always")
-def ramp_mean(now, target, acceleration, period):
-    """Mean velocity over ``period`` [s] of a ramp from ``now`` to ``target`` at ``acceleration``, then holding."""
-    ramp = min(abs(target - now) / acceleration, period)
-    return target - (target - now) * ramp / (2.0 * period)
-
-
 @nb.njit(cache=True)
 def arc_rollout(x, y, c, s, dx, dy, cd, sd, period, sim_dt, n_steps, field, inv_res, offset, circles, moves,
                 margin, influence, threshold, between, bound):
@@ -218,6 +207,8 @@ def rotation_rollout(x0, y0, yaw0, v_now, w_now, v, w, limits, period, sim_dt, f
             return False, yaw
         if v_k == 0.0 and w_k == 0.0:
             return True, yaw
+        # Braking steps of sim_dt integrate the step's midpoint velocity, a little farther than the dynamics'
+        # ramp (lad.core.kinematics.ramp) in the last step, where the velocity reaches zero part-way: a margin.
         v_next = approach(v_k, 0.0, limits[3] * sim_dt)
         w_next = approach(w_k, 0.0, limits[4] * sim_dt)
         x, y, yaw = diff_drive_step_one(x, y, yaw, 0.5 * (v_k + v_next), 0.5 * (w_k + w_next), sim_dt)
@@ -269,23 +260,23 @@ def back_up_clear(poses, distance, step, margin, field, frame, grid_params, circ
 
 
 @nb.njit(cache=True, inline="always")
-def forward_point_costs(local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled, arc, forward, arc_slack,
-                        angle_lookahead, goal_arc):
-    """``(path_align, goal_align, path_angle)`` costs of a rollout whose last pose is ``(xf, yf)`` heading
-    ``(cf, sf)``, ``arc`` [m] along the local path after ``travelled`` [m]: the critics of the point
-    ``forward`` [m] ahead of it and of the heading towards the path ``angle_lookahead`` [m] ahead. Always
-    finite."""
+def forward_point(local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled, arc, forward, arc_slack,
+                  angle_lookahead):
+    """``(arc [m], lateral [m], ahead_x [m], ahead_y [m])``: where the point ``forward`` [m] ahead of a rollout's
+    last pose ``(xf, yf)`` heading ``(cf, sf)`` projects on the local path (claiming at most ``travelled +
+    forward`` of progress), and the path's point ``angle_lookahead`` [m] past the pose's own projection
+    ``arc``: what the forward-point critics read. Always finite."""
     farc, flateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xf + forward * cf,
                                            yf + forward * sf, travelled + forward + arc_slack)
     tx, ty = point_at_arc(local_xy, local_s, n_path, arc + angle_lookahead)
-    return (path_align_cost(flateral), goal_align_cost(farc, flateral, travelled + forward, goal_arc),
-            path_angle_cost(xf, yf, cf, sf, tx, ty))
+    return farc, flateral, tx, ty
 
 
 @nb.njit(cache=True, inline="always")
 def _brake(v_now, w_now, limits, period, commands, b):
-    commands[b, 0] = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
-    commands[b, 1] = min(max(approach(w_now, 0.0, limits[4] * period), -limits[2]), limits[2])
+    commands[b, 0], commands[b, 1] = limit_command(approach(v_now, 0.0, limits[3] * period),
+                                                   approach(w_now, 0.0, limits[4] * period), limits, limits[5],
+                                                   limits[6])
 
 
 @nb.njit(cache=True)
@@ -323,11 +314,223 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
     return 0.0
 
 
+@nb.njit(cache=True, inline="always")
+def score_critics(rollout, critic_params, weights, extra, n_extra, raw):
+    """The weighted sum of every critic's score of ``rollout``, each unweighted score written to ``raw (C,)``:
+    the built-in critics (unrolled, so they inline), then the ``n_extra`` registered ones of the tuple ``extra``
+    (function pointers)."""
+    k = 0
+    for score in literal_unroll(BUILT_IN_SCORES):
+        raw[k] = score(rollout, critic_params[k])
+        k += 1
+    for j in range(n_extra):
+        raw[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
+    total = 0.0
+    for i in range(raw.shape[0]):
+        total += weights[i] * raw[i]
+    return total
+
+
+@nb.njit(cache=True, inline="always")
+def prepare(b, poses, path_xy, path_start, goals, frame, params, local_xy, local_s, segments):
+    """1. prepare: the local path of wheelchair ``b`` (written to ``local_xy``, ``local_s``, ``segments``), and
+    its pose and goal, all in the grid frame: ``(n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw)``."""
+    ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
+    n_path, goal_arc, to_go = prepare_local_path(path_xy, path_start[b], path_start[b + 1], poses[b, 0],
+                                                 poses[b, 1], params[_LOOKAHEAD], params[_SPACING],
+                                                 params[_EXTENSION], local_xy, local_s)
+    for k in range(n_path):
+        px, py = local_xy[k, 0] - ox, local_xy[k, 1] - oy
+        local_xy[k, 0], local_xy[k, 1] = oc * px + os_ * py, -os_ * px + oc * py
+    local_path_segments(local_xy, n_path, segments)
+    rx, ry = poses[b, 0] - ox, poses[b, 1] - oy
+    x0, y0, yaw0 = oc * rx + os_ * ry, -os_ * rx + oc * ry, poses[b, 2] - oyaw
+    rx, ry = goals[b, 0] - ox, goals[b, 1] - oy
+    gx, gy, gyaw = oc * rx + os_ * ry, -os_ * rx + oc * ry, goals[b, 2] - oyaw
+    return n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw
+
+
+@nb.njit(cache=True, inline="always")
+def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, params,
+                obstacle, threshold):
+    """2. mode: at the goal's position turn to its heading; facing too far from the path ahead, turn on the spot
+    towards it first (Navigation2's RotationShim); otherwise follow the path. (Stopped anywhere within the goal
+    checker's tolerance, only the heading is left to fix.)
+
+    Returns ``(rotate, mode, target_yaw, turn, blocked, heading_error)``: ``turn`` [rad] is the signed turn on
+    the spot the rotation critic measures what is left of (0: greedy, when no way round is clear, ``blocked``),
+    ``heading_error`` [rad] how far the heading is from the target (the turn's length once one is chosen).
+    """
+    field, inv_res, offset, circles, reach = obstacle
+    rotate_distance, angle_lookahead, rotate_to_path_angle = params[_ROTATE], params[_ANGLE_LOOKAHEAD], \
+        params[_ROTATE_ANGLE]
+    goal_distance = math.hypot(x0 - gx, y0 - gy)
+    rotate = goal_distance < rotate_distance or (goal_distance < params[_XY_TOL]
+                                                 and abs(v_now) <= params[_STOP_V])
+    mode = MODE_TURN_TO_GOAL if rotate else MODE_FOLLOW
+    target_yaw = gyaw
+    if not rotate and to_go > angle_lookahead:  # close to the goal, the path ahead is no guide
+        tx, ty = point_at_arc(local_xy, local_s, n_path, min(angle_lookahead, goal_arc))
+        toward = math.atan2(ty - y0, tx - x0)
+        error = wrap_angle(toward - yaw0)
+        # Once turning towards it, keep turning until nearly facing it (the measured angular velocity is
+        # the hysteresis), so the turn is not cut short into a diagonal approach.
+        settling = (w_now * error > 0.0 and abs(w_now) > OSCILLATION_ANGULAR_DEADBAND
+                    and abs(error) > 0.25 * rotate_to_path_angle)
+        if (tx - x0) ** 2 + (ty - y0) ** 2 > 1e-4 and (abs(error) > rotate_to_path_angle or settling):
+            rotate = True
+            mode = MODE_TURN_TO_PATH
+            target_yaw = toward
+    # Which way to turn: the way the wheelchair is already turning, when that is not much longer than the
+    # short way; else the short way; else the long way round: the first whose whole swing to the target
+    # heading keeps the footprint clear (turning greedily, the wheelchair would stop against a wall part-way,
+    # or swap directions where the target lies nearly behind it, and have to undo the turn).
+    heading_error = abs(wrap_angle(yaw0 - target_yaw))
+    turn = 0.0
+    blocked = False
+    if rotate and heading_error > params[_YAW_TOL]:
+        turn = choose_turn(x0, y0, yaw0, w_now, target_yaw, field, inv_res, offset, circles, reach, threshold)
+        if turn != 0.0:
+            heading_error = abs(turn)
+        blocked = turn == 0.0
+    return rotate, mode, target_yaw, turn, blocked, heading_error
+
+
+@nb.njit(cache=True, inline="always")
+def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacle, critics, scratch, commands,
+                 critic_costs):
+    """3. score every sample of the dynamic window (one wheelchair, one mode), keeping the cheapest in
+    ``commands[b]`` and its critics' scores in ``critic_costs[b]``.
+
+    ``now = (x0, y0, yaw0, v_now, w_now, threshold, between)``; ``path = (local_xy, local_s, segments, n_path,
+    goal_arc, to_go)``; ``obstacle = (field, inv_res, offset, circles, reach)``; ``critics = (critic_params,
+    weights, extra, n_extra, forward_critics)``; ``scratch = (bound, moves, raw, circle_reach)``.
+
+    Returns ``(best, admissible, chosen)``: the cheapest total cost (inf: none admissible), how many samples
+    were admissible, and the chosen sample's :class:`Rollout` (following the path; else a placeholder).
+    """
+    x0, y0, yaw0, v_now, w_now, threshold, between = now
+    local_xy, local_s, segments, n_path, goal_arc, to_go = path
+    field, inv_res, offset, circles, reach = obstacle
+    critic_params, weights, extra, n_extra, forward_critics = critics
+    bound, moves, raw, circle_reach, _ = scratch
+    period, sim_dt, n_steps = params[_PERIOD], params[_SIM_DT], int(params[_N_STEPS])
+    n_v, n_w = int(params[_N_V]), int(params[_N_W])
+    margin, influence, forward = params[_MARGIN], params[_INFLUENCE], params[_FORWARD]
+    angle_lookahead, rotate_distance = params[_ANGLE_LOOKAHEAD], params[_ROTATE]
+    arc_slack = params[_SPACING]  # [m] how much farther along the path than travelled a pose may match
+    deceleration = limits[3] * params[_DECEL]  # [m/s²] planned for bends and the goal
+    wheel_speed, half_track = limits[5], limits[6]  # the wheels' shared speed limit (0: none)
+    chosen = Rollout(0.0, 0.0, v_now, w_now, rotate, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, goal_arc, 0.0, False,
+                      0.0, 0.0, 0.0, 0.0, 0.0, yaw0, 0.0, target_yaw, turn)
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(v_now, w_now, limits, period)
+    n_v_b = n_v
+    if rotate:  # brake the linear velocity, turn on the spot
+        v_lo = v_hi = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
+        n_v_b = 1
+    else:  # slow down in time for the bends ahead and the goal
+        v_cap = path_speed_limit(local_xy, local_s, n_path, goal_arc, to_go, 0.5 * rotate_distance, limits[0],
+                                 deceleration, params[_CORNER_W])
+        v_hi = max(min(v_hi, v_cap), v_lo)
+        v_lo = min(max(v_lo, -v_cap), v_hi)
+    # An arc's displacement is linear in v for a given w, so the trigonometry is done once per angular sample,
+    # for a unit linear velocity.
+    best = np.inf
+    admissible = 0
+    for iw in range(n_w):
+        w = sample(w_lo, w_hi, iw, n_w)
+        w_mean = ramp_mean(w_now, w, limits[4], period)
+        ux, uy, yaw_ramp = diff_drive_step_one(0.0, 0.0, yaw0, 1.0, w_mean, period)
+        c_ramp, s_ramp = math.cos(yaw_ramp), math.sin(yaw_ramp)
+        ix, iy, dyaw = diff_drive_step_one(0.0, 0.0, 0.0, 1.0, w, sim_dt)
+        cd, sd = math.cos(dyaw), math.sin(dyaw)
+        v_lo_w, v_hi_w = v_lo, v_hi
+        if wheel_speed > 0.0:  # the wheels share one speed limit: what turning at w leaves for v
+            room = wheel_speed - abs(w) * half_track
+            v_lo_w, v_hi_w = max(v_lo, -room), min(v_hi, room)
+            if v_lo_w > v_hi_w:
+                continue
+        for iv in range(n_v_b):
+            v = sample(v_lo_w, v_hi_w, iv, n_v_b)
+            if rotate:
+                ok, stop_yaw = rotation_rollout(x0, y0, yaw0, v_now, w_now, v, w, limits, period, sim_dt, field,
+                                                inv_res, offset, circles, threshold)
+                if not ok:
+                    continue
+                rollout = Rollout(v, w, v_now, w_now, True, x0, y0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, goal_arc, 0.0,
+                                   False, 0.0, 0.0, 0.0, 0.0, 0.0, yaw0, stop_yaw, target_yaw, turn)
+            else:
+                v_mean = ramp_mean(v_now, v, limits[3], period)
+                step_length = abs(v) * math.hypot(ix, iy)
+                for i in range(circles.shape[0]):
+                    moves[i] = step_length + abs(dyaw) * circle_reach[i]
+                hit_time, clearance_cost, xf, yf, cf, sf, xm, ym = arc_rollout(
+                    x0 + v_mean * ux, y0 + v_mean * uy, c_ramp, s_ramp, v * ix, v * iy, cd, sd, period, sim_dt,
+                    n_steps, field, inv_res, offset, circles, moves, margin, influence, threshold, between, bound)
+                # Admissible when the wheelchair could still stop before the first contact (Fox et al.): the
+                # constant-velocity arc up to one period plus the braking time covers the braking path.
+                if hit_time <= period + max(abs(v) / limits[3], abs(w) / limits[4]):
+                    continue
+                # Score the last pose before any contact, each pose against the path it could have driven by
+                # then (a little slack for the lateral offset).
+                last_time = period + n_steps * sim_dt if hit_time == np.inf else hit_time - sim_dt
+                travelled = abs(v_mean) * period + abs(v) * (last_time - period)
+                mid_steps = n_steps // 2 if last_time - period >= (n_steps // 2) * sim_dt - 1e-9 else 0
+                mid_travelled = abs(v_mean) * period + abs(v) * sim_dt * mid_steps
+                arc, lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xf, yf,
+                                                     travelled + arc_slack)
+                _, mid_lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xm, ym,
+                                                       mid_travelled + arc_slack)
+                farc, flateral, tx, ty = 0.0, 0.0, 0.0, 0.0
+                if forward_critics:  # else scored for the chosen sample only, in the debrief
+                    farc, flateral, tx, ty = forward_point(local_xy, local_s, segments, n_path, xf, yf, cf, sf,
+                                                           travelled, arc, forward, arc_slack, angle_lookahead)
+                rollout = Rollout(v, w, v_now, w_now, False, xf, yf, cf, sf, lateral, mid_lateral, arc, travelled,
+                                   goal_arc, clearance_cost, forward_critics, farc, flateral, travelled + forward,
+                                   tx, ty, yaw0, 0.0, target_yaw, turn)
+            admissible += 1
+            total = score_critics(rollout, critic_params, weights, extra, n_extra, raw)
+            if total < best:
+                best = total
+                commands[b, 0], commands[b, 1] = v, w
+                critic_costs[b, :] = raw
+                chosen = rollout
+    return best, admissible, chosen
+
+
+@nb.njit(cache=True, inline="always")
+def debrief(b, chosen, path, params, critics, scratch, critic_costs):
+    """4. debrief: the forward-point critics' scores of the chosen rollout, when the scoring skipped them (no
+    such critic weighted: they cannot have changed the choice)."""
+    local_xy, local_s, segments, n_path, goal_arc, to_go = path
+    critic_params, weights, extra, n_extra, forward_critics = critics
+    farc, flateral, tx, ty = forward_point(local_xy, local_s, segments, n_path, chosen.x, chosen.y, chosen.cos,
+                                           chosen.sin, chosen.travelled, chosen.arc, params[_FORWARD],
+                                           params[_SPACING], params[_ANGLE_LOOKAHEAD])
+    full = Rollout(chosen.v, chosen.w, chosen.v_now, chosen.w_now, False, chosen.x, chosen.y, chosen.cos,
+                    chosen.sin, chosen.lateral, chosen.mid_lateral, chosen.arc, chosen.travelled, chosen.goal_arc,
+                    chosen.clearance_cost, True, farc, flateral, chosen.travelled + params[_FORWARD], tx, ty,
+                    chosen.yaw0, chosen.stop_yaw, chosen.target_yaw, chosen.turn)
+    k = 0
+    for score in literal_unroll(BUILT_IN_SCORES):
+        if BUILT_IN_FORWARD[k]:
+            critic_costs[b, k] = score(full, critic_params[k])
+        k += 1
+    extra_forward = scratch[4]
+    for j in range(n_extra):
+        if extra_forward[j]:
+            critic_costs[b, N_BUILT_IN + j] = extra[j](full, critic_params[N_BUILT_IN + j])
+
+
 @nb.njit(cache=True)
-def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
-              params, weights, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
+def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits, params,
+              critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
     """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
     ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``.
+
+    ``critics = (critic_params (C, P), weights (C,), extra, n_extra, extra_forward (E,))``: each critic's
+    parameters and weight (the built-in ones first), the tuple of function pointers to the ``n_extra`` critics
+    registered beyond the built-in ones (padded to one), and which of them read the forward point.
 
     Returns -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a
     non-finite value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
@@ -335,45 +538,37 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
     bad = first_non_finite(poses, velocities, goals)
     if bad >= 0:
         return bad
-    period, sim_dt, n_steps = params[_PERIOD], params[_SIM_DT], int(params[_N_STEPS])
-    n_v, n_w = int(params[_N_V]), int(params[_N_W])
-    margin, influence, forward = params[_MARGIN], params[_INFLUENCE], params[_FORWARD]
-    lookahead, spacing, rotate_distance = params[_LOOKAHEAD], params[_SPACING], params[_ROTATE]
-    angle_lookahead, extension = params[_ANGLE_LOOKAHEAD], params[_EXTENSION]
-    deceleration = limits[3] * params[_DECEL]  # [m/s²] planned for bends and the goal
-    corner_angular_speed, rotate_to_path_angle = params[_CORNER_W], params[_ROTATE_ANGLE]
-    arc_slack = params[_SPACING]  # [m] how much farther along the path than travelled a pose may match
-    ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
+    critic_params, weights, extra, n_extra, extra_forward = critics
+    period, margin = params[_PERIOD], params[_MARGIN]
     inv_res, offset = grid_params[0], grid_params[1]
     circle_reach = np.sqrt(circles[:, 0] ** 2 + circles[:, 1] ** 2)  # (n,) [m] from base_link's origin
     reach = np.max(circle_reach + circles[:, 2])  # [m] of the footprint's farthest point
+    obstacle = (field, inv_res, offset, circles, reach)
     bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
     moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
+    raw = np.empty(weights.shape[0])
+    scratch = (bound, moves, raw, circle_reach, extra_forward)
     local_xy = np.empty((int(params[_N_LOCAL]), 2))
     local_s = np.empty(int(params[_N_LOCAL]))
     segments = np.zeros((int(params[_N_LOCAL]), 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
-    raw = np.empty(N_CRITICS)
     # The forward-point critics cost a tenth of the kernel; switched off (the default), a rollout's score
     # cannot depend on them, so they are computed for the chosen rollout only.
-    forward_critics = weights[PATH_ALIGN] != 0.0 or weights[GOAL_ALIGN] != 0.0 or weights[PATH_ANGLE] != 0.0
+    forward_critics = False
+    k = 0
+    for uses in literal_unroll(BUILT_IN_FORWARD):
+        forward_critics = forward_critics or (uses and weights[k] != 0.0)
+        k += 1
+    for j in range(n_extra):
+        forward_critics = forward_critics or (extra_forward[j] and weights[N_BUILT_IN + j] != 0.0)
+    scoring = (critic_params, weights, extra, n_extra, forward_critics)
     for b in range(poses.shape[0]):
-        chosen = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # (x, y, cos, sin, travelled, arc) of the chosen rollout's end
         v_now, w_now = velocities[b, 0], velocities[b, 1]
-        # 1. prepare: the local path, then everything in the grid frame.
-        n_path, goal_arc, to_go = prepare_local_path(path_xy, path_start[b], path_start[b + 1], poses[b, 0],
-                                                     poses[b, 1], lookahead, spacing, extension, local_xy,
-                                                     local_s)
-        for k in range(n_path):
-            px, py = local_xy[k, 0] - ox, local_xy[k, 1] - oy
-            local_xy[k, 0], local_xy[k, 1] = oc * px + os_ * py, -os_ * px + oc * py
-        local_path_segments(local_xy, n_path, segments)
-        rx, ry = poses[b, 0] - ox, poses[b, 1] - oy
-        x0, y0, yaw0 = oc * rx + os_ * ry, -os_ * rx + oc * ry, poses[b, 2] - oyaw
-        rx, ry = goals[b, 0] - ox, goals[b, 1] - oy
-        gx, gy, gyaw = oc * rx + os_ * ry, -os_ * rx + oc * ry, goals[b, 2] - oyaw
+        n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw = prepare(b, poses, path_xy, path_start, goals, frame,
+                                                                      params, local_xy, local_s, segments)
+        path = (local_xy, local_s, segments, n_path, goal_arc, to_go)
         remaining[b] = to_go
-        c0, s0 = math.cos(yaw0), math.sin(yaw0)
-        clearance_now = footprint_clearance_at(field, inv_res, offset, circles, x0, y0, c0, s0)
+        clearance_now = footprint_clearance_at(field, inv_res, offset, circles, x0, y0, math.cos(yaw0),
+                                               math.sin(yaw0))
         clearance[b] = clearance_now
         cost[b] = np.inf
         critic_costs[b, :] = np.nan
@@ -384,144 +579,32 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
             mode[b] = MODE_STOPPED
             _brake(v_now, w_now, limits, period, commands, b)
             continue
-        # The mode: at the goal's position turn to its heading; facing too far from the path ahead, turn on the
-        # spot towards it first (Navigation2's RotationShim); otherwise follow the path.
-        # (Stopped anywhere within the goal checker's tolerance, only the heading is left to fix.)
-        goal_distance = math.hypot(x0 - gx, y0 - gy)
-        rotate = goal_distance < rotate_distance or (goal_distance < params[_XY_TOL]
-                                                     and abs(v_now) <= params[_STOP_V])
-        mode[b] = MODE_TURN_TO_GOAL if rotate else MODE_FOLLOW
-        target_yaw = gyaw
-        if not rotate and to_go > angle_lookahead:  # close to the goal, the path ahead is no guide
-            tx, ty = point_at_arc(local_xy, local_s, n_path, min(angle_lookahead, goal_arc))
-            toward = math.atan2(ty - y0, tx - x0)
-            error = wrap_angle(toward - yaw0)
-            # Once turning towards it, keep turning until nearly facing it (the measured angular velocity is
-            # the hysteresis), so the turn is not cut short into a diagonal approach.
-            settling = (w_now * error > 0.0 and abs(w_now) > OSCILLATION_ANGULAR_DEADBAND
-                        and abs(error) > 0.25 * rotate_to_path_angle)
-            if (tx - x0) ** 2 + (ty - y0) ** 2 > 1e-4 and (abs(error) > rotate_to_path_angle or settling):
-                rotate = True
-                mode[b] = MODE_TURN_TO_PATH
-                target_yaw = toward
         # Starting closer than the margin, a rollout may move but must not get any closer (a recovery's cue).
         threshold = min(margin, clearance_now)
         between = 0.5 if clearance_now >= margin else 0.0
-        # Which way to turn: the way the wheelchair is already turning, when that is not much longer than the
-        # short way; else the short way; else the long way round: the first whose whole swing to the target
-        # heading keeps the footprint clear (turning greedily, the wheelchair would stop against a wall part-way,
-        # or swap directions where the target lies nearly behind it, and have to undo the turn). ``turn`` [rad]
-        # is then the signed turn the rotation critic measures what is left of; 0 when no way is clear (greedy).
-        heading_error = rotate_to_goal_cost(yaw0, target_yaw)
-        turn = 0.0
-        blocked = False
-        if rotate and heading_error > params[_YAW_TOL]:
-            turn = choose_turn(x0, y0, yaw0, w_now, target_yaw, field, inv_res, offset, circles, reach, threshold)
-            if turn != 0.0:
-                heading_error = abs(turn)
-            blocked = turn == 0.0
+        rotate, mode_b, target_yaw, turn, blocked, heading_error = choose_mode(
+            x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, params, obstacle,
+            threshold)
+        mode[b] = mode_b
+        now = (x0, y0, yaw0, v_now, w_now, threshold, between)
         # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
         # drive instead.
-        for _attempt in range(2):
-            v_lo, v_hi, w_lo, w_hi = dynamic_window(v_now, w_now, limits, period)
-            n_v_b = n_v
-            if rotate:  # brake the linear velocity, turn on the spot
-                v_lo = v_hi = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
-                n_v_b = 1
-            else:  # slow down in time for the bends ahead and the goal
-                v_cap = path_speed_limit(local_xy, local_s, n_path, goal_arc, to_go,
-                                         0.5 * rotate_distance, limits[0], deceleration, corner_angular_speed)
-                v_hi = max(min(v_hi, v_cap), v_lo)
-                v_lo = min(max(v_lo, -v_cap), v_hi)
-            # 2. score every sample of the window. An arc's displacement is linear in v for a given w, so the
-            # trigonometry is done once per angular sample, for a unit linear velocity.
-            best = np.inf
-            for iw in range(n_w):
-                w = sample(w_lo, w_hi, iw, n_w)
-                w_mean = ramp_mean(w_now, w, limits[4], period)
-                ux, uy, yaw_ramp = diff_drive_step_one(0.0, 0.0, yaw0, 1.0, w_mean, period)
-                c_ramp, s_ramp = math.cos(yaw_ramp), math.sin(yaw_ramp)
-                ix, iy, dyaw = diff_drive_step_one(0.0, 0.0, 0.0, 1.0, w, sim_dt)
-                cd, sd = math.cos(dyaw), math.sin(dyaw)
-                for iv in range(n_v_b):
-                    v = sample(v_lo, v_hi, iv, n_v_b)
-                    if rotate:
-                        ok, stop_yaw = rotation_rollout(x0, y0, yaw0, v_now, w_now, v, w, limits, period, sim_dt,
-                                                        field, inv_res, offset, circles, threshold)
-                        if not ok:
-                            continue
-                        # Only the heading counts: near obstacles a clearance cost would outweigh the small turn one
-                        # period adds and stall the turn; admissibility keeps it safe.
-                        raw[PATH_DIST] = raw[PATH_ALIGN] = raw[GOAL_DIST] = raw[GOAL_ALIGN] = raw[PATH_ANGLE] = 0.0
-                        raw[FOOTPRINT_CLEARANCE] = 0.0
-                        if turn == 0.0:
-                            raw[ROTATE_TO_GOAL] = rotate_to_goal_cost(stop_yaw, target_yaw)
-                        else:  # what is left of the chosen turn (turning the other way adds to it)
-                            raw[ROTATE_TO_GOAL] = abs(turn - (wrap_angle(stop_yaw - yaw0)))
-                    else:
-                        v_mean = ramp_mean(v_now, v, limits[3], period)
-                        step_length = abs(v) * math.hypot(ix, iy)
-                        for i in range(circles.shape[0]):
-                            moves[i] = step_length + abs(dyaw) * circle_reach[i]
-                        hit_time, clearance_cost, xf, yf, cf, sf, xm, ym = arc_rollout(
-                            x0 + v_mean * ux, y0 + v_mean * uy, c_ramp, s_ramp, v * ix, v * iy, cd, sd, period,
-                            sim_dt, n_steps, field, inv_res, offset, circles, moves, margin, influence, threshold,
-                            between, bound)
-                        # Admissible when the wheelchair could still stop before the first contact (Fox et al.):
-                        # the constant-velocity arc up to one period plus the braking time covers the braking path.
-                        if hit_time <= period + max(abs(v) / limits[3], abs(w) / limits[4]):
-                            continue
-                        # Score the last pose before any contact, each pose against the path it could have
-                        # driven by then (a little slack for the lateral offset).
-                        last_time = period + n_steps * sim_dt if hit_time == np.inf else hit_time - sim_dt
-                        travelled = abs(v_mean) * period + abs(v) * (last_time - period)
-                        mid_steps = n_steps // 2 if last_time - period >= (n_steps // 2) * sim_dt - 1e-9 else 0
-                        mid_travelled = abs(v_mean) * period + abs(v) * sim_dt * mid_steps
-                        arc, lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xf, yf,
-                                                             travelled + arc_slack)
-                        _, mid_lateral = nearest_on_local_path(local_xy, local_s, segments, n_path, xm, ym,
-                                                               mid_travelled + arc_slack)
-                        raw[PATH_DIST] = path_dist_cost(mid_lateral, lateral)
-                        raw[GOAL_DIST] = goal_dist_cost(arc, lateral, travelled, goal_arc)
-                        if forward_critics:
-                            raw[PATH_ALIGN], raw[GOAL_ALIGN], raw[PATH_ANGLE] = forward_point_costs(
-                                local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled, arc, forward,
-                                arc_slack, angle_lookahead, goal_arc)
-                        else:  # weighted 0 and finite, they cannot change the choice: scored for the debrief
-                            raw[PATH_ALIGN] = raw[GOAL_ALIGN] = raw[PATH_ANGLE] = 0.0
-                        raw[FOOTPRINT_CLEARANCE] = clearance_cost
-                        raw[ROTATE_TO_GOAL] = 0.0
-                    admissible[b] += 1
-                    raw[OSCILLATION] = oscillation_cost(v, w, v_now, w_now)
-                    raw[PREFER_FORWARD] = prefer_forward_cost(v, limits[1])
-                    total = 0.0
-                    for i in range(N_CRITICS):
-                        total += weights[i] * raw[i]
-                    # 3. debrief: keep the cheapest sample and its critics' costs.
-                    if total < best:
-                        best = total
-                        commands[b, 0], commands[b, 1] = v, w
-                        critic_costs[b, :] = raw
-                        if not rotate:
-                            chosen = (xf, yf, cf, sf, travelled, arc)
-            if not rotate or (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
-                break
+        best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacle,
+                                           scoring, scratch, commands, critic_costs)
+        if rotate and not (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
             # At the goal's position already facing within the tolerance: settle (driving on to the goal's
             # exact point, centimetres to one side, would only spin the wheelchair round).
-            if best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= params[_YAW_TOL]:
-                break
-            rotate = False  # no turn on the spot gets closer to the target heading
-            mode[b] = MODE_FOLLOW
-            best = np.inf
-            admissible[b] = 0
+            if not (best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= params[_YAW_TOL]):
+                rotate = False  # no turn on the spot gets closer to the target heading
+                mode[b] = MODE_FOLLOW
+                best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, params, path,
+                                                   obstacle, scoring, scratch, commands, critic_costs)
+        admissible[b] = count
         if best < np.inf:
             status[b] = _OK
             cost[b] = best
-            if not (rotate or forward_critics):  # the debrief of the forward-point critics skipped above
-                critic_costs[b, PATH_ALIGN], critic_costs[b, GOAL_ALIGN], critic_costs[b, PATH_ANGLE] = \
-                    forward_point_costs(local_xy, local_s, segments, n_path, chosen[0], chosen[1], chosen[2],
-                                        chosen[3], chosen[4], chosen[5], forward, arc_slack, angle_lookahead,
-                                        goal_arc)
+            if not (rotate or forward_critics):
+                debrief(b, chosen, path, params, scoring, scratch, critic_costs)
             # At rest and choosing to stay so, short of the goal: a dead end unless the path changes (a new
             # plan often finds a way out), so it is flagged, not failed.
             if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:

@@ -48,11 +48,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lad.control.safety_kernels import SAMPLE_SPACING, filter_batch, parameter_vector
+from lad.control.safety_kernels import (
+    SAMPLE_SPACING,
+    filter_batch,
+    parameter_vector,
+    predict_trajectory,
+    sample_buffer,
+)
 from lad.control.safety_memory import CAPACITY, BlindZone, SafetyMemory, blind_zone_grid, channel_windows
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
-from lad.core.kinematics import N_LIMITS
+from lad.core.kinematics import N_LIMITS, limit_command
 
 # dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
 _FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
@@ -269,6 +275,25 @@ class SafetyFilter:
         """The filter of a wheelchair spec (``footprint``, ``limits``, ``scanners``) for lad's merged scan."""
         angles = np.arange(n_channels) * (2.0 * math.pi / n_channels)
         return cls(spec.footprint, angles, spec.limits, config, scanners=spec.scanners)
+
+    def predicted_trajectory(self, velocity, command) -> np.ndarray:
+        """The poses ``(K, 3)`` [m, m, rad] the filter checks for ``command (2,)`` [m/s, rad/s] from the measured
+        ``velocity (2,)``, in base_link at the start: one control period ramping towards the command, then braking
+        to rest; the last pose is where the wheelchair comes to rest. Consecutive poses are at most
+        ``SAMPLE_SPACING`` of footprint motion apart. The command is limited as the dynamics limit it.
+        """
+        velocity = np.asarray(velocity, dtype=np.float64).reshape(2)
+        command = np.asarray(command, dtype=np.float64).reshape(2)
+        params = self._params
+        limits = params[-N_LIMITS:]
+        v, w = limit_command(command[0], command[1], limits, limits[5], limits[6])
+        samples = sample_buffer(params)
+        count = predict_trajectory(velocity[0], velocity[1], v, w, limits, params, samples)
+        if count < 0:
+            raise InputError("SafetyFilter.predicted_trajectory", "velocity/command",
+                             (velocity.tolist(), command.tolist()), "velocities within twice the limits")
+        return np.column_stack([samples[:count, 0], samples[:count, 1],
+                                np.arctan2(samples[:count, 3], samples[:count, 2])])
 
     def empty_memory(self, odom_poses) -> SafetyMemory:
         """A memory with nothing remembered, for wheelchairs at ``odom_poses (B, 3)``."""

@@ -52,6 +52,11 @@ def parameter_vector(*, stop, slow, margin, period, lin_dec, ang_dec, gain, rho,
     return params
 
 
+def sample_buffer(params: np.ndarray) -> np.ndarray:
+    """Scratch ``(K, 4)`` for :func:`predict_trajectory`, as large as any trajectory of the filter can need."""
+    return np.empty((int(params[_N_SAMPLES]), 4))
+
+
 def _sample_capacity(limits, lin_dec: float, ang_dec: float, period: float, n_sub: int, rho: float) -> int:
     """Poses a predicted trajectory can need, for velocities up to twice the limits (noisy odometry)."""
     v, w = 2.0 * max(limits[0], limits[1]), 2.0 * limits[2]
@@ -62,9 +67,10 @@ def _sample_capacity(limits, lin_dec: float, ang_dec: float, period: float, n_su
 
 
 @nb.njit(cache=True)
-def _predict(v0, w0, vc, wc, limits, params, samples) -> int:
-    """Sample the trajectory from rest pose 0: ramp from ``(v0, w0)`` towards ``(vc, wc)`` at the acceleration
-    limits for one period, then brake to rest at the filter's decelerations (as the dynamics integrate it).
+def predict_trajectory(v0, w0, vc, wc, limits, params, samples) -> int:
+    """Sample the trajectory from pose 0: ramp from ``(v0, w0)`` towards ``(vc, wc)`` at the acceleration
+    limits for one period, then brake to rest at the filter's decelerations, integrated as the dynamics do
+    (:func:`lad.core.kinematics.ramp` per substep, the arc of the substep's mean velocity).
 
     Writes ``samples[k] = [x, y, cos(yaw), sin(yaw)]`` and returns their number (-1: the buffer is too small).
     Consecutive samples (and pose 0 and the first) are at most ``spacing`` of footprint motion apart.
@@ -192,7 +198,7 @@ def _violates(px, py, n, samples, k_count, halfplanes, hull, margin, chord_pad, 
 
 @nb.njit(cache=True)
 def _safe(vc, wc, v0, w0, px, py, n, halfplanes, hull, limits, params, r_max, samples, boxes) -> bool:
-    k_count = _predict(v0, w0, vc, wc, limits, params, samples)
+    k_count = predict_trajectory(v0, w0, vc, wc, limits, params, samples)
     if k_count < 0:
         return False
     # Between samples the footprint turns by at most spacing / rho, so a point at r_max from the turning

@@ -7,7 +7,7 @@ wheelchair with these functions, so what the controllers predict is what the sim
 - :func:`limit_command`: a command clipped to the speed limits (and, on a chair whose wheels share one speed
   limit, scaled into it: ``|v| + |w| * track / 2 <= wheel_speed``);
 - :func:`approach` and :func:`ramp`: the velocity after a step of bounded acceleration, and its mean over the
-  step (a first-order acceleration limit);
+  step (a first-order acceleration limit); :func:`ramp_mean`: that mean over a whole period in closed form;
 - :func:`diff_drive_step_one`: the pose after driving a circular arc at constant ``(v, w)``, in the map frame;
 - :func:`arc_increment`: the same motion as a body-frame displacement and rotation, to integrate a trajectory
   by composing increments (no trigonometry per step).
@@ -111,6 +111,16 @@ def ramp(current: float, target: float, max_delta: float):
         f = gap / max_delta  # fraction of the step spent ramping, then constant
         return new, 0.5 * (current + target) * f + target * (1.0 - f)
     return new, 0.5 * (current + new)
+
+
+@nb.njit(cache=True, inline="always")
+def ramp_mean(current: float, target: float, acceleration: float, period: float) -> float:
+    """The mean of :func:`ramp` over a whole ``period`` [s] at ``acceleration``, in closed form: the velocity
+    ramps from ``current`` to ``target`` (reached within the period; the DWA's window keeps it so) and holds.
+    The same law as ``ramp(current, target, acceleration * period)[1]``, to rounding (``test_one_kinematics``).
+    """
+    duration = min(abs(target - current) / acceleration, period)
+    return target - (target - current) * duration / (2.0 * period)
 
 
 @nb.njit(cache=True, inline="always")
