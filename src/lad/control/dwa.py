@@ -41,10 +41,17 @@ from dataclasses import MISSING, dataclass, field, fields
 import numpy as np
 
 from lad.control.critics import BUILT_IN, CRITIC_REGISTRY, CRITICS, cover_footprint
-from lad.control.critics.base import no_score, parameter_table
+from lad.control.critics.base import parameter_table
 from lad.control.failures import raise_for_status
 from lad.control.goal_checker import GoalChecker
-from lad.control.rollout import back_up_clear, dwa_batch, first_non_finite, pack_params, straight_line_clearance
+from lad.control.rollout import (
+    back_up_clear,
+    dwa_batch,
+    dwa_batch_registered,
+    first_non_finite,
+    pack_params,
+    straight_line_clearance,
+)
 from lad.core.errors import ConfigError, InputError
 
 
@@ -279,9 +286,13 @@ class DWAController:
         # The critics' parameters and, for those registered beyond the built-in ones, their function pointers
         # (the kernel's tuple holds at least one; ``n_extra`` says how many are real).
         extra = [CRITIC_REGISTRY.get(name) for name, _ in cfg.critics]
-        pointers = tuple(c.compiled() for c in extra) or (no_score,)
-        self._critics = (parameter_table([*BUILT_IN, *extra], cfg, limits), self._weights, pointers, len(extra),
-                         np.array([c.uses_forward_point for c in extra] or [False]))
+        table = parameter_table([*BUILT_IN, *extra], cfg, limits)
+        if extra:
+            self._kernel, self._critics = dwa_batch_registered, (
+                table, self._weights, tuple(c.compiled() for c in extra), len(extra),
+                np.array([c.uses_forward_point for c in extra]))
+        else:
+            self._kernel, self._critics = dwa_batch, (table, self._weights)
 
     def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
@@ -314,7 +325,7 @@ class DWAController:
             raise
         result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
-        bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
+        bad = self._kernel(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
                         self.circles, self._limits, self._params, self._critics, result.commands, result.status,
                         result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
                         result.admissible, result.mode)

@@ -28,6 +28,7 @@ from lad.control.critics import (
     footprint_clearance_cost,
     local_path_segments,
     nearest_on_local_path,
+    no_score,
     point_at_arc,
     prepare_local_path,
 )
@@ -522,19 +523,47 @@ def debrief(b, chosen, path, params, critics, scratch, critic_costs):
             critic_costs[b, N_BUILT_IN + j] = extra[j](full, critic_params[N_BUILT_IN + j])
 
 
+#: The registered critics of :func:`dwa_batch`: none (a tuple must hold one; ``n_extra = 0`` never calls it).
+_NO_REGISTERED = (no_score,)
+
+
 @nb.njit(cache=True)
 def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits, params,
               critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
     """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
     ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``.
 
-    ``critics = (critic_params (C, P), weights (C,), extra, n_extra, extra_forward (E,))``: each critic's
-    parameters and weight (the built-in ones first), the tuple of function pointers to the ``n_extra`` critics
-    registered beyond the built-in ones (padded to one), and which of them read the forward point.
-
-    Returns -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a
-    non-finite value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
+    ``critics = (critic_params (C, P), weights (C,))``: each built-in critic's parameters and weight. Returns
+    -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a non-finite
+    value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
     """
+    critic_params, weights = critics
+    return dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
+                    params, (critic_params, weights, _NO_REGISTERED, 0, np.zeros(1, dtype=np.bool_)), commands,
+                    status, cost, critic_costs, clearance, remaining, admissible, mode)
+
+
+@nb.njit(cache=True)
+def dwa_batch_registered(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
+                         params, critics, commands, status, cost, critic_costs, clearance, remaining, admissible,
+                         mode):
+    """:func:`dwa_batch` with critics registered beyond the built-in ones: ``critics = (critic_params (C, P),
+    weights (C,), extra, n_extra, extra_forward (E,))``, ``extra`` the tuple of their function pointers
+    (:data:`lad.control.critics.base.SCORE_TYPE`) and ``extra_forward`` which of them read the forward point.
+
+    A separate entry point because handing function pointers to a kernel costs about 0.5 ms a call (numba
+    converts each at the call), fifteen times the DWA's own work: :func:`dwa_batch`, without them, does not
+    pay it.
+    """
+    return dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
+                    params, critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode)
+
+
+@nb.njit(cache=True)
+def dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits, params,
+             critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
+    """The kernel of :func:`dwa_batch` and :func:`dwa_batch_registered`: every wheelchair of the batch through
+    prepare, mode, score and debrief. ``critics = (critic_params, weights, extra, n_extra, extra_forward)``."""
     bad = first_non_finite(poses, velocities, goals)
     if bad >= 0:
         return bad

@@ -43,7 +43,7 @@ from lad.control.critics import (
     prefer_forward,
     rotate_to_goal,
 )
-from lad.control.critics.base import CRITIC_REGISTRY, SCORE_SIGNATURE, Critic, Rollout, register_critic
+from lad.control.critics.base import CRITIC_REGISTRY, SCORE_SIGNATURE, Critic, Rollout, no_score, register_critic
 from lad.control.critics.footprint import cover_footprint, field_at, footprint_clearance_at
 from lad.control.critics.footprint_clearance import footprint_clearance_cost
 from lad.control.critics.local_path import (
@@ -72,5 +72,5 @@ __all__ = [
     "BUILT_IN", "BUILT_IN_FORWARD", "BUILT_IN_SCORES", "CRITICS", "CRITIC_REGISTRY", "OSCILLATION_ANGULAR_DEADBAND",
     "OSCILLATION_LINEAR_DEADBAND", "SCORE_SIGNATURE", "Critic", "Rollout", "cover_footprint", "field_at",
     "footprint_clearance_at", "footprint_clearance_cost", "local_path_segments", "nearest_on_local_path",
-    "point_at_arc", "prepare_local_path", "project_on_path", "register_critic",
+    "no_score", "point_at_arc", "prepare_local_path", "project_on_path", "register_critic",
 ]
