@@ -35,14 +35,23 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
-from lad.control.critics import CRITICS, cover_footprint
+from lad.control.critics import BUILT_IN, CRITIC_REGISTRY, CRITICS, cover_footprint
+from lad.control.critics.base import parameter_table
 from lad.control.failures import raise_for_status
 from lad.control.goal_checker import GoalChecker
-from lad.control.rollout import back_up_clear, dwa_batch, first_non_finite, pack_params, straight_line_clearance
+from lad.control.rollout import (
+    back_up_clear,
+    dwa_batch,
+    dwa_batch_registered,
+    first_non_finite,
+    pack_params,
+    straight_line_clearance,
+)
 from lad.core.errors import ConfigError, InputError
 
 
@@ -67,12 +76,17 @@ class DriveLimits:
     max_linear_acceleration: float  # [m/s²], also deceleration
     max_angular_acceleration: float  # [rad/s²], also deceleration
     footprint: np.ndarray  # (M, 2) [m] polygon in base_link
+    max_wheel_speed: float | None = None  # [m/s] shared: |v| + |w| * wheel_separation / 2 <= it; None: independent
+    wheel_separation: float = 0.0  # [m] between the drive wheels (needed with max_wheel_speed)
 
     def __post_init__(self) -> None:
         for name in ("max_linear_speed", "max_angular_speed", "max_linear_acceleration",
                      "max_angular_acceleration"):
             _positive("DriveLimits", name, getattr(self, name))
         _positive("DriveLimits", "max_reverse_speed", self.max_reverse_speed, allow_zero=True, unit="[m/s]")
+        if self.max_wheel_speed is not None:
+            _positive("DriveLimits", "max_wheel_speed", self.max_wheel_speed, unit="[m/s]")
+            _positive("DriveLimits", "wheel_separation", self.wheel_separation, unit="[m]")
         footprint = np.array(self.footprint, dtype=np.float64)
         if footprint.ndim != 2 or footprint.shape[1] != 2 or len(footprint) < 3 or not np.isfinite(footprint).all():
             raise ConfigError("DriveLimits", "footprint", self.footprint, "a finite (M, 2) polygon, M >= 3 [m]")
@@ -81,19 +95,24 @@ class DriveLimits:
 
     @classmethod
     def from_spec(cls, spec) -> DriveLimits:
-        """The limits of ``spec``: any object with the five limit attributes and ``footprint``."""
-        names = [f.name for f in fields(cls)]
+        """The limits of ``spec``: any object with the five limit attributes and ``footprint`` (and, for wheels
+        sharing one speed limit, ``max_wheel_speed`` and ``wheel_separation``)."""
+        names = [f.name for f in fields(cls) if f.default is MISSING]
         missing = [n for n in names if not hasattr(spec, n)]
         if missing:
             raise ConfigError("DriveLimits.from_spec", "spec", type(spec).__name__,
                               f"an object with attributes {', '.join(names)}", problem=f"lacks {missing}")
-        return cls(**{n: getattr(spec, n) for n in names})
+        optional = {f.name: getattr(spec, f.name) for f in fields(cls) if f.default is not MISSING
+                    and hasattr(spec, f.name)}
+        return cls(**{n: getattr(spec, n) for n in names}, **optional)
 
     def as_array(self) -> np.ndarray:
-        """``(5,)`` ``[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration,
-        max_angular_acceleration]``, the order the kernels (and the simulator's dynamics) take."""
+        """``(7,)`` ``[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration,
+        max_angular_acceleration, max_wheel_speed (0: none), half_track]``, the order the kernels (and the
+        simulator's dynamics) take (:data:`lad.core.kinematics.N_LIMITS`)."""
         return np.array([self.max_linear_speed, self.max_reverse_speed, self.max_angular_speed,
-                         self.max_linear_acceleration, self.max_angular_acceleration])
+                         self.max_linear_acceleration, self.max_angular_acceleration, self.max_wheel_speed or 0.0,
+                         0.5 * self.wheel_separation])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -132,6 +151,9 @@ class DWAConfig:
     oscillation: float = 0.3  # weight per reversed axis
     prefer_forward: float = 2.0  # weight of the reverse-speed fraction
     rotate_to_goal: float = 1.0  # weight of the heading error where a turn on the spot stops [1/rad]
+    #: weights of critics registered beyond the built-in ones (lad.control.critics.register_critic), by name:
+    #: a mapping, kept as ``((name, weight), ...)``
+    critics: Mapping[str, float] | tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("control_period", "sim_time", "sim_dt", "clearance_influence", "forward_point_distance",
@@ -152,11 +174,29 @@ class DWAConfig:
         if self.sim_time < self.control_period:
             raise ConfigError("DWAConfig", "sim_time", self.sim_time,
                               f"at least control_period = {self.control_period} s")
+        try:
+            pairs = tuple((name, weight) for name, weight in dict(self.critics).items())
+        except (TypeError, ValueError):
+            raise ConfigError("DWAConfig", "critics", self.critics,
+                              "a mapping of registered critic names to weights") from None
+        for name, weight in pairs:
+            if name in CRITICS:
+                raise ConfigError("DWAConfig", f"critics[{name!r}]", weight,
+                                  f"a critic beyond the built-in ones; weight {name!r} with DWAConfig({name}=...)")
+            CRITIC_REGISTRY.get(name)  # raises NotFoundError listing the registered critics
+            _positive("DWAConfig", f"critics[{name!r}]", weight, allow_zero=True)
+        object.__setattr__(self, "critics", pairs)
+
+    @property
+    def critic_names(self) -> tuple[str, ...]:
+        """Every critic the controller sums: the built-in ones (:data:`lad.control.critics.CRITICS`), then the
+        registered ones of :attr:`critics`."""
+        return CRITICS + tuple(name for name, _ in self.critics)
 
     @property
     def weights(self) -> np.ndarray:
-        """``(C,)`` the critics' weights in the order of :data:`lad.control.critics.CRITICS`."""
-        return np.array([getattr(self, name) for name in CRITICS], dtype=np.float64)
+        """``(C,)`` the critics' weights in the order of :attr:`critic_names`."""
+        return np.array([getattr(self, name) for name in CRITICS] + [w for _, w in self.critics], dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,11 +222,13 @@ class DWAResult:
     critic_names: tuple[str, ...] = CRITICS
 
     @classmethod
-    def empty(cls, batch_size: int, weights: np.ndarray) -> DWAResult:
-        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill."""
+    def empty(cls, batch_size: int, weights: np.ndarray, names: tuple[str, ...] = CRITICS) -> DWAResult:
+        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill; ``names`` are
+        the critics of ``weights (C,)`` (``DWAConfig.critic_names``)."""
         b = batch_size
-        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(CRITICS))),
-                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights)
+        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(weights))),
+                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights,
+                   tuple(names))
 
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
@@ -241,6 +283,16 @@ class DWAController:
         self._limits = limits.as_array()
         self._params = pack_params(cfg, self.goal_checker, max(limits.max_linear_speed, limits.max_reverse_speed))
         self._weights = cfg.weights
+        # The critics' parameters and, for those registered beyond the built-in ones, their function pointers
+        # (the kernel's tuple holds at least one; ``n_extra`` says how many are real).
+        extra = [CRITIC_REGISTRY.get(name) for name, _ in cfg.critics]
+        table = parameter_table([*BUILT_IN, *extra], cfg, limits)
+        if extra:
+            self._kernel, self._critics = dwa_batch_registered, (
+                table, self._weights, tuple(c.compiled() for c in extra), len(extra),
+                np.array([c.uses_forward_point for c in extra]))
+        else:
+            self._kernel, self._critics = dwa_batch, (table, self._weights)
 
     def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
@@ -271,10 +323,10 @@ class DWAController:
         except InputError:
             _check_finite(poses, velocities, goals, first_non_finite(poses, velocities, goals))  # reported first
             raise
-        result = DWAResult.empty(b, self._weights) if out is None else out
+        result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
-        bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
-                        self.circles, self._limits, self._params, self._weights, result.commands, result.status,
+        bad = self._kernel(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
+                        self.circles, self._limits, self._params, self._critics, result.commands, result.status,
                         result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
                         result.admissible, result.mode)
         if bad >= 0:  # (tested here: a call that returns at once still costs ~0.1 µs a tick)

@@ -48,10 +48,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lad.control.safety_kernels import SAMPLE_SPACING, filter_batch, parameter_vector
+from lad.control.safety_kernels import (
+    SAMPLE_SPACING,
+    filter_batch,
+    parameter_vector,
+    predict_trajectory,
+    sample_buffer,
+)
 from lad.control.safety_memory import CAPACITY, BlindZone, SafetyMemory, blind_zone_grid, channel_windows
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
+from lad.core.kinematics import N_LIMITS, limit_command
 
 # dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
 _FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
@@ -190,7 +197,9 @@ class SafetyFilter:
         scan_angles: ``(C,)`` [rad] direction of each channel of the merged scan in base_link (lad's merged
             scan: ``k * 2 pi / 720``).
         limits: ``(5,)`` ``[max_linear_speed [m/s], max_reverse_speed [m/s], max_angular_speed [rad/s],
-            max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]`` (``spec.limits``).
+            max_linear_acceleration [m/s²], max_angular_acceleration [rad/s²]]``, or ``(7,)`` with
+            ``max_wheel_speed [m/s]`` (0: none) and ``half_track [m]`` (``spec.limits``;
+            :func:`lad.core.kinematics.limit_command`).
         config: zones, margins and mode.
         scanners: the wheelchair's scanners (``spec.scanners``, or anything with ``x, y, yaw, angle_min,
             angle_increment, n_beams, range_min, range_max``); needed only to remember readings in blind
@@ -227,11 +236,11 @@ class SafetyFilter:
         if angles.ndim != 1 or len(angles) < 1 or not np.isfinite(angles).all():
             raise InputError("SafetyFilter", "scan_angles", angles.shape, "a finite (C,) array of angles [rad]")
         limits = np.array(limits, dtype=np.float64)
-        if limits.shape != (5,) or not np.isfinite(limits).all() or (limits[[0, 2, 3, 4]] <= 0).any() \
-                or limits[1] < 0:
+        if limits.shape not in ((5,), (N_LIMITS,)) or not np.isfinite(limits).all() \
+                or (limits[[0, 2, 3, 4]] <= 0).any() or (limits[[1, *range(5, len(limits))]] < 0).any():
             raise InputError("SafetyFilter", "limits", limits.tolist(),
                              "[max_linear_speed, max_reverse_speed, max_angular_speed, max_linear_acceleration, "
-                             "max_angular_acceleration], positive (reverse >= 0)")
+                             "max_angular_acceleration(, max_wheel_speed, half_track)], positive (reverse, wheel >= 0)")
         self.footprint = polygon  # (M, 2)
         self.hull = hull  # (H, 2) counter-clockwise
         self.halfplanes = np.ascontiguousarray(np.column_stack([normals, offsets]))  # (H, 3) n·p <= offset inside
@@ -266,6 +275,25 @@ class SafetyFilter:
         """The filter of a wheelchair spec (``footprint``, ``limits``, ``scanners``) for lad's merged scan."""
         angles = np.arange(n_channels) * (2.0 * math.pi / n_channels)
         return cls(spec.footprint, angles, spec.limits, config, scanners=spec.scanners)
+
+    def predicted_trajectory(self, velocity, command) -> np.ndarray:
+        """The poses ``(K, 3)`` [m, m, rad] the filter checks for ``command (2,)`` [m/s, rad/s] from the measured
+        ``velocity (2,)``, in base_link at the start: one control period ramping towards the command, then braking
+        to rest; the last pose is where the wheelchair comes to rest. Consecutive poses are at most
+        ``SAMPLE_SPACING`` of footprint motion apart. The command is limited as the dynamics limit it.
+        """
+        velocity = np.asarray(velocity, dtype=np.float64).reshape(2)
+        command = np.asarray(command, dtype=np.float64).reshape(2)
+        params = self._params
+        limits = params[-N_LIMITS:]
+        v, w = limit_command(command[0], command[1], limits, limits[5], limits[6])
+        samples = sample_buffer(params)
+        count = predict_trajectory(velocity[0], velocity[1], v, w, limits, params, samples)
+        if count < 0:
+            raise InputError("SafetyFilter.predicted_trajectory", "velocity/command",
+                             (velocity.tolist(), command.tolist()), "velocities within twice the limits")
+        return np.column_stack([samples[:count, 0], samples[:count, 1],
+                                np.arctan2(samples[:count, 3], samples[:count, 2])])
 
     def empty_memory(self, odom_poses) -> SafetyMemory:
         """A memory with nothing remembered, for wheelchairs at ``odom_poses (B, 3)``."""
