@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from lad.core.errors import InputError
 from lad.core.geometry import rectangle, solid_outline
 from lad.core.kinematics import diff_drive_step_one
+from lad.core.segment_index import build_segment_index
 from lad.sim.collision import footprint_hits, min_distance
 from lad.sim.dynamics import (
     dynamics_limits,
@@ -167,7 +168,8 @@ def test_pure_deterministic_and_parallel_equals_serial():
     second = step_dynamics(poses, velocities, commands, ARTA, segments, parallel=False)
     for original, copy in zip((poses, velocities, commands, segments), copies, strict=True):
         assert np.array_equal(original, copy)
-    args = (poses, velocities, commands, ARTA.footprint, dynamics_limits(ARTA), segments, 0.1, 5, 1e-3)
+    args = (poses, velocities, commands, ARTA.footprint, dynamics_limits(ARTA), build_segment_index(segments), 0.1,
+            5, 1e-3)
     outputs = []
     for kernel in (step_dynamics_into, step_dynamics_into_parallel):
         out = (np.empty((100, 3)), np.empty((100, 2)), np.empty(100, dtype=bool))

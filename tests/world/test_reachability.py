@@ -17,7 +17,9 @@ from lad.sim.spec_yaml import get_spec
 from lad.world.grid import OccupancyGrid
 from lad.world.reachability import (
     ConfigurationSpace,
-    _merge_wrap,
+    _label_runs,
+    _row_runs,
+    _run_component,
     check_goals_reachable,
     linf_distance_to_polygon,
 )
@@ -117,11 +119,40 @@ def test_turning_in_place_needs_room():
 
 
 def test_components_join_across_the_heading_wrap():
-    raw = np.zeros((4, 1, 3), np.int32)
-    raw[0, 0, 0], raw[3, 0, 0] = 1, 2  # touching through the wrap: same component
-    raw[1, 0, 2] = 3  # alone
-    ids, n = _merge_wrap(raw, 3)
-    assert n == 2 and ids[1] == ids[2] != ids[3] and ids[0] == 0
+    free = np.zeros((4, 2, 6), bool)
+    free[0, 0, 0:2], free[3, 0, 1:3] = True, True  # touching through the wrap: same component
+    free[1, 1, 4] = True  # alone
+    free[2, 0, 3:6], free[2, 1, 5] = True, True  # one component across two rows
+    counts = np.zeros(8, np.int64)
+    begins, ends, n = np.empty(16, np.int32), np.empty(16, np.int32), 0
+    for layer in range(4):
+        n = _row_runs(free[layer], counts[2 * layer:2 * layer + 2], begins, ends, n)
+    row_starts = np.concatenate([[0], np.cumsum(counts)])
+    component, count = _label_runs(row_starts, begins[:n], ends[:n], 4, 2)
+    labels = [_run_component(row_starts, begins[:n], ends[:n], component, layer * 2 + r, c)
+              for layer, r, c in [(0, 0, 1), (3, 0, 2), (1, 1, 4), (2, 0, 4), (2, 1, 5), (0, 0, 2), (1, 1, 3)]]
+    assert count == 3
+    assert labels[0] == labels[1] != labels[2] and labels[3] == labels[4] not in (labels[0], labels[2])
+    assert labels[5] == labels[6] == 0
+
+
+def test_layers_as_runs_equal_the_dense_labelling():
+    # Components through runs are those of scipy's 3-D labelling of the dense layers, wrap joined.
+    from scipy import ndimage
+
+    space = ConfigurationSpace.build(two_rooms(1.05), ARTA, n_headings=8)
+    free = space.free
+    raw, _ = ndimage.label(free, structure=ndimage.generate_binary_structure(3, 1))
+    pairs = {(int(a), int(b)) for a, b in zip(raw[-1][free[-1] & free[0]], raw[0][free[-1] & free[0]], strict=True)}
+    rng = np.random.default_rng(0)
+    cells = np.argwhere(free)[rng.integers(0, int(free.sum()), 400)]
+    ours = [space.component_at(*c) for c in cells.tolist()]
+    theirs = [int(raw[tuple(c)]) for c in cells.tolist()]
+    for i in range(len(cells)):
+        for j in range(i + 1, len(cells)):
+            if theirs[i] == theirs[j] or (theirs[i], theirs[j]) in pairs or (theirs[j], theirs[i]) in pairs:
+                assert ours[i] == ours[j]
+    assert space.n_components >= 1 and all(ours)
 
 
 def test_coarser_search_is_more_conservative():

@@ -17,7 +17,8 @@ moves that end free, or that back its centre away from everything it overlaps wi
 new; any other move is refused.
 
 Broad phases keep free space cheap: per tick, only segments within the circumscribed radius plus the
-tick's longest possible travel are kept (a bounding-box test per segment); per substep, the exact checks
+tick's longest possible travel are kept (a bounding-box test per segment of the index's cells around the
+wheelchair, :func:`lad.core.segment_index.segments_near`); per substep, the exact checks
 run only when one of those is within the radius plus the substep's travel of the centre.
 
 :func:`step_dynamics` is the checked, allocating entry point; the simulator's hot loop can call
@@ -31,12 +32,12 @@ import numpy as np
 
 from lad.core.errors import InputError
 from lad.core.kinematics import approach, diff_drive_step_one
+from lad.core.segment_index import SegmentIndex, build_segment_index, count_near, segments_near
 from lad.sim.collision import (
     BROAD_PHASE_MARGIN,
     circumscribed_radius_of,
     distance_placed,
     hits_placed,
-    near_segments,
     place_footprint,
     point_segment_distance_one,
     segment_hits_placed,
@@ -158,9 +159,10 @@ def _escapes(footprint, x0, y0, yaw0, x1, y1, yaw1, segments, index, count, fx, 
 
 
 @nb.njit(cache=True)
-def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, tolerance, out_pose,
+def _step_one(pose, velocity, command, footprint, limits, walls, dt, n_sub, tolerance, out_pose,
               out_velocity) -> bool:
     """Advance one wheelchair by one tick into ``out_pose (3,)``, ``out_velocity (2,)``; returns contact."""
+    segments = walls.segments
     x, y, yaw = pose[0], pose[1], pose[2]
     v, w = velocity[0], velocity[1]
     v_cmd = min(max(command[0], -limits[1]), limits[0])
@@ -173,8 +175,8 @@ def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, t
     # Broad phase for the tick: |v| stays between its start and its command, so the centre travels at
     # most max(|v|, |v_cmd|) * dt along its path; farther segments cannot be reached.
     reach = radius + max(abs(v), abs(v_cmd)) * dt + BROAD_PHASE_MARGIN
-    index = np.empty(segments.shape[0], dtype=np.int64)
-    count = near_segments(segments, x, y, reach, index)
+    index = np.empty(count_near(walls, x, y, reach), dtype=np.int64)
+    count = segments_near(walls, x, y, reach, index)
     near = np.inf
     for k in range(count):
         n = index[k]
@@ -245,7 +247,7 @@ def _step_one(pose, velocity, command, footprint, limits, segments, dt, n_sub, t
 
 
 @nb.njit(cache=True)
-def step_dynamics_into(poses, velocities, commanded, footprint, limits, segments, dt, n_substeps, tolerance,
+def step_dynamics_into(poses, velocities, commanded, footprint, limits, walls, dt, n_substeps, tolerance,
                        out_poses, out_velocities, out_contact) -> None:
     """The kernel behind :func:`step_dynamics`, writing into preallocated outputs (for the simulator's loop).
 
@@ -258,7 +260,7 @@ def step_dynamics_into(poses, velocities, commanded, footprint, limits, segments
         commanded: ``(B, 2)`` commanded [m/s, rad/s].
         footprint: ``(M, 2)`` [m] base_link.
         limits: ``(5,)`` from :func:`dynamics_limits`.
-        segments: ``(N, 4)`` [m] map frame.
+        walls: the :class:`~lad.core.segment_index.SegmentIndex` of the segments ``(N, 4)`` [m], map frame.
         dt: [s] tick length.
         n_substeps: substeps per tick (>= 1).
         tolerance: [m] how close to contact a cut substep stops.
@@ -267,16 +269,16 @@ def step_dynamics_into(poses, velocities, commanded, footprint, limits, segments
         out_contact: ``(B,)`` bool, true where a move was cut at an obstacle.
     """
     for b in range(poses.shape[0]):
-        out_contact[b] = _step_one(poses[b], velocities[b], commanded[b], footprint, limits, segments, dt,
+        out_contact[b] = _step_one(poses[b], velocities[b], commanded[b], footprint, limits, walls, dt,
                                    n_substeps, tolerance, out_poses[b], out_velocities[b])
 
 
 @nb.njit(cache=True, parallel=True)
-def step_dynamics_into_parallel(poses, velocities, commanded, footprint, limits, segments, dt, n_substeps,
+def step_dynamics_into_parallel(poses, velocities, commanded, footprint, limits, walls, dt, n_substeps,
                                 tolerance, out_poses, out_velocities, out_contact) -> None:
     """:func:`step_dynamics_into` with the batch shared among threads (worth it for large batches)."""
     for b in nb.prange(poses.shape[0]):
-        out_contact[b] = _step_one(poses[b], velocities[b], commanded[b], footprint, limits, segments, dt,
+        out_contact[b] = _step_one(poses[b], velocities[b], commanded[b], footprint, limits, walls, dt,
                                    n_substeps, tolerance, out_poses[b], out_velocities[b])
 
 
@@ -307,7 +309,8 @@ def step_dynamics(poses, velocities, commanded, spec, segments, *, dt: float = 0
         velocities: ``(B, 2)`` actual ``[linear, angular]`` [m/s, rad/s].
         commanded: ``(B, 2)`` commanded ``[linear, angular]`` [m/s, rad/s].
         spec: a :class:`lad.sim.spec.WheelchairSpec` (footprint and limits).
-        segments: ``(N, 4)`` obstacle segments in the map frame [m].
+        segments: ``(N, 4)`` obstacle segments in the map frame [m], or their
+            :class:`~lad.core.segment_index.SegmentIndex` (built here otherwise).
         dt: [s] tick length.
         substep: [s] target substep length; the tick is split into ``round(dt / substep)`` equal substeps.
         tolerance: [m] a move cut at contact stops within this distance of the obstacle, never past it.
@@ -339,7 +342,7 @@ def step_dynamics(poses, velocities, commanded, spec, segments, *, dt: float = 0
         for name, array in (("poses", poses), ("velocities", velocities), ("commanded", commanded)):
             if not np.isfinite(array).all():
                 raise InputError("step_dynamics", name, array.tolist(), "finite values")
-    segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
+    walls = segments if isinstance(segments, SegmentIndex) else build_segment_index(segments)
     if not (dt > 0 and substep > 0 and tolerance > 0):
         raise InputError("step_dynamics", "dt/substep/tolerance", (dt, substep, tolerance), "positive values")
     n_substeps = max(1, int(round(dt / substep)))
@@ -348,7 +351,7 @@ def step_dynamics(poses, velocities, commanded, spec, segments, *, dt: float = 0
         parallel = b_count >= PARALLEL_MIN_BATCH
     out = (np.empty((b_count, 3)), np.empty((b_count, 2)), np.empty(b_count, dtype=np.bool_))
     kernel = step_dynamics_into_parallel if parallel else step_dynamics_into
-    kernel(poses, velocities, commanded, spec.footprint, spec.limits, segments, float(dt), n_substeps,
+    kernel(poses, velocities, commanded, spec.footprint, spec.limits, walls, float(dt), n_substeps,
            float(tolerance), *out)
     return out
 

@@ -39,6 +39,7 @@ import numpy as np
 
 from lad.core.errors import InputError, SpecError
 from lad.core.geometry import points_in_polygon, polygon_segments
+from lad.core.segment_index import SegmentIndex, build_segment_index
 from lad.sim.lidar_sweep import (
     ATAN2_APPROX_ERROR,
     PARALLEL_MIN_BATCH,
@@ -48,7 +49,8 @@ from lad.sim.lidar_sweep import (
     as_segments,
     cast_scans,
     fast_atan2,
-    sweep_beams,
+    next_stamp,
+    sweep_beams_indexed,
 )
 from lad.sim.range_noise import gaussian
 from lad.sim.scanner import ScannerSpec
@@ -118,8 +120,12 @@ def all_finite(a) -> bool:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry):
-    """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,)."""
+def _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry, stamps,
+             stamp):
+    """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,).
+
+    ``stamps`` and ``stamp`` as :func:`sweep_beams_indexed` takes them (each scanner takes the next stamp);
+    returns the last stamp used."""
     x, y, yaw = poses[b, 0], poses[b, 1], poses[b, 2]
     c, s = math.cos(yaw), math.sin(yaw)
     noisy = keys.shape[0] > 0
@@ -133,8 +139,9 @@ def _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_
         row = raw[b, lo:hi]
         row[:] = np.inf
         range_min, range_max = scanners[k, _RANGE_MIN], scanners[k, _RANGE_MAX]
-        sweep_beams(segments, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN], scanners[k, _INCREMENT],
-                    range_max, cull_back_faces, first, last, row)
+        stamp = next_stamp(stamps, stamp)
+        sweep_beams_indexed(index, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN],
+                            scanners[k, _INCREMENT], range_max, cull_back_faces, first, last, row, stamps, stamp)
         columns, stds = beam_index[_NOISE, lo:hi], beams[_STD, lo:hi]
         if noisy:
             key = keys[b]
@@ -146,6 +153,7 @@ def _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_
             r = np.nan if r < range_min else r
             r = np.inf if r > range_max else r  # (a no-return +inf stays +inf)
             row[j] = np.nan if columns[j] < 0 else r
+    return stamp
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -187,40 +195,46 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
 
 
 @nb.njit(cache=True, inline="always")
-def _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-             identity_merge, dirx, diry):
-    _raw_row(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry)
+def _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
+             identity_merge, dirx, diry, stamps, stamp):
+    stamp = _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry,
+                     stamps, stamp)
     if identity_merge:
         merged[b, :] = raw[b, :]
     elif merged.shape[0] > 0:
         _merge_row(raw[b], beams, beam_index, merged[b])
+    return stamp
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                identity_merge):
+def _rig_serial(segments, frame, starts, items, poses, scanners, spans, beams, beam_index, keys, cull_back_faces,
+                raw, merged, identity_merge):
+    index = SegmentIndex(segments, frame, starts, items)
     if not (all_finite(segments) and all_finite(poses)):
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
+    stamps, stamp = np.zeros(index.segments.shape[0], dtype=np.uint8), 0
     for b in range(raw.shape[0]):
-        _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                 identity_merge, dirx, diry)
+        stamp = _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
+                         identity_merge, dirx, diry, stamps, stamp)
     return True
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                  identity_merge):
+def _rig_parallel(segments, frame, starts, items, poses, scanners, spans, beams, beam_index, keys, cull_back_faces,
+                  raw, merged, identity_merge):
+    index = SegmentIndex(segments, frame, starts, items)
     if not (all_finite(segments) and all_finite(poses)):
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     for b in nb.prange(raw.shape[0]):
         dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
-        _rig_one(b, segments, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                 identity_merge, dirx, diry)
+        stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+        _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
+                 identity_merge, dirx, diry, stamps, 0)
     return True
 
 
@@ -362,17 +376,18 @@ class LidarRig:
         """Merged scans of a batch of wheelchairs, ``(B, n_channels)`` [m] (REP 117 ``inf``/``nan``).
 
         Args:
-            segments: (N, 4) wall segments ``[x0, y0, x1, y1]`` [m], map frame.
+            segments: (N, 4) wall segments ``[x0, y0, x1, y1]`` [m], map frame, or their
+                :class:`~lad.core.segment_index.SegmentIndex` (built here otherwise, once per call).
             poses_map: (B, 3) base_link poses ``[x, y, yaw]`` in the map frame (a (3,) pose is a batch of 1).
             rng: source of the range noise; ``None`` for noise-free scans.
         """
         return self._run(segments, poses_map, rng, merge=True, keep_raw=False)[0]
 
-    def scan_validated(self, segments: np.ndarray, poses: np.ndarray,
+    def scan_validated(self, index: SegmentIndex, poses: np.ndarray,
                        rng: np.random.Generator | None = None) -> np.ndarray:
-        """:meth:`scan` for arrays already as :func:`as_segments` and :func:`as_poses` return them: C-contiguous
-        float64 ``(N, 4)`` and ``(B, 3)`` (the simulator's tick). Only their finiteness is checked."""
-        return self._cast(segments, poses, rng, merge=True, keep_raw=False)[0]
+        """:meth:`scan` for the segments' index and poses as :func:`as_poses` returns them, C-contiguous
+        float64 ``(B, 3)`` (the simulator's tick). Only their finiteness is checked."""
+        return self._cast(index, poses, rng, merge=True, keep_raw=False)[0]
 
     def raw_scans(self, segments, poses_map, rng: np.random.Generator | None = None) -> list[np.ndarray]:
         """Per-scanner scans ``[(B, n_beams_s), ...]`` [m], after occlusion, noise and validity."""
@@ -388,11 +403,13 @@ class LidarRig:
         return [raw[:, lo:hi] for lo, hi in zip(self.offsets[:-1], self.offsets[1:], strict=True)]
 
     def _run(self, segments, poses_map, rng, merge: bool, keep_raw: bool) -> tuple[np.ndarray, np.ndarray]:
-        segments = as_segments(segments, "LidarRig.scan", check_finite=False)  # checked in the kernel
+        if not isinstance(segments, SegmentIndex):
+            # (finiteness is checked in the kernel)
+            segments = build_segment_index(as_segments(segments, "LidarRig.scan", check_finite=False))
         poses = as_poses(poses_map, "LidarRig.scan", "poses_map", check_finite=False)
         return self._cast(segments, poses, rng, merge, keep_raw)
 
-    def _cast(self, segments, poses, rng, merge: bool, keep_raw: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _cast(self, index, poses, rng, merge: bool, keep_raw: bool) -> tuple[np.ndarray, np.ndarray]:
         """``(merged (B, n_channels), raw (B, T))``; each is ``(0, …)`` when not asked for."""
         n_batch = poses.shape[0]
         if rng is None or self.n_noisy == 0:
@@ -404,9 +421,9 @@ class LidarRig:
         raw = np.empty((n_batch, int(self.offsets[-1]))) if keep_raw else _NO_RAW  # the kernel's scratch then
         merged = np.empty((n_batch if merge else 0, self.n_channels))
         kernel = _rig_parallel if n_batch >= PARALLEL_MIN_BATCH else _rig_serial
-        if not kernel(segments, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index, keys,
+        if not kernel(*index, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index, keys,
                       self.cull_back_faces, raw, merged, self.identity_merge and merge):
-            bad = "segments" if not np.isfinite(segments).all() else "poses_map"
+            bad = "segments" if not np.isfinite(index.segments).all() else "poses_map"
             raise InputError("LidarRig.scan", bad, "non-finite values", "finite coordinates [m, rad]")
         return merged, raw
 

@@ -32,6 +32,7 @@ import numba as nb
 import numpy as np
 
 from lad.core.errors import InputError
+from lad.core.segment_index import SegmentIndex, build_segment_index, grid_frame
 
 U_TOLERANCE = 1e-12  # slack on the segment parameter u, so a ray through a shared vertex never leaks
 ATAN2_APPROX_ERROR = 1.7e-6  # [rad] bound on the error of fast_atan2 (checked in the tests)
@@ -42,6 +43,7 @@ _ANGLE_SLACK = 1e-5
 # An origin closer to a segment's endpoint than this fraction of the segment's length tests all the beams the
 # segment could reach: there the u tolerance alone can move a hit by more than _ANGLE_SLACK.
 _NEAR_ENDPOINT = 1e-6
+_FEW = 4  # a cell holding this many segments or fewer is tested without looking whether it is hidden
 
 
 @nb.njit(cache=True, inline="always")
@@ -98,21 +100,11 @@ def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
         bs[k] = t if hit else b
 
 
-@nb.njit(cache=True)
-def sweep_scan(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
-               best):
-    """Cast one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,), which must be filled with +inf.
-
-    See :func:`sweep_beams` for the arguments; this casts every beam.
-    """
-    sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces, 0,
-                best.shape[0] - 1, best)
-
-
 @nb.njit(cache=True, error_model="numpy")
 def sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
                 first, last, best):
-    """Cast beams ``first..last`` (inclusive) of one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,).
+    """Cast beams ``first..last`` (inclusive) of one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,),
+    testing every segment: the brute-force caster :func:`sweep_beams_indexed` is held to.
 
     ``best`` must be filled with +inf; the beams outside ``first..last`` keep it (the lidar skips the beams its
     chair's body blocks this way). Each cast beam gets exactly the value a cast of the whole scan gives it.
@@ -129,57 +121,162 @@ def sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, r
         first, last: the beams to cast, ``0 <= first``, ``last < n_beams``.
         best: (n_beams,) output ranges [m], +inf where nothing is within ``range_max``.
     """
+    for i in range(segments.shape[0]):
+        _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
+                       cull_back_faces, first, last, best)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
+                        first, last, best, stamps, stamp):
+    """:func:`sweep_beams` through a :class:`~lad.core.segment_index.SegmentIndex`: the same ranges, bit for
+    bit, from the segments of the cells a beam can reach before it has hit something.
+
+    Cells are visited ring by ring (Chebyshev rings of cells around the scanner's cell), so nearer cells come
+    first. A cell is skipped when it is farther than ``range_max``, or when every cast beam that can pass
+    through it already reads less than the cell's distance (no segment in it can give a nearer hit: a hit's
+    range is at least the distance to the cell). The sweep stops at the first ring nearer than which every
+    cast beam has already hit. A segment is tested once per scan (``stamps (N,)`` uint8 marks the segments
+    tested with ``stamp``, which must differ from every value ``stamps`` holds for them); its test is
+    :func:`sweep_beams`' own, so a beam reads the same minimum over the same candidates.
+
+    Args:
+        index: the segments and their grid.
+        stamps: (N,) uint8 scratch; stamp: the value marking this scan (1..255).
+        The other arguments as in :func:`sweep_beams`.
+    """
+    x0, y0, cell, nx, ny = grid_frame(index)
+    starts = index.starts
+    c0 = int(math.floor((ox - x0) / cell))
+    r0 = int(math.floor((oy - y0) / cell))
+    rings = int(math.ceil(range_max / cell)) + 1
+    check = 2  # the next ring at which to look whether every beam has hit already
+    for ring in range(rings + 1):
+        if ring == check:
+            # Every cell of this ring is at least (ring - 1) cells away: once every cast beam is nearer, stop.
+            # (Looked at every ~1.4x farther ring: each look reads every beam.)
+            check = max(ring + 1, (ring * 3) // 2)
+            farthest = 0.0
+            for j in range(first, last + 1):
+                farthest = max(farthest, best[j])
+            if farthest < (ring - 1) * cell * (1.0 - 1e-9) - 1e-12:
+                return
+        rlo, rhi = max(r0 - ring, 0), min(r0 + ring, ny - 1)
+        for r in range(rlo, rhi + 1):
+            edge_row = r == r0 - ring or r == r0 + ring
+            c_step = 1 if edge_row else 2 * ring
+            c = c0 - ring
+            while c <= c0 + ring:
+                if 0 <= c < nx:
+                    k = r * nx + c
+                    if starts[k] < starts[k + 1]:
+                        _sweep_cell(index, k, x0 + c * cell, y0 + r * cell, ox, oy, yaw, dirx, diry, angle_min,
+                                    angle_increment, range_max, cull_back_faces, first, last, best, stamps, stamp)
+                if ring == 0:
+                    break
+                c += c_step
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
+                cull_back_faces, first, last, best, stamps, stamp):
+    """Test the segments of cell ``k`` (lower-left corner ``(bx0, by0)`` [m]) not yet tested, unless the cell
+    is out of range or, holding more than a few segments, hidden behind what every beam through it has
+    already hit (for a few, the test costs no more than the look)."""
+    cell = index.frame[2]
+    half_diagonal = cell * (0.5 * math.sqrt(2.0))
+    period = _TWO_PI / angle_increment
+    margin = _ANGLE_SLACK / angle_increment
+    base = yaw + angle_min
+    reach = range_max * (1.0 + 1e-12)
+    dx = max(bx0 - ox, 0.0, ox - (bx0 + cell))
+    dy = max(by0 - oy, 0.0, oy - (by0 + cell))
+    distance = math.sqrt(dx * dx + dy * dy)  # [m] from the scanner to the cell
+    if distance > reach:
+        return
+    mx = bx0 + 0.5 * cell - ox
+    my = by0 + 0.5 * cell - oy
+    centre = math.sqrt(mx * mx + my * my)
+    if index.starts[k + 1] - index.starts[k] > _FEW and centre > half_diagonal * (1.0 + 1e-9) + 1e-12:
+        # The beams through the cell lie within asin(half diagonal / centre distance) of its centre's bearing.
+        half = math.asin(min(half_diagonal / centre, 1.0)) + _ANGLE_SLACK
+        lo = fast_atan2(my, mx) - half - base
+        lo -= _TWO_PI * math.floor(lo / _TWO_PI)
+        k_lo = lo / angle_increment - margin
+        k_hi = (lo + 2.0 * half) / angle_increment + margin
+        nearest_open = -1.0  # the longest reading among the beams through the cell
+        for m in range(-1, 2):
+            shift = m * period
+            j0 = max(first, int(math.ceil(k_lo - shift)))
+            j1 = min(last, int(math.floor(k_hi - shift)))
+            for j in range(j0, j1 + 1):
+                nearest_open = max(nearest_open, best[j])
+        if nearest_open < distance * (1.0 - 1e-9) - 1e-12:
+            return
+    segments = index.segments
+    for q in range(index.starts[k], index.starts[k + 1]):
+        i = index.items[q]
+        if stamps[i] == stamp:
+            continue
+        stamps[i] = stamp
+        _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
+                       cull_back_faces, first, last, best)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
+                   first, last, best):
+    """Test segment ``i`` against the beams it may hit (see :func:`sweep_beams`), keeping minima in ``best``."""
     period = _TWO_PI / angle_increment  # [beams] per turn, not an integer for partial scanners
     margin = _ANGLE_SLACK / angle_increment  # [beams]
     near2 = _NEAR_ENDPOINT * _NEAR_ENDPOINT
     base = yaw + angle_min
     reach2 = range_max * range_max * (1.0 + 1e-12)
-    for i in range(segments.shape[0]):
-        ax = segments[i, 0]
-        ay = segments[i, 1]
-        ex = segments[i, 2] - ax
-        ey = segments[i, 3] - ay
-        wx = ax - ox
-        wy = ay - oy
-        tn = wx * ey - wy * ex  # (a - o) x e: < 0 when o is on the right (the free side) of the segment
-        if tn == 0.0 or (cull_back_faces and tn > 0.0):
-            continue
-        ee = ex * ex + ey * ey
-        if ee == 0.0:
-            continue
-        # Distance from o to the segment, to skip segments out of range.
-        p = -(wx * ex + wy * ey) / ee
-        p = min(max(p, 0.0), 1.0)
-        cx = wx + p * ex
-        cy = wy + p * ey
-        if cx * cx + cy * cy > reach2:
-            continue
-        theta_a = fast_atan2(wy, wx)
-        theta_b = fast_atan2(wy + ey, wx + ex)
-        # Seen from o a front face runs clockwise (b is counter-clockwise-first), a back face the other way.
-        if tn < 0.0:
-            lo = theta_b
-            span = theta_a - theta_b
-        else:
-            lo = theta_a
-            span = theta_b - theta_a
-        span -= _TWO_PI * math.floor(span / _TWO_PI)
-        lo -= base
-        lo -= _TWO_PI * math.floor(lo / _TWO_PI)
-        k_lo = lo / angle_increment - margin
-        k_hi = (lo + span) / angle_increment + margin
-        bx = wx + ex
-        by = wy + ey
-        if min(wx * wx + wy * wy, bx * bx + by * by) < near2 * ee:
-            k_lo -= 0.25 * period  # up to a quarter turn either way: well past any rounding
-            k_hi += 0.25 * period
-        # The interval [k_lo, k_hi] in unwrapped beam units; beams repeat every `period`.
-        for m in range(-1, 2):
-            shift = m * period
-            j0 = max(first, int(math.ceil(k_lo - shift)))
-            j1 = min(last, int(math.floor(k_hi - shift)))
-            if j0 <= j1:
-                _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
+    ax = segments[i, 0]
+    ay = segments[i, 1]
+    ex = segments[i, 2] - ax
+    ey = segments[i, 3] - ay
+    wx = ax - ox
+    wy = ay - oy
+    tn = wx * ey - wy * ex  # (a - o) x e: < 0 when o is on the right (the free side) of the segment
+    if tn == 0.0 or (cull_back_faces and tn > 0.0):
+        return
+    ee = ex * ex + ey * ey
+    if ee == 0.0:
+        return
+    # Distance from o to the segment, to skip segments out of range.
+    p = -(wx * ex + wy * ey) / ee
+    p = min(max(p, 0.0), 1.0)
+    cx = wx + p * ex
+    cy = wy + p * ey
+    if cx * cx + cy * cy > reach2:
+        return
+    theta_a = fast_atan2(wy, wx)
+    theta_b = fast_atan2(wy + ey, wx + ex)
+    # Seen from o a front face runs clockwise (b is counter-clockwise-first), a back face the other way.
+    if tn < 0.0:
+        lo = theta_b
+        span = theta_a - theta_b
+    else:
+        lo = theta_a
+        span = theta_b - theta_a
+    span -= _TWO_PI * math.floor(span / _TWO_PI)
+    lo -= base
+    lo -= _TWO_PI * math.floor(lo / _TWO_PI)
+    k_lo = lo / angle_increment - margin
+    k_hi = (lo + span) / angle_increment + margin
+    bx = wx + ex
+    by = wy + ey
+    if min(wx * wx + wy * wy, bx * bx + by * by) < near2 * ee:
+        k_lo -= 0.25 * period  # up to a quarter turn either way: well past any rounding
+        k_hi += 0.25 * period
+    # The interval [k_lo, k_hi] in unwrapped beam units; beams repeat every `period`.
+    for m in range(-1, 2):
+        shift = m * period
+        j0 = max(first, int(math.ceil(k_lo - shift)))
+        j1 = min(last, int(math.floor(k_hi - shift)))
+        if j0 <= j1:
+            _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
 
 
 @nb.njit(cache=True, inline="always")
@@ -190,34 +287,50 @@ def _beam_directions(cos_yaw, sin_yaw, beam_cos, beam_sin, dirx, diry):
         diry[k] = sin_yaw * beam_cos[k] + cos_yaw * beam_sin[k]
 
 
+@nb.njit(cache=True, inline="always")
+def next_stamp(stamps, stamp):
+    """The stamp that follows ``stamp`` for :func:`sweep_beams_indexed`'s ``stamps`` (uint8): ``stamp + 1``,
+    or 1 with ``stamps`` cleared after 255."""
+    if stamp >= 255:
+        stamps[:] = 0
+        return 1
+    return stamp + 1
+
+
 @nb.njit(cache=True)
-def _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                     range_max, cull_back_faces, out, b, dirx, diry):
+def _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                     range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp):
     _beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
     row = out[b]
     row[:] = np.inf
-    sweep_scan(segments, origins[b, 0], origins[b, 1], origins[b, 2], dirx, diry, angle_min, angle_increment,
-               range_max, cull_back_faces, row)
+    sweep_beams_indexed(index, origins[b, 0], origins[b, 1], origins[b, 2], dirx, diry, angle_min,
+                        angle_increment, range_max, cull_back_faces, 0, row.shape[0] - 1, row, stamps, stamp)
 
 
 @nb.njit(cache=True)
-def _cast_scans_serial(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                       range_max, cull_back_faces, out):
+def _cast_scans_serial(segments, frame, starts, items, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min,
+                       angle_increment, range_max, cull_back_faces, out):
+    index = SegmentIndex(segments, frame, starts, items)
     dirx = np.empty(beam_cos.shape[0])
     diry = np.empty(beam_cos.shape[0])
+    stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+    stamp = 0
     for b in range(origins.shape[0]):
-        _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                         range_max, cull_back_faces, out, b, dirx, diry)
+        stamp = next_stamp(stamps, stamp)
+        _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                         range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp)
 
 
 @nb.njit(cache=True, parallel=True)
-def _cast_scans_parallel(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                         range_max, cull_back_faces, out):
+def _cast_scans_parallel(segments, frame, starts, items, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
+                         angle_min, angle_increment, range_max, cull_back_faces, out):
+    index = SegmentIndex(segments, frame, starts, items)
     for b in nb.prange(origins.shape[0]):
         dirx = np.empty(beam_cos.shape[0])
         diry = np.empty(beam_cos.shape[0])
-        _cast_one_origin(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                         range_max, cull_back_faces, out, b, dirx, diry)
+        stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+        _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+                         range_max, cull_back_faces, out, b, dirx, diry, stamps, 1)
 
 
 PARALLEL_MIN_BATCH = 4  # below this many scans, thread start-up costs more than it saves
@@ -258,7 +371,8 @@ def cast_scans(segments, origins, angle_min: float, angle_increment: float, n_be
 
     Args:
         segments: (N, 4) ``[x0, y0, x1, y1]`` [m] in the map frame; closed obstacle outlines keep the obstacle
-            on the left of each segment.
+            on the left of each segment. A :class:`~lad.core.segment_index.SegmentIndex` of them saves building
+            it again (casting many times against the same walls).
         origins: (B, 3) scanner poses ``[x, y, yaw]`` [m, rad] in the map frame (a (3,) pose is a batch of 1).
         angle_min: [rad] first beam in the scanner frame; beam ``k`` at ``angle_min + k * angle_increment``.
         angle_increment: [rad] between beams, > 0; ``n_beams * angle_increment`` at most 2 pi.
@@ -276,11 +390,11 @@ def cast_scans(segments, origins, angle_min: float, angle_increment: float, n_be
         >>> cast_scans(room, [0.0, 0.0, 0.0], 0.0, math.pi / 2, 4, 5.0)
         array([[1., 1., 1., 1.]])
     """
-    segments = as_segments(segments)
+    index = segments if isinstance(segments, SegmentIndex) else build_segment_index(as_segments(segments))
     origins = as_poses(origins, field="origins")
     beam_cos, beam_sin = beam_unit_vectors(angle_min, angle_increment, n_beams, range_max)
     out = np.empty((origins.shape[0], int(n_beams)))
-    cast_scans_into(segments, origins, beam_cos, beam_sin, float(angle_min), float(angle_increment),
+    cast_scans_into(index, origins, beam_cos, beam_sin, float(angle_min), float(angle_increment),
                     float(range_max), bool(cull_back_faces), out)
     return out
 
@@ -305,11 +419,12 @@ def beam_unit_vectors(angle_min: float, angle_increment: float, n_beams: int,
     return np.cos(angles), np.sin(angles)
 
 
-def cast_scans_into(segments, origins, beam_cos, beam_sin, angle_min, angle_increment, range_max,
+def cast_scans_into(index, origins, beam_cos, beam_sin, angle_min, angle_increment, range_max,
                     cull_back_faces, out) -> None:
-    """Unchecked core of :func:`cast_scans`: fills ``out`` (B, n_beams); inputs as that function validates."""
+    """Unchecked core of :func:`cast_scans`: fills ``out`` (B, n_beams); inputs as that function validates,
+    the segments in their :class:`~lad.core.segment_index.SegmentIndex`."""
     cos_yaw = np.cos(origins[:, 2])
     sin_yaw = np.sin(origins[:, 2])
     kernel = _cast_scans_parallel if origins.shape[0] >= PARALLEL_MIN_BATCH else _cast_scans_serial
-    kernel(segments, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment, range_max,
+    kernel(*index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment, range_max,
            cull_back_faces, out)

@@ -15,6 +15,7 @@ import numpy as np
 
 from lad.core.errors import ConfigError, InputError
 from lad.core.rng import SeedLike, make_rng
+from lad.core.segment_index import SegmentIndex, build_segment_index
 from lad.sim.collision import footprint_hits_batch
 from lad.sim.dynamics import (
     CONTACT_TOLERANCE,
@@ -96,45 +97,50 @@ def simulate_tick(state: SimState, twist: np.ndarray, *, segments: np.ndarray, s
     the spec's limits by the dynamics; it must be finite.
     """
     twist = np.ascontiguousarray(twist, dtype=np.float64)
-    segments = as_segments(segments, "simulate_tick", check_finite=False)  # the scan checks them
+    if not isinstance(segments, SegmentIndex):  # (finiteness: the scan checks it)
+        segments = build_segment_index(as_segments(segments, "simulate_tick", check_finite=False))
     return _tick(state, twist, segments, spec, rig, config, rng)
 
 
-def _tick(state: SimState, twist: np.ndarray, segments: np.ndarray, spec: WheelchairSpec, rig: LidarRig,
+def _tick(state: SimState, twist: np.ndarray, walls: SegmentIndex, spec: WheelchairSpec, rig: LidarRig,
           config: SimConfig, rng: np.random.Generator | None) -> tuple[SimState, SimObservation]:
-    """:func:`simulate_tick` for C-contiguous float64 ``twist`` and ``segments`` (the simulator's loop)."""
+    """:func:`simulate_tick` for a C-contiguous float64 ``twist`` and the segments' index (the simulator's
+    loop)."""
     n = len(state.poses)
     poses, velocities, contact = np.empty((n, 3)), np.empty((n, 2)), np.empty(n, _BOOL)
     # The kernels behind lad.sim.dynamics.step_dynamics, without its per-call checks (done here, once).
     kernel = _step_parallel if n >= PARALLEL_MIN_BATCH else _step_serial
     if twist.shape != (n, 2) or not kernel(state.poses, state.velocities, twist, spec.footprint, spec.limits,
-                                           segments, config.dt, config.n_substeps, CONTACT_TOLERANCE, poses,
+                                           *walls, config.dt, config.n_substeps, CONTACT_TOLERANCE, poses,
                                            velocities, contact):
         raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
     new_state = _state(state.time + config.dt, poses, velocities, contact)
     # observe(new_state, ...) for the tick's own arrays and C-contiguous float64 segments
-    scan = rig.scan_validated(segments, poses, rng if config.scan_noise else None)
+    scan = rig.scan_validated(walls, poses, rng if config.scan_noise else None)
     return new_state, _readings(new_state, scan, config, rng)
 
 
 @nb.njit(cache=True)
-def _step_serial(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance, out_poses,
-                 out_velocities, out_contact) -> bool:
-    """:func:`step_dynamics_into` if every command is finite (else False, nothing done)."""
+def _step_serial(poses, velocities, twist, footprint, limits, segments, frame, starts, items, dt, n_substeps,
+                 tolerance, out_poses, out_velocities, out_contact) -> bool:
+    """:func:`step_dynamics_into` if every command is finite (else False, nothing done); the walls' index as
+    its four arrays."""
     if not all_finite(twist):
         return False
-    step_dynamics_into(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance,
+    walls = SegmentIndex(segments, frame, starts, items)
+    step_dynamics_into(poses, velocities, twist, footprint, limits, walls, dt, n_substeps, tolerance,
                        out_poses, out_velocities, out_contact)
     return True
 
 
 @nb.njit(cache=True)
-def _step_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_substeps, tolerance, out_poses,
-                   out_velocities, out_contact) -> bool:
+def _step_parallel(poses, velocities, twist, footprint, limits, segments, frame, starts, items, dt, n_substeps,
+                   tolerance, out_poses, out_velocities, out_contact) -> bool:
     """:func:`step_dynamics_into_parallel` if every command is finite (else False, nothing done)."""
     if not all_finite(twist):
         return False
-    step_dynamics_into_parallel(poses, velocities, twist, footprint, limits, segments, dt, n_substeps,
+    walls = SegmentIndex(segments, frame, starts, items)
+    step_dynamics_into_parallel(poses, velocities, twist, footprint, limits, walls, dt, n_substeps,
                                 tolerance, out_poses, out_velocities, out_contact)
     return True
 
@@ -191,6 +197,7 @@ class Simulator:
         segments = getattr(segments, "segments", segments)
         self.segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
         self._validated = self.segments  # as_segments(self.segments), until someone replaces self.segments
+        self.walls = build_segment_index(self.segments)  # the index of self._validated
         self.spec = spec
         self.config = config or SimConfig()
         self.rig = rig or LidarRig.from_wheelchair(spec)
@@ -227,16 +234,21 @@ class Simulator:
         v = np.zeros((len(poses), 2)) if velocities is None else np.array(velocities, dtype=np.float64)
         self._rng = make_rng(seed)
         self._state = SimState(0.0, poses, v.reshape(len(poses), 2))
-        return observe(self._state, segments=self.segments, rig=self.rig, config=self.config, rng=self._rng)
+        return observe(self._state, segments=self._walls(), rig=self.rig, config=self.config, rng=self._rng)
+
+    def _walls(self) -> SegmentIndex:
+        """The index of ``self.segments`` (made again when someone has replaced them)."""
+        if self.segments is not self._validated:
+            self._validated = as_segments(self.segments, "Simulator.segments", check_finite=False)
+            self.walls = build_segment_index(self._validated)
+        return self.walls
 
     def step(self, twist) -> SimObservation:
         """Advance one tick with commanded velocities ``twist (B, 2)`` [m/s, rad/s]."""
         if not (type(twist) is np.ndarray and twist.dtype is _FLOAT64 and twist.ndim == 2 and twist.shape[1] == 2
                 and twist.flags.c_contiguous):  # the loop's own commands skip the conversions
             twist = np.ascontiguousarray(np.asarray(twist, dtype=np.float64).reshape(-1, 2))
-        if self.segments is not self._validated:
-            self._validated = as_segments(self.segments, "Simulator.segments", check_finite=False)
-        self._state, obs = _tick(self.state, twist, self._validated, self.spec, self.rig, self.config, self._rng)
+        self._state, obs = _tick(self.state, twist, self._walls(), self.spec, self.rig, self.config, self._rng)
         return obs
 
     def step_joystick(self, joystick) -> SimObservation:
@@ -245,7 +257,7 @@ class Simulator:
 
     def observe(self) -> SimObservation:
         """Sense the current state again (e.g. after :meth:`teleport`), noise from the run's Generator."""
-        return observe(self.state, segments=self.segments, rig=self.rig, config=self.config, rng=self._rng)
+        return observe(self.state, segments=self._walls(), rig=self.rig, config=self.config, rng=self._rng)
 
     def teleport(self, index: int, pose) -> None:
         """Move wheelchair ``index`` to ``pose`` at rest (used by an instructor after the wheelchair is stuck)."""

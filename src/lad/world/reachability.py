@@ -13,7 +13,7 @@ cell is marked free only when the footprint placed *anywhere in the cell* misses
 rasterised footprint is the Minkowski sum of the (swept) polygon with a square of one cell's half-width on each
 side, tested exactly in the L-infinity norm. Moving to a 4-neighbour cell within a layer, and between a heading
 layer and its rotation layers (wrapping from the last heading to the first), are then all collision-free
-motions, and ``scipy.ndimage.label`` gives the connected components. A differential drive that can turn in
+motions, and a union-find over the runs of free cells along each row gives the connected components. A differential drive that can turn in
 place reaches every configuration of its component (it is small-time locally controllable), so goals in one
 component are mutually reachable. Unknown cells and everything beyond the grid count as obstacles.
 
@@ -26,12 +26,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-from scipy import fft, ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy import fft
 
 from lad.core.errors import ConfigError, UnreachableGoalError
 from lad.core.geometry import points_in_polygon, polygon_area
@@ -141,19 +141,109 @@ def footprint_kernel(footprint: np.ndarray, a0: float, a1: float, resolution: fl
     return _sweep_hits(points, footprint, angles, slack).reshape(dx.shape)
 
 
-def _correlate_all(mask: np.ndarray, kernels: list[np.ndarray]) -> np.ndarray:
-    """``out[j, r, c] = any(kernels[j][R + i, R + k] and mask[r + i, c + k])``; beyond the mask is True."""
+def _correlated_layers(mask: np.ndarray, kernels: list[np.ndarray]):
+    """Yield ``out[r, c] = any(kernel[R + i, R + k] and mask[r + i, c + k])`` ``(H, W)`` bool for each kernel in
+    turn (beyond the mask is True): one layer in memory at a time."""
     h, w = mask.shape
     radius = kernels[0].shape[0] // 2
     padded = np.pad(mask.astype(np.float64), radius, constant_values=1.0)  # (H + 2R, W + 2R)
     shape = (fft.next_fast_len(h + 4 * radius, real=True), fft.next_fast_len(w + 4 * radius, real=True))
     spectrum = fft.rfft2(padded, shape)
-    out = np.empty((len(kernels), h, w), dtype=bool)
-    for j, kernel in enumerate(kernels):
+    del padded
+    for kernel in kernels:
         # Correlation is convolution with the flipped kernel; the 'valid' part starts at 2R.
         full = fft.irfft2(spectrum * fft.rfft2(kernel[::-1, ::-1].astype(np.float64), shape), shape)
-        out[j] = full[2 * radius:2 * radius + h, 2 * radius:2 * radius + w] > 0.5
-    return out
+        yield full[2 * radius:2 * radius + h, 2 * radius:2 * radius + w] > 0.5
+        del full
+
+
+@nb.njit(cache=True)
+def _row_runs(free: np.ndarray, counts: np.ndarray, begins: np.ndarray, ends: np.ndarray, n: int) -> int:
+    """Append the runs of free cells of every row of ``free (H, W)`` to ``begins``/``ends`` from entry ``n``
+    (columns ``[begin, end)``), the count of each row to ``counts (H,)``; returns the new ``n``."""
+    h, w = free.shape
+    for r in range(h):
+        first = n
+        c = 0
+        while c < w:
+            if free[r, c]:
+                b = c
+                while c < w and free[r, c]:
+                    c += 1
+                begins[n] = b
+                ends[n] = c
+                n += 1
+            else:
+                c += 1
+        counts[r] = n - first
+    return n
+
+
+@nb.njit(cache=True)
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@nb.njit(cache=True)
+def _join_rows(parent, begins, ends, a0, a1, b0, b1):
+    """Join every run of ``a0:a1`` with the runs of ``b0:b1`` (both sorted by column) it shares a column with."""
+    j = b0
+    for i in range(a0, a1):
+        while j < b1 and ends[j] <= begins[i]:
+            j += 1
+        k = j
+        while k < b1 and begins[k] < ends[i]:
+            ri, rk = _find(parent, i), _find(parent, k)
+            if ri != rk:
+                parent[max(ri, rk)] = min(ri, rk)
+            k += 1
+
+
+@nb.njit(cache=True)
+def _label_runs(row_starts, begins, ends, n_layers, h):
+    """Components of the runs: 4-neighbours within a layer, the same cell in neighbouring layers (the last
+    layer's neighbour is the first). Returns each run's component ``(R,)`` (1.., numbered in run order) and
+    their count."""
+    n = begins.shape[0]
+    parent = np.arange(n)
+    for layer in range(n_layers):
+        for r in range(h):
+            row = layer * h + r
+            a0, a1 = row_starts[row], row_starts[row + 1]
+            if r > 0:
+                _join_rows(parent, begins, ends, a0, a1, row_starts[row - 1], row_starts[row])
+            if layer > 0:
+                _join_rows(parent, begins, ends, a0, a1, row_starts[row - h], row_starts[row - h + 1])
+            if layer == n_layers - 1 and n_layers > 1:
+                _join_rows(parent, begins, ends, a0, a1, row_starts[r], row_starts[r + 1])
+    component = np.zeros(n, dtype=np.int32)
+    label = np.zeros(n, dtype=np.int32)
+    count = 0
+    for i in range(n):
+        root = _find(parent, i)
+        if label[root] == 0:
+            count += 1
+            label[root] = count
+        component[i] = label[root]
+    return component, count
+
+
+@nb.njit(cache=True)
+def _run_component(row_starts, begins, ends, component, row, col) -> int:
+    """The component of cell ``col`` of row ``row`` (layer-major) from its runs; 0 when not free."""
+    lo, hi = row_starts[row], row_starts[row + 1]
+    while lo < hi:  # the first run ending after col
+        mid = (lo + hi) // 2
+        if ends[mid] <= col:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < row_starts[row + 1] and begins[lo] <= col:
+        return component[lo]
+    return 0
 
 
 def _coarsen(obstacle: np.ndarray, factor: int) -> np.ndarray:
@@ -178,23 +268,73 @@ def _as_pose(pose) -> Pose2D:
     return pose if isinstance(pose, Pose2D) else Pose2D.from_array(pose)
 
 
+class _Runs(NamedTuple):
+    """The free configurations as runs along the rows of every layer, with their components."""
+
+    row_starts: np.ndarray  # (2K * H + 1,) int64: row (layer * H + r) holds runs row_starts[row]:row_starts[row + 1]
+    begins: np.ndarray  # (R,) int32 first free column of each run
+    ends: np.ndarray  # (R,) int32 one past its last
+    component: np.ndarray  # (R,) int32 component 1..n
+    n_components: int
+
+
 @dataclass(frozen=True, eq=False)
 class ConfigurationSpace:
     """Free configurations ``(x, y, heading)`` of a footprint on an occupancy grid, with their components.
 
-    Build one with :meth:`build`; ``free`` and ``raw_labels`` have shape ``(2 K, H, W)`` (see the module
-    docstring for the layers). ``raw_labels`` are ``scipy.ndimage.label``'s, 0 where the configuration is in
-    collision; ``component_ids[raw_label]`` is the component after joining raw labels that
-    touch through the heading wrap-around share a label.
+    Build one with :meth:`build`. The layers (see the module docstring) are computed when first asked for, one
+    at a time, and kept as runs of free cells along each row with the component of each run: memory grows
+    with the outlines of the free space, not with layers x cells (a 2,000 x 2,000 grid's 64 layers as
+    arrays, with their labels, took over a gigabyte). A space only asked whether poses collide (the
+    instructor's) never computes them.
     """
 
     grid: OccupancyGrid  # the (possibly coarsened) grid the layers are sampled on
     footprint: np.ndarray  # (M, 2) [m] in base_link
     n_headings: int
-    free: np.ndarray  # (2K, H, W) bool
-    raw_labels: np.ndarray  # (2K, H, W) int32, 0 = in collision
-    component_ids: np.ndarray  # (n_raw + 1,) int32, raw label -> component 1..n (0 -> 0)
-    n_components: int
+
+    @cached_property
+    def _runs(self) -> _Runs:
+        step = 2.0 * math.pi / self.n_headings
+        yaw0 = self.grid.origin.yaw  # kernels are built in the grid frame
+        kernels = []
+        for k in range(self.n_headings):
+            a = k * step - yaw0
+            kernels.append(footprint_kernel(self.footprint, a, a, self.grid.resolution))
+            kernels.append(footprint_kernel(self.footprint, a, a + step, self.grid.resolution))
+        h, w = self.grid.shape
+        counts = np.zeros(len(kernels) * h, dtype=np.int64)
+        capacity = max(1024, h * 8)
+        begins, ends, n = np.empty(capacity, np.int32), np.empty(capacity, np.int32), 0
+        for j, blocked in enumerate(_correlated_layers(self.grid.occupancy != FREE, kernels)):
+            free = ~blocked
+            need = n + int(np.count_nonzero(free[:, 0]) + np.count_nonzero(free[:, 1:] & ~free[:, :-1]))
+            if need > len(begins):
+                capacity = max(need, 2 * len(begins))
+                begins, ends = np.resize(begins, capacity), np.resize(ends, capacity)
+            n = _row_runs(free, counts[j * h:(j + 1) * h], begins, ends, n)
+        begins, ends = begins[:n].copy(), ends[:n].copy()
+        row_starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        component, n_components = _label_runs(row_starts, begins, ends, len(kernels), h)
+        return _Runs(row_starts, begins, ends, component, int(n_components))
+
+    @property
+    def free(self) -> np.ndarray:
+        """``(2K, H, W)`` bool, the free configurations of every layer as one array (for small grids: it takes
+        2K x H x W bytes)."""
+        runs = self._runs
+        h, w = self.grid.shape
+        out = np.zeros((2 * self.n_headings, h, w), dtype=bool)
+        flat = out.reshape(-1, w)
+        rows = np.repeat(np.arange(len(runs.row_starts) - 1), np.diff(runs.row_starts))
+        for row, b, e in zip(rows.tolist(), runs.begins.tolist(), runs.ends.tolist(), strict=True):
+            flat[row, b:e] = True
+        return out
+
+    @property
+    def n_components(self) -> int:
+        """How many components the free configurations form."""
+        return self._runs.n_components
 
     @classmethod
     def build(cls, grid: OccupancyGrid, footprint, *, n_headings: int = DEFAULT_HEADINGS,
@@ -220,22 +360,13 @@ class ConfigurationSpace:
             obstacle = _coarsen(obstacle, factor)
             grid = OccupancyGrid(np.where(obstacle, 100, 0).astype(np.int8), factor * grid.resolution,
                                  grid.origin)
-        step = 2.0 * math.pi / n_headings
-        yaw0 = grid.origin.yaw  # kernels are built in the grid frame
-        kernels = []
-        for k in range(n_headings):
-            a = k * step - yaw0
-            kernels.append(footprint_kernel(poly, a, a, grid.resolution))
-            kernels.append(footprint_kernel(poly, a, a + step, grid.resolution))
-        free = ~_correlate_all(obstacle, kernels)  # (2K, H, W)
-        raw, n_raw = ndimage.label(free, structure=ndimage.generate_binary_structure(3, 1))
-        ids, n = _merge_wrap(raw, n_raw)
-        return cls(grid=grid, footprint=poly, n_headings=int(n_headings), free=free, raw_labels=raw,
-                   component_ids=ids, n_components=n)
+        return cls(grid=grid, footprint=poly, n_headings=int(n_headings))
 
     def component_at(self, layer: int, row: int, col: int) -> int:
         """Component of configuration ``(layer, row, col)``; 0 when it is in collision."""
-        return int(self.component_ids[self.raw_labels[layer, row, col]])
+        runs = self._runs
+        return int(_run_component(runs.row_starts, runs.begins, runs.ends, runs.component,
+                                  layer * self.grid.shape[0] + row, col))
 
     # -- single poses -----------------------------------------------------------------------------------
     def _obstacle_centres_near(self, x: float, y: float) -> np.ndarray:
@@ -287,8 +418,9 @@ class ConfigurationSpace:
         yaw_grid = (p.yaw - self.grid.origin.yaw) % (2.0 * math.pi)  # [rad] in [0, 2 pi)
         k0 = min(int(math.floor(yaw_grid / step)), self.n_headings - 1)
         k1 = (k0 + 1) % self.n_headings
-        if self.free[2 * k0 + 1, r, c]:
-            return self.component_at(2 * k0 + 1, r, c)
+        label = self.component_at(2 * k0 + 1, r, c)
+        if label:
+            return label
         # The whole rotation layer is too tight; try turning exactly from this yaw to either heading.
         for k, target in ((k0, k0 * step), (k1, (k0 + 1) * step)):
             label = self.component_at(2 * k, r, c)
@@ -349,22 +481,6 @@ def _goal_field(gid: int, labels: Mapping[int, str] | None) -> str:
 
 def _pose_list(pose: Pose2D) -> list[float]:
     return [round(pose.x, 4), round(pose.y, 4), round(pose.yaw, 4)]
-
-
-def _merge_wrap(raw: np.ndarray, n_raw: int) -> tuple[np.ndarray, int]:
-    """Lookup ``(n_raw + 1,)`` joining raw labels that touch across the heading wrap (last layer to first)."""
-    if n_raw == 0:
-        return np.zeros(1, dtype=np.int32), 0
-    last, first = raw[-1], raw[0]
-    both = (last > 0) & (first > 0)
-    a, b = last[both], first[both]
-    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n_raw + 1, n_raw + 1))
-    _, ids = connected_components(graph, directed=False)  # (n_raw + 1,)
-    # Background stays 0; components are numbered 1..n in order of their first raw label.
-    _, first_index, dense = np.unique(ids[1:], return_index=True, return_inverse=True)
-    order = np.argsort(np.argsort(first_index))
-    lookup = np.concatenate([[0], order[dense] + 1]).astype(np.int32)
-    return lookup, int(len(first_index))
 
 
 def check_goals_reachable(course_or_grid, footprint, goals: Mapping[int, Pose2D] | None = None,
