@@ -40,6 +40,8 @@ def sim_markdown(result: dict, command: str) -> str:
              f"Scene (a): {result['scene_a']['segments']} segments, {result['scene_a']['robot']}, one 720-beam "
              f"10 m scanner. Scene (b): ARTA ({result['scene_b']['scanners']} scanners, "
              f"{result['scene_b']['beams']} beams) on the `test` course ({result['scene_b']['segments']} segments).",
+             *([f"Scene (c): ARTA on `{result['scene_c']['source']}` ({result['scene_c']['segments']:,} segments), "
+                "one wheelchair on one core, its runs alternating with scene (b)'s."] if result.get("scene_c") else []),
              "Tick rates are the median (range) of the runs.",
              "", "| measure | unit | value | target | |", "|---|---|---:|---:|---|"]
     lines += ["| " + " | ".join(row) + " |" for row in format_report(result)]
@@ -79,18 +81,22 @@ def sim(
     batch: int = typer.Option(64, help="Batch size of the multi-core run."),
     batch_ticks: int = typer.Option(200, help="Ticks timed for the batch."),
     repeats: int = typer.Option(3, help="Runs of each tick measurement; the table shows median (range)."),
+    course: str = typer.Option(None, help="Also time ARTA on this course (a course YAML file or a built-in name) "
+                               "as scene (c), alternating run for run with the test course."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file "
                                    "(e.g. docs/benchmarks.md), replacing the previous run's section."),
 ) -> None:
     """Exact lidar rays/s and simulator ticks/s in the peers' scene (a) and for ARTA on the test course (b).
 
     Example: lad bench sim --record docs/benchmarks.md
+
+    Your own map: lad bench sim --course out/slam/course.yaml
     """
     from lad.evaluate.bench import bench_sim
 
     console = Console(stderr=True)
     with console.status("benchmarking") as status:
-        result = bench_sim(ticks=ticks, batch=batch, batch_ticks=batch_ticks, repeats=repeats,
+        result = bench_sim(ticks=ticks, batch=batch, batch_ticks=batch_ticks, repeats=repeats, course=course,
                            progress=lambda msg: status.update(f"benchmarking: {msg}"))
     if json_out:
         print(json.dumps(result, indent=2))
@@ -100,7 +106,7 @@ def sim(
         options = [("--ticks", ticks, 2000), ("--batch", batch, 64), ("--batch-ticks", batch_ticks, 200),
                    ("--repeats", repeats, 3)]
         command = " ".join(["lad bench sim"] + [f"{flag} {value}" for flag, value, default in options
-                                                 if value != default])
+                                                 if value != default] + ([f"--course {course}"] if course else []))
         record(sim_markdown(result, command), record_to)
         console.print(f"recorded in {record_to}")
 
@@ -111,18 +117,22 @@ def triad(
     batch: int = typer.Option(64, help="Batch size of the multi-core run."),
     lap_time: float = typer.Option(60.0, help="Seconds of simulated driving timed per run."),
     repeats: int = typer.Option(5, min=1, help="Timed laps of each batch size; the table shows median (range)."),
+    course: str = typer.Option(None, help="Also time one wheelchair on this course's track 1 (a course YAML file "
+                               "or a built-in name), its laps alternating with the test course's."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
     """Closed-loop ticks/s: lidar, the disabled driver's planner and DWA, the simulated assistant, arbitration,
     safety and dynamics, for ARTA on the test course — one wheelchair on one core and a batch on all cores.
 
     Example: lad bench triad --record docs/benchmarks.md
+
+    Your own map: lad bench triad --course out/slam/course.yaml
     """
     from lad.evaluate.bench import bench_triad, format_triad_report
 
     console = Console(stderr=True)
     with console.status("benchmarking") as status:
-        result = bench_triad(batch=batch, lap_time=lap_time, repeats=repeats,
+        result = bench_triad(batch=batch, lap_time=lap_time, repeats=repeats, course=course,
                              progress=lambda m: status.update(f"benchmarking: {m}"))
     rows = format_triad_report(result)
     if json_out:
@@ -132,7 +142,8 @@ def triad(
     if record_to is not None:
         m = result["machine"]
         options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0), ("--repeats", repeats, 5)]
-        command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d])
+        command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d]
+                           + ([f"--course {course}"] if course else []))
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
                  f"Python {m['python']}, numpy {m['numpy']}, numba {m['numba']}.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRIAD, _MARK_END_TRIAD))

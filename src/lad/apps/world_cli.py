@@ -127,6 +127,35 @@ def generate_cmd(
                      f"({time.perf_counter() - start:.1f} s)")
 
 
+@app.command("slam-building")
+def slam_building_cmd(
+    out: Path = typer.Option(..., "--out", "-o", help="Directory for map.pgm, map.yaml and course.yaml."),
+    seed: int = typer.Option(0, min=0, help="Seed of the drawing: the same seed, the same map."),
+    width: float = typer.Option(96.0, help="The building's width [m] (96 m at 0.05 m with its 2 m margins: "
+                                "2,000 pixels)."),
+    height: float = typer.Option(96.0, help="The building's height [m]."),
+    resolution: float = typer.Option(0.05, help="Metres per pixel."),
+    wheelchair: str = typer.Option("arta", help="Wheelchair spec whose footprint the goals must fit."),
+) -> None:
+    """Draw a large SLAM-like map — a procedural building, grey and noisy as gmapping's — and a course on it.
+
+    The course loads the map through map_server and traces it, as a user's own map would be.
+
+    Example: lad world slam-building --out out/slam --seed 0 && lad bench sim --course out/slam/course.yaml
+    """
+    from lad.sim.spec_yaml import get_spec
+    from lad.world.course_yaml import load_course
+    from lad.world.slam_map import SlamBuildingParams, write_slam_course
+
+    start = time.perf_counter()
+    params = SlamBuildingParams(width=width, height=height, resolution=resolution)
+    path = write_slam_course(out, get_spec(wheelchair).footprint, seed=seed, params=params)
+    course = load_course(path)
+    h, w = course.grid.shape
+    _console().print(f"wrote {path}: {w} x {h} pixels, {len(course.segments):,} segments, {len(course.goals)} goals "
+                     f"({time.perf_counter() - start:.1f} s)")
+
+
 @app.command("check")
 def check_cmd(
     name: str = typer.Argument(..., help="A built-in course name or a course YAML file."),
@@ -145,5 +174,5 @@ def check_cmd(
     spec = get_spec(wheelchair)
     start = time.perf_counter()
     check_goals_reachable(course, spec.footprint, n_headings=headings)
-    _console().print(f"{course.name}: all {len(course.goals)} goals reachable for {spec.name} "
-                     f"({time.perf_counter() - start:.2f} s)")
+    _console().print(f"{course.name}: {len(course.segments):,} segments, all {len(course.goals)} goals reachable "
+                     f"for {spec.name} ({time.perf_counter() - start:.2f} s)")

@@ -31,6 +31,7 @@ from lad.sim.scanner import ScannerSpec
 from lad.sim.simulator import SimConfig, Simulator
 from lad.sim.spec import WheelchairSpec
 from lad.sim.spec_yaml import get_spec
+from lad.world.catalogue import get_course
 from lad.world.generator import generate
 
 PEER_ROBOT_RADIUS = 0.3  # [m]
@@ -121,8 +122,12 @@ def repeated(measure: Callable[[], TickRate], repeats: int) -> dict:
 
 
 def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irsim_steps: int = 300,
-              repeats: int = 3, progress: Callable[[str], None] | None = None) -> dict:
-    """Run the whole simulator benchmark; returns a JSON-ready dict (see :func:`format_report`)."""
+              repeats: int = 3, course=None, progress: Callable[[str], None] | None = None) -> dict:
+    """Run the whole simulator benchmark; returns a JSON-ready dict (see :func:`format_report`).
+
+    With ``course`` (a course file or a built-in name), scene (c) is ARTA on it: one wheelchair on one core,
+    timed alternately with scene (b)'s test course, run for run, so the two rates share the machine's load.
+    """
     from lad.evaluate.peers.irsim import irsim_available, measure_irsim_steps_per_second
     from lad.sim.lidar_bench import measure_lidar_rays_per_second
 
@@ -140,15 +145,31 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
     say(f"scene (a): {batch} robots, {threads} threads")
     rates.append(repeated(lambda: measure_ticks(peer_sim, starts, batch=batch, ticks=batch_ticks, threads=threads,
                                                 scene="a"), repeats))
-    from lad.world.catalogue import get_course
-
     test = get_course("test")
     arta = get_spec("arta")
     arta_sim = Simulator(test.segments, arta)
     arta_starts = np.array([g.as_array() for g in test.goals.values()])
-    say("scene (b): ARTA, one core")
-    rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1, scene="b"),
-                          repeats))
+    scene_c = None
+    if course is None:
+        say("scene (b): ARTA, one core")
+        rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1,
+                                                    scene="b"), repeats))
+    else:
+        the_course = get_course(str(course))
+        course_sim = Simulator(the_course.segments, arta)
+        course_starts = np.array([g.as_array() for g in the_course.goals.values()])
+        runs_b, runs_c, loads = [], [], [_load_average()]
+        for k in range(repeats):  # alternating, so both see the same minutes of the shared machine
+            say(f"scenes (b) and (c): ARTA, one core, run {k + 1} of {repeats}")
+            runs_b.append(measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1, scene="b"))
+            runs_c.append(measure_ticks(course_sim, course_starts, batch=1, ticks=ticks, threads=1, scene="c"))
+            loads.append(_load_average())
+        rates.append(_summary(runs_b))
+        rates.append(_summary(runs_c))
+        ratios = sorted(c.ticks_per_second / b.ticks_per_second for b, c in zip(runs_b, runs_c, strict=True))
+        scene_c = {"course": the_course.name, "source": str(course), "segments": int(len(the_course.segments)),
+                   "ratio_runs": ratios, "ratio": ratios[len(ratios) // 2],
+                   "load_average": [x for x in loads if x is not None]}
     say(f"scene (b): ARTA x {batch}, {threads} threads")
     rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=batch, ticks=batch_ticks,
                                                 threads=threads, scene="b"), repeats))
@@ -163,11 +184,22 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
         "scene_a": {"segments": int(len(segments)), "beams": 720, "range_max": 10.0, "robot": "disc r=0.3 m"},
         "scene_b": {"course": "test", "segments": int(len(test.segments)), "wheelchair": "arta",
                     "beams": arta_rays, "scanners": len(arta.scanners)},
+        "scene_c": scene_c,
         "lidar": asdict(lidar) | {"scans_per_second_single_thread": lidar.scans_per_second_single_thread},
         "ticks": rates,
         "irsim": peer,
-        "targets": {"lidar_rays_per_second": 20e6, "scene_a_ticks_per_second_one_core": 20_000},
+        "targets": {"lidar_rays_per_second": 20e6, "scene_a_ticks_per_second_one_core": 20_000,
+                    "scene_c_share_of_b": 0.5},
     }
+
+
+def _summary(runs: list[TickRate]) -> dict:
+    """:func:`repeated`'s dict for runs already made."""
+    runs = sorted(runs, key=lambda r: r.ticks_per_second)
+    median = runs[len(runs) // 2]
+    return asdict(median) | {"ticks_per_second": median.ticks_per_second,
+                             "real_time_factor": median.real_time_factor,
+                             "ticks_per_second_runs": [r.ticks_per_second for r in runs]}
 
 
 def _spread(starts: np.ndarray, n: int) -> np.ndarray:
@@ -210,6 +242,16 @@ def format_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         spread = f" ({runs[0]:,.0f}–{runs[-1]:,.0f})" if len(runs) > 1 else ""
         rows.append((label, "ticks/s", f"{r['ticks_per_second']:,.0f}{spread}", target_text, verdict))
         rows.append((label, "× real time", f"{r['real_time_factor']:,.0f}", "", ""))
+    scene_c = result.get("scene_c")
+    if scene_c:
+        target = result["targets"]["scene_c_share_of_b"]
+        runs = scene_c["ratio_runs"]
+        rows.append(("sim (c) ÷ sim (b), B=1, 1 core, run by run", "ratio",
+                     f"{scene_c['ratio']:.2f} ({runs[0]:.2f}–{runs[-1]:.2f})", f"≥ {target:.2f}",
+                     _verdict(scene_c["ratio"] >= target)))
+        loads = scene_c["load_average"]
+        if loads:
+            rows.append(("load average (1 min) while measured", "", f"{min(loads):.1f}–{max(loads):.1f}", "", ""))
     peer = result.get("irsim")
     if peer:
         rows.append((f"IR-SIM {peer['irsim_version']} (a)", "steps/s",
@@ -233,47 +275,75 @@ def _verdict(ok: bool) -> str:
 
 
 
-def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0, repeats: int = 3,
-                  driver: str = "driver-3", course: str = "test") -> dict:
-    """Closed-loop ticks per second of the triad: ``batch`` ARTAs with ``driver`` helped by the simulated
-    assistant on request (ask-for-help, always), safety on, on ``course``'s track 1, for ``lap_time`` seconds
-    of simulated time (the whole loop is timed: sensing, planning, DWA, disability, arbitration, safety,
-    dynamics, instructor and the trace); the median of ``repeats`` runs, and every run's rate."""
+def triad_lap(*, batch: int, lap_time: float = 60.0, seed: int = 0, driver: str = "driver-3",
+              course="test") -> Callable[[], tuple[int, float, float, float]]:
+    """A function that runs one lap of :func:`measure_triad`'s triad and returns ``(wheelchair-ticks, wall
+    seconds, CPU seconds, tick length [s])``; ``course`` is a built-in name or a course file."""
     from lad.agents.help_policy import HelpPolicy
     from lad.triad.loop import Seat, Triad, TriadConfig
     from lad.world.catalogue import get_course
 
-    the_course = get_course(course)
+    the_course = get_course(str(course))
     seats = [Seat(driver=driver, assistant="simulated", help_policy=HelpPolicy(kind="always"))] * batch
     triad = Triad(the_course, get_spec("arta"), seats, TriadConfig(max_lap_time=lap_time))
     track = the_course.tracks[1]
+
+    def lap() -> tuple[int, float, float, float]:
+        start, cpu_start = time.perf_counter(), time.process_time()
+        trace = triad.run_lap(track, seed=seed)
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+        return int(trace.active.sum()), elapsed, cpu, trace.dt  # wheelchair-ticks of running laps
+
+    return lap
+
+
+def measure_triad(*, batch: int, threads: int, lap_time: float = 60.0, seed: int = 0, repeats: int = 3,
+                  driver: str = "driver-3", course="test") -> dict:
+    """Closed-loop ticks per second of the triad: ``batch`` ARTAs with ``driver`` helped by the simulated
+    assistant on request (ask-for-help, always), safety on, on ``course``'s track 1, for ``lap_time`` seconds
+    of simulated time (the whole loop is timed: sensing, planning, DWA, disability, arbitration, safety,
+    dynamics, instructor and the trace); the median of ``repeats`` runs, and every run's rate."""
+    return measure_triads([triad_lap(batch=batch, lap_time=lap_time, seed=seed, driver=driver, course=course)],
+                          batch=batch, threads=threads, repeats=repeats)[0]
+
+
+def measure_triads(laps: list[Callable[[], tuple[int, float, float, float]]], *, batch: int, threads: int,
+                   repeats: int) -> list[dict]:
+    """:func:`measure_triad` for several triads (from :func:`triad_lap`), their timed laps alternating."""
     before = nb.get_num_threads()
     nb.set_num_threads(threads)
     try:
         # Warm up with the measured lap itself: numba compiles, and the planner computes the cost-to-go field
         # of every goal the lap reaches (once per course and goal, then cached), so the timed laps measure the
         # loop's steady state, as in a campaign's hundreds of laps on one course.
-        triad.run_lap(track, seed=seed)
-        runs, cpu_runs, loads = [], [], [_load_average()]
+        for lap in laps:
+            lap()
+        results = [([], [], [_load_average()]) for _ in laps]
+        dt = 0.1
         for _ in range(repeats):
-            start, cpu_start = time.perf_counter(), time.process_time()
-            trace = triad.run_lap(track, seed=seed)
-            elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
-            ticks = int(trace.active.sum())  # wheelchair-ticks of running laps
-            runs.append(ticks / elapsed)
-            cpu_runs.append(ticks / cpu)
-            loads.append(_load_average())
+            for lap, (runs, cpu_runs, loads) in zip(laps, results, strict=True):
+                ticks, elapsed, cpu, dt = lap()
+                runs.append(ticks / elapsed)
+                cpu_runs.append(ticks / cpu)
+                loads.append(_load_average())
     finally:
         nb.set_num_threads(before)
-    runs.sort()
+    return [_triad_summary(runs, cpu_runs, loads, batch, threads, dt) for runs, cpu_runs, loads in results]
+
+
+def _triad_summary(runs: list[float], cpu_runs: list[float], loads: list, batch: int, threads: int,
+                   dt: float) -> dict:
+    in_order = list(runs)
+    runs = sorted(runs)
     cpu_runs.sort()
     median = runs[len(runs) // 2]
     # On a shared machine the wall clock also counts the time other processes hold the core; the process's
     # CPU time (all its threads) does not, so its rate moves less with the load (it still feels the shared
     # caches and the other hyperthread).
     return {"batch": batch, "threads": threads, "ticks_per_second": median, "ticks_per_second_runs": runs,
-            "real_time_factor": median * trace.dt, "ticks_per_cpu_second": cpu_runs[len(cpu_runs) // 2],
-            "ticks_per_cpu_second_runs": cpu_runs, "load_average": [x for x in loads if x is not None]}
+            "real_time_factor": median * dt, "ticks_per_cpu_second": cpu_runs[len(cpu_runs) // 2],
+            "ticks_per_cpu_second_runs": cpu_runs, "load_average": [x for x in loads if x is not None],
+            "ticks_per_second_runs_in_order": in_order}
 
 
 def _load_average() -> float | None:
@@ -284,21 +354,36 @@ def _load_average() -> float | None:
         return None
 
 
-def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5,
+def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5, course=None,
                 progress: Callable[[str], None] | None = None) -> dict:
     """The closed-loop benchmark (``lad bench triad``): one wheelchair on one core, ``batch`` on all cores,
-    each the median of ``repeats`` timed laps."""
+    each the median of ``repeats`` timed laps. With ``course`` (a course file or a built-in name), one
+    wheelchair on one core on it too, its laps alternating with the test course's, and their ratio."""
     if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
         raise InputError("bench_triad", "repeats", repeats, "a positive integer")
     say = progress or (lambda _msg: None)
     threads = nb.config.NUMBA_NUM_THREADS
-    say("triad: one wheelchair, one core")
-    single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats))
+    on_course = None
+    if course is None:
+        say("triad: one wheelchair, one core")
+        single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats))
+    else:
+        say(f"triad: one wheelchair, one core, the test course and {course} alternately")
+        laps = [triad_lap(batch=1, lap_time=lap_time), triad_lap(batch=1, lap_time=lap_time, course=course)]
+        single, on_course = measure_triads(laps, batch=1, threads=1, repeats=int(repeats))
+        ratios = sorted(c / t for t, c in zip(single["ticks_per_second_runs_in_order"],
+                                               on_course["ticks_per_second_runs_in_order"], strict=True))
+        from lad.world.catalogue import get_course
+
+        the_course = get_course(str(course))
+        on_course |= {"course": the_course.name, "source": str(course), "segments": int(len(the_course.segments)),
+                      "ratio_runs": ratios, "ratio": ratios[len(ratios) // 2]}
     say(f"triad: {batch} wheelchairs, {threads} threads")
     many = measure_triad(batch=batch, threads=threads, lap_time=lap_time, repeats=int(repeats))
     return {"machine": {"cpu": _cpu_name(), "cores": threads, "python": platform.python_version(),
                         "numpy": np.__version__, "numba": nb.__version__},
-            "single": single, "batch": many, "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6}}
+            "single": single, "batch": many, "course": on_course,
+            "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6, "course_share_of_test": 0.5}}
 
 
 def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
@@ -320,6 +405,15 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         rows.insert(2, ("triad, B=1, 1 core, per CPU second", "ticks/s",
                         f"{single['ticks_per_cpu_second']:,.0f} ({runs[0]:,.0f}–{runs[-1]:,.0f})", "", ""))
         loads = single["load_average"] + many["load_average"]
+        on_course = result.get("course")
+        if on_course:
+            target = result["targets"]["course_share_of_test"]
+            runs = on_course["ratio_runs"]
+            rows.insert(3, (f"triad on {on_course['course']} ({on_course['segments']:,} segments), B=1, 1 core",
+                            "ticks/s", f"{on_course['ticks_per_second']:,.0f} ({_span(on_course)})", "", ""))
+            rows.insert(4, (f"triad on {on_course['course']} ÷ on test, run by run", "ratio",
+                            f"{on_course['ratio']:.2f} ({runs[0]:.2f}–{runs[-1]:.2f})", f"≥ {target:.2f}",
+                            _verdict(on_course["ratio"] >= target)))
         if loads:
             rows.append(("load average (1 min) while measured", "", f"{min(loads):.1f}–{max(loads):.1f}",
                          "< 1 for a clean number", ""))

@@ -13,9 +13,10 @@ cell is marked free only when the footprint placed *anywhere in the cell* misses
 rasterised footprint is the Minkowski sum of the (swept) polygon with a square of one cell's half-width on each
 side, tested exactly in the L-infinity norm. Moving to a 4-neighbour cell within a layer, and between a heading
 layer and its rotation layers (wrapping from the last heading to the first), are then all collision-free
-motions, and a union-find over the runs of free cells along each row gives the connected components. A differential drive that can turn in
-place reaches every configuration of its component (it is small-time locally controllable), so goals in one
-component are mutually reachable. Unknown cells and everything beyond the grid count as obstacles.
+motions, and a union-find over the runs of free cells along each row gives the connected components. A
+differential drive that can turn in place reaches every configuration of its component (it is small-time
+locally controllable), so goals in one component are mutually reachable. Unknown cells and everything beyond
+the grid count as obstacles.
 
 The check is conservative: it may call a passage blocked that a perfect driver could just squeeze through
 (by at most about one cell on each side), never the reverse.
