@@ -17,42 +17,12 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from lad.core.intersect import orient as _orient
+from lad.core.intersect import segments_touch
+
 #: [m] added to the circumscribed radius in broad phases: a placed vertex can land a rounding error
 #: farther from the centre than the radius computed in base_link, and must not be skipped.
 BROAD_PHASE_MARGIN = 1e-9
-
-
-@nb.njit(cache=True, inline="always")
-def _orient(ax, ay, bx, by, cx, cy):
-    """Twice the signed area of triangle abc: > 0 when c is left of a→b."""
-    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-
-
-@nb.njit(cache=True, inline="always")
-def _within_box(ax, ay, bx, by, px, py):
-    """True when p lies in the bounding box of segment ab (p assumed collinear with it)."""
-    return min(ax, bx) <= px <= max(ax, bx) and min(ay, by) <= py <= max(ay, by)
-
-
-@nb.njit(cache=True)
-def segments_touch(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
-    """True when segment ab meets segment cd, touching and collinear overlap included."""
-    o1 = _orient(cx, cy, dx, dy, ax, ay)
-    o2 = _orient(cx, cy, dx, dy, bx, by)
-    o3 = _orient(ax, ay, bx, by, cx, cy)
-    o4 = _orient(ax, ay, bx, by, dx, dy)
-    if ((o1 > 0.0 and o2 < 0.0) or (o1 < 0.0 and o2 > 0.0)) and \
-            ((o3 > 0.0 and o4 < 0.0) or (o3 < 0.0 and o4 > 0.0)):
-        return True
-    if o1 == 0.0 and _within_box(cx, cy, dx, dy, ax, ay):
-        return True
-    if o2 == 0.0 and _within_box(cx, cy, dx, dy, bx, by):
-        return True
-    if o3 == 0.0 and _within_box(ax, ay, bx, by, cx, cy):
-        return True
-    if o4 == 0.0 and _within_box(ax, ay, bx, by, dx, dy):
-        return True
-    return False
 
 
 @nb.njit(cache=True, inline="always")

@@ -37,6 +37,8 @@ class MapSource:
         map_server: path of a map_server YAML file (absolute once loaded).
         inline: True when the segments are written in the course file itself.
         resolution: [m / cell] of the grid derived from generated or inline segments.
+        simplify: [m] tolerance the map_server map's traced outlines were simplified with
+            (:func:`lad.world.trace.simplify_outlines`); 0 for the exact outline.
     """
 
     generator: str | None = None
@@ -45,6 +47,7 @@ class MapSource:
     map_server: Path | None = None
     inline: bool = False
     resolution: float = DEFAULT_RESOLUTION
+    simplify: float = 0.0
 
     @property
     def kind(self) -> str:

@@ -8,7 +8,9 @@ Format (every field but ``description`` and ``tracks`` is required)::
       generator: corridor_rooms   #   a procedural layout: generator, seed, and parameters
       seed: 3                     #   that differ from the generator's defaults
       width: 20.0
-    # map: {map_server: maps/lab.yaml}             a ROS map_server map, relative to this file
+    # map: {map_server: maps/lab.yaml}             a ROS map_server map, relative to this file; optional
+    #                                              simplify: TOL [m] (at most one cell) for fewer segments
+    #                                              whose obstacles only grow (no gap through a wall)
     # map: {segments: [[0, 0, 4, 0], ...], resolution: 0.05}   closed outlines written inline [m]
     goals:                        # id -> [x, y, yaw] [m, m, rad], or {pose: [x, y, yaw], label: text}
       1: {pose: [2.5, 3.0, 1.5708], label: office 3}
@@ -34,7 +36,7 @@ import yaml
 from lad.core.errors import CourseError
 from lad.world.course import DEFAULT_RESOLUTION, Course, MapSource
 from lad.world.grid import OccupancyGrid
-from lad.world.trace import check_closed, trace_outlines
+from lad.world.trace import check_closed, simplify_outlines, trace_outlines
 
 TOP_FIELDS = ("name", "description", "map", "goals", "tracks")
 REQUIRED_FIELDS = ("name", "map", "goals")
@@ -124,7 +126,7 @@ def _read_map(spec: Any, source: str, base_dir: Path) -> tuple[np.ndarray, Occup
     if form == "map_server":
         from lad.world.mapserver import load_map
 
-        _only(spec, ("map_server",), source)
+        _only(spec, ("map_server", "simplify"), source)
         value = spec["map_server"]
         if not isinstance(value, str) or not value:
             raise CourseError(source, "map.map_server", value, "the path of a map_server YAML file")
@@ -133,9 +135,17 @@ def _read_map(spec: Any, source: str, base_dir: Path) -> tuple[np.ndarray, Occup
             raise CourseError(source, "map.map_server", value, "an existing map_server YAML file",
                               f"{map_path} not found")
         grid = load_map(map_path)
+        tolerance = spec.get("simplify", 0.0)
+        if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) \
+                or not 0.0 <= tolerance <= grid.resolution * (1 + 1e-9):
+            raise CourseError(source, "map.simplify", tolerance,
+                              f"a tolerance in metres from 0 (the exact outline) to one cell, {grid.resolution:g}")
         segments = trace_outlines(grid)
+        if tolerance > 0:
+            segments = simplify_outlines(segments, float(tolerance))
         check_closed(segments, map_path)
-        return segments, grid, MapSource(map_server=map_path, resolution=grid.resolution)
+        return segments, grid, MapSource(map_server=map_path, resolution=grid.resolution,
+                                         simplify=float(tolerance))
     _only(spec, ("segments", "resolution"), source)
     resolution = spec.get("resolution", DEFAULT_RESOLUTION)
     if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
@@ -243,6 +253,8 @@ def course_to_dict(course: Course, *, map_path: Path | None = None, base_dir: Pa
     if map_path is not None or src.kind == "map_server":
         target = Path(map_path if map_path is not None else src.map_server).resolve()
         map_spec: dict[str, Any] = {"map_server": os.path.relpath(target, base_dir.resolve())}
+        if src.kind == "map_server" and src.simplify > 0:
+            map_spec["simplify"] = float(src.simplify)
     elif src.kind == "generator":
         map_spec = {"generator": src.generator, "seed": int(src.seed), **dict(src.params)}
     else:

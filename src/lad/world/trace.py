@@ -19,6 +19,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from lad.core.errors import CourseError
+from lad.core.intersect import segments_touch
+from lad.core.segment_index import build_segment_index, segments_near
 from lad.world.grid import OCCUPIED, UNKNOWN, OccupancyGrid
 
 # Directions of cell-edge steps, in counter-clockwise order: a left turn is (d + 1) % 4.
@@ -160,6 +162,119 @@ def _emit_loop(stack: np.ndarray, first: int, top: int, vw: int, out: np.ndarray
             n_out += 1
             start = cur
     return n_out
+
+
+def simplify_outlines(segments: np.ndarray, tolerance: float) -> np.ndarray:
+    """Fewer segments for traced outlines, moving them at most ``tolerance`` [m] and only into free space.
+
+    Each loop of :func:`trace_outlines`' output (segments in travel order, obstacle on the left) keeps its
+    first vertex and is walked greedily: a chord from the current vertex replaces the run of segments up to
+    the farthest vertex such that every vertex it skips lies within ``tolerance`` of it and on its left (the
+    obstacle's side) or on it. The chord then runs through free space or along the old outline, so each
+    obstacle only grows: a ray or a footprint that met an obstacle before still meets one (nothing opens a gap
+    through a wall). A loop whose chords would cross one another (possible across gaps narrower than twice
+    the tolerance) keeps its traced segments. ``tolerance = 0`` merges only collinear runs: the tracer's
+    output itself.
+
+    Args:
+        segments: ``(N, 4)`` [m] loops as :func:`trace_outlines` returns them.
+        tolerance: [m] how far a skipped vertex may lie from its chord, >= 0 (at most a cell is sensible).
+
+    Returns:
+        ``(N', 4)`` float64, ``N' <= N``, loop by loop in travel order, obstacle on the left.
+    """
+    segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
+    if not (np.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance = {tolerance!r}: expected a distance >= 0 in metres")
+    if len(segments) == 0 or tolerance == 0:
+        return segments.copy()
+    starts = np.flatnonzero(np.r_[True, np.any(segments[1:, 0:2] != segments[:-1, 2:4], axis=1)])
+    loop_starts = np.r_[starts, len(segments)].astype(np.int64)
+    out, loop_of, n = _simplify_loops(segments, loop_starts, float(tolerance))
+    out, loop_of = out[:n], loop_of[:n]
+    bad = _self_crossing_loops(build_segment_index(out), loop_of, len(loop_starts) - 1)
+    if not bad.any():
+        return out
+    keep = ~bad[loop_of]
+    parts, order = [], []
+    for k in np.flatnonzero(bad):  # those loops as traced
+        parts.append(segments[loop_starts[k]:loop_starts[k + 1]])
+        order.append(k)
+    merged = np.vstack([out[keep]] + parts)
+    rank = np.concatenate([loop_of[keep], np.repeat(order, [len(p) for p in parts]).astype(np.int64)])
+    return np.ascontiguousarray(merged[np.argsort(rank, kind="stable")])
+
+
+@nb.njit(cache=True)
+def _simplify_loops(segments, loop_starts, tolerance):
+    """The greedy chords of every loop (see :func:`simplify_outlines`): ``(segments, loop of each, count)``."""
+    out = np.empty_like(segments)
+    loop_of = np.empty(segments.shape[0], dtype=np.int64)
+    n = 0
+    for k in range(loop_starts.shape[0] - 1):
+        a, b = loop_starts[k], loop_starts[k + 1]
+        m = b - a  # vertices of the loop: the segments' starts; vertex m is vertex 0 again
+        i = 0
+        while i < m:
+            xi, yi = segments[a + i, 0], segments[a + i, 1]
+            best = i + 1
+            j = i + 2
+            while j <= m:
+                xj, yj = (segments[a + j, 0], segments[a + j, 1]) if j < m else (segments[a, 0], segments[a, 1])
+                ex, ey = xj - xi, yj - yi
+                length = np.sqrt(ex * ex + ey * ey)
+                if length == 0.0:
+                    break
+                ok = True
+                for q in range(i + 1, j):
+                    px, py = segments[a + q, 0] - xi, segments[a + q, 1] - yi
+                    side = ex * py - ey * px  # > 0: the vertex is left of the chord
+                    if side < -1e-12 * length or side > tolerance * length:
+                        ok = False
+                        break
+                if not ok:
+                    break
+                best = j
+                j += 1
+            xj, yj = (segments[a + best, 0], segments[a + best, 1]) if best < m else (segments[a, 0], segments[a, 1])
+            out[n, 0], out[n, 1], out[n, 2], out[n, 3] = xi, yi, xj, yj
+            loop_of[n] = k
+            n += 1
+            i = best
+    return out, loop_of, n
+
+
+@nb.njit(cache=True)
+def _self_crossing_loops(index, loop_of, n_loops):
+    """Loops whose segments touch anywhere but where consecutive ones meet (or that double back)."""
+    segments = index.segments
+    bad = np.zeros(n_loops, dtype=np.bool_)
+    n = segments.shape[0]
+    near = np.empty(index.items.shape[0], dtype=np.int64)  # (room for every entry of every cell)
+    for i in range(n):
+        k = loop_of[i]
+        if bad[k]:
+            continue
+        ax, ay, bx, by = segments[i, 0], segments[i, 1], segments[i, 2], segments[i, 3]
+        cx, cy = 0.5 * (ax + bx), 0.5 * (ay + by)
+        reach = 0.5 * np.sqrt((bx - ax) ** 2 + (by - ay) ** 2) + 1e-9
+        count = segments_near(index, cx, cy, reach, near)
+        for q in range(count):
+            j = near[q]
+            if j <= i or loop_of[j] != k:
+                continue
+            dx, dy, ex, ey = segments[j, 0], segments[j, 1], segments[j, 2], segments[j, 3]
+            follows = (bx == dx and by == dy) or (ex == ax and ey == ay)
+            if follows:
+                # Consecutive: they meet at one end; doubling back along the same line is a crossing.
+                ux, uy, vx, vy = bx - ax, by - ay, ex - dx, ey - dy
+                if ux * vy - uy * vx == 0.0 and ux * vx + uy * vy < 0.0:
+                    bad[k] = True
+                continue
+            if segments_touch(ax, ay, bx, by, dx, dy, ex, ey):
+                bad[k] = True
+                break
+    return bad
 
 
 def _as_segments(segments, source) -> np.ndarray:
