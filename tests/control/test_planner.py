@@ -374,3 +374,20 @@ def test_replanner_replans_once_per_period_or_on_a_new_goal():
     replanner.reset()
     with pytest.raises(NoPathError):
         replanner.update(2.1, [-5.0, -5.0, 0.0], b)
+
+
+def test_field_cache_keeps_within_its_memory_budget_and_plans_the_same():
+    # A large map's fields are 8 bytes a cell: the cache keeps only as many as its budget holds, and a field
+    # dropped and computed again gives the same plans.
+    course = get_course("test")
+    footprint = get_spec("arta").footprint
+    goals = np.array([g.as_array() for g in course.goals.values()])
+    per_field = 8 * course.grid.shape[0] * course.grid.shape[1] / 1e6  # [MB]
+    small = Planner(course.grid, footprint, PlannerConfig(max_cached_megabytes=2.5 * per_field))
+    large = Planner(course.grid, footprint)
+    assert small.field_capacity == 2 and large.field_capacity == min(64, int(128.0 // per_field))
+    small.precompute(goals)
+    assert len(small._fields) == 2
+    for start, goal in zip(goals, np.roll(goals, 1, axis=0), strict=True):
+        np.testing.assert_array_equal(small.plan(start, goal), large.plan(start, goal))
+        assert len(small._fields) <= 2

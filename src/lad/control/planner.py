@@ -80,6 +80,8 @@ class PlannerConfig:
         shortcut_tolerance: a shortcut may cost this fraction more than the stretch of path it replaces.
         shortcut_patience: [cells] how far past the last acceptable shortcut end the search keeps looking.
         max_cached_fields: goal fields kept (least recently used dropped first); a course has ~10-20 goals.
+        max_cached_megabytes: [MB] and no more fields than fit in this (a field is 8 bytes a cell: 32 MB on a
+            2,000 x 2,000 map, where the cache then holds 4; 1.3 MB on the 20 m test course, all 64).
     """
 
     costmap: CostmapConfig = field(default_factory=CostmapConfig)
@@ -89,6 +91,7 @@ class PlannerConfig:
     shortcut_tolerance: float = 0.0
     shortcut_patience: int = 10  # [cells]
     max_cached_fields: int = 64
+    max_cached_megabytes: float = 128.0  # [MB]
 
     def __post_init__(self) -> None:
         if not isinstance(self.costmap, CostmapConfig):
@@ -96,7 +99,8 @@ class PlannerConfig:
         checks = (("cost_weight", self.cost_weight >= 0.0, "a weight >= 0"),
                   ("waypoint_spacing", self.waypoint_spacing > 0.0, "a positive distance in metres"),
                   ("start_tolerance", self.start_tolerance >= 0.0, "a distance >= 0 in metres"),
-                  ("shortcut_tolerance", self.shortcut_tolerance >= 0.0, "a fraction >= 0"))
+                  ("shortcut_tolerance", self.shortcut_tolerance >= 0.0, "a fraction >= 0"),
+                  ("max_cached_megabytes", self.max_cached_megabytes > 0.0, "a positive size in megabytes"))
         for name, ok, expected in checks:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
@@ -233,13 +237,21 @@ class Planner:
             raise NoPathError(None, goal_xy, "the goal is too close to obstacles for the footprint")
         goal_field = GoalField(values, key, self.costmap, self.config.cost_weight)
         self._fields[key] = goal_field
-        while len(self._fields) > self.config.max_cached_fields:
+        while len(self._fields) > self.field_capacity:
             self._fields.popitem(last=False)
         return goal_field
 
+    @property
+    def field_capacity(self) -> int:
+        """How many goal fields the cache keeps: ``max_cached_fields``, fewer where they would take more than
+        ``max_cached_megabytes`` (at least one)."""
+        per_field = 8.0 * self.grid.shape[0] * self.grid.shape[1] / 1e6  # [MB] float64 values
+        return max(1, min(self.config.max_cached_fields, int(self.config.max_cached_megabytes // per_field)))
+
     def precompute(self, goals) -> None:
-        """Compute and cache the fields of goals ``(G, 3)`` (e.g. ``course.goal_array()``) up front."""
-        for goal in np.atleast_2d(np.asarray(goals, dtype=np.float64)):
+        """Compute and cache the fields of goals ``(G, 3)`` (e.g. ``course.goal_array()``) up front, as many as
+        the cache keeps (:attr:`field_capacity`; the others are computed when first asked for)."""
+        for goal in np.atleast_2d(np.asarray(goals, dtype=np.float64))[:self.field_capacity]:
             self.goal_field(goal)
 
     # -- plans -------------------------------------------------------------------------------------------

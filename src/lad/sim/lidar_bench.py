@@ -16,6 +16,7 @@ import numba as nb
 import numpy as np
 
 from lad.core.geometry import points_in_polygon, rectangle, solid_outline
+from lad.core.segment_index import build_segment_index
 from lad.sim.lidar_sweep import cast_scans
 
 WALL = 0.1  # [m] wall thickness
@@ -129,10 +130,11 @@ def measure_lidar_rays_per_second(segments, n_scans: int = 4096, *, origins=None
     origins = np.ascontiguousarray(origins, dtype=np.float64)
     increment = 2.0 * math.pi / n_beams
     chunks = [origins[i:i + batch] for i in range(0, len(origins), batch)]
+    index = build_segment_index(segments)  # once, as a simulator does
 
     def run():
         for chunk in chunks:
-            cast_scans(segments, chunk, 0.0, increment, n_beams, range_max)
+            cast_scans(index, chunk, 0.0, increment, n_beams, range_max)
 
     single, multi, threads = _single_and_all_threads(run, repeats)
     rays = len(origins) * n_beams
