@@ -373,3 +373,60 @@ def train(
                  "mean ± sd over the sweep's seeds.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRAIN, _MARK_END_TRAIN))
         console.print(f"recorded in {record_to}")
+
+
+_MARK_BEGIN_MEMORY, _MARK_END_MEMORY = "<!-- bench:memory:begin -->", "<!-- bench:memory:end -->"
+
+
+def peak_rss(argv: list[str]) -> tuple[int, float, int]:
+    """Run ``argv`` to its end: ``(exit code, peak resident set size [MB], wall seconds)`` (Linux: the child's
+    ``ru_maxrss`` from ``wait4``)."""
+    import os
+    import subprocess
+    import time
+
+    start = time.perf_counter()
+    child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(child.pid, 0)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    return child.returncode, usage.ru_maxrss / 1024.0, time.perf_counter() - start
+
+
+@app.command("memory")
+def memory(
+    course: str = typer.Option(..., help="A course YAML file (e.g. from lad world slam-building) or a built-in "
+                               "name."),
+    lap_time: float = typer.Option(30.0, help="Seconds of the lap lad drive drives."),
+    budget: float = typer.Option(600.0, help="[MB] the peak each command must stay under."),
+    record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
+) -> None:
+    """Peak memory (resident set size) of `lad world check COURSE` and a one-lap `lad drive` on it, each in a
+    process of its own.
+
+    Example: lad world slam-building --out out/slam && lad bench memory --course out/slam/course.yaml
+    """
+    import sys
+    import tempfile
+
+    console = Console(stderr=True)
+    lad = [sys.executable, "-m", "lad.apps.cli"]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        commands = [("lad world check", lad + ["world", "check", course]),
+                    ("lad drive, 1 lap", lad + ["drive", "--course", course, "--laps", "1", "--max-lap-time",
+                                                str(lap_time), "--out", tmp])]
+        for label, argv in commands:
+            with console.status(f"benchmarking: {label}"):
+                code, mb, seconds = peak_rss(argv)
+            if code != 0:
+                raise typer.Exit(code)
+            rows.append((f"{label} ({seconds:.0f} s)", "MB peak RSS", f"{mb:,.0f}", f"≤ {budget:,.0f}",
+                         "met" if mb <= budget else "MISSED"))
+    Console().print(_report_table(rows, title=f"lad bench memory: {course}", title_justify="left"))
+    if record_to is not None:
+        import os
+
+        lines = [f"Measured {date.today().isoformat()} with `lad bench memory --course {course}`, load average "
+                 f"{os.getloadavg()[0]:.1f}.", ""]
+        _record_rows(lines, rows, record_to, (_MARK_BEGIN_MEMORY, _MARK_END_MEMORY))
+        console.print(f"recorded in {record_to}")

@@ -33,15 +33,18 @@ ONE_CELL_BELOW = 1000  # a course of fewer segments gets one cell: every query s
 class SegmentIndex(NamedTuple):
     """Segments ``(N, 4)`` and the grid of cells listing them: a record numba kernels take as one argument.
 
-    Only arrays, so a kernel called from Python can take the four of them (``*index``) and rebuild the record
+    Only arrays, so a kernel called from Python can take the five of them (``*index``) and rebuild the record
     inside (``SegmentIndex(*arrays)``): numba types a tuple argument in Python at every call, several µs.
     """
 
     segments: np.ndarray  # (N, 4) float64 [x0, y0, x1, y1] [m], C-contiguous
-    frame: np.ndarray  # (5,) float64 [x0, y0, cell, nx, ny]: cell (0, 0)'s lower-left corner [m], cell side [m],
-    #                    columns and rows
+    frame: np.ndarray  # (7,) float64 [x0, y0, cell, nx, ny, finite, slots]: cell (0, 0)'s lower-left corner [m],
+    #                    cell side [m], columns, rows, 1.0 when every coordinate is finite (else 0.0: checked once
+    #                    here, so the kernels need not read every segment at each call), and the slots' count
     starts: np.ndarray  # (nx * ny + 1,) int64: cell k = row * nx + col lists items[starts[k]:starts[k + 1]]
     items: np.ndarray  # (M,) int64 segment ids
+    slots: np.ndarray  # (N,) int64: for a segment listed in several cells its slot 0..S-1 (a query marks the
+    #                    segments it has seen in S entries), -1 for a segment in one cell only
 
     @property
     def cell(self) -> float:
@@ -67,16 +70,22 @@ def build_segment_index(segments, cell: float | None = None) -> SegmentIndex:
         cell = CELL if len(segments) >= ONE_CELL_BELOW else _extent(segments)
     if not (math.isfinite(cell) and cell > 0):
         raise ValueError(f"cell = {cell!r}: expected a positive cell size in metres")
-    if len(segments) == 0 or not np.isfinite(segments).all():
+    finite = bool(np.isfinite(segments).all())
+    if len(segments) == 0 or not finite:
         # No segment (or non-finite ones, which the callers refuse): one empty cell.
-        return SegmentIndex(segments, np.array([0.0, 0.0, float(cell), 1.0, 1.0]), np.zeros(2, dtype=np.int64),
-                            np.zeros(0, dtype=np.int64))
+        return SegmentIndex(segments, np.array([0.0, 0.0, float(cell), 1.0, 1.0, float(finite), 0.0]),
+                            np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                            np.full(len(segments), -1, dtype=np.int64))
     xs, ys = segments[:, [0, 2]], segments[:, [1, 3]]
     x0, y0 = float(xs.min()) - 0.5 * cell, float(ys.min()) - 0.5 * cell
     nx = int(math.floor((float(xs.max()) - x0) / cell)) + 2
     ny = int(math.floor((float(ys.max()) - y0) / cell)) + 2
     starts, items = _fill(segments, x0, y0, float(cell), nx, ny)
-    return SegmentIndex(segments, np.array([x0, y0, float(cell), float(nx), float(ny)]), starts, items)
+    listed = np.bincount(items, minlength=len(segments))  # (N,) cells each segment is listed in
+    several = listed > 1
+    slots = np.where(several, np.cumsum(several) - 1, -1).astype(np.int64)
+    frame = np.array([x0, y0, float(cell), float(nx), float(ny), 1.0, float(np.count_nonzero(several))])
+    return SegmentIndex(segments, frame, starts, items, slots)
 
 
 def _extent(segments: np.ndarray) -> float:

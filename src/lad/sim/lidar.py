@@ -207,15 +207,15 @@ def _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_bac
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, frame, starts, items, poses, scanners, spans, beams, beam_index, keys, cull_back_faces,
-                raw, merged, identity_merge):
-    index = SegmentIndex(segments, frame, starts, items)
-    if not (all_finite(segments) and all_finite(poses)):
+def _rig_serial(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, keys,
+                cull_back_faces, raw, merged, identity_merge):
+    index = SegmentIndex(segments, frame, starts, items, slots)
+    if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
-    stamps, stamp = np.zeros(index.segments.shape[0], dtype=np.uint8), 0
+    stamps, stamp = np.zeros(int(frame[6]), dtype=np.uint8), 0
     for b in range(raw.shape[0]):
         stamp = _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                          identity_merge, dirx, diry, stamps, stamp)
@@ -223,16 +223,16 @@ def _rig_serial(segments, frame, starts, items, poses, scanners, spans, beams, b
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, frame, starts, items, poses, scanners, spans, beams, beam_index, keys, cull_back_faces,
-                  raw, merged, identity_merge):
-    index = SegmentIndex(segments, frame, starts, items)
-    if not (all_finite(segments) and all_finite(poses)):
+def _rig_parallel(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, keys,
+                  cull_back_faces, raw, merged, identity_merge):
+    index = SegmentIndex(segments, frame, starts, items, slots)
+    if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     for b in nb.prange(raw.shape[0]):
         dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
-        stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+        stamps = np.zeros(int(frame[6]), dtype=np.uint8)
         _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
                  identity_merge, dirx, diry, stamps, 0)
     return True

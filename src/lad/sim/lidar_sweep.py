@@ -43,7 +43,6 @@ _ANGLE_SLACK = 1e-5
 # An origin closer to a segment's endpoint than this fraction of the segment's length tests all the beams the
 # segment could reach: there the u tolerance alone can move a hit by more than _ANGLE_SLACK.
 _NEAR_ENDPOINT = 1e-6
-_FEW = 4  # a cell holding this many segments or fewer is tested without looking whether it is hidden
 
 
 @nb.njit(cache=True, inline="always")
@@ -136,13 +135,14 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
     first. A cell is skipped when it is farther than ``range_max``, or when every cast beam that can pass
     through it already reads less than the cell's distance (no segment in it can give a nearer hit: a hit's
     range is at least the distance to the cell). The sweep stops at the first ring nearer than which every
-    cast beam has already hit. A segment is tested once per scan (``stamps (N,)`` uint8 marks the segments
-    tested with ``stamp``, which must differ from every value ``stamps`` holds for them); its test is
+    cast beam has already hit. A segment is tested once per scan (``stamps (S,)`` uint8 marks the segments
+    listed in several cells, by their slot, tested with ``stamp``, which must differ from every value
+    ``stamps`` holds); its test is
     :func:`sweep_beams`' own, so a beam reads the same minimum over the same candidates.
 
     Args:
         index: the segments and their grid.
-        stamps: (N,) uint8 scratch; stamp: the value marking this scan (1..255).
+        stamps: (S,) uint8 scratch, S the index's slots; stamp: the value marking this scan (1..255).
         The other arguments as in :func:`sweep_beams`.
     """
     x0, y0, cell, nx, ny = grid_frame(index)
@@ -151,6 +151,7 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
     r0 = int(math.floor((oy - y0) / cell))
     rings = int(math.ceil(range_max / cell)) + 1
     check = 2  # the next ring at which to look whether every beam has hit already
+    farthest = np.inf  # [m] at least the longest reading of any cast beam (readings only ever shorten)
     for ring in range(rings + 1):
         if ring == check:
             # Every cell of this ring is at least (ring - 1) cells away: once every cast beam is nearer, stop.
@@ -171,7 +172,8 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
                     k = r * nx + c
                     if starts[k] < starts[k + 1]:
                         _sweep_cell(index, k, x0 + c * cell, y0 + r * cell, ox, oy, yaw, dirx, diry, angle_min,
-                                    angle_increment, range_max, cull_back_faces, first, last, best, stamps, stamp)
+                                    angle_increment, range_max, cull_back_faces, first, last, best, stamps, stamp,
+                                    farthest)
                 if ring == 0:
                     break
                 c += c_step
@@ -179,10 +181,10 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
-                cull_back_faces, first, last, best, stamps, stamp):
+                cull_back_faces, first, last, best, stamps, stamp, farthest):
     """Test the segments of cell ``k`` (lower-left corner ``(bx0, by0)`` [m]) not yet tested, unless the cell
-    is out of range or, holding more than a few segments, hidden behind what every beam through it has
-    already hit (for a few, the test costs no more than the look)."""
+    is out of range or hidden behind what every beam through it has already hit (``farthest`` [m] bounds the
+    longest reading of any beam)."""
     cell = index.frame[2]
     half_diagonal = cell * (0.5 * math.sqrt(2.0))
     period = _TWO_PI / angle_increment
@@ -192,12 +194,12 @@ def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_in
     dx = max(bx0 - ox, 0.0, ox - (bx0 + cell))
     dy = max(by0 - oy, 0.0, oy - (by0 + cell))
     distance = math.sqrt(dx * dx + dy * dy)  # [m] from the scanner to the cell
-    if distance > reach:
+    if distance > reach or farthest < distance * (1.0 - 1e-9) - 1e-12:  # out of range, or behind every hit
         return
     mx = bx0 + 0.5 * cell - ox
     my = by0 + 0.5 * cell - oy
     centre = math.sqrt(mx * mx + my * my)
-    if index.starts[k + 1] - index.starts[k] > _FEW and centre > half_diagonal * (1.0 + 1e-9) + 1e-12:
+    if centre > half_diagonal * (1.0 + 1e-9) + 1e-12:
         # The beams through the cell lie within asin(half diagonal / centre distance) of its centre's bearing.
         half = math.asin(min(half_diagonal / centre, 1.0)) + _ANGLE_SLACK
         lo = fast_atan2(my, mx) - half - base
@@ -216,9 +218,11 @@ def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_in
     segments = index.segments
     for q in range(index.starts[k], index.starts[k + 1]):
         i = index.items[q]
-        if stamps[i] == stamp:
-            continue
-        stamps[i] = stamp
+        slot = index.slots[i]
+        if slot >= 0:  # listed in other cells too: test it once
+            if stamps[slot] == stamp:
+                continue
+            stamps[slot] = stamp
         _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
                        cull_back_faces, first, last, best)
 
@@ -308,12 +312,12 @@ def _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle
 
 
 @nb.njit(cache=True)
-def _cast_scans_serial(segments, frame, starts, items, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min,
-                       angle_increment, range_max, cull_back_faces, out):
-    index = SegmentIndex(segments, frame, starts, items)
+def _cast_scans_serial(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
+                       angle_min, angle_increment, range_max, cull_back_faces, out):
+    index = SegmentIndex(segments, frame, starts, items, slots)
     dirx = np.empty(beam_cos.shape[0])
     diry = np.empty(beam_cos.shape[0])
-    stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+    stamps = np.zeros(int(frame[6]), dtype=np.uint8)
     stamp = 0
     for b in range(origins.shape[0]):
         stamp = next_stamp(stamps, stamp)
@@ -322,13 +326,13 @@ def _cast_scans_serial(segments, frame, starts, items, origins, cos_yaw, sin_yaw
 
 
 @nb.njit(cache=True, parallel=True)
-def _cast_scans_parallel(segments, frame, starts, items, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
+def _cast_scans_parallel(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
                          angle_min, angle_increment, range_max, cull_back_faces, out):
-    index = SegmentIndex(segments, frame, starts, items)
+    index = SegmentIndex(segments, frame, starts, items, slots)
     for b in nb.prange(origins.shape[0]):
         dirx = np.empty(beam_cos.shape[0])
         diry = np.empty(beam_cos.shape[0])
-        stamps = np.zeros(index.segments.shape[0], dtype=np.uint8)
+        stamps = np.zeros(int(frame[6]), dtype=np.uint8)
         _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
                          range_max, cull_back_faces, out, b, dirx, diry, stamps, 1)
 
