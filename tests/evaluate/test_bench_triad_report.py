@@ -48,3 +48,16 @@ def test_bench_triad_refuses_a_non_positive_repeat_count():
 
     with pytest.raises(InputError, match="repeats"):
         bench_triad(repeats=0)
+
+
+def test_the_triad_table_compares_a_course_with_the_test_course():
+    single = _run(1, 1, [2000.0, 2500.0, 2600.0], [3000.0, 3100.0, 3300.0], [0.5])
+    course = _run(1, 1, [900.0, 1000.0, 1100.0], [1400.0, 1600.0, 1700.0], [0.5]) | {
+        "course": "slam-building", "segments": 147770, "ratio_runs": [0.36, 0.4, 0.5], "ratio": 0.4}
+    result = {"single": single, "batch": _run(64, 2, [7000.0] * 3, [4000.0] * 3, [0.6]), "course": course,
+              "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6, "course_share_of_test": 0.5}}
+    rows = {(measure, unit): (value, target, verdict) for measure, unit, value, target, verdict
+            in format_triad_report(result)}
+    assert rows[("triad on slam-building (147,770 segments), B=1, 1 core", "ticks/s")][0] == "1,000 (900–1,100)"
+    assert rows[("triad on slam-building ÷ on test, run by run", "ratio")] == ("0.40 (0.36–0.50)", "≥ 0.50", "MISSED")
+    assert rows[("triad on slam-building ÷ on test, per CPU second (medians)", "ratio")] == ("0.52", "≥ 0.50", "met")

@@ -414,6 +414,9 @@ def format_triad_report(result: dict) -> list[tuple[str, str, str, str, str]]:
             rows.insert(4, (f"triad on {on_course['course']} ÷ on test, run by run", "ratio",
                             f"{on_course['ratio']:.2f} ({runs[0]:.2f}–{runs[-1]:.2f})", f"≥ {target:.2f}",
                             _verdict(on_course["ratio"] >= target)))
+            cpu_ratio = on_course["ticks_per_cpu_second"] / single["ticks_per_cpu_second"]
+            rows.insert(5, (f"triad on {on_course['course']} ÷ on test, per CPU second (medians)", "ratio",
+                            f"{cpu_ratio:.2f}", f"≥ {target:.2f}", _verdict(cpu_ratio >= target)))
         if loads:
             rows.append(("load average (1 min) while measured", "", f"{min(loads):.1f}–{max(loads):.1f}",
                          "< 1 for a clean number", ""))
