@@ -389,7 +389,7 @@ def peak_rss(argv: list[str]) -> tuple[int, float, int]:
     child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)
     child.returncode = os.waitstatus_to_exitcode(status)
-    return child.returncode, usage.ru_maxrss / 1024.0, time.perf_counter() - start
+    return child.returncode, usage.ru_maxrss * 1024 / 1e6, time.perf_counter() - start  # (ru_maxrss in KiB)
 
 
 @app.command("memory")
