@@ -385,7 +385,7 @@ def test_field_cache_keeps_within_its_memory_budget_and_plans_the_same():
     per_field = 8 * course.grid.shape[0] * course.grid.shape[1] / 1e6  # [MB]
     small = Planner(course.grid, footprint, PlannerConfig(max_cached_megabytes=2.5 * per_field))
     large = Planner(course.grid, footprint)
-    assert small.field_capacity == 2 and large.field_capacity == min(64, int(128.0 // per_field))
+    assert small.field_capacity == 2 and large.field_capacity == min(64, int(64.0 // per_field))
     small.precompute(goals)
     assert len(small._fields) == 2
     for start, goal in zip(goals, np.roll(goals, 1, axis=0), strict=True):

@@ -81,7 +81,7 @@ class PlannerConfig:
         shortcut_patience: [cells] how far past the last acceptable shortcut end the search keeps looking.
         max_cached_fields: goal fields kept (least recently used dropped first); a course has ~10-20 goals.
         max_cached_megabytes: [MB] and no more fields than fit in this (a field is 8 bytes a cell: 32 MB on a
-            2,000 x 2,000 map, where the cache then holds 4; 1.3 MB on the 20 m test course, all 64).
+            2,000 x 2,000 map, where the cache then holds 2; 1.3 MB on the 20 m test course: 50).
     """
 
     costmap: CostmapConfig = field(default_factory=CostmapConfig)
@@ -91,7 +91,7 @@ class PlannerConfig:
     shortcut_tolerance: float = 0.0
     shortcut_patience: int = 10  # [cells]
     max_cached_fields: int = 64
-    max_cached_megabytes: float = 128.0  # [MB]
+    max_cached_megabytes: float = 64.0  # [MB]
 
     def __post_init__(self) -> None:
         if not isinstance(self.costmap, CostmapConfig):
