@@ -25,6 +25,10 @@ from matplotlib.patches import FancyArrowPatch  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
 
+# A course of more segments (a traced SLAM map of a whole building) is drawn from its filled cells only: its
+# outlines are finer than the picture's pixels, and matplotlib's 150,000 lines took ~300 MB to draw.
+OUTLINE_LIMIT = 20_000
+
 from lad.world.course import Course  # noqa: E402
 
 TRACK_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
@@ -73,7 +77,8 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
     if o.yaw:
         image.set_transform(Affine2D().rotate_around(o.x, o.y, o.yaw) + ax.transData)
     seg = course.segments
-    ax.add_collection(LineCollection(seg.reshape(-1, 2, 2), colors="black", linewidths=0.6, zorder=1))
+    if len(seg) <= OUTLINE_LIMIT:
+        ax.add_collection(LineCollection(seg.reshape(-1, 2, 2), colors="black", linewidths=0.6, zorder=1))
     size = max(width, height)
     if tracks and course.tracks:
         _draw_tracks(ax, course, size)
