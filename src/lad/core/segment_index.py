@@ -92,7 +92,8 @@ def _extent(segments: np.ndarray) -> float:
     """[m] a cell side that holds every segment in one cell (at least 1 m)."""
     if len(segments) == 0 or not np.isfinite(segments).all():
         return 1.0
-    return max(1.0, 2.0 * float(np.ptp(segments[:, [0, 2]])), 2.0 * float(np.ptp(segments[:, [1, 3]])))
+    # (x0 lies half a cell below the lowest coordinate: with 4x the extent every segment is in cell (0, 0))
+    return max(1.0, 4.0 * float(np.ptp(segments[:, [0, 2]])), 4.0 * float(np.ptp(segments[:, [1, 3]])))
 
 
 @nb.njit(cache=True)
