@@ -11,12 +11,13 @@ import pytest
 import torch
 
 from lad.apps.cli import main
+from lad.learn.backend_torch import batch_loss, predict
 from lad.learn.batches import epoch_batches, gather
 from lad.learn.glad import GladNet
 from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import load_training_data
 from lad.learn.reference import reference_loss, reference_predict, train_reference
-from lad.learn.train import TrainConfig, batch_loss, predict, train_glad, train_samples
+from lad.learn.train import TrainConfig, train_glad, train_samples
 
 SMALL = GladConfig(conv_filters=(8, 16, 16), conv_kernels=(9, 5, 3), scan_hidden=24, driver_hidden=8, dense=(32,),
                    dropout=0.1)
@@ -46,7 +47,7 @@ def test_the_training_loss_and_gradients_equal_the_reference_loops_on_a_batch(da
                           run_length=run_length)[0]
     batch = gather(train, chunk)
     if run_length > 1:
-        assert len(batch.frames) < batch.windows.numel() / 4  # the frames are shared, not copied per window
+        assert len(batch.frames) < batch.windows.size / 4  # the frames are shared, not copied per window
     new_loss, new_grads = _loss_and_gradients(model, lambda: batch_loss(model, batch))
     ref_loss, ref_grads = _loss_and_gradients(model, lambda: reference_loss(model, train, chunk))
     assert new_loss == pytest.approx(ref_loss, rel=1e-5)
@@ -108,18 +109,26 @@ def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_pat
     record = tmp_path / "benchmarks.md"
     record.write_text("# Benchmarks\n\nkept\n")
     assert main(["bench", "train", "--dataset", str(small_dataset), "--epochs", "1", "--seeds", "2",
-                 "--workers", "2", "--max-train-samples", "300", "--json", "--record", str(record)]) in (0, None)
+                 "--workers", "2", "--max-train-samples", "300", "--batch-size", "32", "--json",
+                 "--record", str(record)]) in (0, None)
     result = json.loads(capsys.readouterr().out)
     assert result["dataset"]["train_samples"] == 300 and not result["dataset"]["recorded"]
-    for path in ("reference", "new"):
+    assert result["paths"] == ["reference", "torch", "jax"]
+    for path in result["paths"]:
         for kind, models in (("one_model", 1), ("sweep", 2)):
             entry = result[path][kind]
             assert entry["models"] == models == len(entry["validation"])
             assert entry["samples_per_s"] == pytest.approx(300 * 1 * models / entry["seconds"], rel=1e-2)
-            assert all(np.isfinite(entry["validation"]))
-    assert result["reference"]["batch_size"] == 32 and result["new"]["run_length"] > 1
-    for kind in ("one_model", "sweep"):
-        assert result["speedup"][kind] == pytest.approx(
-            result["new"][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"])
+            assert all(np.isfinite(entry["validation"])) and entry["peak_rss_mb"] > 50
+    assert result["reference"]["batch_size"] == 32 and result["jax"]["run_length"] > 1
+    assert result["torch"]["batch_size"] == result["jax"]["batch_size"] == 32
+    # Same seeds, data and batches: the two backends learn alike (not bit for bit: other initial draws).
+    assert result["jax"]["sweep"]["validation_mean"] == pytest.approx(result["torch"]["sweep"]["validation_mean"],
+                                                                      rel=0.5)
+    for path in ("torch", "jax"):
+        for kind in ("one_model", "sweep"):
+            assert result["speedup"][path][kind] == pytest.approx(
+                result[path][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"])
     text = record.read_text()
     assert "kept" in text and "<!-- bench:train:begin -->" in text and "10-seed" not in text and "2-seed" in text
+    assert "jax training path" in text and "peak memory" in text

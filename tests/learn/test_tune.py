@@ -38,3 +38,16 @@ def test_workers_share_a_journal_study_and_hyperband_prunes(small_dataset, tmp_p
     reported = [t for t in study.trials if t.intermediate_values]
     assert all(len(t.intermediate_values) <= 4 for t in reported) and len(reported) == 8
     assert second["pruned"] >= 1  # Hyperband stopped at least one trial before its last epoch
+
+
+def test_tuning_with_the_jax_backend_prunes_and_its_best_config_retrains_with_jax(small_dataset, tmp_path):
+    data = load_training_data(small_dataset)
+    train = TrainConfig(max_epochs=3, patience=3, max_train_samples=100, backend="jax", batch_size=32)
+    result = tune_glad(data, tmp_path / "tune", trials=3, train=train)
+    assert result["trials"] == 3 and result["complete"] >= 1
+    best = yaml.safe_load((tmp_path / "tune" / "best.yaml").read_text())
+    assert best["train"]["backend"] == "jax"
+    run = tmp_path / "run"
+    assert main(["train", str(small_dataset), "--config", str(tmp_path / "tune" / "best.yaml"), "--epochs", "1",
+                 "--out", str(run)]) == 0
+    assert (run / "model.npz").exists() and (run / "model.onnx").exists() and not (run / "checkpoint.pt").exists()

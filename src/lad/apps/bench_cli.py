@@ -323,15 +323,23 @@ def train(
     max_train_samples: int = typer.Option(0, min=0, help="Train on at most this many samples (0: all)."),
     laps: int = typer.Option(2, min=1, help="Laps per course of the recorded dataset."),
     lap_time: float = typer.Option(120.0, min=1.0, help="Seconds of each recorded lap."),
+    batch_size: int = typer.Option(None, help="Batch of the training paths (default: TrainConfig's; the "
+                                   "reference loop's stays 32)."),
+    run_length: int = typer.Option(None, help="Consecutive windows per run of the training paths' batches."),
+    paths: str = typer.Option("reference,torch,jax", help="Comma-separated paths to time (the reference loop "
+                              "always): reference, torch, jax."),
     json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
-    """GLAD training samples/s of wall time, the reference loop (batches of 32 windows, each convolved on its
-    own) against the training path (each frame convolved once per batch of runs of windows), in one run: one
-    model on --workers threads and a --seeds sweep on --workers processes, each with its validation loss after
-    the same epochs; speedup = new / reference (target for the sweep: >= 3x).
+    """GLAD training samples/s of wall time, the reference loop (torch, batches of 32 windows, each convolved
+    on its own) against the training path of each backend (torch, jax: each frame convolved once per batch of
+    runs of windows), in one run: one model on --workers threads and a --seeds sweep on --workers processes,
+    each with its validation loss after the same epochs and its peak memory; speedup = path / reference
+    (target for the sweep: >= 3x).
 
     Example: lad bench train --record docs/benchmarks.md
+
+    Only jax at batch 32: lad bench train --paths jax --batch-size 32 --run-length 8
     """
     from lad.learn.train_bench import bench_train, format_train_report
 
@@ -339,6 +347,8 @@ def train(
     with console.status("benchmarking") as status:
         result = bench_train(dataset, epochs=epochs, seeds=seeds, workers=workers,
                              max_train_samples=max_train_samples, laps=laps, lap_time=lap_time,
+                             batch_size=batch_size, run_length=run_length,
+                             paths=tuple(p.strip() for p in paths.split(",") if p.strip()),
                              progress=lambda m: status.update(f"benchmarking: {escape(m)}"))
     rows = format_train_report(result)
     if json_out:
@@ -348,17 +358,20 @@ def train(
     if record_to is not None:
         m, d = result["machine"], result["dataset"]
         options = [("--epochs", epochs, 3), ("--seeds", seeds, 10), ("--workers", workers, 2),
-                   ("--max-train-samples", max_train_samples, 0), ("--laps", laps, 2), ("--lap-time", lap_time, 120.0)]
+                   ("--max-train-samples", max_train_samples, 0), ("--laps", laps, 2), ("--lap-time", lap_time, 120.0),
+                   ("--batch-size", batch_size, None), ("--run-length", run_length, None)]
         command = " ".join(["lad bench train"] + ([f"--dataset {dataset}"] if dataset else [])
-                           + [f"{f} {v:g}" for f, v, default in options if v != default])
+                           + [f"{f} {v:g}" for f, v, default in options if v != default]
+                           + ([f"--paths {paths}"] if paths != "reference,torch,jax" else []))
         source = (f"a dataset recorded for it ({d['laps']} laps of {d['lap_time']:g} s of {', '.join(d['courses'])}; "
                   "driver-1, simulated assistant)") if d["recorded"] else f"the dataset `{d['path']}`"
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
-                 f"Python {m['python']}, torch {m['torch']}, load average {m['load_average'][0]} at the start and "
-                 f"{m['load_average'][1]} at the end.", "",
+                 f"Python {m['python']}, torch {m['torch']}, jax {m['jax']}, load average {m['load_average'][0]} "
+                 f"at the start and {m['load_average'][1]} at the end (a machine shared with other work).", "",
                  f"On {source}: {d['train_samples']:,} training samples, {d['validation_samples']:,} validation "
                  f"samples, {result['epochs']} epoch(s) per model. Samples/s = training samples x epochs x models "
-                 "/ wall seconds, the per-epoch validation included; the validation loss is after the last epoch, "
-                 "mean ± sd over the sweep's seeds.", ""]
+                 "/ wall seconds, the per-epoch validation included (each path in fresh worker processes, after a "
+                 "warm-up that loads the data and compiles jax's step); the validation loss is after the last "
+                 "epoch, mean ± sd over the sweep's seeds; peak memory is a sweep worker's ru_maxrss.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRAIN, _MARK_END_TRAIN))
         console.print(f"recorded in {record_to}")

@@ -55,13 +55,18 @@ def train(
                              "and this column's privileged signal (privileged.intended: the optimal command, "
                              "recorded by every simulated lap)."),
     pretrain_epochs: int = typer.Option(None, help="GLAD: epochs of multimodal-autoencoder pre-training."),
-    threads: int = typer.Option(None, help="torch threads while training (default 1: repeatable)."),
+    threads: int = typer.Option(None, help="GLAD: CPU threads while training (default 1: repeatable; jax: more "
+                                "than 1 uses all cores)."),
+    backend: str = typer.Option(None, help="GLAD: the learning library, jax or torch (the same network and "
+                                "training; overrides the config)."),
     overwrite: bool = typer.Option(False, help="Replace an existing run directory."),
     list_models: bool = typer.Option(False, "--list", help="List the models and reducers, then exit."),
 ) -> None:
     """Train a model on the training split, stopping early on the validation course; score every split.
 
     Example: lad train out/dataset --model glad --out out/runs/glad
+
+    With torch: lad train out/dataset --model glad --backend torch --out out/runs/glad-torch
 
     Baseline: lad train out/dataset --model gradient-boosting --reducer pca-90 --out out/runs/gb-pca90
     """
@@ -99,7 +104,7 @@ def train(
             cfg = from_plain(TrainConfig, loaded.get("train"), str(config))
             overrides = {"max_epochs": epochs, "patience": patience, "seed": seed, "learning_rate": learning_rate,
                          "max_train_samples": max_train_samples, "pretrain_epochs": pretrain_epochs,
-                         "threads": threads}
+                         "threads": threads, "backend": backend}
             if lupi is not None:
                 overrides.update(weighting="lupi", lupi_signal=lupi)
             cfg = dataclasses.replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
@@ -118,7 +123,8 @@ def train(
             result = train_glad(data, out, model_config=glad, train_config=cfg, weights=weights, progress=progress,
                                 extra_config=extra)
             summary = result.summary
-            console.print(f"{len(result.history)} epochs in {result.seconds:.1f} s; best epoch {result.best_epoch}")
+            console.print(f"{len(result.history)} epochs in {result.seconds:.1f} s ({cfg.backend}); best epoch "
+                          f"{result.best_epoch}")
         else:
             base = from_plain(BaselineConfig, loaded.get("baseline"), str(config))
             overrides = {"model": model, "reducer": reducer, "memory": memory, "search_trials": search,
@@ -143,6 +149,8 @@ def tune(
     patience: int = typer.Option(4, help="Early-stopping patience per trial."),
     max_train_samples: int = typer.Option(0, help="Use at most this many training samples per trial (0: all)."),
     seed: int = typer.Option(0, help="The sampler's and every trial's training seed."),
+    backend: str = typer.Option(None, help="The learning library of every trial: jax or torch (default: "
+                                "TrainConfig's)."),
 ) -> None:
     """Search GLAD's architecture and learning rate with Optuna (TPE sampler, Hyperband pruner on the per-epoch
     validation loss); write the best configuration to OUT/best.yaml.
@@ -161,7 +169,8 @@ def tune(
         raise InputError("lad tune", "--model", model, "glad (baselines: lad train --model M --search N)")
     data = load_training_data(dataset)
     console = Console()
-    train_config = TrainConfig(max_epochs=epochs, patience=patience, max_train_samples=max_train_samples, seed=seed)
+    train_config = TrainConfig(max_epochs=epochs, patience=patience, max_train_samples=max_train_samples, seed=seed,
+                               **({"backend": backend} if backend is not None else {}))
     with Progress(*_COLUMNS, console=console, transient=True) as bar:
         task = bar.add_task("tuning GLAD: trials", total=trials)
 

@@ -3,8 +3,9 @@
 A sample is the window of the ``T`` frames up to one frame, so consecutive samples of an episode share
 ``T - 1`` frames. Convolving each window's frames separately would convolve every frame ``T`` times an epoch;
 a :class:`FrameBatch` instead holds the batch's *distinct* frames once, with each window as rows into them, and
-:meth:`lad.learn.glad.GladNet.forward_frames` convolves each frame once and lets autograd sum its gradient over
-every window that holds it — the same loss and gradients as convolving each window, only not recomputed.
+``forward_frames`` (:mod:`lad.learn.glad`, :mod:`lad.learn.glad_jax`) convolves each frame once and lets autograd
+sum its gradient over every window that holds it — the same loss and gradients as convolving each window,
+only not recomputed.
 
 That only pays when a batch's windows overlap, so :func:`epoch_batches` makes each batch of *runs*:
 ``run_length`` consecutive samples of the split (a run starts at an offset drawn per epoch, so its boundaries
@@ -23,13 +24,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import torch
 
 from lad.learn.inputs import SplitData
 
 
 class FrameBatch(NamedTuple):
-    """Samples as distinct frames and rows into them (what :meth:`GladNet.forward_frames` reads).
+    """Samples as distinct frames and rows into them (what :meth:`GladNet.forward_frames` and
+    :func:`lad.learn.glad_jax.forward_frames` read), as numpy arrays (``torch.from_numpy`` shares them).
 
     Attributes:
         frames: ``(U, K)`` float32 the distinct frames' scans.
@@ -39,11 +40,11 @@ class FrameBatch(NamedTuple):
         weight: ``(B,)`` float32 each sample's weight.
     """
 
-    frames: torch.Tensor
-    windows: torch.Tensor
-    driver: torch.Tensor
-    target: torch.Tensor
-    weight: torch.Tensor
+    frames: np.ndarray
+    windows: np.ndarray
+    driver: np.ndarray
+    target: np.ndarray
+    weight: np.ndarray
 
 
 def gather(split: SplitData, samples: np.ndarray, weight: np.ndarray | None = None) -> FrameBatch:
@@ -58,11 +59,34 @@ def gather(split: SplitData, samples: np.ndarray, weight: np.ndarray | None = No
     unique, inverse = np.unique(rows, return_inverse=True)
     last = rows[:, -1]
     frame_weight = split.weight if weight is None else weight
-    return FrameBatch(frames=torch.from_numpy(split.scan[unique]),
-                      windows=torch.from_numpy(inverse.reshape(rows.shape).astype(np.int64)),
-                      driver=torch.from_numpy(split.driver[rows]),
-                      target=torch.from_numpy(split.target[last]),
-                      weight=torch.from_numpy(np.ascontiguousarray(frame_weight[last], dtype=np.float32)))
+    return FrameBatch(frames=split.scan[unique], windows=inverse.reshape(rows.shape).astype(np.int64),
+                      driver=split.driver[rows], target=split.target[last],
+                      weight=np.ascontiguousarray(frame_weight[last], dtype=np.float32))
+
+
+def frame_capacity(batch_size: int, run_length: int, window: int) -> int:
+    """The most distinct frames a batch of :func:`epoch_batches` holds when its samples are consecutive:
+    ``batch_size // run_length`` runs of at most ``run_length + window - 1`` frames (at most ``batch_size x
+    window``). A padded batch of this many frames has one shape for the whole training."""
+    runs = max(1, batch_size // run_length)
+    return min(max(batch_size, run_length) * window, runs * (run_length + window - 1))
+
+
+def pad_batch(batch: FrameBatch, samples: int, frames: int) -> FrameBatch:
+    """``batch`` padded to ``samples`` windows and ``frames`` frames: zero frames, windows of frame 0, zero
+    driver and target, and weight 0, so the loss and its gradients are those of ``batch`` (a compiled step then
+    sees one shape). ``frames`` must be at least ``len(batch.frames)`` and ``samples`` at least its windows."""
+    extra_samples, extra_frames = samples - len(batch.target), frames - len(batch.frames)
+    if extra_samples < 0 or extra_frames < 0:
+        raise ValueError(f"cannot pad a batch of {len(batch.target)} windows and {len(batch.frames)} frames to "
+                         f"{samples} and {frames}")
+    if not (extra_samples or extra_frames):
+        return batch
+    return FrameBatch(frames=np.pad(batch.frames, ((0, extra_frames), (0, 0))),
+                      windows=np.pad(batch.windows, ((0, extra_samples), (0, 0))),
+                      driver=np.pad(batch.driver, ((0, extra_samples), (0, 0), (0, 0))),
+                      target=np.pad(batch.target, (0, extra_samples)),
+                      weight=np.pad(batch.weight, (0, extra_samples)))
 
 
 def epoch_batches(samples: np.ndarray, rng: np.random.Generator, *, batch_size: int, run_length: int

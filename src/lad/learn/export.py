@@ -7,12 +7,14 @@ The graph takes ``scan (B, T, K)`` and ``driver (B, T, 2)`` float32 and returns 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from lad.learn.glad import GladNet
+from lad.learn.glad_config import GladConfig
 from lad.learn.run import ONNX
 
 INPUTS, OUTPUT = ("scan", "driver"), "angular"
@@ -33,6 +35,15 @@ def export_onnx(model: GladNet, run: str | Path, *, window: int) -> Path:
         except TypeError:  # torch without the dynamo switch
             torch.onnx.export(model, example, str(path), **kwargs)
     return path
+
+
+def export_onnx_arrays(arrays: Mapping[str, np.ndarray], config: GladConfig, run: str | Path, *, channels: int,
+                       window: int) -> Path:
+    """Write ``RUN/model.onnx`` from GLAD's parameters as numpy arrays (the torch ``state_dict``'s names and
+    shapes, :func:`lad.learn.glad_config.param_shapes`), whichever backend trained them."""
+    model = GladNet(config, channels=channels)
+    model.load_state_dict({k: torch.from_numpy(np.array(v, dtype=np.float32)) for k, v in arrays.items()})
+    return export_onnx(model, run, window=window)
 
 
 def onnx_session(path: str | Path, *, threads: int = 1):

@@ -6,7 +6,8 @@
       config.yaml      model kind, the model's and the training's configs, the dataset and its preprocessing
       losses.csv       per epoch: training loss, validation loss (all validation courses, then each)
       losses.png       the same as curves
-      checkpoint.pt    GLAD: the best epoch's weights (and the optimiser's state)
+      model.npz        GLAD: the best epoch's weights, one array per torch state_dict name (either backend)
+      checkpoint.pt    GLAD trained by torch: the same weights as a torch checkpoint, with the optimiser's state
       model.onnx       GLAD: the exported network, what :class:`lad.learn.assistant.LearnedAssistant` runs
       model.pkl        baselines: the fitted reducer and regressor (pickle)
       summary.json     best epoch, losses, the driver-input baseline, timings
@@ -23,12 +24,15 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from lad.core.errors import ConfigError, NotFoundError
 
-CONFIG, LOSSES_CSV, LOSSES_PNG, CHECKPOINT, ONNX, PICKLE, SUMMARY = (
-    "config.yaml", "losses.csv", "losses.png", "checkpoint.pt", "model.onnx", "model.pkl", "summary.json")
+CONFIG, LOSSES_CSV, LOSSES_PNG, CHECKPOINT, ONNX, PICKLE, SUMMARY, PARAMS = (
+    "config.yaml", "losses.csv", "losses.png", "checkpoint.pt", "model.onnx", "model.pkl", "summary.json",
+    "model.npz")
+PARAMS_META = "__meta__"  # model.npz's entry of the epoch, channels and window (the rest are parameters)
 
 
 def to_plain(value: Any) -> Any:
@@ -134,3 +138,31 @@ def read_summary(run: str | Path) -> dict:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+
+
+def write_params(run: Path, params: dict, *, epoch: int, channels: int, window: int) -> Path:
+    """``RUN/model.npz``: GLAD's parameters ``{torch state_dict name: array}`` and ``[epoch, channels, window]``."""
+    run.mkdir(parents=True, exist_ok=True)
+    path = run / PARAMS
+    np.savez(path, **{k: np.asarray(v, dtype=np.float32) for k, v in params.items()},
+             **{PARAMS_META: np.array([epoch, channels, window], dtype=np.int64)})
+    return path
+
+
+def read_params(run: str | Path) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """A GLAD run's weights ``{torch state_dict name: float32 array}`` and ``{"epoch", "channels", "window"}``,
+    from ``model.npz`` (written by either backend) or, for runs that have none, torch's ``checkpoint.pt``."""
+    run = Path(run)
+    if (run / PARAMS).exists():
+        with np.load(run / PARAMS) as stored:
+            params = {k: stored[k] for k in stored.files if k != PARAMS_META}
+            epoch, channels, window = (int(v) for v in stored[PARAMS_META])
+        return params, {"epoch": epoch, "channels": channels, "window": window}
+    if (run / CHECKPOINT).exists():
+        import torch
+
+        checkpoint = torch.load(run / CHECKPOINT, weights_only=False)
+        params = {k: v.detach().numpy() for k, v in checkpoint["state_dict"].items()}
+        return params, {k: int(checkpoint[k]) for k in ("epoch", "channels", "window")}
+    raise NotFoundError(f"{run} holds no GLAD weights ({PARAMS} or {CHECKPOINT}): train one with "
+                        "`lad train DATASET --model glad --out RUN`")

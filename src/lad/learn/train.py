@@ -12,6 +12,12 @@ course on its own, for the curves). The best epoch's weights are kept; training 
 epochs without an improvement of at least ``min_delta``. With the same seed, data and ``threads`` a run gives
 the same weights, bit for bit.
 
+Two backends train it (``TrainConfig.backend``), with the same batches, objective, Adam, early stopping and
+run directory: ``"jax"`` (:mod:`lad.learn.backend_jax`, one compiled XLA step) and ``"torch"``
+(:mod:`lad.learn.backend_torch`). Each writes the best epoch's weights as ``model.npz`` under the torch
+network's parameter names (``lad.learn.glad_config.param_shapes``) and exports ``model.onnx`` from them; torch
+runs also write ``checkpoint.pt`` (with the optimiser's state).
+
 Example:
     >>> from lad.learn.inputs import load_training_data  # doctest: +SKIP
     >>> result = train_glad(load_training_data("out/dataset"), "out/runs/glad")  # doctest: +SKIP
@@ -19,23 +25,22 @@ Example:
 
 from __future__ import annotations
 
-import copy
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import torch
 
 from lad.core.errors import ConfigError
 from lad.learn.batches import epoch_batches, gather
-from lad.learn.glad import GladNet
 from lad.learn.glad_config import GladConfig
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
-from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_summary
+from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_params, write_summary
 
 LR_BATCH = 32  # the batch that TrainConfig.learning_rate is given for (the thesis')
+BACKENDS = ("jax", "torch")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -56,13 +61,17 @@ class TrainConfig:
         min_delta: how much lower a validation loss must be to count as better.
         weight_decay: Adam's L2 penalty.
         seed: initial weights, dropout and the order of samples.
-        threads: torch CPU threads while training (results are bit-for-bit repeatable for a fixed value).
+        threads: CPU threads while training (results are bit-for-bit repeatable for a fixed value). torch:
+            ``torch.set_num_threads`` for the run. jax: XLA's threading is fixed when jax is first imported in
+            a process, so it is set then (1: one thread; more: XLA's pool over all cores; see
+            :mod:`lad.learn.backend_jax`); a campaign's workers are processes of one thread each.
         max_train_samples: use at most this many training samples (an evenly spaced subset; 0: all).
         weighting: ``"dataset"`` (the dataset's help : no-help weights) or ``"lupi"`` (those times
             :func:`lad.learn.lupi.lupi_weights`, see ``lupi_*``).
         lupi_signal: with ``weighting="lupi"``, a dataset column holding the privileged (optimal) angular signal.
         lupi_scale: [stick units] agreement scale of the LUPI weights.
         pretrain_epochs: epochs of multimodal-autoencoder pre-training of the scan path (0: none).
+        backend: ``"jax"`` or ``"torch"``: which library trains (the same network, objective and Adam).
     """
 
     learning_rate: float = 1e-3
@@ -79,6 +88,7 @@ class TrainConfig:
     lupi_signal: str = "privileged.intended"
     lupi_scale: float = 0.2
     pretrain_epochs: int = 0
+    backend: str = "torch"
 
     @property
     def step_size(self) -> float:
@@ -96,15 +106,23 @@ class TrainConfig:
                 raise ConfigError("TrainConfig", name, getattr(self, name), "a non-negative number")
         if self.weighting not in ("dataset", "lupi"):
             raise ConfigError("TrainConfig", "weighting", self.weighting, "'dataset' or 'lupi'")
+        if self.backend not in BACKENDS:
+            raise ConfigError("TrainConfig", "backend", self.backend, "'jax' or 'torch'")
         if not self.lupi_scale > 0:
             raise ConfigError("TrainConfig", "lupi_scale", self.lupi_scale, "a positive scale [stick units]")
 
 
 @dataclass
 class TrainResult:
-    """What :func:`train_glad` returns (and writes to ``summary.json``)."""
+    """What :func:`train_glad` returns (and writes to ``summary.json``).
 
-    model: GladNet
+    ``model`` is the trained network with the best epoch's weights: a :class:`lad.learn.glad.GladNet` (torch)
+    or a :class:`lad.learn.backend_jax.JaxLearner` (jax); ``params`` the same weights as numpy arrays under
+    the torch names, whichever the backend.
+    """
+
+    model: Any
+    params: dict[str, np.ndarray] = field(default_factory=dict)
     history: list[dict[str, float]] = field(default_factory=list)
     best_epoch: int = 0
     best_validation: float = float("inf")
@@ -116,17 +134,14 @@ class Pruned(Exception):  # noqa: N818 -- raised by a tuner's per-epoch callback
     """Raised by an ``on_epoch`` callback to stop training (e.g. an Optuna pruner)."""
 
 
-def predict(model: GladNet, data: SplitData, samples: np.ndarray | None = None, batch: int = 1024) -> np.ndarray:
-    """The model's angular stick ``(N,)`` for samples of a split (all when ``samples`` is None), ``batch``
-    consecutive samples at a time (each distinct frame of them convolved once)."""
-    samples = np.arange(len(data)) if samples is None else samples
-    model.eval()
-    out = np.empty(len(samples), dtype=np.float32)
-    with torch.no_grad():
-        for start in range(0, len(samples), batch):
-            b = gather(data, samples[start:start + batch])
-            out[start:start + batch] = model.forward_frames(b.frames, b.windows, b.driver).numpy()
-    return out
+def predict(model: Any, data: SplitData, samples: np.ndarray | None = None) -> np.ndarray:
+    """The angular stick ``(N,)`` of a trained model (a :attr:`TrainResult.model` of either backend) for samples
+    of a split (all when ``samples`` is None)."""
+    if getattr(model, "backend", None) == "jax":
+        return model.predict(data, samples)
+    from lad.learn.backend_torch import predict as torch_predict
+
+    return torch_predict(model, data, samples)
 
 
 def train_samples(n: int, cap: int) -> np.ndarray:
@@ -136,10 +151,20 @@ def train_samples(n: int, cap: int) -> np.ndarray:
     return np.arange(n)
 
 
-def batch_loss(model: GladNet, batch) -> torch.Tensor:
-    """The training objective on a :class:`lad.learn.batches.FrameBatch`: ``sum(w (p - y)^2) / sum(w)``."""
-    prediction = model.forward_frames(batch.frames, batch.windows, batch.driver)  # (B,)
-    return torch.sum(batch.weight * (prediction - batch.target) ** 2) / torch.sum(batch.weight)
+def make_learner(config: GladConfig, cfg: TrainConfig, *, channels: int, window: int):
+    """The learner of ``cfg.backend``, with fresh weights from ``cfg.seed``."""
+    kwargs = dict(channels=channels, window=window, seed=cfg.seed, threads=cfg.threads, batch_size=cfg.batch_size,
+                  run_length=cfg.run_length, learning_rate=cfg.step_size, weight_decay=cfg.weight_decay)
+    if cfg.backend == "jax":
+        from lad.learn.backend_jax import JaxLearner
+
+        return JaxLearner(config, **kwargs)
+    try:
+        from lad.learn.backend_torch import TorchLearner
+    except ImportError as error:
+        raise ConfigError("TrainConfig", "backend", "torch", f"'jax', or install torch (pip install "
+                          f"'lad[torch]'): {error}") from None
+    return TorchLearner(config, **kwargs)
 
 
 def driver_baseline(data: SplitData) -> np.ndarray:
@@ -169,10 +194,10 @@ def optimal_scores(prediction: np.ndarray, data: SplitData, samples: np.ndarray 
             "driver_input_help_mse": help_mse(data.driver[last, 1], optimal, h)}
 
 
-def _epoch_scores(model: GladNet, data: TrainingData, monitors: Mapping[str, SplitData] | None = None
+def _epoch_scores(learner, data: TrainingData, monitors: Mapping[str, SplitData] | None = None
                   ) -> dict[str, float]:
     val = data.split("validation")
-    prediction = predict(model, val)
+    prediction = learner.predict(val)
     row = {"validation": score(prediction, val)["weighted_mse"]}
     courses = val.courses()
     if len(courses) > 1:
@@ -180,7 +205,7 @@ def _epoch_scores(model: GladNet, data: TrainingData, monitors: Mapping[str, Spl
             idx = val.of_course(course)
             row[f"validation:{course}"] = score(prediction[idx], val, idx)["weighted_mse"]
     for name, split in (monitors or {}).items():
-        scores = score(predict(model, split), split)
+        scores = score(learner.predict(split), split)
         row[f"monitor:{name}"], row[f"monitor_help:{name}"] = scores["weighted_mse"], scores["help_mse"]
     return row
 
@@ -211,46 +236,37 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
     cfg = train_config or TrainConfig()
     train = data.split("train")
     data.split("validation")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(cfg.threads)
     started = time.perf_counter()
+    rng = np.random.default_rng(cfg.seed)
+    learner = make_learner(model_config, cfg, channels=data.channels, window=data.window)
     try:
-        torch.manual_seed(cfg.seed)
-        rng = np.random.default_rng(cfg.seed)
-        model = GladNet(model_config, channels=data.channels)
-        optimiser = torch.optim.Adam(model.parameters(), lr=cfg.step_size, weight_decay=cfg.weight_decay)
         samples = train_samples(len(train), cfg.max_train_samples)
         pretrain_losses: list[float] = []
         if cfg.pretrain_epochs:
-            from lad.learn.multimodal import pretrain_multimodal
-
-            pretrain_losses = pretrain_multimodal(model, train, epochs=cfg.pretrain_epochs, seed=cfg.seed,
-                                                  batch_size=cfg.batch_size, learning_rate=cfg.step_size,
-                                                  samples=samples)
+            pretrain_losses = learner.pretrain(train, epochs=cfg.pretrain_epochs, batch_size=cfg.batch_size,
+                                               learning_rate=cfg.step_size, samples=samples)
         frame_weight = train.weight if weights is None else np.asarray(weights, dtype=np.float32)
-        result = TrainResult(model=model)
-        best_state, stale = copy.deepcopy(model.state_dict()), 0
+        result = TrainResult(model=learner.model)
+        best, stale = learner.arrays(), 0
         for epoch in range(1, cfg.max_epochs + 1):
-            model.train()
-            total, total_weight = 0.0, 0.0
+            losses = []
             for chunk in epoch_batches(samples, rng, batch_size=cfg.batch_size, run_length=cfg.run_length):
                 b = gather(train, chunk, frame_weight)
                 batch_weight = float(b.weight.sum())
                 if batch_weight <= 0:
                     continue
-                loss = batch_loss(model, b)
-                optimiser.zero_grad()
-                loss.backward()
-                optimiser.step()
-                total += loss.item() * batch_weight
+                losses.append((learner.step(b), batch_weight))
+            total, total_weight = 0.0, 0.0
+            for loss, batch_weight in losses:  # read after the epoch: a backend may run steps ahead of the host
+                total += float(loss) * batch_weight
                 total_weight += batch_weight
-            row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(model, data, monitors)}
+            row = {"epoch": epoch, "train": total / max(total_weight, 1e-12), **_epoch_scores(learner, data, monitors)}
             result.history.append(row)
             if out is not None:
                 write_losses_csv(Path(out), result.history)
             if row["validation"] < result.best_validation - cfg.min_delta:
                 result.best_validation, result.best_epoch = row["validation"], epoch
-                best_state, stale = copy.deepcopy(model.state_dict()), 0
+                best, stale = learner.arrays(), 0
             else:
                 stale += 1
             if progress is not None:
@@ -259,25 +275,31 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                 on_epoch(epoch, row["validation"])
             if stale >= cfg.patience:
                 break
-        model.load_state_dict(best_state)
-        model.eval()
+        learner.load(best)
+        result.params = best
         result.seconds = time.perf_counter() - started
         if score_splits or out is not None:
-            result.summary = summarise(model, data, result, predictor=lambda split: predict(model, split))
-        result.summary.update(weighting=cfg.weighting, pretrain_losses=pretrain_losses)
+            result.summary = summarise(learner.model, data, result, predictor=learner.predict)
+        result.summary.update(weighting=cfg.weighting, pretrain_losses=pretrain_losses, **learner.state())
         if out is not None:
             out = Path(out)
             write_config(out, {"model": "glad", "glad": model_config, "train": cfg, **(extra_config or {})})
-            torch.save({"state_dict": best_state, "epoch": result.best_epoch, "channels": data.channels,
-                        "window": data.window, "optimizer": optimiser.state_dict()}, out / CHECKPOINT)
-            write_losses(out, result.history)
-            from lad.learn.export import export_onnx
+            write_params(out, best, epoch=result.best_epoch, channels=data.channels, window=data.window)
+            if cfg.backend == "torch":
+                import torch
 
-            export_onnx(model, out, window=data.window)
+                torch.save({"state_dict": learner.model.state_dict(), "epoch": result.best_epoch,
+                            "channels": data.channels, "window": data.window,
+                            "optimizer": learner.optimiser.state_dict()}, out / CHECKPOINT)
+            write_losses(out, result.history)
+            from lad.learn.export import export_onnx_arrays
+
+            export_onnx_arrays(best, model_config, out, channels=data.channels, window=data.window)
             write_summary(out, result.summary)
         return result
     finally:
-        torch.set_num_threads(threads)
+        if hasattr(learner, "close"):
+            learner.close()
 
 
 def summarise(model: object, data: TrainingData, result: TrainResult | None, *,

@@ -1,25 +1,29 @@
-"""How fast GLAD learns (``lad bench train``): the reference loop against the training path, in one run.
+"""How fast GLAD learns (``lad bench train``): the reference loop against the training path of each backend,
+in one run.
 
-Both train the same architecture on the same dataset for the same number of epochs, each scoring the
+All train the same architecture on the same dataset and seeds for the same number of epochs, each scoring the
 validation split after every epoch (as a training run does):
 
-* **reference** (:func:`lad.learn.reference.train_reference`): batches of 32 independent windows, every window's
-  ``T`` frames convolved on their own — the loop ``train_glad`` ran before frame sharing;
-* **new** (:func:`lad.learn.train.train_glad`): batches of runs of consecutive windows, each distinct frame
-  convolved once (:mod:`lad.learn.batches`), with :class:`lad.learn.train.TrainConfig`'s defaults.
+* **reference** (:func:`lad.learn.reference.train_reference`, torch): batches of 32 independent windows, every
+  window's ``T`` frames convolved on their own — the loop the thesis describes;
+* **torch** and **jax** (:func:`lad.learn.train.train_glad` with ``backend`` torch or jax): batches of runs of
+  consecutive windows, each distinct frame convolved once (:mod:`lad.learn.batches`), at
+  :class:`lad.learn.train.TrainConfig`'s batch and run length unless given.
 
-Each path is timed twice: **one model** on ``workers`` torch threads, and a **sweep** of ``seeds`` seeds on
-``workers`` processes of one thread each (how a campaign trains: one job per worker). The aggregate rate is
-``training samples x epochs x models / wall seconds`` (the per-epoch validation included, the workers'
-start-up and data loading not); each comes with the validation loss after the last epoch, so a loop that is
-faster but learns worse shows. ``speedup`` is new / reference.
+Each path is timed twice, each time in fresh worker processes: **one model** on ``workers`` threads, and a
+**sweep** of ``seeds`` seeds on ``workers`` processes of one thread each (how a campaign trains: one job per
+worker). The aggregate rate is ``training samples x epochs x models / wall seconds`` (the per-epoch validation
+included; the workers' start-up, data loading and, for jax, the compilation of its step not: a warm-up pays
+them first, as a campaign worker pays them once). Each comes with the validation loss after the last epoch, so
+a loop that is faster but learns worse shows, and with the workers' peak resident memory (``ru_maxrss``).
+``speedup`` is path / reference.
 
 Without ``dataset`` the benchmark records one: ``laps`` laps side by side of random goals on each training
 course and the validation course, driver-1 with the simulated assistant asking for help past a threshold.
 
 Example:
     >>> result = bench_train(epochs=3, seeds=10)  # doctest: +SKIP
-    >>> result["speedup"]["sweep"]  # doctest: +SKIP
+    >>> result["speedup"]["jax"]["sweep"]  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -71,6 +75,9 @@ def record_dataset(out: str | Path, *, laps: int = 2, lap_time: float = 120.0, s
     return build_dataset(demos, out)
 
 
+PATHS = ("reference", "torch", "jax")
+
+
 @functools.lru_cache(maxsize=2)
 def _load(root: str):
     from lad.learn.inputs import load_training_data
@@ -78,10 +85,43 @@ def _load(root: str):
     return load_training_data(root)
 
 
-def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads: int, max_train_samples: int
-               ) -> tuple[float, float, float]:
-    """Train one model on one path; ``(start, stop, validation loss after the last epoch)``, times from
-    :func:`time.perf_counter` (one clock for every process of the machine)."""
+def _start_worker(threads: int) -> None:
+    """A worker's initializer: XLA's threading is set before anything imports jax (:mod:`lad.learn.backend_jax`)."""
+    from lad.learn.backend_jax import ONE_THREAD_FLAGS
+
+    if threads == 1:
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {ONE_THREAD_FLAGS}".strip()
+
+
+def _peak_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+
+
+def _warm(path: str, root: str, glad: dict, threads: int, batch_size: int, run_length: int) -> float:
+    """Load the dataset and, for jax, compile the training step and the prediction (what one step and one
+    scoring of the validation split need); returns the seconds it took."""
+    start = time.perf_counter()
+    data = _load(root)
+    if path == "jax":
+        from lad.learn.backend_jax import JaxLearner
+        from lad.learn.batches import gather
+        from lad.learn.glad_config import GladConfig
+
+        learner = JaxLearner(GladConfig(**glad), channels=data.channels, window=data.window, seed=0,
+                             threads=threads, batch_size=batch_size, run_length=run_length, learning_rate=1e-3,
+                             weight_decay=0.0)
+        float(learner.step(gather(data.split("train"), np.arange(batch_size))))
+        learner.predict(data.split("validation"))
+    time.sleep(0.5)  # hold this worker, so that each worker of a pool takes one warm-up
+    return time.perf_counter() - start
+
+
+def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads: int, max_train_samples: int,
+               batch_size: int, run_length: int) -> tuple[float, float, float, float]:
+    """Train one model on one path; ``(start, stop, validation loss after the last epoch, peak RSS [MB])``,
+    times from :func:`time.perf_counter` (one clock for every process of the machine)."""
     from lad.learn.glad_config import GladConfig
     from lad.learn.reference import train_reference
     from lad.learn.train import TrainConfig, train_glad, train_samples
@@ -94,48 +134,83 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
                                         samples=samples)
         last = validation[-1]
     else:
-        cfg = TrainConfig(max_epochs=epochs, patience=epochs, seed=seed, threads=threads,
-                          max_train_samples=max_train_samples)
+        cfg = TrainConfig(max_epochs=epochs, patience=epochs, seed=seed, threads=threads, backend=path,
+                          max_train_samples=max_train_samples, batch_size=batch_size, run_length=run_length)
         last = train_glad(data, None, model_config=config, train_config=cfg, score_splits=False).history[-1][
             "validation"]
-    return start, time.perf_counter(), float(last)
+    return start, time.perf_counter(), float(last), _peak_rss_mb()
 
 
-def _rate(samples: int, epochs: int, seconds: float, validation: list[float], **extra) -> dict:
-    models = len(validation)
+def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, workers: int, threads: int,
+           max_train_samples: int, batch_size: int, run_length: int, say: Callable[[str], None], label: str
+           ) -> tuple[list[tuple[float, float, float, float]], float]:
+    """Train ``seeds`` on ``workers`` fresh processes of ``threads`` threads, after a warm-up in each; the
+    runs in seed order and the warm-up's longest seconds."""
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker,
+                             initargs=(threads,)) as pool:
+        warm = [f.result() for f in [pool.submit(_warm, path, root, glad, threads, batch_size, run_length)
+                                      for _ in range(workers)]]
+        futures = [pool.submit(_train_one, path, root, glad, seed, epochs, threads, max_train_samples, batch_size,
+                               run_length) for seed in seeds]
+        runs = {}
+        for done, future in enumerate(as_completed(futures), 1):
+            runs[futures.index(future)] = future.result()
+            say(f"{label}, {done}/{len(seeds)} models")
+    return [runs[k] for k in range(len(seeds))], max(warm)
+
+
+def _rate(samples: int, epochs: int, runs: list[tuple[float, float, float, float]], warm_up: float, **extra
+          ) -> dict:
+    models = len(runs)
+    seconds = max(r[1] for r in runs) - min(r[0] for r in runs)
+    validation = [r[2] for r in runs]
     return {**extra, "models": models, "seconds": round(seconds, 3),
             "samples_per_s": samples * epochs * models / seconds, "validation": validation,
             "validation_mean": statistics.fmean(validation),
-            "validation_sd": statistics.stdev(validation) if models > 1 else 0.0}
+            "validation_sd": statistics.stdev(validation) if models > 1 else 0.0,
+            "peak_rss_mb": round(max(r[3] for r in runs), 1), "warm_up_s": round(warm_up, 2)}
 
 
 def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: int = 10, workers: int = 2,
-                max_train_samples: int = 0, laps: int = 2, lap_time: float = 120.0,
+                max_train_samples: int = 0, laps: int = 2, lap_time: float = 120.0, batch_size: int | None = None,
+                run_length: int | None = None, paths: tuple[str, ...] = PATHS,
                 progress: Callable[[str], None] | None = None) -> dict:
-    """Time the reference loop and the training path side by side (see the module's docstring).
+    """Time the reference loop and each backend's training path side by side (see the module's docstring).
 
     Args:
         dataset: a LAD dataset with train and validation splits; None: record one (:func:`record_dataset`).
         epochs: epochs of every model.
         seeds: models of the sweep (seeds 0 to ``seeds - 1``).
-        workers: torch threads of the one-model runs and processes of the sweep.
+        workers: threads of the one-model runs and processes of the sweep.
         max_train_samples: train on at most this many samples (evenly spaced; 0: all).
         laps: laps per course of a recorded dataset.
         lap_time: [s] length of each recorded lap.
+        batch_size: the training paths' batch (None: ``TrainConfig``'s); the reference loop's stays 32.
+        run_length: the training paths' run length (None: ``TrainConfig``'s).
+        paths: which of :data:`PATHS` to time (``reference`` always, as the yardstick).
         progress: called with a short message as the benchmark advances.
 
     Returns:
-        The JSON-ready result: ``machine``, ``dataset``, ``reference`` and ``new`` (each with ``one_model`` and
-        ``sweep``: seconds, samples/s, validation losses) and ``speedup``.
+        The JSON-ready result: ``machine``, ``dataset``, one entry per path (each with ``one_model`` and
+        ``sweep``: seconds, samples/s, validation losses, peak memory) and ``speedup[path][kind]``.
     """
     from lad.learn.glad_config import GladConfig
     from lad.learn.reference import BATCH_SIZE, LEARNING_RATE
     from lad.learn.train import TrainConfig, train_samples
 
+    defaults = TrainConfig()
+    batch_size = defaults.batch_size if batch_size is None else batch_size
+    run_length = defaults.run_length if run_length is None else run_length
     for name, value, least in (("epochs", epochs, 1), ("seeds", seeds, 1), ("workers", workers, 1),
-                               ("max_train_samples", max_train_samples, 0), ("laps", laps, 1)):
+                               ("max_train_samples", max_train_samples, 0), ("laps", laps, 1),
+                               ("batch_size", batch_size, 1), ("run_length", run_length, 1)):
         if isinstance(value, bool) or int(value) != value or value < least:
             raise InputError("lad bench train", f"--{name.replace('_', '-')}", value, f"an integer >= {least}")
+    unknown = [p for p in paths if p not in PATHS]
+    if unknown:
+        raise InputError("lad bench train", "--paths", unknown[0], f"some of {', '.join(PATHS)}")
+    paths = ("reference", *(p for p in PATHS[1:] if p in paths))
     say = progress or (lambda _message: None)
     loads = [round(os.getloadavg()[0], 2)]
     with tempfile.TemporaryDirectory(prefix="lad-bench-train-") as tmp:
@@ -145,33 +220,26 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
         data = _load(str(root))
         n = len(train_samples(len(data.split("train")), max_train_samples))
         glad = dataclasses.asdict(GladConfig())
-        result = {"epochs": epochs, "seeds": seeds, "workers": workers, "model": glad}
-        for path in ("reference", "new"):
-            say(f"{path}: one model, {epochs} epoch(s) on {workers} thread(s)")
-            start, stop, validation = _train_one(path, str(root), glad, 0, epochs, workers, max_train_samples)
-            result[path] = {"one_model": _rate(n, epochs, stop - start, [validation], threads=workers)}
-        # Both sweeps in one pool, so the workers' start-up and imports are paid before either is timed.
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            list(pool.map(_load, [str(root)] * workers))
-            for path in ("reference", "new"):
-                say(f"{path}: {seeds}-seed sweep on {workers} worker(s)")
-                futures = [pool.submit(_train_one, path, str(root), glad, seed, epochs, 1, max_train_samples)
-                           for seed in range(seeds)]
-                runs = {}
-                for done, future in enumerate(as_completed(futures), 1):
-                    runs[futures.index(future)] = future.result()
-                    say(f"{path}: {seeds}-seed sweep on {workers} worker(s), {done}/{seeds} models")
-                ordered = [runs[k] for k in range(seeds)]
-                seconds = max(r[1] for r in ordered) - min(r[0] for r in ordered)
-                result[path]["sweep"] = _rate(n, epochs, seconds, [r[2] for r in ordered], workers=workers,
-                                              threads_per_worker=1)
+        result = {"epochs": epochs, "seeds": seeds, "workers": workers, "model": glad, "paths": list(paths)}
+        for path in paths:
+            label = f"{path}: one model, {epochs} epoch(s) on {workers} thread(s)"
+            say(label)
+            runs, warm = _timed(path, str(root), glad, [0], epochs, 1, workers, max_train_samples, batch_size,
+                                run_length, say, label)
+            result[path] = {"one_model": _rate(n, epochs, runs, warm, threads=workers)}
+            label = f"{path}: {seeds}-seed sweep on {workers} worker(s)"
+            say(label)
+            runs, warm = _timed(path, str(root), glad, list(range(seeds)), epochs, workers, 1, max_train_samples,
+                                batch_size, run_length, say, label)
+            result[path]["sweep"] = _rate(n, epochs, runs, warm, workers=workers, threads_per_worker=1)
         loads.append(round(os.getloadavg()[0], 2))
-        cfg = TrainConfig()
         result["reference"].update(batch_size=BATCH_SIZE, learning_rate=LEARNING_RATE, run_length=1)
-        result["new"].update(batch_size=cfg.batch_size, learning_rate=cfg.step_size, run_length=cfg.run_length)
-        result["speedup"] = {kind: result["new"][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"]
-                             for kind in ("one_model", "sweep")}
+        step = TrainConfig(batch_size=batch_size, run_length=run_length).step_size
+        for path in paths[1:]:
+            result[path].update(batch_size=batch_size, learning_rate=step, run_length=run_length)
+        result["speedup"] = {path: {kind: result[path][kind]["samples_per_s"]
+                                    / result["reference"][kind]["samples_per_s"] for kind in ("one_model", "sweep")}
+                             for path in paths[1:]}
         result["target_speedup"] = TARGET_SPEEDUP
         train, val = data.split("train"), data.split("validation")
         result["dataset"] = {"path": None if recorded else str(root), "recorded": recorded,
@@ -179,31 +247,49 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
                              "train_samples": n, "train_frames": len(train), "validation_samples": len(val),
                              "courses": train.courses() + val.courses()}
         _load.cache_clear()
-    import torch
+    from importlib.metadata import PackageNotFoundError, version
+
+    def _version(name: str) -> str | None:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return None
 
     result["machine"] = {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
-                         "torch": torch.__version__, "load_average": loads}
+                         "torch": _version("torch"), "jax": _version("jax"), "load_average": loads}
     return result
+
+
+NAMES = {"reference": "reference loop (torch, batch 32 independent windows)", "torch": "torch training path",
+         "jax": "jax training path"}
 
 
 def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
     """The benchmark's rows: ``(measure, unit, value, target, verdict)``."""
     e, w, s = result["epochs"], result["workers"], result["seeds"]
-    ref, new = result["reference"], result["new"]
+    paths = result["paths"]
     rows = []
+
+    def name(path: str) -> str:
+        entry = result[path]
+        return NAMES[path] if path == "reference" else \
+            f"{NAMES[path]} (batch {entry['batch_size']} = runs of {entry['run_length']})"
+
     for kind, label in (("one_model", f"one model, {w} thread(s)"),
                         ("sweep", f"{s}-seed sweep, {w} worker(s) x 1 thread")):
-        rows.append((f"reference loop (batch {ref['batch_size']}), {label}", "samples/s",
-                     f"{ref[kind]['samples_per_s']:,.0f}", "", ""))
-        rows.append((f"training path (batch {new['batch_size']} = runs of {new['run_length']}), {label}", "samples/s",
-                     f"{new[kind]['samples_per_s']:,.0f}", "", ""))
-        target = result["target_speedup"] if kind == "sweep" else None
-        verdict = "" if target is None else ("met" if result["speedup"][kind] >= target else "missed")
-        rows.append((f"speedup, {label}", "x", f"{result['speedup'][kind]:.2f}",
-                     "" if target is None else f">= {target:g}", verdict))
-    for name, entry in (("reference loop", ref), ("training path", new)):
-        sweep = entry["sweep"]
-        rows.append((f"validation loss after {e} epoch(s), {name}", "weighted MSE",
+        for path in paths:
+            rows.append((f"{name(path)}, {label}", "samples/s", f"{result[path][kind]['samples_per_s']:,.0f}", "", ""))
+        for path in paths[1:]:
+            target = result["target_speedup"] if kind == "sweep" else None
+            value = result["speedup"][path][kind]
+            verdict = "" if target is None else ("met" if value >= target else "missed")
+            rows.append((f"speedup {path} / reference, {label}", "x", f"{value:.2f}",
+                         "" if target is None else f">= {target:g}", verdict))
+    for path in paths:
+        sweep = result[path]["sweep"]
+        rows.append((f"validation loss after {e} epoch(s), {name(path)}", "weighted MSE",
                      f"{sweep['validation_mean']:.4f} ± {sweep['validation_sd']:.4f} (n = {sweep['models']})", "", ""))
+    for path in paths:
+        rows.append((f"peak memory of a sweep worker, {name(path)}", "MB",
+                     f"{result[path]['sweep']['peak_rss_mb']:,.0f}", "", ""))
     return rows
-

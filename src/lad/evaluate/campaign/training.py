@@ -95,11 +95,11 @@ def train(ctx: JobContext) -> dict:
 
     Parameters: ``model`` (``glad`` or a baseline of :data:`lad.learn.baselines.MODELS`), ``replicate`` (the
     training seed comes from the job's seed, so replicates differ), ``epochs``, ``patience``,
-    ``learning_rate``, ``batch_size``, ``run_length`` (:class:`lad.learn.train.TrainConfig`'s defaults when
-    absent), ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights), ``equal_to``
-    (dependency names: cap the training samples to the smallest of their training splits), ``monitors`` (see
-    :func:`_monitors`), ``glad`` (GladConfig fields); baselines: ``reducer``, ``memory``, ``max_kernel_points``,
-    ``search_trials``.
+    ``learning_rate``, ``batch_size``, ``run_length``, ``backend`` (:class:`lad.learn.train.TrainConfig`'s
+    defaults when absent; a worker process trains on one thread), ``max_train_samples``, ``weighting`` and
+    ``lupi_signal`` (GLAD's sample weights), ``equal_to`` (dependency names: cap the training samples to the
+    smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
+    baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
     scores of the best model on every split (weighted and help-only MSE; the driver-input baseline).
@@ -128,7 +128,8 @@ def train(ctx: JobContext) -> dict:
                              batch_size=int(p.get("batch_size", defaults.batch_size)),
                              run_length=int(p.get("run_length", defaults.run_length)), seed=seed, threads=1,
                              max_train_samples=cap, weighting=p.get("weighting", defaults.weighting),
-                             lupi_signal=p.get("lupi_signal", defaults.lupi_signal))
+                             lupi_signal=p.get("lupi_signal", defaults.lupi_signal),
+                             backend=p.get("backend", defaults.backend))
         result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
                             extra_config={"dataset": str(dataset_path(ctx.inputs["dataset"]))})
