@@ -33,7 +33,8 @@ def run(small_dataset, tmp_path_factory):
 
 def test_onnxruntime_computes_what_torch_computes(small_dataset):
     data = load_training_data(small_dataset)
-    result = train_glad(data, None, model_config=SMALL, train_config=TrainConfig(max_epochs=1, max_train_samples=300))
+    result = train_glad(data, None, model_config=SMALL, train_config=TrainConfig(max_epochs=1, max_train_samples=300,
+                                                                                  backend="torch"))
     from lad.learn.export import export_onnx
 
     path = export_onnx(result.model, small_dataset.parent / "parity", window=data.window)

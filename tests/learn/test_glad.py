@@ -15,9 +15,9 @@ import torch
 from lad.apps.cli import main
 from lad.core.errors import ConfigError, DatasetError
 from lad.learn.glad import GladNet
-from lad.learn.glad_config import GladConfig
+from lad.learn.glad_config import GladConfig, param_shapes
 from lad.learn.inputs import load_training_data
-from lad.learn.run import read_config
+from lad.learn.run import read_config, read_params
 from lad.learn.train import TrainConfig, train_glad
 
 SMALL = GladConfig(conv_filters=(8, 16, 16), conv_kernels=(9, 5, 3), scan_hidden=24, driver_hidden=8, dense=(32,),
@@ -51,8 +51,11 @@ def test_the_run_directory_holds_config_losses_checkpoint_and_model(trained):
     assert result.best_epoch + 2 >= len(result.history)  # stopped after at most `patience` worse epochs
     config = read_config(out)
     assert config["model"] == "glad" and config["glad"]["conv_filters"] == [8, 16, 16]
-    checkpoint = torch.load(out / "checkpoint.pt", weights_only=False)
-    assert checkpoint["epoch"] == result.best_epoch
+    params, meta = read_params(out)  # model.npz, whichever backend trained
+    assert meta["epoch"] == result.best_epoch and params.keys() == param_shapes(SMALL, 72).keys()
+    if result.summary["backend"] == "torch":
+        checkpoint = torch.load(out / "checkpoint.pt", weights_only=False)
+        assert checkpoint["epoch"] == result.best_epoch
     summary = json.loads((out / "summary.json").read_text())
     assert summary["best_epoch"] == result.best_epoch and summary["window"] == 20
 
@@ -60,10 +63,10 @@ def test_the_run_directory_holds_config_losses_checkpoint_and_model(trained):
 def test_training_is_repeatable_from_its_seed(data):
     cfg = TrainConfig(max_epochs=1, max_train_samples=256, seed=5)
     other = TrainConfig(max_epochs=1, max_train_samples=256, seed=6)
-    a, b, c = (train_glad(data, None, model_config=SMALL, train_config=config, score_splits=False).model.state_dict()
+    a, b, c = (train_glad(data, None, model_config=SMALL, train_config=config, score_splits=False).params
                for config in (cfg, cfg, other))
-    assert all(torch.equal(a[k], b[k]) for k in a)
-    assert not all(torch.equal(a[k], c[k]) for k in a)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert not all(np.array_equal(a[k], c[k]) for k in a)
 
 
 def test_the_scan_convolutions_wrap_around_a_360_degree_scan():

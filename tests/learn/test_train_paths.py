@@ -79,8 +79,8 @@ def test_predictions_equal_the_reference_loops_on_every_validation_window(data):
 def test_train_glad_with_the_theses_batches_gives_the_reference_loops_weights(data):
     # Batches of 32 independent windows at the thesis' step: the same order, dropout masks and steps as the
     # reference loop, so the same weights after an epoch (to float summation order).
-    cfg = TrainConfig(batch_size=32, run_length=1, learning_rate=1e-3, max_epochs=1, patience=1, seed=4,
-                      max_train_samples=320)
+    cfg = TrainConfig(backend="torch", batch_size=32, run_length=1, learning_rate=1e-3, max_epochs=1, patience=1,
+                      seed=4, max_train_samples=320)
     new = train_glad(data, None, model_config=SMALL, train_config=cfg, score_splits=False)
     reference, validation = train_reference(data, model_config=SMALL, epochs=1, seed=4,
                                             samples=train_samples(len(data.split("train")), 320))

@@ -317,9 +317,9 @@ _MARK_BEGIN_TRAIN, _MARK_END_TRAIN = "<!-- bench:train:begin -->", "<!-- bench:t
 def train(
     dataset: Path = typer.Option(None, help="A LAD dataset with train and validation splits; default: record one "
                                  "(--laps laps of --lap-time s on each training course and the validation course)."),
-    epochs: int = typer.Option(3, min=1, help="Epochs of every model (both paths the same)."),
+    epochs: int = typer.Option(3, min=1, help="Epochs of every model (every path the same)."),
     seeds: int = typer.Option(10, min=1, help="Models of the seed sweep."),
-    workers: int = typer.Option(2, min=1, help="Torch threads of the one-model runs, processes of the sweep."),
+    workers: int = typer.Option(2, min=1, help="Threads of the one-model runs, processes of the sweep."),
     max_train_samples: int = typer.Option(0, min=0, help="Train on at most this many samples (0: all)."),
     laps: int = typer.Option(2, min=1, help="Laps per course of the recorded dataset."),
     lap_time: float = typer.Option(120.0, min=1.0, help="Seconds of each recorded lap."),
