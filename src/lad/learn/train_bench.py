@@ -123,13 +123,14 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
     """Train one model on one path; ``(start, stop, validation loss after the last epoch, peak RSS [MB])``,
     times from :func:`time.perf_counter` (one clock for every process of the machine)."""
     from lad.learn.glad_config import GladConfig
-    from lad.learn.reference import train_reference
     from lad.learn.train import TrainConfig, train_glad, train_samples
 
     data, config = _load(root), GladConfig(**glad)
     samples = train_samples(len(data.split("train")), max_train_samples)
     start = time.perf_counter()
     if path == "reference":
+        from lad.learn.reference import train_reference  # torch only here: a jax worker's memory holds no torch
+
         _, validation = train_reference(data, model_config=config, epochs=epochs, seed=seed, threads=threads,
                                         samples=samples)
         last = validation[-1]
