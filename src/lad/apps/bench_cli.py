@@ -219,7 +219,7 @@ def inference(
                            + [f"{f} {v}" for f, v, d in options if v != d])
         params = f" ({result['parameters']:,} parameters)" if result["parameters"] else ""
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, Python {m['python']}, "
-                 f"onnxruntime {m['onnxruntime']}, torch {m['torch']}, load average {m['load_average']} on 2 shared "
+                 f"onnxruntime {m['onnxruntime']}, load average {m['load_average']} on 2 shared "
                  f"cores: {result['source']}{params}.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_INFERENCE, _MARK_END_INFERENCE))
         console.print(f"recorded in {record_to}")
