@@ -59,6 +59,26 @@ def test_reducers_keep_what_their_names_say(data):
         make_reducer("wavelet-3", 72)
 
 
+def test_the_autoencoder_learns_a_code_that_reconstructs_unseen_scans(data):
+    """With its 30 epochs on this small dataset the code is close to constant (the reconstruction is the mean
+    scan, as with the torch implementation it replaces); given 300 it keeps more than the mean scan."""
+    train, unseen = data.split("train").scan, data.split("validation").scan
+    autoencoder = make_reducer("autoencoder-4", 72, seed=0).fit(train)
+    code = autoencoder.transform(unseen)
+    assert code.shape == (len(unseen), 4) and code.dtype == np.float32 and ((code > 0) & (code < 1)).all()
+    assert autoencoder.losses[-1] < 0.2 * autoencoder.losses[0]
+    untrained, longer = make_reducer("autoencoder-4", 72, seed=0), make_reducer("autoencoder-4", 72, seed=0)
+    untrained.epochs, longer.epochs = 0, 300
+    untrained.fit(train), longer.fit(train)
+    error = {name: float(np.mean((ae.reconstruct(unseen) - unseen) ** 2))
+             for name, ae in (("30 epochs", autoencoder), ("untrained", untrained), ("300 epochs", longer))}
+    mean_scan = float(np.mean((train.mean(axis=0) - unseen) ** 2))
+    assert error["30 epochs"] < 0.2 * error["untrained"], error
+    assert error["300 epochs"] < 0.95 * mean_scan, (error, mean_scan)
+    np.testing.assert_array_equal(make_reducer("autoencoder-4", 72, seed=0).fit(train).transform(unseen), code)
+    assert not np.array_equal(make_reducer("autoencoder-4", 72, seed=1).fit(train).transform(unseen), code)
+
+
 def test_memory_feeds_a_flattened_window(data):
     result = train_baseline(data, None, BaselineConfig(model="ridge", reducer="subsample-4", memory=5,
                                                       max_train_samples=200))

@@ -21,6 +21,7 @@ reducer asking for more channels than K is an error that says so.
 
 from __future__ import annotations
 
+import functools
 import re
 
 import numpy as np
@@ -99,7 +100,11 @@ class Pca:
 
 class Autoencoder:
     """``autoencoder-N``: a dense sigmoid autoencoder K -> hidden -> N -> hidden -> K, trained to reconstruct the
-    training scans (MSE + weight decay + L1 on the code); the encoder is the reducer.
+    training scans (MSE + weight decay + L1 on the code); the encoder is the reducer. In JAX with optax.
+
+    ``hidden = max(N, min(4 N, K))``. Weights start as torch initialises a dense layer (uniform in
+    ``±1 / sqrt(in)``); Adam (learning rate 3e-3) with an L2 penalty added to the gradient (torch's ``Adam``
+    ``weight_decay``), on shuffled batches of 256 scans.
 
     Args:
         n: code size.
@@ -107,45 +112,93 @@ class Autoencoder:
         epochs: passes over the training scans.
         sparsity: weight of the L1 penalty on the code.
         weight_decay: Adam's L2 penalty.
+
+    Attributes (after :meth:`fit`):
+        losses: the mean training loss of each epoch.
     """
+
+    batch_size = 256
+    learning_rate = 3e-3
 
     def __init__(self, n: int, seed: int, *, epochs: int = 30, sparsity: float = 1e-4, weight_decay: float = 1e-5):
         self.n, self.seed, self.epochs, self.sparsity, self.weight_decay = n, seed, epochs, sparsity, weight_decay
 
     def fit(self, scan: np.ndarray) -> Autoencoder:
-        import torch
-        from torch import nn
+        import jax.numpy as jnp
 
-        torch.manual_seed(self.seed)
         K = scan.shape[1]
         hidden = max(self.n, min(4 * self.n, K))
-        self.encoder = nn.Sequential(nn.Linear(K, hidden), nn.Sigmoid(), nn.Linear(hidden, self.n), nn.Sigmoid())
-        decoder = nn.Sequential(nn.Linear(self.n, hidden), nn.Sigmoid(), nn.Linear(hidden, K), nn.Sigmoid())
-        params = [*self.encoder.parameters(), *decoder.parameters()]
-        optimiser = torch.optim.Adam(params, lr=3e-3, weight_decay=self.weight_decay)
-        x = torch.from_numpy(np.ascontiguousarray(scan, dtype=np.float32))
         rng = np.random.default_rng(self.seed)
+        sizes = [K, hidden, self.n, hidden, K]  # encoder: layers 0, 1; decoder: layers 2, 3
+        params = []
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+            bound = 1.0 / np.sqrt(fan_in)
+            params.append((jnp.asarray(rng.uniform(-bound, bound, (fan_in, fan_out)), jnp.float32),
+                           jnp.asarray(rng.uniform(-bound, bound, fan_out), jnp.float32)))
+        init, step = _autoencoder_step()
+        state = init(params)
+        hyper = (jnp.float32(self.learning_rate), jnp.float32(self.weight_decay), jnp.float32(self.sparsity))
+        x = np.ascontiguousarray(scan, dtype=np.float32)
         self.losses = []
+        size = min(self.batch_size, len(x))
         for _ in range(self.epochs):
             order = rng.permutation(len(x))
             total = 0.0
-            for start in range(0, len(order), 256):
-                batch = x[order[start:start + 256]]
-                code = self.encoder(batch)
-                loss = torch.mean((decoder(code) - batch) ** 2) + self.sparsity * code.abs().mean()
-                optimiser.zero_grad()
-                loss.backward()
-                optimiser.step()
-                total += loss.item() * len(batch)
+            for start in range(0, len(order), size):
+                rows = order[start:start + size]
+                # the last, shorter batch padded to the batch's shape (one compiled step), the padding masked out
+                batch, mask = np.zeros((size, K), np.float32), np.arange(size) < len(rows)
+                batch[:len(rows)] = x[rows]
+                params, state, loss = step(params, state, batch, mask, *hyper)
+                total += float(loss) * len(rows)
             self.losses.append(total / max(len(x), 1))
-        self.encoder.eval()
+        self.encoder, self.decoder = params[:2], params[2:]
         return self
 
     def transform(self, scan: np.ndarray) -> np.ndarray:
-        import torch
+        """The code ``(N, n)`` float32 of scans ``(N, K)``."""
+        return np.asarray(_dense_sigmoid(self.encoder, np.ascontiguousarray(scan, dtype=np.float32)))
 
-        with torch.no_grad():
-            return self.encoder(torch.from_numpy(np.ascontiguousarray(scan, dtype=np.float32))).numpy()
+    def reconstruct(self, scan: np.ndarray) -> np.ndarray:
+        """Scans ``(N, K)`` through the code and back: what the code keeps of them, float32."""
+        return np.asarray(_dense_sigmoid(self.decoder, self.transform(scan)))
+
+
+@functools.cache
+def _autoencoder_step():
+    """``(init, step)``: the optimiser state of parameters, ``init(params) -> state``, and one Adam step of the
+    autoencoder, ``step(params, state, batch (n, K), mask (n,), learning_rate, weight_decay, sparsity) ->
+    (params, state, loss)`` on the batch's rows where ``mask`` is true, compiled once per process and shape.
+    The L2 penalty is added to the gradient before Adam, as torch's ``Adam(weight_decay=...)`` does."""
+    import jax
+    import jax.numpy as jnp
+    import optax
+
+    def optimiser(learning_rate, weight_decay):
+        return optax.chain(optax.add_decayed_weights(weight_decay), optax.adam(learning_rate))
+
+    def loss_of(params, batch, mask, sparsity):  # the mean squared error and mean |code| over the masked rows
+        code = _dense_sigmoid(params[:2], batch)
+        error = jnp.mean((_dense_sigmoid(params[2:], code) - batch) ** 2, axis=1)
+        rows = jnp.sum(mask)
+        return jnp.sum(mask * error) / rows + sparsity * jnp.sum(mask * jnp.mean(jnp.abs(code), axis=1)) / rows
+
+    @jax.jit
+    def step(params, state, batch, mask, learning_rate, weight_decay, sparsity):
+        loss, grads = jax.value_and_grad(loss_of)(params, batch, mask, sparsity)
+        updates, state = optimiser(learning_rate, weight_decay).update(grads, state, params)
+        return optax.apply_updates(params, updates), state, loss
+
+    return optimiser(0.0, 0.0).init, step  # Adam's state does not depend on its hyperparameters
+
+
+def _dense_sigmoid(layers, x):
+    """Dense layers ``[(weight (in, out), bias (out,)), ...]``, each followed by the logistic sigmoid."""
+    import jax
+
+    for weight, bias in layers:
+        x = jax.nn.sigmoid(x @ weight + bias)
+    return x
 
 
 def make_reducer(name: str, channels: int, *, seed: int = 0):
