@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from lad.agents.help_policy import HelpPolicy
 from lad.data.dataset import build_dataset
@@ -14,7 +13,12 @@ from lad.sim.spec_yaml import get_spec
 from lad.triad.loop import Seat, Triad, TriadConfig
 from lad.world.catalogue import get_course
 
-torch.set_num_threads(1)
+try:  # the torch backend is optional (pip install -e '.[torch]'); where installed, it trains on one thread
+    import torch
+except ModuleNotFoundError:
+    pass
+else:
+    torch.set_num_threads(1)
 
 
 def laps(course_name: str, n: int, seconds: float, seed: int, spec):

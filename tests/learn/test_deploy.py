@@ -32,6 +32,7 @@ def run(small_dataset, tmp_path_factory):
 
 
 def test_onnxruntime_computes_what_torch_computes(small_dataset):
+    pytest.importorskip("torch", reason="the torch backend is an optional extra: pip install -e '.[torch]'")
     data = load_training_data(small_dataset)
     result = train_glad(data, None, model_config=SMALL, train_config=TrainConfig(max_epochs=1, max_train_samples=300))
     from lad.learn.export import export_onnx

@@ -1,6 +1,7 @@
 """GLAD and its training: it beats the driver's own input on the validation course, it is repeatable, its run
 directory holds what a user needs, and bad datasets fail before any training."""
 
+# ruff: noqa: E402
 from __future__ import annotations
 
 import json
@@ -10,7 +11,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-import torch
+
+# without torch, skip before importing the modules that need it
+torch = pytest.importorskip("torch", reason="the torch backend is an optional extra: pip install -e '.[torch]'")
 
 from lad.apps.cli import main
 from lad.core.errors import ConfigError, DatasetError

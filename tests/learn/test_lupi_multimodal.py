@@ -1,13 +1,17 @@
 """The thesis' two negative results, as options of ``lad train``: LUPI importance weights, and multimodal-
 autoencoder pre-training."""
 
+# ruff: noqa: E402
 from __future__ import annotations
 
 import json
 import shutil
 
 import numpy as np
-import torch
+import pytest
+
+# without torch, skip before importing the modules that need it
+torch = pytest.importorskip("torch", reason="the torch backend is an optional extra: pip install -e '.[torch]'")
 
 from lad.apps.cli import main
 from lad.data.dataset import LadDataset

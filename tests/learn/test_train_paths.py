@@ -2,13 +2,16 @@
 once instead of once per window), the same predictions, every sample in exactly one batch; and `lad bench
 train` run tiny, its JSON consistent."""
 
+# ruff: noqa: E402
 from __future__ import annotations
 
 import json
 
 import numpy as np
 import pytest
-import torch
+
+# without torch, skip before importing the modules that need it
+torch = pytest.importorskip("torch", reason="the torch backend is an optional extra: pip install -e '.[torch]'")
 
 from lad.apps.cli import main
 from lad.learn.batches import epoch_batches, gather

@@ -70,6 +70,11 @@ def _register_groups() -> None:
 DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)  # the file system is out of room, not a bug of lad
 
 
+# Optional libraries by the extra of pyproject.toml that installs them: a command that needs one that is missing
+# says which to install, in one line.
+EXTRA_OF_MODULE = {"torch": "torch", "ray": "ray", "moviepy": "render", "pygame": "render", "irsim": "bench"}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used by the console script)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -88,6 +93,14 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{error.filename}: " if error.filename else ""
         print(f"error: {where}cannot write ({os.strerror(error.errno)}); free space on that disk and run the same "
               "command again", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as error:
+        top = (error.name or "").split(".")[0]
+        if debug or top not in EXTRA_OF_MODULE:
+            raise
+        extra = EXTRA_OF_MODULE[top]
+        print(f"error: this needs {top}, an optional extra that is not installed: pip install -e '.[{extra}]' "
+              f"(or pip install 'lad-toolkit[{extra}]')", file=sys.stderr)
         return 2
     except typer.Exit as done:
         return int(done.exit_code or 0)
