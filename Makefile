@@ -3,16 +3,26 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
 OUT    ?= out/demo
 
 .PHONY: demo test test-all lint bench clean browser
 
-$(STAMP): pyproject.toml
+# `make demo` installs what a user runs: the simulator, learning (JAX, scikit-learn, Optuna, ONNX), the web app
+# and Ray; no PyTorch and no CUDA (the [torch] extra adds them). `make test` adds the test tools and the render
+# extra (moviepy, pygame). Sizes: docs/benchmarks.md, "The install".
+$(BIN)/python:
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render]'
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[ray,learn]'
 	@touch $(STAMP)
+
+$(DEV_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render]'
+	@touch $(DEV_STAMP)
 
 ## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
 ##       `lad demo` does the same and also draws the built-in courses; `make bench` runs the simulator benchmark.
@@ -20,11 +30,11 @@ demo: $(STAMP)
 	$(BIN)/lad reproduce --profile quick --out $(OUT)/reproduce
 
 ## test: layer contracts, lint, and the fast test suite.
-test: $(STAMP) lint browser
+test: $(DEV_STAMP) lint browser
 	$(BIN)/python -m pytest -q
 
 ## test-all: also the slow end-to-end tests.
-test-all: $(STAMP) lint browser
+test-all: $(DEV_STAMP) lint browser
 	$(BIN)/python -m pytest -q -m ''
 
 ## browser: Debian's chromium for the browser tests (lad serve's pages), installed with apt-get when it is
@@ -36,7 +46,7 @@ browser:
 			|| echo "could not install chromium: the browser tests will be skipped"; \
 	fi
 
-lint: $(STAMP)
+lint: $(DEV_STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check src tests
 
