@@ -68,16 +68,22 @@ class GoalInferenceConfig:
             raise ConfigError("GoalInferenceConfig", "memory", self.memory, "a time constant > 0 [s]")
 
 
-def predict_positions(poses: np.ndarray, twists: np.ndarray, horizon: float, steps: int = 10) -> np.ndarray:
-    """Positions ``(B, 2)`` [m] after driving ``twists (B, 2)`` [m/s, rad/s] for ``horizon`` [s] from ``poses
-    (B, 3)`` (unicycle, ``steps`` Euler steps)."""
+def predict_poses(poses: np.ndarray, twists: np.ndarray, horizon: float, steps: int = 10) -> np.ndarray:
+    """Poses ``(B, 3)`` [m, m, rad] after driving ``twists (B, 2)`` [m/s, rad/s] for ``horizon`` [s] from ``poses
+    (B, 3)`` (unicycle, ``steps`` Euler steps; the heading is not wrapped)."""
     x, y, yaw = poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy()
     dt = horizon / steps
     for _ in range(steps):
         x += twists[:, 0] * np.cos(yaw) * dt
         y += twists[:, 0] * np.sin(yaw) * dt
         yaw += twists[:, 1] * dt
-    return np.stack([x, y], axis=1)
+    return np.stack([x, y, yaw], axis=1)
+
+
+def predict_positions(poses: np.ndarray, twists: np.ndarray, horizon: float, steps: int = 10) -> np.ndarray:
+    """Positions ``(B, 2)`` [m] after driving ``twists (B, 2)`` [m/s, rad/s] for ``horizon`` [s] from ``poses
+    (B, 3)`` (:func:`predict_poses`' positions)."""
+    return predict_poses(poses, twists, horizon, steps)[:, :2]
 
 
 class CandidateFields:

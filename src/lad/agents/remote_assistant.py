@@ -15,7 +15,9 @@ goal or intended command. Each tick:
    driver's stick drives the other way (forward against its backing up, or back against its forward): its
    angular command is meant for one direction of travel;
 4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
-   it is mixed with the driver's stick of that moment.
+   it is mixed with the driver's stick of that moment. It leads that delay as a practised operator does: it
+   decides for the pose it expects the chair to have when the decision arrives (``anticipation``), not for
+   the pose it sees.
 
 Every imperfection is a parameter of :class:`RemoteAssistantConfig` with its source.
 """
@@ -29,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig
-from lad.agents.observation import AssistantObservation
+from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig, predict_poses
+from lad.agents.observation import AssistantObservation, RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
@@ -46,6 +48,10 @@ class RemoteAssistantConfig:
     - ``latency`` 0.3 s: a person's visuomotor reaction to a continuous tracking display, ~0.2 s (the
       human-operator crossover model of McRuer & Jex 1967 puts the effective delay at 0.1-0.3 s), plus the
       WiFi/ROS link from the wheelchair to the base station (thesis §3.2) and back, ~0.1 s (judgement);
+    - ``anticipation`` 1.0 (all of ``latency``): a person controlling through a delay learns to lead it,
+      steering for where the chair will be when the command arrives (the crossover model's lead
+      equalisation, McRuer & Jex 1967); the prediction is the odometry's twist held for that long, so its
+      error grows with the chair's acceleration over the delay;
     - ``notice_time`` 1.0 s: from the help button to the first help, the time a supervising operator takes to
       notice an alert and act on it (brake-reaction and alarm-response times of ~0.7-1.5 s, Green 2000,
       "How long does it take to stop?"); judgement within that range;
@@ -61,6 +67,7 @@ class RemoteAssistantConfig:
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
+    anticipation: float = 1.0  # [-] share of its latency it leads (it decides for the pose that far ahead)
     notice_time: float = 1.0  # [s] from the help request to the first help
     noise_std: float = 0.05  # [-] Gaussian noise on its angular stick (joystick units)
     commit: float = 0.5  # [-] posterior of its guess below which it leaves the steering to the driver
@@ -73,8 +80,8 @@ class RemoteAssistantConfig:
     dt: float = 0.1  # [s] the tick
 
     def __post_init__(self) -> None:
-        for name in ("latency", "notice_time", "noise_std", "switch_margin", "conflict_deadband", "route_lookahead",
-                     "route_tolerance"):
+        for name in ("latency", "anticipation", "notice_time", "noise_std", "switch_margin", "conflict_deadband",
+                     "route_lookahead", "route_tolerance"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("RemoteAssistantConfig", name, value, "a finite number >= 0")
@@ -167,11 +174,21 @@ class RemoteAssistant:
         apart = np.abs((heading - heading[rows, guess][:, None] + np.pi) % (2 * np.pi) - np.pi)  # (B, G)
         self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
 
+    def _foreseen(self, robot: RobotObservation) -> RobotObservation:
+        """The robot as the assistant expects it when its decision arrives: the pose ``anticipation * latency``
+        seconds ahead at the odometry's twist (what it decides for), the rest as sensed."""
+        lead = self.config.anticipation * self.config.latency
+        if not lead:
+            return robot
+        return RobotObservation.of(robot.time, predict_poses(robot.poses, robot.velocities, lead), robot.velocities,
+                                   robot.scans, robot.contact)
+
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""
         cfg, robot, driver = self.config, observation.robot, observation.driver
         self._infer(observation)
-        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(robot).twist), dtype=np.float64)
+        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(self._foreseen(robot)).twist),
+                         dtype=np.float64)
         if cfg.noise_std:
             own[:, 1] += self._rng.normal(0.0, cfg.noise_std, size=len(own))
         share = cfg.share_of(self.agreement)
