@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lad.agents.goal_inference import predict_poses
 from lad.agents.help_policy import HelpPolicy
+from lad.agents.observation import AssistantObservation, RobotObservation
 from lad.agents.remote_assistant import RemoteAssistant, RemoteAssistantConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
@@ -158,3 +160,57 @@ def test_its_config_names_a_bad_value():
         RemoteAssistantConfig(commit=0.9, sure=0.8)
     with pytest.raises(ConfigError, match="latency"):
         RemoteAssistantConfig(latency=-0.1)
+
+
+def _observation(time, pose, velocity, stick):
+    robot = RobotObservation.of(time, np.array([pose], dtype=np.float64), np.array([velocity], dtype=np.float64),
+                                np.full((1, 720), np.inf), np.zeros(1, dtype=bool))
+    return AssistantObservation.of(robot, np.array([stick], dtype=np.float64), None, np.ones(1, dtype=bool))
+
+
+def test_a_late_command_meant_for_the_other_direction_of_travel_never_reaches_the_chair(corridor):
+    """The driver drives forward down the corridor, the assistant (pinned, sure) steering; then the driver backs
+    up. The decisions still on their way were meant for driving forward: from the tick the driver reverses, the
+    chair gets the driver's own stick until the assistant's decisions for backing up arrive."""
+    remote = _remote(corridor, RemoteAssistantConfig(latency=0.3, noise_std=0.0, notice_time=0.0))
+    remote.reset(1, np.random.default_rng(0))
+    remote.pin([2])
+    forward, back = (0.6, 0.0), (-0.5, 0.4)
+    outputs = []
+    for tick in range(12):
+        stick = forward if tick < 8 else back
+        pose = (2.0 + 0.05 * tick, 5.0, 0.0)
+        outputs.append(remote.command(_observation(0.1 * tick, pose, (0.3, 0.0), stick))[0])
+    outputs = np.array(outputs)
+    assert remote.confidence[0] == 1.0
+    # While it goes forward, the assistant steers (its stick is not the driver's) ...
+    assert not np.allclose(outputs[4:8], forward)
+    # ... and the forward decisions arriving after the driver reversed never reach the chair.
+    np.testing.assert_array_equal(outputs[8:11], np.tile(back, (3, 1)))
+
+
+def test_it_decides_for_the_pose_it_expects_when_its_decision_arrives(corridor):
+    """With latency, its decision is the one a latency-free assistant takes at the pose the odometry's twist
+    reaches after the latency (it leads its delay); with anticipation 0 it is the one for the pose it sees."""
+    pose, velocity = np.array([7.0, 5.0, 0.0]), np.array([0.6, 1.0])  # turning left towards the T's north arm
+    foreseen = predict_poses(pose[None], velocity[None], 0.3)[0]
+    np.testing.assert_allclose(foreseen[2], 1.0 * 0.3, atol=1e-12)
+
+    def decision(config, at):
+        remote = _remote(corridor, config)
+        remote.reset(1, np.random.default_rng(0))
+        remote.pin([2])
+        stick = (0.6, 0.0)
+        for tick in range(4):  # the first decision arrives at tick 3
+            out = remote.command(_observation(0.1 * tick, at, velocity, stick))
+            if remote.config.latency == 0.0 or tick == 3:
+                return out[0]
+        raise AssertionError("no decision arrived")
+
+    late = decision(RemoteAssistantConfig(latency=0.3, noise_std=0.0, notice_time=0.0), pose)
+    now_at_foreseen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), foreseen)
+    now_at_seen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), pose)
+    np.testing.assert_allclose(late, now_at_foreseen, atol=1e-9)
+    unled = decision(RemoteAssistantConfig(latency=0.3, anticipation=0.0, noise_std=0.0, notice_time=0.0), pose)
+    np.testing.assert_allclose(unled, now_at_seen, atol=1e-9)
+    assert not np.allclose(now_at_foreseen, now_at_seen)

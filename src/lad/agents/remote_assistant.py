@@ -174,6 +174,12 @@ class RemoteAssistant:
         apart = np.abs((heading - heading[rows, guess][:, None] + np.pi) % (2 * np.pi) - np.pi)  # (B, G)
         self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
 
+    def _opposed(self, driver: np.ndarray, stick: np.ndarray) -> np.ndarray:
+        """``(B,)`` where the linear of ``stick (B, 2)`` and the driver's ``(B, 2)`` are opposite directions of
+        travel (beyond ``conflict_deadband``)."""
+        band = self.config.conflict_deadband
+        return ((driver[:, 0] > band) & (stick[:, 0] < -band)) | ((driver[:, 0] < -band) & (stick[:, 0] > band))
+
     def _foreseen(self, robot: RobotObservation) -> RobotObservation:
         """The robot as the assistant expects it when its decision arrives: the pose ``anticipation * latency``
         seconds ahead at the odometry's twist (what it decides for), the rest as sensed."""
@@ -195,15 +201,17 @@ class RemoteAssistant:
         pressed = np.ones(len(own), dtype=bool) if observation.help is None else np.asarray(observation.help, bool)
         self._pressed_since = np.where(pressed, np.minimum(self._pressed_since, robot.time), np.inf)
         share = np.where(robot.time - self._pressed_since >= cfg.notice_time - 1e-9, share, 0.0)
-        band = cfg.conflict_deadband
-        opposed = ((driver[:, 0] > band) & (own[:, 0] < -band)) | ((driver[:, 0] < -band) & (own[:, 0] > band))
-        self.share = np.where(opposed, 0.0, share)
+        self.share = np.where(self._opposed(driver, own), 0.0, share)
         self._queue.append((np.clip(own, -1.0, 1.0), self.share))
         delay = int(round(cfg.latency / cfg.dt))
         if len(self._queue) > delay:
             late, applied = self._queue.popleft()
         else:  # nothing has arrived yet
             late, applied = np.zeros_like(own), np.zeros(len(own))
+        # A late angular meant for the other direction of travel (decided before the driver backed out of a
+        # contact, or while backing up, now that the driver goes forward again) would turn the chair the wrong
+        # way: where the chair mixes it with the driver's stick of this moment, the driver's stick passes.
+        applied = np.where(self._opposed(driver, late), 0.0, applied)
         self._applied = applied
         return applied[:, None] * late + (1.0 - applied[:, None]) * driver
 
