@@ -17,7 +17,8 @@ goal or intended command. Each tick:
 4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
    it is mixed with the driver's stick of that moment. It leads that delay as a practised operator does: it
    decides for the pose it expects the chair to have when the decision arrives (``anticipation``), not for
-   the pose it sees.
+   the pose it sees. A late decision whose linear opposes the driver's stick of the moment (made before the
+   driver backed out of a contact, say) does not reach the chair: the driver's stick passes.
 
 Every imperfection is a parameter of :class:`RemoteAssistantConfig` with its source.
 """
