@@ -15,7 +15,10 @@ goal or intended command. Each tick:
    driver's stick drives the other way (forward against its backing up, or back against its forward): its
    angular command is meant for one direction of travel;
 4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
-   it is mixed with the driver's stick of that moment.
+   it is mixed with the driver's stick of that moment. It leads that delay as a practised operator does: it
+   decides for the pose it expects the chair to have when the decision arrives (``anticipation``), not for
+   the pose it sees. A late decision whose linear opposes the driver's stick of the moment (made before the
+   driver backed out of a contact, say) does not reach the chair: the driver's stick passes.
 
 Every imperfection is a parameter of :class:`RemoteAssistantConfig` with its source.
 """
@@ -29,8 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig
-from lad.agents.observation import AssistantObservation
+from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig, predict_poses
+from lad.agents.observation import AssistantObservation, RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
@@ -47,6 +50,10 @@ class RemoteAssistantConfig:
     - ``latency`` 0.3 s: a person's visuomotor reaction to a continuous tracking display, ~0.2 s (the
       human-operator crossover model of McRuer & Jex 1967 puts the effective delay at 0.1-0.3 s), plus the
       WiFi/ROS link from the wheelchair to the base station (thesis §3.2) and back, ~0.1 s (judgement);
+    - ``anticipation`` 1.0 (all of ``latency``): a person controlling through a delay learns to lead it,
+      steering for where the chair will be when the command arrives (the crossover model's lead
+      equalisation, McRuer & Jex 1967); the prediction is the odometry's twist held for that long, so its
+      error grows with the chair's acceleration over the delay;
     - ``notice_time`` 1.0 s: from the help button to the first help, the time a supervising operator takes to
       notice an alert and act on it (brake-reaction and alarm-response times of ~0.7-1.5 s, Green 2000,
       "How long does it take to stop?"); judgement within that range;
@@ -62,6 +69,7 @@ class RemoteAssistantConfig:
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
+    anticipation: float = 1.0  # [-] share of its latency it leads (it decides for the pose that far ahead)
     notice_time: float = 1.0  # [s] from the help request to the first help
     noise_std: float = 0.05  # [-] Gaussian noise on its angular stick (joystick units)
     commit: float = 0.5  # [-] posterior of its guess below which it leaves the steering to the driver
@@ -74,8 +82,8 @@ class RemoteAssistantConfig:
     dt: float = 0.1  # [s] the tick
 
     def __post_init__(self) -> None:
-        for name in ("latency", "notice_time", "noise_std", "switch_margin", "conflict_deadband", "route_lookahead",
-                     "route_tolerance"):
+        for name in ("latency", "anticipation", "notice_time", "noise_std", "switch_margin", "conflict_deadband",
+                     "route_lookahead", "route_tolerance"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("RemoteAssistantConfig", name, value, "a finite number >= 0")
@@ -168,26 +176,44 @@ class RemoteAssistant:
         apart = np.abs(wrap_angle(heading - heading[rows, guess][:, None]))  # (B, G)
         self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
 
+    def _opposed(self, driver: np.ndarray, stick: np.ndarray) -> np.ndarray:
+        """``(B,)`` where the linear of ``stick (B, 2)`` and the driver's ``(B, 2)`` are opposite directions of
+        travel (beyond ``conflict_deadband``)."""
+        band = self.config.conflict_deadband
+        return ((driver[:, 0] > band) & (stick[:, 0] < -band)) | ((driver[:, 0] < -band) & (stick[:, 0] > band))
+
+    def _foreseen(self, robot: RobotObservation) -> RobotObservation:
+        """The robot as the assistant expects it when its decision arrives: the pose ``anticipation * latency``
+        seconds ahead at the odometry's twist (what it decides for), the rest as sensed."""
+        lead = self.config.anticipation * self.config.latency
+        if not lead:
+            return robot
+        return RobotObservation.of(robot.time, predict_poses(robot.poses, robot.velocities, lead), robot.velocities,
+                                   robot.scans, robot.contact)
+
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""
         cfg, robot, driver = self.config, observation.robot, observation.driver
         self._infer(observation)
-        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(robot).twist), dtype=np.float64)
+        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(self._foreseen(robot)).twist),
+                         dtype=np.float64)
         if cfg.noise_std:
             own[:, 1] += self._rng.normal(0.0, cfg.noise_std, size=len(own))
         share = cfg.share_of(self.agreement)
         pressed = np.ones(len(own), dtype=bool) if observation.help is None else np.asarray(observation.help, bool)
         self._pressed_since = np.where(pressed, np.minimum(self._pressed_since, robot.time), np.inf)
         share = np.where(robot.time - self._pressed_since >= cfg.notice_time - 1e-9, share, 0.0)
-        band = cfg.conflict_deadband
-        opposed = ((driver[:, 0] > band) & (own[:, 0] < -band)) | ((driver[:, 0] < -band) & (own[:, 0] > band))
-        self.share = np.where(opposed, 0.0, share)
+        self.share = np.where(self._opposed(driver, own), 0.0, share)
         self._queue.append((np.clip(own, -1.0, 1.0), self.share))
         delay = int(round(cfg.latency / cfg.dt))
         if len(self._queue) > delay:
             late, applied = self._queue.popleft()
         else:  # nothing has arrived yet
             late, applied = np.zeros_like(own), np.zeros(len(own))
+        # A late angular meant for the other direction of travel (decided before the driver backed out of a
+        # contact, or while backing up, now that the driver goes forward again) would turn the chair the wrong
+        # way: where the chair mixes it with the driver's stick of this moment, the driver's stick passes.
+        applied = np.where(self._opposed(driver, late), 0.0, applied)
         self._applied = applied
         return applied[:, None] * late + (1.0 - applied[:, None]) * driver
 
