@@ -52,7 +52,7 @@ class TrainConfig:
             ``learning_rate * batch_size / 32`` (:attr:`step_size`), the same step per sample whatever the
             batch (the linear scaling rule, as timm's ``--lr-base``). ``lad bench train`` gives the validation
             loss it reaches beside batch 32's after equal epochs.
-        batch_size: samples per step (the thesis drew 32 independent windows; here 16 runs of 8, see
+        batch_size: samples per step (the thesis drew 32 independent windows; here 32 as 4 runs of 8, see
             ``run_length``).
         run_length: consecutive windows per run of a batch (:func:`lad.learn.batches.epoch_batches`); 1 gives
             batches of independent windows, as the thesis drew them.
@@ -75,7 +75,7 @@ class TrainConfig:
     """
 
     learning_rate: float = 1e-3
-    batch_size: int = 128
+    batch_size: int = 32
     run_length: int = 8
     max_epochs: int = 40
     patience: int = 5
@@ -88,7 +88,7 @@ class TrainConfig:
     lupi_signal: str = "privileged.intended"
     lupi_scale: float = 0.2
     pretrain_epochs: int = 0
-    backend: str = "torch"
+    backend: str = "jax"
 
     @property
     def step_size(self) -> float:
