@@ -36,6 +36,7 @@ def _register_groups() -> None:
         bag_cli,
         bench_cli,
         campaign_cli,
+        corrections_cli,
         dataset_cli,
         demo_cli,
         disability_cli,
@@ -59,6 +60,7 @@ def _register_groups() -> None:
     app.add_typer(dataset_cli.app, name="dataset")
     app.command("record")(record_cli.record)
     app.add_typer(campaign_cli.app, name="campaign")
+    app.add_typer(corrections_cli.app, name="corrections")
     app.command("reproduce")(reproduce_cli.reproduce)
     app.command("train")(learn_cli.train)
     app.command("tune")(learn_cli.tune)

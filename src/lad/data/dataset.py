@@ -157,7 +157,10 @@ def episode_features(frames: Frames, config: DatasetConfig, *, with_gaze: bool,
     if frames.assistant is not None:
         features["action"] = frames.assistant.astype(np.float32).reshape(-1, 1)
     features["help"] = frames.help.astype(bool)
-    features["weight"] = np.where(frames.help, config.help_weight, config.no_help_weight).astype(np.float32)
+    weight = np.where(frames.help, config.help_weight, config.no_help_weight)
+    if frames.weight is not None:  # a correction's round weight (0 on its context)
+        weight = weight * frames.weight
+    features["weight"] = weight.astype(np.float32)
     return features
 
 
@@ -176,7 +179,8 @@ def _stats(values: np.ndarray) -> dict[str, list]:
 def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demonstration], out: str | Path, *,
                   config: DatasetConfig | None = None, splits: SplitRule | None = None, overwrite: bool = False,
                   progress: Callable[[int], None] | None = None, robot_type: str = "wheelchair") -> Path:
-    """Build a dataset at ``out`` from demonstrations (or functions that read one, e.g. from a bag).
+    """Build a dataset at ``out`` from demonstrations (or functions that read one, e.g. from a bag, or a list of
+    them, e.g. the corrections cut from one bag by :func:`lad.data.corrections.correction_segments`).
 
     Raises:
         DatasetError: ``out`` exists (without ``overwrite``), no training episode, mixed gaze with ``gaze="yes"``.
@@ -191,7 +195,7 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
     demos: list[tuple[Demonstration, Frames, str]] = []
     for k, item in enumerate(sources):
         try:
-            demo = item() if callable(item) else item
+            got = item() if callable(item) else item
         except LadError as error:  # an empty bag (a run stopped before its first tick) has nothing to learn
             import warnings
 
@@ -203,9 +207,9 @@ def build_dataset(sources: Iterable[Callable[[], Demonstration]] | Iterable[Demo
             if progress is not None:
                 progress(k + 1)
             continue
-        frames = synchronise(demo, config.rate)
-        split = splits.split_of(demo.course)
-        demos.append((demo, frames, split))
+        for demo in got if isinstance(got, (list, tuple)) else (got,):  # a source may give several episodes
+            frames = synchronise(demo, config.rate)
+            demos.append((demo, frames, splits.split_of(demo.course)))
         if progress is not None:
             progress(k + 1)
     if not demos:
@@ -277,6 +281,7 @@ def _write(root: Path, episodes: Sequence[Episode], config: DatasetConfig, with_
         rows.append({"episode_index": i, "tasks": [e.course], "length": n, "split": e.split, "course": e.course,
                      "source": e.source, "driver": e.metadata.get("lad.driver", ""),
                      "assistant": e.metadata.get("lad.assistant", ""),
+                     "round": int(e.metadata.get("lad.round", 0)),
                      "help_fraction": float(e.features["help"].mean()) if n else 0.0,
                      "data/chunk_index": 0, "data/file_index": 0, "dataset_from_index": start,
                      "dataset_to_index": start + n, "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0})

@@ -63,6 +63,9 @@ class Demonstration:
         gaze: values (N,) float64 [rad] the driver's gaze yaw in base_link, or None.
         intended: values (N, 2) float32 ``[linear, angular]`` the driver's intended stick before the disability
             (in simulation the optimal command: LUPI's privileged signal), or None.
+        weight: values (N,) float32, a per-sample factor of the dataset's sample weights (nearest previous),
+            or None (1 everywhere): a correction's round weight, 0 on the context before it
+            (:mod:`lad.data.corrections`).
         metadata: what was run (driver, assistant, seed, ...), strings.
     """
 
@@ -76,6 +79,7 @@ class Demonstration:
     gaze: Signal | None = None
     intended: Signal | None = None
     metadata: dict[str, str] = field(default_factory=dict)
+    weight: Signal | None = None
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,7 @@ class Frames:
     gaze: np.ndarray | None  # (N,) float32 [rad]
     range_max: float  # [m]
     intended: np.ndarray | None = None  # (N, 2) float32 [-1, 1]
+    weight: np.ndarray | None = None  # (N,) float32, a factor of the sample weights; None: 1
 
     def __len__(self) -> int:
         return len(self.time)
@@ -184,7 +189,9 @@ def synchronise(demo: Demonstration, rate: float = DATASET_RATE) -> Frames:
                   driver=demo.driver.values[previous_index(demo.driver.stamps, grid)].astype(np.float32),
                   assistant=assistant,
                   help=demo.help.values[previous_index(demo.help.stamps, grid)].astype(bool),
-                  gaze=gaze, range_max=float(demo.range_max), intended=intended)
+                  gaze=gaze, range_max=float(demo.range_max), intended=intended,
+                  weight=None if demo.weight is None
+                  else demo.weight.values[previous_index(demo.weight.stamps, grid)].astype(np.float32))
 
 
 def _take(values: np.ndarray, index: np.ndarray) -> np.ndarray:

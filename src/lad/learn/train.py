@@ -189,7 +189,8 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                train_config: TrainConfig | None = None, weights: np.ndarray | None = None,
                progress: Callable[[int, int, dict], None] | None = None,
                on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None,
-               score_splits: bool = True, monitors: Mapping[str, SplitData] | None = None) -> TrainResult:
+               score_splits: bool = True, monitors: Mapping[str, SplitData] | None = None,
+               init_from: str | Path | None = None) -> TrainResult:
     """Train GLAD on ``data``; write the run to ``out`` (None: keep nothing on disk).
 
     Args:
@@ -206,6 +207,9 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
             fig. 5.7 validation sets); each adds the columns ``monitor:NAME`` (weighted MSE) and
             ``monitor_help:NAME`` (MSE on help samples) to the history. They must share the dataset's window
             and channels.
+        init_from: a run directory (or its ``checkpoint.pt``) whose weights start the training (a warm start,
+            e.g. from the last round's model); its architecture must be ``model_config``'s. None: weights drawn
+            from the seed.
     """
     model_config = model_config or GladConfig()
     cfg = train_config or TrainConfig()
@@ -218,6 +222,14 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
         torch.manual_seed(cfg.seed)
         rng = np.random.default_rng(cfg.seed)
         model = GladNet(model_config, channels=data.channels)
+        if init_from is not None:
+            start = Path(init_from)
+            start = start / CHECKPOINT if start.is_dir() else start
+            try:
+                model.load_state_dict(torch.load(start, map_location="cpu", weights_only=False)["state_dict"])
+            except (OSError, RuntimeError, KeyError) as error:
+                raise ConfigError("train_glad", "init_from", str(start), "the checkpoint of a GLAD run with "
+                                  "this architecture and channels", str(error).splitlines()[0]) from None
         optimiser = torch.optim.Adam(model.parameters(), lr=cfg.step_size, weight_decay=cfg.weight_decay)
         samples = train_samples(len(train), cfg.max_train_samples)
         pretrain_losses: list[float] = []

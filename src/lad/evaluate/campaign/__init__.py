@@ -9,6 +9,7 @@ Public names:
 - :func:`load_spec`, :func:`run_campaign`, :func:`campaign_status` — running one.
 """
 
+from lad.evaluate.campaign import correcting as _correcting  # noqa: F401  (oversee, select_closed_loop)
 from lad.evaluate.campaign import stages as _stages  # noqa: F401  (registers collect, build_dataset, evaluate)
 from lad.evaluate.campaign import training as _training  # noqa: F401  (train, select_model; the learned assistant)
 from lad.evaluate.campaign.executors import JobFailed, LocalExecutor, RayExecutor, make_executor, run_graph

@@ -5,7 +5,8 @@
 Built in: ``assistive`` (:mod:`.assistive`), ``demonstrations`` (:mod:`.demonstrations`), and the thesis'
 learning experiments on the ``train`` job kind (:mod:`.training`): ``lad`` (tables 5.1–5.3, fig. 5.10;
 :mod:`.learned`), ``validation_sets`` and ``training_courses`` (figs. 5.7, 5.8; :mod:`.generalisation`) and
-``reducers_grid`` (table 4.2; :mod:`.reducers_grid`). A new kind registers itself the same way with
+``reducers_grid`` (table 4.2; :mod:`.reducers_grid`), and ``corrections`` (rounds of learning from the
+demonstrator's takeovers; :mod:`.corrections`). A new kind registers itself the same way with
 :func:`register_experiment_kind`.
 """
 
@@ -71,6 +72,7 @@ def register_experiment_kind(kind: ExperimentKind) -> ExperimentKind:
 def _load_builtin() -> None:
     from lad.evaluate.campaign import (  # noqa: F401  (they register themselves)
         assistive,
+        corrections,
         demonstrations,
         generalisation,
         learned,

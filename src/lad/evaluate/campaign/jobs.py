@@ -53,11 +53,11 @@ def canonical_json(value: Any) -> str:
 # What a job's result can depend on: the package's own files, except the command line, the campaign specs (a
 # spec's settings reach a job through its parameters, which are in its key anyway) and the campaign modules that
 # only plan jobs (their choices are the jobs' parameters) or read results into reports. Job kinds live in
-# stages.py and training.py (hashed); a module that registers a job kind must not be listed here.
+# stages.py, training.py and correcting.py (hashed); a module that registers a job kind must not be listed here.
 _SOURCE_SUFFIXES = (".py", ".yaml", ".yml", ".json", ".pgm", ".urdf", ".csv")
 _NOT_SOURCE = ("apps", "evaluate/campaign/specs", *(f"evaluate/campaign/{name}.py" for name in (
-    "__init__", "assistive", "demonstrations", "executors", "experiments", "generalisation", "learned", "learning",
-    "reducers_grid", "references", "report", "results", "runner", "sizing", "spec", "stats")))
+    "__init__", "assistive", "corrections", "demonstrations", "executors", "experiments", "generalisation", "learned",
+    "learning", "reducers_grid", "references", "report", "results", "runner", "sizing", "spec", "stats")))
 
 
 def source_files(package: Path | None = None) -> list[Path]:

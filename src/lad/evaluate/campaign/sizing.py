@@ -88,6 +88,8 @@ def _train_samples(train: Job) -> int:
     max_laps = int(dataset.params.get("max_laps", 0))
     seconds = sum(_collect_seconds(c, max_laps) for c in dataset.deps.values()
                   if c.kind == "collect" and (not split or set(c.params["courses"]) <= set(split)))
+    # Corrections: at most every second of an overseen lap taken over (``oversee`` jobs that record).
+    seconds += sum(_collect_seconds(c) for c in dataset.deps.values() if c.kind == "oversee")
     samples = int(seconds * SAMPLE_RATE)
     cap = int(train.params.get("max_train_samples", 0))
     return min(samples, cap) if cap else samples
@@ -144,7 +146,12 @@ def campaign_size(planned: list[tuple[str, list[Job]]], rates: Rates = Rates(), 
                 cell["laps"] += job.units
                 cell["driving"] += seconds
                 cell["estimate"] += seconds / rates.drive
-            elif job.kind == "evaluate":
+            elif job.kind == "oversee" and job.params.get("record"):  # bags written, like a collect
+                seconds = job.units * float(job.params.get("max_lap_time", 600.0))
+                cell["laps"] += job.units
+                cell["driving"] += seconds
+                cell["estimate"] += seconds / rates.drive
+            elif job.kind in ("evaluate", "oversee"):
                 seconds = job.units * _evaluate_cap(job, store, version)
                 cell["laps"] += job.units
                 cell["driving"] += seconds

@@ -65,29 +65,45 @@ def build_dataset_job(ctx: JobContext) -> dict:
     ``collect`` job. Parameters: ``channels``, ``window``, ``near_range``, ``help_weight``, ``no_help_weight``,
     ``gaze``, the splits ``train``/``validation``/``test`` (course lists; default: the catalogue's roles), and
     ``max_laps``: use only the first that many laps of each ``collect`` job (0: all) — e.g. one lap of each of
-    several courses, from the same jobs that give other datasets several laps of one course."""
+    several courses, from the same jobs that give other datasets several laps of one course. A dependency that
+    is an ``oversee`` job with recorded corrections gives its takeover spans only, one episode each, tagged with
+    their round (:func:`lad.data.corrections.correction_segments`)."""
     from lad.data.bag_reader import read_demonstration
+    from lad.data.corrections import correction_segments, read_corrections
     from lad.data.dataset import DatasetConfig, LadDataset, SplitRule, build_dataset
     from lad.data.preprocess import PreprocessConfig
 
     p = ctx.params
     max_laps = int(p.get("max_laps", 0))
-    bags = [result.path / "bags" / lap["bag"] for _, result in sorted(ctx.inputs.items())
-            for lap in result.value.get("bags", []) if lap.get("bag") and (not max_laps or lap["lap"] <= max_laps)]
+    sources = []
+    for _, result in sorted(ctx.inputs.items()):
+        # An ``oversee`` job's bags are whole overseen laps: only their takeover spans are demonstrations.
+        corrections = read_corrections(result.path / "bags") if result.value.get("corrections") else None
+        for lap in result.value.get("bags", []):
+            if not lap.get("bag") or (max_laps and lap["lap"] > max_laps):
+                continue
+            bag = result.path / "bags" / lap["bag"]
+            if corrections is None:
+                sources.append(lambda b=bag: read_demonstration(b))
+            elif corrections["bags"].get(lap["bag"]):
+                sources.append(lambda b=bag, spans=corrections["bags"][lap["bag"]], c=corrections: correction_segments(
+                    read_demonstration(b), spans, round_index=c["round"], weight=c["weight"], context=c["context"]))
     config = DatasetConfig(preprocess=PreprocessConfig(n_channels=p.get("channels", 72), window=p.get("window", 20),
                                                        near_range=p.get("near_range", 0.3)),
                            help_weight=p.get("help_weight", 10.0), no_help_weight=p.get("no_help_weight", 1.0),
                            gaze=p.get("gaze", "auto"))
     rule = SplitRule(train=tuple(p["train"]) if p.get("train") else None, validation=tuple(p.get("validation", ())),
                      test=tuple(p.get("test", ())))
-    out = build_dataset([lambda b=b: read_demonstration(b) for b in bags], ctx.workdir / "dataset", config=config,
-                        splits=rule)
+    out = build_dataset(sources, ctx.workdir / "dataset", config=config, splits=rule)
     ds = LadDataset(out)
     splits = {}
     for split in ("train", "validation", "test"):
         episodes = [ds.episodes[i] for i in ds.episode_indices(split)]
+        rounds: dict[str, int] = {}
+        for e in episodes:
+            rounds[str(e.get("round", 0))] = rounds.get(str(e.get("round", 0)), 0) + int(e["length"])
         splits[split] = {"episodes": len(episodes), "frames": int(sum(e["length"] for e in episodes)),
-                         "courses": sorted({e["course"] for e in episodes})}
+                         "courses": sorted({e["course"] for e in episodes}), "rounds": rounds}
     return {"dataset": "dataset", "frames": int(ds.info["total_frames"]), "splits": splits}
 
 

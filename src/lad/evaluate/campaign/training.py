@@ -98,8 +98,9 @@ def train(ctx: JobContext) -> dict:
     ``learning_rate``, ``batch_size``, ``run_length`` (:class:`lad.learn.train.TrainConfig`'s defaults when
     absent), ``max_train_samples``, ``weighting`` and ``lupi_signal`` (GLAD's sample weights), ``equal_to``
     (dependency names: cap the training samples to the smallest of their training splits), ``monitors`` (see
-    :func:`_monitors`), ``glad`` (GladConfig fields); baselines: ``reducer``, ``memory``, ``max_kernel_points``,
-    ``search_trials``.
+    :func:`_monitors`), ``glad`` (GladConfig fields), and a dependency named ``init`` (a ``train`` or
+    ``select_model`` job: GLAD starts from its weights, a warm start); baselines: ``reducer``, ``memory``,
+    ``max_kernel_points``, ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
     scores of the best model on every split (weighted and help-only MSE; the driver-input baseline).
@@ -129,7 +130,8 @@ def train(ctx: JobContext) -> dict:
                              run_length=int(p.get("run_length", defaults.run_length)), seed=seed, threads=1,
                              max_train_samples=cap, weighting=p.get("weighting", defaults.weighting),
                              lupi_signal=p.get("lupi_signal", defaults.lupi_signal))
-        result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
+        start = ctx.inputs["init"].path / ctx.inputs["init"].value["run"] if "init" in ctx.inputs else None
+        result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors, init_from=start,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
                             extra_config={"dataset": str(dataset_path(ctx.inputs["dataset"]))})
         history = [{k: v if isinstance(v, int) else finite_or_none(v) for k, v in row.items()}

@@ -1,0 +1,107 @@
+"""``lad corrections``: rounds of learning from corrections (the demonstrator takes over from the model; every
+correction joins the data and the model is trained again), run as a campaign and followed round by round."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(
+    name="corrections",
+    help="Learning from corrections, round by round: round 0 is offline LAD; in round k the demonstrator "
+         "watches round k-1's model assist and takes over when it is wrong, and the takeovers train round k.\n\n"
+         "Example: lad corrections run corrections-tiny --out out/corrections-tiny --workers 2",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _corrections_experiments(spec) -> list:
+    from lad.core.errors import ConfigError
+
+    found = [e for e in spec.experiments if e.kind.name == "corrections"]
+    if not found:
+        raise ConfigError(spec.source, "experiments", [e.kind.name for e in spec.experiments],
+                          "at least one experiment of kind 'corrections' (e.g. the built-in corrections-tiny)")
+    return found
+
+
+@app.command("run")
+def run(
+    spec: str = typer.Argument(..., help="A campaign spec with a 'corrections' experiment, or a built-in "
+                               "spec's name (corrections-tiny)."),
+    out: Path = typer.Option(None, help="Run directory (default out/corrections/<spec name>); reusing it resumes."),
+    executor: str = typer.Option("local", help="local (a process pool) | ray"),
+    workers: int = typer.Option(None, min=1, help="Processes (local) or CPUs of a local Ray (default: all cores)."),
+    ray_address: str = typer.Option(None, help="A Ray cluster to run on (e.g. auto); without it --executor ray "
+                                    "starts a local Ray."),
+) -> None:
+    """Run every round of the spec's corrections experiments (cached jobs: finished rounds are kept), then the
+    report: per round the predictive MSE, the four assistive metrics, the assistant's burden, and the model
+    chosen by validation MSE beside the one chosen by a closed-loop run.
+
+    Examples:
+
+      lad corrections run corrections-tiny --workers 2
+
+      lad corrections run my-rounds.yaml --out out/rounds --executor ray
+
+    Killed mid-way, the same command resumes where it stopped.
+    """
+    from lad.apps.campaign_cli import run_with_progress
+    from lad.evaluate.campaign import load_spec
+
+    the_spec = load_spec(spec)
+    _corrections_experiments(the_spec)
+    run_with_progress(the_spec, out or Path("out/corrections") / the_spec.name, executor=executor, workers=workers,
+                      ray_address=ray_address, command=" ".join(["lad", "corrections", "run", *sys.argv[3:]]))
+
+
+@app.command("status")
+def status(directory: Path = typer.Argument(..., help="A run directory of `lad corrections run`.")) -> None:
+    """Per experiment, driver and round: jobs finished of those the round needs, seconds of corrections
+    recorded, and the burden of watching that round's model on the test course once it is measured.
+
+    Example: lad corrections status out/corrections/corrections-tiny
+    """
+    from lad.evaluate.campaign import JobStore, code_version
+    from lad.evaluate.campaign.corrections import round_jobs
+    from lad.evaluate.campaign.experiments import ExperimentContext
+    from lad.evaluate.campaign.jobs import topological
+    from lad.evaluate.campaign.spec import parse_spec
+
+    spec_file = directory / "spec.yaml"
+    if not spec_file.is_file():
+        from lad.core.errors import NotFoundError
+
+        raise NotFoundError(f"{spec_file} is missing: {directory} is not a run directory of `lad corrections run`")
+    spec = parse_spec(spec_file.read_text(encoding="utf-8"), str(spec_file))
+    store, version = JobStore(directory), code_version()
+    finished = store.finished_keys()
+    console = Console()
+    table = Table(title=f"corrections in {directory}", title_justify="left")
+    for column in ("experiment", "driver", "round", "jobs finished", "corrections [s]", "burden (test course)"):
+        table.add_column(column, justify="left" if column in ("experiment", "driver") else "right")
+    for experiment in _corrections_experiments(spec):
+        ctx = ExperimentContext(experiment.name, spec.seed, spec.wheelchair, directory / "figures",
+                                lambda job: store.load(job.key_with(version)))
+        for driver, k, jobs, recording, watched in round_jobs(experiment.options, ctx):
+            keys = [key for key, _ in topological(jobs, version)]
+            done = sum(key in finished for key in keys)
+            seconds = [store.load(j.key_with(version)).value for j in recording if j.key_with(version) in finished]
+            corrected = f"{sum(lap['takeover_s'] for v in seconds for lap in v['laps']):.1f}" if recording else "—"
+            burden = "—"
+            if watched.key_with(version) in finished:
+                laps = store.load(watched.key_with(version)).value["laps"]
+                driven = sum(lap["driven_s"] for lap in laps)
+                taken = sum(lap["takeover_s"] for lap in laps)
+                count = sum(lap["takeovers"] for lap in laps)
+                burden = f"{taken / driven:.1%} of the time, {count / (driven / 60):.2f}/min" if driven else "—"
+            table.add_row(experiment.name, driver, str(k), f"{done}/{len(keys)}", corrected, burden)
+    console.print(table)
+    console.print(f"code {version}; run `lad corrections run` with the spec again to finish what is missing")

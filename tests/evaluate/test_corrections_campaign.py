@@ -1,0 +1,107 @@
+"""Rounds of learning from corrections as a campaign (the built-in ``corrections-tiny`` spec): both executors
+give the same numbers, round 1's dataset holds round 0's demonstrations and the round-1 corrections tagged
+with their round, the report has every round, and a run killed during round 1 resumes without losing a job."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from lad.data.dataset import LadDataset
+from lad.evaluate.campaign import JobStore, load_spec, run_campaign
+
+
+@pytest.fixture(scope="module")
+def rounds_local(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("corrections-local")
+    run_campaign(load_spec("corrections-tiny"), out, executor="local", workers=2)
+    return out
+
+
+def _values(out: Path) -> dict[str, dict]:
+    store = JobStore(out)
+    return {key: store.load(key).value for key in store.finished_keys()}
+
+
+def _jobs_of(out: Path, kind: str) -> list:
+    store = JobStore(out)
+    found = []
+    for key in store.finished_keys():
+        job = json.loads((store.path(key) / "job.json").read_text())
+        if job["kind"] == kind:
+            found.append((key, job, store.load(key)))
+    return found
+
+
+def test_round_one_aggregates_round_zero_and_its_corrections_tagged_by_round(rounds_local):
+    recorded = [r for _, job, r in _jobs_of(rounds_local, "oversee") if job["params"].get("record")]
+    assert recorded and all(job.value["corrections"] for job in recorded)
+    taken = sum(lap["takeover_s"] for r in recorded for lap in r.value["laps"])
+    datasets = {len(job["deps"]): result for _, job, result in _jobs_of(rounds_local, "build_dataset")}
+    round0, round1 = datasets[min(datasets)], datasets[max(datasets)]
+    assert set(round0.value["splits"]["train"]["rounds"]) == {"0"}
+    ds = LadDataset(round1.path / round1.value["dataset"])
+    rounds = [e["round"] for e in ds.episodes if e["split"] == "train"]
+    assert rounds.count(0) == round0.value["splits"]["train"]["episodes"]
+    # Every takeover tick of round 1 became a weighted training frame of round 1 (tiny laps may hold none).
+    weighted = sum(e["length"] for e in ds.episodes if e["round"] == 1)
+    assert (weighted > 0) == (taken > 0)
+    assert round1.value["splits"]["train"]["frames"] >= round0.value["splits"]["train"]["frames"]
+
+
+def test_the_report_has_every_round_the_burden_and_both_choices(rounds_local):
+    md = (rounds_local / "report.md").read_text()
+    for title in ("Rounds: data, predictive MSE and the assistant's burden", "Choosing the driving model"):
+        assert title in md
+    rounds = pq.read_table(rounds_local / "results" / "corrections-rounds.parquet").to_pylist()
+    assert [r["round"] for r in rounds] == [0, 1]
+    assert all(0.0 <= r["burden_takeover_s"] <= r["burden_driven_s"] for r in rounds)
+    selection = pq.read_table(rounds_local / "results" / "corrections-selection.parquet").to_pylist()
+    assert {r["chosen_by"] for r in selection} == {"validation MSE", "closed-loop"}
+    assert (rounds_local / "figures" / "corrections-driver-1-rounds.png").read_bytes()[:4] == b"\x89PNG"
+    laps = pq.read_table(rounds_local / "results" / "corrections-laps.parquet").to_pylist()
+    assert {r["assistant"] for r in laps} == {"none", "LAD r0", "LAD r1"}
+
+
+def test_the_ray_executor_gives_the_same_numbers(rounds_local, tmp_path):
+    pytest.importorskip("ray")
+    run_campaign(load_spec("corrections-tiny"), tmp_path, executor="ray", workers=2)
+    assert _values(tmp_path) == _values(rounds_local)
+    for name in ("corrections-rounds", "corrections-laps", "corrections-selection"):
+        assert pq.read_table(tmp_path / "results" / f"{name}.parquet").equals(
+            pq.read_table(rounds_local / "results" / f"{name}.parquet"))
+
+
+def test_a_run_killed_in_round_one_resumes_and_loses_nothing(rounds_local, tmp_path):
+    out = tmp_path / "run"
+    store = JobStore(out)
+    process = subprocess.Popen([sys.executable, "-m", "lad.apps.cli", "corrections", "run", "corrections-tiny",
+                                "--out", str(out), "--workers", "2"], start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 1200
+
+    def round_one_started() -> bool:
+        if not (out / "events.jsonl").exists():
+            return False
+        return any(e["event"] == "started" and e.get("kind") == "oversee" for e in store.events())
+
+    while not round_one_started() and process.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    before = {key: (store.path(key) / "result.json").read_bytes() for key in store.finished_keys()}
+    assert before, process.stderr.read().decode()[-2000:]
+    summary = run_campaign(load_spec("corrections-tiny"), out, workers=2)
+    assert summary.cached == len(before) and summary.ran == summary.jobs - len(before)
+    for key, result in before.items():  # nothing finished was redone or changed
+        assert (store.path(key) / "result.json").read_bytes() == result
+    assert _values(out) == _values(rounds_local)  # and the resumed rounds are the uninterrupted ones
+    assert not [p for p in store.jobs.iterdir() if p.name.startswith((".tmp-", ".progress-"))]
