@@ -52,8 +52,13 @@ def test_round_one_aggregates_round_zero_and_its_corrections_tagged_by_round(rou
     rounds = [e["round"] for e in ds.episodes if e["split"] == "train"]
     assert rounds.count(0) == round0.value["splits"]["train"]["episodes"]
     # Every takeover tick of round 1 became a weighted training frame of round 1 (tiny laps may hold none).
-    weighted = sum(e["length"] for e in ds.episodes if e["round"] == 1)
-    assert (weighted > 0) == (taken > 0)
+    assert taken > 0
+    weights = ds.column("weight")
+    episodes = ds.column("episode_index")
+    corrected = [i for i, e in enumerate(ds.episodes) if e["round"] == 1]
+    assert corrected and all(e["split"] == "train" for e in ds.episodes if e["round"] == 1)
+    # Each takeover tick is one weighted frame (the context before it weighs 0).
+    assert sum(int((weights[episodes == i] > 0).sum()) for i in corrected) == pytest.approx(taken / 0.1)
     assert round1.value["splits"]["train"]["frames"] >= round0.value["splits"]["train"]["frames"]
 
 
@@ -69,6 +74,18 @@ def test_the_report_has_every_round_the_burden_and_both_choices(rounds_local):
     assert (rounds_local / "figures" / "corrections-driver-1-rounds.png").read_bytes()[:4] == b"\x89PNG"
     laps = pq.read_table(rounds_local / "results" / "corrections-laps.parquet").to_pylist()
     assert {r["assistant"] for r in laps} == {"none", "LAD r0", "LAD r1"}
+
+
+def test_status_shows_every_round_finished(rounds_local, capsys):
+    from lad.apps.cli import main
+
+    assert main(["corrections", "status", str(rounds_local)]) == 0
+    out = capsys.readouterr().out
+    finished = [line for line in out.splitlines() if "driver-1" in line]
+    assert len(finished) == 2
+    for line in finished:
+        done, total = line.split("│")[4].strip().split("/")
+        assert done == total
 
 
 def test_the_ray_executor_gives_the_same_numbers(rounds_local, tmp_path):

@@ -41,9 +41,11 @@ def run(
     ray_address: str = typer.Option(None, help="A Ray cluster to run on (e.g. auto); without it --executor ray "
                                     "starts a local Ray."),
 ) -> None:
-    """Run every round of the spec's corrections experiments (cached jobs: finished rounds are kept), then the
-    report: per round the predictive MSE, the four assistive metrics, the assistant's burden, and the model
-    chosen by validation MSE beside the one chosen by a closed-loop run.
+    """Run every round of a spec's corrections experiments, then the report.
+
+    Finished jobs are cached, so finished rounds are kept. The report gives per round the predictive MSE, the
+    four assistive metrics and the assistant's burden, and the model chosen by validation MSE beside the one
+    chosen by a closed-loop run.
 
     Examples:
 
@@ -64,8 +66,10 @@ def run(
 
 @app.command("status")
 def status(directory: Path = typer.Argument(..., help="A run directory of `lad corrections run`.")) -> None:
-    """Per experiment, driver and round: jobs finished of those the round needs, seconds of corrections
-    recorded, and the burden of watching that round's model on the test course once it is measured.
+    """Where each round stands: jobs finished, corrections recorded, burden.
+
+    Per experiment, driver and round: the jobs finished of those the round needs (under the current code),
+    the seconds of corrections recorded, and the burden of watching that round's model on the test course.
 
     Example: lad corrections status out/corrections/corrections-tiny
     """

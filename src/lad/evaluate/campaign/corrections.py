@@ -69,7 +69,11 @@ class CorrectionsOptions:
             seconds, seconds.
         correction_weight: factor on the corrections' sample weights (on top of help : no help).
         context: [s] history kept before each correction at weight 0 (a window: 20 frames = 1.9 s).
-        warm_start: train round k from round k − 1's chosen model instead of from scratch.
+        warm_start: train round k from round k − 1's chosen model (default) instead of from scratch. Compared
+            once (driver-1, perfect demonstrator, 300 frames, 2 epochs, 2 rounds; docs/architecture.md): by round
+            2 the warm start had test MSE 0.017 against 0.121 and a burden of 4 % against 16 %; round 1 was
+            mixed (MSE 0.110 vs 0.121, burden 21 % vs 14 %). It carries the earlier rounds' epochs, which is
+            part of why it wins at a fixed epoch budget.
         select_course, select_track, select_goals, select_laps: the closed-loop model selection's laps on the
             validation course (a short run: its goals, or a track).
     """
@@ -93,7 +97,7 @@ class CorrectionsOptions:
     release: float = 1.0
     correction_weight: float = 1.0
     context: float = 1.9
-    warm_start: bool = False
+    warm_start: bool = True
     seeds: int = 3
     epochs: int = 30
     patience: int = 5
@@ -202,8 +206,9 @@ def _plan(o: CorrectionsOptions, ctx: ExperimentContext) -> _Plan:
                                    for s in range(o.seeds)]
             models[(driver, k)] = select_job(trains[(driver, k)],
                                              label=f"{ctx.name}: select {driver}'s model of round {k}")
+            # Like the evaluate jobs, every round's oversight keeps the same draws: rounds differ by their model.
             params, deps = capped({**base, "driver": driver, "demonstrator": o.demonstrator, **_rule(o),
-                                   "record": False, "round": k}, optimal, o.lap_cap_factor)
+                                   "record": False}, optimal, o.lap_cap_factor)
             burden[(driver, k)] = Job("oversee", params, {"model": models[(driver, k)], **deps},
                                       label=f"{ctx.name}: {driver} round {k} overseen on {o.course}")
             # The lad experiment's evaluate job for round 0 (shared); later rounds' laps keep its draws.

@@ -14,7 +14,7 @@ experiments:
     train_courses: [train-apartment]
     collect_max_lap_time: 12
     collect_help_policy: always
-    correction_max_lap_time: 12
+    correction_max_lap_time: 30
     seeds: 2
     epochs: 2
     patience: 2
