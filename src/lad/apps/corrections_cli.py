@@ -109,3 +109,58 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
             table.add_row(experiment.name, driver, str(k), f"{done}/{len(keys)}", corrected, burden)
     console.print(table)
     console.print(f"code {version}; run `lad corrections run` with the spec again to finish what is missing")
+
+
+@app.command("retrain")
+def retrain(
+    corrections: list[Path] = typer.Argument(..., help="Directories of corrections: bags with corrections.json "
+                                             "(an oversee job's bags/, or a lab's own recording)."),
+    base: list[Path] = typer.Option(..., help="Bags (or directories of bags) of the earlier demonstrations; "
+                                    "repeat for several."),
+    model: Path = typer.Option(..., help="The model being corrected: a GLAD run directory (lad train). Its "
+                               "config trains the next one, warm-started from its weights."),
+    out: Path = typer.Option(..., help="Where to write the next round: OUT/dataset and OUT/run."),
+    train: str = typer.Option(None, help="Training courses, comma-separated (default: the catalogue's roles)."),
+    validation: str = typer.Option(None, help="Validation course(s), comma-separated."),
+    test: str = typer.Option(None, help="Test course(s), comma-separated."),
+    scratch: bool = typer.Option(False, "--scratch", help="Train from scratch instead of from --model's weights."),
+    seed: int = typer.Option(None, help="Seed of dropout and sample order (and of the weights with --scratch); "
+                             "default: --model's."),
+) -> None:
+    """Build the next model from recorded corrections: the earlier demonstrations and every correction in one
+    dataset, then GLAD trained on it with the corrected model's settings.
+
+    Example: lad corrections retrain out/corrections/round-1 --base out/bags --model out/runs/glad --out out/round-1
+    """
+    import dataclasses
+
+    from lad.apps.dataset_cli import find_bags
+    from lad.data.bag_reader import read_demonstration
+    from lad.data.corrections import correction_sources
+    from lad.data.dataset import LadDataset, SplitRule, build_dataset
+    from lad.learn.glad_config import GladConfig
+    from lad.learn.inputs import load_training_data
+    from lad.learn.run import from_plain, read_config
+    from lad.learn.train import TrainConfig, train_glad
+
+    def courses(text: str | None) -> tuple[str, ...]:
+        return tuple(c.strip() for c in text.split(",") if c.strip()) if text else ()
+
+    config = read_config(model / "config.yaml")
+    corrected = [source for directory in corrections for source in correction_sources(directory)]
+    sources = [lambda b=b: read_demonstration(b) for b in find_bags(list(base))] + corrected
+    rule = SplitRule(train=courses(train) or None, validation=courses(validation), test=courses(test))
+    dataset = build_dataset(sources, out / "dataset", splits=rule)
+    rounds = {}
+    for e in LadDataset(dataset).episodes:
+        rounds[e["round"]] = rounds.get(e["round"], 0) + e["length"]
+    glad = from_plain(GladConfig, config.get("glad"), str(model / "config.yaml"))
+    settings = from_plain(TrainConfig, config.get("train"), str(model / "config.yaml"))
+    if seed is not None:
+        settings = dataclasses.replace(settings, seed=seed)
+    result = train_glad(load_training_data(dataset), out / "run", model_config=glad, train_config=settings,
+                        init_from=None if scratch else model, extra_config={"dataset": str(dataset)})
+    console = Console()
+    console.print("dataset: " + ", ".join(f"round {k}: {n} frames" for k, n in sorted(rounds.items())))
+    console.print(f"next model: {out / 'run'} (best epoch {result.best_epoch}, validation MSE "
+                  f"{result.best_validation:.4g}, {'from scratch' if scratch else f'warm-started from {model}'})")

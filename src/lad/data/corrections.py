@@ -111,3 +111,27 @@ def correction_segments(demo: Demonstration, spans: Sequence[Sequence[float]], *
                            metadata={**demo.metadata, "lad.round": str(int(round_index)),
                                      "lad.correction": str(k)}))
     return out
+
+
+def correction_sources(directory: str | Path) -> list:
+    """Functions that read the corrections of ``directory`` (its bags and ``corrections.json``): one per bag
+    with a takeover, each returning that bag's correction demonstrations (for
+    :func:`lad.data.dataset.build_dataset`).
+
+    Raises:
+        DatasetError: no ``corrections.json``, or a bag it names is missing.
+    """
+    from lad.data.bag_reader import read_demonstration
+
+    directory = Path(directory)
+    value = read_corrections(directory)
+    sources = []
+    for bag, spans in sorted(value["bags"].items()):
+        if not spans:
+            continue
+        if not (directory / bag).exists():
+            raise DatasetError(directory / bag, f"is named in {CORRECTIONS_FILE} but missing",
+                               "restore the bag or remove its entry")
+        sources.append(lambda b=directory / bag, s=spans: correction_segments(
+            read_demonstration(b), s, round_index=value["round"], weight=value["weight"], context=value["context"]))
+    return sources
