@@ -12,7 +12,7 @@ experiments:
     demonstrator: simulated
     rounds: 1
     train_courses: [train-apartment]
-    collect_max_lap_time: 12
+    collect_max_lap_time: 30
     collect_help_policy: always
     correction_max_lap_time: 30
     seeds: 2
