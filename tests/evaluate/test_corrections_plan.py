@@ -46,7 +46,7 @@ def test_round_zero_is_the_lad_experiment_and_rounds_aggregate(tmp_path):
     for job in datasets:
         driver = next(iter(job.deps.values())).params["drivers"][0]
         per_driver.setdefault(driver, []).append(job)
-    for driver, jobs in per_driver.items():
+    for jobs in per_driver.values():
         jobs.sort(key=lambda job: len(job.deps))
         assert [sum(dep.kind == "oversee" for dep in job.deps.values()) for job in jobs] == [0, 2, 4]
         for earlier, later in zip(jobs, jobs[1:], strict=False):  # every earlier source stays in
