@@ -280,7 +280,10 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: _Plan) -> Ta
             data = ctx.result(p.datasets[(driver, k)]).value["splits"]["train"]
             added = data.get("rounds", {}).get(str(k), 0) if k else data["frames"]
             values = [ctx.result(job).value for job in p.trains[(driver, k)]]
-            mse_text, mse = interval_text([v["splits"]["test"]["model"]["help_mse"] for v in values])
+            # Against the perfect assistant: the optimal stick recorded beside any demonstrator's.
+            mse_text, mse = interval_text([v["splits"]["test"].get("optimal", {}).get("model_help_mse")
+                                           for v in values])
+            own_text, own = interval_text([v["splits"]["test"]["model"]["help_mse"] for v in values])
             watched = _burden(ctx.result(p.burden[(driver, k)]).value)
             taken = [_burden(ctx.result(job).value) for job in p.corrections.get((driver, k), [])]
             corrected = sum(b["takeover_s"] for b in taken)
@@ -288,13 +291,14 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: _Plan) -> Ta
             chosen = ctx.result(p.models[(driver, k)]).value
             rows.append([driver, str(k), f"{data['frames']:,}", f"{added:,}" + (" (round 0's demonstrations)"
                                                                                 if not k else ""),
-                         f"{corrected:.1f}" if k else "—", mse_text, fraction_text,
+                         f"{corrected:.1f}" if k else "—", mse_text, own_text, fraction_text,
                          format_number(watched["per_minute"], 2), f"{watched['takeovers']} in "
                          f"{watched['driven_s']:.0f} s", f"seed {chosen['chosen'][5:]}"])
             records.append({"driver": driver, "demonstrator": o.demonstrator, "round": k,
                             "train_frames": data["frames"], "frames_added": added,
                             "correction_seconds": corrected if k else None,
-                            **{f"test_mse_help_{key}": v for key, v in mse.items()},
+                            **{f"test_mse_perfect_{key}": v for key, v in mse.items()},
+                            **{f"test_mse_demonstrator_{key}": v for key, v in own.items()},
                             **{f"burden_fraction_{key}": v for key, v in fraction.items()},
                             "burden_takeover_s": watched["takeover_s"], "burden_driven_s": watched["driven_s"],
                             "burden_takeovers": watched["takeovers"],
@@ -302,15 +306,15 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: _Plan) -> Ta
                             else None, "chosen_seed_index": int(chosen["chosen"][5:])})
     return Table(f"{ctx.name}-rounds", "Rounds: data, predictive MSE and the assistant's burden on the unseen test "
                  "course", ["driver", "round", "training frames", "frames added this round",
-                            "corrections recorded [s]", "test MSE (help) mean ± std [95 % CI]",
+                            "corrections recorded [s]", "test MSE vs perfect assistant (help) mean ± std [95 % CI]",
+                            "test MSE vs demonstrator (help)",
                             "burden: time taken over [fraction] mean ± std [95 % CI]", "takeovers per minute",
                             "takeovers", "model (lowest validation loss)"], rows,
                  f"Round k's model: GLAD on round 0's demonstrations and the corrections of rounds 1..k "
                  f"({'warm-started from round k − 1' if o.warm_start else 'trained from scratch'}), "
-                 f"{o.seeds} seed(s); test MSE over the seeds, on the test course's help samples against "
-                 f"the {o.demonstrator} demonstrator's stick"
-                 + (" (the perfect assistant)" if o.demonstrator == "simulated" else
-                    " (the imperfect one: the demonstrations of the test course are its own)")
+                 f"{o.seeds} seed(s); test MSE over the seeds, on the test course's help samples, against the "
+                 f"perfect assistant's stick (the optimal command recorded beside every demonstration) and "
+                 f"against the {o.demonstrator} demonstrator's own stick (the dataset's target)"
                  + f". Burden: the {o.demonstrator} demonstrator watching round k's model assist on {o.course} "
                  f"(n = {o.laps} laps, takeover rule: |Δ angular| > {o.threshold:g} for > {o.hold:g} s, handed "
                  f"back after {o.release:g} s of agreement); 'corrections recorded' is the time taken over on the "

@@ -38,11 +38,13 @@ def _plain_scores(scores: Mapping[str, float]) -> dict[str, float | None]:
 
 
 def _split_scores(summary: dict) -> dict[str, dict]:
-    """``summary.json``'s splits as JSON-safe numbers: model and driver-input MSEs, samples, per course."""
+    """``summary.json``'s splits as JSON-safe numbers: model and driver-input MSEs, samples, per course, and the
+    help MSEs against the optimal stick where the dataset records it (``optimal``: model, target, driver input)."""
     out = {}
     for split, entry in summary["splits"].items():
         out[split] = {"samples": int(entry["samples"]), "model": _plain_scores(entry["model"]),
                       "driver_input": _plain_scores(entry["driver_input"]),
+                      **({"optimal": _plain_scores(entry["optimal"])} if entry.get("optimal") else {}),
                       "courses": {c: {"model": _plain_scores(s["model"])} for c, s in entry["courses"].items()}}
     return out
 
