@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from lad.core.errors import ConfigError
+from lad.core.errors import ConfigError, NotFoundError
 from lad.learn.batches import epoch_batches, gather
-from lad.learn.glad_config import GladConfig
+from lad.learn.glad_config import GladConfig, param_shapes
 from lad.learn.inputs import SplitData, TrainingData, help_mse, weighted_mse
 from lad.learn.run import CHECKPOINT, write_config, write_losses, write_losses_csv, write_params, write_summary
 
@@ -214,7 +214,8 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
                train_config: TrainConfig | None = None, weights: np.ndarray | None = None,
                progress: Callable[[int, int, dict], None] | None = None,
                on_epoch: Callable[[int, float], None] | None = None, extra_config: dict | None = None,
-               score_splits: bool = True, monitors: Mapping[str, SplitData] | None = None) -> TrainResult:
+               score_splits: bool = True, monitors: Mapping[str, SplitData] | None = None,
+               init_from: str | Path | None = None) -> TrainResult:
     """Train GLAD on ``data``; write the run to ``out`` (None: keep nothing on disk).
 
     Args:
@@ -231,6 +232,9 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
             fig. 5.7 validation sets); each adds the columns ``monitor:NAME`` (weighted MSE) and
             ``monitor_help:NAME`` (MSE on help samples) to the history. They must share the dataset's window
             and channels.
+        init_from: a GLAD run directory (or a file in it) whose weights start the training (a warm start,
+            e.g. from the last round's model); its architecture must be ``model_config``'s. None: weights drawn
+            from the seed.
     """
     model_config = model_config or GladConfig()
     cfg = train_config or TrainConfig()
@@ -240,6 +244,20 @@ def train_glad(data: TrainingData, out: str | Path | None, *, model_config: Glad
     rng = np.random.default_rng(cfg.seed)
     learner = make_learner(model_config, cfg, channels=data.channels, window=data.window)
     try:
+        if init_from is not None:
+            from lad.learn.run import read_params
+
+            start = Path(init_from)
+            run_dir = start.parent if start.is_file() else start
+            try:
+                arrays, _ = read_params(run_dir)
+                shapes = param_shapes(model_config, data.channels)
+                if {k: tuple(np.shape(v)) for k, v in arrays.items()} != shapes:
+                    raise ValueError("its parameters' names or shapes differ from this GladConfig's")
+                learner.load(arrays)
+            except (OSError, KeyError, ValueError, NotFoundError) as error:
+                raise ConfigError("train_glad", "init_from", str(start), "a GLAD run (model.npz or checkpoint.pt) "
+                                  "with this architecture and channels", str(error).splitlines()[0]) from None
         samples = train_samples(len(train), cfg.max_train_samples)
         pretrain_losses: list[float] = []
         if cfg.pretrain_epochs:

@@ -38,11 +38,13 @@ def _plain_scores(scores: Mapping[str, float]) -> dict[str, float | None]:
 
 
 def _split_scores(summary: dict) -> dict[str, dict]:
-    """``summary.json``'s splits as JSON-safe numbers: model and driver-input MSEs, samples, per course."""
+    """``summary.json``'s splits as JSON-safe numbers: model and driver-input MSEs, samples, per course, and the
+    help MSEs against the optimal stick where the dataset records it (``optimal``: model, target, driver input)."""
     out = {}
     for split, entry in summary["splits"].items():
         out[split] = {"samples": int(entry["samples"]), "model": _plain_scores(entry["model"]),
                       "driver_input": _plain_scores(entry["driver_input"]),
+                      **({"optimal": _plain_scores(entry["optimal"])} if entry.get("optimal") else {}),
                       "courses": {c: {"model": _plain_scores(s["model"])} for c, s in entry["courses"].items()}}
     return out
 
@@ -98,7 +100,8 @@ def train(ctx: JobContext) -> dict:
     ``learning_rate``, ``batch_size``, ``run_length``, ``backend`` (:class:`lad.learn.train.TrainConfig`'s
     defaults when absent; a worker process trains on one thread), ``max_train_samples``, ``weighting`` and
     ``lupi_signal`` (GLAD's sample weights), ``equal_to`` (dependency names: cap the training samples to the
-    smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields);
+    smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields), and a
+    dependency named ``init`` (a ``train`` or ``select_model`` job: GLAD starts from its weights, a warm start);
     baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
@@ -130,7 +133,8 @@ def train(ctx: JobContext) -> dict:
                              max_train_samples=cap, weighting=p.get("weighting", defaults.weighting),
                              lupi_signal=p.get("lupi_signal", defaults.lupi_signal),
                              backend=p.get("backend", defaults.backend))
-        result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors,
+        start = ctx.inputs["init"].path / ctx.inputs["init"].value["run"] if "init" in ctx.inputs else None
+        result = train_glad(data, run, model_config=glad, train_config=config, monitors=monitors, init_from=start,
                             progress=lambda epoch, total, row: ctx.progress(epoch, epochs),
                             extra_config={"dataset": str(dataset_path(ctx.inputs["dataset"]))})
         history = [{k: v if isinstance(v, int) else finite_or_none(v) for k, v in row.items()}
