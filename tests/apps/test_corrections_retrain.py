@@ -1,7 +1,7 @@
 """``lad corrections retrain``: recorded corrections and earlier demonstrations become the next model's dataset
 (corrections tagged with their round) and the next model starts from the corrected one's weights."""
 
-import torch
+import numpy as np
 
 from lad.agents.assistant import SimulatedAssistant
 from lad.agents.help_policy import HelpPolicy
@@ -12,6 +12,7 @@ from lad.data.bag_writer import record_trace
 from lad.data.corrections import takeover_spans, write_corrections
 from lad.data.dataset import LadDataset, build_dataset
 from lad.learn.inputs import load_training_data
+from lad.learn.run import read_params
 from lad.learn.train import TrainConfig, train_glad
 from lad.sim.spec_yaml import get_spec
 from lad.triad.loop import Seat, Triad, TriadConfig
@@ -54,7 +55,7 @@ def test_retrain_builds_the_next_model_from_corrections(tmp_path):
     spans = takeover_spans(overseer.takeover_log()[:, 0], trace.time)
     assert spans
     write_corrections(tmp_path / "corrections", {"lap-1": spans}, round_index=1, weight=2.0, context=1.9)
-    old = torch.load(run / "checkpoint.pt", weights_only=False)["state_dict"]
+    old = read_params(run)[0]
     drift = {}
     for how in ("warm", "scratch"):
         out = tmp_path / how
@@ -64,8 +65,8 @@ def test_retrain_builds_the_next_model_from_corrections(tmp_path):
         assert {e["round"] for e in ds.episodes} == {0, 1}
         assert sum(e["round"] == 1 for e in ds.episodes) == len(spans)
         assert (out / "run" / "model.onnx").is_file()
-        new = torch.load(out / "run" / "checkpoint.pt", weights_only=False)["state_dict"]
-        drift[how] = max(float((new[k] - old[k]).abs().max()) for k in old)
+        new = read_params(out / "run")[0]
+        drift[how] = max(float(np.abs(new[k] - old[k]).max()) for k in old)
     assert drift["warm"] < 1e-5 < drift["scratch"]  # the next model started from the corrected one's weights
 
 
