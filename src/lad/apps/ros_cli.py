@@ -53,9 +53,9 @@ def assist(
                "wheelchair": wheelchair, "rate": rate, "safety": safety, "arbitration": arbitration}
 
     def make_core():
-        from lad.apps.ros.assist_core import _KEYS
+        from lad.apps.ros.assist_core import CONFIG_KEYS
 
-        return build_assist_core(assist_config(config, ros_param_overrides(sorted(_KEYS)), options))
+        return build_assist_core(assist_config(config, ros_param_overrides(sorted(CONFIG_KEYS)), options))
 
     run_assist(make_core, name=name)
 

@@ -44,9 +44,9 @@ from lad.sim.lidar_sweep import (
     ATAN2_APPROX_ERROR,
     PARALLEL_MIN_BATCH,
     U_TOLERANCE,
-    _beam_directions,
     as_poses,
     as_segments,
+    beam_directions,
     cast_scans,
     fast_atan2,
     next_stamp,
@@ -134,7 +134,7 @@ def _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_bac
         sx, sy, syaw = x + c * mx - s * my, y + s * mx + c * my, yaw + scanners[k, _MYAW]
         lo, hi, first, last = spans[k, _LO], spans[k, _HI], spans[k, _FIRST], spans[k, _LAST]
         n = hi - lo
-        _beam_directions(math.cos(syaw), math.sin(syaw), beams[_COS, lo + first:lo + last + 1],
+        beam_directions(math.cos(syaw), math.sin(syaw), beams[_COS, lo + first:lo + last + 1],
                          beams[_SIN, lo + first:lo + last + 1], dirx[first:last + 1], diry[first:last + 1])
         row = raw[b, lo:hi]
         row[:] = np.inf

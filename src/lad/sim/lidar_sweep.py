@@ -284,7 +284,7 @@ def _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increm
 
 
 @nb.njit(cache=True, inline="always")
-def _beam_directions(cos_yaw, sin_yaw, beam_cos, beam_sin, dirx, diry):
+def beam_directions(cos_yaw, sin_yaw, beam_cos, beam_sin, dirx, diry):
     """Rotate the scanner-frame beam directions by the scanner's yaw (same arithmetic as the reference)."""
     for k in range(beam_cos.shape[0]):
         dirx[k] = cos_yaw * beam_cos[k] - sin_yaw * beam_sin[k]
@@ -304,7 +304,7 @@ def next_stamp(stamps, stamp):
 @nb.njit(cache=True)
 def _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
                      range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp):
-    _beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
+    beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
     row = out[b]
     row[:] = np.inf
     sweep_beams_indexed(index, origins[b, 0], origins[b, 1], origins[b, 2], dirx, diry, angle_min,

@@ -41,7 +41,7 @@ from lad.data.topic_map import TopicMap
 from lad.sim.spec import WheelchairSpec
 
 SIMULATED = "simulated"  # the assistant that reads the driver's intended stick (simulation only)
-_KEYS = {"topic_map", "assistant", "wheelchair", "rate", "stale_after", "safety", "arbitration", "odom",
+CONFIG_KEYS = {"topic_map", "assistant", "wheelchair", "rate", "stale_after", "safety", "arbitration", "odom",
          "cmd_vel", "assistant_joy", "assistant_cmd_vel", "status"}
 
 
@@ -107,15 +107,15 @@ class AssistConfig:
             except yaml.YAMLError as error:
                 raise InputError(source, "", problem=f"not valid YAML ({error})", expected="YAML") from None
             if not isinstance(data, dict):
-                raise InputError(source, "", data, "a mapping of " + ", ".join(sorted(_KEYS)))
+                raise InputError(source, "", data, "a mapping of " + ", ".join(sorted(CONFIG_KEYS)))
             base = Path(path).parent
             if isinstance(data.get("topic_map"), str) and not Path(data["topic_map"]).is_absolute():
                 data["topic_map"] = str(base / data["topic_map"])  # relative to the config file
         data = {**data, **{k: v for k, v in (overrides or {}).items() if v is not None}}
-        unknown = set(data) - _KEYS
+        unknown = set(data) - CONFIG_KEYS
         if unknown:
             key = sorted(unknown)[0]
-            raise InputError(source, key, data[key], "one of the keys " + ", ".join(sorted(_KEYS)))
+            raise InputError(source, key, data[key], "one of the keys " + ", ".join(sorted(CONFIG_KEYS)))
         return cls(**data, source=source)
 
 
