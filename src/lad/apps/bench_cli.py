@@ -391,18 +391,34 @@ def train(
 _MARK_BEGIN_MEMORY, _MARK_END_MEMORY = "<!-- bench:memory:begin -->", "<!-- bench:memory:end -->"
 
 
-def peak_rss(argv: list[str]) -> tuple[int, float, int]:
-    """Run ``argv`` to its end: ``(exit code, peak resident set size [MB], wall seconds)`` (Linux: the child's
-    ``ru_maxrss`` from ``wait4``)."""
-    import os
+# Runs argv in a grandchild forked from this small interpreter, not from the caller: Linux keeps a process's
+# peak resident set across exec, so a child forked from a large process (a test runner, a notebook) would report
+# the caller's size. Prints "exit code, ru_maxrss [KiB]" of the grandchild.
+_PEAK_WRAPPER = """import os, sys
+pid = os.fork()
+if pid == 0:
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    try:
+        os.execvp(sys.argv[1], sys.argv[1:])
+    finally:
+        os._exit(127)
+_, status, usage = os.wait4(pid, 0)
+print(os.waitstatus_to_exitcode(status), usage.ru_maxrss)
+"""
+
+
+def peak_rss(argv: list[str]) -> tuple[int, float, float]:
+    """Run ``argv`` to its end: ``(exit code, peak resident set size [MB], wall seconds)`` (Linux: the
+    process's ``ru_maxrss`` from ``wait4``, measured in a process of its own; see ``_PEAK_WRAPPER``)."""
     import subprocess
+    import sys
     import time
 
     start = time.perf_counter()
-    child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(child.pid, 0)
-    child.returncode = os.waitstatus_to_exitcode(status)
-    return child.returncode, usage.ru_maxrss * 1024 / 1e6, time.perf_counter() - start  # (ru_maxrss in KiB)
+    done = subprocess.run([sys.executable, "-c", _PEAK_WRAPPER, *argv], capture_output=True, text=True, check=False)
+    code, kib = done.stdout.split()[-2:]
+    return int(code), int(kib) * 1024 / 1e6, time.perf_counter() - start
 
 
 @app.command("memory")

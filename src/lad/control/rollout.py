@@ -16,27 +16,43 @@ import warnings
 import numba as nb
 import numpy as np
 from numba import literal_unroll
+from numba.extending import overload
 
 from lad.control.critics import (
+    BUILT_IN,
     BUILT_IN_FORWARD,
     BUILT_IN_SCORES,
     OSCILLATION_ANGULAR_DEADBAND,
     ROTATE_TO_GOAL,
     Rollout,
     field_at,
+    footprint_clearance,
     footprint_clearance_at,
     footprint_clearance_cost,
+    goal_align,
+    goal_dist,
     local_path_segments,
     nearest_on_local_path,
-    no_score,
+    oscillation,
+    path_align,
+    path_angle,
+    path_dist,
     point_at_arc,
+    prefer_forward,
     prepare_local_path,
+    rotate_to_goal,
 )
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import goal_reached_one
 from lad.core.kinematics import approach, diff_drive_step_one, limit_command, ramp_mean, wrap_angle
 
 N_BUILT_IN = len(BUILT_IN_SCORES)
+# The kernels call the built-in critics' score functions by name, in BUILT_IN's order: calls of module functions
+# let numba cache the kernels (a tuple of functions held in a global would not).
+if tuple(m.CRITIC for m in (path_align, path_dist, goal_dist, goal_align, path_angle,
+                             footprint_clearance, oscillation, prefer_forward, rotate_to_goal)) != BUILT_IN:
+    raise ImportError("lad.control.rollout calls the built-in critics in another order than "
+                      "lad.control.critics.BUILT_IN: update both together")
 # The kernel calls registered critics through numba's first-class function type, which numba flags as
 # experimental when it compiles such a call; the feature is what the critics rely on, so the notice is not shown.
 warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
@@ -315,17 +331,50 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
     return 0.0
 
 
+def registered_scores(extra, n_extra, rollout, critic_params, raw):
+    """Write the scores of the ``n_extra`` registered critics ``extra`` (a tuple of function pointers) of
+    ``rollout`` to ``raw[N_BUILT_IN:]``; nothing for an empty tuple (then no function pointer is compiled in)."""
+    for j in range(n_extra):
+        raw[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
+
+
+@overload(registered_scores, inline="always")
+def registered_scores_kernel(extra, n_extra, rollout, critic_params, raw):
+    if isinstance(extra, nb.types.BaseTuple) and len(extra) == 0:
+        return lambda extra, n_extra, rollout, critic_params, raw: None
+    return registered_scores
+
+
+def registered_forward_scores(extra, n_extra, forward, rollout, critic_params, costs):
+    """Write the scores of the registered critics that read the forward point (``forward (E,)``) of ``rollout``
+    to ``costs[N_BUILT_IN:]``; nothing for an empty tuple."""
+    for j in range(n_extra):
+        if forward[j]:
+            costs[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
+
+
+@overload(registered_forward_scores, inline="always")
+def registered_forward_scores_kernel(extra, n_extra, forward, rollout, critic_params, costs):
+    if isinstance(extra, nb.types.BaseTuple) and len(extra) == 0:
+        return lambda extra, n_extra, forward, rollout, critic_params, costs: None
+    return registered_forward_scores
+
+
 @nb.njit(cache=True, inline="always")
 def score_critics(rollout, critic_params, weights, extra, n_extra, raw):
     """The weighted sum of every critic's score of ``rollout``, each unweighted score written to ``raw (C,)``:
-    the built-in critics (unrolled, so they inline), then the ``n_extra`` registered ones of the tuple ``extra``
+    the built-in critics (called by name, so they inline), then the ``n_extra`` registered ones of the tuple ``extra``
     (function pointers)."""
-    k = 0
-    for score in literal_unroll(BUILT_IN_SCORES):
-        raw[k] = score(rollout, critic_params[k])
-        k += 1
-    for j in range(n_extra):
-        raw[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
+    raw[0] = path_align.path_align(rollout, critic_params[0])
+    raw[1] = path_dist.path_dist(rollout, critic_params[1])
+    raw[2] = goal_dist.goal_dist(rollout, critic_params[2])
+    raw[3] = goal_align.goal_align(rollout, critic_params[3])
+    raw[4] = path_angle.path_angle(rollout, critic_params[4])
+    raw[5] = footprint_clearance.footprint_clearance(rollout, critic_params[5])
+    raw[6] = oscillation.oscillation(rollout, critic_params[6])
+    raw[7] = prefer_forward.prefer_forward(rollout, critic_params[7])
+    raw[8] = rotate_to_goal.rotate_to_goal(rollout, critic_params[8])
+    registered_scores(extra, n_extra, rollout, critic_params, raw)
     total = 0.0
     for i in range(raw.shape[0]):
         total += weights[i] * raw[i]
@@ -512,19 +561,25 @@ def debrief(b, chosen, path, params, critics, scratch, critic_costs):
                     chosen.sin, chosen.lateral, chosen.mid_lateral, chosen.arc, chosen.travelled, chosen.goal_arc,
                     chosen.clearance_cost, True, farc, flateral, chosen.travelled + params[_FORWARD], tx, ty,
                     chosen.yaw0, chosen.stop_yaw, chosen.target_yaw, chosen.turn)
-    k = 0
-    for score in literal_unroll(BUILT_IN_SCORES):
-        if BUILT_IN_FORWARD[k]:
-            critic_costs[b, k] = score(full, critic_params[k])
-        k += 1
-    extra_forward = scratch[4]
-    for j in range(n_extra):
-        if extra_forward[j]:
-            critic_costs[b, N_BUILT_IN + j] = extra[j](full, critic_params[N_BUILT_IN + j])
-
-
-#: The registered critics of :func:`dwa_batch`: none (a tuple must hold one; ``n_extra = 0`` never calls it).
-_NO_REGISTERED = (no_score,)
+    if BUILT_IN_FORWARD[0]:
+        critic_costs[b, 0] = path_align.path_align(full, critic_params[0])
+    if BUILT_IN_FORWARD[1]:
+        critic_costs[b, 1] = path_dist.path_dist(full, critic_params[1])
+    if BUILT_IN_FORWARD[2]:
+        critic_costs[b, 2] = goal_dist.goal_dist(full, critic_params[2])
+    if BUILT_IN_FORWARD[3]:
+        critic_costs[b, 3] = goal_align.goal_align(full, critic_params[3])
+    if BUILT_IN_FORWARD[4]:
+        critic_costs[b, 4] = path_angle.path_angle(full, critic_params[4])
+    if BUILT_IN_FORWARD[5]:
+        critic_costs[b, 5] = footprint_clearance.footprint_clearance(full, critic_params[5])
+    if BUILT_IN_FORWARD[6]:
+        critic_costs[b, 6] = oscillation.oscillation(full, critic_params[6])
+    if BUILT_IN_FORWARD[7]:
+        critic_costs[b, 7] = prefer_forward.prefer_forward(full, critic_params[7])
+    if BUILT_IN_FORWARD[8]:
+        critic_costs[b, 8] = rotate_to_goal.rotate_to_goal(full, critic_params[8])
+    registered_forward_scores(extra, n_extra, scratch[4], full, critic_params, critic_costs[b])
 
 
 @nb.njit(cache=True)
@@ -538,8 +593,10 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_
     value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
     """
     critic_params, weights = critics
+    # No registered critics: an empty tuple, for which registered_scores compiles to nothing, so that no
+    # function pointer reaches this kernel and numba can cache it.
     return dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
-                    params, (critic_params, weights, _NO_REGISTERED, 0, np.zeros(1, dtype=np.bool_)), commands,
+                    params, (critic_params, weights, (), 0, np.zeros(1, dtype=np.bool_)), commands,
                     status, cost, critic_costs, clearance, remaining, admissible, mode)
 
 

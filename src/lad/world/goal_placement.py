@@ -128,9 +128,9 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
     scale = factor  # fine cells per configuration-space cell
     centres = grid.grid_to_map(candidates[:, ::-1] + 0.5)  # (N, 2) [m]
     layer = 1  # the rotation layer at heading 0: free there = the chair can turn from heading 0
-    rows = np.minimum(candidates[:, 0] // scale, space.free.shape[1] - 1)
-    cols = np.minimum(candidates[:, 1] // scale, space.free.shape[2] - 1)
-    labels = space.component_ids[space.raw_labels[layer, rows, cols]]
+    rows = np.minimum(candidates[:, 0] // scale, space.grid.shape[0] - 1)
+    cols = np.minimum(candidates[:, 1] // scale, space.grid.shape[1] - 1)
+    labels = space.components_at(layer, rows, cols)
     if not (labels > 0).any():
         raise CourseError(source, "--clearance", round(clearance, 3), "a map where the wheelchair can turn on the "
                           "spot somewhere", "the wheelchair fits nowhere on this map")

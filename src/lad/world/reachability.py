@@ -247,6 +247,15 @@ def _run_component(row_starts, begins, ends, component, row, col) -> int:
     return 0
 
 
+@nb.njit(cache=True)
+def _run_components(row_starts, begins, ends, component, rows, cols):
+    """:func:`_run_component` of every ``(rows[i], cols[i])`` (layer-major rows): ``(N,)`` int64."""
+    out = np.empty(rows.shape[0], dtype=np.int64)
+    for i in range(rows.shape[0]):
+        out[i] = _run_component(row_starts, begins, ends, component, rows[i], cols[i])
+    return out
+
+
 def _coarsen(obstacle: np.ndarray, factor: int) -> np.ndarray:
     """Max-pool a boolean mask by ``factor`` (a coarse cell is an obstacle if any fine cell is)."""
     h, w = obstacle.shape
@@ -368,6 +377,13 @@ class ConfigurationSpace:
         runs = self._runs
         return int(_run_component(runs.row_starts, runs.begins, runs.ends, runs.component,
                                   layer * self.grid.shape[0] + row, col))
+
+    def components_at(self, layer: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """:meth:`component_at` of the cells ``rows (N,)``, ``cols (N,)`` of one layer: ``(N,)`` int64."""
+        runs = self._runs
+        rows = np.asarray(rows, dtype=np.int64) + layer * self.grid.shape[0]
+        return _run_components(runs.row_starts, runs.begins, runs.ends, runs.component, rows,
+                               np.asarray(cols, dtype=np.int64))
 
     # -- single poses -----------------------------------------------------------------------------------
     def _obstacle_centres_near(self, x: float, y: float) -> np.ndarray:
