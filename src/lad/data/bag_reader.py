@@ -9,7 +9,6 @@ to do.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -22,8 +21,8 @@ from lad.core.errors import BagError
 from lad.data.bag_diagnosis import diagnose
 from lad.data.demonstration import Demonstration, ScanSource, Signal
 from lad.data.messages import BASE_FRAME, typestore, yaw_of_quaternion
+from lad.data.scan_merge import mount_in_base, scanner_of
 from lad.data.topic_map import Source, TopicMap
-from lad.sim.scanner import ScannerSpec
 
 REPAIR_HINT = "the bag is cut short or damaged; if it is an interrupted recording, run `lad bag repair {path}`"
 
@@ -174,32 +173,11 @@ def _value(message, source: Source, role: str, topic: str, path: Path):
 def _mount(frame: str, transforms: dict[str, tuple[str, float, float, float]], topic_map: TopicMap,
            path: Path, topic: str) -> tuple[float, float, float]:
     """``[x, y, yaw]`` of ``frame`` in base_link, from the topic map or by chaining static transforms."""
-    if frame in topic_map.mounts:
-        return topic_map.mounts[frame]
-    x, y, yaw = 0.0, 0.0, 0.0
-    current, seen = frame, set()
-    while current != BASE_FRAME:
-        if current not in transforms or current in seen:
-            raise BagError(path, f"{topic}: no transform from {BASE_FRAME} to its frame {frame!r} in /tf_static",
-                           f"add `mounts: {{{frame}: [x, y, yaw]}}` to the topic map")
-        seen.add(current)
-        parent, px, py, pyaw = transforms[current]
-        c, s = math.cos(pyaw), math.sin(pyaw)
-        x, y, yaw = px + c * x - s * y, py + s * x + c * y, pyaw + yaw
-        current = parent
-    return x, y, yaw
-
-
-def _scanner(name: str, first, mount: tuple[float, float, float]) -> tuple[ScannerSpec, bool]:
-    """A scanner from a LaserScan message, and whether its beams must be reversed (negative increment)."""
-    n = len(first.ranges)
-    increment, angle_min = float(first.angle_increment), float(first.angle_min)
-    reverse = increment < 0
-    if reverse:
-        increment, angle_min = -increment, angle_min + (n - 1) * float(first.angle_increment)
-    return ScannerSpec(name=name, x=mount[0], y=mount[1], yaw=mount[2], angle_min=angle_min,
-                       angle_increment=increment, n_beams=n, range_min=max(float(first.range_min), 0.0),
-                       range_max=float(first.range_max)), reverse
+    mount = mount_in_base(frame, transforms, topic_map.mounts)
+    if mount is None:
+        raise BagError(path, f"{topic}: no transform from {BASE_FRAME} to its frame {frame!r} in /tf_static",
+                       f"add `mounts: {{{frame}: [x, y, yaw]}}` to the topic map")
+    return mount
 
 
 def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
@@ -273,7 +251,7 @@ def read_demonstration(path: str | Path, topic_map: TopicMap | None = None, *,
         first = first_scan[topic]
         frame = spec.frame or first.header.frame_id or BASE_FRAME
         mount = (0.0, 0.0, 0.0) if frame == BASE_FRAME else _mount(frame, transforms, tm, path, topic)
-        scanner, reverse = _scanner(frame, first, mount)
+        scanner, reverse = scanner_of(frame, first, mount)
         values = np.stack(rows)
         sources.append(ScanSource(_signal(stamps, values[:, ::-1] if reverse else values), scanner))
     range_max = tm.range_max or max(s.scanner.range_max for s in sources)

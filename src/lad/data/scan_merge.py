@@ -10,10 +10,12 @@ reaches reads ``nan``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from lad.data.messages import BASE_FRAME
 from lad.sim.scanner import ScannerSpec
 
 
@@ -41,3 +43,37 @@ def merge_scans(scans: Sequence[np.ndarray], scanners: Sequence[ScannerSpec], n_
         reached[np.broadcast_to(rows, channel.shape)[hit | free], channel[hit | free]] = True
     merged[~reached] = np.nan
     return merged.astype(np.float32)
+
+
+def mount_in_base(frame: str, transforms: Mapping[str, tuple[str, float, float, float]],
+                  mounts: Mapping[str, Sequence[float]]) -> tuple[float, float, float] | None:
+    """``[x, y, yaw]`` of ``frame`` in base_link: ``mounts`` (a topic map's) first, else the chain of static
+    ``transforms`` (child -> ``(parent, x, y, yaw)``) up to base_link; ``None`` when no chain reaches it."""
+    if frame in mounts:
+        x, y, yaw = mounts[frame]
+        return float(x), float(y), float(yaw)
+    x, y, yaw = 0.0, 0.0, 0.0
+    current, seen = frame, set()
+    while current != BASE_FRAME:
+        if current not in transforms or current in seen:
+            return None
+        seen.add(current)
+        parent, px, py, pyaw = transforms[current]
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        x, y, yaw = px + c * x - s * y, py + s * x + c * y, pyaw + yaw
+        current = parent
+    return x, y, yaw
+
+
+def scanner_of(name: str, scan, mount: Sequence[float]) -> tuple[ScannerSpec, bool]:
+    """The scanner a LaserScan ``scan`` (a message or anything with its ``ranges``, ``angle_min``,
+    ``angle_increment``, ``range_min``, ``range_max``) describes at ``mount``, and whether its beams must be
+    reversed (a negative ``angle_increment``)."""
+    n = len(scan.ranges)
+    increment, angle_min = float(scan.angle_increment), float(scan.angle_min)
+    reverse = increment < 0
+    if reverse:
+        increment, angle_min = -increment, angle_min + (n - 1) * increment
+    return ScannerSpec(name=name, x=mount[0], y=mount[1], yaw=mount[2], angle_min=angle_min,
+                       angle_increment=increment, n_beams=n, range_min=max(float(scan.range_min), 0.0),
+                       range_max=float(scan.range_max)), reverse

@@ -16,7 +16,7 @@ import numpy as np
 
 from lad.core.errors import InputError
 from lad.data.messages import BASE_FRAME
-from lad.data.scan_merge import merge_scans
+from lad.data.scan_merge import merge_scans, mount_in_base, scanner_of
 from lad.data.topic_map import ScanTopic
 from lad.sim.scanner import ScannerSpec
 
@@ -34,38 +34,6 @@ class LaserScanValues:
     range_max: float
     ranges: np.ndarray  # (n_beams,) float32
     stamp: float = math.nan  # [s] the header's stamp (sensor time)
-
-
-def mount_in_base(frame: str, transforms: Mapping[str, tuple[str, float, float, float]],
-                  mounts: Mapping[str, tuple[float, float, float]]) -> tuple[float, float, float] | None:
-    """``[x, y, yaw]`` of ``frame`` in base_link: the topic map's ``mounts`` first, else the chain of
-    ``transforms`` (child -> ``(parent, x, y, yaw)``) up to base_link; ``None`` while no chain reaches it."""
-    if frame in mounts:
-        return tuple(mounts[frame])
-    x, y, yaw = 0.0, 0.0, 0.0
-    current, seen = frame, set()
-    while current != BASE_FRAME:
-        if current not in transforms or current in seen:
-            return None
-        seen.add(current)
-        parent, px, py, pyaw = transforms[current]
-        c, s = math.cos(pyaw), math.sin(pyaw)
-        x, y, yaw = px + c * x - s * y, py + s * x + c * y, pyaw + yaw
-        current = parent
-    return x, y, yaw
-
-
-def scanner_of(scan: LaserScanValues, mount: tuple[float, float, float]) -> tuple[ScannerSpec, bool]:
-    """The scanner a ``LaserScan`` describes at ``mount``, and whether its beams must be reversed (a negative
-    ``angle_increment``, as bag import does)."""
-    n = len(scan.ranges)
-    increment, angle_min = float(scan.angle_increment), float(scan.angle_min)
-    reverse = increment < 0
-    if reverse:
-        increment, angle_min = -increment, angle_min + (n - 1) * increment
-    return ScannerSpec(name=scan.frame, x=mount[0], y=mount[1], yaw=mount[2], angle_min=angle_min,
-                       angle_increment=increment, n_beams=n, range_min=max(float(scan.range_min), 0.0),
-                       range_max=float(scan.range_max)), reverse
 
 
 class ScanSet:
@@ -130,7 +98,7 @@ class ScanSet:
                 if mount is None:
                     self.missing_mounts.add(scan.frame)
                     continue
-                self._scanners[key] = scanner_of(scan, mount)
+                self._scanners[key] = scanner_of(scan.frame, scan, mount)
             scanner, reverse = self._scanners[key]
             values = np.asarray(scan.ranges, dtype=np.float32)
             ranges.append((values[::-1] if reverse else values)[None])
