@@ -111,7 +111,7 @@ def test_an_epoch_holds_every_sample_once_in_runs_of_consecutive_samples():
 def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_path, capsys):
     record = tmp_path / "benchmarks.md"
     record.write_text("# Benchmarks\n\nkept\n")
-    assert main(["bench", "train", "--dataset", str(small_dataset), "--epochs", "1", "--seeds", "2",
+    assert main(["bench", "train", "--dataset", str(small_dataset), "--epochs", "2", "--seeds", "2",
                  "--workers", "2", "--max-train-samples", "300", "--batch-size", "32", "--json",
                  "--record", str(record)]) in (0, None)
     result = json.loads(capsys.readouterr().out)
@@ -121,8 +121,16 @@ def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_pat
         for kind, models in (("one_model", 1), ("sweep", 2)):
             entry = result[path][kind]
             assert entry["models"] == models == len(entry["validation"])
-            assert entry["samples_per_s"] == pytest.approx(300 * 1 * models / entry["seconds"], rel=1e-2)
+            assert entry["samples_per_s"] == pytest.approx(300 * 2 * models / entry["seconds"], rel=1e-2)
             assert all(np.isfinite(entry["validation"])) and entry["peak_rss_mb"] > 50
+            curves = entry["validation_curves"]
+            assert [len(c) for c in curves] == [2] * models  # every epoch scored
+            assert entry["validation"] == [c[-1] for c in curves]
+            assert entry["validation_best"] == [min(c) for c in curves]
+    reference = result["reference"]["sweep"]
+    for path in ("torch", "jax"):  # the loss rule: within the reference's mean + 1 sd of the best losses
+        bound = reference["validation_best_mean"] + reference["validation_best_sd"]
+        assert result["learns_as_well"][path] == (result[path]["sweep"]["validation_best_mean"] <= bound)
     assert result["reference"]["batch_size"] == 32 and result["jax"]["run_length"] > 1
     assert result["torch"]["batch_size"] == result["jax"]["batch_size"] == 32
     # Same seeds, data and batches: the two backends learn alike (not bit for bit: other initial draws).
@@ -134,4 +142,4 @@ def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_pat
                 result[path][kind]["samples_per_s"] / result["reference"][kind]["samples_per_s"])
     text = record.read_text()
     assert "kept" in text and "<!-- bench:train:begin -->" in text and "10-seed" not in text and "2-seed" in text
-    assert "jax training path" in text and "peak memory" in text
+    assert "jax training path" in text and "peak memory" in text and "best validation loss over 2 epoch(s)" in text

@@ -328,7 +328,8 @@ _MARK_BEGIN_TRAIN, _MARK_END_TRAIN = "<!-- bench:train:begin -->", "<!-- bench:t
 def train(
     dataset: Path = typer.Option(None, help="A LAD dataset with train and validation splits; default: record one "
                                  "(--laps laps of --lap-time s on each training course and the validation course)."),
-    epochs: int = typer.Option(3, min=1, help="Epochs of every model (every path the same)."),
+    epochs: int = typer.Option(12, min=1, help="Epochs of every model (every path the same; 12: the full "
+                               "profile's budget)."),
     seeds: int = typer.Option(10, min=1, help="Models of the seed sweep."),
     workers: int = typer.Option(2, min=1, help="Threads of the one-model runs, processes of the sweep."),
     max_train_samples: int = typer.Option(0, min=0, help="Train on at most this many samples (0: all)."),
@@ -345,8 +346,9 @@ def train(
     """GLAD training samples/s of wall time, the reference loop (torch, batches of 32 windows, each convolved
     on its own) against the training path of each backend (torch, jax: each frame convolved once per batch of
     runs of windows), in one run: one model on --workers threads and a --seeds sweep on --workers processes,
-    each with its validation loss after the same epochs and its peak memory; speedup = path / reference
-    (target for the sweep: >= 3x).
+    each with its best validation loss over the same epochs (the epoch a run keeps), its loss after the last
+    epoch and its peak memory; speedup = path / reference (target for the sweep: >= 3x, counted only for a
+    path whose best loss is within the reference's mean + 1 sd).
 
     Example: lad bench train --record docs/benchmarks.md
 
@@ -368,7 +370,7 @@ def train(
         Console().print(_report_table(rows, title="lad bench train", title_justify="left"))
     if record_to is not None:
         m, d = result["machine"], result["dataset"]
-        options = [("--epochs", epochs, 3), ("--seeds", seeds, 10), ("--workers", workers, 2),
+        options = [("--epochs", epochs, 12), ("--seeds", seeds, 10), ("--workers", workers, 2),
                    ("--max-train-samples", max_train_samples, 0), ("--laps", laps, 2), ("--lap-time", lap_time, 120.0),
                    ("--batch-size", batch_size, None), ("--run-length", run_length, None)]
         command = " ".join(["lad bench train"] + ([f"--dataset {dataset}"] if dataset else [])
@@ -382,8 +384,10 @@ def train(
                  f"On {source}: {d['train_samples']:,} training samples, {d['validation_samples']:,} validation "
                  f"samples, {result['epochs']} epoch(s) per model. Samples/s = training samples x epochs x models "
                  "/ wall seconds, the per-epoch validation included (each path in fresh worker processes, after a "
-                 "warm-up that loads the data and compiles jax's step); the validation loss is after the last "
-                 "epoch, mean ± sd over the sweep's seeds; peak memory is a sweep worker's ru_maxrss.", ""]
+                 "warm-up that loads the data and compiles jax's step); validation losses are mean ± sd over the "
+                 "sweep's seeds, the best over the epochs (the epoch a run keeps) and after the last; a path "
+                 "learns as well as the reference when its mean best loss is at most the reference's mean + 1 sd; "
+                 "peak memory is a sweep worker's ru_maxrss.", ""]
         _record_rows(lines, rows, record_to, (_MARK_BEGIN_TRAIN, _MARK_END_TRAIN))
         console.print(f"recorded in {record_to}")
 

@@ -14,15 +14,22 @@ Each path is timed twice, each time in fresh worker processes: **one model** on 
 **sweep** of ``seeds`` seeds on ``workers`` processes of one thread each (how a campaign trains: one job per
 worker). The aggregate rate is ``training samples x epochs x models / wall seconds`` (the per-epoch validation
 included; the workers' start-up, data loading and, for jax, the compilation of its step not: a warm-up pays
-them first, as a campaign worker pays them once). Each comes with the validation loss after the last epoch, so
-a loop that is faster but learns worse shows, and with the workers' peak resident memory (``ru_maxrss``).
-``speedup`` is path / reference.
+them first, as a campaign worker pays them once). Each comes with two validation losses over the sweep's seeds:
+the **best** over the epochs (the epoch a training run keeps: early stopping returns the best epoch's weights)
+and the one after the **last** epoch; a loop that is faster but learns worse shows in the first. A path
+**learns as well** as the reference when its mean best loss is at most the reference's mean plus one standard
+deviation over the seeds; its speedup counts toward the target only then. Each path also reports its workers'
+peak resident memory (``ru_maxrss``). ``speedup`` is path / reference.
+
+The default of 12 epochs is the full profile's budget (``epochs: 12`` with early stopping): GLAD on this
+benchmark's dataset still improves steeply at 3 epochs and overfits after about 5-8, so the loss after a few
+epochs measures how fast a loop starts, not the model a campaign keeps.
 
 Without ``dataset`` the benchmark records one: ``laps`` laps side by side of random goals on each training
 course and the validation course, driver-1 with the simulated assistant asking for help past a threshold.
 
 Example:
-    >>> result = bench_train(epochs=3, seeds=10)  # doctest: +SKIP
+    >>> result = bench_train(epochs=12, seeds=10)  # doctest: +SKIP
     >>> result["speedup"]["jax"]["sweep"]  # doctest: +SKIP
 """
 
@@ -119,8 +126,8 @@ def _warm(path: str, root: str, glad: dict, threads: int, batch_size: int, run_l
 
 
 def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads: int, max_train_samples: int,
-               batch_size: int, run_length: int) -> tuple[float, float, float, float]:
-    """Train one model on one path; ``(start, stop, validation loss after the last epoch, peak RSS [MB])``,
+               batch_size: int, run_length: int) -> tuple[float, float, list[float], float]:
+    """Train one model on one path; ``(start, stop, validation loss after each epoch, peak RSS [MB])``,
     times from :func:`time.perf_counter` (one clock for every process of the machine)."""
     from lad.learn.glad_config import GladConfig
     from lad.learn.train import TrainConfig, train_glad, train_samples
@@ -133,18 +140,17 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
 
         _, validation = train_reference(data, model_config=config, epochs=epochs, seed=seed, threads=threads,
                                         samples=samples)
-        last = validation[-1]
     else:
         cfg = TrainConfig(max_epochs=epochs, patience=epochs, seed=seed, threads=threads, backend=path,
                           max_train_samples=max_train_samples, batch_size=batch_size, run_length=run_length)
-        last = train_glad(data, None, model_config=config, train_config=cfg, score_splits=False).history[-1][
-            "validation"]
-    return start, time.perf_counter(), float(last), _peak_rss_mb()
+        history = train_glad(data, None, model_config=config, train_config=cfg, score_splits=False).history
+        validation = [h["validation"] for h in history]
+    return start, time.perf_counter(), [float(v) for v in validation], _peak_rss_mb()
 
 
 def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, workers: int, threads: int,
            max_train_samples: int, batch_size: int, run_length: int, say: Callable[[str], None], label: str
-           ) -> tuple[list[tuple[float, float, float, float]], float]:
+           ) -> tuple[list[tuple[float, float, list[float], float]], float]:
     """Train ``seeds`` on ``workers`` fresh processes of ``threads`` threads, after a warm-up in each; the
     runs in seed order and the warm-up's longest seconds."""
     context = multiprocessing.get_context("spawn")
@@ -161,19 +167,30 @@ def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, work
     return [runs[k] for k in range(len(seeds))], max(warm)
 
 
-def _rate(samples: int, epochs: int, runs: list[tuple[float, float, float, float]], warm_up: float, **extra
+def _spread(values: list[float]) -> tuple[float, float]:
+    return statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0
+
+
+def _rate(samples: int, epochs: int, runs: list[tuple[float, float, list[float], float]], warm_up: float, **extra
           ) -> dict:
     models = len(runs)
     seconds = max(r[1] for r in runs) - min(r[0] for r in runs)
-    validation = [r[2] for r in runs]
+    best, last = [min(r[2]) for r in runs], [r[2][-1] for r in runs]
+    (best_mean, best_sd), (last_mean, last_sd) = _spread(best), _spread(last)
     return {**extra, "models": models, "seconds": round(seconds, 3),
-            "samples_per_s": samples * epochs * models / seconds, "validation": validation,
-            "validation_mean": statistics.fmean(validation),
-            "validation_sd": statistics.stdev(validation) if models > 1 else 0.0,
+            "samples_per_s": samples * epochs * models / seconds, "validation_curves": [r[2] for r in runs],
+            "validation_best": best, "validation_best_mean": best_mean, "validation_best_sd": best_sd,
+            "validation": last, "validation_mean": last_mean, "validation_sd": last_sd,
             "peak_rss_mb": round(max(r[3] for r in runs), 1), "warm_up_s": round(warm_up, 2)}
 
 
-def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: int = 10, workers: int = 2,
+def learns_as_well(path: dict, reference: dict) -> bool:
+    """Whether a path's sweep ``path`` learns as well as the reference's ``reference`` (their ``sweep`` entries):
+    its mean best validation loss at most the reference's mean plus one standard deviation over the seeds."""
+    return path["validation_best_mean"] <= reference["validation_best_mean"] + reference["validation_best_sd"]
+
+
+def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: int = 10, workers: int = 2,
                 max_train_samples: int = 0, laps: int = 2, lap_time: float = 120.0, batch_size: int | None = None,
                 run_length: int | None = None, paths: tuple[str, ...] = PATHS,
                 progress: Callable[[str], None] | None = None) -> dict:
@@ -242,6 +259,8 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 3, seeds: in
                                     / result["reference"][kind]["samples_per_s"] for kind in ("one_model", "sweep")}
                              for path in paths[1:]}
         result["target_speedup"] = TARGET_SPEEDUP
+        result["learns_as_well"] = {path: learns_as_well(result[path]["sweep"], result["reference"]["sweep"])
+                                    for path in paths[1:]}
         train, val = data.split("train"), data.split("validation")
         result["dataset"] = {"path": None if recorded else str(root), "recorded": recorded,
                              "laps": laps if recorded else None, "lap_time": lap_time if recorded else None,
@@ -283,12 +302,22 @@ def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
         for path in paths[1:]:
             target = result["target_speedup"] if kind == "sweep" else None
             value = result["speedup"][path][kind]
-            verdict = "" if target is None else ("met" if value >= target else "missed")
+            verdict = "" if target is None else (
+                "missed" if value < target else "met" if result["learns_as_well"][path] else "missed (learns worse)")
             rows.append((f"speedup {path} / reference, {label}", "x", f"{value:.2f}",
                          "" if target is None else f">= {target:g}", verdict))
+    reference = result["reference"]["sweep"]
     for path in paths:
         sweep = result[path]["sweep"]
-        rows.append((f"validation loss after {e} epoch(s), {name(path)}", "weighted MSE",
+        target = "" if path == "reference" else \
+            f"<= {reference['validation_best_mean'] + reference['validation_best_sd']:.4f}"
+        verdict = "" if path == "reference" else ("met" if result["learns_as_well"][path] else "missed")
+        rows.append((f"best validation loss over {e} epoch(s) (the epoch a run keeps), {name(path)}", "weighted MSE",
+                     f"{sweep['validation_best_mean']:.4f} ± {sweep['validation_best_sd']:.4f} (n = {sweep['models']})",
+                     target, verdict))
+    for path in paths:
+        sweep = result[path]["sweep"]
+        rows.append((f"validation loss after epoch {e}, {name(path)}", "weighted MSE",
                      f"{sweep['validation_mean']:.4f} ± {sweep['validation_sd']:.4f} (n = {sweep['models']})", "", ""))
     for path in paths:
         rows.append((f"peak memory of a sweep worker, {name(path)}", "MB",
