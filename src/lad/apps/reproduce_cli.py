@@ -53,7 +53,7 @@ def reproduce(
     dry_run: bool = typer.Option(False, "--dry-run", help="Print the profile's size (jobs, laps, driving, GLAD "
                                  "models and samples) and a time estimate; run nothing."),
     train_rate: float = typer.Option(None, min=1, help="With --dry-run: GLAD samples/s of one worker (default "
-                                     "1,800; `lad bench train` measures it)."),
+                                     "4,900, the JAX path per worker; `lad bench train` measures it)."),
     measure_caps: bool = typer.Option(False, "--measure-caps", help="With --dry-run: drive the optimal driver's "
                                       "reference laps first (seconds; cached in --out for the real run) so the "
                                       "lap caps in the estimate are exact."),

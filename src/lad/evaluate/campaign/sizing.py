@@ -33,15 +33,17 @@ class Rates:
             with 10 laps of driver-1 on the test course's track 1 on one core (CPU time): about 600 unassisted,
             290 with a learned assistant (its network runs on every chair's 20-frame window each tick); the
             default takes the slower.
-        train: [samples / s] GLAD training, one sample through one epoch (default: the per-sample loop at
-            batch 32 on one thread, about 1,800 samples/s; give the learner's measured rate, `lad bench train`).
+        train: [samples / s] GLAD training, one sample through one epoch (default: the JAX training path, the
+            default learner, in a 10-seed sweep on two one-thread workers: 9,874 samples/s in aggregate on the
+            quiet 2-core machine on 2026-12-24, about 4,900 per worker; give your learner's measured rate from
+            `lad bench train`).
         baseline_fit: [s] one chapter-4 baseline fit (table 4.2): 154 fits took 914 s of job time in the
             full profile of 2026-12-14 (docs/benchmarks.md).
     """
 
     drive: float = 50.0
     evaluate: float = 250.0
-    train: float = 1800.0
+    train: float = 4900.0
     baseline_fit: float = 6.0
 
 
