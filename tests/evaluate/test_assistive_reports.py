@@ -8,9 +8,9 @@ import pytest
 
 from lad.core.errors import ConfigError
 from lad.evaluate.campaign import parse_spec, run_campaign
-from lad.evaluate.campaign.assistive import lap_records
-from lad.evaluate.campaign.jobs import JobResult
-from lad.evaluate.campaign.stages import lap_cap
+from lad.evaluate.campaign.engine.job import JobResult
+from lad.evaluate.campaign.experiments.assistive import lap_records
+from lad.evaluate.campaign.jobs.laps import lap_cap
 
 # The optimal driver needs about 33 s from goal 12 to goal 1; a cap of 1.5 × its lap leaves the slow disabled
 # driver unfinished in some or all laps (unassisted it needs 95-140 s).

@@ -9,7 +9,7 @@ from lad.agents.disability_generator import generate_character
 from lad.agents.disability_yaml import save_disability
 from lad.core.errors import ConfigError
 from lad.evaluate.campaign import JobStore, parse_spec, run_campaign
-from lad.evaluate.campaign.drivers import resolve_drivers
+from lad.evaluate.campaign.jobs.drivers import resolve_drivers
 
 SPEC = """
 name: own-drivers
@@ -97,8 +97,8 @@ experiments:
 @pytest.mark.slow
 def test_a_calibrated_generated_driver_carries_the_severity_its_disability_has(tmp_path):
     from lad.agents.disability_yaml import disability_from_dict
-    from lad.evaluate.campaign.drivers import generate_driver
-    from lad.evaluate.campaign.jobs import JobContext
+    from lad.evaluate.campaign.engine.job import JobContext
+    from lad.evaluate.campaign.jobs.drivers import generate_driver
     from lad.evaluate.severity import mean_ratio, measure_severity
 
     params = {"seed": 5, "kinds": ["perlin", "noise", "right-turn", "tremor"], "name": "generated-5",

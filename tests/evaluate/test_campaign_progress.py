@@ -11,8 +11,8 @@ import campaign_toys  # noqa: F401  (registers the toy kinds)
 import pytest
 
 from lad.evaluate.campaign import Job, JobFailed, JobStore, LocalExecutor, run_graph, topological
-from lad.evaluate.campaign.runner import campaign_status
-from lad.evaluate.campaign.store import PROGRESS_PREFIX, ProgressFile
+from lad.evaluate.campaign.engine.runner import campaign_status
+from lad.evaluate.campaign.engine.store import PROGRESS_PREFIX, ProgressFile
 
 TOYS = Path(__file__).resolve().parent
 
@@ -133,8 +133,8 @@ def test_the_progress_file_holds_the_last_written_value_and_goes_when_closed(tmp
                     "laps": 2, "max_lap_time": 40, "wheelchair": "arta", "replicate": 0, "help_policy": "never"}),
 ], ids=["evaluate", "collect"])
 def test_the_lap_stages_report_their_laps_in_the_units_they_count_for(tmp_path, job):
-    from lad.evaluate.campaign.jobs import get_job_kind
-    from lad.evaluate.campaign.store import execute_job
+    from lad.evaluate.campaign.engine.job import get_job_kind
+    from lad.evaluate.campaign.engine.store import execute_job
 
     reports = []
     key = job.key_with("v1")

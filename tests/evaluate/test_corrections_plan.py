@@ -3,8 +3,8 @@
 runs them once; later rounds aggregate every earlier round's corrections."""
 
 from lad.evaluate.campaign import code_version, parse_spec
-from lad.evaluate.campaign.jobs import topological
-from lad.evaluate.campaign.runner import plan_campaign
+from lad.evaluate.campaign.engine.job import topological
+from lad.evaluate.campaign.engine.runner import plan_campaign
 
 SHARED = """
     drivers: [driver-1, driver-2]

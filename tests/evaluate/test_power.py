@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats as scipy_stats
 
-from lad.evaluate.campaign.stats import detectable_improvement, minimum_detectable_effect, welch_less
+from lad.evaluate.campaign.experiments.stats import detectable_improvement, minimum_detectable_effect, welch_less
 
 
 def test_for_large_samples_it_is_the_normal_approximation():

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from lad.evaluate.campaign import code_version, load_spec, parse_spec
-from lad.evaluate.campaign.runner import plan_campaign
-from lad.evaluate.campaign.sizing import SAMPLE_RATE, Rates, campaign_size, reference_jobs
+from lad.evaluate.campaign.engine.runner import plan_campaign
+from lad.evaluate.campaign.jobs.sizing import SAMPLE_RATE, Rates, campaign_size, reference_jobs
 
 THESIS_SECONDS_PER_COURSE = 600  # "for approximately 10 minutes" per course (thesis §4.2)
 

@@ -120,8 +120,8 @@ def test_the_results_page_carries_the_report_its_provenance_and_its_figures(micr
     """``lad campaign report RUN --results PAGE``: every table of the run's report, the run's command, machine and
     code version, a banner for a profile that is not the full one, and the figures copied beside the page and
     linked relative to it (so the page works where it is committed)."""
-    from lad.evaluate.campaign.results import write_results
-    from lad.evaluate.campaign.runner import report_campaign
+    from lad.evaluate.campaign.engine.results import write_results
+    from lad.evaluate.campaign.engine.runner import report_campaign
 
     _, sections = report_campaign(micro_local)
     page = write_results(micro_local, tmp_path / "docs" / "results.md", sections)
@@ -241,7 +241,7 @@ def test_reproduce_on_the_command_line_names_its_profiles(capsys):
 
 def test_the_investigation_specs_in_the_docs_load_and_plan(tmp_path):
     """The README's investigations of figs. 5.7 and 5.8 are runnable specs (docs/investigations)."""
-    from lad.evaluate.campaign.runner import plan_campaign
+    from lad.evaluate.campaign.engine.runner import plan_campaign
 
     specs = sorted((Path(__file__).parents[2] / "docs" / "investigations").glob("*.yaml"))
     assert len(specs) == 2

@@ -111,7 +111,7 @@ def specs() -> None:
     Example: lad campaign specs
     """
     from lad.evaluate.campaign import builtin_specs, experiment_kinds, job_kinds
-    from lad.evaluate.campaign.spec import SPECS_DIR
+    from lad.evaluate.campaign.engine.spec import SPECS_DIR
 
     console = Console()
     console.print(f"built-in specs ({SPECS_DIR}): " + ", ".join(builtin_specs()))
@@ -122,12 +122,12 @@ def specs() -> None:
 def print_size(spec, console: Console, *, workers: int | None = None, train_rate: float | None = None,
                out: Path | None = None, measure_caps: bool = False) -> None:
     """Print the size of ``spec`` without running it: per experiment and job kind the jobs, laps, driving,
-    GLAD models and their samples, and a rough time (:mod:`lad.evaluate.campaign.sizing`). With
+    GLAD models and their samples, and a rough time (:mod:`lad.evaluate.campaign.jobs.sizing`). With
     ``measure_caps``, first drive the optimal driver's reference laps (cached in ``out``, where the real run
     finds them) so that the lap caps are known."""
     from lad.evaluate.campaign import JobStore, code_version, make_executor, run_graph, topological
-    from lad.evaluate.campaign.runner import plan_campaign
-    from lad.evaluate.campaign.sizing import Rates, campaign_size, reference_jobs, total_estimate
+    from lad.evaluate.campaign.engine.runner import plan_campaign
+    from lad.evaluate.campaign.jobs.sizing import Rates, campaign_size, reference_jobs, total_estimate
 
     rates = Rates(train=train_rate) if train_rate else Rates()
     version = code_version()
@@ -216,8 +216,8 @@ def report(
 
       lad campaign report out/campaign/assistive
     """
-    from lad.evaluate.campaign.results import write_results
-    from lad.evaluate.campaign.runner import report_campaign
+    from lad.evaluate.campaign.engine.results import write_results
+    from lad.evaluate.campaign.engine.runner import report_campaign
 
     console = Console()
     paths, sections = report_campaign(directory)

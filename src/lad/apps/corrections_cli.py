@@ -74,10 +74,10 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
     Example: lad corrections status out/corrections/corrections-tiny
     """
     from lad.evaluate.campaign import JobStore, code_version
-    from lad.evaluate.campaign.corrections import round_jobs
-    from lad.evaluate.campaign.experiments import ExperimentContext
-    from lad.evaluate.campaign.jobs import topological
-    from lad.evaluate.campaign.spec import parse_spec
+    from lad.evaluate.campaign.engine.experiment import ExperimentContext
+    from lad.evaluate.campaign.engine.job import topological
+    from lad.evaluate.campaign.engine.spec import parse_spec
+    from lad.evaluate.campaign.experiments.corrections import round_jobs
 
     spec_file = directory / "spec.yaml"
     if not spec_file.is_file():

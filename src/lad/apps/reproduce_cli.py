@@ -34,8 +34,8 @@ def reproduce_profile(profile: str, out: Path | None = None, *, executor: str = 
     summary = run_with_progress(spec, out, executor=executor, workers=workers, ray_address=ray_address,
                                 console=console, command=command or f"lad reproduce --profile {profile} --out {out}")
     if results is not None:
-        from lad.evaluate.campaign.results import write_results
-        from lad.evaluate.campaign.runner import report_campaign
+        from lad.evaluate.campaign.engine.results import write_results
+        from lad.evaluate.campaign.engine.runner import report_campaign
 
         _, sections = report_campaign(out)
         console.print(f"results page: {write_results(out, results, sections)}")

@@ -24,11 +24,12 @@ class Registry(Generic[T]):
         self.kind = kind
         self._items: dict[str, T] = {}
 
-    def register(self, name: str, item: T) -> None:
-        """Add ``item`` under ``name``; a name may be registered once only."""
+    def register(self, name: str, item: T, *, replace: bool = False) -> None:
+        """Add ``item`` under ``name``; a name may be registered once only, unless ``replace`` (then ``item``
+        takes the place of the one registered under ``name``, if any)."""
         if not isinstance(name, str) or not name:
             raise ValueError(f"{self.kind} name must be a non-empty string, got {name!r}")
-        if name in self._items:
+        if name in self._items and not replace:
             raise ValueError(f"{self.kind} {name!r} is already registered")
         self._items[name] = item
 

@@ -97,7 +97,7 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
             if progress is not None:
                 progress(done, total)
     else:
-        from lad.evaluate.campaign.executors import single_threaded_worker
+        from lad.evaluate.campaign.engine.executors import single_threaded_worker
 
         with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
                                  initializer=single_threaded_worker) as pool:

@@ -133,7 +133,7 @@ def _run_jobs(jobs: list[tuple], workers: int, progress: Callable[[int, int], No
             if progress is not None:
                 progress(done, total)
     else:
-        from lad.evaluate.campaign.executors import single_threaded_worker
+        from lad.evaluate.campaign.engine.executors import single_threaded_worker
 
         with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
                                  initializer=single_threaded_worker) as pool:

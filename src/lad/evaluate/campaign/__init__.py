@@ -1,6 +1,11 @@
 """Evaluation campaigns: experiments expand into a graph of jobs (collect → build dataset → train → evaluate),
 each cached on disk by a hash of its inputs, run on local processes or Ray, and read into a report.
 
+Three layers, top to bottom (import-linter holds them): :mod:`.experiments` (the thesis' experiments: they
+plan jobs and read their results into report sections), :mod:`.jobs` (the job kinds: what a job runs) and
+:mod:`.engine` (jobs, cache, scheduler, specs, reports). Importing this package registers every built-in job
+kind and experiment kind.
+
 Public names:
 
 - :class:`Job`, :func:`register_job_kind`, :class:`JobContext`, :class:`JobResult` — the stage interface;
@@ -9,18 +14,17 @@ Public names:
 - :func:`load_spec`, :func:`run_campaign`, :func:`campaign_status` — running one.
 """
 
-from lad.evaluate.campaign import correcting as _correcting  # noqa: F401  (oversee, select_closed_loop)
-from lad.evaluate.campaign import stages as _stages  # noqa: F401  (registers collect, build_dataset, evaluate)
-from lad.evaluate.campaign import training as _training  # noqa: F401  (train, select_model; the learned assistant)
-from lad.evaluate.campaign.executors import JobFailed, LocalExecutor, RayExecutor, make_executor, run_graph
-from lad.evaluate.campaign.experiments import (
+from lad.evaluate.campaign import experiments as _experiments  # noqa: F401  (registers the experiment kinds)
+from lad.evaluate.campaign import jobs as _jobs  # noqa: F401  (registers the job kinds)
+from lad.evaluate.campaign.engine.executors import JobFailed, LocalExecutor, RayExecutor, make_executor, run_graph
+from lad.evaluate.campaign.engine.experiment import (
     ExperimentContext,
     ExperimentKind,
     experiment_kinds,
     get_experiment_kind,
     register_experiment_kind,
 )
-from lad.evaluate.campaign.jobs import (
+from lad.evaluate.campaign.engine.job import (
     Job,
     JobContext,
     JobKind,
@@ -32,7 +36,7 @@ from lad.evaluate.campaign.jobs import (
     register_job_kind,
     topological,
 )
-from lad.evaluate.campaign.runner import (
+from lad.evaluate.campaign.engine.runner import (
     CampaignStatus,
     RunSummary,
     StageTime,
@@ -40,9 +44,9 @@ from lad.evaluate.campaign.runner import (
     run_campaign,
     stage_times,
 )
-from lad.evaluate.campaign.spec import CampaignSpec, builtin_specs, load_spec, parse_spec
-from lad.evaluate.campaign.stages import register_assistant_loader
-from lad.evaluate.campaign.store import JobStore
+from lad.evaluate.campaign.engine.spec import CampaignSpec, builtin_specs, load_spec, parse_spec
+from lad.evaluate.campaign.engine.store import JobStore
+from lad.evaluate.campaign.jobs.laps import register_assistant_loader
 
 __all__ = [
     "CampaignSpec", "CampaignStatus", "ExperimentContext", "ExperimentKind", "Job", "JobContext", "JobFailed",

@@ -14,10 +14,10 @@ import shutil
 import time
 from pathlib import Path
 
-from lad.evaluate.campaign.report import Section, render_markdown
-from lad.evaluate.campaign.runner import PLAN, stage_times
-from lad.evaluate.campaign.spec import SPECS_DIR
-from lad.evaluate.campaign.store import JobStore
+from lad.evaluate.campaign.engine.report import Section, render_markdown
+from lad.evaluate.campaign.engine.runner import PLAN, stage_times
+from lad.evaluate.campaign.engine.spec import SPECS_DIR
+from lad.evaluate.campaign.engine.store import JobStore
 
 FULL = "reproduce-full"
 

@@ -20,12 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from lad.evaluate.campaign.executors import Progress, make_executor, run_graph
-from lad.evaluate.campaign.experiments import ExperimentContext
-from lad.evaluate.campaign.jobs import Job, code_version, topological
-from lad.evaluate.campaign.report import Section, write_report
-from lad.evaluate.campaign.spec import CampaignSpec
-from lad.evaluate.campaign.store import JobStore
+from lad.evaluate.campaign.engine.executors import Progress, make_executor, run_graph
+from lad.evaluate.campaign.engine.experiment import ExperimentContext
+from lad.evaluate.campaign.engine.job import Job, code_version, topological
+from lad.evaluate.campaign.engine.report import Section, write_report
+from lad.evaluate.campaign.engine.spec import CampaignSpec
+from lad.evaluate.campaign.engine.store import JobStore
 
 PLAN = "campaign.json"
 
@@ -139,7 +139,7 @@ def report_campaign(out: str | Path) -> tuple[dict[str, Path], list[Section]]:
         InputError: some of its jobs are not finished under the current code (run the spec again).
     """
     from lad.core.errors import InputError, NotFoundError
-    from lad.evaluate.campaign.spec import parse_spec
+    from lad.evaluate.campaign.engine.spec import parse_spec
 
     out = Path(out)
     if not (out / PLAN).is_file() or not (out / "spec.yaml").is_file():

@@ -8,8 +8,8 @@ that driver 1's GLAD models of table 5.1 train on, recorded once.
 
 from __future__ import annotations
 
-from lad.evaluate.campaign.experiments import ExperimentContext
-from lad.evaluate.campaign.jobs import Job
+from lad.evaluate.campaign.engine.experiment import ExperimentContext
+from lad.evaluate.campaign.engine.job import Job
 
 
 def collect_job(ctx: ExperimentContext, course: str, *, driver: str, assistant: str, track: int = 1,

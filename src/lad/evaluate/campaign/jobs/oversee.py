@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.jobs import JobContext, finite_or_none, register_job_kind
-from lad.evaluate.campaign.stages import lap_cap
+from lad.evaluate.campaign.engine.job import JobContext, finite_or_none, register_job_kind
+from lad.evaluate.campaign.jobs.laps import lap_cap
 
 DEMONSTRATORS = ("simulated", "remote")
 
@@ -39,7 +39,7 @@ def oversee(ctx: JobContext) -> dict:
     from lad.agents.help_policy import HelpPolicy
     from lad.control.arbitration import ArbitrationConfig
     from lad.control.safety import SafetyConfig
-    from lad.evaluate.campaign.training import load_learned
+    from lad.evaluate.campaign.jobs.train import load_learned
     from lad.evaluate.metrics import METRICS, lap_metrics
     from lad.sim.spec_yaml import get_spec
     from lad.triad.loop import Seat, Triad, TriadConfig

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.jobs import JobContext, JobResult, finite_or_none, register_job_kind
-from lad.evaluate.campaign.stages import register_assistant_loader
+from lad.evaluate.campaign.engine.job import JobContext, JobResult, finite_or_none, register_job_kind
+from lad.evaluate.campaign.jobs.laps import register_assistant_loader
 
 RUN = "run"
 SPLITS = ("train", "validation", "test")

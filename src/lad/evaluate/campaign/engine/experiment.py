@@ -1,13 +1,11 @@
 """Experiment kinds: what a campaign spec's ``experiments`` entries may be. An experiment expands into jobs
 (:meth:`ExperimentKind.plan`) and, once they are done, reads their results into a report
-:class:`~lad.evaluate.campaign.report.Section` (:meth:`ExperimentKind.report`).
+:class:`~lad.evaluate.campaign.engine.report.Section` (:meth:`ExperimentKind.report`).
 
-Built in: ``assistive`` (:mod:`.assistive`), ``demonstrations`` (:mod:`.demonstrations`), and the thesis'
-learning experiments on the ``train`` job kind (:mod:`.training`): ``lad`` (tables 5.1–5.3, fig. 5.10;
-:mod:`.learned`), ``validation_sets`` and ``training_courses`` (figs. 5.7, 5.8; :mod:`.generalisation`) and
-``reducers_grid`` (table 4.2; :mod:`.reducers_grid`), and ``corrections`` (rounds of learning from the
-demonstrator's takeovers; :mod:`.corrections`). A new kind registers itself the same way with
-:func:`register_experiment_kind`.
+The built-in kinds are the thesis' experiments in :mod:`lad.evaluate.campaign.experiments`, which register
+themselves when :mod:`lad.evaluate.campaign` is imported (always so before this module: it is the parent
+package). A new kind registers itself the same way with :func:`register_experiment_kind`; the engine never
+imports the experiments.
 """
 
 from __future__ import annotations
@@ -18,9 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lad.core.errors import ConfigError, NotFoundError
-from lad.evaluate.campaign.jobs import Job, JobResult
-from lad.evaluate.campaign.report import Section
+from lad.core.errors import ConfigError
+from lad.core.registry import Registry
+from lad.evaluate.campaign.engine.job import Job, JobResult
+from lad.evaluate.campaign.engine.report import Section
 
 
 @dataclass(frozen=True)
@@ -54,7 +53,7 @@ class ExperimentKind:
     summary: str = ""
 
 
-_EXPERIMENTS: dict[str, ExperimentKind] = {}
+EXPERIMENT_KINDS: Registry[ExperimentKind] = Registry("experiment kind")
 
 
 def register_experiment_kind(kind: ExperimentKind) -> ExperimentKind:
@@ -63,21 +62,10 @@ def register_experiment_kind(kind: ExperimentKind) -> ExperimentKind:
     Raises:
         ConfigError: the name is taken by another kind.
     """
-    if kind.name in _EXPERIMENTS and _EXPERIMENTS[kind.name] is not kind:
+    if kind.name in EXPERIMENT_KINDS and EXPERIMENT_KINDS.get(kind.name) is not kind:
         raise ConfigError("experiment kinds", "name", kind.name, "a name not registered yet")
-    _EXPERIMENTS[kind.name] = kind
+    EXPERIMENT_KINDS.register(kind.name, kind, replace=True)
     return kind
-
-
-def _load_builtin() -> None:
-    from lad.evaluate.campaign import (  # noqa: F401  (they register themselves)
-        assistive,
-        corrections,
-        demonstrations,
-        generalisation,
-        learned,
-        reducers_grid,
-    )
 
 
 def get_experiment_kind(name: str) -> ExperimentKind:
@@ -86,16 +74,12 @@ def get_experiment_kind(name: str) -> ExperimentKind:
     Raises:
         NotFoundError: no such kind.
     """
-    _load_builtin()
-    if name not in _EXPERIMENTS:
-        raise NotFoundError(f"experiment kind {name!r} is not registered; known: {', '.join(sorted(_EXPERIMENTS))}")
-    return _EXPERIMENTS[name]
+    return EXPERIMENT_KINDS.get(name)
 
 
 def experiment_kinds() -> list[ExperimentKind]:
     """Every registered experiment kind, by name."""
-    _load_builtin()
-    return [_EXPERIMENTS[n] for n in sorted(_EXPERIMENTS)]
+    return [EXPERIMENT_KINDS.get(n) for n in sorted(EXPERIMENT_KINDS)]
 
 
 def make_options(kind: ExperimentKind, source: str, entry: Mapping[str, Any]) -> Any:

@@ -34,7 +34,7 @@ from lad.agents.disability_yaml import (
     read_disability_file,
 )
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.jobs import Job, JobContext, register_job_kind
+from lad.evaluate.campaign.engine.job import Job, JobContext, register_job_kind
 
 GENERATE_KEYS = ("count", "seed", "severity", "kinds", "laps", "courses", "tolerance", "max_evaluations",
                  "cap_factor")

@@ -34,7 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from lad import __version__
-from lad.core.errors import ConfigError, InputError, NotFoundError
+from lad.core.errors import ConfigError, InputError
+from lad.core.registry import Registry
 
 
 def canonical_json(value: Any) -> str:
@@ -51,18 +52,21 @@ def canonical_json(value: Any) -> str:
 
 
 # What a job's result can depend on: the package's own files, except the command line, the campaign specs (a
-# spec's settings reach a job through its parameters, which are in its key anyway) and the campaign modules that
-# only plan jobs (their choices are the jobs' parameters) or read results into reports. Job kinds live in
-# stages.py, training.py and correcting.py (hashed); a module that registers a job kind must not be listed here.
+# spec's settings reach a job through its parameters, which are in its key anyway), the experiments (they only plan
+# jobs, whose choices are the jobs' parameters, and read results into reports) and the engine's modules that
+# schedule jobs and write reports, and the jobs' size estimate (it reads parameters only). The job kinds (the rest
+# of ``jobs/``) are hashed, and so are this module and the store, which run them; a module that registers a job
+# kind must not be listed here.
 _SOURCE_SUFFIXES = (".py", ".yaml", ".yml", ".json", ".pgm", ".urdf", ".csv")
-_NOT_SOURCE = ("apps", "evaluate/campaign/specs", *(f"evaluate/campaign/{name}.py" for name in (
-    "__init__", "assistive", "corrections", "demonstrations", "executors", "experiments", "generalisation", "learned",
-    "learning", "reducers_grid", "references", "report", "results", "runner", "sizing", "spec", "stats")))
+_NOT_SOURCE = ("apps", "evaluate/campaign/specs", "evaluate/campaign/__init__.py", "evaluate/campaign/experiments",
+               "evaluate/campaign/jobs/sizing.py",
+               *(f"evaluate/campaign/engine/{name}.py" for name in (
+                   "__init__", "executors", "experiment", "report", "results", "runner", "spec")))
 
 
 def source_files(package: Path | None = None) -> list[Path]:
     """The files of the ``lad`` package whose content makes up :func:`code_version`, sorted."""
-    root = package or Path(__file__).resolve().parents[2]
+    root = package or Path(__file__).resolve().parents[3]
     files = []
     for path in root.rglob("*"):
         relative = path.relative_to(root).as_posix()
@@ -80,7 +84,7 @@ def code_version(package: Path | None = None) -> str:
     cached job valid; an edit of any module a job could run (or of a course or spec file it reads) changes
     every key. The hash is the same on every machine with the same files (paths relative, sorted).
     """
-    root = package or Path(__file__).resolve().parents[2]
+    root = package or Path(__file__).resolve().parents[3]
     digest = hashlib.sha256()
     for path in source_files(root):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
@@ -130,7 +134,7 @@ class JobKind:
     summary: str = ""
 
 
-_KINDS: dict[str, JobKind] = {}
+JOB_KINDS: Registry[JobKind] = Registry("job kind")
 
 
 def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping[str, Any]], int] | None = None,
@@ -139,18 +143,19 @@ def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping
     """Decorator: register ``run(ctx) -> dict`` as the job kind ``name``.
 
     The function must be importable at module level (workers import it by name) and deterministic given
-    ``ctx.params``, ``ctx.inputs`` and ``ctx.seed``. Kinds are registered on import of their module: a module
-    that registers kinds must be imported by the campaign's experiments (see :mod:`.experiments`).
+    ``ctx.params``, ``ctx.inputs`` and ``ctx.seed``. Kinds are registered on import of their module: the built-in
+    ones are imported by :mod:`lad.evaluate.campaign.jobs`, which importing :mod:`lad.evaluate.campaign` imports.
 
     Raises:
         ConfigError: ``name`` is registered already (unless ``replace``).
     """
 
     def decorate(run: Callable[[JobContext], dict]) -> Callable[[JobContext], dict]:
-        if name in _KINDS and not replace and _KINDS[name].run is not run:
-            raise ConfigError("job kinds", "name", name, "a name not registered yet: " + ", ".join(sorted(_KINDS)))
+        if name in JOB_KINDS and not replace and JOB_KINDS.get(name).run is not run:
+            raise ConfigError("job kinds", "name", name, "a name not registered yet: " + ", ".join(sorted(JOB_KINDS)))
         doc = (run.__doc__ or "").strip().splitlines()
-        _KINDS[name] = JobKind(name, run, version, units or (lambda params: 1), summary or (doc[0] if doc else ""))
+        JOB_KINDS.register(name, JobKind(name, run, version, units or (lambda params: 1),
+                                         summary or (doc[0] if doc else "")), replace=True)
         return run
 
     return decorate
@@ -162,14 +167,12 @@ def get_job_kind(name: str) -> JobKind:
     Raises:
         NotFoundError: no such kind.
     """
-    if name not in _KINDS:
-        raise NotFoundError(f"job kind {name!r} is not registered; known: {', '.join(sorted(_KINDS)) or 'none'}")
-    return _KINDS[name]
+    return JOB_KINDS.get(name)
 
 
 def job_kinds() -> list[JobKind]:
     """Every registered kind, by name."""
-    return [_KINDS[name] for name in sorted(_KINDS)]
+    return [JOB_KINDS.get(name) for name in sorted(JOB_KINDS)]
 
 
 def derive_seed(*parts: Any) -> int:

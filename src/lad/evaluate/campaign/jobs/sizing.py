@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from lad.evaluate.campaign.jobs import Job, code_version, topological
-from lad.evaluate.campaign.store import JobStore
+from lad.evaluate.campaign.engine.job import Job, code_version, topological
+from lad.evaluate.campaign.engine.store import JobStore
 
 SAMPLE_RATE = 10.0  # [Hz] recorded samples per second of driving (the triad's 0.1 s tick)
 
@@ -101,7 +101,7 @@ def _evaluate_cap(job: Job, store: JobStore | None, version: str) -> float:
         return float(p.get("max_lap_time", 600.0))
     reference = job.deps["lap_cap"]
     if store is not None and store.done(reference.key_with(version)):
-        from lad.evaluate.campaign.stages import lap_cap
+        from lad.evaluate.campaign.jobs.laps import lap_cap
 
         return lap_cap(store.load(reference.key_with(version)), float(p["lap_cap_factor"]))
     return float(p["lap_cap_factor"]) * float(reference.params.get("max_lap_time", 600.0))

@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign import correcting  # noqa: F401  (registers the oversee job kind)
-from lad.evaluate.campaign.assistive import (
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job, derive_seed
+from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number
+from lad.evaluate.campaign.experiments.assistive import (
     LABELS,
     OPTIMAL,
     AssistiveOptions,
@@ -35,11 +37,8 @@ from lad.evaluate.campaign.assistive import (
     lap_records,
     summary_table,
 )
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job, derive_seed
-from lad.evaluate.campaign.learning import collect_job, dataset_job, glad_job, select_job
-from lad.evaluate.campaign.report import Figure, Section, Table, format_number
-from lad.evaluate.campaign.stats import compare, estimate
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.experiments.stats import compare, estimate
 from lad.evaluate.metrics import METRICS
 
 CHOICES = ("validation MSE", "closed-loop")

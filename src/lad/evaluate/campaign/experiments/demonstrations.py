@@ -7,10 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job
-from lad.evaluate.campaign.report import Section, Table, format_number
-from lad.evaluate.campaign.stats import estimate
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job
+from lad.evaluate.campaign.engine.report import Section, Table, format_number
+from lad.evaluate.campaign.experiments.stats import estimate
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,7 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.assistive import (
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job, derive_seed
+from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number, format_percent
+from lad.evaluate.campaign.experiments.assistive import (
     LABELS,
     OPTIMAL,
     AssistiveOptions,
@@ -28,12 +31,9 @@ from lad.evaluate.campaign.assistive import (
     save_lap_dots_png,
     summary_table,
 )
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job, derive_seed
-from lad.evaluate.campaign.learning import collect_job, dataset_job, glad_job, select_job
-from lad.evaluate.campaign.references import THESIS_ASSISTIVE, THESIS_PERSONALISATION
-from lad.evaluate.campaign.report import Figure, Section, Table, format_number, format_percent
-from lad.evaluate.campaign.stats import compare, estimate
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.experiments.references import THESIS_ASSISTIVE, THESIS_PERSONALISATION
+from lad.evaluate.campaign.experiments.stats import compare, estimate
 from lad.evaluate.metrics import METRICS, lad_improvement
 
 LAD = "LAD"

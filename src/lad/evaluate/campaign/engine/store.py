@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from lad.core.errors import LadError
-from lad.evaluate.campaign.jobs import JobContext, JobResult, get_job_kind
+from lad.evaluate.campaign.engine.job import JobContext, JobResult, get_job_kind
 
 RESULT = "result.json"
 JOB = "job.json"

@@ -1,6 +1,6 @@
 """Executors run a campaign's jobs: :class:`LocalExecutor` (a process pool; the default) and
 :class:`RayExecutor` (a Ray cluster, or a local Ray started on demand). Both call
-:func:`~lad.evaluate.campaign.store.execute_job` with the same plain arguments, and a job's seed comes from
+:func:`~lad.evaluate.campaign.engine.store.execute_job` with the same plain arguments, and a job's seed comes from
 its parameters, so both give the same numbers bit for bit.
 
 :func:`run_graph` schedules: a job is submitted once all its dependencies are done; a failed job's dependents
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from lad.core.errors import ConfigError, LadError
-from lad.evaluate.campaign.jobs import Job, JobResult, get_job_kind
-from lad.evaluate.campaign.store import JobStore, execute_job
+from lad.evaluate.campaign.engine.job import Job, JobResult, get_job_kind
+from lad.evaluate.campaign.engine.store import JobStore, execute_job
 
 
 class Executor(Protocol):

@@ -11,12 +11,12 @@ import math
 from dataclasses import dataclass
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job
-from lad.evaluate.campaign.learning import collect_job, dataset_job
-from lad.evaluate.campaign.references import THESIS_TABLE_4_2, THESIS_TABLE_4_2_BEST, THESIS_TABLE_4_2_PRIOR
-from lad.evaluate.campaign.report import Section, Table, format_number
-from lad.evaluate.campaign.stats import estimate
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job
+from lad.evaluate.campaign.engine.report import Section, Table, format_number
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job
+from lad.evaluate.campaign.experiments.references import THESIS_TABLE_4_2, THESIS_TABLE_4_2_BEST, THESIS_TABLE_4_2_PRIOR
+from lad.evaluate.campaign.experiments.stats import estimate
 
 THESIS_REDUCERS = tuple(THESIS_TABLE_4_2)
 THESIS_MODELS = tuple(THESIS_TABLE_4_2["full"])

@@ -23,12 +23,12 @@ from typing import Any
 import numpy as np
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.drivers import CampaignDrivers, resolve_drivers
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job, derive_seed
-from lad.evaluate.campaign.references import THESIS_ASSISTIVE, THESIS_LAPS, THESIS_PERSONALISATION
-from lad.evaluate.campaign.report import Figure, Section, Table, format_number, format_percent
-from lad.evaluate.campaign.stats import compare, detectable_improvement, estimate
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job, derive_seed
+from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number, format_percent
+from lad.evaluate.campaign.experiments.references import THESIS_ASSISTIVE, THESIS_LAPS, THESIS_PERSONALISATION
+from lad.evaluate.campaign.experiments.stats import compare, detectable_improvement, estimate
+from lad.evaluate.campaign.jobs.drivers import CampaignDrivers, resolve_drivers
 from lad.evaluate.metrics import METRICS, UNITS, lad_improvement, optimal_recovery
 
 OPTIMAL = "optimal"

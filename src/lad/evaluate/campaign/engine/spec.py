@@ -23,9 +23,9 @@ from typing import Any
 import yaml
 
 from lad.core.errors import ConfigError, InputError, NotFoundError
-from lad.evaluate.campaign.experiments import ExperimentKind, get_experiment_kind, make_options
+from lad.evaluate.campaign.engine.experiment import ExperimentKind, get_experiment_kind, make_options
 
-SPECS_DIR = Path(__file__).with_name("specs")
+SPECS_DIR = Path(__file__).resolve().parents[1] / "specs"
 TOP_KEYS = ("name", "description", "seed", "wheelchair", "experiments")
 
 
