@@ -9,7 +9,7 @@ import pytest
 
 from lad.core.errors import DatasetError
 from lad.data.bag_reader import bag_info
-from lad.data.campaign import Campaign, run_campaign
+from lad.data.recording import Campaign, run_campaign
 
 CAMPAIGN = Campaign(courses=("test",), random_goals=2, sequences=2, laps=2, max_lap_time=2.0, seed=5)
 

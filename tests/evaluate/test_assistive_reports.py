@@ -9,7 +9,7 @@ import pytest
 from lad.core.errors import ConfigError
 from lad.evaluate.campaign import parse_spec, run_campaign
 from lad.evaluate.campaign.engine.job import JobResult
-from lad.evaluate.campaign.experiments.assistive import lap_records
+from lad.evaluate.campaign.experiments.tables import lap_records
 from lad.evaluate.campaign.jobs.laps import lap_cap
 
 # The optimal driver needs about 33 s from goal 12 to goal 1; a cap of 1.5 × its lap leaves the slow disabled

@@ -10,8 +10,8 @@ from lad.core.geometry import rectangle
 from lad.sim.spec_yaml import get_spec
 from lad.world.generator import GENERATORS, generate
 from lad.world.grid import OccupancyGrid
+from lad.world.outline import check_closed, outline_loops
 from lad.world.reachability import check_goals_reachable
-from lad.world.trace import check_closed, outline_loops
 
 KINDS = GENERATORS.names()
 

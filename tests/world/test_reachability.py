@@ -15,6 +15,7 @@ from lad.core.types import Pose2D
 from lad.sim.collision import footprint_hits
 from lad.sim.spec_yaml import get_spec
 from lad.world.grid import OccupancyGrid
+from lad.world.outline import trace_outlines
 from lad.world.reachability import (
     ConfigurationSpace,
     _label_runs,
@@ -23,7 +24,6 @@ from lad.world.reachability import (
     check_goals_reachable,
     linf_distance_to_polygon,
 )
-from lad.world.trace import trace_outlines
 
 ARTA = get_spec("arta").footprint
 RES = 0.05

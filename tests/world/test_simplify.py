@@ -14,7 +14,7 @@ from lad.sim.spec_yaml import get_spec
 from lad.world.course_yaml import load_course
 from lad.world.grid import OccupancyGrid, winding_numbers
 from lad.world.mapserver import save_map
-from lad.world.trace import check_closed, simplify_outlines, trace_outlines
+from lad.world.outline import check_closed, simplify_outlines, trace_outlines
 
 RES = 0.05
 ARTA = get_spec("arta").footprint

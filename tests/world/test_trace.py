@@ -12,7 +12,7 @@ from lad.core.errors import CourseError
 from lad.core.geometry import polygon_area, rotation
 from lad.core.types import Pose2D
 from lad.world.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
-from lad.world.trace import check_closed, outline_loops, trace_outlines
+from lad.world.outline import check_closed, outline_loops, trace_outlines
 
 RES = 0.05  # [m / cell]
 

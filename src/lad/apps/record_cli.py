@@ -39,7 +39,7 @@ def record(
     Example: lad record --courses train-corridor,validation,test --tracks 1 --drivers driver-3 --laps 2
     --out out/record
     """
-    from lad.data.campaign import Campaign, plan_cells, run_campaign
+    from lad.data.recording import Campaign, plan_cells, run_campaign
 
     campaign = Campaign(courses=_names(courses), tracks=tuple(int(t) for t in _names(tracks)),
                         random_goals=random_goals, sequences=sequences, drivers=_names(drivers),

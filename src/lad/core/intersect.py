@@ -1,7 +1,7 @@
 """Exact predicates on segments (numba): orientation and whether two segments meet.
 
 Shared by the collision checks (:mod:`lad.sim.collision`) and the tracer's simplification
-(:mod:`lad.world.trace`), so both decide "touching" by the same arithmetic.
+(:mod:`lad.world.outline`), so both decide "touching" by the same arithmetic.
 """
 
 from __future__ import annotations

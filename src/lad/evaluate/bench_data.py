@@ -1,6 +1,6 @@
 """Benchmarks of the data layer (``lad bench data``), against issue 4's budget.
 
-- **(a) recording overhead**: a small simulated campaign (``lad.data.campaign.run_campaign``) driven without and
+- **(a) recording overhead**: a small simulated campaign (``lad.data.recording.run_campaign``) driven without and
   with recording, same cells and seeds, one after the other; overhead = (with − without) / without of the whole
   campaign's wall time. The manifest's own split (``record_seconds / drive_seconds`` of the run with recording)
   is reported beside it: it times the recording alone, so it is less exposed to other processes; so is the
@@ -53,7 +53,7 @@ def one_core():
 
 def measure_recording(campaign, *, repeats: int, workdir: Path) -> dict:
     """Campaign wall time without and with recording, ``repeats`` pairs after one warm-up pair."""
-    from lad.data.campaign import run_campaign
+    from lad.data.recording import run_campaign
 
     def timed(record: bool, name: str) -> tuple[float, dict]:
         out = workdir / name
@@ -92,8 +92,8 @@ def measure_recording(campaign, *, repeats: int, workdir: Path) -> dict:
 def measure_build(campaign, *, repeats: int, workdir: Path) -> dict:
     """Record ``campaign`` once, read its bags, then build the dataset ``repeats`` times on one core."""
     from lad.data.bag_reader import read_demonstration
-    from lad.data.campaign import run_campaign
     from lad.data.dataset import SplitRule, build_dataset
+    from lad.data.recording import run_campaign
 
     out = workdir / "bags"
     manifest = json.loads(run_campaign(campaign, out).read_text())
@@ -126,7 +126,7 @@ def bench_data(*, laps: int = 20, lap_time: float = 120.0, campaign_laps: int = 
     ``laps`` recorded laps of the same track. Returns a JSON-ready dict (see :func:`format_data_report`)."""
     from importlib.metadata import version
 
-    from lad.data.campaign import Campaign
+    from lad.data.recording import Campaign
 
     say = progress or (lambda _msg: None)
     small = Campaign(courses=("test",), tracks=(1,), drivers=("driver-3",), assistants=("simulated",),

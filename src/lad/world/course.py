@@ -21,7 +21,7 @@ import numpy as np
 from lad.core.errors import CourseError
 from lad.core.types import Pose2D
 from lad.world.grid import FREE, OccupancyGrid
-from lad.world.trace import check_closed
+from lad.world.outline import check_closed
 
 DEFAULT_RESOLUTION = 0.05  # [m / cell] of grids derived from segments
 
@@ -38,7 +38,7 @@ class MapSource:
         inline: True when the segments are written in the course file itself.
         resolution: [m / cell] of the grid derived from generated or inline segments.
         simplify: [m] tolerance the map_server map's traced outlines were simplified with
-            (:func:`lad.world.trace.simplify_outlines`); 0 for the exact outline.
+            (:func:`lad.world.outline.simplify_outlines`); 0 for the exact outline.
     """
 
     generator: str | None = None

@@ -39,7 +39,7 @@ import yaml
 from lad.core.errors import CourseError
 from lad.world.course import DEFAULT_RESOLUTION, Course, MapSource
 from lad.world.grid import OccupancyGrid
-from lad.world.trace import check_closed, simplify_outlines, trace_outlines
+from lad.world.outline import check_closed, simplify_outlines, trace_outlines
 
 TOP_FIELDS = ("name", "description", "map", "goals", "tracks")
 REQUIRED_FIELDS = ("name", "map", "goals")

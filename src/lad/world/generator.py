@@ -35,8 +35,8 @@ from lad.core.types import Pose2D
 from lad.world.grid import OccupancyGrid
 from lad.world.layouts import apartment, clutter, corridors, office
 from lad.world.layouts.plan import FloorPlan, GeneratorParams
+from lad.world.outline import trace_outlines
 from lad.world.reachability import ConfigurationSpace, check_goals_reachable
-from lad.world.trace import trace_outlines
 
 MAX_ATTEMPTS = 12
 _FEATURE_NUMBER = re.compile(r"\s+\d+(-\d+)?\b")

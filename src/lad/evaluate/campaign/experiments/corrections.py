@@ -25,20 +25,18 @@ from lad.core.errors import ConfigError
 from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.engine.job import Job, derive_seed
 from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number
-from lad.evaluate.campaign.experiments.assistive import (
+from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped, check_lap_cap
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.experiments.stats import compare, estimate
+from lad.evaluate.campaign.experiments.tables import (
     LABELS,
     OPTIMAL,
-    AssistiveOptions,
     cap_text,
-    capped,
-    check_lap_cap,
     driver_table,
     interval_text,
     lap_records,
     summary_table,
 )
-from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
-from lad.evaluate.campaign.experiments.stats import compare, estimate
 from lad.evaluate.metrics import METRICS
 
 CHOICES = ("validation MSE", "closed-loop")

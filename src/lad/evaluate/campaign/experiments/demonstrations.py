@@ -15,7 +15,7 @@ from lad.evaluate.campaign.experiments.stats import estimate
 
 @dataclass(frozen=True, kw_only=True)
 class DemonstrationOptions:
-    """Settings of a ``demonstrations`` experiment: :class:`lad.data.campaign.Campaign`'s fields per course,
+    """Settings of a ``demonstrations`` experiment: :class:`lad.data.recording.Campaign`'s fields per course,
     and the dataset's preprocessing and splits (default: the catalogue's roles)."""
 
     courses: tuple[str, ...] = ("train-corridor", "train-office", "train-apartment", "validation", "test")

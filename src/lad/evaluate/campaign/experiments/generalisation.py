@@ -17,10 +17,10 @@ from lad.core.errors import ConfigError
 from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.engine.job import Job
 from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number
-from lad.evaluate.campaign.experiments.assistive import interval_text
 from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job
 from lad.evaluate.campaign.experiments.references import THESIS_FIG_5_7, THESIS_FIG_5_8
 from lad.evaluate.campaign.experiments.stats import compare, estimate
+from lad.evaluate.campaign.experiments.tables import interval_text
 
 SAME_TRACK, OTHER_TRACK, OTHER_COURSE = "same course, same track", "same course, other track", "other course"
 

@@ -17,13 +17,14 @@ from lad.core.errors import ConfigError
 from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.engine.job import Job, derive_seed
 from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number, format_percent
-from lad.evaluate.campaign.experiments.assistive import (
+from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped, check_lap_cap
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.experiments.references import THESIS_ASSISTIVE, THESIS_PERSONALISATION
+from lad.evaluate.campaign.experiments.stats import compare, estimate
+from lad.evaluate.campaign.experiments.tables import (
     LABELS,
     OPTIMAL,
-    AssistiveOptions,
     cap_text,
-    capped,
-    check_lap_cap,
     driver_table,
     finished_text,
     interval_text,
@@ -31,9 +32,6 @@ from lad.evaluate.campaign.experiments.assistive import (
     save_lap_dots_png,
     summary_table,
 )
-from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
-from lad.evaluate.campaign.experiments.references import THESIS_ASSISTIVE, THESIS_PERSONALISATION
-from lad.evaluate.campaign.experiments.stats import compare, estimate
 from lad.evaluate.metrics import METRICS, lad_improvement
 
 LAD = "LAD"

@@ -1,7 +1,7 @@
 """Recording demonstrations and building a LAD dataset from them, as job kinds (see
 :mod:`lad.evaluate.campaign.engine.job` for how to add one):
 
-- ``collect`` — drive and record demonstrations as bags (:func:`lad.data.campaign.run_campaign`);
+- ``collect`` — drive and record demonstrations as bags (:func:`lad.data.recording.run_campaign`);
 - ``build_dataset`` — a LAD dataset from the bags of one or more ``collect`` jobs.
 """
 
@@ -22,9 +22,9 @@ def _collect_units(params: Mapping[str, Any]) -> int:
 
 @register_job_kind("collect", units=_collect_units, summary="drive and record demonstrations as bags")
 def collect(ctx: JobContext) -> dict:
-    """Record demonstrations: the parameters are :class:`lad.data.campaign.Campaign`'s fields (its seed is the
+    """Record demonstrations: the parameters are :class:`lad.data.recording.Campaign`'s fields (its seed is the
     job's seed unless ``seed`` is given); the bags go to ``bags/`` in the job's directory."""
-    from lad.data.campaign import Campaign, run_campaign
+    from lad.data.recording import Campaign, run_campaign
 
     fields = {k: tuple(v) if isinstance(v, list) else v for k, v in ctx.params.items() if k != "replicate"}
     fields.setdefault("seed", ctx.seed % 2**32)
