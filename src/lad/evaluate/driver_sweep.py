@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -87,28 +86,12 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
     if not seeds:
         raise ConfigError("sweep_driver", "seeds", seeds, "at least one seed")
     jobs = [(name, track) for name in courses for track in sorted(get_course(name).tracks)]
-    total, done = len(jobs) * len(seeds), 0
-    results: dict[tuple[str, int], list[LapOutcome]] = {}
-    workers = workers or multiprocessing.cpu_count() or 1
-    if workers == 1:
-        for name, track in jobs:
-            results[name, track] = _drive_track(name, track, seeds, wheelchair, config)
-            done += len(seeds)
-            if progress is not None:
-                progress(done, total)
-    else:
-        from lad.evaluate.campaign.engine.executors import single_threaded_worker
+    from lad.evaluate.campaign.engine.executors import map_in_processes
 
-        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=single_threaded_worker) as pool:
-            futures = {pool.submit(_drive_track, name, track, seeds, wheelchair, config): (name, track)
-                       for name, track in jobs}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                done += len(seeds)
-                if progress is not None:
-                    progress(done, total)
-    return [outcome for job in jobs for outcome in results[job]]
+    results = map_in_processes(_drive_track, [(name, track, seeds, wheelchair, config) for name, track in jobs],
+                               workers=workers or multiprocessing.cpu_count() or 1, progress=progress,
+                               units=[len(seeds)] * len(jobs))
+    return [outcome for track_outcomes in results for outcome in track_outcomes]
 
 
 def summarise(outcomes: Sequence[LapOutcome]) -> list[dict]:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -121,32 +120,6 @@ def _track_laps(course_name: str, track: int, laps: int, seed: int, disability: 
     return [(float(trace.finish_time[b]), interventions(trace, b), escape_fraction(trace, b)) for b in range(laps)]
 
 
-def _run_jobs(jobs: list[tuple], workers: int, progress: Callable[[int, int], None] | None,
-              laps_per_job: Sequence[int]) -> list:
-    """``_track_laps(*job)`` for every job, in a pool of ``workers`` processes (1: here), results in job order."""
-    results: dict[int, list] = {}
-    total, done = sum(laps_per_job), 0
-    if workers == 1 or len(jobs) == 1:
-        for k, job in enumerate(jobs):
-            results[k] = _track_laps(*job)
-            done += laps_per_job[k]
-            if progress is not None:
-                progress(done, total)
-    else:
-        from lad.evaluate.campaign.engine.executors import single_threaded_worker
-
-        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=single_threaded_worker) as pool:
-            futures = {pool.submit(_track_laps, *job): k for k, job in enumerate(jobs)}
-            for future in as_completed(futures):
-                k = futures[future]
-                results[k] = future.result()
-                done += laps_per_job[k]
-                if progress is not None:
-                    progress(done, total)
-    return [results[k] for k in range(len(jobs))]
-
-
 def _tracks_of(courses: Sequence[str], tracks: Mapping[str, Sequence[int]] | None) -> list[tuple[str, int]]:
     from lad.world.catalogue import get_course
 
@@ -192,7 +165,10 @@ def optimal_lap_times(courses: Sequence[str], laps: int, seed: int = 0, *,
     _check_laps(laps, seed)
     pairs = _tracks_of(check_courses(courses), tracks)
     jobs = [(name, t, int(laps), int(seed), None, OPTIMAL_CAP, wheelchair) for name, t in pairs]
-    results = _run_jobs(jobs, workers or multiprocessing.cpu_count() or 1, progress, [laps] * len(jobs))
+    from lad.evaluate.campaign.engine.executors import map_in_processes  # the campaign's spawn pool
+
+    results = map_in_processes(_track_laps, jobs, workers=workers or multiprocessing.cpu_count() or 1,
+                               progress=progress, units=[laps] * len(jobs))
     times = {}
     for (name, t), rows in zip(pairs, results, strict=True):
         times[name, t] = np.array([row[0] for row in rows])
@@ -247,7 +223,9 @@ def measure_severity(disability: Composite, courses: Sequence[str], laps: int, s
     caps = {pair: cap_factor * float(np.mean(optimal_times[pair])) for pair in pairs}
     jobs = [(name, t, int(laps), int(seed), disability, caps[name, t], wheelchair) for name, t in pairs]
     shown = None if progress is None else (lambda done, total: progress(offset + done, offset + total))
-    results = _run_jobs(jobs, workers, shown, [laps] * len(jobs))
+    from lad.evaluate.campaign.engine.executors import map_in_processes  # the campaign's spawn pool
+
+    results = map_in_processes(_track_laps, jobs, workers=workers, progress=shown, units=[laps] * len(jobs))
     measured = []
     for (name, t), rows in zip(pairs, results, strict=True):
         cap = caps[name, t]

@@ -17,8 +17,8 @@ import sys
 import threading
 import time
 import uuid
-from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -84,6 +84,40 @@ def single_threaded_worker(parent: int | None = None) -> None:
     for name, value in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(name, value)
     die_with_parent(os.getppid() if parent is None else parent)
+
+
+def map_in_processes(run: Callable[..., Any], jobs: Sequence[tuple], *, workers: int,
+                     progress: Callable[[int, int], None] | None = None, units: Sequence[int] | None = None) -> list:
+    """``run(*job)`` for every job, results in job order: here when ``workers`` is 1 or there is at most one job,
+    else in a ``spawn`` pool of ``min(workers, len(jobs))`` single-threaded processes (:func:`single_threaded_worker`;
+    ``run`` and the jobs must pickle). For work outside a campaign's graph: severity and driver sweeps.
+
+    Args:
+        progress: called as ``progress(units_done, units_total)`` as each job finishes.
+        units: each job's progress units (e.g. laps; default 1 each).
+    """
+    units = [1] * len(jobs) if units is None else list(units)
+    results: dict[int, Any] = {}
+    total, done = sum(units), 0
+    if workers == 1 or len(jobs) <= 1:
+        for k, job in enumerate(jobs):
+            results[k] = run(*job)
+            done += units[k]
+            if progress is not None:
+                progress(done, total)
+    else:
+        import multiprocessing
+
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=single_threaded_worker) as pool:
+            futures = {pool.submit(run, *job): k for k, job in enumerate(jobs)}
+            for future in as_completed(futures):
+                k = futures[future]
+                results[k] = future.result()
+                done += units[k]
+                if progress is not None:
+                    progress(done, total)
+    return [results[k] for k in range(len(jobs))]
 
 
 class LocalExecutor:

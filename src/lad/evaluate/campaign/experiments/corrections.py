@@ -25,7 +25,8 @@ from lad.core.errors import ConfigError
 from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
 from lad.evaluate.campaign.engine.job import Job, derive_seed
 from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number
-from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped, check_lap_cap
+from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped
+from lad.evaluate.campaign.experiments.learned import LearningOptions
 from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
 from lad.evaluate.campaign.experiments.stats import compare, estimate
 from lad.evaluate.campaign.experiments.tables import (
@@ -48,15 +49,13 @@ def round_name(k: int) -> str:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CorrectionsOptions:
+class CorrectionsOptions(LearningOptions):
     """Settings of a ``corrections`` experiment (the keys of its spec entry).
 
-    Round 0 (``collect_*``, ``seeds``, ``epochs``, ``patience``, ``learning_rate``, ``max_train_samples``,
-    the assistive laps) means what it means in the ``lad`` experiment (:class:`.learned.LadOptions`).
+    Round 0 is the ``lad`` experiment's offline LAD: :class:`.learned.LearningOptions` (recording, training and
+    the assistive laps mean what they mean there), here with two drivers, 3 seeds each and no thesis tables.
 
     Args:
-        drivers: the disabled drivers.
-        demonstrator: ``simulated`` (perfect) or ``remote`` (imperfect): records round 0 and corrects later.
         rounds: correction rounds after round 0 (the issue's target: 3).
         correction_laps: overseen laps per training course and round (side by side).
         correction_max_lap_time: [s] an overseen lap is cut then.
@@ -76,16 +75,9 @@ class CorrectionsOptions:
     """
 
     drivers: tuple[str, ...] = ("driver-1", "driver-2")
-    demonstrator: str = "simulated"
+    seeds: int = 3
+    references: dict = field(default_factory=dict)
     rounds: int = 3
-    train_courses: tuple[str, ...] = ("train-corridor", "train-office", "train-apartment")
-    validation_course: str = "validation"
-    test_course: str = "test"
-    collect_track: int = 1
-    collect_random_goals: int = 0
-    collect_laps: int = 1
-    collect_max_lap_time: float = 300.0
-    collect_help_policy: str = "threshold"
     correction_laps: int = 1
     correction_max_lap_time: float = 300.0
     correction_help_policy: str = "always"
@@ -95,34 +87,13 @@ class CorrectionsOptions:
     correction_weight: float = 1.0
     context: float = 1.9
     warm_start: bool = True
-    seeds: int = 3
-    epochs: int = 30
-    patience: int = 5
-    learning_rate: float = 1e-3
-    max_train_samples: int = 0
-    course: str = "test"
-    track: int = 1
-    goals: tuple[int, ...] = ()
-    laps: int = 5
-    max_lap_time: float = 600.0
-    lap_cap_factor: float = 0.0
-    help_policy: str = "always"
     select_course: str = "validation"
     select_track: int = 1
     select_goals: tuple[int, ...] = ()
     select_laps: int = 2
-    references: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.demonstrator not in ("simulated", "remote"):
-            raise ConfigError("corrections", "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
-        check_lap_cap("corrections", self.max_lap_time, self.lap_cap_factor)
-        if not self.drivers or not self.train_courses:
-            raise ConfigError("corrections", "drivers/train_courses", (self.drivers, self.train_courses),
-                              "non-empty lists")
-        for name in ("seeds", "epochs", "patience", "laps", "collect_laps", "correction_laps", "select_laps"):
-            if getattr(self, name) < 1:
-                raise ConfigError("corrections", name, getattr(self, name), "a positive integer")
+        self.check("corrections", ("correction_laps", "select_laps"))
         if self.rounds < 0:
             raise ConfigError("corrections", "rounds", self.rounds, "0 (offline LAD only) or more rounds")
         if not 0 < self.threshold < 2:

@@ -38,32 +38,29 @@ LAD = "LAD"
 
 
 @dataclass(frozen=True, kw_only=True)
-class LadOptions:
-    """Settings of a ``lad`` experiment (the keys of its spec entry).
+class LearningOptions:
+    """The settings of offline LAD that the ``lad`` and ``corrections`` experiments share (the keys of their spec
+    entries): record demonstrations, train GLAD on them, drive assistive laps with the chosen model.
 
     Args:
         drivers: the disabled drivers (fig. 5.10: five).
         demonstrator: who demonstrates: ``simulated`` (perfect, the thesis) or ``remote`` (imperfect).
         train_courses, validation_course, test_course: where demonstrations are recorded, by split.
         collect_track: the track driven on every course while recording; or ``collect_random_goals`` goals.
-        collect_laps: laps per course (side by side); ``collect_max_lap_time`` [s] cuts a lap.
-        collect_help_policy: when the driver asks for help while recording (samples with help weigh 10×).
-        seeds: training seeds per reference driver (thesis: predictive MSE over 10 seeds).
-        other_seeds: training seeds for the other drivers.
         collect_random_goals: with it, each course's lap is this many random goals (thesis §4.2: "an endless
             list of goals ... for approximately 10 minutes"); a lap cut by ``collect_max_lap_time`` before
             its last goal still gives every sample it drove.
+        collect_laps: laps per course (side by side); ``collect_max_lap_time`` [s] cuts a lap.
+        collect_help_policy: when the driver asks for help while recording (samples with help weigh 10×).
+        seeds: training seeds per driver (per reference driver in ``lad``; thesis: predictive MSE over 10 seeds).
         epochs, patience, learning_rate, max_train_samples: GLAD's training (early stopping on validation;
             ``max_train_samples`` 0: every training sample).
-        weighting: the train jobs' sample weights: ``dataset`` (help : no help) or ``lupi`` (those times the
-            agreement of the demonstrator with the privileged ``lupi_signal``; :mod:`lad.learn.lupi`).
         course, track, goals: where the assistive laps are driven (the unseen test course).
         laps: assistive laps per driver and assistant (thesis: 5), side by side with their own draws.
         max_lap_time: [s] the optimal driver's cap, and everyone's when ``lap_cap_factor`` is 0.
         lap_cap_factor: if positive, every other lap's cap is this × the optimal driver's longest lap on the
             same goals (a job of the campaign); unfinished laps are censored at the cap and counted.
         help_policy: when the driver asks for help while assisted (thesis: always on).
-        personalisation: drivers of table 5.3's swap matrix (default: the reference drivers).
         references: driver -> thesis table whose published values are printed beside ours.
     """
 
@@ -78,13 +75,10 @@ class LadOptions:
     collect_max_lap_time: float = 300.0
     collect_help_policy: str = "threshold"
     seeds: int = 10
-    other_seeds: int = 3
     epochs: int = 30
     patience: int = 5
     learning_rate: float = 1e-3
     max_train_samples: int = 0
-    weighting: str = "dataset"
-    lupi_signal: str = "privileged.intended"
     course: str = "test"
     track: int = 1
     goals: tuple[int, ...] = ()
@@ -92,23 +86,47 @@ class LadOptions:
     max_lap_time: float = 600.0
     lap_cap_factor: float = 0.0
     help_policy: str = "always"
-    personalisation: tuple[str, ...] = ()
     references: dict = field(default_factory=lambda: {"driver-1": "table-5.1", "driver-2": "table-5.2"})
 
-    def __post_init__(self) -> None:
+    def check(self, source: str, positive: tuple[str, ...] = ()) -> None:
+        """Validate the shared settings; ``positive`` names more integer fields that must be at least 1.
+
+        Raises:
+            ConfigError: naming ``source`` (the kind), the field and its value.
+        """
         if self.demonstrator not in ("simulated", "remote"):
-            raise ConfigError("lad", "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
-        check_lap_cap("lad", self.max_lap_time, self.lap_cap_factor)
+            raise ConfigError(source, "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
+        check_lap_cap(source, self.max_lap_time, self.lap_cap_factor)
+        if not self.drivers or not self.train_courses:
+            raise ConfigError(source, "drivers/train_courses", (self.drivers, self.train_courses), "non-empty lists")
+        for name in ("seeds", "epochs", "patience", "laps", "collect_laps", *positive):
+            if getattr(self, name) < 1:
+                raise ConfigError(source, name, getattr(self, name), "a positive integer")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LadOptions(LearningOptions):
+    """Settings of a ``lad`` experiment (the keys of its spec entry): :class:`LearningOptions` and
+
+    Args:
+        other_seeds: training seeds for the drivers without a thesis reference table.
+        weighting: the train jobs' sample weights: ``dataset`` (help : no help) or ``lupi`` (those times the
+            agreement of the demonstrator with the privileged ``lupi_signal``; :mod:`lad.learn.lupi`).
+        personalisation: drivers of table 5.3's swap matrix (default: the reference drivers).
+    """
+
+    other_seeds: int = 3
+    weighting: str = "dataset"
+    lupi_signal: str = "privileged.intended"
+    personalisation: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
         if self.weighting not in ("dataset", "lupi"):
             raise ConfigError("lad", "weighting", self.weighting, "'dataset' or 'lupi' (with lupi_signal)")
-        if not self.drivers or not self.train_courses:
-            raise ConfigError("lad", "drivers/train_courses", (self.drivers, self.train_courses), "non-empty lists")
         if isinstance(self.drivers, str | dict) or not all(isinstance(d, str) for d in self.drivers):
             raise ConfigError("lad", "drivers", self.drivers, "a list of driver names or disability files (a "
                               "generated population is for assistive experiments)")
-        for name in ("seeds", "other_seeds", "epochs", "patience", "laps", "collect_laps"):
-            if getattr(self, name) < 1:
-                raise ConfigError("lad", name, getattr(self, name), "a positive integer")
+        self.check("lad", ("other_seeds",))
         for driver in self.personalisation:
             if driver not in self.drivers:
                 raise ConfigError("lad", "personalisation", driver, "drivers of the experiment: " +
