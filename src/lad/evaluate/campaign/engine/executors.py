@@ -259,7 +259,7 @@ POLL_SECONDS = 0.5  # [s] how often run_graph reads the running jobs' progress f
 def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor, *, version: str,
               on_progress: Callable[[Progress], None] | None = None,
               poll_seconds: float = POLL_SECONDS) -> dict[str, JobResult]:
-    """Run every job of ``order`` (dependencies first, see :func:`~.jobs.topological`) that is not in ``store``.
+    """Run every job of ``order`` (dependencies first, see :func:`~.job.topological`) that is not in ``store``.
 
     At most ``executor.capacity`` jobs are in flight; when a slot frees, the ready job with the most dependents
     goes first (collect and dataset jobs before the leaves of the graph, so that a long campaign keeps every

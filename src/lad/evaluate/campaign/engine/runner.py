@@ -131,7 +131,7 @@ def _write(spec: CampaignSpec, out: Path, planned, version: str, jobs: int
 
 def report_campaign(out: str | Path) -> tuple[dict[str, Path], list[Section]]:
     """Write the report of a finished run directory again from its jobs (after a change of a report-only
-    module: :mod:`.report`, :mod:`.assistive`, ...; their results stay valid); returns the report's paths and
+    module: :mod:`.report`, the experiments, ...; their results stay valid); returns the report's paths and
     the sections.
 
     Raises:

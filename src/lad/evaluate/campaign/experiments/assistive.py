@@ -47,7 +47,8 @@ class AssistiveOptions:
         track: its track; or ``goals``: explicit goal ids (a short lap for quick runs).
         drivers: disabled drivers: catalogue names (``lad disability list``) and disability files (``*.yaml``),
             or a generated population ``{generate: {count: 20, seed: S, severity: [1.6, 2.4]}}``
-            (:mod:`.drivers`); the tables name each by its label (a file's stem, ``generated-SEED``).
+            (:mod:`~lad.evaluate.campaign.jobs.drivers`); the tables name each by its label
+            (a file's stem, ``generated-SEED``).
         assistants: ``none``, ``simulated``, ``remote`` (or a registered assistant loader's name).
         optimal: also drive the optimal driver unassisted (the reference of *optimal recovery*).
         laps: laps per (driver, assistant, seed), side by side.

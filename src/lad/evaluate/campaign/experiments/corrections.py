@@ -3,7 +3,8 @@
 Round 0 is the offline LAD of the ``lad`` experiment, with the same jobs (the same ``collect``, ``build_dataset``,
 ``train`` and ``select_model`` parameters, so a campaign running both shares them). In round k ≥ 1 the model of
 round k − 1 assists the driver on every training course while the demonstrator watches and takes over where the
-takeover rule says so (``oversee`` jobs, :mod:`.correcting`); the takeover spans are the round's corrections,
+takeover rule says so (``oversee`` jobs, :mod:`lad.evaluate.campaign.jobs.oversee`); the takeover spans are the
+round's corrections,
 aggregated with all earlier data (round 0's demonstrations and the corrections of rounds 1..k) into round k's
 dataset, on which GLAD is trained again (from scratch by default, or warm-started from round k − 1's model).
 

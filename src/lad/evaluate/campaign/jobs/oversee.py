@@ -1,6 +1,6 @@
 """The ``oversee`` job kind: laps of a driver assisted by a model while a demonstrator watches and takes over
 (:class:`lad.triad.overseer.Overseer`), the rounds of learning from corrections (``corrections`` experiment,
-:mod:`.corrections`).
+:mod:`lad.evaluate.campaign.experiments.corrections`).
 
 An ``oversee`` job drives ``laps`` laps side by side on one course with the ``model`` dependency's GLAD run
 assisting, seated with the ``takeover`` arbitration (the model's angular with the driver's linear stick while

@@ -124,7 +124,8 @@ def campaign_size(planned: list[tuple[str, list[Job]]], rates: Rates = Rates(), 
     """The size of each experiment's jobs by kind (see the module docstring).
 
     Args:
-        planned: (experiment name, its jobs) in the spec's order, e.g. from :func:`.runner.plan_campaign`.
+        planned: (experiment name, its jobs) in the spec's order, e.g. from
+            :func:`lad.evaluate.campaign.engine.runner.plan_campaign`.
         rates: throughputs for the time estimate.
         out: a run directory whose finished jobs (the optimal driver's laps) make lap caps exact.
     """
