@@ -4,9 +4,9 @@ Round 0 is the offline LAD of the ``lad`` experiment, with the same jobs (the sa
 ``train`` and ``select_model`` parameters, so a campaign running both shares them). In round k ≥ 1 the model of
 round k − 1 assists the driver on every training course while the demonstrator watches and takes over where the
 takeover rule says so (``oversee`` jobs, :mod:`lad.evaluate.campaign.jobs.oversee`); the takeover spans are the
-round's corrections,
-aggregated with all earlier data (round 0's demonstrations and the corrections of rounds 1..k) into round k's
-dataset, on which GLAD is trained again (from scratch by default, or warm-started from round k − 1's model).
+round's corrections, aggregated with all earlier data (round 0's demonstrations and the corrections of rounds
+1..k) into round k's dataset, on which GLAD is trained again (from scratch by default, or warm-started from
+round k − 1's model).
 
 Per round and driver it reports, on the unseen test course: the predictive MSE (help samples, the test course's
 demonstrations), the four assistive metrics of the round's model assisting alone (the ``lad`` experiment's
