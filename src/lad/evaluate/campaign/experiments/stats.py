@@ -1,7 +1,10 @@
 """Statistics behind every table of a campaign report: mean, std, a 95 % t interval, Welch's t-test, a
 bootstrap interval of a difference of means, and the power line: the smallest improvement Welch's test detects.
 Non-finite values are left out and the n that remains is what every table states (the assistive tables give
-an unfinished lap its lap-time cap, a censored value, so that it is counted rather than dropped)."""
+an unfinished lap its lap-time cap, a censored value, so that it is counted rather than dropped).
+
+scipy's ``stats`` and ``optimize`` are imported where they are used: importing the campaign package registers
+every experiment, and a campaign's workers, which never write a report, need not load them (seconds each)."""
 
 from __future__ import annotations
 
@@ -10,8 +13,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize as scipy_optimize
-from scipy import stats as scipy_stats
 
 
 def finite(values) -> np.ndarray:
@@ -41,6 +42,8 @@ def estimate(values, confidence: float = 0.95) -> Estimate:
     if n == 1:
         return Estimate(mean, 0.0, mean, mean, 1)
     std = float(x.std(ddof=1))
+    from scipy import stats as scipy_stats
+
     half = float(scipy_stats.t.ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
     return Estimate(mean, std, mean - half, mean + half, n)
 
@@ -79,6 +82,8 @@ def welch_less(control, treated) -> float:
         return math.nan
     if a.std() == 0 and b.std() == 0:
         return 0.0 if b.mean() < a.mean() else 1.0
+    from scipy import stats as scipy_stats
+
     with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss; p is still defined
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(scipy_stats.ttest_ind(b, a, equal_var=False, alternative="less").pvalue)
@@ -126,6 +131,9 @@ def minimum_detectable_effect(std_control: float, n_control: int, std_treated: f
     se = math.sqrt(std_control**2 / n_control + std_treated**2 / n_treated)
     if se == 0:
         return 0.0
+    from scipy import optimize as scipy_optimize
+    from scipy import stats as scipy_stats
+
     df = welch_df(std_control, n_control, std_treated, n_treated)
     critical = float(scipy_stats.t.ppf(1 - alpha, df))
 
