@@ -164,10 +164,10 @@ def test_cache_keys_follow_the_package_source_not_docs_or_tests(tmp_path):
     (tmp_path / "tests" / "test_new.py").write_text("def test(): pass\n")
     (copy / "apps" / "new_cli.py").write_text("# the command line is not part of any job\n")
     (copy / "evaluate" / "campaign" / "specs" / "mine.yaml").write_text("name: mine\n")
-    report = copy / "evaluate" / "campaign" / "report.py"
+    report = copy / "evaluate" / "campaign" / "engine" / "report.py"
     report.write_text(report.read_text() + "\n# a report-only module: finished jobs stay valid\n")
     assert code_version.__wrapped__(copy) == original
-    stage = copy / "evaluate" / "campaign" / "stages.py"
+    stage = copy / "evaluate" / "campaign" / "jobs" / "laps.py"
     stage.write_text(stage.read_text() + "\n# a job kind's module\n")
     assert code_version.__wrapped__(copy) != original
     stage.write_text(stage.read_text().replace("\n# a job kind's module\n", ""))
