@@ -120,8 +120,8 @@ def test_the_results_page_carries_the_report_its_provenance_and_its_figures(micr
     """``lad campaign report RUN --results PAGE``: every table of the run's report, the run's command, machine and
     code version, a banner for a profile that is not the full one, and the figures copied beside the page and
     linked relative to it (so the page works where it is committed)."""
-    from lad.evaluate.campaign.results import write_results
-    from lad.evaluate.campaign.runner import report_campaign
+    from lad.evaluate.campaign.engine.results import write_results
+    from lad.evaluate.campaign.engine.runner import report_campaign
 
     _, sections = report_campaign(micro_local)
     page = write_results(micro_local, tmp_path / "docs" / "results.md", sections)
@@ -164,10 +164,10 @@ def test_cache_keys_follow_the_package_source_not_docs_or_tests(tmp_path):
     (tmp_path / "tests" / "test_new.py").write_text("def test(): pass\n")
     (copy / "apps" / "new_cli.py").write_text("# the command line is not part of any job\n")
     (copy / "evaluate" / "campaign" / "specs" / "mine.yaml").write_text("name: mine\n")
-    report = copy / "evaluate" / "campaign" / "report.py"
+    report = copy / "evaluate" / "campaign" / "engine" / "report.py"
     report.write_text(report.read_text() + "\n# a report-only module: finished jobs stay valid\n")
     assert code_version.__wrapped__(copy) == original
-    stage = copy / "evaluate" / "campaign" / "stages.py"
+    stage = copy / "evaluate" / "campaign" / "jobs" / "laps.py"
     stage.write_text(stage.read_text() + "\n# a job kind's module\n")
     assert code_version.__wrapped__(copy) != original
     stage.write_text(stage.read_text().replace("\n# a job kind's module\n", ""))
@@ -241,7 +241,7 @@ def test_reproduce_on_the_command_line_names_its_profiles(capsys):
 
 def test_the_investigation_specs_in_the_docs_load_and_plan(tmp_path):
     """The README's investigations of figs. 5.7 and 5.8 are runnable specs (docs/investigations)."""
-    from lad.evaluate.campaign.runner import plan_campaign
+    from lad.evaluate.campaign.engine.runner import plan_campaign
 
     specs = sorted((Path(__file__).parents[2] / "docs" / "investigations").glob("*.yaml"))
     assert len(specs) == 2

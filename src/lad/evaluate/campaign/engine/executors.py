@@ -1,6 +1,6 @@
 """Executors run a campaign's jobs: :class:`LocalExecutor` (a process pool; the default) and
 :class:`RayExecutor` (a Ray cluster, or a local Ray started on demand). Both call
-:func:`~lad.evaluate.campaign.store.execute_job` with the same plain arguments, and a job's seed comes from
+:func:`~lad.evaluate.campaign.engine.store.execute_job` with the same plain arguments, and a job's seed comes from
 its parameters, so both give the same numbers bit for bit.
 
 :func:`run_graph` schedules: a job is submitted once all its dependencies are done; a failed job's dependents
@@ -17,14 +17,14 @@ import sys
 import threading
 import time
 import uuid
-from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from lad.core.errors import ConfigError, LadError
-from lad.evaluate.campaign.jobs import Job, JobResult, get_job_kind
-from lad.evaluate.campaign.store import JobStore, execute_job
+from lad.evaluate.campaign.engine.job import Job, JobResult, get_job_kind
+from lad.evaluate.campaign.engine.store import JobStore, execute_job
 
 
 class Executor(Protocol):
@@ -84,6 +84,40 @@ def single_threaded_worker(parent: int | None = None) -> None:
     for name, value in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(name, value)
     die_with_parent(os.getppid() if parent is None else parent)
+
+
+def map_in_processes(run: Callable[..., Any], jobs: Sequence[tuple], *, workers: int,
+                     progress: Callable[[int, int], None] | None = None, units: Sequence[int] | None = None) -> list:
+    """``run(*job)`` for every job, results in job order: here when ``workers`` is 1 or there is at most one job,
+    else in a ``spawn`` pool of ``min(workers, len(jobs))`` single-threaded processes (:func:`single_threaded_worker`;
+    ``run`` and the jobs must pickle). For work outside a campaign's graph: severity and driver sweeps.
+
+    Args:
+        progress: called as ``progress(units_done, units_total)`` as each job finishes.
+        units: each job's progress units (e.g. laps; default 1 each).
+    """
+    units = [1] * len(jobs) if units is None else list(units)
+    results: dict[int, Any] = {}
+    total, done = sum(units), 0
+    if workers == 1 or len(jobs) <= 1:
+        for k, job in enumerate(jobs):
+            results[k] = run(*job)
+            done += units[k]
+            if progress is not None:
+                progress(done, total)
+    else:
+        import multiprocessing
+
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=single_threaded_worker) as pool:
+            futures = {pool.submit(run, *job): k for k, job in enumerate(jobs)}
+            for future in as_completed(futures):
+                k = futures[future]
+                results[k] = future.result()
+                done += units[k]
+                if progress is not None:
+                    progress(done, total)
+    return [results[k] for k in range(len(jobs))]
 
 
 class LocalExecutor:
@@ -225,7 +259,7 @@ POLL_SECONDS = 0.5  # [s] how often run_graph reads the running jobs' progress f
 def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor, *, version: str,
               on_progress: Callable[[Progress], None] | None = None,
               poll_seconds: float = POLL_SECONDS) -> dict[str, JobResult]:
-    """Run every job of ``order`` (dependencies first, see :func:`~.jobs.topological`) that is not in ``store``.
+    """Run every job of ``order`` (dependencies first, see :func:`~.job.topological`) that is not in ``store``.
 
     At most ``executor.capacity`` jobs are in flight; when a slot frees, the ready job with the most dependents
     goes first (collect and dataset jobs before the leaves of the graph, so that a long campaign keeps every

@@ -3,9 +3,10 @@
 Round 0 is the offline LAD of the ``lad`` experiment, with the same jobs (the same ``collect``, ``build_dataset``,
 ``train`` and ``select_model`` parameters, so a campaign running both shares them). In round k ≥ 1 the model of
 round k − 1 assists the driver on every training course while the demonstrator watches and takes over where the
-takeover rule says so (``oversee`` jobs, :mod:`.correcting`); the takeover spans are the round's corrections,
-aggregated with all earlier data (round 0's demonstrations and the corrections of rounds 1..k) into round k's
-dataset, on which GLAD is trained again (from scratch by default, or warm-started from round k − 1's model).
+takeover rule says so (``oversee`` jobs, :mod:`lad.evaluate.campaign.jobs.oversee`); the takeover spans are the
+round's corrections, aggregated with all earlier data (round 0's demonstrations and the corrections of rounds
+1..k) into round k's dataset, on which GLAD is trained again (from scratch by default, or warm-started from
+round k − 1's model).
 
 Per round and driver it reports, on the unseen test course: the predictive MSE (help samples, the test course's
 demonstrations), the four assistive metrics of the round's model assisting alone (the ``lad`` experiment's
@@ -22,24 +23,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign import correcting  # noqa: F401  (registers the oversee job kind)
-from lad.evaluate.campaign.assistive import (
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job, derive_seed
+from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number
+from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped
+from lad.evaluate.campaign.experiments.learned import LearningOptions
+from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
+from lad.evaluate.campaign.experiments.stats import compare, estimate
+from lad.evaluate.campaign.experiments.tables import (
     LABELS,
     OPTIMAL,
-    AssistiveOptions,
     cap_text,
-    capped,
-    check_lap_cap,
     driver_table,
     interval_text,
     lap_records,
     summary_table,
 )
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job, derive_seed
-from lad.evaluate.campaign.learning import collect_job, dataset_job, glad_job, select_job
-from lad.evaluate.campaign.report import Figure, Section, Table, format_number
-from lad.evaluate.campaign.stats import compare, estimate
 from lad.evaluate.metrics import METRICS
 
 CHOICES = ("validation MSE", "closed-loop")
@@ -51,15 +50,13 @@ def round_name(k: int) -> str:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CorrectionsOptions:
+class CorrectionsOptions(LearningOptions):
     """Settings of a ``corrections`` experiment (the keys of its spec entry).
 
-    Round 0 (``collect_*``, ``seeds``, ``epochs``, ``patience``, ``learning_rate``, ``max_train_samples``,
-    the assistive laps) means what it means in the ``lad`` experiment (:class:`.learned.LadOptions`).
+    Round 0 is the ``lad`` experiment's offline LAD: :class:`.learned.LearningOptions` (recording, training and
+    the assistive laps mean what they mean there), here with two drivers, 3 seeds each and no thesis tables.
 
     Args:
-        drivers: the disabled drivers.
-        demonstrator: ``simulated`` (perfect) or ``remote`` (imperfect): records round 0 and corrects later.
         rounds: correction rounds after round 0 (the issue's target: 3).
         correction_laps: overseen laps per training course and round (side by side).
         correction_max_lap_time: [s] an overseen lap is cut then.
@@ -79,16 +76,9 @@ class CorrectionsOptions:
     """
 
     drivers: tuple[str, ...] = ("driver-1", "driver-2")
-    demonstrator: str = "simulated"
+    seeds: int = 3
+    references: dict = field(default_factory=dict)
     rounds: int = 3
-    train_courses: tuple[str, ...] = ("train-corridor", "train-office", "train-apartment")
-    validation_course: str = "validation"
-    test_course: str = "test"
-    collect_track: int = 1
-    collect_random_goals: int = 0
-    collect_laps: int = 1
-    collect_max_lap_time: float = 300.0
-    collect_help_policy: str = "threshold"
     correction_laps: int = 1
     correction_max_lap_time: float = 300.0
     correction_help_policy: str = "always"
@@ -98,34 +88,13 @@ class CorrectionsOptions:
     correction_weight: float = 1.0
     context: float = 1.9
     warm_start: bool = True
-    seeds: int = 3
-    epochs: int = 30
-    patience: int = 5
-    learning_rate: float = 1e-3
-    max_train_samples: int = 0
-    course: str = "test"
-    track: int = 1
-    goals: tuple[int, ...] = ()
-    laps: int = 5
-    max_lap_time: float = 600.0
-    lap_cap_factor: float = 0.0
-    help_policy: str = "always"
     select_course: str = "validation"
     select_track: int = 1
     select_goals: tuple[int, ...] = ()
     select_laps: int = 2
-    references: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.demonstrator not in ("simulated", "remote"):
-            raise ConfigError("corrections", "demonstrator", self.demonstrator, "'simulated' (perfect) or 'remote'")
-        check_lap_cap("corrections", self.max_lap_time, self.lap_cap_factor)
-        if not self.drivers or not self.train_courses:
-            raise ConfigError("corrections", "drivers/train_courses", (self.drivers, self.train_courses),
-                              "non-empty lists")
-        for name in ("seeds", "epochs", "patience", "laps", "collect_laps", "correction_laps", "select_laps"):
-            if getattr(self, name) < 1:
-                raise ConfigError("corrections", name, getattr(self, name), "a positive integer")
+        self.check("corrections", ("correction_laps", "select_laps"))
         if self.rounds < 0:
             raise ConfigError("corrections", "rounds", self.rounds, "0 (offline LAD only) or more rounds")
         if not 0 < self.threshold < 2:

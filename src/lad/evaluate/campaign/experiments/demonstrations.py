@@ -7,15 +7,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lad.core.errors import ConfigError
-from lad.evaluate.campaign.experiments import ExperimentContext, ExperimentKind, register_experiment_kind
-from lad.evaluate.campaign.jobs import Job
-from lad.evaluate.campaign.report import Section, Table, format_number
-from lad.evaluate.campaign.stats import estimate
+from lad.evaluate.campaign.engine.experiment import ExperimentContext, ExperimentKind, register_experiment_kind
+from lad.evaluate.campaign.engine.job import Job
+from lad.evaluate.campaign.engine.report import Section, Table, format_number
+from lad.evaluate.campaign.experiments.stats import estimate
 
 
 @dataclass(frozen=True, kw_only=True)
 class DemonstrationOptions:
-    """Settings of a ``demonstrations`` experiment: :class:`lad.data.campaign.Campaign`'s fields per course,
+    """Settings of a ``demonstrations`` experiment: :class:`lad.data.recording.Campaign`'s fields per course,
     and the dataset's preprocessing and splits (default: the catalogue's roles)."""
 
     courses: tuple[str, ...] = ("train-corridor", "train-office", "train-apartment", "validation", "test")
