@@ -83,3 +83,24 @@ def test_calibration_output_never_overwrites_the_file(tmp_path):
     from lad.agents.disabilities import driver_label
 
     assert driver_label(str(tmp_path / "anna.yaml")) == "anna" and driver_label("driver-3") == "driver-3"
+
+
+def test_bench_driver_and_triad_take_a_disability_file(tmp_path, capsys):
+    import json
+
+    path = tmp_path / "anna.yaml"
+    path.write_text("name: anna\ndescription: weak right turns\ncomponents:\n  - {kind: right-turn, strength: 0.5}\n")
+    assert main(["bench", "driver", "--seeds", "0", "--courses", "test", "--driver", str(path), "--workers", "1",
+                 "--max-lap-time", "5", "--json"]) == 0
+    laps = json.loads(capsys.readouterr().out)
+    assert [(lap["course"], lap["track"]) for lap in laps] == [("test", 1), ("test", 2)]
+    assert main(["bench", "triad", "--driver", str(path), "--lap-time", "2", "--repeats", "1", "--batch", "2",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["driver"] == str(path)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\ncomponents:\n  - {kind: tremor, frequency_hz: 12}\n")
+    for command in (["bench", "driver", "--seeds", "0", "--courses", "test", "--workers", "1"],
+                    ["bench", "triad", "--lap-time", "2", "--repeats", "1"]):
+        assert main([*command, "--driver", str(bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "components[0].frequency_hz = 12" in err

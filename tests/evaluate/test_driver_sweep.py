@@ -49,3 +49,24 @@ def test_the_summary_counts_per_track_and_in_all():
 def test_no_seed_is_refused():
     with pytest.raises(ConfigError):
         sweep_driver(["test"], [], workers=1)
+
+
+def test_a_disability_file_drives_instead_of_the_optimal_driver(tmp_path):
+    path = tmp_path / "weak-left.yaml"
+    path.write_text("name: weak-left\ndescription: turns right when asked to go left\ncomponents:\n"
+                    "  - {kind: right-turn, strength: 0.8}\n  - {kind: noise, linear_std: 0.1, angular_std: 0.3}\n")
+    config = TriadConfig(max_lap_time=300.0)
+    optimal = sweep_driver(["test"], [0], workers=1, config=config)
+    disabled = sweep_driver(["test"], [0], workers=1, config=config, driver=str(path))
+    assert all(o.finished for o in optimal)
+    assert [(o.course, o.track, o.seed) for o in disabled] == [(o.course, o.track, o.seed) for o in optimal]
+    assert [o.lap_time for o in disabled] != [o.lap_time for o in optimal]
+
+
+def test_a_bad_driver_is_refused_before_any_lap(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\ncomponents:\n  - {kind: tremor, frequency_hz: 12}\n")
+    with pytest.raises(Exception, match="frequency_hz"):
+        sweep_driver(["test"], [0], workers=2, config=SHORT, driver=str(path))
+    with pytest.raises(Exception, match="driver-9"):
+        sweep_driver(["test"], [0], workers=2, config=SHORT, driver="driver-9")

@@ -119,6 +119,8 @@ def triad(
     repeats: int = typer.Option(5, min=1, help="Timed laps of each batch size; the table shows median (range)."),
     course: str = typer.Option(None, help="Also time one wheelchair on this course's track 1 (a course YAML file "
                                "or a built-in name), its laps alternating with the test course's."),
+    driver: str = typer.Option("driver-3", help="Every seat's driver: 'optimal', a disability (lad disability "
+                               "list) or a disability file (NAME.yaml, lad disability check)."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
     """Closed-loop ticks/s: lidar, the disabled driver's planner and DWA, the simulated assistant, arbitration,
@@ -127,12 +129,18 @@ def triad(
     Example: lad bench triad --record docs/benchmarks.md
 
     Your own map: lad bench triad --course out/slam/course.yaml
-    """
-    from lad.evaluate.bench import bench_triad, format_triad_report
 
+    Your own driver: lad bench triad --driver drivers/driver-7.yaml
+    """
+    from lad.agents.disabilities import get_disability
+    from lad.evaluate.bench import bench_triad, format_triad_report
+    from lad.triad.loop import OPTIMAL
+
+    if driver != OPTIMAL:
+        get_disability(driver)  # a bad name or file is refused before anything is timed
     console = Console(stderr=True)
     with console.status("benchmarking") as status:
-        result = bench_triad(batch=batch, lap_time=lap_time, repeats=repeats, course=course,
+        result = bench_triad(batch=batch, lap_time=lap_time, repeats=repeats, course=course, driver=driver,
                              progress=lambda m: status.update(f"benchmarking: {m}"))
     rows = format_triad_report(result)
     if json_out:
@@ -141,7 +149,8 @@ def triad(
         Console().print(_report_table(rows, title="lad bench triad", title_justify="left"))
     if record_to is not None:
         m = result["machine"]
-        options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0), ("--repeats", repeats, 5)]
+        options = [("--batch", batch, 64), ("--lap-time", lap_time, 60.0), ("--repeats", repeats, 5),
+                   ("--driver", driver, "driver-3")]
         command = " ".join(["lad bench triad"] + [f"{f} {v}" for f, v, d in options if v != d]
                            + ([f"--course {course}"] if course else []))
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "
@@ -256,6 +265,8 @@ def driver(
     seeds: str = typer.Option("20:40", help="Seeds A:B (A to B - 1): one lap of every track per seed."),
     courses: str = typer.Option("all", help="Comma-separated built-in courses, or 'all'."),
     wheelchair: str = typer.Option("arta", help="Wheelchair spec."),
+    driver: str = typer.Option("optimal", help="The driver: 'optimal', a disability (lad disability list) or a "
+                               "disability file (NAME.yaml, lad disability check), driving alone."),
     workers: int = typer.Option(0, min=0, help="Processes (0: the CPU count)."),
     max_lap_time: float = typer.Option(600.0, min=1.0, help="Seconds after which a lap not finished is over time."),
     json_out: bool = typer.Option(False, "--json", help="Print every lap's outcome as JSON instead of a table."),
@@ -265,6 +276,8 @@ def driver(
     instructor, touched a wall or ran out of time (issue 3 asks for none), per track.
 
     Example: lad bench driver --seeds 20:40 --record docs/benchmarks.md
+
+    Your own driver: lad bench driver --seeds 0:5 --courses test --driver drivers/driver-7.yaml
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -278,7 +291,7 @@ def driver(
     columns = (TextColumn("laps"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task("laps", total=None)
-        outcomes = sweep_driver(names, seed_range, wheelchair=wheelchair, workers=workers or None,
+        outcomes = sweep_driver(names, seed_range, wheelchair=wheelchair, workers=workers or None, driver=driver,
                                 config=TriadConfig(max_lap_time=max_lap_time),
                                 progress=lambda done, total: bar.update(task, completed=done, total=total))
     rows = summarise(outcomes)
@@ -298,6 +311,7 @@ def driver(
 
         command = f"lad bench driver --seeds {seeds}" + (f" --courses {courses}" if courses != "all" else "") + (
             f" --wheelchair {wheelchair}" if wheelchair != "arta" else "") + (
+            f" --driver {driver}" if driver != "optimal" else "") + (
             f" --max-lap-time {max_lap_time:g}" if max_lap_time != 600.0 else "")
         lines = [_MARK_BEGIN_DRIVER, f"Measured {date.today().isoformat()} with `{command}` (Python "
                  f"{platform.python_version()}). A lap is *clean* when it finishes with no instructor intervention "

@@ -355,10 +355,11 @@ def _load_average() -> float | None:
 
 
 def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5, course=None,
-                progress: Callable[[str], None] | None = None) -> dict:
+                driver: str = "driver-3", progress: Callable[[str], None] | None = None) -> dict:
     """The closed-loop benchmark (``lad bench triad``): one wheelchair on one core, ``batch`` on all cores,
     each the median of ``repeats`` timed laps. With ``course`` (a course file or a built-in name), one
-    wheelchair on one core on it too, its laps alternating with the test course's, and their ratio."""
+    wheelchair on one core on it too, its laps alternating with the test course's, and their ratio.
+    ``driver`` is every seat's driver: ``"optimal"``, a built-in disability or a disability file."""
     if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
         raise InputError("bench_triad", "repeats", repeats, "a positive integer")
     say = progress or (lambda _msg: None)
@@ -366,10 +367,11 @@ def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5, co
     on_course = None
     if course is None:
         say("triad: one wheelchair, one core")
-        single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats))
+        single = measure_triad(batch=1, threads=1, lap_time=lap_time, repeats=int(repeats), driver=driver)
     else:
         say(f"triad: one wheelchair, one core, the test course and {course} alternately")
-        laps = [triad_lap(batch=1, lap_time=lap_time), triad_lap(batch=1, lap_time=lap_time, course=course)]
+        laps = [triad_lap(batch=1, lap_time=lap_time, driver=driver),
+                triad_lap(batch=1, lap_time=lap_time, driver=driver, course=course)]
         single, on_course = measure_triads(laps, batch=1, threads=1, repeats=int(repeats))
         ratios = sorted(c / t for t, c in zip(single["ticks_per_second_runs_in_order"],
                                                on_course["ticks_per_second_runs_in_order"], strict=True))
@@ -379,10 +381,10 @@ def bench_triad(*, batch: int = 64, lap_time: float = 60.0, repeats: int = 5, co
         on_course |= {"course": the_course.name, "source": str(course), "segments": int(len(the_course.segments)),
                       "ratio_runs": ratios, "ratio": ratios[len(ratios) // 2]}
     say(f"triad: {batch} wheelchairs, {threads} threads")
-    many = measure_triad(batch=batch, threads=threads, lap_time=lap_time, repeats=int(repeats))
+    many = measure_triad(batch=batch, threads=threads, lap_time=lap_time, repeats=int(repeats), driver=driver)
     return {"machine": {"cpu": cpu_name(), "cores": threads, "python": platform.python_version(),
                         "numpy": np.__version__, "numba": nb.__version__},
-            "single": single, "batch": many, "course": on_course,
+            "driver": str(driver), "single": single, "batch": many, "course": on_course,
             "targets": {"single_ticks_per_second": 5000, "batch_speedup": 1.6, "course_share_of_test": 0.5}}
 
 

@@ -22,8 +22,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from lad.agents.disabilities import get_disability
 from lad.core.errors import ConfigError
-from lad.triad.loop import Seat, Triad, TriadConfig
+from lad.triad.loop import OPTIMAL, Seat, Triad, TriadConfig
 
 
 @dataclass(frozen=True)
@@ -50,13 +51,13 @@ class LapOutcome:
 
 
 def _drive_track(course_name: str, track: int, seeds: tuple[int, ...], wheelchair: str,
-                 config: TriadConfig | None) -> list[LapOutcome]:
+                 config: TriadConfig | None, driver: str = "optimal") -> list[LapOutcome]:
     """Every seed's lap of one track (one worker's job: the Triad's plans are built once per track)."""
     from lad.sim.spec_yaml import get_spec
     from lad.world.catalogue import get_course
 
     course = get_course(course_name)
-    triad = Triad(course, get_spec(wheelchair), [Seat()], config)
+    triad = Triad(course, get_spec(wheelchair), [Seat(driver=driver)], config)
     outcomes = []
     for seed in seeds:
         trace = triad.run_lap(course.tracks[track], seed=seed)
@@ -68,10 +69,10 @@ def _drive_track(course_name: str, track: int, seeds: tuple[int, ...], wheelchai
 
 
 def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: str = "arta",
-                 workers: int | None = None, config: TriadConfig | None = None,
+                 workers: int | None = None, config: TriadConfig | None = None, driver: str = "optimal",
                  progress: Callable[[int, int], None] | None = None) -> list[LapOutcome]:
-    """One lap of every track of ``courses`` per seed, by the optimal driver; the outcomes sorted by course
-    (in the given order), track and seed.
+    """One lap of every track of ``courses`` per seed, by the optimal driver (or ``driver``, with no
+    assistant); the outcomes sorted by course (in the given order), track and seed.
 
     Args:
         courses: built-in course names (or course files).
@@ -79,6 +80,8 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
         wheelchair: the wheelchair spec's name.
         workers: processes (default: the CPU count; 1 drives in this process). Each takes one track at a time.
         config: the interaction's configuration (default: :class:`TriadConfig`'s).
+        driver: ``"optimal"``, a built-in disability's name or a disability file (``*.yaml``): the disabled
+            driver drives alone, the instructor stepping in as for the optimal one.
         progress: called as ``progress(laps_done, laps_total)`` as each track's laps finish.
     """
     from lad.world.catalogue import get_course
@@ -86,13 +89,16 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ConfigError("sweep_driver", "seeds", seeds, "at least one seed")
+    if driver != OPTIMAL:
+        get_disability(driver)  # a bad name or file is refused here, not in a worker
+    driver = str(driver)
     jobs = [(name, track) for name in courses for track in sorted(get_course(name).tracks)]
     total, done = len(jobs) * len(seeds), 0
     results: dict[tuple[str, int], list[LapOutcome]] = {}
     workers = workers or multiprocessing.cpu_count() or 1
     if workers == 1:
         for name, track in jobs:
-            results[name, track] = _drive_track(name, track, seeds, wheelchair, config)
+            results[name, track] = _drive_track(name, track, seeds, wheelchair, config, driver)
             done += len(seeds)
             if progress is not None:
                 progress(done, total)
@@ -101,7 +107,7 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
 
         with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
                                  initializer=single_threaded_worker) as pool:
-            futures = {pool.submit(_drive_track, name, track, seeds, wheelchair, config): (name, track)
+            futures = {pool.submit(_drive_track, name, track, seeds, wheelchair, config, driver): (name, track)
                        for name, track in jobs}
             for future in as_completed(futures):
                 results[futures[future]] = future.result()
