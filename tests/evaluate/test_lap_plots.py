@@ -81,3 +81,37 @@ def test_the_picture_of_a_lap_without_assistant_says_the_driver_steers(course, t
 def test_save_lap_png_writes_a_picture(course, trace, tmp_path):
     path = save_lap_png(course, trace, tmp_path / "lap.png", 0, dpi=40)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_large_map_is_drawn_in_blocks_that_keep_its_thin_walls(tmp_path):
+    import tracemalloc
+
+    from lad.evaluate.plots import draw_course
+    from lad.world.course_yaml import course_from_map
+
+    # A 2,000 x 2,000 map (100 x 100 m at 0.05 m): a walled room with a pillar, unknown outside.
+    pixels = np.full((2000, 2000), 205, dtype=np.uint8)
+    pixels[100:1900, 100:1900] = 0
+    pixels[110:1890, 110:1890] = 254
+    pixels[900:1000, 900:1100] = 0
+    pixels[500, 300:1700] = 0  # a wall one cell thin (image row 500: map row 1499)
+    (tmp_path / "big.pgm").write_bytes(b"P5\n2000 2000\n255\n" + pixels.tobytes())
+    (tmp_path / "big.yaml").write_text("image: big.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    course = course_from_map(tmp_path / "big.yaml")
+    tracemalloc.start()
+    try:
+        fig, ax = plt.subplots(figsize=(10, 10))
+        draw_course(course, ax, tracks=False, goals=False)
+        fig.savefig(tmp_path / "big.png", dpi=130)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    plt.close(fig)
+    # Blocks of 2 x 2 cells drawn: about 110 MB. Given every cell, matplotlib makes a float RGBA copy of the
+    # map and resamples it, 225-290 MB here.
+    assert peak < 150e6, f"{peak / 1e6:.0f} MB"
+    drawn = np.asarray(ax.get_images()[0].get_array())  # (H, W) codes, rows bottom-up
+    assert drawn.shape == (1000, 1000)
+    assert (drawn[1499 // 2, 150:850] == 1).all()  # the thin wall, in every block it runs through
+    assert drawn[0, 0] == 2 and drawn[300, 300] == 0 and drawn[520, 500] == 1  # unknown outside, free, pillar

@@ -28,6 +28,9 @@ from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E4
 # A course of more segments (a traced SLAM map of a whole building) is drawn from its filled cells only: its
 # outlines are finer than the picture's pixels, and matplotlib's 150,000 lines took ~300 MB to draw.
 OUTLINE_LIMIT = 20_000
+# A map of more cells a side is drawn from blocks of cells (a picture is about a thousand pixels wide):
+# matplotlib colours and resamples the array it is given as float RGBA, 290 MB for a 2,000 x 2,000 map.
+DRAWN_CELLS = 1024
 
 from lad.world.course import Course  # noqa: E402
 
@@ -45,6 +48,22 @@ def _scale_length(extent: float) -> float:
         if step >= target:
             return float(step)
     return float(10 ** math.ceil(math.log10(target)))
+
+
+def _coarsened(cells: np.ndarray, limit: int) -> tuple[np.ndarray, int]:
+    """``cells`` ``(H, W)`` (0 free, 1 obstacle, 2 unknown, 3 grey but free) in blocks of ``factor`` x ``factor``
+    so that no side exceeds ``limit``, and that factor (1: the cells as they are). A block shows the most
+    telling cell in it (an obstacle over unknown over grey over free), so a wall one cell thin stays drawn;
+    the last blocks of a row or column that the map does not fill count the missing cells free."""
+    factor = max(1, -(-max(cells.shape) // limit))
+    if factor == 1:
+        return cells, 1
+    rank = np.array([0, 3, 2, 1], dtype=np.int8)[cells]  # free < grey < unknown < obstacle
+    h, w = -(-cells.shape[0] // factor), -(-cells.shape[1] // factor)
+    padded = np.zeros((h * factor, w * factor), dtype=np.int8)
+    padded[:cells.shape[0], :cells.shape[1]] = rank
+    blocks = padded.reshape(h, factor, w, factor).max(axis=(1, 3))
+    return np.array([0, 3, 2, 1], dtype=np.int8)[blocks], factor  # (the ranking is its own inverse)
 
 
 def grey_free_of(course: Course) -> np.ndarray | None:
@@ -93,8 +112,12 @@ def draw_course(course: Course, ax: Axes | None = None, *, tracks: bool = True, 
         cells[grey_free] = 3
         grey_text = (f"unknown grey, free under the map's free_thresh "
                      f"{read_map_yaml(course.map_source.map_server).free_thresh:g}")
-    image = ax.imshow(cells, origin="lower", extent=(o.x, o.x + width, o.y, o.y + height), interpolation="nearest",
-                      cmap=ListedColormap(["white", _OBSTACLE, _UNKNOWN, _GREY_FREE]), vmin=0, vmax=3, zorder=0)
+    drawn, factor = _coarsened(cells, DRAWN_CELLS)
+    palette = ListedColormap(["white", _OBSTACLE, _UNKNOWN, _GREY_FREE])
+    block = factor * grid.resolution  # [m] side of a drawn block
+    extent = (o.x, o.x + drawn.shape[1] * block, o.y, o.y + drawn.shape[0] * block)
+    image = ax.imshow(drawn, origin="lower", extent=extent, interpolation="nearest", cmap=palette, vmin=0, vmax=3,
+                      zorder=0)
     kinds = [(2, _UNKNOWN, "unknown"), (3, _GREY_FREE, grey_text)]
     shown = [Patch(facecolor=colour, edgecolor="#888888", label=text) for value, colour, text in kinds
              if (cells == value).any()]
