@@ -272,8 +272,9 @@ def driver(
     json_out: bool = typer.Option(False, "--json", help="Print every lap's outcome as JSON instead of a table."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
-    """The optimal driver on every track of the built-in courses, one lap per seed: the laps that needed the
-    instructor, touched a wall or ran out of time (issue 3 asks for none), per track.
+    """The optimal driver (or --driver, alone) on every track of the built-in courses, one lap per seed: the laps
+    that needed the instructor, touched a wall or ran out of time (issue 3 asks for none of the optimal driver's),
+    per track.
 
     Example: lad bench driver --seeds 20:40 --record docs/benchmarks.md
 
