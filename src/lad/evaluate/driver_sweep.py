@@ -21,8 +21,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from lad.agents.disabilities import get_disability
 from lad.core.errors import ConfigError
-from lad.triad.loop import Seat, Triad, TriadConfig
+from lad.triad.loop import OPTIMAL, Seat, Triad, TriadConfig
 
 
 @dataclass(frozen=True)
@@ -49,13 +50,13 @@ class LapOutcome:
 
 
 def _drive_track(course_name: str, track: int, seeds: tuple[int, ...], wheelchair: str,
-                 config: TriadConfig | None) -> list[LapOutcome]:
+                 config: TriadConfig | None, driver: str = "optimal") -> list[LapOutcome]:
     """Every seed's lap of one track (one worker's job: the Triad's plans are built once per track)."""
     from lad.sim.spec_yaml import get_spec
     from lad.world.catalogue import get_course
 
     course = get_course(course_name)
-    triad = Triad(course, get_spec(wheelchair), [Seat()], config)
+    triad = Triad(course, get_spec(wheelchair), [Seat(driver=driver)], config)
     outcomes = []
     for seed in seeds:
         trace = triad.run_lap(course.tracks[track], seed=seed)
@@ -67,10 +68,10 @@ def _drive_track(course_name: str, track: int, seeds: tuple[int, ...], wheelchai
 
 
 def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: str = "arta",
-                 workers: int | None = None, config: TriadConfig | None = None,
+                 workers: int | None = None, config: TriadConfig | None = None, driver: str = "optimal",
                  progress: Callable[[int, int], None] | None = None) -> list[LapOutcome]:
-    """One lap of every track of ``courses`` per seed, by the optimal driver; the outcomes sorted by course
-    (in the given order), track and seed.
+    """One lap of every track of ``courses`` per seed, by the optimal driver (or ``driver``, with no
+    assistant); the outcomes sorted by course (in the given order), track and seed.
 
     Args:
         courses: built-in course names (or course files).
@@ -78,6 +79,8 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
         wheelchair: the wheelchair spec's name.
         workers: processes (default: the CPU count; 1 drives in this process). Each takes one track at a time.
         config: the interaction's configuration (default: :class:`TriadConfig`'s).
+        driver: ``"optimal"``, a built-in disability's name or a disability file (``*.yaml``): the disabled
+            driver drives alone, the instructor stepping in as for the optimal one.
         progress: called as ``progress(laps_done, laps_total)`` as each track's laps finish.
     """
     from lad.world.catalogue import get_course
@@ -85,10 +88,13 @@ def sweep_driver(courses: Sequence[str], seeds: Iterable[int], *, wheelchair: st
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ConfigError("sweep_driver", "seeds", seeds, "at least one seed")
+    if driver != OPTIMAL:
+        get_disability(driver)  # a bad name or file is refused here, not in a worker
+    driver = str(driver)
     jobs = [(name, track) for name in courses for track in sorted(get_course(name).tracks)]
     from lad.evaluate.campaign.engine.executors import map_in_processes
 
-    results = map_in_processes(_drive_track, [(name, track, seeds, wheelchair, config) for name, track in jobs],
+    results = map_in_processes(_drive_track, [(name, track, seeds, wheelchair, config, driver) for name, track in jobs],
                                workers=workers or multiprocessing.cpu_count() or 1, progress=progress,
                                units=[len(seeds)] * len(jobs))
     return [outcome for track_outcomes in results for outcome in track_outcomes]
