@@ -3,7 +3,6 @@ only where an escape may start or runs, decides as checking every wheelchair did
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 
 import numba as nb
@@ -14,7 +13,6 @@ from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import (
     _ARRIVED,
     _ESCAPING,
-    DriverDecision,
     OptimalDriver,
     _bookkeeping,
     _compose,
@@ -156,14 +154,6 @@ def test_one_call_does_both_steps_unless_a_maneuver_is_to_be_planned(driver):
         _assert_same(state, stepwise)
         outcomes.add(both)
     assert outcomes == {True, False}
-
-
-def test_a_decision_made_fast_is_the_dataclass_the_constructor_makes():
-    arrays = [np.zeros((1, 2)), np.zeros(1, dtype=np.int8), *(np.zeros(1, dtype=bool) for _ in range(3)), np.ones(1)]
-    fast, slow = DriverDecision.of(*arrays), DriverDecision(*arrays)
-    assert type(fast) is DriverDecision and vars(fast) == vars(slow) and repr(fast) == repr(slow)
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        fast.twist = arrays[0]
 
 
 def test_the_kernel_state_gathered_at_reset_stays_the_drivers_own(driver):

@@ -163,9 +163,9 @@ def test_its_config_names_a_bad_value():
 
 
 def _observation(time, pose, velocity, stick):
-    robot = RobotObservation.of(time, np.array([pose], dtype=np.float64), np.array([velocity], dtype=np.float64),
-                                np.full((1, 720), np.inf), np.zeros(1, dtype=bool))
-    return AssistantObservation.of(robot, np.array([stick], dtype=np.float64), None, np.ones(1, dtype=bool))
+    robot = RobotObservation(time, np.array([pose], dtype=np.float64), np.array([velocity], dtype=np.float64),
+                             np.full((1, 720), np.inf), np.zeros(1, dtype=bool))
+    return AssistantObservation(robot, np.array([stick], dtype=np.float64), None, np.ones(1, dtype=bool))
 
 
 def test_a_late_command_meant_for_the_other_direction_of_travel_never_reaches_the_chair(corridor):

@@ -346,34 +346,28 @@ def test_a_large_batch_on_threads_equals_one_wheelchair_at_a_time():
     assert (debrief.action != 0).any()
 
 
-def test_filter_prepared_equals_filter_over_a_drive_and_checks_finiteness():
+def test_filter_with_memory_keeps_its_own_poses_and_checks_finiteness_and_shapes():
     rng = np.random.default_rng(5)
     scene = np.vstack([ROOM, solid_outline(rectangle(0.9, -0.5, 1.3, 0.4)), post(-0.7, 0.3)])
     poses = np.column_stack([rng.uniform(-0.3, 0.3, (3, 2)), rng.uniform(-math.pi, math.pi, 3)])
-    checked = prepared = None
+    memory = None
     for _ in range(4):
         scans_ = RIG.scan(scene, poses)
         commands, velocities = rng.uniform(-1, 1, (3, 2)), rng.uniform(-0.5, 0.5, (3, 2))
-        out, debrief = SAFETY.filter(commands, scans_, velocities, odom_poses=poses, memory=checked)
-        if prepared is None:
-            prepared = SAFETY.empty_memory(poses)
-        out_p, debrief_p = SAFETY.filter_prepared(commands, scans_, velocities, poses, prepared)
-        np.testing.assert_array_equal(out_p, out)
-        for got, want in zip(debrief_p[:4] + debrief_p.memory[1:], debrief[:4] + debrief.memory[1:], strict=True):
-            np.testing.assert_array_equal(got, want)
-        for b, count in enumerate(debrief.memory.counts):  # (the points past each count are scratch)
-            np.testing.assert_array_equal(debrief_p.memory.points[b, :count], debrief.memory.points[b, :count])
-        assert debrief_p.memory.poses is not poses  # a copy: the caller's array may change
-        checked, prepared = debrief.memory, debrief_p.memory
+        out, debrief = SAFETY.filter(commands, scans_, velocities, odom_poses=poses, memory=memory)
+        assert debrief.memory.poses is not poses  # a copy: the caller's array may change
+        np.testing.assert_array_equal(debrief.memory.poses, poses)
+        memory = debrief.memory
         poses = poses + rng.uniform(-0.02, 0.02, poses.shape)
     with pytest.raises(InputError, match="odom_poses"):
-        SAFETY.filter_prepared(commands, scans_, velocities, np.full((3, 3), np.nan), prepared)
-    for bad in ({"scans": scans_[:, :100]}, {"commands": commands[:2]}, {"odom_poses": poses[:, :2].copy()},
-                {"memory": SAFETY.empty_memory(poses[:2])}):
+        SAFETY.filter(commands, scans_, velocities, odom_poses=np.full((3, 3), np.nan), memory=memory)
+    for bad, field in (({"scans": scans_[:, :100]}, "scans"), ({"velocities": velocities[:2]}, "velocities"),
+                       ({"odom_poses": poses[:, :2].copy()}, "odom_poses"),
+                       ({"memory": SAFETY.empty_memory(poses[:2])}, "memory")):
         args = {"commands": commands, "scans": scans_, "velocities": velocities, "odom_poses": poses,
-                "memory": prepared} | bad
-        with pytest.raises(InputError, match="shapes"):  # refused, not read out of bounds
-            SAFETY.filter_prepared(**args)
+                "memory": memory} | bad
+        with pytest.raises(InputError, match=field):  # refused, not read out of bounds
+            SAFETY.filter(**args)
 
 
 def test_off_passes_commands_through():

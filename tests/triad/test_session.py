@@ -1,6 +1,5 @@
 """The steppable session: run_lap is a loop over it, and people's inputs land where the thesis puts them."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -11,7 +10,6 @@ from lad.control.arbitration import Steering
 from lad.core.errors import ConfigError
 from lad.sim.spec_yaml import get_spec
 from lad.triad.loop import Seat, SeatInput, Triad, TriadConfig
-from lad.triad.session import Tick
 from lad.triad.trace import TICK_FIELDS
 from lad.world.catalogue import get_course
 
@@ -151,11 +149,3 @@ def test_seat_inputs_are_validated():
             SeatInput(driver=bad)
     with pytest.raises(ConfigError):
         SeatInput(assistant=[np.inf, 0.0])
-
-
-def test_a_tick_made_fast_is_the_dataclass_the_constructor_makes():
-    args = (3, 0.3, {"goal": np.zeros(1)}, ((0, 2),), (), True)
-    fast, slow = Tick.of(*args), Tick(*args)
-    assert type(fast) is Tick and vars(fast) == vars(slow) and repr(fast) == repr(slow)
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        fast.done = False

@@ -50,14 +50,6 @@ class GazeState:
         z = np.zeros(batch_size)
         return cls(z.copy(), np.full(batch_size, -np.inf), z.copy())
 
-    @classmethod
-    def of(cls, yaw: np.ndarray, glance_until: np.ndarray, glance_yaw: np.ndarray) -> GazeState:
-        """The same as the constructor, ~0.1 µs sooner (0.35 against 0.44 µs here): a frozen dataclass's
-        ``__init__`` sets each field through ``object.__setattr__``, and the gaze makes one every tick."""
-        state = object.__new__(cls)
-        state.__dict__.update(yaw=yaw, glance_until=glance_until, glance_yaw=glance_yaw)
-        return state
-
 
 _NO_PATH = np.zeros((0, 2))
 _NO_POSES = np.zeros((0, 3))  # (the gaze kernel's targets are already in base_link)
@@ -181,7 +173,7 @@ def gaze_tick(state: GazeState, config: GazeConfig, *, poses: np.ndarray, paths,
     noise = rng.normal(0.0, config.noise_std, size=n) if config.noise_std else _NO_NOISE
     stepped = np.empty((4, n))  # rows: yaw, glance_until, glance_yaw, observed yaw
     _step(state, config, time, dt, directions, poses, scans, draws, noise, stepped)
-    state = GazeState.of(stepped[0], stepped[1], stepped[2])
+    state = GazeState(stepped[0], stepped[1], stepped[2])
     return state, (stepped[3] if config.noise_std else state.yaw)
 
 

@@ -20,15 +20,6 @@ class RobotObservation:
     scans: np.ndarray  # (B, 720) [m] merged scan in base_link; +inf no return, nan invalid
     contact: np.ndarray  # (B,) bool: the bumper (stopped at an obstacle in the last tick)
 
-    @classmethod
-    def of(cls, time: float, poses: np.ndarray, velocities: np.ndarray, scans: np.ndarray,
-           contact: np.ndarray) -> RobotObservation:
-        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``, and the triad makes one every tick."""
-        observation = object.__new__(cls)
-        observation.__dict__.update(time=time, poses=poses, velocities=velocities, scans=scans, contact=contact)
-        return observation
-
     @property
     def batch_size(self) -> int:
         """B."""
@@ -48,11 +39,3 @@ class AssistantObservation:
     driver: np.ndarray  # (B, 2) normalised joystick the driver executes (after the disability)
     intended: np.ndarray | None = None  # (B, 2) normalised joystick the driver intends (privileged)
     help: np.ndarray | None = None  # (B,) bool the help button
-
-    @classmethod
-    def of(cls, robot: RobotObservation, driver: np.ndarray, intended: np.ndarray | None = None,
-           help: np.ndarray | None = None) -> AssistantObservation:
-        """The same as the constructor, in two thirds of the time (see :meth:`RobotObservation.of`)."""
-        observation = object.__new__(cls)
-        observation.__dict__.update(robot=robot, driver=driver, intended=intended, help=help)
-        return observation

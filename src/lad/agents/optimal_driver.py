@@ -98,7 +98,7 @@ class OptimalDriverConfig:
                 raise ConfigError("OptimalDriverConfig", name, value, "a distance > 0 [m]")
 
 
-# Status codes as plain ints for the kernels (an IntEnum member costs numpy ~3 µs per operation).
+# Status codes as plain ints for the kernels (numpy treats an IntEnum member as an object, slowly).
 _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), int(ControlStatus.ESCAPING)
 # dtype objects, not scalar types: numpy converts a type to a dtype on every call (these run every tick).
 _BOOL, _INT8 = np.dtype(np.bool_), np.dtype(np.int8)
@@ -198,8 +198,7 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
                  start_xy, elapsed, done, timed_out, blocked_behind, period, progress_params, blocked_params,
                  goal_tolerances, rest_params, trigger_clearance, escape_params, field, frame, grid_params, circles,
                  resolution, margin) -> bool:
-    """Steps 1 and 2 in one call (a numba call costs ~70 ns per argument, and the two share seven; both are
-    inlined here, as a call between kernels costs a reference count up and down per array argument), unless
+    """Steps 1 and 2 in one call (both inlined here), unless
     step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
     the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
     tick's observation and outputs, then :meth:`OptimalDriver._gather_kernel_state`'s."""
@@ -224,15 +223,6 @@ class DriverDecision:
     escaping: np.ndarray  # (B,) bool: an escape sequence is running (a back-up, or a maneuver out of a stall)
     replanned: np.ndarray  # (B,) bool: a new plan was made this tick
     path_distance: np.ndarray  # (B,) [m] from the leg's planned path (see OptimalDriver.reference_paths)
-
-    @classmethod
-    def of(cls, twist, status, arrived, escaping, replanned, path_distance) -> DriverDecision:
-        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__`` (~0.8 µs for six), and the driver makes one every tick."""
-        decision = object.__new__(cls)
-        decision.__dict__.update(twist=twist, status=status, arrived=arrived, escaping=escaping, replanned=replanned,
-                                 path_distance=path_distance)
-        return decision
 
 
 class OptimalDriver:
@@ -325,8 +315,8 @@ class OptimalDriver:
 
     def _gather_kernel_state(self) -> tuple:
         """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
-        updates in place, then the constants. Gathered once per :meth:`reset` (fetching them every tick costs
-        ~1 µs): none of them is replaced before the next, only changed in place."""
+        updates in place, then the constants. Gathered once per :meth:`reset`: none of them is replaced before
+        the next, only changed in place."""
         cfg, dwa, escape = self.config, self._dwa, self.escape
         return (self.goals, self._maneuvering, self._stalled, self._turn_at_goal, self._recovering, self._last_twist,
                 self._rest_pose, self._rest_waited, dwa.distance_to_goal, dwa.mode, dwa.status, dwa.commands,
@@ -368,7 +358,6 @@ class OptimalDriver:
         poses, velocities, time = observation.poses, observation.velocities, observation.time
         replanned = np.zeros(n, _BOOL)
         maneuvering = self._maneuvering
-        # (Plain Python flags here and below: numpy's .any() costs ~0.6 µs a call.)
         any_maneuvering = False
         paths = []
         fresh = []  # wheelchairs with a fresh plan, neither maneuvering nor escaping: anticipation's candidates
@@ -423,7 +412,7 @@ class OptimalDriver:
         for b, reference in enumerate(self._reference):
             path_distance[b] = point_to_path_distance(poses[b, 0], poses[b, 1],
                                                       reference if reference is not None else paths[b])
-        return DriverDecision.of(twist, status, arrived, escaping, replanned, path_distance)
+        return DriverDecision(twist, status, arrived, escaping, replanned, path_distance)
 
     def _anticipate(self, b: int, pose: np.ndarray, path: np.ndarray) -> bool:
         """Start a maneuver for wheelchair ``b`` through the first conflict of its fresh plan ``path`` within

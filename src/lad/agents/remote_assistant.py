@@ -188,8 +188,8 @@ class RemoteAssistant:
         lead = self.config.anticipation * self.config.latency
         if not lead:
             return robot
-        return RobotObservation.of(robot.time, predict_poses(robot.poses, robot.velocities, lead), robot.velocities,
-                                   robot.scans, robot.contact)
+        return RobotObservation(robot.time, predict_poses(robot.poses, robot.velocities, lead), robot.velocities,
+                                robot.scans, robot.contact)
 
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""

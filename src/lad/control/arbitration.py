@@ -75,7 +75,7 @@ class ArbitrationConfig:
         object.__setattr__(self, "blend_alpha", float(alpha))
 
 
-# -- kernels (one pass over the batch; numpy would spend ~10 µs in call overhead for B = 1) ------------------
+# -- kernels (one pass over the batch; numpy's call overhead would outweigh the work for B = 1) ---------------
 
 _ASK, _TAKEOVER = 0, 1
 
@@ -115,7 +115,7 @@ def _blend(driver, assistant, alpha, out, steering) -> bool:
 # -- public functions --------------------------------------------------------------------------------------
 
 # dtype objects and enum members looked up once: numpy converts a type to a dtype on every call, and an enum
-# member costs ~70 ns as a class attribute (arbitration runs every tick).
+# member is a class attribute lookup (arbitration runs every tick).
 _FLOAT64, _INT8, _BOOL = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.bool_)
 _BLEND_MODE, _ASK_MODE = ArbitrationMode.BLEND, ArbitrationMode.ASK_FOR_HELP
 

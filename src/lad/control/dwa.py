@@ -121,8 +121,8 @@ class DWAConfig:
 
     Each weight multiplies the critic of the same name in :mod:`lad.control.critics`; 0 switches it off. The
     defaults were tuned on ARTA (1.10 x 0.68 m, base_link at the rear axle) in the built-in courses: 5 x 11
-    samples and 0.15 s steps cost ~35-40 us per wheelchair there (7 x 13 and 0.1 s cost twice as much and
-    drive no better); the forward-point critics are off (they cut corners, see the module docstring).
+    samples and 0.15 s steps (7 x 13 and 0.1 s cost twice as much and drive no better); the forward-point
+    critics are off (they cut corners, see the module docstring).
     """
 
     control_period: float = 0.1  # [s] between two compute() calls: the dynamic window's time span
@@ -329,7 +329,7 @@ class DWAController:
                         self.circles, self._limits, self._params, self._critics, result.commands, result.status,
                         result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
                         result.admissible, result.mode)
-        if bad >= 0:  # (tested here: a call that returns at once still costs ~0.1 µs a tick)
+        if bad >= 0:
             _check_finite(poses, velocities, goals, bad)
         return result
 

@@ -83,7 +83,7 @@ def _interp_xy(along, path, s, hint):
             return path[k - 1, 0], path[k - 1, 1], hint
         return s, s, hint  # nan
     j = _segment_at(along, s, hint)
-    # (Each value read once into a local: numba indexes again inside every branch, ~20 ns a time.)
+    # (Each value read once into a local: numba indexes again inside every branch.)
     lo, hi = along[j], along[j + 1]
     ax, ay, bx, by = path[j, 0], path[j, 1], path[j + 1, 0], path[j + 1, 1]
     if lo == s:

@@ -149,7 +149,6 @@ _FLOAT64 = np.dtype(np.float64)  # a dtype object: numpy converts a type to one 
 def _xy(pose) -> np.ndarray:
     """The position ``(2,)`` [m] of a pose ``(3,)`` or point ``(2,)`` (a copy), checked finite."""
     a = pose.as_array() if isinstance(pose, Pose2D) else np.asarray(pose, dtype=_FLOAT64).ravel()
-    # (Python floats: np.isfinite(a[:2]).all() costs 1 µs, and this runs a few times a replan.)
     if a.shape[0] not in (2, 3) or not (math.isfinite(a[0]) and math.isfinite(a[1])):
         raise ConfigError("Planner", "pose", a.tolist(), "a finite pose [x, y, yaw] (or point [x, y]) in metres")
     return a[:2].copy()
@@ -358,8 +357,7 @@ class Replanner:
             return True
         if goal is None:
             return False
-        # Plain float comparisons: this runs every tick for every wheelchair (np.allclose costs ~70 µs, and
-        # numpy scalars twice what Python floats do).
+        # Plain float comparisons: this runs every tick for every wheelchair.
         x, y = self.goal.tolist()
         return abs(float(goal[0]) - x) > 1e-9 or abs(float(goal[1]) - y) > 1e-9
 
@@ -368,7 +366,7 @@ class Replanner:
         if not self.due(time, goal):
             return self.path  # type: ignore[return-value]
         goal_xy = _xy(goal)
-        # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats (np.allclose costs ~25 µs).
+        # np.allclose(goal_xy, self.goal, atol=1e-9) in plain floats.
         same_goal = False
         if self.goal is not None:
             (x, y), (old_x, old_y) = goal_xy.tolist(), self.goal.tolist()

@@ -60,10 +60,8 @@ from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
 from lad.core.kinematics import N_LIMITS, limit_command
 
-# dtype objects, not the scalar types: numpy converts a type to a dtype on every call (~50 ns).
+# dtype objects, not the scalar types: numpy converts a type to a dtype on every call.
 _FLOAT64, _INT8, _INT64 = np.dtype(np.float64), np.dtype(np.int8), np.dtype(np.int64)
-# The tick's named tuples made without their generated __new__ (a Python function around this one call).
-_new_tuple = tuple.__new__
 
 __all__ = ["SafetyAction", "SafetyConfig", "SafetyDebrief", "SafetyFilter", "SafetyMemory", "SafetyMode"]
 
@@ -336,46 +334,24 @@ class SafetyFilter:
             elif memory.points.shape[0] != n:
                 raise InputError("SafetyFilter.filter", "memory", memory.points.shape[0],
                                  f"the memory of a batch of {n} (debrief.memory of the previous call)")
-            return self.filter_prepared(commands, scans, velocities, poses, memory)
+            points, live_from, counts, old_poses = memory
+            poses = poses.copy()  # (the new memory keeps it; the caller may change its own array)
+            params, blind, windows = self._params_memory, self.blind, self.windows
+            new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
+        else:
+            # No memory: the kernel's memory arrays are empty and its blind zone masks nothing.
+            points, live_from = np.empty((n, 0, 2)), np.zeros(n, _INT64)
+            counts, old_poses = live_from, velocities
+            poses, new_points, new_live, new_counts = velocities, points, live_from, live_from
+            params, blind, windows = self._params, self._no_blind, self._no_windows
         out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
         action = np.empty(n, _INT8)
-        none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
-        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
-                            self._params, none, counts, counts, velocities, velocities, self._no_blind.mask,
-                            self._no_blind.viewer, self._no_blind.mounts, self._no_windows, none, counts, counts, out,
-                            scale, nearest, free, action):
-            _raise_non_finite(commands, velocities, None)
-        return out, _new_tuple(SafetyDebrief, (scale, nearest, free, action, None))
-
-    def filter_prepared(self, commands: np.ndarray, scans: np.ndarray, velocities: np.ndarray,
-                        odom_poses: np.ndarray, memory: SafetyMemory) -> tuple[np.ndarray, SafetyDebrief]:
-        """:meth:`filter` with ``odom_poses`` and a ``memory``, for arrays already as :meth:`filter` makes them:
-        a loop's own, whose shapes it checks once (``TriadSession`` does), not every tick (~1 µs).
-
-        Only their shapes (a few tuple comparisons: the kernel must not read out of bounds) and finiteness are
-        checked here: ``commands``, ``velocities`` float64 C-contiguous ``(B, 2)``, ``scans`` ``(B, C)`` with C
-        the filter's channels, ``odom_poses`` ``(B, 3)`` (copied into the new memory), ``memory`` a memory of B
-        wheelchairs, and the filter built with its scanners.
-        """
-        n = commands.shape[0]
-        if (commands.shape != (n, 2) or velocities.shape != (n, 2) or scans.shape != (n, self.trig.shape[1])
-                or odom_poses.shape != (n, 3) or memory.points.shape[0] != n):
-            raise InputError("SafetyFilter.filter_prepared", "shapes",
-                             [a.shape for a in (commands, scans, velocities, odom_poses, memory.points)],
-                             f"commands and velocities ({n}, 2), scans ({n}, {self.trig.shape[1]}), odom_poses "
-                             f"({n}, 3) and a memory of {n} wheelchairs")
-        blind = self.blind
-        poses = odom_poses.copy()  # (the new memory keeps it; the caller may change its own array)
-        out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
-        action = np.empty(n, _INT8)
-        new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
-        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges,
-                            self._params_memory, memory.points, memory.live_from, memory.counts, memory.poses, poses,
-                            blind.mask, blind.viewer, blind.mounts, self.windows, new_points, new_live, new_counts, out,
-                            scale, nearest, free, action):
+        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges, params,
+                            points, live_from, counts, old_poses, poses, blind.mask, blind.viewer, blind.mounts,
+                            windows, new_points, new_live, new_counts, out, scale, nearest, free, action):
             _raise_non_finite(commands, velocities, odom_poses)
-        new_memory = _new_tuple(SafetyMemory, (new_points, new_live, new_counts, poses))
-        return out, _new_tuple(SafetyDebrief, (scale, nearest, free, action, new_memory))
+        new_memory = None if odom_poses is None else SafetyMemory(new_points, new_live, new_counts, poses)
+        return out, SafetyDebrief(scale, nearest, free, action, new_memory)
 
 
 def _raise_non_finite(commands: np.ndarray, velocities: np.ndarray, odom_poses: np.ndarray | None) -> None:

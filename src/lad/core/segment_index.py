@@ -34,7 +34,7 @@ class SegmentIndex(NamedTuple):
     """Segments ``(N, 4)`` and the grid of cells listing them: a record numba kernels take as one argument.
 
     Only arrays, so a kernel called from Python can take the five of them (``*index``) and rebuild the record
-    inside (``SegmentIndex(*arrays)``): numba types a tuple argument in Python at every call, several µs.
+    inside (``SegmentIndex(*arrays)``): numba types a tuple argument in Python at every call, arrays quickly.
     """
 
     segments: np.ndarray  # (N, 4) float64 [x0, y0, x1, y1] [m], C-contiguous

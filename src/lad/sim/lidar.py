@@ -110,11 +110,10 @@ def _channels_of(points, n_channels):
 
 @nb.njit(cache=True)
 def all_finite(a) -> bool:
-    """Whether every value of array ``a`` is finite (``np.isfinite(a).all()`` without the temporary: ~0.3 µs
-    instead of ~1-2 on a small array)."""
+    """Whether every value of array ``a`` is finite (``np.isfinite(a).all()`` without the temporary)."""
     flat = a.ravel()
     finite = True
-    for i in range(flat.shape[0]):  # no early exit: the loop vectorises (~0.1 ns a value)
+    for i in range(flat.shape[0]):  # no early exit: the loop vectorises
         finite &= abs(flat[i]) < np.inf
     return finite
 

@@ -1,10 +1,10 @@
 """Gaussian range noise drawn inside the lidar kernel: a standard normal for every (key, beam) pair.
 
-numpy's ``Generator.standard_normal`` costs about 10 ns a sample here, so the 1,503 beams of ARTA's three
-scanners spent about 15 µs a tick on noise, drawn for every beam whether it returned or not. Instead, each call
+Drawn with numpy's ``Generator.standard_normal``, the noise of the 1,503 beams of ARTA's three scanners would
+be drawn for every beam whether it returned or not. Instead, each call
 takes one 64-bit key per wheelchair from the run's Generator (``rng.bit_generator.random_raw(B)``), and the
 noise of beam column ``u`` is :func:`gaussian` ``(key, u)``: a pure function of the pair, computed in the cast's
-loop only for the beams that return (about 4 µs a tick for ARTA). So the noise stays seeded by the run, and a
+loop only for the beams that return. So the noise stays seeded by the run, and a
 beam's noise does not depend on the scene (which beams return) or on the other beams.
 
 How a sample is made:

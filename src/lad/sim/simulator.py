@@ -114,7 +114,7 @@ def _tick(state: SimState, twist: np.ndarray, walls: SegmentIndex, spec: Wheelch
                                            *walls, config.dt, config.n_substeps, CONTACT_TOLERANCE, poses,
                                            velocities, contact):
         raise InputError("simulate_tick", "twist", twist.tolist(), f"finite commands of shape ({n}, 2) [m/s, rad/s]")
-    new_state = _state(state.time + config.dt, poses, velocities, contact)
+    new_state = SimState(state.time + config.dt, poses, velocities, contact)
     # observe(new_state, ...) for the tick's own arrays and C-contiguous float64 segments
     scan = rig.scan_validated(walls, poses, rng if config.scan_noise else None)
     return new_state, _readings(new_state, scan, config, rng)
@@ -145,15 +145,6 @@ def _step_parallel(poses, velocities, twist, footprint, limits, segments, frame,
     return True
 
 
-# The tick's SimState and SimObservation are made without the frozen dataclasses' __init__, which sets each
-# field through object.__setattr__ (~0.6 µs each, of a ~25 µs tick); the values are the ones __init__ would set.
-
-def _state(time: float, poses: np.ndarray, velocities: np.ndarray, contact: np.ndarray) -> SimState:
-    state = object.__new__(SimState)
-    state.__dict__.update(time=time, poses=poses, velocities=velocities, contact=contact)
-    return state
-
-
 def observe(state: SimState, *, segments: np.ndarray, rig: LidarRig, config: SimConfig,
             rng: np.random.Generator | None) -> SimObservation:
     """The sensor readings for ``state``: merged scan, odometry and bumper."""
@@ -166,9 +157,7 @@ def _readings(state: SimState, scan: np.ndarray, config: SimConfig,
     if rng is not None and (config.odometry_linear_noise_std > 0 or config.odometry_angular_noise_std > 0):
         odom = odometry(state.velocities, rng, linear_noise_std=config.odometry_linear_noise_std,
                         angular_noise_std=config.odometry_angular_noise_std)
-    observation = object.__new__(SimObservation)  # (see _state)
-    observation.__dict__.update(time=state.time, scan=scan, odometry=odom, contact=state.contact, poses=state.poses)
-    return observation
+    return SimObservation(state.time, scan, odom, state.contact, state.poses)
 
 
 class Simulator:

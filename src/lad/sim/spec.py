@@ -94,8 +94,7 @@ def _number(source: str, name: str, value, *, low: float, high: float, low_open:
 @nb.njit(cache=True)
 def _joystick_to_twist(cmd, deadzone, exponent, limits, out) -> bool:
     """Kernel of :meth:`WheelchairSpec.joystick_to_twist`: ``(B, 2)`` deflections to twists into ``out``
-    ``(B, 2)``; False at a non-finite input (numpy would cost ~12 µs per call; the whole simulator tick has
-    ~50 µs)."""
+    ``(B, 2)``; False at a non-finite input (one pass instead of a dozen numpy calls)."""
     for b in range(cmd.shape[0]):
         for axis in range(2):
             c = cmd[b, axis]

@@ -135,15 +135,6 @@ class Tick:
     plans: tuple[tuple[int, int, np.ndarray], ...] = ()
     done: bool = False
 
-    @classmethod
-    def of(cls, index: int, time: float, values: dict[str, np.ndarray], reached: tuple[tuple[int, int], ...],
-           plans: tuple[tuple[int, int, np.ndarray], ...], done: bool) -> Tick:
-        """The same as the constructor, in half the time: a frozen dataclass's ``__init__`` sets each field
-        through ``object.__setattr__``, and a session makes one every tick."""
-        tick = object.__new__(cls)
-        tick.__dict__.update(index=index, time=time, values=values, reached=reached, plans=plans, done=done)
-        return tick
-
 
 @dataclass
 class _Groups:
@@ -312,7 +303,7 @@ class TriadSession:
         cfg, n, obs, spec, driver = triad.config, self.batch_size, self.obs, triad.spec, triad.driver
         active = self.active
         people = _People.of(inputs, n) if inputs else None
-        robot = RobotObservation.of(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
+        robot = RobotObservation(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
         decision = driver.act(robot, active)
         plans = ()
         if np.count_nonzero(decision.replanned):  # (cheaper than .any() on a few elements)
@@ -336,7 +327,7 @@ class TriadSession:
         if people is not None:
             help_on = people.press(help_on)
         # The simulated assistant knows what the optimal driver means, whoever holds the stick.
-        seen = AssistantObservation.of(robot, executed, optimal, help_on)
+        seen = AssistantObservation(robot, executed, optimal, help_on)
         if len(g.assistants) == 1:
             assistant = assistant_command(g.assistants[0][0], seen)
         else:
@@ -358,11 +349,8 @@ class TriadSession:
                 unassisted = unassisted & ~people.assistant
             steering[unassisted] = Steering.DRIVER
         twist = spec.joystick_to_twist(arbitrated)
-        if self._safety_memory is None:
-            command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses)
-        else:  # the first tick's filter checked these arrays' shapes and types, which stay the same all session
-            command, safety_debrief = triad.safety.filter_prepared(twist, obs.scan, obs.odometry, obs.poses,
-                                                                   self._safety_memory)
+        command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses,
+                                                      memory=self._safety_memory)
         self._safety_memory = safety_debrief.memory
         every_lap_on = np.count_nonzero(active) == n
         if not every_lap_on:
@@ -419,7 +407,7 @@ class TriadSession:
         if self._recorder is not None:
             self._recorder.record_values(time, values)
         self.n_ticks += 1
-        tick = Tick.of(self.n_ticks - 1, time, values, reached, plans, self.done)
+        tick = Tick(self.n_ticks - 1, time, values, reached, plans, self.done)
         if self.sink is not None:
             self.sink(tick)
         return tick

@@ -26,7 +26,7 @@ _INT_MIN = -(2**63)  # what numpy's float -> int64 cast gives for nan, inf and o
 
 
 # Kernels of the frame conversions: the arithmetic of the numpy expressions they replace, one point at a time
-# (a plan converts a few points per call, where numpy would spend ~10 µs in call overhead).
+# (a plan converts a few points per call, where numpy's call overhead would outweigh the arithmetic).
 
 @nb.njit(cache=True)
 def map_to_grid_kernel(points, ox, oy, c, s, resolution):

@@ -252,12 +252,12 @@ class AssistCore:
         stale = self.stale(now)
         (stick, pressed), (pose, velocity) = self.joy.value, self.odom.value
         driver = stick[None]  # (1, 2)
-        robot = RobotObservation.of(now, pose[None], velocity[None], merged[None].astype(np.float64),
-                                    np.zeros(1, dtype=bool))
+        robot = RobotObservation(now, pose[None], velocity[None], merged[None].astype(np.float64),
+                                 np.zeros(1, dtype=bool))
         help_on = np.array([pressed])
         assistant, error = driver.copy(), None
         if self.assistant is not None and not stale:
-            seen = AssistantObservation.of(robot, driver, self.intended.value[None], help_on)
+            seen = AssistantObservation(robot, driver, self.intended.value[None], help_on)
             try:
                 assistant = assistant_command(self.assistant, seen)
                 if assistant.shape != (1, 2) or not np.isfinite(assistant).all():

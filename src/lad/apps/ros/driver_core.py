@@ -106,9 +106,9 @@ class DriverCore:
         odometry ``(2,)`` [m/s, rad/s] and the merged scan ``(720,)`` [m]."""
         if self.done:
             return DriverOutput(np.zeros(2), np.zeros(2), False, 0, None)
-        robot = RobotObservation.of(float(time), np.asarray(pose, dtype=np.float64).reshape(1, 3),
-                                    np.asarray(velocity, dtype=np.float64).reshape(1, 2),
-                                    np.asarray(scan, dtype=np.float64).reshape(1, -1), np.zeros(1, dtype=bool))
+        robot = RobotObservation(float(time), np.asarray(pose, dtype=np.float64).reshape(1, 3),
+                                 np.asarray(velocity, dtype=np.float64).reshape(1, 2),
+                                 np.asarray(scan, dtype=np.float64).reshape(1, -1), np.zeros(1, dtype=bool))
         decision = self.driver.act(robot)
         intended = self.spec.twist_to_joystick(decision.twist)  # (1, 2)
         executed = intended

@@ -63,7 +63,7 @@ class ScanSet:
         for parent, child, x, y, yaw in transforms:
             if child != BASE_FRAME:
                 self.transforms[child] = (parent, float(x), float(y), float(yaw))
-        self._scanners = {}  # resolved again with the new transforms (a few microseconds, once)
+        self._scanners = {}  # resolved again with the new transforms
 
     def add(self, topic: str, scan: LaserScanValues, now: float) -> np.ndarray | None:
         """One scan of ``topic`` arriving at ``now`` [s]; the merged scan ``(720,)`` [m] when the set is

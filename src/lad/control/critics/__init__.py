@@ -27,7 +27,7 @@ Adding a critic is one file::
 
 plus its weight in the controller's config: ``DWAConfig(critics={"fast_turns": 2.0})``. The nine built-in
 critics, :data:`BUILT_IN`, are compiled into the kernel; critics registered beyond them are called through a
-function pointer (a few nanoseconds a call).
+function pointer.
 """
 
 from __future__ import annotations
