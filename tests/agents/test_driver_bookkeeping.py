@@ -1,5 +1,5 @@
 """The optimal driver's bookkeeping: the one-call kernel equals its two steps; the escape's back-up check, made
-only where an escape may start or runs, decides as checking every wheelchair did; the fast DriverDecision."""
+only where an escape may start or runs, decides as checking every wheelchair did."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import (
     _ARRIVED,
     _ESCAPING,
+    DriverKernelParams,
+    DriverKernelState,
     OptimalDriver,
     _bookkeeping,
     _compose,
@@ -66,10 +68,10 @@ def _names(kernel) -> list[str]:
 
 
 def _random_state(driver, rng) -> dict:
-    """Every argument of :func:`_bookkeeping`, by name: a random tick of B wheelchairs near the course's walls
-    (so that some cannot back up), some escaping, stalled, in contact, maneuvering or inactive."""
-    names = _names(_bookkeeping)
-    state = dict(zip(names[8:], driver._gather_kernel_state(), strict=True))
+    """Every argument of :func:`_bookkeeping` and every field of its records, by name: a random tick of B
+    wheelchairs near the course's walls (so that some cannot back up), some escaping, stalled, in contact,
+    maneuvering or inactive."""
+    state = driver._gather_kernel_state()._asdict() | driver.kernel_params._asdict()
     state = {k: v.copy() if isinstance(v, np.ndarray) and k not in ("field", "circles") else v
              for k, v in state.items()}
     grid = driver.course.grid
@@ -100,8 +102,19 @@ def _copy(state: dict) -> dict:
 
 
 def _call(kernel, state: dict, renamed: dict | None = None):
+    """``kernel`` called with the arguments of ``state`` by name; its ``state`` and ``params`` (``s`` and ``p``
+    of an inlined step) as the records made of ``state``'s arrays, plain tuples to a kernel called from Python."""
     renamed = renamed or {}
-    return kernel(*(state[renamed.get(name, name)] for name in _names(kernel)))
+    records = {"state": DriverKernelState, "s": DriverKernelState, "params": DriverKernelParams,
+               "p": DriverKernelParams}
+
+    def argument(name):
+        if name in records:
+            record = records[name](**{field: state[field] for field in records[name]._fields})
+            return tuple(record) if name in ("state", "params") else record
+        return state[renamed.get(name, name)]
+
+    return kernel(*(argument(name) for name in _names(kernel)))
 
 
 def _assert_same(a: dict, b: dict) -> None:
@@ -124,7 +137,7 @@ def test_the_random_ticks_meet_walls_behind_and_escapes(driver):
     blocked = started = 0
     for seed in range(20):
         state = _random_state(driver, np.random.default_rng(seed))
-        model = driver._obstacle_model
+        model = driver.controller.obstacle_model
         clear = back_up_clear(state["poses"], 0.05, model[4], model[5], *model[:4])
         running = state["escape_active"].copy()
         _call(_compose, state)
@@ -147,7 +160,7 @@ def test_one_call_does_both_steps_unless_a_maneuver_is_to_be_planned(driver):
         state["goals"][at_goal] = state["poses"][at_goal] + [0.0, 0.0, 2.0]
         stepwise = _copy(state)
         both = _call(_bookkeeping, state)
-        fired = _call(_find_stalls, stepwise, {"escaping": "escape_active"})
+        fired = _call(_find_stalls, stepwise)
         assert both is not fired
         if not fired:
             _call(_compose, stepwise)
@@ -189,7 +202,7 @@ def test_a_turn_no_way_round_is_clear_for_is_a_stall_away_from_the_goal(driver):
     for mode in (MODE_TURN_TO_PATH, MODE_TURN_BLOCKED):
         trial = _copy(state)
         trial["dwa_mode"][:] = mode
-        _call(_find_stalls, trial, {"escaping": "escape_active"})
+        _call(_find_stalls, trial)
         outcome[mode] = trial["stalled"].copy(), trial["turn_at_goal"].copy()
     assert not outcome[MODE_TURN_TO_PATH][0].any()
     stalled, turn_at_goal = outcome[MODE_TURN_BLOCKED]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -104,23 +105,72 @@ _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), in
 _BOOL, _INT8 = np.dtype(np.bool_), np.dtype(np.int8)
 
 
+class DriverKernelState(NamedTuple):
+    """The per-wheelchair arrays ``(B, ...)`` the driver's bookkeeping kernels read and change in place.
+
+    Gathered once per :meth:`OptimalDriver.reset`: none of them is replaced before the next, only changed in
+    place (the driver's own, the DWA result's, the progress and blocked checkers' and the escape's).
+    """
+
+    goals: np.ndarray  # (B, 3) [m, m, rad]
+    maneuvering: np.ndarray  # (B,) bool: a maneuver runs this tick
+    stalled: np.ndarray  # (B,) bool: out, a stall to recover from
+    turn_at_goal: np.ndarray  # (B,) bool: out, at the goal's position and unable to turn there the short way
+    recovering: np.ndarray  # (B,) bool: the maneuver running is a stall's recovery
+    last_twist: np.ndarray  # (B, 2) [m/s, rad/s] last tick's command
+    rest_pose: np.ndarray  # (B, 3) where the wheelchair has stood still since (the idle check)
+    rest_waited: np.ndarray  # (B,) [s] how long it has stood there with the DWA OK
+    distance_to_goal: np.ndarray  # (B,) [m] the DWA's
+    dwa_mode: np.ndarray  # (B,) int8 the DWA's mode
+    dwa_status: np.ndarray  # (B,) int8 the DWA's ControlStatus
+    dwa_commands: np.ndarray  # (B, 2) [m/s, rad/s] the DWA's commands
+    clearance: np.ndarray  # (B,) [m] the DWA's chosen rollout's clearance
+    best: np.ndarray  # (B,) [m] the progress checker's best distance to the goal
+    best_heading: np.ndarray  # (B,) [rad] and heading error
+    progress_waited: np.ndarray  # (B,) [s]
+    blocked_waited: np.ndarray  # (B,) [s] the blocked checker's
+    escape_active: np.ndarray  # (B,) bool: the escape's state (see lad.control.recovery.escape_step)
+    start_xy: np.ndarray  # (B, 2) [m]
+    elapsed: np.ndarray  # (B,) [s]
+    done: np.ndarray  # (B,) bool
+    timed_out: np.ndarray  # (B,) bool
+    blocked_behind: np.ndarray  # (B,) bool
+
+
+class DriverKernelParams(NamedTuple):
+    """The constants of the driver's bookkeeping kernels."""
+
+    period: float  # [s] the control period
+    progress_params: np.ndarray  # ProgressChecker.as_array()
+    blocked_params: np.ndarray  # BlockedChecker.as_array()
+    goal_tolerances: np.ndarray  # [rotate_to_goal_distance, xy_tolerance, yaw_tolerance, stopped_speed]
+    rest_params: np.ndarray  # [idle_xy [m], idle_yaw [rad], idle_allowance [s]]
+    trigger_clearance: float  # [m] closer than this starts an escape
+    escape_params: np.ndarray  # EscapeConfig.as_array()
+    field: np.ndarray  # the obstacle model: DWAController.obstacle_model
+    frame: np.ndarray
+    grid_params: np.ndarray
+    circles: np.ndarray
+    resolution: float
+    margin: float
+
+
 @nb.njit(cache=True, inline="always")
-def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering, escaping,
-                 progress_params, best, best_heading, progress_waited, blocked_params, blocked_waited, dwa_mode,
-                 dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose, rest_waited, stalled,
-                 turn_at_goal):
-    """Steps 1 of the driver's bookkeeping, per wheelchair: the progress and blocked checkers (state arrays
-    updated in place), ``stalled (B,)`` where either fires for an active wheelchair that is neither maneuvering
-    nor escaping, or where the wheelchair has stayed within ``rest_params[0]`` [m] and ``rest_params[1]``
-    [rad] of ``rest_pose (B, 3)`` for ``rest_params[2]`` [s] (``rest_waited (B,)``, in place) while the DWA
-    reports OK (``dwa_status``); the checkers restart for those and for every wheelchair busy with a
-    recovery. And
-    ``turn_at_goal (B,)``: where the DWA turns to the goal's heading (``goal_tolerances``: within
-    ``rotate_to_goal_distance`` [m] of its position, or within the goal's ``xy_tolerance`` [m] at rest, below
-    the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short
-    way (it follows the path instead, its back to a wall, or turns the long way round): a maneuver to the
-    goal's pose does better. Returns whether any wheelchair is stalled or turning at its goal (cheaper than
-    asking numpy)."""
+def _find_stalls(poses, velocities, active, s, p):
+    """Steps 1 of the driver's bookkeeping, per wheelchair, for the :class:`DriverKernelState` ``s`` and the
+    :class:`DriverKernelParams` ``p``: the progress and blocked checkers (their arrays updated in place),
+    ``s.stalled`` where either fires for an active wheelchair that is neither maneuvering nor escaping, or where
+    the wheelchair has stayed within ``p.rest_params[0]`` [m] and ``p.rest_params[1]`` [rad] of ``s.rest_pose``
+    for ``p.rest_params[2]`` [s] (``s.rest_waited``) while the DWA reports OK; the checkers restart for those
+    and for every wheelchair busy with a recovery. And ``s.turn_at_goal``: where the DWA turns to the goal's
+    heading (``p.goal_tolerances``: within ``rotate_to_goal_distance`` [m] of its position, or within the goal's
+    ``xy_tolerance`` [m] at rest, below the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance``
+    [rad]), the DWA cannot turn the short way (it follows the path instead, its back to a wall, or turns the
+    long way round): a maneuver to the goal's pose does better. Returns whether any wheelchair is stalled or
+    turning at its goal."""
+    goals, rest_pose, rest_waited, dwa_mode = s.goals, s.rest_pose, s.rest_waited, s.dwa_mode
+    maneuvering, escaping = s.maneuvering, s.escape_active
+    goal_tolerances, rest_params = p.goal_tolerances, p.rest_params
     fired = False
     for b in range(poses.shape[0]):
         heading_error = wrap_angle(goals[b, 2] - poses[b, 2])
@@ -128,88 +178,90 @@ def _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period,
         distance = math.hypot(goals[b, 0] - poses[b, 0], goals[b, 1] - poses[b, 1])
         at_goal = distance < goal_tolerances[0] or (distance < goal_tolerances[1]
                                                     and abs(velocities[b, 0]) <= goal_tolerances[3])
-        long_way = dwa_mode[b] != MODE_TURN_TO_GOAL or (dwa_commands[b, 1] * heading_error < 0.0
+        long_way = dwa_mode[b] != MODE_TURN_TO_GOAL or (s.dwa_commands[b, 1] * heading_error < 0.0
                                                        and 0.5 < abs(heading_error) < 2.5)
-        turn_at_goal[b] = (at_goal and abs(heading_error) > goal_tolerances[2] and long_way and active[b]
-                           and not maneuvering[b] and not escaping[b])
-        slow = progress_step(b, distance_to_goal[b], heading_error, True, period, progress_params, best,
-                             best_heading, progress_waited)
-        held = blocked_step(b, last_twist[b, 0], last_twist[b, 1], velocities[b, 0], velocities[b, 1], period,
-                            blocked_params, blocked_waited)
+        s.turn_at_goal[b] = (at_goal and abs(heading_error) > goal_tolerances[2] and long_way and active[b]
+                             and not maneuvering[b] and not escaping[b])
+        slow = progress_step(b, s.distance_to_goal[b], heading_error, True, p.period, p.progress_params, s.best,
+                             s.best_heading, s.progress_waited)
+        held = blocked_step(b, s.last_twist[b, 0], s.last_twist[b, 1], velocities[b, 0], velocities[b, 1], p.period,
+                            p.blocked_params, s.blocked_waited)
         # The DWA itself keeping the chair in place short of the goal (dithering about zero where its turn on
         # the spot and every other rollout are refused beside a wall) is as much a stall as the safety layer
         # holding it, and noticed as soon: long before the progress checker would.
         moved = math.hypot(poses[b, 0] - rest_pose[b, 0], poses[b, 1] - rest_pose[b, 1]) > rest_params[0] or abs(
             wrap_angle(poses[b, 2] - rest_pose[b, 2])) > rest_params[1]
-        if moved or dwa_status[b] != _OK:
+        if moved or s.dwa_status[b] != _OK:
             rest_pose[b, 0], rest_pose[b, 1], rest_pose[b, 2] = poses[b, 0], poses[b, 1], poses[b, 2]
             rest_waited[b] = 0.0
         else:
-            rest_waited[b] += period
+            rest_waited[b] += p.period
         idle = rest_waited[b] >= rest_params[2] - 1e-9
         # Turning on the spot where no way round is clear (away from the goal: there the maneuver to the goal's
         # pose above is the answer) will stall part-way: maneuver now, from here, not after the wasted turn.
         blocked_turn = dwa_mode[b] == MODE_TURN_BLOCKED and not at_goal
-        stalled[b] = (slow or held or idle or blocked_turn) and active[b] and not maneuvering[b] and not escaping[b]
-        if stalled[b] or maneuvering[b] or escaping[b]:
-            best[b], best_heading[b], progress_waited[b], blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
+        s.stalled[b] = (slow or held or idle or blocked_turn) and active[b] and not maneuvering[b] and not escaping[b]
+        if s.stalled[b] or maneuvering[b] or escaping[b]:
+            s.best[b], s.best_heading[b], s.progress_waited[b], s.blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
             rest_waited[b] = 0.0
-        fired = fired or stalled[b] or turn_at_goal[b]
+        fired = fired or s.stalled[b] or s.turn_at_goal[b]
     return fired
 
 
 @nb.njit(cache=True, inline="always")
-def _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
-             trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
-             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping):
+def _compose_steps(active, contact, poses, s, p, twist, status, arrived, escaping):
     """Step 2, per wheelchair: start an escape where one is needed (a stall with no maneuver, contact, no valid
     control, too close) and the way back is clear (the footprint backed up 5 cm keeps the DWA's margin, see
     :meth:`DWAController.can_back_up`); run the escapes (stopping where the way back is no longer clear); the
     command ``twist`` (the escape's back-up, or the DWA's; zero once the lap is over; copied to
-    ``last_twist`` for the next tick's blocked checker), the status, arrival and whether a recovery is
+    ``s.last_twist`` for the next tick's blocked checker), the status, arrival and whether a recovery is
     running. Maneuvers' commands are filled in afterwards."""
+    maneuvering, escape_active, dwa_status, dwa_commands = s.maneuvering, s.escape_active, s.dwa_status, s.dwa_commands
     for b in range(poses.shape[0]):
-        trigger = stalled[b] or needs_escape_one(contact[b], dwa_status[b], clearance[b], trigger_clearance)
+        trigger = s.stalled[b] or needs_escape_one(contact[b], dwa_status[b], s.clearance[b], p.trigger_clearance)
         # The way back matters only to an escape that may start or is running: most ticks skip the check.
         clear_behind = True
         if escape_active[b] or (active[b] and not maneuvering[b] and trigger):
-            clear_behind = back_up_clear(poses[b:b + 1], 0.05, resolution, margin, field, frame, grid_params,
-                                         circles)[0]
+            clear_behind = back_up_clear(poses[b:b + 1], 0.05, p.resolution, p.margin, p.field, p.frame,
+                                         p.grid_params, p.circles)[0]
         start = active[b] and not maneuvering[b] and clear_behind and trigger
-        v = escape_step(b, start, not clear_behind, poses[b, 0], poses[b, 1], escape_active, start_xy, elapsed,
-                        done, timed_out, blocked_behind, escape_params)
+        v = escape_step(b, start, not clear_behind, poses[b, 0], poses[b, 1], escape_active, s.start_xy, s.elapsed,
+                        s.done, s.timed_out, s.blocked_behind, p.escape_params)
         if not active[b]:
             twist[b, 0], twist[b, 1] = 0.0, 0.0
         elif escape_active[b]:
             twist[b, 0], twist[b, 1] = v, 0.0
         else:
             twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
-        last_twist[b, 0], last_twist[b, 1] = twist[b, 0], twist[b, 1]
+        s.last_twist[b, 0], s.last_twist[b, 1] = twist[b, 0], twist[b, 1]
         busy = escape_active[b] or maneuvering[b]
-        escaping[b] = escape_active[b] or (maneuvering[b] and recovering[b])
+        escaping[b] = escape_active[b] or (maneuvering[b] and s.recovering[b])
         status[b] = _ESCAPING if busy else dwa_status[b]
         arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
 
 
+# The kernels called from Python take the two records as plain tuples (``tuple(record)``) and name them again
+# inside: numba types a NamedTuple argument in Python at every call, a plain tuple as fast as arrays.
+
 @nb.njit(cache=True)
-def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, goals, maneuvering, stalled,
-                 turn_at_goal, recovering, last_twist, rest_pose, rest_waited, distance_to_goal, dwa_mode, dwa_status,
-                 dwa_commands, clearance, best, best_heading, progress_waited, blocked_waited, escape_active,
-                 start_xy, elapsed, done, timed_out, blocked_behind, period, progress_params, blocked_params,
-                 goal_tolerances, rest_params, trigger_clearance, escape_params, field, frame, grid_params, circles,
-                 resolution, margin) -> bool:
-    """Steps 1 and 2 in one call (both inlined here), unless
-    step 1 finds a wheelchair stalled or turning at its goal: then it returns False with step 2 not run, for
-    the caller to plan the maneuvers and run :func:`_compose` itself. True when both ran. The arguments: the
-    tick's observation and outputs, then :meth:`OptimalDriver._gather_kernel_state`'s."""
-    if _find_stalls(distance_to_goal, goals, poses, last_twist, velocities, period, active, maneuvering,
-                    escape_active, progress_params, best, best_heading, progress_waited, blocked_params,
-                    blocked_waited, dwa_mode, dwa_status, dwa_commands, goal_tolerances, rest_params, rest_pose,
-                    rest_waited, stalled, turn_at_goal):
+def _compose(active, contact, poses, state, params, twist, status, arrived, escaping) -> None:
+    """Step 2 alone (:func:`_compose_steps`), for ``state`` and ``params`` as plain tuples of a
+    :class:`DriverKernelState` and a :class:`DriverKernelParams`; the tick's outputs ``twist (B, 2)``,
+    ``status (B,)`` int8, ``arrived``, ``escaping (B,)`` bool are written in place."""
+    _compose_steps(active, contact, poses, DriverKernelState(*state), DriverKernelParams(*params), twist, status,
+                   arrived, escaping)
+
+
+@nb.njit(cache=True)
+def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, state, params) -> bool:
+    """Steps 1 and 2 in one call (both inlined here), unless step 1 finds a wheelchair stalled or turning at its
+    goal: then it returns False with step 2 not run, for the caller to plan the maneuvers and run
+    :func:`_compose` itself. True when both ran. The arguments: the tick's observation and outputs, then
+    ``state`` and ``params`` as in :func:`_compose`."""
+    s, p = DriverKernelState(*state), DriverKernelParams(*params)
+    if _find_stalls(poses, velocities, active, s, p):
         return False
-    _compose(active, maneuvering, recovering, stalled, contact, dwa_status, clearance, dwa_commands, poses,
-             trigger_clearance, escape_params, escape_active, start_xy, elapsed, done, timed_out, blocked_behind,
-             field, frame, grid_params, circles, resolution, margin, twist, last_twist, status, arrived, escaping)
+    _compose_steps(active, contact, poses, s, p, twist, status, arrived, escaping)
     return True
 
 
@@ -260,14 +312,14 @@ class OptimalDriver:
         self.progress = ProgressChecker(0, cfg.progress)
         self.blocked = BlockedChecker(0, cfg.blocked)
         self._last_twist = np.zeros((0, 2))
-        self._progress_params = self.progress.as_array()
-        self._blocked_params = self.blocked.as_array()
-        self._escape_params = cfg.escape.as_array()
-        self._obstacle_model = self.controller.obstacle_model
-        self._goal_tolerances = np.array([cfg.dwa.rotate_to_goal_distance, cfg.goal_xy_tolerance,
-                                          cfg.goal_yaw_tolerance, self.goal_checker.stopped_speed])
         self._turned_at_goal = np.zeros(0, dtype=bool)  # per wheelchair: a maneuver to this leg's goal was tried
-        self._rest_params = np.array([cfg.idle_xy, cfg.idle_yaw, cfg.idle_allowance])
+        self.kernel_params = DriverKernelParams(
+            cfg.dwa.control_period, self.progress.as_array(), self.blocked.as_array(),
+            np.array([cfg.dwa.rotate_to_goal_distance, cfg.goal_xy_tolerance, cfg.goal_yaw_tolerance,
+                      self.goal_checker.stopped_speed]),
+            np.array([cfg.idle_xy, cfg.idle_yaw, cfg.idle_allowance]), cfg.escape.trigger_clearance,
+            cfg.escape.as_array(), *self.controller.obstacle_model)
+        self._kernel_params = tuple(self.kernel_params)  # (see _compose)
         self._rest_pose = np.zeros((0, 3))  # per wheelchair: where it has stood still since (the idle check)
         self._rest_waited = np.zeros(0)  # [s] per wheelchair: how long it has stood there with the DWA OK
 
@@ -311,20 +363,20 @@ class OptimalDriver:
         self._rest_waited = np.zeros(len(self.goals))
         self.maneuvers_started = 0
         self.maneuvers_anticipated = 0
-        self._kernel_state = self._gather_kernel_state()
+        self._kernel_state = tuple(self._gather_kernel_state())  # (see _compose)
 
-    def _gather_kernel_state(self) -> tuple:
-        """What :func:`_bookkeeping` takes after the tick's observation and outputs: the arrays it reads and
-        updates in place, then the constants. Gathered once per :meth:`reset`: none of them is replaced before
-        the next, only changed in place."""
-        cfg, dwa, escape = self.config, self._dwa, self.escape
-        return (self.goals, self._maneuvering, self._stalled, self._turn_at_goal, self._recovering, self._last_twist,
-                self._rest_pose, self._rest_waited, dwa.distance_to_goal, dwa.mode, dwa.status, dwa.commands,
-                dwa.clearance, self.progress.best, self.progress.best_heading, self.progress.waited,
-                self.blocked.waited, escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
-                escape.blocked_behind, cfg.dwa.control_period, self._progress_params, self._blocked_params,
-                self._goal_tolerances, self._rest_params, cfg.escape.trigger_clearance, self._escape_params,
-                *self._obstacle_model)
+    def _gather_kernel_state(self) -> DriverKernelState:
+        """The :class:`DriverKernelState` of the batch: the arrays as they are after :meth:`reset`."""
+        dwa, escape = self._dwa, self.escape
+        return DriverKernelState(
+            goals=self.goals, maneuvering=self._maneuvering, stalled=self._stalled, turn_at_goal=self._turn_at_goal,
+            recovering=self._recovering, last_twist=self._last_twist, rest_pose=self._rest_pose,
+            rest_waited=self._rest_waited, distance_to_goal=dwa.distance_to_goal, dwa_mode=dwa.mode,
+            dwa_status=dwa.status, dwa_commands=dwa.commands, clearance=dwa.clearance, best=self.progress.best,
+            best_heading=self.progress.best_heading, progress_waited=self.progress.waited,
+            blocked_waited=self.blocked.waited, escape_active=escape.active, start_xy=escape.start_xy,
+            elapsed=escape.elapsed, done=escape.done, timed_out=escape.timed_out,
+            blocked_behind=escape.blocked_behind)
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
@@ -373,10 +425,9 @@ class OptimalDriver:
                     fresh.append(b)
             paths.append(replanner.path if replanner.path is not None else goals[b:b + 1, :2])
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
-        result = self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
+        self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
         started = self.maneuvers_started
-        escape = self.escape
         if cfg.anticipate and cfg.maneuvers:
             for b in fresh:
                 maneuvering[b] = self._anticipate(b, poses[b], paths[b])
@@ -388,7 +439,7 @@ class OptimalDriver:
         status = np.empty(n, _INT8)
         arrived, escaping = np.empty(n, _BOOL), np.empty(n, _BOOL)
         if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
-                            *self._kernel_state):
+                            self._kernel_state, self._kernel_params):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])
@@ -398,10 +449,8 @@ class OptimalDriver:
                     stalled[b] = False
                 else:
                     self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-            _compose(active, maneuvering, self._recovering, stalled, observation.contact, result.status,
-                     result.clearance, result.commands, poses, cfg.escape.trigger_clearance, self._escape_params,
-                     escape.active, escape.start_xy, escape.elapsed, escape.done, escape.timed_out,
-                     escape.blocked_behind, *self._obstacle_model, twist, self._last_twist, status, arrived, escaping)
+            _compose(active, observation.contact, poses, self._kernel_state, self._kernel_params, twist, status,
+                     arrived, escaping)
         if any_maneuvering or self.maneuvers_started > started:  # a maneuver is running (each start counts)
             for b in np.flatnonzero(maneuvering):
                 twist[b] = self._drive_maneuver(b, poses[b], velocities[b])

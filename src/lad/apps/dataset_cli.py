@@ -50,6 +50,7 @@ def find_bags(paths: list[Path]) -> list[Path]:
 
 @app.command("build")
 def build(
+    *,
     bags: list[Path] = typer.Argument(..., help="Bags, or directories searched for bags (e.g. a `lad record` run)."),
     out: Path = typer.Option(..., help="The dataset directory to write."),
     topic_map: Path = typer.Option(None, help="YAML topic map for bags with other topic names or types."),

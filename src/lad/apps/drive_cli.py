@@ -33,6 +33,7 @@ def resolve_assistant(name: str, course, spec):
 
 
 def drive(
+    *,
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The course's track number."),
     driver: str = typer.Option("driver-3", help="'optimal', a disability (lad disability list) or a disability file "

@@ -37,6 +37,7 @@ def _score_table(summary: dict, title: str) -> Table:
 
 
 def train(
+    *,
     dataset: Path = typer.Argument(None, help="A LAD dataset directory (lad dataset build)."),
     out: Path = typer.Option(None, help="The run directory to write (config, losses, checkpoint, model)."),
     model: str = typer.Option("glad", help="glad, or a baseline (lad train --list shows them)."),

@@ -14,6 +14,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def record(
+    *,
     out: Path = typer.Option(Path("out/record"), help="Directory for the bags and manifest.json."),
     courses: str = typer.Option("train-corridor,train-office,train-apartment,validation,test",
                                 help="Comma-separated courses (lad world list) or course YAML files."),

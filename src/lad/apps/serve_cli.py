@@ -9,6 +9,7 @@ import typer
 
 
 def serve(
+    *,
     course: str = typer.Option("test", help="A built-in course (lad world list) or a course YAML file."),
     track: int = typer.Option(1, help="The track the drive starts on; then random goals (free driving)."),
     host: str = typer.Option("127.0.0.1", help="Address to listen on (127.0.0.1: this machine only; 0.0.0.0: every "

@@ -75,7 +75,7 @@ def stimuli(course: str = _COURSE, start: int = _START, goals: str = _GOALS, dri
 
 
 @app.command()
-def simulate(out: Path = typer.Option(Path("out/study"), "--out", help="Directory for the CSVs, table and PNG."),
+def simulate(*, out: Path = typer.Option(Path("out/study"), "--out", help="Directory for the CSVs, table and PNG."),
              participants: int = typer.Option(12, "--participants", min=1, help="Simulated participants (12 in "
                                                                                 "the thesis)."),
              course: str = _COURSE, start: int = _START, goals: str = _GOALS, drives: int = _DRIVES,

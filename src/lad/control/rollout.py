@@ -159,11 +159,11 @@ def sample(lo, hi, i, n):
 
 
 @nb.njit(cache=True)
-def arc_rollout(x, y, c, s, dx, dy, cd, sd, period, sim_dt, n_steps, field, inv_res, offset, circles, moves,
-                margin, influence, threshold, between, bound):
-    """Check the footprint along an arc that starts at ``(x, y)`` heading ``(c, s)`` (the pose after the first
-    control period) and moves, every ``sim_dt``, by the body-frame increment ``(dx, dy)`` while turning by the
-    rotation ``(cd, sd)``.
+def arc_rollout(start, step, period, sim_dt, n_steps, field, inv_res, offset, circles, moves, margin, influence,
+                threshold, between, bound):
+    """Check the footprint along an arc that starts at ``start = (x, y, c, s)``, ``(x, y)`` heading ``(c, s)``
+    (the pose after the first control period), and moves, every ``sim_dt``, by ``step = (dx, dy, cd, sd)``:
+    the body-frame increment ``(dx, dy)`` while turning by the rotation ``(cd, sd)``.
 
     A covering circle's clearance drops by at most its motion ``moves[i]`` [m] per step, so only circles no
     longer proven ``far`` (``margin + influence``, where the clearance costs nothing) are looked up again, and
@@ -175,6 +175,8 @@ def arc_rollout(x, y, c, s, dx, dy, cd, sd, period, sim_dt, n_steps, field, inv_
     too close (inf if never), the mean ``footprint_clearance`` cost of the poses before that (exact: a skipped
     circle costs 0), and the last and middle poses before it.
     """
+    x, y, c, s = start
+    dx, dy, cd, sd = step
     for i in range(circles.shape[0]):
         bound[i] = -np.inf  # unknown: every circle is looked up at the first pose
     xf, yf, cf, sf = x, y, c, s
@@ -515,7 +517,7 @@ def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacl
                 for i in range(circles.shape[0]):
                     moves[i] = step_length + abs(dyaw) * circle_reach[i]
                 hit_time, clearance_cost, xf, yf, cf, sf, xm, ym = arc_rollout(
-                    x0 + v_mean * ux, y0 + v_mean * uy, c_ramp, s_ramp, v * ix, v * iy, cd, sd, period, sim_dt,
+                    (x0 + v_mean * ux, y0 + v_mean * uy, c_ramp, s_ramp), (v * ix, v * iy, cd, sd), period, sim_dt,
                     n_steps, field, inv_res, offset, circles, moves, margin, influence, threshold, between, bound)
                 # Admissible when the wheelchair could still stop before the first contact (Fox et al.): the
                 # constant-velocity arc up to one period plus the braking time covers the braking path.

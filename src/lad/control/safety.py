@@ -50,12 +50,13 @@ import numpy as np
 
 from lad.control.safety_kernels import (
     SAMPLE_SPACING,
+    SafetyGeometry,
     filter_batch,
     parameter_vector,
     predict_trajectory,
     sample_buffer,
 )
-from lad.control.safety_memory import CAPACITY, BlindZone, SafetyMemory, blind_zone_grid, channel_windows
+from lad.control.safety_memory import CAPACITY, SafetyMemory, blind_zone_grid, channel_windows
 from lad.core.errors import ConfigError, InputError
 from lad.core.geometry import polygon_area
 from lad.core.kinematics import N_LIMITS, limit_command
@@ -265,8 +266,13 @@ class SafetyFilter:
         self.blind = None if scanners is None else blind_zone_grid(polygon, tuple(scanners), self.memory_radius,
                                                                    tick_motion)
         self.windows = None if self.blind is None else channel_windows(self.blind, self.trig)  # (2, C) [m]
-        self._no_blind = BlindZone(np.zeros((1, 1), np.uint8), np.zeros((1, 1), np.int8), np.zeros((1, 2)), 1.0, 1.0)
-        self._no_windows = np.zeros((2, 1))
+        # Without odometry poses, the kernel's blind zone masks nothing and its memory is empty.
+        self._geometry = SafetyGeometry(self.trig, self.halfplanes, self.hull, self.edges, self._params,
+                                        np.zeros((1, 1), np.uint8), np.zeros((1, 1), np.int8), np.zeros((1, 2)),
+                                        np.zeros((2, 1)))
+        self._geometry_memory = None if self.blind is None else SafetyGeometry(
+            self.trig, self.halfplanes, self.hull, self.edges, self._params_memory, self.blind.mask,
+            self.blind.viewer, self.blind.mounts, self.windows)
 
     @classmethod
     def from_wheelchair(cls, spec, config: SafetyConfig | None = None, *, n_channels: int = 720) -> SafetyFilter:
@@ -334,24 +340,19 @@ class SafetyFilter:
             elif memory.points.shape[0] != n:
                 raise InputError("SafetyFilter.filter", "memory", memory.points.shape[0],
                                  f"the memory of a batch of {n} (debrief.memory of the previous call)")
-            points, live_from, counts, old_poses = memory
             poses = poses.copy()  # (the new memory keeps it; the caller may change its own array)
-            params, blind, windows = self._params_memory, self.blind, self.windows
-            new_points, new_live, new_counts = np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64)
+            geometry = self._geometry_memory
+            new_memory = SafetyMemory(np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64), poses)
         else:
-            # No memory: the kernel's memory arrays are empty and its blind zone masks nothing.
-            points, live_from = np.empty((n, 0, 2)), np.zeros(n, _INT64)
-            counts, old_poses = live_from, velocities
-            poses, new_points, new_live, new_counts = velocities, points, live_from, live_from
-            params, blind, windows = self._params, self._no_blind, self._no_windows
+            none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
+            memory = new_memory = SafetyMemory(none, counts, counts, velocities)
+            geometry = self._geometry
         out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
         action = np.empty(n, _INT8)
-        if not filter_batch(commands, scans, velocities, self.trig, self.halfplanes, self.hull, self.edges, params,
-                            points, live_from, counts, old_poses, poses, blind.mask, blind.viewer, blind.mounts,
-                            windows, new_points, new_live, new_counts, out, scale, nearest, free, action):
+        if not filter_batch(commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
+                            action):
             _raise_non_finite(commands, velocities, odom_poses)
-        new_memory = None if odom_poses is None else SafetyMemory(new_points, new_live, new_counts, poses)
-        return out, SafetyDebrief(scale, nearest, free, action, new_memory)
+        return out, SafetyDebrief(scale, nearest, free, action, None if odom_poses is None else new_memory)
 
 
 def _raise_non_finite(commands: np.ndarray, velocities: np.ndarray, odom_poses: np.ndarray | None) -> None:

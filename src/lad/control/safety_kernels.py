@@ -12,11 +12,12 @@ away from the trajectory out of the exact test.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-from lad.control.safety_memory import MIN_SHADOW_STEP, SHADOW_DEPTH, recall_one, remember_one
+from lad.control.safety_memory import MIN_SHADOW_STEP, SHADOW_DEPTH, SafetyMemory, recall_one, remember_one
 from lad.core.kinematics import N_LIMITS, arc_increment, kernel_limits, limit_command, ramp
 
 PREDICTION_SUBSTEP = 0.02  # [s] integration step of predicted trajectories (the simulator's default)
@@ -342,14 +343,38 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
     return out_v, out_w, scale_v, scale_w, nearest, free, action
 
 
+class SafetyGeometry(NamedTuple):
+    """A safety filter's constants, as :func:`filter_batch` takes them.
+
+    Shapes: trig ``(2, C)`` cos and sin of the channels; halfplanes ``(H, 3)`` the hull's ``[n_x, n_y, offset]``;
+    hull ``(H, 2)``; edges ``(M, 4)``; params the filter's parameter vector (see :func:`parameter_vector`); the
+    blind zone (see :class:`lad.control.safety_memory.BlindZone`): ``blind, viewer (G, G)``, ``mounts (S, 2)``;
+    ``windows (2, C)`` (see :func:`lad.control.safety_memory.channel_windows`).
+    """
+
+    trig: np.ndarray
+    halfplanes: np.ndarray
+    hull: np.ndarray
+    edges: np.ndarray
+    params: np.ndarray
+    blind: np.ndarray
+    viewer: np.ndarray
+    mounts: np.ndarray
+    windows: np.ndarray
+
+
 @nb.njit(cache=True)
-def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points,
-                 mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live,
-                 new_counts, out, scale, nearest, free, action) -> bool:
+def _filter_rows(lo, hi, commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
+                 action) -> bool:
     """Wheelchairs ``lo .. hi - 1``: recall the memory, filter, remember (see :func:`filter_batch`).
 
     Returns False (and stops) at a non-finite command, velocity or pose.
     """
+    g, old, new = SafetyGeometry(*geometry), SafetyMemory(*memory), SafetyMemory(*new_memory)
+    trig, halfplanes, hull, edges, params = g.trig, g.halfplanes, g.hull, g.edges, g.params
+    blind, viewer, mounts, windows = g.blind, g.viewer, g.mounts, g.windows
+    mem_points, mem_live, mem_counts, mem_poses = old.points, old.live_from, old.counts, old.poses
+    new_points, new_live, new_counts, poses = new.points, new.live_from, new.counts, new.poses
     use_memory = params[_MEMORY] != 0.0
     radius = params[_MEMORY_RADIUS]
     room = max(0, new_points.shape[1] - scans.shape[1])  # what the memory keeps beside a scan
@@ -397,35 +422,30 @@ def _filter_rows(lo, hi, commands, scans, velocities, trig, halfplanes, hull, ed
 
 
 @nb.njit(cache=True, parallel=True)
-def _filter_parallel(n_threads, commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points,
-                     mem_live, mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points,
-                     new_live, new_counts, out, scale, nearest, free, action) -> bool:
+def _filter_parallel(n_threads, commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
+                     action) -> bool:
     per = (commands.shape[0] + n_threads - 1) // n_threads
     ok = np.ones(n_threads, dtype=np.bool_)
     for t in nb.prange(n_threads):
-        ok[t] = _filter_rows(t * per, min(commands.shape[0], (t + 1) * per), commands, scans, velocities, trig,
-                             halfplanes, hull, edges, params, mem_points, mem_live, mem_counts, mem_poses, poses,
-                             blind, viewer, mounts, windows, new_points, new_live, new_counts, out, scale, nearest,
-                             free, action)
+        ok[t] = _filter_rows(t * per, min(commands.shape[0], (t + 1) * per), commands, scans, velocities, geometry,
+                             memory, new_memory, out, scale, nearest, free, action)
     return ok.all()
 
 
-def filter_batch(commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points, mem_live,
-                 mem_counts, mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live, new_counts, out,
-                 scale, nearest, free, action) -> bool:
+def filter_batch(commands, scans, velocities, geometry: SafetyGeometry, memory: SafetyMemory,
+                 new_memory: SafetyMemory, out, scale, nearest, free, action) -> bool:
     """Filter every wheelchair of the batch into the preallocated outputs (threads for large batches).
 
-    Shapes: commands, velocities, out, scale ``(B, 2)``; scans ``(B, C)``; trig ``(2, C)`` cos and sin of the
-    channels; halfplanes ``(H, 3)`` the hull's ``[n_x, n_y, offset]``; hull ``(H, 2)``; edges ``(M, 4)``;
-    memory (see :class:`lad.control.safety_memory.SafetyMemory` and ``BlindZone``): ``mem_points (B, E, 2)``,
-    ``mem_live, mem_counts (B,)``, ``mem_poses, poses (B, 3)``, ``blind, viewer (G, G)``, ``mounts (S, 2)``,
-    ``windows (2, C)``,
-    ``new_points (B, W, 2)``, ``new_live, new_counts (B,)`` (unused unless the memory flag is set); nearest,
-    free ``(B,)``; action ``(B,)`` int8. Returns False when a command, velocity or pose is not finite (the
-    outputs are then incomplete).
+    Shapes: commands, velocities, out, scale ``(B, 2)``; scans ``(B, C)``; ``geometry`` the filter's
+    :class:`SafetyGeometry`; ``memory`` last tick's :class:`~lad.control.safety_memory.SafetyMemory`
+    (``points (B, E, 2)``, ``live_from, counts (B,)``, ``poses (B, 3)``), ``new_memory`` this tick's, written in
+    place but its ``poses`` (``points (B, W, 2)``, ``live_from, counts (B,)``; unused unless the memory flag of
+    the parameters is set); nearest, free ``(B,)``; action ``(B,)`` int8. Returns False when a command,
+    velocity or pose is not finite (the outputs are then incomplete).
     """
-    args = (commands, scans, velocities, trig, halfplanes, hull, edges, params, mem_points, mem_live, mem_counts,
-            mem_poses, poses, blind, viewer, mounts, windows, new_points, new_live, new_counts, out, scale, nearest,
+    # The records go to the kernels as plain tuples, named again inside: numba types a NamedTuple argument in
+    # Python at every call, a plain tuple as fast as arrays.
+    args = (commands, scans, velocities, tuple(geometry), tuple(memory), tuple(new_memory), out, scale, nearest,
             free, action)
     if commands.shape[0] >= PARALLEL_MIN_BATCH:
         return _filter_parallel(nb.get_num_threads(), *args)
