@@ -14,6 +14,7 @@ from lad.agents.disability_components import (
     RightTurnWeakness,
     Tremor,
     WhiteNoise,
+    fused_chain,
     lookup_bilinear,
 )
 from lad.agents.perlin import pnoise2
@@ -138,19 +139,22 @@ def test_levels_change_while_driving_without_touching_the_config():
     PerlinDistortion(base=3, amplitude=2.0), PerlinDistortion(base=3, amplitude=2.0, table_size=0),
     WhiteNoise(linear_std=0.5, angular_std=1.0), RightTurnWeakness(strength=0.6), Tremor(amplitude=0.4)],
     ids=lambda c: f"{type(c).__name__}-{getattr(c, 'table_size', '')}")
-def test_a_composite_of_one_is_its_apply_clipped_with_the_same_draws(component):
-    """Composite of one component equals clipping what ``apply`` returns, bit for bit, for one time for all."""
+def test_apply_to_stick_is_apply_clipped_in_place_with_the_same_draws(component):
+    """The in-place path Composite takes equals clipping what ``apply`` returns, bit for bit."""
     commands = random_commands(64, seed=8) * 1.2
-    disability = Composite(components=(component,))
-    state = disability.initial_state(64, np.random.default_rng(10))
     levels = np.random.default_rng(9).uniform(0.0, 2.0, 64)
-    state = state.with_levels(**{component.name: levels})
+    params = component.initial_state(64, np.random.default_rng(10))
+    times = np.linspace(0.0, 3.0, 64)
     rng_apply, rng = np.random.default_rng(11), np.random.default_rng(11)
-    once = component.apply(np.clip(commands, -1.0, 1.0), levels, state.params[0], np.full(64, 1.3), rng_apply)
-    expected = np.clip(once, -1.0, 1.0)
-    executed, _ = disability.apply(commands, state, time=1.3, rng=rng)
-    assert np.array_equal(executed, expected) and np.any(np.abs(expected) == 1.0)
+    expected = np.clip(component.apply(commands, levels, params, times, rng_apply), -1.0, 1.0)
+    in_place = commands.copy()
+    assert component.apply_to_stick(in_place, levels, params, times, rng) is None
+    assert np.array_equal(in_place, expected) and np.any(np.abs(expected) == 1.0)
     assert rng.random() == rng_apply.random()  # the same draws
+    at_once = commands.copy()  # one time for all, as Composite passes it
+    component.apply_to_stick(at_once, levels, params, 1.3, np.random.default_rng(11))
+    once = component.apply(commands, levels, params, np.full(64, 1.3), np.random.default_rng(11))
+    assert np.array_equal(at_once, np.clip(once, -1.0, 1.0))
 
 
 def test_tremor_adds_its_intensity_along_the_circle():
@@ -169,7 +173,7 @@ def test_tremor_adds_its_intensity_along_the_circle():
 
 
 class _Triple:
-    """A component from elsewhere: Composite clips what it returns."""
+    """A component from elsewhere, without ``apply_to_stick``: Composite clips what it returns."""
 
     def __init__(self, name: str):
         self.name = name
@@ -184,7 +188,7 @@ class _Triple:
         return self.apply(commands, levels, None, None, None)
 
 
-def test_components_from_elsewhere_chain_with_the_built_in_ones():
+def test_components_without_apply_to_stick_chain_with_the_built_in_ones():
     commands = random_commands(32, seed=12)
     chain = (PerlinDistortion(base=3), _Triple("a"), WhiteNoise(angular_std=0.3), _Triple("b"))
     rng = np.random.default_rng(13)
@@ -197,30 +201,39 @@ def test_components_from_elsewhere_chain_with_the_built_in_ones():
     assert np.array_equal(executed, expected)
 
 
-_CHAINABLE = (RightTurnWeakness(strength=0.7), WhiteNoise(linear_std=0.3, angular_std=0.6),
-              PerlinDistortion(base=4, amplitude=1.5))
+_FUSABLE = (RightTurnWeakness(strength=0.7), WhiteNoise(linear_std=0.3, angular_std=0.6),
+            PerlinDistortion(base=4, amplitude=1.5))
 
 
 @pytest.mark.parametrize("order", list(itertools.permutations(range(3), 2)) + list(itertools.permutations(range(3))),
                          ids=str)
-def test_a_chain_is_the_components_one_after_the_other_bit_for_bit(order):
-    """Composite equals each component's ``apply``, clipped, in turn, with the same draws."""
-    chain = tuple(_CHAINABLE[k] for k in order)
+def test_a_fused_chain_is_the_components_one_after_the_other_bit_for_bit(order):
+    """Composite's one-kernel path equals each component's ``apply_to_stick`` in turn, with the same draws."""
+    chain = tuple(_FUSABLE[k] for k in order)
     disability = Composite(components=chain)
+    assert disability._fused is not None
     commands = random_commands(64, seed=15) * 1.3
     state = disability.initial_state(64, np.random.default_rng(16))
     state = state.with_levels(**{c.name: np.random.default_rng(17).uniform(0.0, 2.0, 64) for c in chain})
-    rng_chain, rng = np.random.default_rng(18), np.random.default_rng(18)
-    executed, _ = disability.apply(commands, state, time=0.5, rng=rng_chain)
+    rng_fused, rng = np.random.default_rng(18), np.random.default_rng(18)
+    executed, _ = disability.apply(commands, state, time=0.5, rng=rng_fused)
     expected = np.clip(commands, -1.0, 1.0)
     for component, levels, params in zip(chain, state.columns, state.params, strict=True):
-        expected = np.clip(component.apply(expected, levels, params, np.full(64, 0.5), rng), -1.0, 1.0)
+        component.apply_to_stick(expected, levels, params, 0.5, rng)
     assert np.array_equal(executed, expected) and np.any(np.abs(expected) == 1.0)
-    assert rng.random() == rng_chain.random()  # the same draws
+    assert rng.random() == rng_fused.random()  # the same draws
+
+
+def test_chains_a_kernel_cannot_fuse_take_the_components_path():
+    assert fused_chain((Tremor(), WhiteNoise())) is None  # numpy's trigonometry, not the kernel's
+    assert fused_chain((WhiteNoise(), WhiteNoise(name="more"))) is None  # one white noise at most
+    assert fused_chain((PerlinDistortion(table_size=0),)) is None  # evaluated directly
+    assert fused_chain((_GentleWeakness(),)) is None  # a subclass may change the map
+    assert [get_disability(name)._fused is None for name in list_disabilities()] == [False, False, False, True, False]
 
 
 class _GentleWeakness(RightTurnWeakness):
-    """A subclass that changes the map: Composite must call its ``apply``."""
+    """A subclass that changes the map but not ``apply_to_stick``: Composite must call its ``apply``."""
 
     def apply_mean(self, commands, levels):
         return super().apply_mean(commands, levels) * 0.5

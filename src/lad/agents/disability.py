@@ -62,7 +62,11 @@ class DisabilityComponent(Protocol):
     def apply_mean(self, commands: np.ndarray, levels: np.ndarray) -> np.ndarray:
         """The deterministic, time-averaged part of :meth:`apply` (zero-mean noise and oscillation left out)."""
 
-    # Optional: ``scaled(factor) -> component``, the same component with its amplitudes × ``factor``, which
+    # Optional, and the built-in components have it: ``apply_to_stick(commands, levels, params, time, rng) -> None``
+    # writes ``clip(apply(commands, ...), -1, 1)`` into ``commands`` (float64 ``(B, 2)``) with the same draws from
+    # ``rng``, ``time`` [s] being a float or ``(B,)``; :class:`Composite` takes it to make no new array per component
+    # when the component's own class defines it (a subclass that changes ``apply`` is not bypassed).
+    # Optional too: ``scaled(factor) -> component``, the same component with its amplitudes × ``factor``, which
     # :meth:`Composite.scaled` (severity calibration) needs of every component.
 
 
@@ -210,6 +214,9 @@ def _clip(commands: np.ndarray) -> np.ndarray:
 class Composite:
     """A disability: components applied in order, clipping to [-1, 1] after each.
 
+    A chain of built-in components a kernel can run row by row (no tremor: see
+    :func:`lad.agents.disability_components.fused_chain`) is applied by one kernel call, with the same numbers.
+
     Args:
         components: the chain, e.g. ``(PerlinDistortion(...), WhiteNoise(...))``; names must be unique.
         name: what the catalogue calls this disability (e.g. ``"driver-1"``).
@@ -220,6 +227,8 @@ class Composite:
     name: str = "custom"
     description: str = ""
     level_names: tuple[str, ...] = field(init=False, repr=False)
+    _in_place: tuple[bool, ...] = field(init=False, repr=False, compare=False)  # per component: apply_to_stick?
+    _fused: object = field(init=False, repr=False, compare=False)  # a FusedChain of the components, or None
 
     def __post_init__(self) -> None:
         components = tuple(self.components)
@@ -232,6 +241,11 @@ class Composite:
                               "unique component names (give repeated kinds a name=...)")
         object.__setattr__(self, "components", components)
         object.__setattr__(self, "level_names", names)
+        object.__setattr__(self, "_in_place", tuple(callable(vars(type(c)).get("apply_to_stick")) for c in components))
+        # (imported here: the components' module imports this one)
+        from lad.agents.disability_components import fused_chain
+
+        object.__setattr__(self, "_fused", fused_chain(components))
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> DisabilityState:
         """All levels 1; each component draws its per-wheelchair parameters from ``rng``, in chain order."""
@@ -260,9 +274,26 @@ class Composite:
         if state.level_names != self.level_names or state.batch_size != commands.shape[0]:
             raise ConfigError(self.name, "state", (state.level_names, state.batch_size),
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
-        times = np.broadcast_to(np.asarray(time, dtype=np.float64), (commands.shape[0],))  # (B,) [s]
-        for component, levels, params in zip(self.components, state.columns, state.params, strict=True):
-            commands = _clip(component.apply(commands, levels, params, times, rng))  # a new array
+        batch = commands.shape[0]
+        times = None  # one time per wheelchair (B,), made only when an `apply` needs it
+        # (isinstance first, the common case; a tuple, as `float | int` builds a union every call)
+        if isinstance(time, (float, int)) or np.ndim(time) == 0:
+            time = float(time)
+        else:
+            time = times = np.broadcast_to(time, (batch,)).astype(float)
+        if self._fused is not None:  # every component built in and row by row: one kernel, the same draws
+            self._fused.apply_to_stick(commands, state.levels, rng)
+            return commands, state
+        own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
+        # (the state's lengths match the components', checked above)
+        steps = zip(self.components, self._in_place, state.columns, state.params, strict=False)
+        for component, in_place, levels, params in steps:
+            if in_place and own:
+                component.apply_to_stick(commands, levels, params, time, rng)
+            else:
+                times = np.full(batch, time) if times is None else times
+                commands = _clip(component.apply(commands, levels, params, times, rng))  # a new array
+                own = _stick_shaped(commands)
         return commands, state
 
     def scaled(self, factor: float) -> Composite:

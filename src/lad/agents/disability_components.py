@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from lad.agents.disability import clip_row_to_stick, clip_to_stick_into
 from lad.agents.perlin import pnoise2
 from lad.core.errors import ConfigError
 
@@ -42,7 +43,7 @@ def _no_params(batch_size: int) -> np.ndarray:
 
 class _Deterministic:
     """For components that are a fixed function of the command: no per-wheelchair state, and :meth:`apply`
-    is :meth:`apply_mean` (which the component defines)."""
+    is :meth:`apply_mean` (which the component defines, with ``apply_to_stick``)."""
 
     def initial_state(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
         """No per-wheelchair parameters: ``(B, 0)``."""
@@ -82,36 +83,129 @@ def lookup_bilinear(table: np.ndarray, linear: np.ndarray, angular: np.ndarray) 
     return out
 
 
-# The kernels below change float64 commands ``(B, 2)`` in place; the components' ``apply`` pass them a copy.
+# The kernels below change float64 commands ``(B, 2)`` in place (the callers pass a copy, or an array of their
+# own) and then clip them to the joystick square if ``clip``: returning a new array would cost more than the work.
+# Each applies a row function, which :func:`_apply_chain` also chains, row by row.
+
+
+@nb.njit(cache=True, inline="always")
+def _table_offset_row(commands: np.ndarray, b: int, table: np.ndarray, amplitude: float, level: float) -> None:
+    commands[b, 1] += level * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+
+
+@nb.njit(cache=True, inline="always")
+def _noise_row(commands: np.ndarray, b: int, noise: np.ndarray, linear_std: float, angular_std: float,
+               level: float) -> None:
+    commands[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * level
+    commands[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * level
+
+
+@nb.njit(cache=True, inline="always")
+def _weaken_row(commands: np.ndarray, b: int, strength: float, level: float) -> None:
+    if commands[b, 1] < 0.0:
+        commands[b, 1] = commands[b, 1] * (1.0 - min(max(strength * level, 0.0), 1.0))
 
 
 @nb.njit(cache=True)
-def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float, levels: np.ndarray) -> None:
+def _add_table_offset(commands: np.ndarray, table: np.ndarray, amplitude: float, levels: np.ndarray,
+                      clip: bool) -> None:
     """Add ``levels * amplitude * table(command)`` to the angular axis of ``commands``, in place."""
     for b in range(commands.shape[0]):
-        commands[b, 1] += levels[b] * (amplitude * _bilinear_one(table, commands[b, 0], commands[b, 1]))
+        _table_offset_row(commands, b, table, amplitude, levels[b])
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @nb.njit(cache=True)
 def _add_noise(commands: np.ndarray, noise: np.ndarray, linear_std: float, angular_std: float,
-               levels: np.ndarray) -> None:
+               levels: np.ndarray, clip: bool) -> None:
     """``commands += noise * [linear_std, angular_std] * levels``, in place, for unit noise ``(B, 2)``."""
     for b in range(commands.shape[0]):
-        commands[b, 0] = commands[b, 0] + noise[b, 0] * linear_std * levels[b]
-        commands[b, 1] = commands[b, 1] + noise[b, 1] * angular_std * levels[b]
+        _noise_row(commands, b, noise, linear_std, angular_std, levels[b])
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @nb.njit(cache=True)
-def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray) -> None:
+def _weaken_right_turns(commands: np.ndarray, strength: float, levels: np.ndarray, clip: bool) -> None:
     """Scale the negative angular commands of ``commands`` by ``1 - clip(strength * level, 0, 1)``, in place."""
     for b in range(commands.shape[0]):
-        if commands[b, 1] < 0.0:
-            commands[b, 1] = commands[b, 1] * (1.0 - min(max(strength * levels[b], 0.0), 1.0))
+        _weaken_row(commands, b, strength, levels[b])
+    if clip:
+        clip_to_stick_into(commands, commands)
+
+
+# Stages of a FusedChain.
+_RIGHT_TURN, _NOISE, _TABLE = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def _apply_chain(commands: np.ndarray, kinds: np.ndarray, numbers: np.ndarray, levels: np.ndarray,
+                 table: np.ndarray, noise: np.ndarray) -> None:
+    """Every stage ``kinds (K,)`` in order, each clipped to the joystick square, in place: the components'
+    ``apply_to_stick`` one after the other, row by row (rows are independent: the same numbers). Stage ``k``'s
+    constants are ``numbers[k]``, its gains ``levels[:, k]``; ``table`` is the Perlin stage's, ``noise``
+    ``(B, 2)`` the white noise stage's unit draws."""
+    for b in range(commands.shape[0]):
+        for k in range(kinds.shape[0]):
+            if kinds[k] == _RIGHT_TURN:
+                _weaken_row(commands, b, numbers[k, 0], levels[b, k])
+            elif kinds[k] == _NOISE:
+                _noise_row(commands, b, noise, numbers[k, 0], numbers[k, 1], levels[b, k])
+            else:
+                _table_offset_row(commands, b, table, numbers[k, 0], levels[b, k])
+            clip_row_to_stick(commands, b, commands)
+
+
+_NO_TABLE = np.zeros((2, 2))
+_NO_TABLE.flags.writeable = False  # (read-only like a Perlin table: the kernel is compiled once for both)
+_NO_NOISE = np.zeros((0, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class FusedChain:
+    """A disability's chain applied by one kernel, :func:`fused_chain` tells when (the catalogue's but driver-4)."""
+
+    kinds: np.ndarray  # (K,) int64 stage codes, in chain order
+    numbers: np.ndarray  # (K, 2) float64 each stage's constants
+    table: np.ndarray  # (n, n) the Perlin stage's table (a placeholder without one)
+    noisy: bool  # a white noise stage, which draws (B, 2) standard normals every call
+
+    def apply_to_stick(self, commands: np.ndarray, levels: np.ndarray, rng: np.random.Generator) -> None:
+        """The components' ``apply_to_stick`` in chain order, written into ``commands`` (float64 ``(B, 2)``),
+        with ``levels`` ``(B, K)`` (float64) and the same draws from ``rng``: the white noise's, the only one."""
+        noise = rng.standard_normal(commands.shape) if self.noisy else _NO_NOISE
+        _apply_chain(commands, self.kinds, self.numbers, levels, self.table, noise)
+
+
+def fused_chain(components) -> FusedChain | None:
+    """The chain as a :class:`FusedChain`, when every component is exactly a :class:`RightTurnWeakness`, a
+    :class:`WhiteNoise` or a tabled :class:`PerlinDistortion` (none of their subclasses, which may change the
+    map) and there is at most one white noise and one Perlin distortion; else None."""
+    kinds, numbers, table, noisy = [], [], _NO_TABLE, False
+    for c in components:
+        if type(c) is RightTurnWeakness:
+            kinds.append(_RIGHT_TURN)
+            numbers.append((float(c.strength), 0.0))
+        elif type(c) is WhiteNoise and not noisy:
+            kinds.append(_NOISE)
+            numbers.append((float(c.linear_std), float(c.angular_std)))
+            noisy = True
+        elif type(c) is PerlinDistortion and c.table is not None and table is _NO_TABLE:
+            kinds.append(_TABLE)
+            numbers.append((float(c.amplitude), 0.0))
+            table = c.table
+        else:
+            return None
+    if not kinds:
+        return None
+    return FusedChain(np.array(kinds, dtype=np.int64), np.array(numbers, dtype=np.float64).reshape(-1, 2), table,
+                      noisy)
 
 
 @nb.njit(cache=True)
 def _add_tremor(commands: np.ndarray, reach: np.ndarray, levels: np.ndarray, cos_theta: np.ndarray,
-                sin_theta: np.ndarray, amplitude: float, rest_gain: float, linear_fraction: float) -> None:
+                sin_theta: np.ndarray, amplitude: float, rest_gain: float, linear_fraction: float, clip: bool) -> None:
     """:meth:`Tremor.apply`'s arithmetic in place, given ``hypot(commands)``, ``cos θ`` and ``sin θ`` ``(B,)``.
 
     Those three come from numpy: its ``hypot``, ``cos`` and ``sin`` may differ from the kernel's in the last bit.
@@ -121,6 +215,8 @@ def _add_tremor(commands: np.ndarray, reach: np.ndarray, levels: np.ndarray, cos
         size = amplitude * levels[b] * (rest_gain + (1.0 - rest_gain) * deflection)
         commands[b, 0] += size * linear_fraction * cos_theta[b]
         commands[b, 1] += size * sin_theta[b]
+    if clip:
+        clip_to_stick_into(commands, commands)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -196,10 +292,19 @@ class PerlinDistortion(_Deterministic):
         """Add the map's angular offset to the angular command (the map is deterministic)."""
         out = commands.copy()
         if self.table is not None and commands.dtype == np.float64 and levels.dtype == np.float64:
-            _add_table_offset(out, self.table, float(self.amplitude), levels)
+            _add_table_offset(out, self.table, float(self.amplitude), levels, False)
         else:
             out[:, 1] += levels * self.angular_offset(commands)
         return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        if self.table is not None:
+            _add_table_offset(commands, self.table, float(self.amplitude), levels, True)
+        else:
+            commands[:, 1] += levels * self.angular_offset(commands)
+            clip_to_stick_into(commands, commands)
+
 
 @dataclass(frozen=True, kw_only=True)
 class WhiteNoise:
@@ -234,8 +339,13 @@ class WhiteNoise:
         noise = rng.standard_normal(commands.shape)
         out = np.array(commands, dtype=np.float64, order="C")
         _add_noise(out, noise, float(self.linear_std), float(self.angular_std),
-                   np.ascontiguousarray(levels, dtype=np.float64))
+                   np.ascontiguousarray(levels, dtype=np.float64), False)
         return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        noise = rng.standard_normal(commands.shape)
+        _add_noise(commands, noise, float(self.linear_std), float(self.angular_std), levels, True)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean: the identity."""
@@ -268,8 +378,13 @@ class RightTurnWeakness(_Deterministic):
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Shrink negative angular commands (deterministic)."""
         out = np.array(commands, dtype=np.float64, order="C")
-        _weaken_right_turns(out, float(self.strength), np.ascontiguousarray(levels, dtype=np.float64))
+        _weaken_right_turns(out, float(self.strength), np.ascontiguousarray(levels, dtype=np.float64), False)
         return out
+
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``)."""
+        _weaken_right_turns(commands, float(self.strength), levels, True)
+
 
 @dataclass(frozen=True, kw_only=True)
 class Tremor:
@@ -327,16 +442,21 @@ class Tremor:
         """Add the circular oscillation at ``time`` ``(B,)`` [s]: ``intensity * [linear_fraction cos θ, sin θ]``
         with ``θ = 2π f time + φ``."""
         out = np.array(commands, dtype=np.float64, order="C")
-        self._oscillate(out, np.ascontiguousarray(levels, dtype=np.float64), params, time)
+        self._oscillate(out, np.ascontiguousarray(levels, dtype=np.float64), params, time, clip=False)
         return out
 
-    def _oscillate(self, commands, levels, params, time) -> None:
+    def apply_to_stick(self, commands, levels, params, time, rng) -> None:
+        """:meth:`apply` clipped to the joystick square, written into ``commands`` (float64 ``(B, 2)``); ``time``
+        [s] is a float or ``(B,)``."""
+        self._oscillate(commands, levels, params, time, clip=True)
+
+    def _oscillate(self, commands, levels, params, time, *, clip: bool) -> None:
         """The oscillation added to ``commands`` in place: numpy's ``hypot``, ``cos`` and ``sin``, the arithmetic
         between them in one kernel (instead of a dozen small numpy operations)."""
         theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
         reach = np.hypot(commands[:, 0], commands[:, 1])
         _add_tremor(commands, reach, levels, np.cos(theta), np.sin(theta), float(self.amplitude),
-                    float(self.rest_gain), float(self.linear_fraction))
+                    float(self.rest_gain), float(self.linear_fraction), clip)
 
     def apply_mean(self, commands, levels) -> np.ndarray:
         """Zero-mean over time: the identity."""
