@@ -39,7 +39,7 @@ from lad.core.errors import ConfigError, InputError
 from lad.core.rng import SeedLike
 from lad.sim.simulator import SimConfig
 from lad.sim.spec import WheelchairSpec
-from lad.triad.session import OPTIMAL, SeatInput, Tick, TriadSession, assistant_key, make_assistant, policy_groups
+from lad.triad.session import OPTIMAL, SeatInput, Tick, TriadSession, assistant_groups, make_assistant
 from lad.triad.trace import Trace
 from lad.world.course import Course
 from lad.world.reachability import ConfigurationSpace
@@ -124,18 +124,11 @@ class Triad:
                              for s in self.seats if s.driver != OPTIMAL}
         # One assistant per kind, serving all the seats that name it (a remote assistant keeps one belief per
         # wheelchair); an Assistant object given in a seat serves that seat.
-        kinds: dict[object, list[int]] = {}
-        for b, seat in enumerate(self.seats):
-            kinds.setdefault(assistant_key(seat), []).append(b)
         self.make_remote = make_remote
-        self._assistant_groups = []
-        for members in kinds.values():
-            mask = np.zeros(len(self.seats), dtype=bool)
-            mask[members] = True
-            self._assistant_groups.append((make_assistant(self.seats[members[0]], make_remote), mask))
-        self.assistants = [helper for helper, _ in self._assistant_groups]
-        self._policy_groups = policy_groups(self.seats)
-        self._needs_nearest = any(policy.uses_obstacle_distance for policy, _ in self._policy_groups)
+        # (assistant, members (B,) bool) per kind, and the kinds' keys (see lad.triad.session.assistant_groups)
+        self.assistant_groups, self.assistant_keys = assistant_groups(
+            self.seats, {}, lambda seat: make_assistant(seat, make_remote))
+        self.assistants = [helper for helper, _ in self.assistant_groups]
 
     @property
     def batch_size(self) -> int:

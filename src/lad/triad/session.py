@@ -73,6 +73,34 @@ def assistant_key(seat: Seat) -> object:
     return seat.assistant if isinstance(seat.assistant, str) else id(seat.assistant)
 
 
+def assistant_groups(seats: Sequence[Seat], known: Mapping[object, Assistant],
+                     make: Callable[[Seat], Assistant]) -> tuple[list[tuple[Assistant, np.ndarray]], list[object]]:
+    """Who assists which seats: ``([(assistant, members (B,) bool)], keys)``, one group per
+    :func:`assistant_key`, in the order the seats first name it.
+
+    A key in ``known`` keeps its assistant (and its memory); a new one gets ``make(first seat naming it)``. A
+    known assistant no seat names any more is kept, with no members, in case a seat names it again.
+    """
+    n = len(seats)
+    members: dict[object, list[int]] = {}
+    for b, seat in enumerate(seats):
+        members.setdefault(assistant_key(seat), []).append(b)
+    groups, keys = [], []
+    for key, rows in members.items():
+        helper = known.get(key)
+        if helper is None:
+            helper = make(seats[rows[0]])
+        mask = np.zeros(n, dtype=bool)
+        mask[rows] = True
+        groups.append((helper, mask))
+        keys.append(key)
+    for key, helper in known.items():
+        if key not in members:
+            groups.append((helper, np.zeros(n, dtype=bool)))
+            keys.append(key)
+    return groups, keys
+
+
 def policy_groups(seats: Sequence[Seat]) -> list[tuple[HelpPolicy, np.ndarray]]:
     """The seats' help policies, each with the indices ``(k,)`` of the seats that follow it."""
     policies: dict[HelpPolicy, list[int]] = {}
@@ -205,10 +233,10 @@ class TriadSession:
         self._groups = _Groups(
             disabilities=dict(triad.disabilities), rows=rows,
             everyone={name: bool(mask.all()) for name, mask in rows.items()},
-            assistants=list(triad._assistant_groups),
-            assistant_keys=[assistant_key(self.seats[int(np.flatnonzero(m)[0])]) for _, m in triad._assistant_groups],
-            policies=list(triad._policy_groups), needs_nearest=triad._needs_nearest, states=states,
-            unassisted=unassisted_seats(triad._assistant_groups))
+            assistants=list(triad.assistant_groups), assistant_keys=list(triad.assistant_keys),
+            policies=policy_groups(self.seats), needs_nearest=False, states=states,
+            unassisted=unassisted_seats(triad.assistant_groups))
+        self._groups.needs_nearest = any(policy.uses_obstacle_distance for policy, _ in self._groups.policies)
         self.gaze = GazeState.initial(n)
         self._held_until = np.full(n, -np.inf)
         self._safety_memory = None
@@ -271,24 +299,13 @@ class TriadSession:
         g.rows = {name: mask for name, mask in g.rows.items() if mask.any()}
         g.everyone = {name: bool(mask.all()) for name, mask in g.rows.items()}
         known = dict(zip(g.assistant_keys, (helper for helper, _ in g.assistants), strict=True))
-        members: dict[object, list[int]] = {}
-        for b, seat in enumerate(self.seats):
-            members.setdefault(assistant_key(seat), []).append(b)
-        groups, keys = [], []
-        for key, seats in members.items():
-            helper = known.get(key)
-            if helper is None:
-                helper = make_assistant(self.seats[seats[0]], triad.make_remote)
-                helper.reset(n, self._event_rng)
-            mask = np.zeros(n, dtype=bool)
-            mask[seats] = True
-            groups.append((helper, mask))
-            keys.append(key)
-        # Assistants no seat names any more are kept (with their memory) in case a seat names them again.
-        for key, helper in known.items():
-            if key not in members:
-                groups.append((helper, np.zeros(n, dtype=bool)))
-                keys.append(key)
+
+        def fresh(seat: Seat) -> Assistant:
+            helper = make_assistant(seat, triad.make_remote)
+            helper.reset(n, self._event_rng)
+            return helper
+
+        groups, keys = assistant_groups(self.seats, known, fresh)
         g.assistants, g.assistant_keys = groups, keys
         g.unassisted = unassisted_seats(groups)
         g.policies = policy_groups(self.seats)
