@@ -319,7 +319,7 @@ class TriadSession:
         triad, g = self.triad, self._groups
         cfg, n, obs, spec, driver = triad.config, self.batch_size, self.obs, triad.spec, triad.driver
         active = self.active
-        people = _People.of(inputs, n) if inputs else None
+        people = _People.of(inputs, n) if inputs else _NOBODY
         robot = RobotObservation(obs.time, obs.poses, obs.odometry, obs.scan, obs.contact)
         decision = driver.act(robot, active)
         plans = ()
@@ -329,7 +329,7 @@ class TriadSession:
                 for b, goal, path in plans:
                     self._recorder.add_plan(b, goal, path)
         optimal = spec.twist_to_joystick(decision.twist)  # (B, 2) [-1, 1]
-        intended = optimal if people is None or people.driver is None else people.drive(optimal)
+        intended = people.drive(optimal)
         executed = intended  # replaced, never modified in place
         for name, disability in g.disabilities.items():
             if name not in g.rows:
@@ -341,8 +341,7 @@ class TriadSession:
                 executed = executed.copy() if executed is intended else executed
                 executed[g.rows[name]] = out[g.rows[name]]
         help_on, self._held_until = self._help(decision.path_distance, obs.scan, obs.time)
-        if people is not None:
-            help_on = people.press(help_on)
+        help_on = people.press(help_on)
         # The simulated assistant knows what the optimal driver means, whoever holds the stick.
         seen = AssistantObservation(robot, executed, optimal, help_on)
         if len(g.assistants) == 1:
@@ -352,19 +351,12 @@ class TriadSession:
             for helper, members in g.assistants:
                 if members.any():
                     assistant[members] = assistant_command(helper, seen)[members]
-        if people is not None:
-            assistant = people.assist(assistant)
-        arbitrated, steering = arbitrate(executed, assistant, help_on, cfg.arbitration)
-        if people is not None and people.takeover is not None:
-            arbitrated[people.takeover] = assistant[people.takeover]
-            steering[people.takeover] = Steering.ASSISTANT
+        assistant = people.assist(assistant)
+        arbitrated, steering = people.take_over(*arbitrate(executed, assistant, help_on, cfg.arbitration), assistant)
         if g.unassisted is not None:
             # Arbitration marks help as the assistant's, but NoAssistant only repeats the driver's own stick:
             # the driver steered these seats, unless a person gave the assistant's stick this tick.
-            unassisted = g.unassisted
-            if people is not None and people.assistant is not None:
-                unassisted = unassisted & ~people.assistant
-            steering[unassisted] = Steering.DRIVER
+            steering[people.without_assistant(g.unassisted)] = Steering.DRIVER
         twist = spec.joystick_to_twist(arbitrated)
         command, safety_debrief = triad.safety.filter(twist, obs.scan, obs.odometry, odom_poses=obs.poses,
                                                       memory=self._safety_memory)
@@ -372,16 +364,13 @@ class TriadSession:
         every_lap_on = np.count_nonzero(active) == n
         if not every_lap_on:
             command[~active] = 0.0
-        if people is not None and people.stop is not None:
-            command[people.stop] = 0.0
+        people.halt(command)
         self.gaze, gaze = gaze_tick(self.gaze, cfg.gaze, poses=obs.poses, paths=driver.paths, goals=driver.goals,
                                     ahead=self._lookahead_vertices, time=obs.time, dt=self.dt, scans=obs.scan,
                                     rng=self._agent_rng)
         moved = np.zeros(n, _BOOL)
         tick_time = obs.time
-        escape = decision.escaping
-        if people is not None and people.driver is not None:
-            escape = escape & ~people.driver  # the optimal driver's recoveries are not what a person does
+        escape = people.without_driver(decision.escaping)  # the optimal driver's recoveries are not a person's
         goal = self._goal.copy()  # (np.where(active, self._goal, 0) costs four times as much)
         if not every_lap_on:
             goal[~active] = 0
@@ -403,7 +392,7 @@ class TriadSession:
         self.obs = obs = self.sim.step(command)
         # The instructor: a wheelchair stuck too long goes onto its plan, past the obstacle. It watches the
         # simulated drivers only: a person who stands still may mean to.
-        watched = active if people is None or people.driver is None else active & ~people.driver
+        watched = people.without_driver(active)
         stuck = self.instructor.stuck(obs.poses, watched)
         if np.count_nonzero(stuck):
             for b in np.flatnonzero(stuck):
@@ -476,14 +465,19 @@ class TriadSession:
 
 @dataclass(frozen=True)
 class _People:
-    """The seat inputs of one tick as batch masks and values."""
+    """The seat inputs of one tick as batch masks and values, and the people's part of each stage.
+
+    Each method takes what the simulated agents made for the batch and returns it with the people's part:
+    unchanged where nobody acts (the tick without people, :data:`_NOBODY`), so the tick calls every stage the
+    same way whoever sits in the seats.
+    """
 
     driver: np.ndarray | None  # (B,) bool: a person's stick
-    driver_sticks: np.ndarray  # (B, 2)
+    driver_sticks: np.ndarray | None  # (B, 2)
     assistant: np.ndarray | None  # (B,) bool
-    assistant_sticks: np.ndarray  # (B, 2)
+    assistant_sticks: np.ndarray | None  # (B, 2)
     help: np.ndarray | None  # (B,) bool: the button is a person's
-    help_values: np.ndarray  # (B,) bool
+    help_values: np.ndarray | None  # (B,) bool
     takeover: np.ndarray | None  # (B,) bool
     off: np.ndarray | None  # (B,) bool: assistance off
     stop: np.ndarray | None  # (B,) bool
@@ -510,7 +504,30 @@ class _People:
 
     def drive(self, optimal: np.ndarray) -> np.ndarray:
         """The intended sticks ``(B, 2)``: a person's where one drives, else the optimal driver's."""
+        if self.driver is None:
+            return optimal
         return np.where(self.driver[:, None], self.driver_sticks, optimal)
+
+    def without_driver(self, mask: np.ndarray) -> np.ndarray:
+        """``mask (B,)`` where no person drives (a simulated driver's recoveries and the instructor's watch)."""
+        return mask if self.driver is None else mask & ~self.driver
+
+    def without_assistant(self, mask: np.ndarray) -> np.ndarray:
+        """``mask (B,)`` where no person gives the assistant's stick."""
+        return mask if self.assistant is None else mask & ~self.assistant
+
+    def take_over(self, arbitrated: np.ndarray, steering: np.ndarray,
+                  assistant: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arbitration's ``(arbitrated (B, 2), steering (B,))`` after the people's take-overs (changed in place)."""
+        if self.takeover is not None:
+            arbitrated[self.takeover] = assistant[self.takeover]
+            steering[self.takeover] = Steering.ASSISTANT
+        return arbitrated, steering
+
+    def halt(self, command: np.ndarray) -> None:
+        """Zero the commands ``(B, 2)`` of the seats a person stops, in place."""
+        if self.stop is not None:
+            command[self.stop] = 0.0
 
     def assist(self, assistant: np.ndarray) -> np.ndarray:
         """The assistant sticks after the people's part."""
@@ -527,3 +544,6 @@ class _People:
         if self.off is not None:
             help_on = help_on & ~self.off
         return help_on
+
+
+_NOBODY = _People(None, None, None, None, None, None, None, None, None)  # a tick without people
