@@ -276,7 +276,7 @@ class Composite:
                               f"a state of {commands.shape[0]} wheelchairs for components {list(self.level_names)}")
         batch = commands.shape[0]
         times = None  # one time per wheelchair (B,), made only when an `apply` needs it
-        # (isinstance first: np.ndim alone costs ~1 µs a tick; a tuple, as `float | int` builds a union every call)
+        # (isinstance first, the common case; a tuple, as `float | int` builds a union every call)
         if isinstance(time, (float, int)) or np.ndim(time) == 0:
             time = float(time)
         else:
@@ -285,7 +285,7 @@ class Composite:
             self._fused.apply_to_stick(commands, state.levels, rng)
             return commands, state
         own = True  # `commands` is a float64 (B, 2) array of this call's own, which components may change in place
-        # (the state's lengths match the components', checked above; zip's own check costs ~0.1 µs a tick)
+        # (the state's lengths match the components', checked above)
         steps = zip(self.components, self._in_place, state.columns, state.params, strict=False)
         for component, in_place, levels, params in steps:
             if in_place and own:

@@ -452,7 +452,7 @@ class Tremor:
 
     def _oscillate(self, commands, levels, params, time, *, clip: bool) -> None:
         """The oscillation added to ``commands`` in place: numpy's ``hypot``, ``cos`` and ``sin``, the arithmetic
-        between them in one kernel (a dozen small numpy operations cost ~5 µs a tick)."""
+        between them in one kernel (instead of a dozen small numpy operations)."""
         theta = 2.0 * np.pi * self.frequency_hz * time + params[:, 0]
         reach = np.hypot(commands[:, 0], commands[:, 1])
         _add_tremor(commands, reach, levels, np.cos(theta), np.sin(theta), float(self.amplitude),
