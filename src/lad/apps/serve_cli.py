@@ -31,6 +31,12 @@ def serve(
     safety: str = typer.Option("collision_avoidance", help="collision_avoidance | obstacle_avoidance | off"),
     arbitration: str = typer.Option("ask_for_help", help="ask_for_help | takeover | blend"),
     record: Path = typer.Option(None, help="Record every run as a bag (MCAP) in this directory."),
+    corrections: Path = typer.Option(None, help="A person corrects the learned assistant (--assistant model:RUN): "
+                                     "at the assistant's page, moving your stick (or Take over, T) drives, letting "
+                                     "go hands back; every run is a bag in DIR and the takeovers go into "
+                                     "DIR/corrections.json, for lad corrections retrain DIR."),
+    round_index: int = typer.Option(1, "--round", help="With --corrections: the correction round (1 corrects a "
+                                    "model trained offline; k corrects round k-1's)."),
     study_out: Path = typer.Option(Path("out/study/web"), help="Where the intention-inference study page (/study) "
                                    "writes its participants' CSVs."),
     seed: int = typer.Option(0, help="Seed of the run."),
@@ -45,6 +51,11 @@ def serve(
     Example (a phone on the lab's network): lad serve --host 0.0.0.0 --allow-host 192.168.1.20
 
     Example (a live view in Foxglove, ws://127.0.0.1:8765): lad serve --foxglove 8765
+
+    Example (a person corrects a model, then a next model from the corrections):
+    lad serve --course train-office --driver driver-2 --help-policy always --assistant model:out/runs/glad
+    --corrections out/people/round-1; then lad corrections retrain out/people/round-1 --base out/bags
+    --model out/runs/glad --out out/people/next
     """
     import uvicorn
 
@@ -53,9 +64,20 @@ def serve(
     from lad.apps.web.server import create_app
 
     roles = Roles(driver=driver, disability=disability, assistant=assistant, help_policy=help_policy)
+    recorder = None
+    if corrections is not None:
+        from lad.apps.web.corrections import CorrectionRecorder
+        from lad.core.errors import InputError
+
+        if not assistant.startswith("model:"):
+            raise InputError("lad serve", "--assistant", assistant, "model:RUN with --corrections (the learned "
+                             "assistant a person corrects: --assistant model:out/runs/glad)")
+        recorder = CorrectionRecorder(corrections, round_index=round_index, model=assistant)
+        record = recorder.bags_into(record)
     print("preparing the course and the wheelchair ...", flush=True)
     teleop = Teleop.build(course=course, track=track, wheelchair=wheelchair, roles=roles, models=model, seed=seed,
-                          map_mode=map_mode, record=record, safety=safety, arbitration=arbitration)
+                          map_mode=map_mode, record=record, safety=safety, arbitration=arbitration,
+                          corrections=recorder)
     if foxglove is not None:
         from lad.apps.live import LiveView
 
@@ -76,6 +98,16 @@ def serve(
     if teleop.live is not None:
         print(f"  foxglove:  ws://{shown}:{teleop.live.port} (Foxglove / Lichtblick: open a Foxglove WebSocket "
               "connection)", flush=True)
+    if recorder is not None:
+        print(f"  corrections: round {recorder.round} of {assistant} into {recorder.directory} (at the assistant's "
+              "page: move your stick to take over, let go to hand back)", flush=True)
+        from lad.data.dataset import SplitRule
+
+        name = teleop.triad.course.name
+        split = SplitRule().split_of(name)  # where lad corrections retrain puts them by default
+        if split != "train":
+            print(f"  note: {name} is a {split} course: lad corrections retrain puts its corrections into the "
+                  f"{split} split, not into training (serve a training course: --course train-office)", flush=True)
     if not is_loopback(host):
         print(f"  warning: listening beyond this machine; anyone with the token can drive (pages may be opened "
               f"as {hosts.describe()})", flush=True)

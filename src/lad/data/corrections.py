@@ -28,6 +28,7 @@ from lad.data.demonstration import Demonstration, ScanSource, Signal
 
 CORRECTIONS_FILE = "corrections.json"
 FORMAT = 1
+CONTEXT = 1.9  # [s] history kept before a correction: a GLAD window of 20 frames at 10 Hz, less one tick
 
 
 def takeover_spans(takeover: np.ndarray, time: np.ndarray) -> list[list[float]]:

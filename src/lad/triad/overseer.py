@@ -79,6 +79,27 @@ class TakeoverRule:
         flip = switching & (timer > limit - 1e-9)
         return taken ^ flip, np.where(flip, 0.0, timer)
 
+    @classmethod
+    def for_person(cls, *, release: float = 0.2, dt: float = 0.1) -> TakeoverRule:
+        """The rule for a person watching a model (``lad serve --corrections``): their own judgement is the
+        disagreement, so they take over at the first tick they engage (``hold`` 0) and hand back once they have
+        let go for ``release`` [s]. 0.2 s (two ticks) bridges a stick swept through its centre, far shorter than
+        the second a person takes to see that the model drives well again."""
+        return cls(hold=0.0, release=release, dt=dt)
+
+
+def burden(driven_s: float, takeover_s: float, takeovers: int) -> tuple[float, float]:
+    """The assistant's burden: ``(fraction of driving time taken over, takeovers per minute)``; ``(nan, nan)``
+    before any driving.
+
+    Example:
+        >>> burden(120.0, 30.0, 4)
+        (0.25, 2.0)
+    """
+    if driven_s <= 0:
+        return math.nan, math.nan
+    return takeover_s / driven_s, takeovers / (driven_s / 60.0)
+
 
 class Overseer:
     """A demonstrator overseeing a model: see the module docstring.

@@ -163,3 +163,53 @@ def test_the_study_page_without_the_token_names_both_servers(server, browser):
     text = page.text_content("#status")
     assert "lad serve" in text and "lad study serve" in text
     page.close()
+
+
+def test_a_person_corrects_a_learned_assistant_and_retrain_builds_the_next_model(browser, tiny_model, launch_serve,
+                                                                                  tmp_path):
+    """`lad serve --corrections`: a person at the assistant's page holds the arrow key for 3 s while a tiny GLAD
+    assists driver-1; the page shows them driving and their burden; the run's bag and corrections.json become,
+    through `lad corrections retrain`, a dataset with the round's corrections and a next model."""
+    from lad.apps.cli import main
+    from lad.data.corrections import read_corrections
+    from lad.data.dataset import LadDataset
+
+    base, run = tiny_model
+    directory = tmp_path / "round-1"
+    arguments = ["--course", "train-apartment", "--driver", "driver-1", "--help-policy", "always", "--assistant",
+                 f"model:{run}", "--corrections", str(directory), "--study-out", str(tmp_path / "study")]
+    with launch_serve(arguments, directory) as server:
+        page = browser.new_page(viewport={"width": 1200, "height": 720})
+        errors = []
+        page.on("pageerror", lambda error: errors.append(str(error)))
+        page.goto(f"{server.base}/assistant?token={server.token}")
+        page.wait_for_function("window.lad && window.lad.lastTick && window.lad.lastTick.supervision",
+                               timeout=10_000)
+        wait_ticks(page, 10)
+        assert page.text_content("#leader") == "model" and not page.is_hidden("#supervision")
+        assert "move your stick to take over" in page.text_content("#request")
+        page.keyboard.down("ArrowRight")  # the person steers right: they drive
+        page.wait_for_function("window.lad.lastTick.supervision.lead === 'person'", timeout=5_000)
+        page.wait_for_timeout(3_000)
+        driving = last_tick(page)
+        assert page.text_content("#leader") == "person (correction)"
+        assert driving["steering"] == 1 and driving["arbitrated"][1] == -1.0  # their stick, both axes
+        page.keyboard.up("ArrowRight")  # let go: the model again
+        page.wait_for_function("window.lad.lastTick.supervision.lead === 'model'", timeout=5_000)
+        after = wait_ticks(page, 10)["supervision"]
+        assert after["takeovers"] == 1 and after["corrections"] == 1 and 0 < after["fraction"] < 1
+        assert "takeovers/min" in page.text_content("#burden")
+        page.click("summary")
+        page.click("#new-run")  # the run's bag closes
+        page.wait_for_function("window.lad.lastTick.recording === 'web-002'", timeout=10_000)
+        assert not errors, errors
+        page.close()
+    (spans,) = [s for s in read_corrections(directory)["bags"].values() if s]
+    (start, end), = spans
+    assert 2.5 <= end - start <= 5.0  # [s] the 3 s the key was held, give or take the page's timers
+    out = tmp_path / "next"
+    assert main(["corrections", "retrain", str(directory), "--base", str(base), "--model", str(run), "--out",
+                 str(out)]) == 0
+    episodes = LadDataset(out / "dataset").episodes
+    assert sum(e["round"] == 1 for e in episodes) == 1 and any(e["round"] == 0 for e in episodes)
+    assert (out / "run" / "model.onnx").is_file()

@@ -21,6 +21,7 @@ import numpy as np
 from lad.agents.disabilities import get_disability, list_disabilities
 from lad.agents.disability_yaml import is_disability_file
 from lad.agents.help_policy import POLICIES, HelpPolicy
+from lad.apps.web.corrections import CorrectionRecorder
 from lad.apps.web.scanmap import ScanMap, grey_png, occupancy_grey
 from lad.apps.web.security import InputMessage, LinkMonitor
 from lad.core.errors import InputError, LadError
@@ -126,18 +127,24 @@ class Teleop:
         map_mode: ``"scan"`` (the assistant's map built from the scans) or ``"localisation"`` (the course's map).
         record: a directory for bags (one per run and per change of roles), or ``None``. A run in which the
             wheelchair never moved is not kept (its bag is deleted when it closes): it shows nothing to learn.
+        corrections: a person at the assistant's page corrects the learned assistant ``corrections.model``
+            (:mod:`lad.apps.web.corrections`): it records into ``corrections.directory`` (``record`` must be
+            ``None`` or that directory), and the assistant's seat keeps that model.
     """
 
     def __init__(self, triad: Triad, track: tuple[int, ...], *, roles: Roles,
                  models: Mapping[str, object] | None = None, seed: int = 0, map_mode: str = "scan",
-                 record: Path | None = None):
+                 record: Path | None = None, corrections: CorrectionRecorder | None = None):
         if triad.batch_size != 1:
             raise InputError("Teleop", "triad", triad.batch_size, "a triad of one seat")
         if map_mode not in ("scan", "localisation"):
             raise InputError("lad serve", "map", map_mode, "'scan' or 'localisation'")
         self.triad, self.track, self.seed, self.map_mode = triad, tuple(track), int(seed), map_mode
         self.models = dict(models or {})
-        self.roles = roles.check(self.models)
+        self.corrections = corrections
+        if corrections is not None:
+            record = corrections.bags_into(record)
+        self.roles = self._supervised(roles.check(self.models))
         self.record_dir = None if record is None else Path(record)
         self.driver, self.assistant = _Person(), _Person()
         self.run = 0
@@ -153,13 +160,23 @@ class Teleop:
                                           "driver_latched": False, "assistant_latched": False}
         self.new_run()
 
+    def _supervised(self, roles: Roles) -> Roles:
+        """``roles``, if they keep the corrected model in the assistant's seat (with ``--corrections``)."""
+        if self.corrections is not None and roles.assistant != self.corrections.model:
+            raise InputError("lad serve --corrections", "assistant", roles.assistant,
+                             f"{self.corrections.model}, the model being corrected (restart lad serve to correct "
+                             "another)")
+        return roles
+
     @classmethod
     def build(cls, *, course: str = "test", track: int = 1, wheelchair: str = "arta", roles: Roles | None = None,
               models: Iterable[str] = (), seed: int = 0, map_mode: str = "scan", record: Path | None = None,
-              safety: str = "collision_avoidance", arbitration: str = "ask_for_help") -> Teleop:
+              safety: str = "collision_avoidance", arbitration: str = "ask_for_help",
+              corrections: CorrectionRecorder | None = None) -> Teleop:
         """A Teleop from names, as ``lad serve`` takes them: a built-in course (or YAML file) and track, a
         wheelchair preset (or spec file), the roles, and ``model:RUN`` learned assistants to offer (loaded
-        once here, as ``lad drive --assistant`` loads them). Compiles and warms up the loop before returning."""
+        once here, as ``lad drive --assistant`` loads them); ``corrections``: a person corrects the roles'
+        ``model:RUN`` assistant. Compiles and warms up the loop before returning."""
         from lad.apps.drive_cli import resolve_assistant
         from lad.control.arbitration import ArbitrationConfig
         from lad.control.safety import SafetyConfig
@@ -170,6 +187,9 @@ class Teleop:
         if track not in the_course.tracks:
             raise InputError(the_course.name, "track", track, f"one of the course's tracks {sorted(the_course.tracks)}")
         roles = roles or Roles()
+        if corrections is not None and roles.assistant != corrections.model:
+            raise InputError("lad serve", "--assistant", roles.assistant,
+                             "model:RUN with --corrections (the learned assistant a person corrects)")
         names = list(dict.fromkeys([*models, *([roles.assistant] if roles.assistant.startswith("model:") else [])]))
         for name in names:
             if not name.startswith("model:"):
@@ -183,7 +203,7 @@ class Teleop:
             tick = warm_up.step({0: SeatInput(driver=(0.0, 0.0), assistant=(0.0, 0.0))})
         ScanMap.for_course(the_course, free_range=4.0).add(tick.values["pose"][0], tick.values["scan"][0])
         teleop = cls(triad, the_course.tracks[track], roles=roles, models=loaded, seed=seed, map_mode=map_mode,
-                     record=record)
+                     record=record, corrections=corrections)
         return teleop
 
     # -- runs, roles, recording -----------------------------------------------------------------------
@@ -202,7 +222,7 @@ class Teleop:
 
     def set_roles(self, roles: Roles) -> None:
         """Change who sits where while driving (a new bag when recording, so each bag has one cast)."""
-        roles = roles.check(self.models)
+        roles = self._supervised(roles.check(self.models))
         if roles == self.roles:
             return
         self.roles = roles
@@ -227,6 +247,8 @@ class Teleop:
                     "lad.assistant": roles.assistant, "lad.dt": repr(self.session.dt), "lad.source": "lad serve",
                     "lad.seed": str(self.seed + self.run - 1), "lad.help_policy": roles.help_policy,
                     **{f"lad.role.{k}": v for k, v in roles.as_dict().items()}}
+        if self.corrections is not None:
+            metadata |= {"lad.round": str(self.corrections.round), "lad.demonstrator": PERSON}
         from lad.data.bag_sink import BagSink
 
         recorder = BagRecorder(path, spec=self.triad.spec, course=self.triad.course, metadata=metadata,
@@ -240,11 +262,15 @@ class Teleop:
             return
         self._bag_sink = BagSink(self._recorder)
         self.recording_error = None
+        if self.corrections is not None:
+            self.corrections.open_bag(path.name)
 
     def _recording_failed(self, recorder, error: Exception) -> None:
         """A write failed (a full disk): stop this bag, keep driving, and say so in every message. What was
         flushed stays in the bag for ``lad bag repair``; the next run tries to record again."""
         self._recorder = None
+        if self.corrections is not None:
+            self.corrections.close_bag(kept=True)  # what was flushed stays, for lad bag repair
         try:
             recorder.close(complete=False)
         except (OSError, LadError):
@@ -257,6 +283,8 @@ class Teleop:
     def _close_bag(self) -> None:
         if self._recorder is not None:
             recorder, self._recorder = self._recorder, None
+            if self.corrections is not None:
+                self.corrections.close_bag(kept=self._bag_moved)
             try:
                 recorder.close()
             except (OSError, LadError) as error:
@@ -308,9 +336,13 @@ class Teleop:
     def stale_at(self, seat: str) -> float | None:
         """[s] when the seat's newest input stops counting (``None``: no input counts, or nobody sits there),
         so that the server can stop the wheelchair at that moment rather than at the next tick."""
-        if getattr(self.roles, seat) != PERSON:
+        if not self._seated(seat):
             return None
         return self._person(seat).link.deadline()
+
+    def _seated(self, seat: str) -> bool:
+        """Whether a person's page acts in ``seat``: it is the person's, or the person oversees the model there."""
+        return getattr(self.roles, seat) == PERSON or (seat == "assistant" and self.corrections is not None)
 
     def _person(self, seat: str) -> _Person:
         if seat not in ("driver", "assistant"):
@@ -347,13 +379,13 @@ class Teleop:
         assistant loses their say and the driver keeps control."""
         roles, d, a = self.roles, self.driver, self.assistant
         driver_stale = roles.driver == PERSON and not d.link.fresh(now)
-        assistant_stale = roles.assistant == PERSON and not a.link.fresh(now)
+        assistant_stale = self._seated("assistant") and not a.link.fresh(now)
         for person, stale in ((d, driver_stale), (a, assistant_stale)):
             if stale:
                 person.latched, person.stick = True, (0.0, 0.0)
         self.failsafe = {"driver_stale": driver_stale, "assistant_stale": assistant_stale,
                          "driver_latched": roles.driver == PERSON and d.latched,
-                         "assistant_latched": roles.assistant == PERSON and a.latched}
+                         "assistant_latched": self._seated("assistant") and a.latched}
         parts: dict = {}
         if roles.driver == PERSON:
             if driver_stale:
@@ -366,6 +398,11 @@ class Teleop:
                 assistance = False
             else:
                 parts.update(assistant=a.stick, takeover=a.takeover)
+        elif self.corrections is not None:
+            # The model assists; a person who engages leads (a stale page has no say: the model goes on).
+            engaged = not assistant_stale and (a.takeover or not stick_neutral(a.stick))
+            if self.corrections.lead(engaged):
+                parts.update(assistant=a.stick, takeover=True)
         if not assistance:
             parts["assistance"] = False
         return SeatInput(**parts) if parts else None
@@ -376,6 +413,8 @@ class Teleop:
         seat = self.seat_input(now)
         tick = self.session.step({0: seat} if seat is not None else None)
         v = tick.values
+        if self.corrections is not None:
+            self.corrections.ticked(tick.time, bool(np.any(v["command"][0] != 0) or np.any(v["velocity"][0] != 0)))
         if self.map_mode == "scan":
             self.scan_map.add(v["pose"][0], v["scan"][0])
         self.last = tick
@@ -402,7 +441,9 @@ class Teleop:
         files = [name for name in (self.roles.driver, self.roles.disability) if is_disability_file(name)]
         return {"drivers": [PERSON, OPTIMAL, *list_disabilities(), *files],
                 "disabilities": [OPTIMAL, *list_disabilities(), *files],
-                "assistants": [PERSON, *BUILT_IN_ASSISTANTS, *self.models], "help_policies": POLICIES.names()}
+                "assistants": ([self.corrections.model] if self.corrections is not None
+                               else [PERSON, *BUILT_IN_ASSISTANTS, *self.models]),
+                "help_policies": POLICIES.names()}
 
     def hello(self, role: str) -> str:
         """The first message of a page: the course's frame, the wheelchair, the roles; the driver also gets the
@@ -415,7 +456,9 @@ class Teleop:
                    "footprint": [_floats(p) for p in spec.footprint], "roles": self.roles.as_dict(),
                    "choices": self.choices(), "map_mode": self.map_mode, "recording": self.recording,
                    "recording_error": self.public_recording_error(),
-                   "range_max": float(max((s.range_max for s in spec.scanners), default=10.0))}
+                   "range_max": float(max((s.range_max for s in spec.scanners), default=10.0)),
+                   "corrections": None if self.corrections is None else {"round": self.corrections.round,
+                                                                         "model": self.corrections.model}}
         if role == "driver":
             message["segments"] = [_floats(s, 3) for s in course.segments]
             message["goals"] = {str(g): _floats(p.as_array()) for g, p in course.goals.items()}
@@ -452,10 +495,13 @@ class Teleop:
                   "steering": int(v["steering"][0]), "gaze": round(float(v["gaze"][0]), 4),
                   "contact": bool(v["contact"][0]), "intervention": bool(v["intervention"][0]),
                   "failsafe": self.failsafe, "roles": self.roles.as_dict(), "recording": self.recording,
-                  "takeover": bool(self.roles.assistant == PERSON and self.assistant.takeover
-                                   and not self.failsafe["assistant_stale"]),
+                  "takeover": bool((self.roles.assistant == PERSON and self.assistant.takeover
+                                    and not self.failsafe["assistant_stale"])
+                                   or (self.corrections is not None and self.corrections.leading)),
                   "assistance": bool(self.driver.assistance), "rate": round(self.tick_rate(), 2),
                   "recording_error": self.public_recording_error()}
+        if self.corrections is not None:
+            common["supervision"] = self.corrections.status()
         driver = dict(common, goal=int(v["goal"][0]), reached=[g for _, g in tick.reached])
         return {"assistant": json.dumps(common), "driver": json.dumps(driver)}
 

@@ -2,6 +2,9 @@
 // its scans (or the localisation map), the live scan, the wheelchair with a seated driver whose head turns
 // with their gaze — and the driver's stick as a ghost on the assistant's (haptic pairing: also a rumble
 // where the gamepad has one). An optional first-person 3-D view comes from /static/view3d.js when present.
+// With `lad serve --corrections` a learned model holds the seat and the person supervises it: moving the stick
+// (or Take over) drives and is recorded as a correction, letting go hands back to the model; the page shows who
+// drives and the burden so far.
 import { MapView, Stick, STEERING, connect, decodeScan, rolesPanel, setText, showRoles } from "/static/common.js";
 
 // One page for two roles: /assistant (the remote assistant) and /view (watching only, no controls).
@@ -25,6 +28,11 @@ if (!control) {
 
 const link = connect(role, {
   hello(m) { state.hello = m; view.setExtent(m.extent); showRoles(m.roles);
+    document.getElementById("supervision").hidden = !m.corrections;
+    if (m.corrections) document.querySelector(".hint").textContent = control
+      ? `You supervise ${m.corrections.model}: move your stick (arrows / WASD, a gamepad, or drag) to take over — ` +
+        "you drive and it is recorded as a correction; let go and the model drives again. Take over (T) holds " +
+        "the lead with your stick at rest." : `A person supervises ${m.corrections.model}. View only.`;
     setText("mapmode", m.map_mode === "scan" ? "built from the scans" : "localisation map");
     if (control) rolesPanel(link, m); },
   map(m) { view.setPicture(m); },
@@ -48,7 +56,8 @@ function sendInput() {
 function setTakeover(on) {
   state.takeover = on;
   takeoverButton.setAttribute("aria-pressed", String(on));
-  takeoverButton.textContent = on ? "Driving — hand back" : "Take over";
+  takeoverButton.textContent = on ? (state.hello && state.hello.corrections ? "Holding — hand back" : "Driving — hand back")
+    : "Take over";
   sendInput();
 }
 takeoverButton.onclick = () => setTakeover(!state.takeover);
@@ -83,8 +92,11 @@ function frame() {
     if (document.getElementById("showscan").checked && state.scan) view.scan(m.pose, state.scan);
     view.wheelchair(m.pose, hello.footprint, m.gaze);
     stick.ghost = m.driver_stick; stick.ghostLabel = "driver";
-    // A simulated assistant holds the seat: its stick (the driver's linear, its angular) instead of yours.
-    stick.shown = m.roles.assistant === "person" ? null : [m.driver_stick[0], m.assistant];
+    // A simulated assistant holds the seat: its stick (the driver's linear, its angular) instead of yours;
+    // supervising a model, yours once you lead.
+    const supervision = m.supervision || null;
+    const yours = m.roles.assistant === "person" || (supervision && supervision.lead === "person");
+    stick.shown = yours ? null : [m.driver_stick[0], m.assistant];
     if (control) {
       const previous = state.previousGhost || m.driver_stick;
       const pull = Math.hypot(m.driver_stick[0] - stick.value[0], m.driver_stick[1] - stick.value[1]);
@@ -92,17 +104,32 @@ function frame() {
       stick.rumble(0.5 * pull + 2 * shake);
       state.previousGhost = m.driver_stick;
     }
-    setText("request", m.takeover ? "you have taken over" : (m.help ? "the driver asks for help" : "the driver drives"));
+    if (supervision) {
+      const leads = supervision.lead === "person";
+      setText("request", leads ? (control ? "you drive: a correction" : "the person drives: a correction")
+        : (m.help ? "the model assists" : "the driver drives") + (control ? " — move your stick to take over" : ""));
+      setText("leader", leads ? "person (correction)" : "model");
+      document.getElementById("leader").dataset.lead = supervision.lead;
+      setText("burden", supervision.fraction === null ? "—" : `${(100 * supervision.fraction).toFixed(1)} % of ` +
+        `${(supervision.driven_s / 60).toFixed(1)} min driven, ${supervision.per_minute.toFixed(2)} takeovers/min`);
+      setText("corrected", `${supervision.corrections} recorded (round ${supervision.round})` +
+        (supervision.error ? ` — ${supervision.error}` : ""));
+    } else {
+      setText("request", m.takeover ? "you have taken over" : (m.help ? "the driver asks for help" : "the driver drives"));
+    }
     setText("steering", STEERING[m.steering]);
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("driver", `${m.driver_stick[0].toFixed(2)}, ${m.driver_stick[1].toFixed(2)}`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
     setText("recording", m.recording ? `● recording ${m.recording}` : (m.recording_error ? `■ ${m.recording_error}` : ""));
     const banner = document.getElementById("banner");
-    const mine = m.roles.assistant === "person" && control;
+    const mine = (m.roles.assistant === "person" || supervision) && control;
     banner.hidden = !(mine && (m.failsafe.assistant_stale || m.failsafe.assistant_latched));
-    banner.textContent = m.failsafe.assistant_stale ? "your link is late: assistance stopped, the driver keeps control"
-      : "let go of your stick once to assist again (the failsafe took your say away)";
+    banner.textContent = m.failsafe.assistant_stale
+      ? (supervision ? "your link is late: you cannot take over, the model assists"
+        : "your link is late: assistance stopped, the driver keeps control")
+      : "let go of your stick once to " + (supervision ? "take over again" : "assist again") +
+        " (the failsafe took your say away)";
   }
   stick.draw();
   requestAnimationFrame(frame);
