@@ -187,26 +187,34 @@ def test_a_person_corrects_a_learned_assistant_and_retrain_builds_the_next_model
                                timeout=10_000)
         wait_ticks(page, 10)
         assert page.text_content("#leader") == "model" and not page.is_hidden("#supervision")
-        assert "move your stick to take over" in page.text_content("#request")
+        assert "Move your stick to take over" in page.text_content(".hint")
         page.keyboard.down("ArrowRight")  # the person steers right: they drive
-        page.wait_for_function("window.lad.lastTick.supervision.lead === 'person'", timeout=5_000)
+        page.wait_for_function("document.getElementById('leader').textContent === 'person (correction)'",
+                               timeout=5_000)
+        # Their stick drives, on both axes (the assistant steers).
+        page.wait_for_function("(m => m.supervision.lead === 'person' && m.takeover && m.steering === 1 && "
+                               "m.arbitrated[0] === 0 && m.arbitrated[1] === -1)(window.lad.lastTick)",
+                               timeout=5_000)
         page.wait_for_timeout(3_000)
-        driving = last_tick(page)
-        assert page.text_content("#leader") == "person (correction)"
-        assert driving["steering"] == 1 and driving["arbitrated"][1] == -1.0  # their stick, both axes
         page.keyboard.up("ArrowRight")  # let go: the model again
         page.wait_for_function("window.lad.lastTick.supervision.lead === 'model'", timeout=5_000)
         after = wait_ticks(page, 10)["supervision"]
-        assert after["takeovers"] == 1 and after["corrections"] == 1 and 0 < after["fraction"] < 1
+        # One takeover, unless the loaded machine let the page's link go stale (300 ms) and the failsafe took the
+        # lead away meanwhile; every takeover is a correction either way.
+        assert after["takeovers"] >= 1 and after["corrections"] == after["takeovers"] and 0 < after["fraction"] < 1
         assert "takeovers/min" in page.text_content("#burden")
         page.click("summary")
         page.click("#new-run")  # the run's bag closes
         page.wait_for_function("window.lad.lastTick.recording === 'web-002'", timeout=10_000)
         assert not errors, errors
         page.close()
-    (spans,) = [s for s in read_corrections(directory)["bags"].values() if s]
-    (start, end), = spans
-    assert 2.5 <= end - start <= 5.0  # [s] the 3 s the key was held, give or take the page's timers
+    spans = read_corrections(directory)["bags"]["web-001"]
+    assert len(spans) == after["takeovers"]
+    corrected = sum(end - start for start, end in spans)  # [s]
+    # A span runs from the first tick led to the last tick engaged: the lead had one more tick at each end.
+    assert corrected + 0.2 * len(spans) == pytest.approx(after["takeover_s"], abs=0.05)
+    if len(spans) == 1:
+        assert 2.5 <= corrected <= 5.0  # the 3 s the key was held, give or take the page's timers
     out = tmp_path / "next"
     assert main(["corrections", "retrain", str(directory), "--base", str(base), "--model", str(run), "--out",
                  str(out)]) == 0

@@ -30,9 +30,9 @@ const link = connect(role, {
   hello(m) { state.hello = m; view.setExtent(m.extent); showRoles(m.roles);
     document.getElementById("supervision").hidden = !m.corrections;
     if (m.corrections) document.querySelector(".hint").textContent = control
-      ? `You supervise ${m.corrections.model}: move your stick (arrows / WASD, a gamepad, or drag) to take over — ` +
-        "you drive and it is recorded as a correction; let go and the model drives again. Take over (T) holds " +
-        "the lead with your stick at rest." : `A person supervises ${m.corrections.model}. View only.`;
+      ? `You supervise ${m.corrections.model}. Move your stick to take over: you drive, and it is recorded as a ` +
+        "correction. Let go and the model drives again. Take over (T) holds the lead at rest."
+      : `A person supervises ${m.corrections.model}. View only.`;
     setText("mapmode", m.map_mode === "scan" ? "built from the scans" : "localisation map");
     if (control) rolesPanel(link, m); },
   map(m) { view.setPicture(m); },
@@ -107,7 +107,7 @@ function frame() {
     if (supervision) {
       const leads = supervision.lead === "person";
       setText("request", leads ? (control ? "you drive: a correction" : "the person drives: a correction")
-        : (m.help ? "the model assists" : "the driver drives") + (control ? " — move your stick to take over" : ""));
+        : (m.help ? "the model assists" : "the driver drives"));
       setText("leader", leads ? "person (correction)" : "model");
       document.getElementById("leader").dataset.lead = supervision.lead;
       setText("burden", supervision.fraction === null ? "—" : `${(100 * supervision.fraction).toFixed(1)} % of ` +
