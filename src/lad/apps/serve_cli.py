@@ -117,6 +117,8 @@ def serve(
     finally:
         if teleop.live is not None:
             teleop.live.close()
+        if recorder is not None:
+            print(recorder.summary(), flush=True)
 
 
 def _listen(host: str, port: int) -> socket.socket:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 
 import pytest
 
@@ -165,9 +166,33 @@ def test_the_study_page_without_the_token_names_both_servers(server, browser):
     page.close()
 
 
+def take_over(page, key, seconds):
+    """Hold ``key`` on the assistant's page until the person has led for ``seconds``, as a person would: when the
+    page says the failsafe took their say away (a stale moment on a loaded machine), let go once and press again.
+    Returns the ``(tick, the page's "driving" text)`` seen while the person led."""
+    led, first = [], None  # first: the first tick led since the key went down
+    page.keyboard.down(key)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        tick, text = page.evaluate("[window.lad.lastTick, document.getElementById('leader').textContent]")
+        if tick["failsafe"]["assistant_latched"]:
+            page.keyboard.up(key)
+            page.wait_for_function("!window.lad.lastTick.failsafe.assistant_latched", timeout=10_000)
+            page.keyboard.down(key)
+            first = None
+        elif tick["supervision"]["lead"] == "person":
+            led.append((tick, text))
+            first = tick["tick"] if first is None else first
+            if tick["tick"] - first >= 10 * seconds:  # [ticks of 0.1 s]
+                break
+        page.wait_for_timeout(50)
+    page.keyboard.up(key)
+    return led
+
+
 def test_a_person_corrects_a_learned_assistant_and_retrain_builds_the_next_model(browser, tiny_model, launch_serve,
                                                                                   tmp_path):
-    """`lad serve --corrections`: a person at the assistant's page holds the arrow key for 3 s while a tiny GLAD
+    """`lad serve --corrections`: a person at the assistant's page holds an arrow key for 3 s while a tiny GLAD
     assists driver-1; the page shows them driving and their burden; the run's bag and corrections.json become,
     through `lad corrections retrain`, a dataset with the round's corrections and a next model."""
     from lad.apps.cli import main
@@ -188,16 +213,11 @@ def test_a_person_corrects_a_learned_assistant_and_retrain_builds_the_next_model
         wait_ticks(page, 10)
         assert page.text_content("#leader") == "model" and not page.is_hidden("#supervision")
         assert "Move your stick to take over" in page.text_content(".hint")
-        page.keyboard.down("ArrowRight")  # the person steers right: they drive
-        page.wait_for_function("document.getElementById('leader').textContent === 'person (correction)'",
-                               timeout=5_000)
-        # Their stick drives, on both axes (the assistant steers).
-        page.wait_for_function("(m => m.supervision.lead === 'person' && m.takeover && m.steering === 1 && "
-                               "m.arbitrated[0] === 0 && m.arbitrated[1] === -1)(window.lad.lastTick)",
-                               timeout=5_000)
-        page.wait_for_timeout(3_000)
-        page.keyboard.up("ArrowRight")  # let go: the model again
-        page.wait_for_function("window.lad.lastTick.supervision.lead === 'model'", timeout=5_000)
+        led = take_over(page, "ArrowRight", 3.0)  # the person steers right: they drive
+        # Their stick drives, on both axes (the assistant steers), and the page says so.
+        assert any(m["takeover"] and m["steering"] == 1 and m["arbitrated"] == [0.0, -1.0] for m, _ in led)
+        assert any(text == "person (correction)" for _, text in led)
+        page.wait_for_function("window.lad.lastTick.supervision.lead === 'model'", timeout=5_000)  # let go
         after = wait_ticks(page, 10)["supervision"]
         # One takeover, unless the loaded machine let the page's link go stale (300 ms) and the failsafe took the
         # lead away meanwhile; every takeover is a correction either way.
@@ -219,5 +239,5 @@ def test_a_person_corrects_a_learned_assistant_and_retrain_builds_the_next_model
     assert main(["corrections", "retrain", str(directory), "--base", str(base), "--model", str(run), "--out",
                  str(out)]) == 0
     episodes = LadDataset(out / "dataset").episodes
-    assert sum(e["round"] == 1 for e in episodes) == 1 and any(e["round"] == 0 for e in episodes)
+    assert sum(e["round"] == 1 for e in episodes) == len(spans) and any(e["round"] == 0 for e in episodes)
     assert (out / "run" / "model.onnx").is_file()

@@ -85,6 +85,8 @@ def test_moving_the_stick_takes_over_and_is_recorded_as_a_correction(tmp_path):
     assert all(np.allclose(t.values["arbitrated"][0], right) for t, _ in ticks[31:51])
     last = ticks[-1][1]["supervision"]
     assert last["takeovers"] == 1 and last["corrections"] == 1 and 0 < last["fraction"] < 0.3
+    summary = teleop.corrections.summary()
+    assert "corrections: 1 of round 2" in summary and "lad corrections retrain" in summary
     spans = read_corrections(tmp_path / "round-2")["bags"]["web-001"]
     assert spans == [[pytest.approx(3.1), pytest.approx(5.0)]]  # first tick led to the last tick engaged
     demo = read_demonstration(tmp_path / "round-2" / "web-001")

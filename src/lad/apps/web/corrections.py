@@ -169,6 +169,15 @@ class CorrectionRecorder:
             return
         self.error = None
 
+    def summary(self) -> str:
+        """One line for the end of a serve: what was recorded, the burden, and the next step."""
+        fraction, per_minute = burden(self.driven_s, self.takeover_s, self.takeovers)
+        load = (f" ({fraction:.1%} of the time, {per_minute:.2f} takeovers/min)" if math.isfinite(fraction) else "")
+        run = self.model[len("model:"):]
+        return (f"corrections: {self.recorded} of round {self.round} ({self.takeover_s:.1f} s taken over of "
+                f"{self.driven_s / 60:.1f} min driven{load}) in {self.directory / CORRECTIONS_FILE}; the next model: "
+                f"lad corrections retrain {self.directory} --base BAGS --model {run} --out OUT")
+
     # -- for the pages --------------------------------------------------------------------------------
     def status(self) -> dict:
         """Who leads and the burden so far, for the tick messages (times in seconds)."""

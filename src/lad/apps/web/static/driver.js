@@ -59,11 +59,16 @@ function frame() {
     stick.shown = m.roles.driver === "person" ? null : m.driver_stick; // a simulated driver holds the stick
     setText("goal", m.goal ? `goal ${m.goal}` : "lap over");
     setText("steering", STEERING[m.steering] + (m.takeover ? " (took over)" : ""));
+    // With lad serve --corrections: who holds the assistant's seat now, the model or the person correcting it (a
+    // supervisor's late link leaves the model assisting: no banner for it).
+    const supervised = document.getElementById("supervised");
+    supervised.hidden = !m.supervision;
+    if (m.supervision) setText("assisting", m.supervision.lead === "person" ? "a person (correcting the model)" : "the model");
     setText("command", `${m.command[0].toFixed(2)} m/s, ${m.command[1].toFixed(2)} rad/s`);
     setText("rate", `${m.rate.toFixed(1)} ticks/s`);
     setText("recording", m.recording ? `● recording ${m.recording}` : (m.recording_error ? `■ ${m.recording_error}` : ""));
     const banner = document.getElementById("banner");
-    const stale = m.failsafe.driver_stale, lost = m.failsafe.assistant_stale, latched = m.failsafe.driver_latched;
+    const stale = m.failsafe.driver_stale, lost = m.failsafe.assistant_stale && !m.supervision, latched = m.failsafe.driver_latched;
     banner.hidden = !(stale || lost || latched);
     banner.textContent = stale ? "your input is late: the wheelchair stops"
       : latched ? "let go of the stick once to drive again (the failsafe stopped the wheelchair)"
