@@ -32,7 +32,7 @@ const link = connect(role, {
     if (m.corrections) document.querySelector(".hint").textContent = control
       ? `You supervise ${m.corrections.model}. Move your stick to take over: you drive, and it is recorded as a ` +
         "correction. Let go and the model drives again. Take over (T) holds the lead at rest."
-      : `A person supervises ${m.corrections.model}. View only.`;
+      : `A person supervises ${m.corrections.model}. View only: this page cannot drive.`;
     setText("mapmode", m.map_mode === "scan" ? "built from the scans" : "localisation map");
     if (control) rolesPanel(link, m); },
   map(m) { view.setPicture(m); },
