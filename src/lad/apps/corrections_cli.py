@@ -73,14 +73,11 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
 
     Example: lad corrections status out/corrections/corrections-tiny
     """
-    import math
-
     from lad.evaluate.campaign import JobStore, code_version
     from lad.evaluate.campaign.corrections import round_jobs
     from lad.evaluate.campaign.experiments import ExperimentContext
     from lad.evaluate.campaign.jobs import topological
     from lad.evaluate.campaign.spec import parse_spec
-    from lad.triad.overseer import burden as burden_of
 
     spec_file = directory / "spec.yaml"
     if not spec_file.is_file():
@@ -105,10 +102,10 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
             burden = "—"
             if watched.key_with(version) in finished:
                 laps = store.load(watched.key_with(version)).value["laps"]
-                fraction, per_minute = burden_of(sum(lap["driven_s"] for lap in laps),
-                                                 sum(lap["takeover_s"] for lap in laps),
-                                                 sum(lap["takeovers"] for lap in laps))
-                burden = f"{fraction:.1%} of the time, {per_minute:.2f}/min" if math.isfinite(fraction) else "—"
+                driven = sum(lap["driven_s"] for lap in laps)
+                taken = sum(lap["takeover_s"] for lap in laps)
+                count = sum(lap["takeovers"] for lap in laps)
+                burden = f"{taken / driven:.1%} of the time, {count / (driven / 60):.2f}/min" if driven else "—"
             table.add_row(experiment.name, driver, str(k), f"{done}/{len(keys)}", corrected, burden)
     console.print(table)
     console.print(f"code {version}; run `lad corrections run` with the spec again to finish what is missing")
