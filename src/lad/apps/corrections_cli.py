@@ -3,6 +3,7 @@ correction joins the data and the model is trained again), run as a campaign and
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -78,6 +79,7 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
     from lad.evaluate.campaign.engine.job import topological
     from lad.evaluate.campaign.engine.spec import parse_spec
     from lad.evaluate.campaign.experiments.corrections import round_jobs
+    from lad.triad.overseer import burden as overseer_burden
 
     spec_file = directory / "spec.yaml"
     if not spec_file.is_file():
@@ -102,10 +104,10 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
             burden = "—"
             if watched.key_with(version) in finished:
                 laps = store.load(watched.key_with(version)).value["laps"]
-                driven = sum(lap["driven_s"] for lap in laps)
-                taken = sum(lap["takeover_s"] for lap in laps)
-                count = sum(lap["takeovers"] for lap in laps)
-                burden = f"{taken / driven:.1%} of the time, {count / (driven / 60):.2f}/min" if driven else "—"
+                fraction, per_minute = overseer_burden(sum(lap["driven_s"] for lap in laps),
+                                                       sum(lap["takeover_s"] for lap in laps),
+                                                       sum(lap["takeovers"] for lap in laps))
+                burden = "—" if math.isnan(fraction) else f"{fraction:.1%} of the time, {per_minute:.2f}/min"
             table.add_row(experiment.name, driver, str(k), f"{done}/{len(keys)}", corrected, burden)
     console.print(table)
     console.print(f"code {version}; run `lad corrections run` with the spec again to finish what is missing")
