@@ -6,12 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lad.agents.goal_inference import predict_poses
 from lad.agents.help_policy import HelpPolicy
 from lad.agents.observation import AssistantObservation, RobotObservation
-from lad.agents.remote_assistant import RemoteAssistant, RemoteAssistantConfig
+from lad.agents.remote_assistant import RemoteAssistant, RemoteAssistantConfig, foresee_motion
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
+from lad.core.geometry import polygon_segments, rectangle
+from lad.sim.simulator import SimConfig, Simulator
 from lad.sim.spec_yaml import get_spec
 from lad.triad.loop import Seat, Triad, TriadConfig
 from lad.world.catalogue import get_course
@@ -189,28 +190,50 @@ def test_a_late_command_meant_for_the_other_direction_of_travel_never_reaches_th
     np.testing.assert_array_equal(outputs[8:11], np.tile(back, (3, 1)))
 
 
-def test_it_decides_for_the_pose_it_expects_when_its_decision_arrives(corridor):
-    """With latency, its decision is the one a latency-free assistant takes at the pose the odometry's twist
-    reaches after the latency (it leads its delay); with anticipation 0 it is the one for the pose it sees."""
-    pose, velocity = np.array([7.0, 5.0, 0.0]), np.array([0.6, 1.0])  # turning left towards the T's north arm
-    foreseen = predict_poses(pose[None], velocity[None], 0.3)[0]
-    np.testing.assert_allclose(foreseen[2], 1.0 * 0.3, atol=1e-12)
+def test_it_foresees_the_motion_of_commands_on_their_way_as_the_simulator_moves_the_chair():
+    """The pose and velocity it decides for are where the commands already sent take the chair: the simulator's
+    motion (acceleration limits, arcs) in free space, over random starts and sticks."""
+    rng = np.random.default_rng(3)
+    n = 16
+    velocities = np.stack([rng.uniform(-0.3, 1.0, n), rng.uniform(-1.0, 1.0, n)], axis=1)
+    poses = np.stack([np.zeros(n), np.zeros(n), rng.uniform(-3.0, 3.0, n)], axis=1)
+    twists = np.stack([ARTA.joystick_to_twist(stick) for stick in rng.uniform(-1.0, 1.0, size=(3, n, 2))])
+    sim = Simulator(polygon_segments(rectangle(-50, -50, 50, 50)[::-1]), ARTA, config=SimConfig(scan_noise=False))
+    observed = sim.reset(poses, velocities=velocities, seed=0)
+    for twist in twists:
+        observed = sim.step(twist)
+    foreseen_poses, foreseen_velocities = foresee_motion(poses, velocities, twists, DriveLimits.from_spec(ARTA), 0.1)
+    np.testing.assert_allclose(foreseen_velocities, observed.odometry, atol=1e-9)
+    np.testing.assert_allclose(foreseen_poses, observed.poses, atol=1e-3)
 
-    def decision(config, at):
+
+def test_it_decides_for_the_pose_it_expects_when_its_decision_arrives(corridor):
+    """With latency, its decision is the one a latency-free assistant takes at the pose and velocity the chair
+    will have when the decision arrives (it leads its delay: before its first decision arrives, the driver's
+    stick drives); with anticipation 0 it is the one for the pose it sees."""
+    pose, velocity = np.array([7.0, 5.0, 0.0]), np.array([0.6, 1.0])  # turning left towards the T's north arm
+    stick = (0.6, 0.0)
+    twists = np.repeat(ARTA.joystick_to_twist(np.array([stick]))[None], 3, axis=0)
+    foreseen, foreseen_velocity = (a[0] for a in foresee_motion(pose[None], velocity[None], twists,
+                                                                  DriveLimits.from_spec(ARTA), 0.1))
+    assert foreseen_velocity[1] == pytest.approx(1.0 - 3 * 0.15)  # the turn brakes at 1.5 rad/s²
+
+    def decision(config, at, moving):
         remote = _remote(corridor, config)
         remote.reset(1, np.random.default_rng(0))
         remote.pin([2])
-        stick = (0.6, 0.0)
         for tick in range(4):  # the first decision arrives at tick 3
-            out = remote.command(_observation(0.1 * tick, at, velocity, stick))
+            out = remote.command(_observation(0.1 * tick, at, moving, stick))
             if remote.config.latency == 0.0 or tick == 3:
                 return out[0]
         raise AssertionError("no decision arrived")
 
-    late = decision(RemoteAssistantConfig(latency=0.3, noise_std=0.0, notice_time=0.0), pose)
-    now_at_foreseen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), foreseen)
-    now_at_seen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), pose)
+    late = decision(RemoteAssistantConfig(latency=0.3, noise_std=0.0, notice_time=0.0), pose, velocity)
+    now_at_foreseen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), foreseen,
+                               foreseen_velocity)
+    now_at_seen = decision(RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0), pose, velocity)
     np.testing.assert_allclose(late, now_at_foreseen, atol=1e-9)
-    unled = decision(RemoteAssistantConfig(latency=0.3, anticipation=0.0, noise_std=0.0, notice_time=0.0), pose)
+    unled = decision(RemoteAssistantConfig(latency=0.3, anticipation=0.0, noise_std=0.0, notice_time=0.0), pose,
+                     velocity)
     np.testing.assert_allclose(unled, now_at_seen, atol=1e-9)
     assert not np.allclose(now_at_foreseen, now_at_seen)

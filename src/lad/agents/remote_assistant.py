@@ -16,9 +16,15 @@ goal or intended command. Each tick:
    angular command is meant for one direction of travel;
 4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
    it is mixed with the driver's stick of that moment. It leads that delay as a practised operator does: it
-   decides for the pose it expects the chair to have when the decision arrives (``anticipation``), not for
-   the pose it sees. A late decision whose linear opposes the driver's stick of the moment (made before the
-   driver backed out of a contact, say) does not reach the chair: the driver's stick passes.
+   decides for the pose and velocity it expects the chair to have when the decision arrives
+   (``anticipation``), not for the ones it sees. It knows what it has already sent: the decisions still on
+   their way, mixed with the driver's stick as the chair will mix them, carry the sensed pose and velocity
+   forward through the chair's acceleration limits (:func:`foresee_motion`, a Smith predictor). Holding the
+   sensed twist instead ignores those decisions, and at a turn on the spot the assistant keeps correcting an
+   error its last three decisions already correct: the chair swings about the heading it should stop at
+   until the instructor frees it (docs/investigations/remote-assistant.md). A late decision whose linear
+   opposes the driver's stick of the moment (made before the driver backed out of a contact, say) does not
+   reach the chair: the driver's stick passes.
 
 Every imperfection is a parameter of :class:`RemoteAssistantConfig` with its source.
 """
@@ -32,12 +38,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig, predict_poses
+from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig
 from lad.agents.observation import AssistantObservation, RobotObservation
 from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
 from lad.control.dwa import DriveLimits
 from lad.core.errors import ConfigError
-from lad.core.kinematics import wrap_angle
+from lad.core.kinematics import diff_drive_step_one, ramp, wrap_angle
 from lad.world.course import Course
 
 
@@ -52,8 +58,10 @@ class RemoteAssistantConfig:
       WiFi/ROS link from the wheelchair to the base station (thesis §3.2) and back, ~0.1 s (judgement);
     - ``anticipation`` 1.0 (all of ``latency``): a person controlling through a delay learns to lead it,
       steering for where the chair will be when the command arrives (the crossover model's lead
-      equalisation, McRuer & Jex 1967); the prediction is the odometry's twist held for that long, so its
-      error grows with the chair's acceleration over the delay;
+      equalisation, McRuer & Jex 1967), knowing what they have already commanded (the internal model of the
+      delayed plant, the Smith predictor's structure, Smith 1957; Miall et al. 1993 for the cerebellum's).
+      The prediction runs the commands on their way through the chair's acceleration limits
+      (:func:`foresee_motion`); what it does not know is the driver's next stick (held) and contact;
     - ``notice_time`` 1.0 s: from the help button to the first help, the time a supervising operator takes to
       notice an alert and act on it (brake-reaction and alarm-response times of ~0.7-1.5 s, Green 2000,
       "How long does it take to stop?"); judgement within that range;
@@ -121,6 +129,7 @@ class RemoteAssistant:
         self.config = config or RemoteAssistantConfig()
         self.course = course
         self.joystick = joystick
+        self.limits = limits
         self.driver = OptimalDriver(course, limits, driver_config)
         fields = CandidateFields(course, sorted(course.goals), limits.footprint)
         self.goal_ids = fields.goal_ids  # (G,)
@@ -182,20 +191,34 @@ class RemoteAssistant:
         band = self.config.conflict_deadband
         return ((driver[:, 0] > band) & (stick[:, 0] < -band)) | ((driver[:, 0] < -band) & (stick[:, 0] > band))
 
-    def _foreseen(self, robot: RobotObservation) -> RobotObservation:
-        """The robot as the assistant expects it when its decision arrives: the pose ``anticipation * latency``
-        seconds ahead at the odometry's twist (what it decides for), the rest as sensed."""
-        lead = self.config.anticipation * self.config.latency
+    def _foreseen(self, robot: RobotObservation, driver: np.ndarray) -> RobotObservation:
+        """The robot as the assistant expects it when its decision arrives, ``anticipation * latency`` seconds
+        from now: the pose and velocity that its decisions already on their way (mixed, as the chair will mix
+        them, with the driver's stick ``(B, 2)`` of this moment, held) produce from the sensed pose and
+        velocity (:func:`foresee_motion`). Scans and contact as sensed."""
+        cfg = self.config
+        lead = int(round(cfg.anticipation * cfg.latency / cfg.dt))
         if not lead:
             return robot
-        return RobotObservation.of(robot.time, predict_poses(robot.poses, robot.velocities, lead), robot.velocities,
-                                   robot.scans, robot.contact)
+        # What reaches the chair in each of the next ticks: nothing of its own until its first decision arrives,
+        # then its decisions in the order sent.
+        delay = int(round(cfg.latency / cfg.dt))
+        arriving = [None] * (delay - len(self._queue)) + list(self._queue)
+        sticks = np.repeat(driver[None], lead, axis=0)  # (K, B, 2); ask for help: the linear is the driver's
+        for k, sent in enumerate(arriving[:lead]):
+            if sent is not None:
+                own, share = sent
+                share = np.where(self._opposed(driver, own), 0.0, share)
+                sticks[k, :, 1] = share * own[:, 1] + (1.0 - share) * driver[:, 1]
+        twists = np.stack([np.asarray(self.joystick.joystick_to_twist(stick), dtype=np.float64) for stick in sticks])
+        poses, velocities = foresee_motion(robot.poses, robot.velocities, twists, self.limits, cfg.dt)
+        return RobotObservation.of(robot.time, poses, velocities, robot.scans, robot.contact)
 
     def command(self, observation: AssistantObservation) -> np.ndarray:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""
         cfg, robot, driver = self.config, observation.robot, observation.driver
         self._infer(observation)
-        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(self._foreseen(robot)).twist),
+        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(self._foreseen(robot, driver)).twist),
                          dtype=np.float64)
         if cfg.noise_std:
             own[:, 1] += self._rng.normal(0.0, cfg.noise_std, size=len(own))
@@ -227,3 +250,30 @@ def remote_assistant_factory(course: Course, spec, config: RemoteAssistantConfig
     """A factory for :class:`lad.triad.loop.Triad`'s ``make_remote``: remote assistants for ``spec`` on ``course``."""
     limits = DriveLimits.from_spec(spec)
     return lambda: RemoteAssistant(course, limits, spec, config)
+
+
+def foresee_motion(poses: np.ndarray, velocities: np.ndarray, twists: np.ndarray, limits: DriveLimits,
+                   dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where commands already sent take the chair: poses ``(B, 3)`` [m, m, rad] and velocities ``(B, 2)``
+    [m/s, rad/s] after ``K`` ticks of ``dt`` [s] under the commanded ``twists (K, B, 2)`` [m/s, rad/s], from
+    ``poses`` and ``velocities`` (the odometry). Each tick the velocity moves towards the command within the
+    acceleration limits and the pose follows the arc of the tick's mean velocity (the simulator's law,
+    :func:`lad.core.kinematics.ramp`, one step per tick; contact and the safety layer are not foreseen).
+
+    Example:
+        >>> from lad.sim.spec_yaml import get_spec
+        >>> limits = DriveLimits.from_spec(get_spec("arta"))
+        >>> poses, velocities = foresee_motion(np.zeros((1, 3)), np.zeros((1, 2)), np.ones((3, 1, 2)), limits, 0.1)
+        >>> velocities.round(2).tolist()  # 0.8 m/s², 1.5 rad/s² for 0.3 s
+        [[0.24, 0.45]]
+    """
+    poses, velocities = np.array(poses, dtype=np.float64), np.array(velocities, dtype=np.float64)
+    steps = (limits.max_linear_acceleration * dt, limits.max_angular_acceleration * dt)
+    for twist in twists:
+        for b in range(len(poses)):
+            v, v_mean = ramp(velocities[b, 0], twist[b, 0], steps[0])
+            w, w_mean = ramp(velocities[b, 1], twist[b, 1], steps[1])
+            poses[b] = diff_drive_step_one(poses[b, 0], poses[b, 1], poses[b, 2], v_mean, w_mean, dt)
+            velocities[b] = v, w
+    poses[:, 2] = wrap_angle(poses[:, 2])
+    return poses, velocities
