@@ -124,6 +124,34 @@ def test_with_a_perfect_hand_and_the_goal_known_it_drives_like_the_simulated_ass
     np.testing.assert_allclose(trace.assistant[:, 0, 0], trace.intended[:, 0, 1], atol=1e-9)
 
 
+def test_with_the_goal_known_its_late_hand_does_not_need_the_instructor_on_a_short_leg():
+    """The goal pinned, no noise, its 0.3 s latency: driver-3 on the apartment's first leg finishes without an
+    intervention. Deciding for the sensed twist held over the latency (blind to its own decisions on their
+    way) swings the chair about the heading it should stop at in the turns on the spot, until the instructor
+    frees it (docs/investigations/remote-assistant.md)."""
+    course = get_course("train-apartment")
+    track = course.tracks[1][:2]
+    remote = _remote(course, RemoteAssistantConfig(latency=0.3, noise_std=0.0))
+
+    class Pinned:
+        name = "remote"
+
+        def reset(self, batch_size, rng):
+            remote.reset(batch_size, rng)
+            remote.pin([track[1]])
+
+        def command(self, observation):
+            return remote.command(_Sealed(observation))
+
+        def act(self, observation):
+            return self.command(observation)[:, 1]
+
+    seat = Seat(driver="driver-3", assistant=Pinned(), help_policy=HelpPolicy(kind="always"))
+    trace = Triad(course, ARTA, [seat], TriadConfig(max_lap_time=60.0, record_scans=False)).run_lap(track, seed=0)
+    assert np.isfinite(trace.finish_time[0])
+    assert int(trace.intervention[:, 0].sum()) == 0
+
+
 @pytest.mark.parametrize("track", [1, 2])
 def test_on_a_two_goal_corridor_it_infers_the_goal_the_driver_heads_for_before_the_fork(corridor, track):
     """Help always (the assistant steers as soon as it is sure, so a wrong early guess could confirm itself): by
