@@ -35,6 +35,8 @@ def main() -> None:
     parser.add_argument("--laps", type=int, default=1, help="laps per driver (one batch)")
     parser.add_argument("--max-lap-time", type=float, default=900.0, help="[s]")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--infer", action="store_true", help="do not pin: the assistant infers the goal (the "
+                        "same laps with the goal inference's cost)")
     args = parser.parse_args()
 
     course, spec = get_course(args.course), get_spec("arta")
@@ -49,7 +51,8 @@ def main() -> None:
             remote.reset(batch_size, rng)
 
         def command(self, observation):
-            remote.pin(state["session"].goals)  # the goal the session drives each chair to
+            if not args.infer:
+                remote.pin(state["session"].goals)  # the goal the session drives each chair to
             return remote.command(observation)
 
         def act(self, observation):
