@@ -11,17 +11,24 @@ OUT    ?= out/demo
 # `make demo` installs what a user runs: the simulator, learning (JAX, scikit-learn, Optuna, ONNX), the web app
 # and Ray; no PyTorch and no CUDA (the [torch] extra adds them). `make test` adds the test tools and the render
 # extra (moviepy, pygame). Sizes: docs/benchmarks.md, "The install".
+# --no-compile: pip does not write the bytecode of every module of every package (263 MiB, most of it never
+# imported); Python writes the bytecode of what a process imports, on first use, as it does for any module. The
+# Makefile's own commands write it even where PYTHONDONTWRITEBYTECODE is set, so that the tests' many processes do
+# not all compile their imports again.
+PIP_INSTALL := $(BIN)/python -m pip install --quiet --no-compile
+unexport PYTHONDONTWRITEBYTECODE
+
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[ray,learn,live]'
+	$(PIP_INSTALL) -e '.[ray,learn,live]'
 	@touch $(STAMP)
 
 $(DEV_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray,learn,render,live]'
+	$(PIP_INSTALL) -e '.[dev,ray,learn,render,live]'
 	@touch $(DEV_STAMP)
 
 ## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
