@@ -10,8 +10,8 @@ OUT    ?= out/demo
 
 # `make demo` installs what a user runs: the simulator, learning (JAX, scikit-learn, Optuna, ONNX), the web app
 # and Ray; no PyTorch and no CUDA (the [torch] extra adds them). `make test` adds the test tools and the render
-# extra (moviepy, pygame). Sizes: docs/benchmarks.md, "The install".
-# --no-compile: pip does not write the bytecode of every module of every package (263 MiB, most of it never
+# extra (moviepy, pygame). Sizes: docs/benchmarks.md, "Install size".
+# --no-compile: pip does not write the bytecode of every module of every package (231 MiB, most of it never
 # imported); Python writes the bytecode of what a process imports, on first use, as it does for any module. The
 # Makefile's own commands write it even where PYTHONDONTWRITEBYTECODE is set, so that the tests' many processes do
 # not all compile their imports again.
