@@ -100,10 +100,14 @@ class _Connection:
         self._ids = itertools.count(1)
         self._answers: dict[int, queue.Queue] = {}
         self._listeners: dict[tuple[str | None, str], list[Callable[[dict], None]]] = {}
+        self.closed: str | None = None  # why the connection ended, once it has
+        self.listener_errors: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def send(self, method: str, session: str | None = None, timeout: float = 30.0, **params) -> dict:
+        if self.closed:
+            raise ChromiumError(f"{method}: {self.closed}")
         ident = next(self._ids)
         answer: queue.Queue = queue.Queue(maxsize=1)
         self._answers[ident] = answer
@@ -132,11 +136,18 @@ class _Connection:
                     waiting = self._answers.get(message["id"])
                     if waiting is not None:
                         waiting.put(message)
-                else:
-                    for listener in self._listeners.get((message.get("sessionId"), message["method"]), []):
+                    continue
+                for listener in self._listeners.get((message.get("sessionId"), message["method"]), []):
+                    try:
                         listener(message["params"])
-        except Exception:  # the browser went away: the waiting commands time out with their own message
-            pass
+                    except Exception as error:  # a test's handler failed: keep reading for the others
+                        self.listener_errors.append(f"{message['method']}: {error!r}")
+        except Exception as error:  # the browser went away
+            self.closed = repr(error)
+        self.closed = self.closed or "chromium closed its DevTools connection"
+        for waiting in list(self._answers.values()):  # those waiting for an answer fail now, not at their timeout
+            with contextlib.suppress(queue.Full):  # its answer came before the end
+                waiting.put_nowait({"error": {"message": self.closed}})
 
     def close(self) -> None:
         self._exit.close()
@@ -193,6 +204,8 @@ class Chromium:
             self._process.kill()
             self._process.wait(timeout=10)
         shutil.rmtree(self._profile, ignore_errors=True)
+        if self._connection.listener_errors:
+            raise ChromiumError("page event handlers failed: " + "; ".join(self._connection.listener_errors))
 
     def __enter__(self) -> Chromium:
         return self
@@ -228,14 +241,14 @@ class Page:
     def goto(self, url: str, timeout: float = 30_000) -> None:
         """Load ``url`` and wait for its load event (``timeout`` in ms, as every timeout of a page)."""
         self._loaded.clear()
-        answer = self.send("Page.navigate", url=url)
+        answer = self.send("Page.navigate", timeout / 1000, url=url)
         if answer.get("errorText"):
             raise ChromiumError(f"could not load {url}: {answer['errorText']}")
         self._wait_loaded(url, timeout)
 
     def reload(self, timeout: float = 30_000) -> None:
         self._loaded.clear()
-        self.send("Page.reload")
+        self.send("Page.reload", timeout / 1000)
         self._wait_loaded("the reloaded page", timeout)
 
     def _wait_loaded(self, what: str, timeout: float) -> None:
@@ -246,10 +259,13 @@ class Page:
         """The value of a JavaScript expression, or of a function (``"(x) => ..."``, maybe async) called with
         ``arg`` (JSON, with ``inf`` as Infinity); awaits promises. Raises ``ChromiumError`` if the script throws."""
         expression = f"({script})({json.dumps(arg)})" if FUNCTION.match(script) else script
-        answer = self.send("Runtime.evaluate", expression=expression, returnByValue=True, awaitPromise=True)
+        return self._evaluate(expression)
+
+    def _evaluate(self, expression: str, timeout: float = 30.0):
+        answer = self.send("Runtime.evaluate", timeout, expression=expression, returnByValue=True, awaitPromise=True)
         if "exceptionDetails" in answer:
             details = answer["exceptionDetails"]
-            raise ChromiumError(f"{script[:80]!r} threw: "
+            raise ChromiumError(f"{expression[:80]!r} threw: "
                                 + (details.get("exception", {}).get("description") or details.get("text", "")))
         result = answer["result"]
         if "unserializableValue" in result:
@@ -257,15 +273,24 @@ class Page:
         return result.get("value")
 
     def wait_for_function(self, script: str, timeout: float = 30_000, arg=None):
-        """Wait until the script's value (as ``evaluate`` gives it) is truthy; that value. ``timeout`` [ms]."""
-        deadline = time.monotonic() + timeout / 1000
-        while True:
-            value = self.evaluate(script, arg)
-            if value:
-                return value
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"{script[:200]!r} ({arg!r}) stayed false for {timeout / 1000:g} s")
-            time.sleep(POLL)
+        """Wait until the script's value (as ``evaluate`` gives it) is truthy; that value. ``timeout`` [ms].
+
+        The page checks it itself, at each animation frame, in one call: no round trip per check that would
+        compete with the page's own timers on a busy machine."""
+        check = f"({script})({json.dumps(arg)})" if FUNCTION.match(script) else f"({script})"
+        waiting = f"""(async () => {{
+            const deadline = performance.now() + {float(timeout)};
+            for (;;) {{
+                const value = await {check};
+                if (value) return {{done: true, value}};
+                if (performance.now() > deadline) return {{done: false}};
+                await new Promise(resolve => requestAnimationFrame(resolve));
+            }}
+        }})()"""
+        answer = self._evaluate(waiting, timeout / 1000 + 30)
+        if not answer["done"]:
+            raise TimeoutError(f"{script[:200]!r} ({arg!r}) stayed false for {timeout / 1000:g} s")
+        return answer["value"]
 
     def wait_for_selector(self, selector: str, state: str = "visible", timeout: float = 30_000) -> None:
         if state != "visible":

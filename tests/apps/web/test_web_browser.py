@@ -45,6 +45,8 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     page.click("#new-run")
     page.wait_for_function("window.lad.lastTick.roles.assistant === 'simulated' && window.lad.lastTick.tick < 20",
                            timeout=10_000)
+    # The new run latched the dead-man switch; the page's stick at rest releases it once its inputs count again.
+    page.wait_for_function("!window.lad.lastTick.failsafe.driver_latched", timeout=10_000)
     start = wait_ticks(page, 3)
     assert not start["failsafe"]["driver_stale"]  # the page answers every tick
     page.keyboard.down("ArrowUp")
