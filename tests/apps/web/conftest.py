@@ -40,7 +40,7 @@ def serving(arguments: list[str], record: Path):
     command = [sys.executable, "-m", "lad.apps.cli", "serve", "--host", "127.0.0.1", "--port", "0", *arguments]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300  # a cold numba cache on a loaded machine takes minutes
     lines = []
     try:
         while time.monotonic() < deadline:
