@@ -93,6 +93,25 @@ def test_it_sees_only_the_robot_the_stick_and_the_button_and_waits_to_notice_a_r
     np.testing.assert_array_equal(sticks[unnoticed], drivers[unnoticed])
 
 
+class _Pinned:
+    """``remote`` with its goal belief pinned to ``goal``, seeing only sealed observations (no goal, no intent)."""
+
+    name = "remote"
+
+    def __init__(self, remote, goal):
+        self.remote, self.goal = remote, goal
+
+    def reset(self, batch_size, rng):
+        self.remote.reset(batch_size, rng)
+        self.remote.pin([self.goal])
+
+    def command(self, observation):
+        return self.remote.command(_Sealed(observation))
+
+    def act(self, observation):
+        return self.command(observation)[:, 1]
+
+
 def test_with_a_perfect_hand_and_the_goal_known_it_drives_like_the_simulated_assistant():
     """Noise, latency and notice time 0, the belief pinned to the true goal: the same commands as the simulated
     (perfect) assistant, tick by tick, and the same lap."""
@@ -104,20 +123,7 @@ def test_with_a_perfect_hand_and_the_goal_known_it_drives_like_the_simulated_ass
     reference = perfect.run_lap(track, seed=1)
     remote = _remote(course, PERFECT_HAND)
 
-    class Pinned:
-        name = "remote"
-
-        def reset(self, batch_size, rng):
-            remote.reset(batch_size, rng)
-            remote.pin([track[1]])
-
-        def command(self, observation):
-            return remote.command(_Sealed(observation))
-
-        def act(self, observation):
-            return self.command(observation)[:, 1]
-
-    trace = Triad(course, ARTA, [Seat(driver="driver-3", assistant=Pinned(), help_policy=policy)],
+    trace = Triad(course, ARTA, [Seat(driver="driver-3", assistant=_Pinned(remote, track[1]), help_policy=policy)],
                   config).run_lap(track, seed=1)
     assert np.isfinite(reference.finish_time[0])
     assert trace.finish_time[0] == pytest.approx(reference.finish_time[0], abs=0.05)
@@ -133,20 +139,7 @@ def test_with_the_goal_known_its_late_hand_does_not_need_the_instructor_on_a_sho
     track = course.tracks[1][:2]
     remote = _remote(course, RemoteAssistantConfig(latency=0.3, noise_std=0.0))
 
-    class Pinned:
-        name = "remote"
-
-        def reset(self, batch_size, rng):
-            remote.reset(batch_size, rng)
-            remote.pin([track[1]])
-
-        def command(self, observation):
-            return remote.command(_Sealed(observation))
-
-        def act(self, observation):
-            return self.command(observation)[:, 1]
-
-    seat = Seat(driver="driver-3", assistant=Pinned(), help_policy=HelpPolicy(kind="always"))
+    seat = Seat(driver="driver-3", assistant=_Pinned(remote, track[1]), help_policy=HelpPolicy(kind="always"))
     trace = Triad(course, ARTA, [seat], TriadConfig(max_lap_time=60.0, record_scans=False)).run_lap(track, seed=0)
     assert np.isfinite(trace.finish_time[0])
     assert int(trace.intervention[:, 0].sum()) == 0
