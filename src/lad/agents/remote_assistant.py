@@ -4,9 +4,11 @@ Like the thesis' human assistant at a base station, it sees the wheelchair on th
 moves, feels the driver's stick through the paired joystick and sees the help button, but never the driver's
 goal or intended command. Each tick:
 
-1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`: progress
-   along each goal's cost-to-go that the *driver* caused, and where the driver's stick points); its guess is
-   the most probable goal, changed only when another is clearly more probable (``switch_margin``);
+1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`, a
+   Bayesian filter from a uniform prior: progress along each goal's cost-to-go and turns towards its way that
+   the *driver* caused, slowing down at a goal's pose facing its heading, and where the driver's stick
+   points); its guess is the most probable goal, changed only when another is clearly more probable
+   (``switch_margin``, the guess's hysteresis);
 2. **decide** — it drives as the optimal driver would towards its guess (plan, local controller, maneuvers at
    doors and at a goal's heading), with a hand that is not perfectly steady (``noise_std``);
 3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is: nothing below
