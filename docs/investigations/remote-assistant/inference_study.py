@@ -15,8 +15,6 @@ import argparse
 from dataclasses import fields, replace
 from pathlib import Path
 
-import numpy as np
-
 from lad.agents.goal_inference import GoalInferenceConfig
 from lad.agents.remote_assistant import RemoteAssistantConfig
 from lad.apps.study_cli import load_stimuli
@@ -68,7 +66,6 @@ def main() -> None:
                 mark = "" if r.picked == r.goal else "  WRONG"
                 print(f"  {r.drive:8s} goal {r.goal:2d} picked {r.picked:2d} at {r.takeover_time / r.duration:.2f} "
                       f"of {r.duration:.0f} s{mark}")
-    np.set_printoptions(precision=3)
 
 
 if __name__ == "__main__":
