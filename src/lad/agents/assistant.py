@@ -33,6 +33,10 @@ class Assistant(Protocol):
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular command ``(B,)`` in [-1, 1] for this tick."""
 
+    # Optional: ``command(observation) -> (B, 2)``, its whole stick (see :func:`assistant_command`), and
+    # ``repeated(observation) -> (B,) bool | None``, the rows whose stick only repeats the driver's own (see
+    # :func:`repeated_rows`).
+
 
 def assistant_command(assistant: Assistant, observation: AssistantObservation) -> np.ndarray:
     """The assistant's whole stick ``(B, 2)``: its own ``command`` if it has one, else the driver's linear
@@ -43,6 +47,13 @@ def assistant_command(assistant: Assistant, observation: AssistantObservation) -
         return stick if stick.ndim == 2 and stick.shape[1] == 2 else stick.reshape(-1, 2)
     angular = np.asarray(assistant.act(observation), _FLOAT64).reshape(-1)
     return np.stack([observation.driver[:, 0], angular], axis=1)
+
+
+def repeated_rows(assistant: Assistant, observation: AssistantObservation) -> np.ndarray | None:
+    """``(B,)`` bool: the rows whose stick only repeats the driver's own (the driver steered them, whatever the
+    arbitration says); ``None`` when there are none. An assistant without ``repeated`` repeats nobody."""
+    repeated = getattr(assistant, "repeated", None)
+    return None if repeated is None else repeated(observation)
 
 
 class SimulatedAssistant:
@@ -80,3 +91,7 @@ class NoAssistant:
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The driver's angular command ``(B,)``."""
         return np.asarray(observation.driver[:, 1], dtype=np.float64).copy()
+
+    def repeated(self, observation: AssistantObservation) -> np.ndarray:
+        """Every row: its stick is the driver's own."""
+        return np.ones(len(observation.driver), dtype=bool)

@@ -1,14 +1,36 @@
-"""When a simulated driver asks for help (thesis §4.1.3): always, never, or past a threshold."""
+"""When a simulated driver asks for help (thesis §4.1.3): always, never, or past a threshold.
+
+:class:`HelpSource` is what presses a seat's help button: a :class:`HelpPolicy`, or a person's hand
+(:class:`lad.agents.person.PersonHelp`).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numba as nb
 import numpy as np
 
 from lad.core.errors import ConfigError
 from lad.core.registry import Registry
+
+if TYPE_CHECKING:
+    from lad.agents.observation import Hands
+
+
+@runtime_checkable
+class HelpSource(Protocol):
+    """What presses the help buttons of a batch each tick."""
+
+    @property
+    def uses_obstacle_distance(self) -> bool:
+        """Whether :meth:`request` reads ``obstacle_distance`` (else it may be ``None``)."""
+
+    def request(self, path_distance: np.ndarray, obstacle_distance: np.ndarray | None, held_until: np.ndarray,
+                time: float, hands: Hands) -> tuple[np.ndarray, np.ndarray]:
+        """The buttons ``(B,)`` bool for this tick and the updated hold times ``(B,)`` [s] (see
+        :func:`request_help` for the arguments; ``hands`` is what people do this tick)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,6 +59,11 @@ class HelpPolicy:
     def uses_obstacle_distance(self) -> bool:
         """Whether :func:`request_help` reads the obstacle distance for this policy (only ``threshold`` does)."""
         return self.kind not in ("always", "never")
+
+    def request(self, path_distance: np.ndarray, obstacle_distance: np.ndarray | None, held_until: np.ndarray,
+                time: float, hands: Hands | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`request_help` with this policy (a simulated driver: people's ``hands`` play no part)."""
+        return request_help(self, path_distance, obstacle_distance, held_until, time)
 
 
 # A dtype object, not the scalar type: numpy converts a type to a dtype on every call.

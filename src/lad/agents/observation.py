@@ -1,8 +1,9 @@
-"""What the agents see each tick: the robot's own sensing, batched over B wheelchairs."""
+"""What the agents see each tick: the robot's own sensing and what people's hands do, batched over B wheelchairs."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,3 +40,27 @@ class AssistantObservation:
     driver: np.ndarray  # (B, 2) normalised joystick the driver executes (after the disability)
     intended: np.ndarray | None = None  # (B, 2) normalised joystick the driver intends (privileged)
     help: np.ndarray | None = None  # (B,) bool the help button
+    hands: Hands | None = None  # what people do at the seats this tick (None: nobody does anything)
+
+
+class Hands(NamedTuple):
+    """What people's hands do at the B seats during one tick (a person at the driver's or the assistant's
+    seat, the help button, the station's switches). Each mask is ``(B,)`` bool, ``None`` where nobody does
+    that this tick; a value is read only where its mask is set.
+
+    The person policies of :mod:`lad.agents.person` read these; the simulated agents ignore them.
+    """
+
+    driver: np.ndarray | None = None  # (B,) bool: a person holds the driver's stick
+    driver_stick: np.ndarray | None = None  # (B, 2) [-1, 1] their [linear, angular], before any disability
+    assistant: np.ndarray | None = None  # (B,) bool: a person gives the assistant's stick
+    assistant_stick: np.ndarray | None = None  # (B, 2) [-1, 1]
+    help: np.ndarray | None = None  # (B,) bool: the help button is under a person's hand
+    help_pressed: np.ndarray | None = None  # (B,) bool: and they hold it down
+    takeover: np.ndarray | None = None  # (B,) bool: the assistant takes over both axes (presses help)
+    off: np.ndarray | None = None  # (B,) bool: assistance switched off (help released, whatever else)
+    stop: np.ndarray | None = None  # (B,) bool: command the wheelchair to rest
+
+
+NOBODY = Hands()
+"""A tick in which no person does anything."""

@@ -1,16 +1,10 @@
-"""The loop of the triadic interaction, one 0.1 s tick at a time (thesis §5.1.1, §4.1.3):
+"""The triadic interaction of B wheelchairs on one course (thesis §5.1.1, §4.1.3).
 
-1. **observe** — the simulator's sensing (scan, odometry, bumper; localisation on the map);
-2. **act** — the optimal driver's intended command; the disability turns it into the executed stick; the
-   assistant gives its command; the help policy decides the help button; the gaze moves;
-3. **arbitrate** — ask-for-help (or takeover, or blending) combines driver and assistant;
-4. **safety** — the safety layer bends or slows the command against the scan;
-5. **step** — the simulator advances the wheelchairs;
-6. **instructor** — a wheelchair stuck for too long is moved past the obstacle;
-
-and the lap's bookkeeping: the next goal of the track when the current one is reached. B wheelchairs, each
-with its own driver, assistant and help policy (a :class:`Seat`), drive the same track of one course in one
-batched run; every tick goes into the :class:`~lad.triad.trace.Trace`.
+A :class:`Triad` is B wheelchairs of one model on one course, each with its own driver, assistant and help
+policy (a :class:`Seat`), driving the same track in one batched run; every tick goes into the
+:class:`~lad.triad.trace.Trace`. It builds the laps' shared :class:`~lad.triad.setup.TriadSetup` once; each lap
+is a :class:`~lad.triad.state.LapState` stepped by :func:`lad.triad.stages.step` (observe, drive, impair,
+assist, arbitrate, filter, look, advance, instruct).
 
 :meth:`Triad.run_lap` drives a whole lap; :meth:`Triad.start_lap` returns the
 :class:`~lad.triad.session.TriadSession` that ``run_lap`` steps, for callers that drive tick by tick — with
@@ -21,68 +15,23 @@ and a per-tick sink (``lad serve``).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-
-import numpy as np
 
 from lad.agents.assistant import Assistant
 from lad.agents.disabilities import get_disability
 from lad.agents.disability import Disability
-from lad.agents.gaze import GazeConfig
-from lad.agents.help_policy import HelpPolicy
-from lad.agents.instructor import InstructorConfig
-from lad.agents.optimal_driver import OptimalDriver, OptimalDriverConfig
-from lad.control.arbitration import ArbitrationConfig
 from lad.control.dwa import DriveLimits
-from lad.control.safety import SafetyConfig, SafetyFilter
-from lad.core.errors import ConfigError, InputError
+from lad.control.safety import SafetyFilter
+from lad.core.errors import InputError
 from lad.core.rng import SeedLike
-from lad.sim.simulator import SimConfig
 from lad.sim.spec import WheelchairSpec
-from lad.triad.session import OPTIMAL, SeatInput, Tick, TriadSession, assistant_groups, make_assistant
+from lad.triad.seats import OPTIMAL, Seat, assistant_groups, make_assistant
+from lad.triad.session import SeatInput, Tick, TriadSession
+from lad.triad.setup import TriadConfig, TriadSetup
 from lad.triad.trace import Trace
 from lad.world.course import Course
 from lad.world.reachability import ConfigurationSpace
 
 __all__ = ["OPTIMAL", "Seat", "SeatInput", "Tick", "Triad", "TriadConfig", "TriadSession"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class Seat:
-    """Who sits in one wheelchair of the batch: the driver, the assistant and when help is asked for.
-
-    Args:
-        driver: ``"optimal"`` or a disability's name (``lad disability list``).
-        assistant: ``"none"``, ``"simulated"``, ``"remote"``, or an :class:`~lad.agents.assistant.Assistant`.
-        help_policy: when the driver holds the help button.
-    """
-
-    driver: str = OPTIMAL
-    assistant: str | Assistant = "none"
-    help_policy: HelpPolicy = field(default_factory=lambda: HelpPolicy(kind="never"))
-
-    @property
-    def assistant_name(self) -> str:
-        """The assistant's name for traces and tables."""
-        return self.assistant if isinstance(self.assistant, str) else getattr(self.assistant, "name", "model")
-
-
-@dataclass(frozen=True, kw_only=True)
-class TriadConfig:
-    """Everything about the interaction except who sits where."""
-
-    sim: SimConfig = field(default_factory=SimConfig)
-    driver: OptimalDriverConfig = field(default_factory=OptimalDriverConfig)
-    arbitration: ArbitrationConfig = field(default_factory=ArbitrationConfig)
-    safety: SafetyConfig = field(default_factory=SafetyConfig)
-    instructor: InstructorConfig = field(default_factory=InstructorConfig)
-    gaze: GazeConfig = field(default_factory=GazeConfig)
-    max_lap_time: float = 600.0  # [s] a lap not finished by then is cut off (its lap time is nan)
-    record_scans: bool = True  # keep every scan in the trace (the largest part of it)
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.max_lap_time) and self.max_lap_time > 0):
-            raise ConfigError("TriadConfig", "max_lap_time", self.max_lap_time, "a positive time [s]")
 
 
 class Triad:
@@ -112,13 +61,8 @@ class Triad:
             raise InputError("Triad", "seats", seats, "at least one Seat")
         self.course, self.spec, self.seats = course, spec, tuple(seats)
         self.config = config or TriadConfig()
-        self.limits = DriveLimits.from_spec(spec)
-        self.driver = OptimalDriver(course, self.limits, self.config.driver)
-        self.driver.planner.precompute(np.array([g.as_array() for g in course.goals.values()]))
-        self.space = ConfigurationSpace.build(course.grid, spec.footprint)
-        scan_angles = 2 * np.pi * np.arange(720) / 720  # the merged scan's channels in base_link
-        self.safety = SafetyFilter(spec.footprint, scan_angles, self.limits.as_array(), self.config.safety,
-                                   scanners=spec.scanners)
+        # What every lap shares: the course, the chair, the settings, the planner's cache, the safety geometry.
+        self.setup = TriadSetup.build(course, spec, self.config, disabilities=disabilities, make_remote=make_remote)
         given = dict(disabilities or {})
         self.disabilities = {s.driver: given[s.driver] if s.driver in given else get_disability(s.driver)
                              for s in self.seats if s.driver != OPTIMAL}
@@ -135,6 +79,21 @@ class Triad:
         """B."""
         return len(self.seats)
 
+    @property
+    def limits(self) -> DriveLimits:
+        """The wheelchair's drive limits."""
+        return self.setup.limits
+
+    @property
+    def space(self) -> ConfigurationSpace:
+        """The course's configuration space for the footprint."""
+        return self.setup.space
+
+    @property
+    def safety(self) -> SafetyFilter:
+        """The safety layer."""
+        return self.setup.safety
+
     def start_lap(self, track: Sequence[int], *, seed: SeedLike, endless: bool = False,
                   progress: Callable[[int, int], None] | None = None, sink: Callable[[Tick], None] | None = None,
                   keep_trace: bool = True) -> TriadSession:
@@ -145,7 +104,7 @@ class Triad:
             seed: the run's seed (the same seed and inputs give the same ticks, bit for bit).
             endless: after the track's last goal, drive on to random goals of the course, without time limit.
             progress: called as ``progress(goals_reached, goals_total)`` when a wheelchair reaches a goal.
-            sink: called with every :class:`~lad.triad.session.Tick` (e.g. to stream a bag).
+            sink: called with every :class:`~lad.triad.stages.Tick` (e.g. to stream a bag).
             keep_trace: keep every tick for :meth:`TriadSession.trace` (an endless drive may not want to).
         """
         return TriadSession(self, track, seed=seed, endless=endless, progress=progress, sink=sink,
@@ -163,5 +122,5 @@ class Triad:
         session = self.start_lap(track, seed=seed, progress=progress)
         done = session.done
         while not done:
-            done = session.step().done  # (the tick's own copy of session.done: one property call less a tick)
+            done = session.step().done
         return session.trace()
