@@ -36,6 +36,7 @@ from lad.agents.observation import NOBODY, AssistantObservation, Hands, RobotObs
 from lad.agents.optimal_driver import DriverDecision, OptimalDriver
 from lad.control.arbitration import Steering
 from lad.control.arbitration import arbitrate as combine
+from lad.control.safety import SafetyMemory
 from lad.core.errors import InputError
 from lad.sim.simulator import SimObservation, SimState, simulate_tick
 from lad.sim.simulator import observe as sense
@@ -158,8 +159,8 @@ def arbitrate(setup: TriadSetup, part: None, inputs: tuple[np.ndarray, Assisted,
     return None, (arbitrated, steering)
 
 
-def filter(setup: TriadSetup, memory, inputs: tuple[np.ndarray, RobotObservation, np.ndarray, Hands]
-           ) -> tuple[object, np.ndarray]:
+def filter(setup: TriadSetup, memory: SafetyMemory | None,
+           inputs: tuple[np.ndarray, RobotObservation, np.ndarray, Hands]) -> tuple[SafetyMemory, np.ndarray]:
     """Stage 6: the safe commands ``(B, 2)`` [m/s, rad/s]; ``memory`` is the safety layer's (the new one is
     returned). A finished lap's wheelchair, and one a person stops, is commanded to rest."""
     arbitrated, robot, active, hands = inputs
