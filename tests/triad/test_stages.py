@@ -84,10 +84,10 @@ def test_hands_reach_the_stages_the_thesis_puts_them_in(triad):
 def test_a_person_seated_at_the_assistants_seat():
     course, spec = get_course("test"), get_spec("arta")
     seat = Seat(assistant="person", help_policy=HelpPolicy(kind="always"))
-    session = Triad(course, spec, [seat], TriadConfig(max_lap_time=5.0)).start_lap(SHORT_TRACK, seed=0)
-    v = session.step({0: SeatInput(assistant=[0.9, -0.6])}).values
+    lap = Triad(course, spec, [seat], TriadConfig(max_lap_time=5.0)).start_lap(SHORT_TRACK, seed=0)
+    v = lap.step({0: SeatInput(assistant=[0.9, -0.6])}).values
     assert v["steering"][0] == Steering.ASSISTANT and v["arbitrated"][0, 1] == -0.6
-    v = session.step().values  # no stick given: the driver's own passes, and the driver steered
+    v = lap.step().values  # no stick given: the driver's own passes, and the driver steered
     assert v["help"][0] and v["steering"][0] == Steering.DRIVER
     np.testing.assert_array_equal(v["arbitrated"][0], v["executed"][0])
-    assert session.trace().assistants == ("person",)
+    assert lap.trace().assistants == ("person",)

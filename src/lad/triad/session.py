@@ -4,7 +4,7 @@
 :class:`~lad.triad.setup.TriadSetup` and the lap's :class:`~lad.triad.state.LapState`. Each
 :meth:`~TriadSession.step` turns what people do into :class:`~lad.agents.observation.Hands`, calls
 :func:`lad.triad.stages.step` and keeps the new state, records the :class:`~lad.triad.stages.Tick` into the
-trace and hands it to the ``sink``. ``Triad.run_lap`` is a loop over ``step()`` and nothing else, so a session
+trace and hands it to the ``sink``. ``Triad.run_lap`` is a loop over ``step()`` and nothing else, so a lap
 without people gives the same trace, bit for bit.
 
 People take part through a :class:`SeatInput` per seat and tick:
@@ -121,9 +121,9 @@ def hands_of(inputs: Mapping[int, SeatInput], n: int) -> Hands:
 class TriadSession:
     """One lap (or an endless drive) of a :class:`~lad.triad.loop.Triad`, stepped by the caller.
 
-    Made by :meth:`lad.triad.loop.Triad.start_lap`. The triad's assistants serve its sessions (a remote
-    assistant's belief, a learned model's window), so one session of a triad runs at a time; the lap's other
-    state is the session's own (:attr:`state`).
+    Made by :meth:`lad.triad.loop.Triad.start_lap`. The triad's assistants serve its laps (a remote
+    assistant's belief, a learned model's window), so one lap of a triad runs at a time; the lap's other
+    state is its own (:attr:`state`).
 
     Example:
         >>> session = triad.start_lap((1, 2), seed=0)  # doctest: +SKIP
@@ -202,7 +202,7 @@ class TriadSession:
     def set_seat(self, b: int, seat: Seat) -> None:
         """Who sits in wheelchair ``b`` from the next tick on: its driver (disability), assistant, help policy.
 
-        A disability or assistant new to the session starts fresh (its state drawn from the session's event
+        A disability or assistant new to the lap starts fresh (its state drawn from the lap's event
         stream); one already serving another seat, or this seat before, keeps its state.
         """
         if not 0 <= b < self.batch_size:
@@ -247,7 +247,7 @@ class TriadSession:
 
     # -- the record -------------------------------------------------------------------------------------
     def trace(self) -> Trace:
-        """The trace of every tick so far (a session made with ``keep_trace=False`` has none)."""
+        """The trace of every tick so far (a lap started with ``keep_trace=False`` has none)."""
         if self._recorder is None:
             raise InputError("TriadSession", "keep_trace", False, "a session started with keep_trace=True")
         return self._recorder.finish(dt=self.dt, course=self.setup.course.name, track=self.track,
