@@ -49,6 +49,7 @@ class Triad:
     Example:
         >>> from lad.world.catalogue import get_course
         >>> from lad.sim.spec_yaml import get_spec
+        >>> from lad.agents.help_policy import HelpPolicy
         >>> triad = Triad(get_course("test"), get_spec("arta"), [Seat(driver="driver-3", assistant="simulated",
         ...               help_policy=HelpPolicy(kind="always"))])
         >>> trace = triad.run_lap((1, 2), seed=0)  # doctest: +SKIP
@@ -69,7 +70,7 @@ class Triad:
         # One assistant per kind, serving all the seats that name it (a remote assistant keeps one belief per
         # wheelchair); an Assistant object given in a seat serves that seat.
         self.make_remote = make_remote
-        # (assistant, members (B,) bool) per kind, and the kinds' keys (see lad.triad.session.assistant_groups)
+        # (assistant, members (B,) bool) per kind, and the kinds' keys (see lad.triad.seats.assistant_groups)
         self.assistant_groups, self.assistant_keys = assistant_groups(
             self.seats, {}, lambda seat: make_assistant(seat, make_remote))
         self.assistants = [helper for helper, _ in self.assistant_groups]
