@@ -1,5 +1,5 @@
 """``lad disability check|show|generate`` on files, ``--driver FILE.yaml`` in ``lad drive``, and ``lad world
-goals|show|slam-example`` on a bare map: exit codes, what they print and write, one-line errors."""
+goals|show|slam-building`` on a bare map: exit codes, what they print and write, one-line errors."""
 
 from __future__ import annotations
 
@@ -47,9 +47,28 @@ def test_a_file_drives_a_lap(tmp_path, capsys):
     assert "anna" in capsys.readouterr().out
 
 
+def test_slam_building_writes_a_bare_map_and_places_goals_on_request(tmp_path, capsys):
+    small = ["--width", "24", "--height", "20"]
+    assert main(["world", "slam-building", "--out", str(tmp_path / "bare"), *small]) == 0
+    assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == ["map.pgm", "map.yaml"]  # as SLAM writes it
+    assert "lad world goals" in capsys.readouterr().out
+    assert main(["world", "slam-building", "--out", str(tmp_path / "placed"), *small, "--goals", "4"]) == 0
+    course = yaml.safe_load((tmp_path / "placed" / "course.yaml").read_text())
+    assert course["map"] == {"map_server": "map.yaml"} and len(course["goals"]) == 4
+    assert (tmp_path / "placed" / "map.pgm").read_bytes() == (tmp_path / "bare" / "map.pgm").read_bytes()
+    capsys.readouterr()
+    assert main(["world", "check", str(tmp_path / "placed" / "course.yaml")]) == 0
+    assert "all 4 goals reachable" in capsys.readouterr().out
+    for bad, named in ((["--width", "10"], "width = 10"), ([*small, "--goals", "900"], "--goals = 900"),
+                       (["--resolution", "0.001"], "resolution = 0.001")):
+        assert main(["world", "slam-building", "--out", str(tmp_path / "bad"), *bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and named in err and "expected" in err
+
+
 def test_goals_on_a_bare_slam_map(tmp_path, capsys):
-    assert main(["world", "slam-example", str(tmp_path)]) == 0
-    bare = tmp_path / "slam-example.yaml"
+    assert main(["world", "slam-building", "--out", str(tmp_path), "--width", "24", "--height", "20"]) == 0
+    bare = tmp_path / "map.yaml"
     assert main(["world", "show", str(bare), "--out", str(tmp_path / "bare.png")]) == 0
     assert "unknown grey" in capsys.readouterr().out
     course = tmp_path / "lab.yaml"

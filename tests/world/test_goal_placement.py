@@ -15,12 +15,13 @@ from lad.world.course import load_course, save_course
 from lad.world.goal_placement import place_goals
 from lad.world.mapserver import grey_free_cells, load_map
 from lad.world.reachability import check_goals_reachable
-from lad.world.slam_example import write_slam_example
+from lad.world.slam_map import SlamBuildingParams, write_slam_map
 
 
 @pytest.fixture(scope="module")
 def slam_map(tmp_path_factory):
-    return write_slam_example(tmp_path_factory.mktemp("slam"), seed=0)
+    """A bare map of a small SLAM-like building: 24 x 20 m, 560 x 480 pixels."""
+    return write_slam_map(tmp_path_factory.mktemp("slam"), SlamBuildingParams(width=24.0, height=20.0), seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +90,7 @@ def test_a_bare_map_exports_as_a_map_alone(slam_map, tmp_path):
 def test_a_large_map_places_on_a_coarser_space_and_its_goals_hold_at_full_resolution(slam_map, monkeypatch):
     import lad.world.goal_placement as placement
 
-    monkeypatch.setattr(placement, "MAX_SPACE_CELLS", 20_000)  # the example map (100,800 cells) counts as large
+    monkeypatch.setattr(placement, "MAX_SPACE_CELLS", 30_000)  # the example map (268,800 cells) counts as large
     built = []
     real_build = placement.ConfigurationSpace.build
     monkeypatch.setattr(placement.ConfigurationSpace, "build",

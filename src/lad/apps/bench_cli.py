@@ -451,7 +451,7 @@ def memory(
     """Peak memory (resident set size) of `lad world check COURSE` and a one-lap `lad drive` on it, each in a
     process of its own.
 
-    Example: lad world slam-building --out out/slam && lad bench memory --course out/slam/course.yaml
+    Example: lad world slam-building --out out/slam --goals 12 && lad bench memory --course out/slam/course.yaml
     """
     import sys
     import tempfile

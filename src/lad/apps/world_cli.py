@@ -141,31 +141,58 @@ def generate_cmd(
 
 @app.command("slam-building")
 def slam_building_cmd(
-    out: Path = typer.Option(..., "--out", "-o", help="Directory for map.pgm, map.yaml and course.yaml."),
+    out: Path = typer.Option(..., "--out", "-o", help="Directory for NAME.pgm and NAME.yaml (and course.yaml)."),
     seed: int = typer.Option(0, min=0, help="Seed of the drawing: the same seed, the same map."),
-    width: float = typer.Option(96.0, help="The building's width [m] (96 m at 0.05 m with its 2 m margins: "
-                                "2,000 pixels)."),
-    height: float = typer.Option(96.0, help="The building's height [m]."),
+    width: float = typer.Option(96.0, help="The building's width [m], at least 20 (96 m at 0.05 m with its 2 m "
+                                "margins: 2,000 pixels)."),
+    height: float = typer.Option(96.0, help="The building's height [m], at least 17.8."),
     resolution: float = typer.Option(0.05, help="Metres per pixel."),
-    wheelchair: str = typer.Option("arta", help="Wheelchair spec whose footprint the goals must fit."),
+    goals: int = typer.Option(None, "--goals", "-n", help="Also place N goals and two tracks with lad world "
+                              "goals' rule, written to course.yaml beside the map."),
+    wheelchair: str = typer.Option("arta", help="Wheelchair spec (name or YAML file) whose footprint the goals "
+                                   "must fit."),
+    name: str = typer.Option("map", help="The map files' stem."),
 ) -> None:
-    """Draw a large SLAM-like map — a procedural building, grey and noisy as gmapping's — and a course on it.
+    """Draw a SLAM-like map — a procedural building, grey and noisy as gmapping's or map_saver's — as a bare
+    map_server map (NAME.pgm + NAME.yaml, nav2's thresholds), as a SLAM tool writes it.
 
-    The course loads the map through map_server and traces it, as a user's own map would be.
+    With --goals N, goals are placed on it as lad world goals places them and a course.yaml that loads the map
+    (traced as a user's own map is) is written beside it.
 
-    Example: lad world slam-building --out out/slam --seed 0 && lad bench sim --course out/slam/course.yaml
+    Example: lad world slam-building --out out/slam --goals 12 && lad bench sim --course out/slam/course.yaml
+
+    Example: lad world slam-building --out out/maps --width 24 --height 20 && lad world show out/maps/map.yaml
     """
-    from lad.sim.spec_yaml import get_spec
-    from lad.world.course_yaml import load_course
-    from lad.world.slam_map import SlamBuildingParams, write_slam_course
+    from lad.world.slam_map import SlamBuildingParams, write_slam_map
 
     start = time.perf_counter()
     params = SlamBuildingParams(width=width, height=height, resolution=resolution)
-    path = write_slam_course(out, get_spec(wheelchair).footprint, seed=seed, params=params)
-    course = load_course(path)
+    map_path = write_slam_map(out, params, seed=seed, name=name)
+    console = _console()
+    if goals is None:
+        from lad.world.course_yaml import course_from_map
+
+        course = course_from_map(map_path)
+        h, w = course.grid.shape
+        console.print(f"wrote {map_path} and {map_path.with_suffix('.pgm').name}: {w} x {h} pixels, "
+                      f"{len(course.segments):,} segments ({time.perf_counter() - start:.1f} s); place goals with "
+                      f"lad world goals {map_path} --count 8 --out {out / 'course.yaml'}")
+        return
+    from lad.sim.spec_yaml import get_spec
+    from lad.world.catalogue import get_course
+    from lad.world.course import save_course
+    from lad.world.goal_placement import place_goals
+
+    footprint = get_spec(wheelchair).footprint
+    course = place_goals(get_course(map_path), footprint, goals, count_field="--goals")
+    course = dataclasses.replace(course, name="slam-building",
+                                 description=f"A SLAM-like building ({width:g} x {height:g} m, seed {seed}) drawn "
+                                             f"by lad world slam-building, {goals} goals placed by lad world goals")
+    path = save_course(course, out / "course.yaml")
     h, w = course.grid.shape
-    _console().print(f"wrote {path}: {w} x {h} pixels, {len(course.segments):,} segments, {len(course.goals)} goals "
-                     f"({time.perf_counter() - start:.1f} s)")
+    console.print(f"wrote {map_path}, {map_path.with_suffix('.pgm').name} and {path}: {w} x {h} pixels, "
+                  f"{len(course.segments):,} segments, {goals} goals reachable for {get_spec(wheelchair).name} "
+                  f"({time.perf_counter() - start:.1f} s)")
 
 
 @app.command("check")
@@ -239,22 +266,3 @@ def goals_cmd(
         from lad.evaluate.plots import save_course_png
 
         console.print(f"wrote {save_course_png(course, picture)}")
-
-
-@app.command("slam-example")
-def slam_example_cmd(
-    directory: Path = typer.Argument(..., help="Directory to write NAME.pgm and NAME.yaml into."),
-    seed: int = typer.Option(0, min=0, help="The building's and the scan noise's seed."),
-    kind: str = typer.Option("apartment", help="The building's generator (see lad world generate --help)."),
-    resolution: float = typer.Option(0.05, min=0.01, max=0.5, help="[m / pixel]."),
-    name: str = typer.Option("slam-example", help="The files' stem."),
-) -> None:
-    """Write a map in nav2_bringup's SLAM style (grey unknown, ragged walls, free_thresh 0.25) of a generated
-    building: a bare map_server map to try lad world show, check and goals on.
-
-    Example: lad world slam-example out/maps && lad world goals out/maps/slam-example.yaml --count 8 --out a.yaml
-    """
-    from lad.world.slam_example import write_slam_example
-
-    path = write_slam_example(directory, seed=seed, kind=kind, resolution=resolution, name=name)
-    _console().print(f"wrote {path} and {path.with_suffix('.pgm')}")

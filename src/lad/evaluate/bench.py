@@ -155,7 +155,7 @@ def bench_sim(*, ticks: int = 2000, batch: int = 64, batch_ticks: int = 200, irs
         rates.append(repeated(lambda: measure_ticks(arta_sim, arta_starts, batch=1, ticks=ticks, threads=1,
                                                     scene="b"), repeats))
     else:
-        the_course = get_course(str(course))
+        the_course = course_with_goals(course)
         course_sim = Simulator(the_course.segments, arta)
         course_starts = np.array([g.as_array() for g in the_course.goals.values()])
         runs_b, runs_c, loads = [], [], [_load_average()]
@@ -275,15 +275,26 @@ def met_text(ok: bool) -> str:
 
 
 
+def course_with_goals(course):
+    """The course ``course`` (a built-in name or a file) names, refused in one line when it has no track 1 to
+    drive (a bare map: the benchmarks start at its goals)."""
+    from lad.core.errors import CourseError
+
+    the_course = get_course(str(course))
+    if 1 not in the_course.tracks:
+        raise CourseError(str(course), "tracks", sorted(the_course.tracks), "a course with goals and a track 1 "
+                          f"(a bare map has none: lad world goals {course} --count 8 --out course.yaml)")
+    return the_course
+
+
 def triad_lap(*, batch: int, lap_time: float = 60.0, seed: int = 0, driver: str = "driver-3",
               course="test") -> Callable[[], tuple[int, float, float, float]]:
     """A function that runs one lap of :func:`measure_triad`'s triad and returns ``(wheelchair-ticks, wall
     seconds, CPU seconds, tick length [s])``; ``course`` is a built-in name or a course file."""
     from lad.agents.help_policy import HelpPolicy
     from lad.triad.loop import Seat, Triad, TriadConfig
-    from lad.world.catalogue import get_course
 
-    the_course = get_course(str(course))
+    the_course = course_with_goals(course)
     seats = [Seat(driver=driver, assistant="simulated", help_policy=HelpPolicy(kind="always"))] * batch
     triad = Triad(the_course, get_spec("arta"), seats, TriadConfig(max_lap_time=lap_time))
     track = the_course.tracks[1]

@@ -20,7 +20,7 @@ Track 1 visits every goal in nearest-neighbour order from goal 1 and returns to 
 seeded random order (no goal twice in a row), so the legs differ.
 
 Example:
-    >>> course = place_goals(course_from_map("slam-example.yaml"), footprint, 8)  # doctest: +SKIP
+    >>> course = place_goals(course_from_map("out/slam/map.yaml"), footprint, 8)  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def _tour(points: np.ndarray) -> list[int]:
 
 def place_goals(course: Course, footprint, count: int, *, clearance: float | None = None,
                 min_spacing: float | None = None, unknown_free: bool = False, seed: int = 0,
-                n_headings: int = 32, grey_free: np.ndarray | None = None) -> Course:
+                n_headings: int = 32, grey_free: np.ndarray | None = None, count_field: str = "--count") -> Course:
     """``course`` with ``count`` goals placed on its map and two tracks through them (its own goals dropped).
 
     Args:
@@ -92,6 +92,7 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
             :data:`MAX_SPACE_CELLS` cells gets its configuration space on a coarser grid (an integer multiple of
             its cell, a coarse cell blocked if any of its cells is), which bounds the memory it takes.
         grey_free: ``(H, W)`` the grey-but-free cells (default: read from the course's map_server file).
+        count_field: the name the errors give ``count`` (the option of the command that asked).
 
     Raises:
         CourseError: the footprint fits nowhere with that clearance, or fewer than ``count`` goals fit (the
@@ -100,7 +101,7 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
     footprint = np.asarray(footprint, dtype=np.float64)
     source = course.source_name
     if isinstance(count, bool) or not isinstance(count, int) or count < 2:
-        raise CourseError(source, "--count", count, "at least 2 goals")
+        raise CourseError(source, count_field, count, "at least 2 goals")
     radius = float(np.max(np.hypot(footprint[:, 0], footprint[:, 1])))
     clearance = default_clearance(footprint) if clearance is None else float(clearance)
     min_spacing = 2.0 * radius if min_spacing is None else float(min_spacing)
@@ -154,8 +155,8 @@ def place_goals(course: Course, footprint, count: int, *, clearance: float | Non
             break
         pick = best
     if len(chosen) < count:
-        raise CourseError(source, "--count", count, f"at most {len(chosen)} goals, {min_spacing:.2f} m apart with "
-                          f"{clearance:.2f} m clearance, on this map (lower --count or --clearance)",
+        raise CourseError(source, count_field, count, f"at most {len(chosen)} goals, {min_spacing:.2f} m apart with "
+                          f"{clearance:.2f} m clearance, on this map (lower {count_field} or --clearance)",
                           f"only {len(chosen)} goals fit")
     points = np.array([[p.x, p.y] for p in chosen])
     tour = _tour(points)

@@ -1,27 +1,29 @@
-"""A large SLAM-like map, made here: a procedural building drawn as a grey, noisy map_server image.
+"""A SLAM-like map, made here: a procedural building drawn as a grey, noisy map_server image.
 
-Tests and benchmarks need a map of a whole building of the kind gmapping or Cartographer produce — tens of
-thousands of segments once traced — without downloading one. :func:`draw_slam_building` draws it:
+Tests, benchmarks and the README's tour need maps of the kind gmapping, Cartographer or nav2_bringup's
+map_saver write — a whole building, tens of thousands of segments once traced — without downloading one.
+:func:`draw_slam_building` draws it in two steps:
 
 1. **The building.** A rectangle of ``width`` x ``height`` [m] in a sea of unknown grey; inside it, east-west
    corridors every two rows of rooms, a north-south corridor at each end, rooms of random widths along the
    corridors, each with one door onto its corridor, and a few pieces of furniture in most rooms.
-2. **The noise a SLAM map has.** Walls are drawn with ragged faces (cells of the wall's surface added or
-   taken away at random, never through the wall), the cells next to walls take grey values between free and
-   occupied (some fall in map_server's unknown band), furniture casts unknown shadows, and single-cell
-   speckles of occupied and unknown dot the free space. Grey values follow map_saver's image convention
-   (254 free, 0 occupied, 205 unknown).
-3. **Goals** at the middle of rooms (facing their doors) and in the corridors, kept clear of noise, and
-   verified for the wheelchair's footprint by :mod:`lad.world.reachability`; a goal that is not reachable is
-   dropped.
+2. **The noise a SLAM map has** (:func:`slam_pixels`, the one noise model). Walls are drawn with ragged faces
+   (cells of the wall's surface added or taken away at random, never through the wall) in black to dark grey;
+   the cells next to walls take grey values between free and occupied (some fall in map_server's unknown
+   band); single-cell speckles of occupied and unknown dot the free space, and free cells are white to light
+   grey. Grey values follow map_saver's image convention (254 free, 0 occupied, 205 unknown), and the YAML
+   carries nav2_bringup's thresholds (``free_thresh: 0.25``, ``occupied_thresh: 0.65``), under which
+   map_server reads the unknown grey 205 (occupancy probability 0.196) as *free*: the unknown outside the
+   building becomes free space no one can drive to (:func:`lad.world.mapserver.grey_free_cells` tells it
+   apart).
 
-:func:`write_slam_course` writes ``map.pgm``, ``map.yaml`` (nav2's thresholds) and a course file ``course.yaml``
-that loads the map through map_server and traces it, as a user's own map would be. The drawing is a pure
-function of its parameters and seed.
+:func:`write_slam_map` writes the bare map, ``NAME.pgm`` and ``NAME.yaml``, as a SLAM tool does; goals come
+from :func:`lad.world.goal_placement.place_goals`, as on a user's own map (``lad world slam-building --goals
+N`` does both). The drawing is a pure function of its parameters and seed.
 
 Example:
-    >>> course_path = write_slam_course("/tmp/slam", seed=0)  # doctest: +SKIP
-    >>> course = load_course(course_path)  # doctest: +SKIP
+    >>> map_yaml = write_slam_map("/tmp/slam", SlamBuildingParams(width=24, height=20), seed=0)  # doctest: +SKIP
+    >>> course = place_goals(course_from_map(map_yaml), footprint, 8)  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -31,13 +33,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from lad.core.errors import ConfigError
-from lad.core.types import Pose2D
 
 FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
-NAV2_OCCUPIED_THRESH, NAV2_FREE_THRESH = 0.65, 0.25
+MAX_PIXELS = 10_000  # a side of the image at most (10,000 x 10,000 is 100 M cells, 800 MB as float64)
+NAV2_OCCUPIED_THRESH, NAV2_FREE_THRESH = 0.65, 0.25  # nav2_bringup's maps (and map_saver's default)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,27 +64,27 @@ class SlamBuildingParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError("SlamBuildingParams", name, value, "a positive length in metres")
-        if self.width < 20 or self.height < 2 * self.room_depth + 2 * self.corridor + 1:
-            raise ConfigError("SlamBuildingParams", "width/height", (self.width, self.height),
-                              f"at least 20 m by {2 * self.room_depth + 2 * self.corridor + 1:g} m")
+        if self.width < 20:
+            raise ConfigError("SlamBuildingParams", "width", self.width, "at least 20 m")
+        least_height = 2 * self.room_depth + 2 * self.corridor + 1  # two rows of rooms and their corridors
+        if self.height < least_height:
+            raise ConfigError("SlamBuildingParams", "height", self.height, f"at least {least_height:g} m")
+        if not (math.isfinite(self.margin) and self.margin >= 0):
+            raise ConfigError("SlamBuildingParams", "margin", self.margin, "a length >= 0 in metres")
+        side = max(self.width, self.height) + 2 * self.margin
+        if side / self.resolution > MAX_PIXELS:
+            raise ConfigError("SlamBuildingParams", "resolution", self.resolution,
+                              f"at least {side / MAX_PIXELS:.3g} m per pixel for a {side:g} m map (at most "
+                              f"{MAX_PIXELS:,} pixels a side), or a smaller width/height")
         for name in ("ragged", "grey", "speckle"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ConfigError("SlamBuildingParams", name, value, "a probability in [0, 1]")
 
 
-@dataclass(frozen=True)
-class SlamBuilding:
-    """A drawn building: the image in map_server's row order (top row first) and the goal candidates."""
-
-    pixels: np.ndarray  # (H, W) uint8 grey image, row 0 the top (north) edge
-    resolution: float  # [m / pixel]
-    goals: list[Pose2D]  # candidates, map frame (origin at the image's lower-left corner)
-    labels: list[str]
-
-
-def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) -> SlamBuilding:
-    """Draw the building of ``params`` for ``seed`` (see the module docstring)."""
+def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) -> np.ndarray:
+    """The grey image ``(H, W)`` uint8 of the building of ``params`` for ``seed`` (see the module docstring),
+    in map_server's row order: row 0 is the top (north) edge; the map's origin is its lower-left corner."""
     p = params or SlamBuildingParams()
     rng = np.random.default_rng(seed)
     res = p.resolution
@@ -97,7 +98,7 @@ def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) 
     # Rows are y (row 0 at the bottom) while drawing; the image is flipped at the end.
     solid = np.zeros((h, w), dtype=bool)
     inside = np.zeros((h, w), dtype=bool)
-    keep_clear = np.zeros((h, w), dtype=bool)  # around goals: no noise
+    keep_clear = np.zeros((h, w), dtype=bool)  # the ways through the doors: no noise
     x0, y0, x1, y1 = margin, margin, margin + bw, margin + bh
     inside[y0:y1, x0:x1] = True
     solid[y0:y1, x0:x1] = True  # carve the free space out of a solid block
@@ -106,8 +107,6 @@ def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) 
     def carve(cx0, cy0, cx1, cy1):
         free[max(cy0, y0 + wall):min(cy1, y1 - wall), max(cx0, x0 + wall):min(cx1, x1 - wall)] = True
 
-    goals: list[tuple[float, float, float]] = []
-    labels: list[str] = []
     depth = cells(p.room_depth)
     band = corridor + 2 * depth + 3 * wall  # a corridor, the two rows of rooms beside it and the wall above
     west, east = x0 + wall, x1 - wall
@@ -125,10 +124,8 @@ def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) 
         base = y0 + wall + spare // 2 + k * band
         cy0 = base + depth + wall
         carve(west, cy0, east, cy0 + corridor)  # the corridor
-        goals.append((res * (0.5 * (west + east)), res * (cy0 + 0.5 * corridor), 0.0))
-        labels.append(f"corridor {k + 1}")
-        for row, (ry0, ry1, door_side) in enumerate(((base, base + depth, "N"),
-                                                     (cy0 + corridor + wall, cy0 + corridor + wall + depth, "S"))):
+        for ry0, ry1, door_side in ((base, base + depth, "N"), (cy0 + corridor + wall, cy0 + corridor + wall + depth,
+                                                                "S")):
             x = rooms_x0
             while x < rooms_x1 - cells(p.room_width[0]):
                 rw = cells(rng.uniform(*p.room_width))
@@ -142,12 +139,6 @@ def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) 
                     carve(d0, ry1 - 1, d1, cy0 + 1)
                 else:
                     carve(d0, cy0 + corridor - 1, d1, ry0 + 1)
-                gx, gy = 0.5 * (x + rx1), 0.5 * (ry0 + ry1)
-                yaw = math.pi / 2 if door_side == "N" else -math.pi / 2
-                goals.append((res * gx, res * gy, yaw))
-                labels.append(f"room {k + 1}.{row + 1}.{len(goals)}")
-                clear = cells(1.6)
-                keep_clear[int(gy) - clear:int(gy) + clear, int(gx) - clear:int(gx) + clear] = True
                 # The way through the door stays free of noise (a speckle in it would shut the room).
                 lo_row, hi_row = (ry1 - cells(1.0), cy0 + cells(1.0)) if door_side == "N" else \
                     (cy0 + corridor - cells(1.0), ry0 + cells(1.0))
@@ -158,28 +149,33 @@ def draw_slam_building(params: SlamBuildingParams | None = None, seed: int = 0) 
                     fy = int(rng.integers(ry0 + 2, max(ry0 + 3, ry1 - fh - 2)))
                     furniture.append((fx, fy, fx + fw, fy + fh))
                 x = rx1 + wall
-    for k in range(2):  # the end corridors' goals
-        goals.append((res * (west + 0.5 * side if k == 0 else east - 0.5 * side), res * 0.5 * (y0 + y1),
-                      math.pi / 2))
-        labels.append("west corridor" if k == 0 else "east corridor")
-    for gx, gy, _ in goals:
-        c, r, clear = int(gx / res), int(gy / res), cells(1.2)
-        keep_clear[r - clear:r + clear, c - clear:c + clear] = True
     solid &= ~free
     for fx0, fy0, fx1, fy1 in furniture:
         box = np.zeros_like(solid)
         box[fy0:fy1, fx0:fx1] = True
         if not (box & keep_clear).any():
             solid |= box & free
-    pixels = _noisy_image(solid, inside, keep_clear, p, rng)
-    return SlamBuilding(pixels=pixels[::-1].copy(), resolution=res,
-                        goals=[Pose2D(round(x, 4), round(y, 4), yaw) for x, y, yaw in goals], labels=labels)
+    return np.ascontiguousarray(slam_pixels(solid, inside, keep_clear, p, rng)[::-1])
 
 
-def _noisy_image(solid: np.ndarray, inside: np.ndarray, keep_clear: np.ndarray, p: SlamBuildingParams,
-                 rng: np.random.Generator) -> np.ndarray:
-    """Grey pixels ``(H, W)`` (rows bottom-up) of ``solid`` with ragged walls, grey halos and speckles."""
-    h, w = solid.shape
+def slam_pixels(solid: np.ndarray, inside: np.ndarray, keep_clear: np.ndarray, params: SlamBuildingParams,
+                rng: np.random.Generator) -> np.ndarray:
+    """The grey image ``(H, W)`` uint8 a SLAM scan makes of a building (rows bottom-up, as the masks).
+
+    Args:
+        solid: ``(H, W)`` bool, the building's walls and furniture.
+        inside: ``(H, W)`` bool, the building's extent: what lies outside stays unknown (205).
+        keep_clear: ``(H, W)`` bool, cells the noise leaves alone (the ways through the doors).
+        params: the noise's probabilities (``ragged``, ``grey``, ``speckle``).
+        rng: the noise's source.
+
+    Walls get ragged faces (a face cell added or removed with probability ``ragged / 2`` each, never through
+    the wall), black to dark grey (p > 0.72, above nav2's occupied threshold); cells beside a wall take a grey
+    value with probability ``grey`` (occupancy 0.05-0.6: free, unknown or, rarely, occupied under nav2's
+    thresholds); free cells are white or light grey (p < 0.075), with speckles of occupied and unknown
+    (probability ``speckle``).
+    """
+    p = params
     up, down = np.zeros_like(solid), np.zeros_like(solid)
     up[:-1], down[1:] = solid[1:], solid[:-1]
     left, right = np.zeros_like(solid), np.zeros_like(solid)
@@ -193,8 +189,10 @@ def _noisy_image(solid: np.ndarray, inside: np.ndarray, keep_clear: np.ndarray, 
     through = (up & down) | (left & right)
     wall &= ~(surface_solid & through & ~keep_clear & (rng.random(solid.shape) < 0.5 * p.ragged))
     pixels = np.full(solid.shape, FREE_PIXEL, dtype=np.uint8)
+    light = inside & (rng.random(solid.shape) < 0.3)  # light grey in the free space: p = 1 - v/255 < 0.075
+    pixels[light] = rng.integers(236, 255, size=int(light.sum()))
     pixels[~inside] = UNKNOWN_PIXEL
-    pixels[wall] = OCCUPIED_PIXEL
+    pixels[wall] = rng.integers(0, 70, size=int(wall.sum()))  # p > 0.72 > occupied_thresh
     # Grey halos beside the walls: occupancy probabilities between free and occupied, some in the unknown band.
     near = np.zeros_like(wall)
     near[:-1] |= wall[1:]
@@ -205,7 +203,7 @@ def _noisy_image(solid: np.ndarray, inside: np.ndarray, keep_clear: np.ndarray, 
     occupancy = rng.uniform(0.05, 0.6, size=int(halo.sum()))  # probability; pixel = 254 * (1 - p)
     pixels[halo] = np.round(255.0 * (1.0 - occupancy)).clip(0, 254).astype(np.uint8)
     # Speckles in the free space: laser noise (occupied) and unseen spots (unknown).
-    open_space = (pixels == FREE_PIXEL) & inside & ~keep_clear
+    open_space = ~wall & ~halo & inside & ~keep_clear
     speckle = open_space & (rng.random(solid.shape) < p.speckle)
     kind = rng.random(solid.shape) < 0.5
     pixels[speckle & kind] = OCCUPIED_PIXEL
@@ -213,70 +211,24 @@ def _noisy_image(solid: np.ndarray, inside: np.ndarray, keep_clear: np.ndarray, 
     return pixels
 
 
-def write_slam_course(directory, footprint, *, seed: int = 0, params: SlamBuildingParams | None = None,
-                      name: str = "slam-building", n_goals: int = 12) -> Path:
-    """Draw a building and write ``map.pgm``, ``map.yaml`` and ``course.yaml`` into ``directory``.
+def write_slam_map(directory, params: SlamBuildingParams | None = None, *, seed: int = 0,
+                   name: str = "map") -> Path:
+    """Draw a building and write the bare map ``NAME.pgm`` and ``NAME.yaml`` (nav2's thresholds) into
+    ``directory`` (created if missing), as map_saver would; returns the YAML file's path.
 
-    The course's goals are the candidates the wheelchair's ``footprint`` ``(M, 2)`` [m] can reach from one
-    another (and turn in place at), spread
-    over the building (at most ``n_goals``); track 1 visits them in a loop, track 2 goes there and back
-    between the two farthest apart. Returns the course file's path.
+    ``lad world show|check|goals`` and :func:`lad.world.course_yaml.course_from_map` take it as it is.
     """
-    from lad.world.course_yaml import load_course
-    from lad.world.mapserver import load_map
-    from lad.world.reachability import ConfigurationSpace
-
     p = params or SlamBuildingParams()
+    if not (isinstance(name, str) and name and "/" not in name):
+        raise ConfigError("write_slam_map", "name", name, "a file stem without '/', e.g. map")
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    building = draw_slam_building(p, seed)
-    h, w = building.pixels.shape
-    header = f"P5\n# lad SLAM-like building, seed {seed}, {p.resolution} m/pixel\n{w} {h}\n255\n"
-    (out / "map.pgm").write_bytes(header.encode("ascii") + building.pixels.tobytes())
-    (out / "map.yaml").write_text(
-        f"image: map.pgm\nmode: trinary\nresolution: {p.resolution}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+    pixels = draw_slam_building(p, seed)
+    h, w = pixels.shape
+    header = f"P5\n# lad SLAM-like building, seed {seed}, {p.resolution:g} m/pixel\n{w} {h}\n255\n"
+    (out / f"{name}.pgm").write_bytes(header.encode("ascii") + pixels.tobytes())
+    yaml_path = out / f"{name}.yaml"
+    yaml_path.write_text(
+        f"image: {name}.pgm\nmode: trinary\nresolution: {p.resolution:g}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
         f"occupied_thresh: {NAV2_OCCUPIED_THRESH}\nfree_thresh: {NAV2_FREE_THRESH}\n", encoding="utf-8")
-    grid = load_map(out / "map.yaml")
-    space = ConfigurationSpace.build(grid, footprint)
-    components = [0 if space.sweep_collides(g.x, g.y, g.yaw, g.yaw + 2 * math.pi) else space.component_of(g)
-                  for g in building.goals]
-    counted = [c for c in components if c]
-    if not counted:
-        raise ConfigError("write_slam_course", "params", p, "a building the footprint fits in (wider doors)")
-    main = max(set(counted), key=counted.count)
-    reachable = [(g, lab) for g, lab, c in zip(building.goals, building.labels, components, strict=True)
-                 if c == main]
-    chosen = _spread(reachable, n_goals)
-    goals = {i + 1: g for i, (g, _) in enumerate(chosen)}
-    labels = {i + 1: lab for i, (_, lab) in enumerate(chosen)}
-    ids = list(goals)
-    far = max(((a, b) for a in ids for b in ids if a < b),
-              key=lambda ab: math.hypot(goals[ab[0]].x - goals[ab[1]].x, goals[ab[0]].y - goals[ab[1]].y))
-    tracks = {1: ids + [ids[0]], 2: [far[0], far[1], far[0]]}
-    course_path = out / "course.yaml"
-    data = {"name": name,
-            "description": f"A SLAM-like building ({p.width:g} x {p.height:g} m, seed {seed}), drawn grey and noisy "
-                           "by lad.world.slam_map and traced on load",
-            "map": {"map_server": "map.yaml"},
-            "goals": {gid: {"pose": [float(g.x), float(g.y), round(float(g.yaw), 6)], "label": labels[gid]}
-                      for gid, g in goals.items()},
-            "tracks": tracks}
-    course_path.write_text(f"# lad course {name!r}, written by lad.world.slam_map (seed {seed})\n"
-                           + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110),
-                           encoding="utf-8")
-    load_course(course_path)  # it must load as written
-    return course_path
-
-
-def _spread(candidates: list[tuple[Pose2D, str]], n: int) -> list[tuple[Pose2D, str]]:
-    """Up to ``n`` candidates chosen far from one another (farthest-point order from the first)."""
-    if len(candidates) <= n:
-        return candidates
-    chosen = [0]
-    xy = np.array([[g.x, g.y] for g, _ in candidates])
-    distance = np.hypot(*(xy - xy[0]).T)
-    while len(chosen) < n:
-        k = int(np.argmax(distance))
-        chosen.append(k)
-        distance = np.minimum(distance, np.hypot(*(xy - xy[k]).T))
-    return [candidates[k] for k in chosen]
+    return yaml_path
