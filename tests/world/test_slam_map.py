@@ -41,3 +41,13 @@ def test_bad_parameters_are_refused_naming_the_field(field, value):
     with pytest.raises(ConfigError, match=f"{field} = ") as error:
         SlamBuildingParams(**{"width": 24.0, "height": 20.0, field: value})
     assert error.value.field == field and "\n" not in str(error.value)
+
+
+def test_the_benchmarks_refuse_a_bare_map_in_one_line_naming_the_fix(tmp_path):
+    from lad.core.errors import CourseError
+    from lad.evaluate.bench import course_with_goals
+
+    map_yaml = write_slam_map(tmp_path, SMALL, seed=0)
+    with pytest.raises(CourseError, match="lad world goals") as error:
+        course_with_goals(map_yaml)
+    assert error.value.field == "tracks" and "\n" not in str(error.value)
