@@ -40,14 +40,20 @@ from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
-from lad.control.critics import BUILT_IN, CRITIC_REGISTRY, CRITICS, cover_footprint
-from lad.control.critics.base import parameter_table
+from lad.control.critics import (
+    BUILT_IN,
+    CRITIC_REGISTRY,
+    CRITICS,
+    ROLLOUT_WIDTH,
+    Rollout,
+    cover_footprint,
+    critic_table,
+)
 from lad.control.failures import raise_for_status
 from lad.control.goal_checker import GoalChecker
 from lad.control.rollout import (
     back_up_clear,
     dwa_batch,
-    dwa_batch_registered,
     first_non_finite,
     pack_params,
     straight_line_clearance,
@@ -218,6 +224,8 @@ class DWAResult:
     #   (3 with status OK: at rest and choosing to stay at rest short of the goal, a dead end until the path
     #   changes; with ARRIVED or NO_VALID_CONTROL: braking), 4 turning on the spot where neither way round
     #   is clear (the turn will stop part-way; see lad.control.rollout.MODE_TURN_BLOCKED)
+    rollouts: np.ndarray = field(repr=False)  # (B, R) the chosen sample as the critics scored it, the fields of
+    #   lad.control.critics.Rollout in order (nan when none was chosen); see rollout()
     weights: np.ndarray = field(repr=False)  # (C,) the weights the costs were summed with
     critic_names: tuple[str, ...] = CRITICS
 
@@ -227,13 +235,19 @@ class DWAResult:
         the critics of ``weights (C,)`` (``DWAConfig.critic_names``)."""
         b = batch_size
         return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(weights))),
-                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8), weights,
-                   tuple(names))
+                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8),
+                   np.empty((b, ROLLOUT_WIDTH)), weights, tuple(names))
 
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
         rows = zip(self.critic_names, self.weights, self.critic_costs[index], strict=True)
         return {name: float(weight * cost) for name, weight, cost in rows}
+
+    def rollout(self, index: int = 0) -> Rollout | None:
+        """Wheelchair ``index``'s chosen sample as the critics scored it (None when none was chosen): calling
+        each critic's score on it with its parameters gives that critic's ``critic_costs``."""
+        row = self.rollouts[index]
+        return None if np.isnan(row[0]) else Rollout.from_row(row)
 
 
 class DWAController:
@@ -283,16 +297,10 @@ class DWAController:
         self._limits = limits.as_array()
         self._params = pack_params(cfg, self.goal_checker, max(limits.max_linear_speed, limits.max_reverse_speed))
         self._weights = cfg.weights
-        # The critics' parameters and, for those registered beyond the built-in ones, their function pointers
-        # (the kernel's tuple holds at least one; ``n_extra`` says how many are real).
-        extra = [CRITIC_REGISTRY.get(name) for name, _ in cfg.critics]
-        table = parameter_table([*BUILT_IN, *extra], cfg, limits)
-        if extra:
-            self._kernel, self._critics = dwa_batch_registered, (
-                table, self._weights, tuple(c.compiled() for c in extra), len(extra),
-                np.array([c.uses_forward_point for c in extra]))
-        else:
-            self._kernel, self._critics = dwa_batch, (table, self._weights)
+        # Which critics the kernel sums, with their weights and parameters: the table's type names them.
+        critics = [*BUILT_IN, *(CRITIC_REGISTRY.get(name) for name, _ in cfg.critics)]
+        self._critics = critic_table(critics, self._weights, cfg, limits)
+        self._grid = (self._field, self._frame, self._grid_params, self.circles)
 
     def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
@@ -325,10 +333,9 @@ class DWAController:
             raise
         result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
-        bad = self._kernel(poses, velocities, path_xy, path_start, goals, self._field, self._frame, self._grid_params,
-                        self.circles, self._limits, self._params, self._critics, result.commands, result.status,
-                        result.cost, result.critic_costs, result.clearance, result.distance_to_goal,
-                        result.admissible, result.mode)
+        bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._grid, self._limits, self._params,
+                        self._critics, result.commands, result.status, result.cost, result.critic_costs,
+                        result.clearance, result.distance_to_goal, result.admissible, result.mode, result.rollouts)
         if bad >= 0:
             _check_finite(poses, velocities, goals, bad)
         return result

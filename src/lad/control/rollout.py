@@ -11,62 +11,61 @@ inadmissible ones, sum the critics of :mod:`lad.control.critics` over the others
 from __future__ import annotations
 
 import math
-import warnings
 
 import numba as nb
 import numpy as np
 from numba import literal_unroll
-from numba.extending import overload
 
 from lad.control.critics import (
-    BUILT_IN,
-    BUILT_IN_FORWARD,
-    BUILT_IN_SCORES,
+    CRITICS,
     OSCILLATION_ANGULAR_DEADBAND,
-    ROTATE_TO_GOAL,
     Rollout,
     field_at,
-    footprint_clearance,
     footprint_clearance_at,
     footprint_clearance_cost,
-    goal_align,
-    goal_dist,
+    forward_point_weighted,
     local_path_segments,
     nearest_on_local_path,
-    oscillation,
-    path_align,
-    path_angle,
-    path_dist,
     point_at_arc,
-    prefer_forward,
     prepare_local_path,
-    rotate_to_goal,
+    score_critics,
+    score_forward_critics,
 )
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import goal_reached_one
 from lad.core.kinematics import approach, diff_drive_step_one, limit_command, ramp_mean, wrap_angle
 
-N_BUILT_IN = len(BUILT_IN_SCORES)
-# The kernels call the built-in critics' score functions by name, in BUILT_IN's order: calls of module functions
-# let numba cache the kernels (a tuple of functions held in a global would not).
-if tuple(m.CRITIC for m in (path_align, path_dist, goal_dist, goal_align, path_angle,
-                             footprint_clearance, oscillation, prefer_forward, rotate_to_goal)) != BUILT_IN:
-    raise ImportError("lad.control.rollout calls the built-in critics in another order than "
-                      "lad.control.critics.BUILT_IN: update both together")
-# The kernel calls registered critics through numba's first-class function type, which numba flags as
-# experimental when it compiles such a call; the feature is what the critics rely on, so the notice is not shown.
-warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
-                        category=nb.errors.NumbaExperimentalFeatureWarning)
+#: Where the mode step reads whether a turn on the spot gets closer to its target: the rotate_to_goal critic's
+#: score, among the critics of the table (the built-in ones come first, in :data:`~lad.control.critics.CRITICS`).
+ROTATE_TO_GOAL = CRITICS.index("rotate_to_goal")
 
-#: Layout of the ``params`` array the kernel takes (see :func:`pack_params`).
-PARAMS = ("control_period", "sim_dt", "n_steps", "linear_samples", "angular_samples", "clearance_margin",
-          "clearance_influence", "forward_point_distance", "path_lookahead", "path_resolution",
-          "rotate_to_goal_distance", "approach_deceleration", "path_angle_lookahead", "extension", "n_local",
-          "corner_angular_speed", "rotate_to_path_angle",
-          "xy_tolerance", "yaw_tolerance", "stopped_speed", "stopped_angular_speed")  # the last 4: GoalChecker
-(_PERIOD, _SIM_DT, _N_STEPS, _N_V, _N_W, _MARGIN, _INFLUENCE, _FORWARD, _LOOKAHEAD, _SPACING, _ROTATE, _DECEL,
- _ANGLE_LOOKAHEAD, _EXTENSION, _N_LOCAL, _CORNER_W, _ROTATE_ANGLE, _XY_TOL, _YAW_TOL, _STOP_V,
- _STOP_W) = range(len(PARAMS))
+#: The record the kernel reads its parameters from (see :func:`pack_params`): the ``DWAConfig`` fields of these
+#: names, the rollout's step count and the local path's size derived from them, and the ``GoalChecker``'s
+#: tolerances.
+DWA_PARAMS = np.dtype([
+    ("control_period", np.float64),  # [s]
+    ("sim_dt", np.float64),  # [s] rollout step after the first control period
+    ("n_steps", np.int64),  # rollout steps after the first control period
+    ("linear_samples", np.int64),
+    ("angular_samples", np.int64),
+    ("clearance_margin", np.float64),  # [m]
+    ("clearance_influence", np.float64),  # [m]
+    ("forward_point_distance", np.float64),  # [m]
+    ("path_lookahead", np.float64),  # [m]
+    ("path_resolution", np.float64),  # [m]
+    ("rotate_to_goal_distance", np.float64),  # [m]
+    ("approach_deceleration", np.float64),  # fraction of max_linear_acceleration
+    ("path_angle_lookahead", np.float64),  # [m]
+    ("extension", np.float64),  # [m] of local path past the goal
+    ("n_local", np.int64),  # rows of the local-path buffers
+    ("corner_angular_speed", np.float64),  # [rad/s]
+    ("rotate_to_path_angle", np.float64),  # [rad]
+    ("xy_tolerance", np.float64),  # [m] GoalChecker
+    ("yaw_tolerance", np.float64),  # [rad] GoalChecker
+    ("stopped_speed", np.float64),  # [m/s] GoalChecker
+    ("stopped_angular_speed", np.float64),  # [rad/s] GoalChecker
+], align=True)
+_GOAL_CHECKER_FIELDS = ("xy_tolerance", "yaw_tolerance", "stopped_speed", "stopped_angular_speed")
 _OK = int(ControlStatus.OK)
 _ARRIVED = int(ControlStatus.ARRIVED)
 _NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
@@ -83,17 +82,19 @@ MODE_FOLLOW, MODE_TURN_TO_PATH, MODE_TURN_TO_GOAL, MODE_STOPPED, MODE_TURN_BLOCK
 
 
 def pack_params(config, goal_checker, max_speed: float) -> np.ndarray:
-    """The ``(P,)`` float array of :data:`PARAMS` from a ``DWAConfig``, a ``GoalChecker`` and the largest speed
+    """The ``(1,)`` :data:`DWA_PARAMS` record array of a ``DWAConfig``, a ``GoalChecker`` and the largest speed
     [m/s] (forward or reverse), with the derived rollout step count and local-path buffer size."""
-    values = {name: getattr(config, name) for name in PARAMS if hasattr(config, name)}
-    values.update({name: getattr(goal_checker, name) for name in PARAMS[-4:]})
+    values = {name: getattr(config, name) for name in DWA_PARAMS.names if hasattr(config, name)}
+    values.update({name: getattr(goal_checker, name) for name in _GOAL_CHECKER_FIELDS})
     values["n_steps"] = math.ceil((config.sim_time - config.control_period) / config.sim_dt - 1e-9)
     # Past the goal the local path extends as far as any rollout's look-ahead points can reach.
     values["extension"] = max_speed * config.sim_time + max(config.forward_point_distance,
                                                             config.path_angle_lookahead)
     values["n_local"] = (math.ceil(config.path_lookahead / config.path_resolution)
                          + math.ceil(values["extension"] / config.path_resolution) + 3)
-    return np.array([float(values[name]) for name in PARAMS])
+    params = np.zeros(1, dtype=DWA_PARAMS)
+    params[0] = tuple(values[name] for name in DWA_PARAMS.names)
+    return params
 
 
 @nb.njit(cache=True, inline="always")
@@ -333,64 +334,14 @@ def choose_turn(x, y, yaw0, w_now, target_yaw, field, inv_res, offset, circles, 
     return 0.0
 
 
-def registered_scores(extra, n_extra, rollout, critic_params, raw):
-    """Write the scores of the ``n_extra`` registered critics ``extra`` (a tuple of function pointers) of
-    ``rollout`` to ``raw[N_BUILT_IN:]``; nothing for an empty tuple (then no function pointer is compiled in)."""
-    for j in range(n_extra):
-        raw[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
-
-
-@overload(registered_scores, inline="always")
-def registered_scores_kernel(extra, n_extra, rollout, critic_params, raw):
-    if isinstance(extra, nb.types.BaseTuple) and len(extra) == 0:
-        return lambda extra, n_extra, rollout, critic_params, raw: None
-    return registered_scores
-
-
-def registered_forward_scores(extra, n_extra, forward, rollout, critic_params, costs):
-    """Write the scores of the registered critics that read the forward point (``forward (E,)``) of ``rollout``
-    to ``costs[N_BUILT_IN:]``; nothing for an empty tuple."""
-    for j in range(n_extra):
-        if forward[j]:
-            costs[N_BUILT_IN + j] = extra[j](rollout, critic_params[N_BUILT_IN + j])
-
-
-@overload(registered_forward_scores, inline="always")
-def registered_forward_scores_kernel(extra, n_extra, forward, rollout, critic_params, costs):
-    if isinstance(extra, nb.types.BaseTuple) and len(extra) == 0:
-        return lambda extra, n_extra, forward, rollout, critic_params, costs: None
-    return registered_forward_scores
-
-
 @nb.njit(cache=True, inline="always")
-def score_critics(rollout, critic_params, weights, extra, n_extra, raw):
-    """The weighted sum of every critic's score of ``rollout``, each unweighted score written to ``raw (C,)``:
-    the built-in critics (called by name, so they inline), then the ``n_extra`` registered ones of the tuple ``extra``
-    (function pointers)."""
-    raw[0] = path_align.path_align(rollout, critic_params[0])
-    raw[1] = path_dist.path_dist(rollout, critic_params[1])
-    raw[2] = goal_dist.goal_dist(rollout, critic_params[2])
-    raw[3] = goal_align.goal_align(rollout, critic_params[3])
-    raw[4] = path_angle.path_angle(rollout, critic_params[4])
-    raw[5] = footprint_clearance.footprint_clearance(rollout, critic_params[5])
-    raw[6] = oscillation.oscillation(rollout, critic_params[6])
-    raw[7] = prefer_forward.prefer_forward(rollout, critic_params[7])
-    raw[8] = rotate_to_goal.rotate_to_goal(rollout, critic_params[8])
-    registered_scores(extra, n_extra, rollout, critic_params, raw)
-    total = 0.0
-    for i in range(raw.shape[0]):
-        total += weights[i] * raw[i]
-    return total
-
-
-@nb.njit(cache=True, inline="always")
-def prepare(b, poses, path_xy, path_start, goals, frame, params, local_xy, local_s, segments):
+def prepare(b, poses, path_xy, path_start, goals, frame, p, local_xy, local_s, segments):
     """1. prepare: the local path of wheelchair ``b`` (written to ``local_xy``, ``local_s``, ``segments``), and
     its pose and goal, all in the grid frame: ``(n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw)``."""
     ox, oy, oc, os_, oyaw = frame[0], frame[1], frame[2], frame[3], frame[4]
     n_path, goal_arc, to_go = prepare_local_path(path_xy, path_start[b], path_start[b + 1], poses[b, 0],
-                                                 poses[b, 1], params[_LOOKAHEAD], params[_SPACING],
-                                                 params[_EXTENSION], local_xy, local_s)
+                                                 poses[b, 1], p.path_lookahead, p.path_resolution,
+                                                 p.extension, local_xy, local_s)
     for k in range(n_path):
         px, py = local_xy[k, 0] - ox, local_xy[k, 1] - oy
         local_xy[k, 0], local_xy[k, 1] = oc * px + os_ * py, -os_ * px + oc * py
@@ -403,7 +354,7 @@ def prepare(b, poses, path_xy, path_start, goals, frame, params, local_xy, local
 
 
 @nb.njit(cache=True, inline="always")
-def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, params,
+def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, p,
                 obstacle, threshold):
     """2. mode: at the goal's position turn to its heading; facing too far from the path ahead, turn on the spot
     towards it first (Navigation2's RotationShim); otherwise follow the path. (Stopped anywhere within the goal
@@ -414,11 +365,10 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
     ``heading_error`` [rad] how far the heading is from the target (the turn's length once one is chosen).
     """
     field, inv_res, offset, circles, reach = obstacle
-    rotate_distance, angle_lookahead, rotate_to_path_angle = params[_ROTATE], params[_ANGLE_LOOKAHEAD], \
-        params[_ROTATE_ANGLE]
+    rotate_distance, angle_lookahead, rotate_to_path_angle = (p.rotate_to_goal_distance, p.path_angle_lookahead,
+                                                              p.rotate_to_path_angle)
     goal_distance = math.hypot(x0 - gx, y0 - gy)
-    rotate = goal_distance < rotate_distance or (goal_distance < params[_XY_TOL]
-                                                 and abs(v_now) <= params[_STOP_V])
+    rotate = goal_distance < rotate_distance or (goal_distance < p.xy_tolerance and abs(v_now) <= p.stopped_speed)
     mode = MODE_TURN_TO_GOAL if rotate else MODE_FOLLOW
     target_yaw = gyaw
     if not rotate and to_go > angle_lookahead:  # close to the goal, the path ahead is no guide
@@ -440,7 +390,7 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
     heading_error = abs(wrap_angle(yaw0 - target_yaw))
     turn = 0.0
     blocked = False
-    if rotate and heading_error > params[_YAW_TOL]:
+    if rotate and heading_error > p.yaw_tolerance:
         turn = choose_turn(x0, y0, yaw0, w_now, target_yaw, field, inv_res, offset, circles, reach, threshold)
         if turn != 0.0:
             heading_error = abs(turn)
@@ -449,14 +399,15 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
 
 
 @nb.njit(cache=True, inline="always")
-def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacle, critics, scratch, commands,
+def score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle, scoring, scratch, commands,
                  critic_costs):
     """3. score every sample of the dynamic window (one wheelchair, one mode), keeping the cheapest in
     ``commands[b]`` and its critics' scores in ``critic_costs[b]``.
 
-    ``now = (x0, y0, yaw0, v_now, w_now, threshold, between)``; ``path = (local_xy, local_s, segments, n_path,
-    goal_arc, to_go)``; ``obstacle = (field, inv_res, offset, circles, reach)``; ``critics = (critic_params,
-    weights, extra, n_extra, forward_critics)``; ``scratch = (bound, moves, raw, circle_reach)``.
+    ``now = (x0, y0, yaw0, v_now, w_now, threshold, between)``; ``p``: the :data:`DWA_PARAMS` record;
+    ``path = (local_xy, local_s, segments, n_path, goal_arc, to_go)``; ``obstacle = (field, inv_res, offset,
+    circles, reach)``; ``scoring = (critics, forward_critics)``, the critic table and whether a forward-point
+    critic is weighted; ``scratch = (bound, moves, raw, circle_reach)``.
 
     Returns ``(best, admissible, chosen)``: the cheapest total cost (inf: none admissible), how many samples
     were admissible, and the chosen sample's :class:`Rollout` (following the path; else a placeholder).
@@ -464,14 +415,14 @@ def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacl
     x0, y0, yaw0, v_now, w_now, threshold, between = now
     local_xy, local_s, segments, n_path, goal_arc, to_go = path
     field, inv_res, offset, circles, reach = obstacle
-    critic_params, weights, extra, n_extra, forward_critics = critics
-    bound, moves, raw, circle_reach, _ = scratch
-    period, sim_dt, n_steps = params[_PERIOD], params[_SIM_DT], int(params[_N_STEPS])
-    n_v, n_w = int(params[_N_V]), int(params[_N_W])
-    margin, influence, forward = params[_MARGIN], params[_INFLUENCE], params[_FORWARD]
-    angle_lookahead, rotate_distance = params[_ANGLE_LOOKAHEAD], params[_ROTATE]
-    arc_slack = params[_SPACING]  # [m] how much farther along the path than travelled a pose may match
-    deceleration = limits[3] * params[_DECEL]  # [m/s²] planned for bends and the goal
+    critics, forward_critics = scoring
+    bound, moves, raw, circle_reach = scratch
+    period, sim_dt, n_steps = p.control_period, p.sim_dt, p.n_steps
+    n_v, n_w = p.linear_samples, p.angular_samples
+    margin, influence, forward = p.clearance_margin, p.clearance_influence, p.forward_point_distance
+    angle_lookahead, rotate_distance = p.path_angle_lookahead, p.rotate_to_goal_distance
+    arc_slack = p.path_resolution  # [m] how much farther along the path than travelled a pose may match
+    deceleration = limits[3] * p.approach_deceleration  # [m/s²] planned for bends and the goal
     wheel_speed, half_track = limits[5], limits[6]  # the wheels' shared speed limit (0: none)
     chosen = Rollout(0.0, 0.0, v_now, w_now, rotate, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, goal_arc, 0.0, False,
                       0.0, 0.0, 0.0, 0.0, 0.0, yaw0, 0.0, target_yaw, turn)
@@ -482,7 +433,7 @@ def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacl
         n_v_b = 1
     else:  # slow down in time for the bends ahead and the goal
         v_cap = path_speed_limit(local_xy, local_s, n_path, goal_arc, to_go, 0.5 * rotate_distance, limits[0],
-                                 deceleration, params[_CORNER_W])
+                                 deceleration, p.corner_angular_speed)
         v_hi = max(min(v_hi, v_cap), v_lo)
         v_lo = min(max(v_lo, -v_cap), v_hi)
     # An arc's displacement is linear in v for a given w, so the trigonometry is done once per angular sample,
@@ -541,7 +492,7 @@ def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacl
                                    goal_arc, clearance_cost, forward_critics, farc, flateral, travelled + forward,
                                    tx, ty, yaw0, 0.0, target_yaw, turn)
             admissible += 1
-            total = score_critics(rollout, critic_params, weights, extra, n_extra, raw)
+            total = score_critics(critics, rollout, raw)
             if total < best:
                 best = total
                 commands[b, 0], commands[b, 1] = v, w
@@ -551,108 +502,77 @@ def score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacl
 
 
 @nb.njit(cache=True, inline="always")
-def debrief(b, chosen, path, params, critics, scratch, critic_costs):
-    """4. debrief: the forward-point critics' scores of the chosen rollout, when the scoring skipped them (no
-    such critic weighted: they cannot have changed the choice)."""
+def debrief(chosen, path, p, critics, costs):
+    """4. debrief: the chosen rollout with its forward point, and the forward-point critics' scores of it in
+    ``costs (C,)``, when the scoring skipped them (no such critic weighted: they cannot have changed the
+    choice)."""
     local_xy, local_s, segments, n_path, goal_arc, to_go = path
-    critic_params, weights, extra, n_extra, forward_critics = critics
+    forward = p.forward_point_distance
     farc, flateral, tx, ty = forward_point(local_xy, local_s, segments, n_path, chosen.x, chosen.y, chosen.cos,
-                                           chosen.sin, chosen.travelled, chosen.arc, params[_FORWARD],
-                                           params[_SPACING], params[_ANGLE_LOOKAHEAD])
+                                           chosen.sin, chosen.travelled, chosen.arc, forward, p.path_resolution,
+                                           p.path_angle_lookahead)
     full = Rollout(chosen.v, chosen.w, chosen.v_now, chosen.w_now, False, chosen.x, chosen.y, chosen.cos,
-                    chosen.sin, chosen.lateral, chosen.mid_lateral, chosen.arc, chosen.travelled, chosen.goal_arc,
-                    chosen.clearance_cost, True, farc, flateral, chosen.travelled + params[_FORWARD], tx, ty,
-                    chosen.yaw0, chosen.stop_yaw, chosen.target_yaw, chosen.turn)
-    if BUILT_IN_FORWARD[0]:
-        critic_costs[b, 0] = path_align.path_align(full, critic_params[0])
-    if BUILT_IN_FORWARD[1]:
-        critic_costs[b, 1] = path_dist.path_dist(full, critic_params[1])
-    if BUILT_IN_FORWARD[2]:
-        critic_costs[b, 2] = goal_dist.goal_dist(full, critic_params[2])
-    if BUILT_IN_FORWARD[3]:
-        critic_costs[b, 3] = goal_align.goal_align(full, critic_params[3])
-    if BUILT_IN_FORWARD[4]:
-        critic_costs[b, 4] = path_angle.path_angle(full, critic_params[4])
-    if BUILT_IN_FORWARD[5]:
-        critic_costs[b, 5] = footprint_clearance.footprint_clearance(full, critic_params[5])
-    if BUILT_IN_FORWARD[6]:
-        critic_costs[b, 6] = oscillation.oscillation(full, critic_params[6])
-    if BUILT_IN_FORWARD[7]:
-        critic_costs[b, 7] = prefer_forward.prefer_forward(full, critic_params[7])
-    if BUILT_IN_FORWARD[8]:
-        critic_costs[b, 8] = rotate_to_goal.rotate_to_goal(full, critic_params[8])
-    registered_forward_scores(extra, n_extra, scratch[4], full, critic_params, critic_costs[b])
+                   chosen.sin, chosen.lateral, chosen.mid_lateral, chosen.arc, chosen.travelled, chosen.goal_arc,
+                   chosen.clearance_cost, True, farc, flateral, chosen.travelled + forward, tx, ty, chosen.yaw0,
+                   chosen.stop_yaw, chosen.target_yaw, chosen.turn)
+    score_forward_critics(critics, full, costs)
+    return full
 
 
 @nb.njit(cache=True)
-def dwa_batch(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits, params,
-              critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
-    """Fill the output arrays ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
-    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)`` and ``mode (B,)``; see ``DWAController.compute``.
+def store_rollout(rollout, row):
+    """Write ``rollout``'s fields, in order, to the float row ``row (R,)`` (booleans as 0 or 1)."""
+    k = 0
+    for value in literal_unroll(rollout):
+        row[k] = value
+        k += 1
 
-    ``critics = (critic_params (C, P), weights (C,))``: each built-in critic's parameters and weight. Returns
-    -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a non-finite
-    value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
+
+@nb.njit(cache=True)
+def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, params, critics, commands, status, cost,
+              critic_costs, clearance, remaining, admissible, mode, rollouts):
+    """Every wheelchair of the batch through prepare, mode, score and debrief (see ``DWAController.compute``).
+
+    Args:
+        poses, velocities, goals: ``(B, 3)``, ``(B, 2)``, ``(B, 3)`` map frame.
+        path_xy, path_start: the paths stacked, ``(sum K, 2)`` [m], and their ``(B + 1,)`` row offsets.
+        grid: ``(field (H, W) [m], frame (5,), grid_params (2,), circles (n, 3))``: the obstacle model (see
+            ``DWAController.obstacle_model``).
+        limits: ``(7,)`` :meth:`~lad.control.dwa.DriveLimits.as_array`.
+        params: ``(1,)`` :data:`DWA_PARAMS` record array (:func:`pack_params`).
+        critics: ``(1,)`` critic table (:func:`lad.control.critics.critic_table`), ``C`` critics.
+
+    Fills the outputs ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
+    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)``, ``mode (B,)`` and ``rollouts (B, R)`` (the
+    chosen :class:`Rollout`, nan when none), and returns -1, or (writing no output) the first row of
+    ``poses``, ``velocities`` or ``goals`` holding a non-finite value (:func:`first_non_finite`, here to
+    spare the caller a kernel call every tick).
     """
-    critic_params, weights = critics
-    # No registered critics: an empty tuple, for which registered_scores compiles to nothing, so that no
-    # function pointer reaches this kernel and numba can cache it.
-    return dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
-                    params, (critic_params, weights, (), 0, np.zeros(1, dtype=np.bool_)), commands,
-                    status, cost, critic_costs, clearance, remaining, admissible, mode)
-
-
-@nb.njit(cache=True)
-def dwa_batch_registered(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
-                         params, critics, commands, status, cost, critic_costs, clearance, remaining, admissible,
-                         mode):
-    """:func:`dwa_batch` with critics registered beyond the built-in ones: ``critics = (critic_params (C, P),
-    weights (C,), extra, n_extra, extra_forward (E,))``, ``extra`` the tuple of their function pointers
-    (:data:`lad.control.critics.base.SCORE_TYPE`) and ``extra_forward`` which of them read the forward point.
-
-    A separate entry point because handing function pointers to a kernel costs about 0.5 ms a call (numba
-    converts each at the call), fifteen times the DWA's own work: :func:`dwa_batch`, without them, does not
-    pay it.
-    """
-    return dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits,
-                    params, critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode)
-
-
-@nb.njit(cache=True)
-def dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_params, circles, limits, params,
-             critics, commands, status, cost, critic_costs, clearance, remaining, admissible, mode):
-    """The kernel of :func:`dwa_batch` and :func:`dwa_batch_registered`: every wheelchair of the batch through
-    prepare, mode, score and debrief. ``critics = (critic_params, weights, extra, n_extra, extra_forward)``."""
     bad = first_non_finite(poses, velocities, goals)
     if bad >= 0:
         return bad
-    critic_params, weights, extra, n_extra, extra_forward = critics
-    period, margin = params[_PERIOD], params[_MARGIN]
+    field, frame, grid_params, circles = grid
+    p = params[0]
+    period, margin = p.control_period, p.clearance_margin
     inv_res, offset = grid_params[0], grid_params[1]
     circle_reach = np.sqrt(circles[:, 0] ** 2 + circles[:, 1] ** 2)  # (n,) [m] from base_link's origin
     reach = np.max(circle_reach + circles[:, 2])  # [m] of the footprint's farthest point
     obstacle = (field, inv_res, offset, circles, reach)
     bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
     moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
-    raw = np.empty(weights.shape[0])
-    scratch = (bound, moves, raw, circle_reach, extra_forward)
-    local_xy = np.empty((int(params[_N_LOCAL]), 2))
-    local_s = np.empty(int(params[_N_LOCAL]))
-    segments = np.zeros((int(params[_N_LOCAL]), 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
+    raw = np.empty(critic_costs.shape[1])  # (C,) each critic's score of the sample at hand
+    scratch = (bound, moves, raw, circle_reach)
+    local_xy = np.empty((p.n_local, 2))
+    local_s = np.empty(p.n_local)
+    segments = np.zeros((p.n_local, 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
     # The forward-point critics cost a tenth of the kernel; switched off (the default), a rollout's score
     # cannot depend on them, so they are computed for the chosen rollout only.
-    forward_critics = False
-    k = 0
-    for uses in literal_unroll(BUILT_IN_FORWARD):
-        forward_critics = forward_critics or (uses and weights[k] != 0.0)
-        k += 1
-    for j in range(n_extra):
-        forward_critics = forward_critics or (extra_forward[j] and weights[N_BUILT_IN + j] != 0.0)
-    scoring = (critic_params, weights, extra, n_extra, forward_critics)
+    forward_critics = forward_point_weighted(critics)
+    scoring = (critics, forward_critics)
     for b in range(poses.shape[0]):
         v_now, w_now = velocities[b, 0], velocities[b, 1]
-        n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw = prepare(b, poses, path_xy, path_start, goals, frame,
-                                                                      params, local_xy, local_s, segments)
+        n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw = prepare(b, poses, path_xy, path_start, goals, frame, p,
+                                                                      local_xy, local_s, segments)
         path = (local_xy, local_s, segments, n_path, goal_arc, to_go)
         remaining[b] = to_go
         clearance_now = footprint_clearance_at(field, inv_res, offset, circles, x0, y0, math.cos(yaw0),
@@ -660,9 +580,10 @@ def dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_p
         clearance[b] = clearance_now
         cost[b] = np.inf
         critic_costs[b, :] = np.nan
+        rollouts[b, :] = np.nan
         admissible[b] = 0
-        if goal_reached_one(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, params[_XY_TOL], params[_YAW_TOL],
-                            params[_STOP_V], params[_STOP_W]):
+        if goal_reached_one(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, p.xy_tolerance, p.yaw_tolerance,
+                            p.stopped_speed, p.stopped_angular_speed):
             status[b] = _ARRIVED
             mode[b] = MODE_STOPPED
             _brake(v_now, w_now, limits, period, commands, b)
@@ -671,28 +592,29 @@ def dwa_rows(poses, velocities, path_xy, path_start, goals, field, frame, grid_p
         threshold = min(margin, clearance_now)
         between = 0.5 if clearance_now >= margin else 0.0
         rotate, mode_b, target_yaw, turn, blocked, heading_error = choose_mode(
-            x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, params, obstacle,
+            x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, p, obstacle,
             threshold)
         mode[b] = mode_b
         now = (x0, y0, yaw0, v_now, w_now, threshold, between)
         # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
         # drive instead.
-        best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, params, path, obstacle,
+        best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle,
                                            scoring, scratch, commands, critic_costs)
         if rotate and not (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
             # At the goal's position already facing within the tolerance: settle (driving on to the goal's
             # exact point, centimetres to one side, would only spin the wheelchair round).
-            if not (best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= params[_YAW_TOL]):
+            if not (best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= p.yaw_tolerance):
                 rotate = False  # no turn on the spot gets closer to the target heading
                 mode[b] = MODE_FOLLOW
-                best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, params, path,
+                best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path,
                                                    obstacle, scoring, scratch, commands, critic_costs)
         admissible[b] = count
         if best < np.inf:
             status[b] = _OK
             cost[b] = best
             if not (rotate or forward_critics):
-                debrief(b, chosen, path, params, scoring, scratch, critic_costs)
+                chosen = debrief(chosen, path, p, critics, critic_costs[b])
+            store_rollout(chosen, rollouts[b])
             # At rest and choosing to stay so, short of the goal: a dead end unless the path changes (a new
             # plan often finds a way out), so it is flagged, not failed.
             if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:

@@ -2,18 +2,18 @@
 
 The controller's kernel (:func:`lad.control.rollout.dwa_batch`) fills one :class:`Rollout` per admissible
 sample of the dynamic window and sums ``weight * score(rollout, params)`` over the critics; the cheapest sample
-is commanded, and each critic's unweighted score for it is the debrief (``DWAResult.critic_costs``).
+is commanded, and each critic's unweighted score for it is the debrief (``DWAResult.critic_costs``). Which
+critics it sums, with which weights and parameters, is its :func:`critic_table`; :mod:`.scoring` turns the
+table's type into the calls.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, get_type_hints
 
-import numba as nb
 import numpy as np
-from numba import types
 
 from lad.core.registry import Registry
 
@@ -52,46 +52,71 @@ class Rollout(NamedTuple):
     target_yaw: float  # [rad] the heading the turn on the spot aims at
     turn: float  # [rad] the signed turn chosen to reach it (0: the short way, greedily)
 
+    @classmethod
+    def from_row(cls, row) -> Rollout:
+        """The rollout stored as the float row ``row (R,)`` (``DWAResult.rollouts[b]``, fields in order)."""
+        return cls(*(bool(value) if name in _BOOL_FIELDS else float(value)
+                     for name, value in zip(cls._fields, row, strict=True)))
 
-#: The numba type of :class:`Rollout` and the signature every critic's score function has.
-ROLLOUT_TYPE = nb.typeof(Rollout(*([0.0] * 4), False, *([0.0] * 10), False, *([0.0] * 9)))
-SCORE_SIGNATURE = types.float64(ROLLOUT_TYPE, types.float64[::1])
-SCORE_TYPE = types.FunctionType(SCORE_SIGNATURE)
+
+_BOOL_FIELDS = frozenset(name for name, kind in get_type_hints(Rollout).items() if kind is bool)
+#: How many floats a rollout takes as a row of ``DWAResult.rollouts``.
+ROLLOUT_WIDTH = len(Rollout._fields)
+
+
+class NoParams(NamedTuple):
+    """The parameters of a critic that reads none."""
+
+
+def _no_params(config, limits) -> NoParams:
+    return NoParams()
 
 
 @dataclass(frozen=True, eq=False)
 class Critic:
-    """One DWA critic: its name (the ``DWAConfig`` weight's name for the built-in ones), its score function and
-    the parameters it reads.
+    """One DWA critic: its name, its score function and the parameters it reads.
 
     Args:
-        name: registry name, e.g. ``"path_dist"``.
-        score: ``score(rollout: Rollout, params: (P,) float64) -> float``, a numba function (``@nb.njit``):
-            the cost of one rollout, lower is better, in the unit its docstring states.
-        params: ``params(dwa_config, limits) -> tuple of floats``: the values ``score`` receives, from the
-            controller's config and :class:`~lad.control.dwa.DriveLimits` (none by default).
+        name: registry name, a Python identifier without ``__``, e.g. ``"path_dist"``; the ``DWAConfig`` weight
+            of that name for the built-in ones, ``DWAConfig(critics={name: weight})`` for any other.
+        score: ``score(rollout: Rollout, params) -> float``, a numba function (``@nb.njit``): the cost of one
+            rollout, lower is better, in the unit its docstring states.
+        params: the :class:`~typing.NamedTuple` of floats ``score`` receives (:class:`NoParams` by default).
+        configure: ``configure(dwa_config, limits) -> params``: its values for a controller of that
+            :class:`~lad.control.dwa.DWAConfig` and :class:`~lad.control.dwa.DriveLimits` (by default
+            ``params()``, its fields' defaults).
         default_weight: the weight the built-in critics have in ``DWAConfig``.
         uses_forward_point: the score reads the ``forward_*`` / ``ahead_*`` fields, which the kernel computes
-            only while such a critic has a non-zero weight.
+            for every sample only while such a critic has a non-zero weight (else for the chosen one only).
     """
 
     name: str
     score: Callable
-    params: Callable[..., tuple[float, ...]] = lambda config, limits: ()
+    params: type = NoParams
+    configure: Callable[[Any, Any], tuple] = _no_params
     default_weight: float = 0.0
     uses_forward_point: bool = False
 
-    def parameter_row(self, config, limits) -> tuple[float, ...]:
-        """The floats :attr:`score` receives for a controller of ``config`` and ``limits``."""
-        return tuple(float(p) for p in self.params(config, limits))
+    def __post_init__(self) -> None:
+        if not (isinstance(self.name, str) and self.name.isidentifier() and "__" not in self.name):
+            raise ValueError(f"DWA critic name {self.name!r}: use a Python identifier without '__', "
+                             "e.g. 'fast_turns'")
+        if not hasattr(self.score, "py_func"):
+            raise TypeError(f"DWA critic {self.name!r}: score must be a numba function; decorate "
+                            f"{getattr(self.score, '__name__', self.score)!r} with @nb.njit")
+        if not (isinstance(self.params, type) and issubclass(self.params, tuple) and hasattr(self.params, "_fields")):
+            raise TypeError(f"DWA critic {self.name!r}: params must be a NamedTuple class of floats, "
+                            f"got {self.params!r}")
+        if self.configure is _no_params and self.params is not NoParams:
+            object.__setattr__(self, "configure", lambda config, limits: self.params())
 
-    def compiled(self):
-        """The score compiled to :data:`SCORE_SIGNATURE`, as the kernel calls a critic registered beyond the
-        built-in ones (through a function pointer)."""
-        if "_compiled" not in self.__dict__:
-            py_func = getattr(self.score, "py_func", self.score)
-            object.__setattr__(self, "_compiled", nb.njit(SCORE_SIGNATURE)(py_func))
-        return self.__dict__["_compiled"]
+    def parameters(self, config, limits) -> tuple:
+        """The :attr:`params` record ``score`` receives for a controller of ``config`` and ``limits``."""
+        values = self.configure(config, limits)
+        if type(values) is not self.params:
+            raise TypeError(f"DWA critic {self.name!r}: configure returned {type(values).__name__}, "
+                            f"expected {self.params.__name__}")
+        return values
 
 
 #: Every critic by name: the built-in ones (:data:`lad.control.critics.BUILT_IN`) and any registered later.
@@ -108,16 +133,19 @@ def register_critic(critic: Critic) -> Critic:
     return critic
 
 
-@nb.njit(SCORE_SIGNATURE, cache=True)
-def no_score(rollout, params):
-    """Fills the kernel's tuple of registered critics when there is none (it is never called)."""
-    return 0.0
+def critic_table(critics, weights, config, limits) -> np.ndarray:
+    """The ``(1,)`` record array the kernel scores with: per critic of ``critics`` (in order) a field ``name``
+    holding its weight (from ``weights (C,)``) and a field ``name__param`` for each of its parameters.
 
-
-def parameter_table(critics, config, limits) -> np.ndarray:
-    """``(C, P)`` float64: row ``i`` holds ``critics[i]``'s parameters (padded with zeros)."""
-    rows = [c.parameter_row(config, limits) for c in critics]
-    table = np.zeros((len(rows), max([1, *map(len, rows)])))
-    for i, row in enumerate(rows):
-        table[i, :len(row)] = row
+    Its dtype names the critics, so the kernel compiled for it (and cached by numba) calls exactly them.
+    """
+    fields, values = [], []
+    for critic, weight in zip(critics, weights, strict=True):
+        params = critic.parameters(config, limits)
+        fields.append((critic.name, np.float64))
+        values.append(float(weight))
+        fields += [(f"{critic.name}__{name}", np.float64) for name in critic.params._fields]
+        values += [float(value) for value in params]
+    table = np.zeros(1, dtype=np.dtype(fields, align=True))
+    table[0] = tuple(values)
     return table
