@@ -30,9 +30,6 @@ def turns_left(rollout, params):
 
 
 TURNS_LEFT = register_critic(Critic("test_turns_left", turns_left, TurnsLeftParams))
-#: The same score with its parameter from the controller: turning left up to the angular speed limit is free.
-TURNS_LEFT_FREELY = register_critic(Critic("test_turns_left_freely", turns_left, TurnsLeftParams,
-                                           lambda config, limits: TurnsLeftParams(limits.max_angular_speed)))
 
 
 @pytest.fixture(scope="module")
@@ -73,14 +70,6 @@ def test_a_critic_added_in_a_test_file_changes_the_choice(room):
     assert silent.critic_costs[0, -1] == pytest.approx(plain.commands[0, 1])
 
 
-def test_a_critics_parameters_reach_its_score(room):
-    """The kernel hands each critic its own parameters: a free rate above any turn leaves nothing to score."""
-    plain = _command(room, DWAConfig())
-    free = _command(room, DWAConfig(critics={"test_turns_left_freely": 50.0}))
-    np.testing.assert_array_equal(free.commands, plain.commands)
-    assert free.critic_costs[0, -1] == 0.0
-
-
 def _situations(rng, n):
     """``n`` random wheelchairs in the room: poses, velocities, paths bending towards goals."""
     poses = np.c_[rng.uniform(-0.3, 6.0, n), rng.uniform(-1.2, 1.2, n), rng.uniform(-np.pi, np.pi, n)]
@@ -119,7 +108,8 @@ def test_the_kernels_score_of_each_critic_is_that_critic_called_alone(room, weig
 
 
 def test_the_score_step_is_its_critics_over_random_rollouts():
-    """The kernel's score step (compiled for the table's critics) against the same step in Python."""
+    """The kernel's score step (compiled for the table's critics) against the same step in Python: each critic
+    with its own parameters (prefer_forward's max_reverse_speed, from the limits, scores the reversing ones)."""
     config = DWAConfig(path_align=1.0, goal_align=0.5, path_angle=0.3, critics={"test_turns_left": 0.7})
     critics = [CRITIC_REGISTRY.get(name) for name in config.critic_names]
     table = critic_table(critics, config.weights, config, LIMITS)
@@ -132,6 +122,8 @@ def test_the_score_step_is_its_critics_over_random_rollouts():
         raw_kernel, raw_python = np.empty(len(critics)), np.empty(len(critics))
         assert kernel(table, rollout, raw_kernel) == score_critics(table, rollout, raw_python)
         assert raw_kernel.tolist() == raw_python.tolist()
+        reverse_fraction = -rollout.v / LIMITS.max_reverse_speed if rollout.v < 0.0 else 0.0
+        assert raw_kernel[CRITICS.index("prefer_forward")] == reverse_fraction
 
 
 def test_critic_names_are_checked():

@@ -624,5 +624,6 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
         else:
             status[b] = _NO_VALID_CONTROL
             mode[b] = MODE_STOPPED
+            critic_costs[b, :] = np.nan  # (a turn on the spot tried first may have left its scores)
             _brake(v_now, w_now, limits, period, commands, b)
     return -1
