@@ -2,27 +2,24 @@
 called on one rollout.
 
 Each function here is plain Python (what it computes, callable on its own) and, through ``@overload``, a numba
-implementation that the DWA kernel inlines. The numba one is written for the table's record type: its fields
-name the critics, so the implementation is a straight sequence of calls, one per critic, each inlined (a
-function pointer per critic would cost the kernel about 0.5 ms a call to hand over). numba caches the kernel
+implementation that the DWA kernel calls. The numba one is written for the table's record type: its fields
+name the critics, so the implementation is a straight sequence of calls, one per critic, each critic inlined
+into it (a function pointer per critic would cost the kernel about 0.5 ms a call to hand over). The
+implementations are not inlined into the kernel themselves: inlined at numba's IR level (``@overload(...,
+inline="always")``) they made ``DWAController.compute`` slower (about 75 against 42 us a call in two of three
+side-by-side runs on a loaded machine); compiled as functions of their own they cost about what the
+hand-written calls did. numba caches the kernel
 for each table type, so a critic added in its own file compiles the kernel once, the first time a controller
 weights it.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-from numba.core.errors import NumbaIRAssumptionWarning, TypingError
+from numba.core.errors import TypingError
 from numba.extending import overload
 
 from lad.control.critics.base import CRITIC_REGISTRY, Critic, Rollout
-
-# Inlining these implementations (and the critics inlined into them) into the kernel makes numba's SSA pass
-# report, as a "pedantic check", variables of the inlined critics' branches it cannot place; the compiled
-# kernel is checked against each critic called alone (tests/control/test_critic_units.py).
-warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning, module="numba.core.ssa")
 
 
 def critics_of(names) -> list[Critic]:
@@ -94,7 +91,7 @@ def _call(k: int, critic: Critic) -> str:
     return f"score_{k}(rollout, params_{k}({args}))"
 
 
-@overload(score_critics, inline="always")
+@overload(score_critics)
 def _score_critics_kernel(table, rollout, raw):
     critics = _table_critics(table)
     source = ["def impl(table, rollout, raw):", "    row = table[0]"]
@@ -103,7 +100,7 @@ def _score_critics_kernel(table, rollout, raw):
     return _compile([*source, "    return total"], critics)
 
 
-@overload(score_forward_critics, inline="always")
+@overload(score_forward_critics)
 def _score_forward_critics_kernel(table, rollout, costs):
     critics = _table_critics(table)
     source = ["def impl(table, rollout, costs):", "    row = table[0]"]
@@ -111,7 +108,7 @@ def _score_forward_critics_kernel(table, rollout, costs):
     return _compile([*source, "    return None"], critics)
 
 
-@overload(forward_point_weighted, inline="always")
+@overload(forward_point_weighted)
 def _forward_point_weighted_kernel(table):
     critics = _table_critics(table)
     tests = [f"row.{c.name} != 0.0" for c in critics if c.uses_forward_point]
