@@ -11,7 +11,7 @@ from lad.evaluate.campaign import get_experiment_kind, get_job_kind, parse_spec,
 from lad.evaluate.campaign.engine.executors import map_in_processes
 from lad.evaluate.campaign.engine.experiment import EXPERIMENT_KINDS
 from lad.evaluate.campaign.engine.job import JOB_KINDS
-from lad.evaluate.campaign.experiments.corrections import CorrectionsOptions
+from lad.evaluate.campaign.experiments.corrections_plan import CorrectionsOptions
 from lad.evaluate.campaign.experiments.learned import LadOptions, LearningOptions
 from lad.evaluate.campaign.jobs.laps import ASSISTANT_LOADERS
 

@@ -17,6 +17,7 @@ import pytest
 
 from lad.data.dataset import LadDataset
 from lad.evaluate.campaign import JobStore, load_spec, run_campaign
+from lad.evaluate.metrics import METRICS
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +75,25 @@ def test_the_report_has_every_round_the_burden_and_both_choices(rounds_local):
     assert (rounds_local / "figures" / "corrections-driver-1-rounds.png").read_bytes()[:4] == b"\x89PNG"
     laps = pq.read_table(rounds_local / "results" / "corrections-laps.parquet").to_pylist()
     assert {r["assistant"] for r in laps} == {"none", "LAD r0", "LAD r1"}
+
+
+def test_the_targets_table_agrees_with_the_driver_tables_and_the_burden(rounds_local):
+    """The targets table's counts are the driver tables' significant claims, its burden the rounds table's, and
+    'round K worse than round 0' is its one-sided p below 0.05."""
+    targets = pq.read_table(rounds_local / "results" / "corrections-targets.parquet").to_pylist()
+    claims = pq.read_table(rounds_local / "results" / "corrections-driver-1.parquet").to_pylist()
+    rounds = {r["round"]: r for r in pq.read_table(rounds_local / "results" / "corrections-rounds.parquet")
+              .to_pylist()}
+    assert sorted(r["metric"] for r in targets) == sorted(METRICS)  # one driver: one row per metric
+    for row in targets:
+        for k in (0, 1):
+            claim = next(c for c in claims if c["assistant"] == f"LAD r{k}" and c["metric"] == row["metric"])
+            assert row[f"improved_round_{k}"] == claim["significant"]
+        assert row["last_worse"] == (row["last_worse_welch_p"] is not None and row["last_worse_welch_p"] < 0.05)
+        burden = rounds[1]["burden_takeover_s"] / rounds[1]["burden_driven_s"]
+        assert row["burden_fraction_round_1"] == pytest.approx(burden)
+    md = (rounds_local / "report.md").read_text()
+    assert "Round by round against the targets" in md
 
 
 def test_status_shows_every_round_finished(rounds_local, capsys):

@@ -30,7 +30,8 @@ experiments:
     personalisation: [driver-1]  # (table 5.3's swaps are the lad experiment's own){SHARED}
   corrections:
     kind: corrections
-    rounds: 2{SHARED}
+    rounds: 2
+    round_seeds: 1{SHARED}
 """
 
 
@@ -46,9 +47,13 @@ def test_round_zero_is_the_lad_experiment_and_rounds_aggregate(tmp_path):
     for job in datasets:
         driver = next(iter(job.deps.values())).params["drivers"][0]
         per_driver.setdefault(driver, []).append(job)
+    trains = [job for job in ours.values() if job.kind == "train"]
     for jobs in per_driver.values():
         jobs.sort(key=lambda job: len(job.deps))
         assert [sum(dep.kind == "oversee" for dep in job.deps.values()) for job in jobs] == [0, 2, 4]
+        # round 0 trains the lad experiment's 2 seeds, every later round round_seeds = 1
+        assert [sum(t.deps["dataset"].key_with(version) == job.key_with(version) for t in trains)
+                for job in jobs] == [2, 1, 1]
         for earlier, later in zip(jobs, jobs[1:], strict=False):  # every earlier source stays in
             assert {d.key_with(version) for d in earlier.deps.values()} <= {d.key_with(version)
                                                                              for d in later.deps.values()}

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pytest
+
 from lad.evaluate.campaign import code_version, load_spec, parse_spec
+from lad.evaluate.campaign.engine.job import topological
 from lad.evaluate.campaign.engine.runner import plan_campaign
+from lad.evaluate.campaign.experiments.corrections_plan import round_jobs as corrections_rounds
 from lad.evaluate.campaign.jobs.sizing import SAMPLE_RATE, Rates, campaign_size, reference_jobs
 
 THESIS_SECONDS_PER_COURSE = 600  # "for approximately 10 minutes" per course (thesis §4.2)
@@ -30,6 +36,33 @@ def test_the_full_profile_has_the_thesis_sizes():
     assert all(o.drivers == ("driver-1", "driver-2") for o in lad.values() if o.demonstrator == "remote")
     lupi = next(o for o in lad.values() if o.weighting == "lupi")
     assert lupi.lupi_signal == "privileged.intended"
+
+
+@pytest.mark.parametrize(("profile", "rounds"), [("quick", 1), ("full", 3)])
+def test_the_profiles_learn_from_corrections_on_their_own_offline_models(profile, rounds):
+    """Requirement 5 of issue 19: drivers 1 and 2, the perfect and the remote demonstrator, 3 rounds in the full
+    profile and 1 in the quick one; round 0 is the profile's own lad experiment of that demonstrator (its
+    demonstrations, datasets, trainings, chosen models and test laps are jobs of it, never run twice)."""
+    version = code_version()
+    spec = load_spec(f"reproduce-{profile}")
+    planned = {ctx.name: (ctx, experiment, jobs) for ctx, experiment, jobs in plan_campaign(spec, Path("."), version)}
+    corrections = {n: e.options for n, (_, e, _) in planned.items() if e.kind.name == "corrections"}
+    offline = _lad_experiments(spec)
+    assert {o.demonstrator for o in corrections.values()} == {"simulated", "remote"}
+    for name, o in corrections.items():
+        assert o.drivers == ("driver-1", "driver-2") and o.rounds == rounds, name
+        same = next(n for n, lad in offline.items()
+                    if lad.demonstrator == o.demonstrator and lad.weighting == "dataset")
+        lad = {key for key, _ in topological(planned[same][2], version)}
+        ctx = planned[name][0]
+        for driver, k, round_jobs, recording, _ in corrections_rounds(o, ctx):
+            if k == 0:  # the lad experiment's model and test laps (and all they depend on)
+                model_and_laps = [job for job in round_jobs if job.kind != "oversee"]
+                assert model_and_laps and {key for key, _ in topological(model_and_laps, version)} <= lad, driver
+                assert not recording
+            else:  # later rounds add new trainings on the aggregated data, never round 0's again
+                trains = [job for job in round_jobs if job.kind == "train"]
+                assert len(trains) == o.seeds_of(k) and not {t.key_with(version) for t in trains} & lad
 
 
 def test_the_size_of_a_plan_counts_its_models_samples_and_laps():

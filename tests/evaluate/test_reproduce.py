@@ -234,7 +234,8 @@ def test_reproduce_on_the_command_line_names_its_profiles(capsys):
     for profile in ("quick", "full", "tiny"):
         spec = load_spec(f"reproduce-{profile}")
         kinds = {e.kind.name for e in spec.experiments}
-        assert kinds == {"validation_sets", "training_courses", "lad", "reducers_grid"}, profile
+        corrections = {"corrections"} if profile != "tiny" else set()  # tiny: the corrections-tiny spec's
+        assert kinds == {"validation_sets", "training_courses", "lad", "reducers_grid", *corrections}, profile
         assert {e.options.demonstrator for e in spec.experiments if e.kind.name == "lad"} == {"simulated", "remote"}
         assert {e.options.weighting for e in spec.experiments if e.kind.name == "lad"} == {"dataset", "lupi"}
 

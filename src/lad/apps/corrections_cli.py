@@ -78,7 +78,7 @@ def status(directory: Path = typer.Argument(..., help="A run directory of `lad c
     from lad.evaluate.campaign.engine.experiment import ExperimentContext
     from lad.evaluate.campaign.engine.job import topological
     from lad.evaluate.campaign.engine.spec import parse_spec
-    from lad.evaluate.campaign.experiments.corrections import round_jobs
+    from lad.evaluate.campaign.experiments.corrections_plan import round_jobs
     from lad.triad.overseer import burden as overseer_burden
 
     spec_file = directory / "spec.yaml"

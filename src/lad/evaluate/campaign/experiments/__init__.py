@@ -7,7 +7,8 @@ this package registers them all):
 - ``lad`` — learned assistants, tables 5.1–5.3 and fig. 5.10 (:mod:`.learned`);
 - ``validation_sets``, ``training_courses`` — generalisation, figs. 5.7 and 5.8 (:mod:`.generalisation`);
 - ``reducers_grid`` — table 4.2 (:mod:`.reducers_grid`);
-- ``corrections`` — rounds of learning from the demonstrator's takeovers (:mod:`.corrections`).
+- ``corrections`` — rounds of learning from the demonstrator's takeovers (:mod:`.corrections`, its jobs
+  :mod:`.corrections_plan`).
 
 Shared by them: the learning pipeline's jobs (:mod:`.pipeline`), statistics (:mod:`.stats`), report tables
 (:mod:`.tables`) and the thesis' reference numbers (:mod:`.references`).

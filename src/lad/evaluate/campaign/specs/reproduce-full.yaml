@@ -10,6 +10,12 @@
 #     unfinished lap is censored at the cap and counted in every table;
 #   - the remote (imperfect) demonstrator at the same sizes for drivers 1 and 2, once with the dataset's weights
 #     and once with LUPI weights (privileged signal: the driver's intended, goal-aware stick);
+#   - learning from corrections (not in the thesis: HG-DAgger on its takeover arbitration) for drivers 1 and 2
+#     with the perfect and the remote demonstrator: round 0 is the `lad` / `lad-remote` experiment above (the
+#     same jobs, run once), then 3 rounds, each with 1 overseen lap of track 1 per training course cut at 300 s
+#     (the takeovers are the round's corrections), 2 warm-started seeds, the test laps of tables 5.1/5.2 and
+#     10 more watched by the demonstrator (the burden); the closed-loop model choice drives 1 lap of the
+#     validation course's first five goals per candidate;
 #   - fig. 5.8: 3 seeds per training set; table 4.2: the full 14 × 11 grid on 2,000 samples (GPs and SVRs on 300)
 #     of one lap per course cut at 150 s (the chapter-4 grid, not the chapter-5 models).
 # `lad reproduce --profile full --dry-run` prints its size and a time estimate without running it. On a cluster
@@ -75,6 +81,43 @@ experiments:
     laps: 10
     max_lap_time: 400
     lap_cap_factor: 3
+  corrections:
+    kind: corrections
+    drivers: [driver-1, driver-2]
+    collect_random_goals: 100
+    collect_max_lap_time: 610
+    seeds: 10
+    epochs: 12
+    patience: 3
+    track: 1
+    laps: 10
+    max_lap_time: 400
+    lap_cap_factor: 3
+    rounds: 3
+    round_seeds: 2
+    correction_laps: 1
+    correction_max_lap_time: 300
+    select_goals: [19, 5, 3, 14, 18]
+    select_laps: 1
+  corrections-remote:
+    kind: corrections
+    demonstrator: remote
+    drivers: [driver-1, driver-2]
+    collect_random_goals: 100
+    collect_max_lap_time: 610
+    seeds: 10
+    epochs: 12
+    patience: 3
+    track: 1
+    laps: 10
+    max_lap_time: 400
+    lap_cap_factor: 3
+    rounds: 3
+    round_seeds: 2
+    correction_laps: 1
+    correction_max_lap_time: 300
+    select_goals: [19, 5, 3, 14, 18]
+    select_laps: 1
   table-4.2:
     kind: reducers_grid
     max_lap_time: 150

@@ -8,6 +8,11 @@
 #     driver-2 about 200 s unassisted, so 3 × would censor nearly every unassisted lap; unfinished laps are
 #     censored at the cap and counted, as in the full profile;
 #   - the remote demonstrator: 2 seeds (full: 10), with the dataset's weights and with LUPI weights;
+#   - learning from corrections for drivers 1 and 2, the perfect and the remote demonstrator: round 0 is the
+#     `lad` / `lad-remote` experiment above (its jobs, run once) and 1 round (full: 3), each with 1 overseen lap
+#     of track 1 per training course cut at 60 s (full: 300 s), 1 warm-started seed (full: 2), the test leg's
+#     3 laps and 3 more watched by the demonstrator; the closed-loop choice drives 1 lap of the validation
+#     course's first three goals per candidate (full: five);
 #   - table 4.2: 5 reducers × 5 models (full: the thesis' 14 × 11) on 1,500 samples (full: 2,000).
 # Its numbers show the pipeline and the direction of the effects; the full profile is the reproduction.
 name: reproduce-quick
@@ -67,6 +72,39 @@ experiments:
     laps: 3
     max_lap_time: 120
     lap_cap_factor: 7
+  corrections:
+    kind: corrections
+    drivers: [driver-1, driver-2]
+    collect_max_lap_time: 60
+    seeds: 3
+    epochs: 6
+    patience: 3
+    goals: [12, 1]
+    laps: 3
+    max_lap_time: 120
+    lap_cap_factor: 7
+    rounds: 1
+    round_seeds: 1
+    correction_max_lap_time: 60
+    select_goals: [19, 5, 3]
+    select_laps: 1
+  corrections-remote:
+    kind: corrections
+    demonstrator: remote
+    drivers: [driver-1, driver-2]
+    collect_max_lap_time: 60
+    seeds: 2
+    epochs: 6
+    patience: 3
+    goals: [12, 1]
+    laps: 3
+    max_lap_time: 120
+    lap_cap_factor: 7
+    rounds: 1
+    round_seeds: 1
+    correction_max_lap_time: 60
+    select_goals: [19, 5, 3]
+    select_laps: 1
   table-4.2:
     kind: reducers_grid
     reducers: [full, subsample-16, none, pca-90, autoencoder-16]
