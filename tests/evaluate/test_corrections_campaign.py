@@ -96,6 +96,18 @@ def test_the_targets_table_agrees_with_the_driver_tables_and_the_burden(rounds_l
     assert "Round by round against the targets" in md
 
 
+def test_a_run_that_reuses_a_finished_one_takes_its_jobs_and_runs_none(rounds_local, tmp_path):
+    from lad.apps.cli import main
+
+    out = tmp_path / "again"
+    assert main(["corrections", "run", "corrections-tiny", "--out", str(out), "--reuse", str(rounds_local),
+                 "--workers", "1"]) == 0
+    events = JobStore(out).events()
+    assert events and not [e for e in events if e["event"] == "started"]
+    assert _values(out) == _values(rounds_local)
+    assert main(["corrections", "run", "corrections-tiny", "--out", str(out), "--reuse", str(tmp_path / "none")]) == 2
+
+
 def test_status_shows_every_round_finished(rounds_local, capsys):
     from lad.apps.cli import main
 

@@ -60,3 +60,18 @@ def test_round_zero_is_the_lad_experiment_and_rounds_aggregate(tmp_path):
     oversee = [job for job in ours.values() if job.kind == "oversee" and job.params["record"]]
     assert {job.params["round"] for job in oversee} == {1, 2}
     assert all(job.params["demonstrator"] == "remote" for job in oversee)
+
+
+def test_lad_corrections_run_keeps_only_the_corrections_experiments(tmp_path):
+    """`lad corrections run reproduce-full` runs the profile's corrections and what they need, not the profile."""
+    from lad.apps.corrections_cli import corrections_only
+
+    spec = parse_spec(SPEC, "shared.yaml")
+    only = corrections_only(spec)
+    assert [e.name for e in only.experiments] == ["corrections"] and only.name == "shared-corrections"
+    assert only.experiments[0].options == spec.experiments[1].options
+    assert parse_spec(only.text, "again.yaml").experiments == only.experiments  # what RUN/spec.yaml will hold
+    version = code_version()
+    (_, _, ours), = plan_campaign(only, tmp_path, version)
+    (_, _, lad), (_, _, corrections) = plan_campaign(spec, tmp_path, version)
+    assert {k for k, _ in topological(ours, version)} == {k for k, _ in topological(corrections, version)}

@@ -22,6 +22,72 @@ app = typer.Typer(
 )
 
 
+def corrections_only(spec):
+    """``spec`` with its ``corrections`` experiments only (e.g. the full profile's two): the other experiments'
+    jobs then run only where these need them (round 0's offline LAD). The name gains ``-corrections`` when
+    experiments were left out, so a report of the part is never taken for the whole.
+
+    Raises:
+        ConfigError: the spec has no ``corrections`` experiment.
+    """
+    import yaml
+
+    from lad.evaluate.campaign.engine.spec import parse_spec
+
+    names = [e.name for e in _corrections_experiments(spec)]
+    if len(names) == len(spec.experiments):
+        return spec
+    data = yaml.safe_load(spec.text)
+    data["experiments"] = {name: data["experiments"][name] for name in names}
+    data["name"] = f"{spec.name}-corrections"
+    data["description"] = f"The corrections experiments ({', '.join(names)}) of {spec.name}."
+    return parse_spec(yaml.safe_dump(data, sort_keys=False, allow_unicode=True), spec.source)
+
+
+def reuse_jobs(spec, out: Path, sources: list[Path]) -> int:
+    """Bring the finished jobs of other run directories that ``spec`` needs into ``out`` (hard links where the
+    file system allows, else copies), e.g. round 0 from a run of the whole profile; returns how many. Keys hold
+    the code version, so only jobs this code would compute the same way are found. Each job is linked into a
+    temporary directory and renamed into place, so a job directory is complete or absent, as the store keeps it.
+
+    Raises:
+        NotFoundError: a source is not a run directory.
+    """
+    import os
+    import shutil
+    import uuid
+
+    from lad.core.errors import NotFoundError
+    from lad.evaluate.campaign import JobStore, code_version
+    from lad.evaluate.campaign.engine.job import topological
+    from lad.evaluate.campaign.engine.runner import plan_campaign
+
+    def link_or_copy(source: str, target: str) -> None:
+        try:
+            os.link(source, target)
+        except OSError:
+            shutil.copy2(source, target)
+
+    version = code_version()
+    needed = {key for _, _, jobs in plan_campaign(spec, out, version) for key, _ in topological(jobs, version)}
+    store = JobStore(out)
+    store.jobs.mkdir(parents=True, exist_ok=True)
+    brought = 0
+    for source in sources:
+        found = JobStore(source)
+        if not found.jobs.is_dir():
+            raise NotFoundError(f"{source}/jobs is missing: --reuse takes a run directory (lad campaign run, "
+                                "lad reproduce or lad corrections run)")
+        for key in sorted(needed & found.finished_keys()):
+            if store.done(key):
+                continue
+            staging = store.jobs / f".tmp-{key}-reuse-{uuid.uuid4().hex[:8]}"
+            shutil.copytree(found.path(key), staging, copy_function=link_or_copy)
+            staging.rename(store.path(key))
+            brought += 1
+    return brought
+
+
 def _corrections_experiments(spec) -> list:
     from lad.core.errors import ConfigError
 
@@ -41,8 +107,14 @@ def run(
     workers: int = typer.Option(None, min=1, help="Processes (local) or CPUs of a local Ray (default: all cores)."),
     ray_address: str = typer.Option(None, help="A Ray cluster to run on (e.g. auto); without it --executor ray "
                                     "starts a local Ray."),
+    reuse: list[Path] = typer.Option(None, help="A run directory whose finished jobs this run needs (e.g. round 0 "
+                                     "of a `lad reproduce` run) are taken as they are; repeat for several."),
 ) -> None:
-    """Run every round of a spec's corrections experiments, then the report.
+    """Run every round of a spec's corrections experiments (and only them), then the report.
+
+    The spec's other experiments run only as far as the corrections need them (round 0 is a ``lad``
+    experiment's offline LAD when their settings agree); with --reuse, the jobs another run directory has
+    finished are taken from it.
 
     Finished jobs are cached, so finished rounds are kept. The report gives per round the predictive MSE, the
     four assistive metrics and the assistant's burden, and the model chosen by validation MSE beside the one
@@ -54,15 +126,20 @@ def run(
 
       lad corrections run my-rounds.yaml --out out/rounds --executor ray
 
+      lad corrections run reproduce-full --out out/corrections/full --reuse out/reproduce/full
+
     Killed mid-way, the same command resumes where it stopped.
     """
     from lad.apps.campaign_cli import run_with_progress
     from lad.evaluate.campaign import load_spec
 
-    the_spec = load_spec(spec)
-    _corrections_experiments(the_spec)
-    run_with_progress(the_spec, out or Path("out/corrections") / the_spec.name, executor=executor, workers=workers,
-                      ray_address=ray_address, command=" ".join(["lad", "corrections", "run", *sys.argv[3:]]))
+    the_spec = corrections_only(load_spec(spec))
+    out = out or Path("out/corrections") / the_spec.name
+    if reuse:
+        Console().print(f"{reuse_jobs(the_spec, out, list(reuse))} finished job(s) taken from "
+                        + ", ".join(map(str, reuse)))
+    run_with_progress(the_spec, out, executor=executor, workers=workers, ray_address=ray_address,
+                      command=" ".join(["lad", "corrections", "run", *sys.argv[3:]]))
 
 
 @app.command("status")
