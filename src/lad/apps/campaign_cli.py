@@ -93,7 +93,8 @@ def status(directory: Path = typer.Argument(..., help="A campaign run directory.
     console = Console()
     table = Table(title=f"campaign {s.name} in {directory} (code {s.code_version})", title_justify="left")
     for column in ("experiment", "kind", "finished", "total"):
-        table.add_column(escape(column), justify="left" if column in ("experiment", "kind") else "right")
+        names = column in ("experiment", "kind")  # on a narrow terminal the names give way, not the figures
+        table.add_column(escape(column), justify="left" if names else "right", no_wrap=not names)
     for experiment, kind, done, total in s.rows:
         table.add_row(experiment, kind, str(done), str(total))
     console.print(table)
@@ -154,7 +155,8 @@ def print_size(spec, console: Console, *, workers: int | None = None, train_rate
                   show_lines=False, pad_edge=False)
     for column in ("experiment", "kind", "jobs", "laps", "driving [min]", "GLAD models", "baseline fits",
                    "samples per model", "samples × epochs", "work [min]"):
-        table.add_column(escape(column), justify="left" if column in ("experiment", "kind") else "right")
+        names = column in ("experiment", "kind")  # on a narrow terminal the names give way, not the figures
+        table.add_column(escape(column), justify="left" if names else "right", no_wrap=not names)
     for s in sizes:
         table.add_row(s.experiment, s.kind, str(s.jobs), str(s.laps or ""), f"{s.driving / 60:,.0f}" if s.driving
                       else "", str(s.models or ""), str(s.fits or ""), f"{s.samples:,}" if s.samples else "",
