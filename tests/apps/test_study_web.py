@@ -4,7 +4,6 @@ written; and one trial completed in Debian's chromium, with the first-person 3-D
 from __future__ import annotations
 
 import csv
-import shutil
 import socket
 import threading
 import time
@@ -15,6 +14,7 @@ import pytest
 fastapi = pytest.importorskip("fastapi")
 from fastapi import FastAPI  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
+from tests.chromium import CHROMIUM, Chromium  # noqa: E402
 
 from lad.apps.web.study import StudyServer, mount_study, scan_map  # noqa: E402
 from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig  # noqa: E402
@@ -22,7 +22,6 @@ from lad.evaluate.study.stimuli import StimulusSpec, generate_drives  # noqa: E4
 from lad.world.catalogue import get_course  # noqa: E402
 
 TOKEN = "s3cret-token"
-CHROMIUM = "/usr/bin/chromium"
 
 
 @pytest.fixture(scope="module")
@@ -198,16 +197,12 @@ def live_server(drives, tmp_path):
     thread.join(timeout=10)
 
 
-def _browser(p):
-    return p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu",
-                                                             "--disable-background-networking"])
-
-
-def _playwright():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
-    if not shutil.which(CHROMIUM) and not Path(CHROMIUM).exists():
-        pytest.skip("Debian's chromium is missing (apt-get install -y chromium)")
-    return sync_api
+@pytest.fixture
+def chromium():
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"Debian's chromium is missing ({CHROMIUM}; apt-get install -y chromium)")
+    with Chromium() as browser:
+        yield browser
 
 
 VIEW3D_PROBE = """async ({ranges}) => {
@@ -225,22 +220,16 @@ VIEW3D_PROBE = """async ({ranges}) => {
 }"""
 
 
-def test_first_person_view_extrudes_the_scan_into_walls(live_server):
+def test_first_person_view_extrudes_the_scan_into_walls(live_server, chromium):
     """A wall 2 m ahead covers the middle of the view in the wall's colour; without returns the middle shows the
     sky or floor; the floor is below either way."""
-    sync_api = _playwright()
     url, _, _ = live_server
-    with sync_api.sync_playwright() as p:
-        browser = _browser(p)
-        try:
-            page = browser.new_page()
-            page.goto(f"{url}/study?token={TOKEN}")
-            wall = [2.0 if (i < 40 or i > 680) else float("inf") for i in range(720)]  # ±20° ahead
-            empty = [float("inf")] * 720
-            with_wall = page.evaluate(VIEW3D_PROBE, {"ranges": wall})
-            without = page.evaluate(VIEW3D_PROBE, {"ranges": empty})
-        finally:
-            browser.close()
+    page = chromium.new_page()
+    page.goto(f"{url}/study?token={TOKEN}")
+    wall = [2.0 if (i < 40 or i > 680) else float("inf") for i in range(720)]  # ±20° ahead
+    empty = [float("inf")] * 720
+    with_wall = page.evaluate(VIEW3D_PROBE, {"ranges": wall})
+    without = page.evaluate(VIEW3D_PROBE, {"ranges": empty})
     assert with_wall["quads"] == 78 and without["quads"] == 0  # 79 contiguous beams across channel 0
     r, g, b, _ = with_wall["centre"]
     assert r > g + 40 and r > b + 40  # the wall's brick red
@@ -252,52 +241,45 @@ def test_first_person_view_extrudes_the_scan_into_walls(live_server):
         assert abs(fr - fg) < 40 and fr > 100  # floor: a grey-beige checker below
 
 
-def test_one_trial_in_chromium_with_the_3d_view(live_server):
-    sync_api = _playwright()
+def test_one_trial_in_chromium_with_the_3d_view(live_server, chromium):
     url, server, out = live_server
-    with sync_api.sync_playwright() as p:
-        browser = _browser(p)
-        try:
-            page = browser.new_page(viewport={"width": 1200, "height": 900})
-            errors: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(f"{url}/study?token={TOKEN}")
-            page.click("#start:not([disabled])")
-            page.wait_for_function("window.study.phase === 'ready'")
-            page.check("#show3d")
-            page.select_option("#speed", "4")
-            page.click("#play")
-            page.wait_for_function("window.study.frame > 20")
-            page.click("#takeover")
-            page.wait_for_function("window.study.phase === 'picking'")
-            page.screenshot(path=str(out / "study-page.png"))
-            # The 3-D view drew walls from the scan, over the floor and sky: many distinct, non-blank pixels.
-            colours = page.evaluate("""() => {
-                const src = document.getElementById('view3d');
-                const c = document.createElement('canvas'); c.width = src.width; c.height = src.height;
-                const ctx = c.getContext('2d'); ctx.drawImage(src, 0, 0);
-                const d = ctx.getImageData(0, 0, c.width, c.height).data;
-                const seen = new Set(); let blank = 0;
-                for (let i = 0; i < d.length; i += 4) {
-                  if (d[i + 3] === 0 || (d[i] === 0 && d[i + 1] === 0 && d[i + 2] === 0)) blank++;
-                  seen.add((d[i] >> 3) * 1024 + (d[i + 1] >> 3) * 32 + (d[i + 2] >> 3));
-                }
-                return {distinct: seen.size, blank: blank / (d.length / 4), quads: window.study.view3dQuads};
-            }""")
-            assert colours["quads"] > 10 and colours["distinct"] > 20 and colours["blank"] < 0.05, colours
-            takeover = page.evaluate("window.study.takeover")
-            last_frame = page.evaluate("window.study.frames.at(-1).t")
-            assert takeover == last_frame  # no frame past the take-over reached the page
-            page.click("#goal-buttons button[data-goal='9']")
-            page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
-            page.reload()  # a reloaded page carries on with the same participant, at the next trial
-            page.wait_for_function("window.study.phase === 'ready'")
-            assert page.evaluate("[window.study.session.id, window.study.trialIndex]") == [next(iter(server.sessions)),
-                                                                                          1]
-            assert len(server.sessions) == 1
-            assert not errors, errors
-        finally:
-            browser.close()
+    page = chromium.new_page(viewport={"width": 1200, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{url}/study?token={TOKEN}")
+    page.click("#start:not([disabled])")
+    page.wait_for_function("window.study.phase === 'ready'")
+    page.check("#show3d")
+    page.select_option("#speed", "4")
+    page.click("#play")
+    page.wait_for_function("window.study.frame > 20")
+    page.click("#takeover")
+    page.wait_for_function("window.study.phase === 'picking'")
+    page.screenshot(path=str(out / "study-page.png"))
+    # The 3-D view drew walls from the scan, over the floor and sky: many distinct, non-blank pixels.
+    colours = page.evaluate("""() => {
+        const src = document.getElementById('view3d');
+        const c = document.createElement('canvas'); c.width = src.width; c.height = src.height;
+        const ctx = c.getContext('2d'); ctx.drawImage(src, 0, 0);
+        const d = ctx.getImageData(0, 0, c.width, c.height).data;
+        const seen = new Set(); let blank = 0;
+        for (let i = 0; i < d.length; i += 4) {
+          if (d[i + 3] === 0 || (d[i] === 0 && d[i + 1] === 0 && d[i + 2] === 0)) blank++;
+          seen.add((d[i] >> 3) * 1024 + (d[i + 1] >> 3) * 32 + (d[i + 2] >> 3));
+        }
+        return {distinct: seen.size, blank: blank / (d.length / 4), quads: window.study.view3dQuads};
+    }""")
+    assert colours["quads"] > 10 and colours["distinct"] > 20 and colours["blank"] < 0.05, colours
+    takeover = page.evaluate("window.study.takeover")
+    last_frame = page.evaluate("window.study.frames.at(-1).t")
+    assert takeover == last_frame  # no frame past the take-over reached the page
+    page.click("#goal-buttons button[data-goal='9']")
+    page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
+    page.reload()  # a reloaded page carries on with the same participant, at the next trial
+    page.wait_for_function("window.study.phase === 'ready'")
+    assert page.evaluate("[window.study.session.id, window.study.trialIndex]") == [next(iter(server.sessions)), 1]
+    assert len(server.sessions) == 1
+    assert not errors, errors
     sid = next(iter(server.sessions))
     rows = list(csv.DictReader((out / f"participant-{sid}.csv").open()))
     assert len(rows) == 1 and rows[0]["picked"] == "9" and rows[0]["trial"] == "0"

@@ -1,4 +1,5 @@
-"""The pages in a real browser (Debian's chromium through Playwright): drive with the keyboard, ask for help."""
+"""The pages in a real browser (Debian's chromium through its DevTools protocol): drive with the keyboard, ask for
+help."""
 
 from __future__ import annotations
 
@@ -7,23 +8,17 @@ import os
 import time
 
 import pytest
-
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+from tests.chromium import CHROMIUM, Chromium
 
 if not os.path.exists(CHROMIUM):
     pytest.skip(f"no {CHROMIUM} (apt-get install chromium; `make test` does it where it can)",
                 allow_module_level=True)
-sync_playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install "
-                                      "playwright, in the dev extra)").sync_playwright
 
 
 @pytest.fixture(scope="module")
 def browser():
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield browser
-        browser.close()
+    with Chromium() as chromium:
+        yield chromium
 
 
 def last_tick(page):
@@ -51,6 +46,8 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     page.click("#new-run")
     page.wait_for_function("window.lad.lastTick.roles.assistant === 'simulated' && window.lad.lastTick.tick < 20",
                            timeout=10_000)
+    # The new run latched the dead-man switch; the page's stick at rest releases it once its inputs count again.
+    page.wait_for_function("!window.lad.lastTick.failsafe.driver_latched", timeout=10_000)
     start = wait_ticks(page, 3)
     assert not start["failsafe"]["driver_stale"]  # the page answers every tick
     page.keyboard.down("ArrowUp")
@@ -59,7 +56,7 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     assert moved["intended"][0] == 1.0  # the key is full forward on the stick
     assert math.dist(moved["pose"][:2], start["pose"][:2]) > 0.1  # [m]
     # The on-screen stick: dragged up and to the left is forward and turning left.
-    box = page.locator("#stick").bounding_box()
+    box = page.bounding_box("#stick")
     centre = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.move(*centre)
     page.mouse.down()
@@ -120,13 +117,13 @@ def test_the_driver_page_fits_a_phone(server, browser):
     page = browser.new_page(viewport={"width": 390, "height": 844}, device_scale_factor=2, has_touch=True)
     page.goto(f"{server.base}/driver?token={server.token}")
     page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
-    header = page.locator("header").bounding_box()
+    header = page.bounding_box("header")
     assert header["height"] <= 40, header  # one line (it wrapped into five)
-    board = page.locator("#map").bounding_box()
+    board = page.bounding_box("#map")
     assert board["width"] >= 370 and board["height"] >= 300, board  # (it was about 90 px wide)
     assert page.evaluate("document.documentElement.scrollWidth") <= 390
     for element in ("#stick", "#help"):
-        box = page.locator(element).bounding_box()
+        box = page.bounding_box(element)
         assert box["x"] >= 0 and box["x"] + box["width"] <= 390, (element, box)
     page.close()
 
@@ -137,7 +134,7 @@ def test_the_3d_view_does_not_cover_the_map(server, browser):
     page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
     page.click("#show3d")
     page.wait_for_function("!document.getElementById('view3d').hidden", timeout=5_000)
-    board, panel = page.locator("#map").bounding_box(), page.locator("#view3d").bounding_box()
+    board, panel = page.bounding_box("#map"), page.bounding_box("#view3d")
     assert board["y"] + board["height"] <= panel["y"] + 1, (board, panel)  # below the map, not over it
     assert board["height"] >= 300
     page.close()
@@ -150,7 +147,7 @@ def test_a_page_without_the_token_says_what_to_do(server, browser, path):
     page.wait_for_selector("#notice", state="visible", timeout=10_000)
     text = page.text_content("#notice")
     assert "token" in text and "lad serve" in text and f"{path}?token=" in text
-    assert page.locator("#notice").bounding_box()["height"] > 60  # not small header text over a blank map
+    assert page.bounding_box("#notice")["height"] > 60  # not small header text over a blank map
     page.goto(f"{server.base}{path}?token=wrong")
     page.wait_for_selector("#notice", state="visible", timeout=10_000)
     assert "token" in page.text_content("#notice")
