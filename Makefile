@@ -5,18 +5,34 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 OUT    ?= out/demo
+STRIP  ?= strip
 
-.PHONY: demo test test-all lint bench clean browser ros
+.PHONY: demo test test-all lint bench clean browser video ros
 
-# `make demo` installs what a user runs: the simulator, learning (JAX, scikit-learn, Optuna, ONNX), the web app
-# and Ray; no PyTorch and no CUDA (the [torch] extra adds them). `make test` adds the test tools and the render
-# extra (moviepy, pygame). Sizes: docs/benchmarks.md, "Install size".
+# `make demo` installs what a user runs: the simulator, learning (JAX, scikit-learn, Optuna, ONNX), the web app,
+# the Foxglove live view and Ray; no PyTorch and no CUDA (the [torch] extra adds them). `make test` adds the test
+# tools and the render extra (moviepy, pygame). Sizes: docs/benchmarks.md, "Install size".
 # --no-compile: pip does not write the bytecode of every module of every package (231 MiB, most of it never
 # imported); Python writes the bytecode of what a process imports, on first use, as it does for any module. The
 # Makefile's own commands write it even where PYTHONDONTWRITEBYTECODE is set, so that the tests' many processes do
 # not all compile their imports again.
 PIP_INSTALL := $(BIN)/python -m pip install --quiet --no-compile
 unexport PYTHONDONTWRITEBYTECODE
+
+# After each install, the symbol tables (.symtab, .strtab) of the venv's compiled libraries and programs are
+# removed with GNU strip --strip-unneeded: about 270 MiB, 104 of them jaxlib's. A running program never reads
+# them (the dynamic linker uses .dynsym, which stays); a debugger's or a crash handler's backtrace through those
+# libraries then names exported functions only. `make STRIP=` keeps them; without GNU strip (macOS) nothing is
+# stripped.
+define strip_symbols
+@if [ -n "$(STRIP)" ] && $(STRIP) --version 2>/dev/null | grep -q GNU; then \
+		find $(VENV) -type f \( -name '*.so' -o -name '*.so.*' -o -perm -u+x \) -size +16k -exec sh -c \
+			'for f; do [ "$$(head -c 4 "$$f" | od -An -c | tr -d " ")" = "177ELF" ] && $(STRIP) --strip-unneeded "$$f"; done; true' \
+			sh {} +; \
+	else \
+		echo "not stripping the venv's libraries (STRIP=$(STRIP): not GNU strip; docs/benchmarks.md, Install size)"; \
+	fi
+endef
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "lad needs Python >= 3.10, found " + sys.version.split()[0]'
@@ -25,10 +41,14 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(PIP_INSTALL) -e '.[ray,learn,live]'
+	$(strip_symbols)
 	@touch $(STAMP)
 
+# moviepy's imageio-ffmpeg from its source distribution: the package without the 165 MiB ffmpeg its wheels bundle;
+# it runs the system's ffmpeg (`make video` installs Debian's).
 $(DEV_STAMP): $(STAMP)
-	$(PIP_INSTALL) -e '.[dev,ray,learn,render,live]'
+	$(PIP_INSTALL) --no-binary imageio-ffmpeg -e '.[dev,ray,learn,render,live]'
+	$(strip_symbols)
 	@touch $(DEV_STAMP)
 
 ## demo: the thesis' experiments at the quick profile's size (a few minutes; report in $(OUT)/reproduce).
@@ -37,11 +57,11 @@ demo: $(STAMP)
 	$(BIN)/lad reproduce --profile quick --out $(OUT)/reproduce
 
 ## test: layer contracts, lint, and the fast test suite.
-test: $(DEV_STAMP) lint browser ros
+test: $(DEV_STAMP) lint browser video ros
 	$(BIN)/python -m pytest -q
 
 ## test-all: also the slow end-to-end tests.
-test-all: $(DEV_STAMP) lint browser ros
+test-all: $(DEV_STAMP) lint browser video ros
 	$(BIN)/python -m pytest -q -m ''
 
 ## browser: Debian's chromium for the browser tests (lad serve's pages), installed with apt-get when it is
@@ -51,6 +71,15 @@ browser:
 		echo "installing chromium for the browser tests (apt-get)"; \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 			|| echo "could not install chromium: the browser tests will be skipped"; \
+	fi
+
+## video: Debian's ffmpeg for the video test (Gymnasium's RecordVideo through moviepy), installed with apt-get
+## when ffmpeg is missing and this is root on a machine with apt-get; otherwise that test skips and says why.
+video:
+	@if ! command -v ffmpeg >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+		echo "installing ffmpeg for the video test (apt-get)"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+			ffmpeg >/dev/null) || echo "could not install ffmpeg: the video test will be skipped"; \
 	fi
 
 ## ros: Debian's ROS 1 packages for the ROS nodes' integration tests (lad ros), installed with apt-get when

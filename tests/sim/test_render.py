@@ -133,7 +133,18 @@ def test_the_vector_env_renders_the_frames_of_sync_vector_env():
             np.testing.assert_array_equal(a, b)
 
 
+def _ffmpeg_for_moviepy() -> None:
+    """Skip unless moviepy can run an ffmpeg: its imageio-ffmpeg wheel's own, or the system's (``make test``
+    installs moviepy's imageio-ffmpeg without the bundled binary, and Debian's ffmpeg with apt-get)."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="moviepy is not installed (the render extra)")
+    try:
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        pytest.skip("no ffmpeg for moviepy (apt-get install ffmpeg; `make test` does it where it can)")
+
+
 def test_record_video_writes_a_video_of_an_episode(tmp_path):
+    _ffmpeg_for_moviepy()
     pytest.importorskip("moviepy")
     env = gym.make(ENV_ID, course="test", render_mode="rgb_array", max_episode_steps=15)
     env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda episode: True,
