@@ -20,18 +20,13 @@ PIP_INSTALL := $(BIN)/python -m pip install --quiet --no-compile
 unexport PYTHONDONTWRITEBYTECODE
 
 # After each install, the symbol tables (.symtab, .strtab) of the venv's compiled libraries and programs are
-# removed with GNU strip --strip-unneeded: about 270 MiB, 104 of them jaxlib's. A running program never reads
-# them (the dynamic linker uses .dynsym, which stays); a debugger's or a crash handler's backtrace through those
-# libraries then names exported functions only. `make STRIP=` keeps them; without GNU strip (macOS) nothing is
-# stripped.
+# removed with GNU strip --strip-unneeded (tools/strip_symbols.py): about 270 MiB, 104 of them jaxlib's. A running
+# program never reads them (the dynamic linker uses .dynsym, which stays); a debugger's or a crash handler's
+# backtrace through those libraries then names exported functions only. A file that strip would leave unloadable
+# (patchelf's edits in auditwheel's *.libs) keeps its symbols. `make STRIP=` strips nothing; without GNU strip
+# (macOS) nothing is stripped.
 define strip_symbols
-@if [ -n "$(STRIP)" ] && $(STRIP) --version 2>/dev/null | grep -q GNU; then \
-		find $(VENV) -type f \( -name '*.so' -o -name '*.so.*' -o -perm -u+x \) -size +16k -exec sh -c \
-			'for f; do [ "$$(head -c 4 "$$f" | od -An -c | tr -d " ")" = "177ELF" ] && $(STRIP) --strip-unneeded "$$f"; done; true' \
-			sh {} +; \
-	else \
-		echo "not stripping the venv's libraries (STRIP=$(STRIP): not GNU strip; docs/benchmarks.md, Install size)"; \
-	fi
+@if [ -n "$(STRIP)" ]; then $(BIN)/python tools/strip_symbols.py $(VENV) --strip $(STRIP); fi
 endef
 
 $(BIN)/python:
