@@ -275,8 +275,9 @@ class Page:
     def wait_for_function(self, script: str, timeout: float = 30_000, arg=None):
         """Wait until the script's value (as ``evaluate`` gives it) is truthy; that value. ``timeout`` [ms].
 
-        The page checks it itself, at each animation frame, in one call: no round trip per check that would
-        compete with the page's own timers on a busy machine."""
+        The page checks it itself, every ``POLL`` seconds on its own timer, in one call: no round trip per check
+        that would compete with the page's own timers on a busy machine, and no dependence on animation frames
+        (which a browser delays under load, and a test may stop)."""
         check = f"({script})({json.dumps(arg)})" if FUNCTION.match(script) else f"({script})"
         waiting = f"""(async () => {{
             const deadline = performance.now() + {float(timeout)};
@@ -284,7 +285,7 @@ class Page:
                 const value = await {check};
                 if (value) return {{done: true, value}};
                 if (performance.now() > deadline) return {{done: false}};
-                await new Promise(resolve => requestAnimationFrame(resolve));
+                await new Promise(resolve => setTimeout(resolve, {POLL * 1000:g}));
             }}
         }})()"""
         answer = self._evaluate(waiting, timeout / 1000 + 30)

@@ -77,6 +77,36 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     page.close()
 
 
+# Stops the page's animation frames, as a hidden tab has none and a busy machine delays them: the page's frame
+# loop ends at its next frame, which sets window.framesStopped.
+STOP_FRAMES = "() => { window.requestAnimationFrame = () => { window.framesStopped = true; return 0; }; }"
+
+
+def test_the_stick_sent_is_the_one_held_now_even_without_animation_frames(server, browser):
+    """The page reads the keys when it sends its input, not only when it draws: with no animation frames at all,
+    a key pressed still drives and a key let go still stops the chair (the stick was read at frames only, so a
+    key let go while frames lagged kept driving until the next frame)."""
+    page = browser.new_page(viewport={"width": 1200, "height": 720})
+    page.goto(f"{server.base}/driver?token={server.token}")
+    page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
+    page.click("summary")
+    page.select_option("#role-driver", "person")
+    page.click("#apply-roles")
+    page.wait_for_function("window.lad.lastTick.roles.driver === 'person' && "
+                           "!window.lad.lastTick.failsafe.driver_latched", timeout=10_000)
+    page.evaluate(STOP_FRAMES)
+    page.wait_for_function("window.framesStopped === true", timeout=10_000)
+    page.keyboard.down("ArrowUp")
+    held = page.wait_for_function("window.lad.lastTick.intended[0] === 1 && window.lad.lastTick", timeout=10_000)
+    page.keyboard.up("ArrowUp")
+    # Stopped by the key let go, not by the failsafe (which latches on a stale link).
+    let_go = page.wait_for_function("window.lad.lastTick.intended[0] === 0 && "
+                                    "!window.lad.lastTick.failsafe.driver_latched && window.lad.lastTick",
+                                    timeout=10_000)
+    assert let_go["tick"] > held["tick"]
+    page.close()
+
+
 def test_a_page_without_the_token_is_refused(server, browser):
     page = browser.new_page()
     page.goto(f"{server.base}/driver")

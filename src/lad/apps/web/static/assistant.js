@@ -51,7 +51,7 @@ const link = connect(role, {
 });
 
 function sendInput() {
-  link.send({ type: "input", tick: link.lastTick, stick: stick.value, takeover: state.takeover });
+  link.send({ type: "input", tick: link.lastTick, stick: stick.poll().stick, takeover: state.takeover });
 }
 function setTakeover(on) {
   state.takeover = on;

@@ -265,7 +265,9 @@ export class Stick {
     if (this.gamepadIndex === null || !navigator.getGamepads) return null;
     return navigator.getGamepads()[this.gamepadIndex] || null;
   }
-  // The stick now, read from whichever device moved last; also the gamepad's first button.
+  // The stick now, read from whichever device moved last; also the gamepad's first button. The pages call it
+  // when they send their input, not only when they draw: a browser delays animation frames on a busy machine
+  // and stops them in a hidden tab, and the stick sent must be the one held now (a key let go stops the chair).
   poll() {
     const pad = this.gamepad();
     let button = false;

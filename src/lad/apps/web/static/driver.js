@@ -21,7 +21,7 @@ const link = connect("driver", {
 });
 
 function sendInput() {
-  link.send({ type: "input", tick: link.lastTick, stick: stick.value, help: state.help, assistance: assistance.checked });
+  link.send({ type: "input", tick: link.lastTick, stick: stick.poll().stick, help: state.help, assistance: assistance.checked });
 }
 
 function setHelp(on) {
