@@ -91,7 +91,7 @@ ros:
 
 lint: $(DEV_STAMP)
 	$(BIN)/lint-imports
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check src tests tools
 
 bench: $(STAMP)
 	$(BIN)/lad bench sim
