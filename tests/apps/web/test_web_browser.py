@@ -1,4 +1,5 @@
-"""The pages in a real browser (Debian's chromium through Playwright): drive with the keyboard, ask for help."""
+"""The pages in a real browser (Debian's chromium through its DevTools protocol): drive with the keyboard, ask for
+help."""
 
 from __future__ import annotations
 
@@ -7,23 +8,17 @@ import os
 import time
 
 import pytest
-
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+from tests.chromium import CHROMIUM, Chromium
 
 if not os.path.exists(CHROMIUM):
     pytest.skip(f"no {CHROMIUM} (apt-get install chromium; `make test` does it where it can)",
                 allow_module_level=True)
-sync_playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install "
-                                      "playwright, in the dev extra)").sync_playwright
 
 
 @pytest.fixture(scope="module")
 def browser():
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield browser
-        browser.close()
+    with Chromium() as chromium:
+        yield chromium
 
 
 def last_tick(page):
@@ -51,6 +46,8 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     page.click("#new-run")
     page.wait_for_function("window.lad.lastTick.roles.assistant === 'simulated' && window.lad.lastTick.tick < 20",
                            timeout=10_000)
+    # The new run latched the dead-man switch; the page's stick at rest releases it once its inputs count again.
+    page.wait_for_function("!window.lad.lastTick.failsafe.driver_latched", timeout=10_000)
     start = wait_ticks(page, 3)
     assert not start["failsafe"]["driver_stale"]  # the page answers every tick
     page.keyboard.down("ArrowUp")
@@ -59,7 +56,7 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     assert moved["intended"][0] == 1.0  # the key is full forward on the stick
     assert math.dist(moved["pose"][:2], start["pose"][:2]) > 0.1  # [m]
     # The on-screen stick: dragged up and to the left is forward and turning left.
-    box = page.locator("#stick").bounding_box()
+    box = page.bounding_box("#stick")
     centre = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.move(*centre)
     page.mouse.down()
@@ -77,6 +74,36 @@ def test_drive_with_the_keyboard_and_ask_for_help(server, browser, tmp_path):
     assert shot.stat().st_size > 10_000
     page.click("#help")
     assert not errors, errors
+    page.close()
+
+
+# Stops the page's animation frames, as a hidden tab has none and a busy machine delays them: the page's frame
+# loop ends at its next frame, which sets window.framesStopped.
+STOP_FRAMES = "() => { window.requestAnimationFrame = () => { window.framesStopped = true; return 0; }; }"
+
+
+def test_the_stick_sent_is_the_one_held_now_even_without_animation_frames(server, browser):
+    """The page reads the keys when it sends its input, not only when it draws: with no animation frames at all,
+    a key pressed still drives and a key let go still stops the chair (the stick was read at frames only, so a
+    key let go while frames lagged kept driving until the next frame)."""
+    page = browser.new_page(viewport={"width": 1200, "height": 720})
+    page.goto(f"{server.base}/driver?token={server.token}")
+    page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
+    page.click("summary")
+    page.select_option("#role-driver", "person")
+    page.click("#apply-roles")
+    page.wait_for_function("window.lad.lastTick.roles.driver === 'person' && "
+                           "!window.lad.lastTick.failsafe.driver_latched", timeout=10_000)
+    page.evaluate(STOP_FRAMES)
+    page.wait_for_function("window.framesStopped === true", timeout=10_000)
+    page.keyboard.down("ArrowUp")
+    held = page.wait_for_function("window.lad.lastTick.intended[0] === 1 && window.lad.lastTick", timeout=10_000)
+    page.keyboard.up("ArrowUp")
+    # Stopped by the key let go, not by the failsafe (which latches on a stale link).
+    let_go = page.wait_for_function("window.lad.lastTick.intended[0] === 0 && "
+                                    "!window.lad.lastTick.failsafe.driver_latched && window.lad.lastTick",
+                                    timeout=10_000)
+    assert let_go["tick"] > held["tick"]
     page.close()
 
 
@@ -120,13 +147,13 @@ def test_the_driver_page_fits_a_phone(server, browser):
     page = browser.new_page(viewport={"width": 390, "height": 844}, device_scale_factor=2, has_touch=True)
     page.goto(f"{server.base}/driver?token={server.token}")
     page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
-    header = page.locator("header").bounding_box()
+    header = page.bounding_box("header")
     assert header["height"] <= 40, header  # one line (it wrapped into five)
-    board = page.locator("#map").bounding_box()
+    board = page.bounding_box("#map")
     assert board["width"] >= 370 and board["height"] >= 300, board  # (it was about 90 px wide)
     assert page.evaluate("document.documentElement.scrollWidth") <= 390
     for element in ("#stick", "#help"):
-        box = page.locator(element).bounding_box()
+        box = page.bounding_box(element)
         assert box["x"] >= 0 and box["x"] + box["width"] <= 390, (element, box)
     page.close()
 
@@ -137,7 +164,7 @@ def test_the_3d_view_does_not_cover_the_map(server, browser):
     page.wait_for_function("window.lad && window.lad.lastTick", timeout=10_000)
     page.click("#show3d")
     page.wait_for_function("!document.getElementById('view3d').hidden", timeout=5_000)
-    board, panel = page.locator("#map").bounding_box(), page.locator("#view3d").bounding_box()
+    board, panel = page.bounding_box("#map"), page.bounding_box("#view3d")
     assert board["y"] + board["height"] <= panel["y"] + 1, (board, panel)  # below the map, not over it
     assert board["height"] >= 300
     page.close()
@@ -150,7 +177,7 @@ def test_a_page_without_the_token_says_what_to_do(server, browser, path):
     page.wait_for_selector("#notice", state="visible", timeout=10_000)
     text = page.text_content("#notice")
     assert "token" in text and "lad serve" in text and f"{path}?token=" in text
-    assert page.locator("#notice").bounding_box()["height"] > 60  # not small header text over a blank map
+    assert page.bounding_box("#notice")["height"] > 60  # not small header text over a blank map
     page.goto(f"{server.base}{path}?token=wrong")
     page.wait_for_selector("#notice", state="visible", timeout=10_000)
     assert "token" in page.text_content("#notice")
