@@ -107,12 +107,7 @@ def start_lap_state(setup: TriadSetup, seats: SeatGroups, track: Sequence[int], 
             footprint meets an obstacle.
     """
     course, n = setup.course, len(seats.seats)
-    track = tuple(int(g) for g in track)
-    for g in track:
-        if g not in course.goals:
-            raise InputError(course.name, "track", g, f"goal ids of the course: {sorted(course.goals)}")
-    if len(track) < 2:
-        raise InputError(course.name, "track", track, "at least two goals")
+    track = course.checked_track(track)
     # The fourth stream serves what only people cause, so the first three are those of a lap without people.
     streams = LapStreams(*spawn_rngs(seed, 4))
     poses = np.tile(goal_pose(setup, track[0]), (n, 1))

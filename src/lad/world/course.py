@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from lad.core.errors import CourseError
+from lad.core.errors import CourseError, InputError
 from lad.core.types import Pose2D
 from lad.world.grid import FREE, OccupancyGrid
 from lad.world.outline import check_closed
@@ -115,6 +115,20 @@ class Course:
     def goal_ids(self) -> tuple[int, ...]:
         """Goal ids in increasing order."""
         return tuple(sorted(self.goals))
+
+    def checked_track(self, track) -> tuple[int, ...]:
+        """``track`` (goal ids) as a tuple of ints, checked as a lap's track.
+
+        Raises:
+            InputError: a goal id the course lacks, or fewer than two goals.
+        """
+        track = tuple(int(g) for g in track)
+        for g in track:
+            if g not in self.goals:
+                raise InputError(self.name, "track", g, f"goal ids of the course: {sorted(self.goals)}")
+        if len(track) < 2:
+            raise InputError(self.name, "track", track, "at least two goals")
+        return track
 
     def goal_array(self) -> np.ndarray:
         """Goal poses ``(G, 3)`` ``[x, y, yaw]`` in the order of :attr:`goal_ids`."""

@@ -68,12 +68,7 @@ class DriverCore:
     def __init__(self, course: Course, spec: WheelchairSpec, track: Sequence[int], *,
                  disability: str | object = OPTIMAL,
                  help_policy: HelpPolicy | None = None, seed: int = 0, endless: bool = False):
-        track = tuple(int(g) for g in track)
-        for g in track:
-            if g not in course.goals:
-                raise InputError(course.name, "track", g, f"goal ids of the course: {sorted(course.goals)}")
-        if len(track) < 2:
-            raise InputError(course.name, "track", track, "at least two goals")
+        track = course.checked_track(track)
         self.course, self.spec, self.track, self.endless = course, spec, track, bool(endless)
         self.policy = help_policy or HelpPolicy(kind="always")
         self.driver = OptimalDriver(course, DriveLimits.from_spec(spec), OptimalDriverConfig())
