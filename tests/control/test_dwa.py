@@ -194,29 +194,6 @@ def test_non_finite_input_is_refused_with_the_row_quoted():
     assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(before, after, strict=True))  # left as it was
 
 
-def test_given_a_linear_it_chooses_the_angular_alone():
-    """A driver drives the linear (ask-for-help): moving, every sample has the given linear (within the window)
-    and the angular still steers towards the path; standing 0.5 rad off the path (short of the 0.8 rad at which
-    it would turn on the spot itself), it turns on the spot instead of creeping forward; nan is its own choice;
-    a given linear of the wrong length is refused."""
-    pose, path, goal = np.array([[0.0, 0.0, 0.5]]), [STRAIGHT], np.array([[9.0, 0.0, 0.0]])
-    free = _CONTROLLER.compute(pose, np.array([[0.4, 0.0]]), path, goal)
-    given = _CONTROLLER.compute(pose, np.array([[0.4, 0.0]]), path, goal, linear=np.array([0.35]))
-    assert free.commands[0, 0] == pytest.approx(0.48)  # it would speed up ...
-    assert given.commands[0, 0] == pytest.approx(0.35)  # ... but the driver's linear is given
-    assert given.commands[0, 1] < 0.0 and given.mode[0] == 0  # turning right, towards the path, on an arc
-    behind = _CONTROLLER.compute(pose, np.array([[0.4, 0.0]]), path, goal, linear=np.array([-0.2]))
-    assert behind.commands[0, 0] == pytest.approx(0.4 - ARTA.max_linear_acceleration * 0.1)  # the window's edge
-    creeping = _CONTROLLER.compute(pose, np.zeros((1, 2)), path, goal)
-    standing = _CONTROLLER.compute(pose, np.zeros((1, 2)), path, goal, linear=np.array([0.0]))
-    assert creeping.commands[0, 0] > 0.0 and creeping.mode[0] == 0
-    assert standing.commands[0, 0] == 0.0 and standing.commands[0, 1] < 0.0 and standing.mode[0] == MODE_TURN_TO_PATH
-    own = _CONTROLLER.compute(pose, np.zeros((1, 2)), path, goal, linear=np.array([np.nan]))
-    np.testing.assert_array_equal(own.commands, creeping.commands)
-    with pytest.raises(InputError, match="linear"):
-        _CONTROLLER.compute(pose, np.zeros((1, 2)), path, goal, linear=np.zeros(2))
-
-
 def test_a_batch_decides_like_its_wheelchairs_one_by_one():
     poses = np.array([[0.0, 0.0, 0.0], [1.0, -1.0, 2.0], [-2.0, 2.0, -1.0]])
     velocities = np.array([[0.5, 0.1], [0.0, 0.0], [0.2, -0.3]])

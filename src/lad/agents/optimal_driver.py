@@ -402,11 +402,8 @@ class OptimalDriver:
         mask[b] = True
         self.escape.cancel(mask)
 
-    def act(self, observation: RobotObservation, active: np.ndarray | None = None,
-            linear: np.ndarray | None = None) -> DriverDecision:
-        """The intended commands for this tick; wheelchairs not ``active (B,)`` get a zero command. ``linear
-        (B,)`` [m/s]: a linear velocity someone else drives (nan where none), for which the local controller
-        chooses the angular alone (``DWAController.compute``); maneuvers and escapes are driven as planned."""
+    def act(self, observation: RobotObservation, active: np.ndarray | None = None) -> DriverDecision:
+        """The intended commands for this tick; wheelchairs not ``active (B,)`` get a zero command."""
         goals, trackers = self.goals, self._trackers
         n = len(goals)
         active = np.ones(n, _BOOL) if active is None else np.asarray(active, _BOOL)
@@ -428,7 +425,7 @@ class OptimalDriver:
                     fresh.append(b)
             paths.append(replanner.path if replanner.path is not None else goals[b:b + 1, :2])
         # The DWA's result is read within this tick only: overwrite last tick's instead of allocating one.
-        self.controller.compute(poses, velocities, paths, self.goals, linear=linear, out=self._dwa)
+        self.controller.compute(poses, velocities, paths, self.goals, out=self._dwa)
         cfg = self.config
         started = self.maneuvers_started
         if cfg.anticipate and cfg.maneuvers:

@@ -75,13 +75,7 @@ class RemoteAssistantConfig:
     - ``switch_margin`` 0.15: hysteresis of the guess (judgement: people stick to a guess until it is clearly
       wrong);
     - ``conflict_deadband`` 0.15: sticks below this are not a direction of travel (judgement, above the
-      catalogue drivers' linear noise of 0.02-0.05);
-    - ``given_linear`` False (an experiment, docs/investigations/remote-assistant.md). True: in ask-for-help
-      the chair drives the driver's linear with the assistant's angular
-      (thesis §4.1), and the assistant feels the driver's linear through the paired joystick (§3.2), so it
-      chooses its angular for that linear (its local controller samples that linear only; with the driver
-      standing, it turns on the spot towards the way ahead). False: it plans both axes as if it drove the
-      chair, and its angular is paired with a linear it did not choose.
+      catalogue drivers' linear noise of 0.02-0.05).
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
@@ -94,7 +88,6 @@ class RemoteAssistantConfig:
     route_lookahead: float = 3.0  # [m] how far along the way to each goal it looks for where the ways part
     route_tolerance: float = 0.35  # [rad] ways to two goals this close in direction are the same way here
     conflict_deadband: float = 0.15  # [-] joystick units: a linear stick beyond this is a direction of travel
-    given_linear: bool = False  # True: its controller takes the driver's linear (the chair's) as given
     inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
@@ -227,11 +220,7 @@ class RemoteAssistant:
         """The assistant's stick ``(B, 2)`` reaching the wheelchair this tick (decided ``latency`` ago)."""
         cfg, robot, driver = self.config, observation.robot, observation.driver
         self._infer(observation)
-        foreseen = self._foreseen(robot, driver)
-        # The linear the chair will drive when this decision arrives: the driver's stick, held.
-        linear = np.asarray(self.joystick.joystick_to_twist(driver), dtype=np.float64)[:, 0] \
-            if cfg.given_linear else None
-        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(foreseen, linear=linear).twist),
+        own = np.asarray(self.joystick.twist_to_joystick(self.driver.act(self._foreseen(robot, driver)).twist),
                          dtype=np.float64)
         if cfg.noise_std:
             own[:, 1] += self._rng.normal(0.0, cfg.noise_std, size=len(own))

@@ -302,7 +302,7 @@ class DWAController:
         self._critics = critic_table(critics, self._weights, cfg, limits)
         self._grid = (self._field, self._frame, self._grid_params, self.circles)
 
-    def compute(self, poses, velocities, paths, goals, *, linear=None, out: DWAResult | None = None) -> DWAResult:
+    def compute(self, poses, velocities, paths, goals, *, out: DWAResult | None = None) -> DWAResult:
         """Velocity commands for a batch of wheelchairs.
 
         Args:
@@ -311,11 +311,6 @@ class DWAController:
             paths: B arrays ``(K, 2)`` [m] of map-frame waypoints ending at the goal (a planner's output);
                 an empty path stands for the straight line to the goal.
             goals: ``(B, 3)`` [m, m, rad] goal poses.
-            linear: ``(B,)`` [m/s] the linear velocity someone else commands (a driver whose linear stick passes
-                while the controller's user steers, thesis §4.1), nan or None: the controller chooses it. Given
-                a linear, the controller chooses the angular alone: following the path it samples that linear
-                only (within the dynamic window), and standing (at most the goal checker's stopped speed) it
-                turns on the spot to face the path ahead, or the goal's heading at the goal.
             out: the result of an earlier call with the same B, to overwrite instead of allocating a new one
                 (for a caller that is done with it, such as a driver that reads it within its tick).
 
@@ -336,16 +331,9 @@ class DWAController:
         except InputError:
             _check_finite(poses, velocities, goals, first_non_finite(poses, velocities, goals))  # reported first
             raise
-        if linear is None:
-            linear = np.full(b, np.nan)
-        else:
-            linear = np.ascontiguousarray(linear, _FLOAT64).reshape(-1)
-            if len(linear) != b or np.isinf(linear).any():
-                raise InputError("DWAController.compute", "linear", linear.tolist(),
-                                 f"(B,) = ({b},) given linear velocities [m/s], nan where the controller chooses")
         result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
-        bad = dwa_batch(poses, velocities, linear, path_xy, path_start, goals, self._grid, self._limits, self._params,
+        bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._grid, self._limits, self._params,
                         self._critics, result.commands, result.status, result.cost, result.critic_costs,
                         result.clearance, result.distance_to_goal, result.admissible, result.mode, result.rollouts)
         if bad >= 0:

@@ -355,12 +355,10 @@ def prepare(b, poses, path_xy, path_start, goals, frame, p, local_xy, local_s, s
 
 @nb.njit(cache=True, inline="always")
 def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, p,
-                obstacle, threshold, standing):
+                obstacle, threshold):
     """2. mode: at the goal's position turn to its heading; facing too far from the path ahead, turn on the spot
     towards it first (Navigation2's RotationShim); otherwise follow the path. (Stopped anywhere within the goal
-    checker's tolerance, only the heading is left to fix.) ``standing``: the linear velocity is given and zero
-    (someone else drives the linear and stands), so any heading error beyond the goal checker's yaw tolerance is
-    turned on the spot: only the angular is the controller's.
+    checker's tolerance, only the heading is left to fix.)
 
     Returns ``(rotate, mode, target_yaw, turn, blocked, heading_error)``: ``turn`` [rad] is the signed turn on
     the spot the rotation critic measures what is left of (0: greedy, when no way round is clear, ``blocked``),
@@ -369,8 +367,6 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
     field, inv_res, offset, circles, reach = obstacle
     rotate_distance, angle_lookahead, rotate_to_path_angle = (p.rotate_to_goal_distance, p.path_angle_lookahead,
                                                               p.rotate_to_path_angle)
-    if standing:
-        rotate_to_path_angle = p.yaw_tolerance
     goal_distance = math.hypot(x0 - gx, y0 - gy)
     rotate = goal_distance < rotate_distance or (goal_distance < p.xy_tolerance and abs(v_now) <= p.stopped_speed)
     mode = MODE_TURN_TO_GOAL if rotate else MODE_FOLLOW
@@ -404,10 +400,9 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
 
 @nb.njit(cache=True, inline="always")
 def score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle, scoring, scratch, commands,
-                 critic_costs, v_fixed):
+                 critic_costs):
     """3. score every sample of the dynamic window (one wheelchair, one mode), keeping the cheapest in
-    ``commands[b]`` and its critics' scores in ``critic_costs[b]``. ``v_fixed`` [m/s]: following the path, the
-    one linear velocity sampled (the given linear, within the window), nan: the window's linear range.
+    ``commands[b]`` and its critics' scores in ``critic_costs[b]``.
 
     ``now = (x0, y0, yaw0, v_now, w_now, threshold, between)``; ``p``: the :data:`DWA_PARAMS` record;
     ``path = (local_xy, local_s, segments, n_path, goal_arc, to_go)``; ``obstacle = (field, inv_res, offset,
@@ -435,9 +430,6 @@ def score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle, sc
     n_v_b = n_v
     if rotate:  # brake the linear velocity, turn on the spot
         v_lo = v_hi = min(max(approach(v_now, 0.0, limits[3] * period), -limits[1]), limits[0])
-        n_v_b = 1
-    elif v_fixed == v_fixed:  # a given linear (not nan): only the angular is chosen
-        v_lo = v_hi = min(max(v_fixed, v_lo), v_hi)
         n_v_b = 1
     else:  # slow down in time for the bends ahead and the goal
         v_cap = path_speed_limit(local_xy, local_s, n_path, goal_arc, to_go, 0.5 * rotate_distance, limits[0],
@@ -537,15 +529,12 @@ def store_rollout(rollout, row):
 
 
 @nb.njit(cache=True)
-def dwa_batch(poses, velocities, linear, path_xy, path_start, goals, grid, limits, params, critics, commands, status,
-              cost, critic_costs, clearance, remaining, admissible, mode, rollouts):
+def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, params, critics, commands, status, cost,
+              critic_costs, clearance, remaining, admissible, mode, rollouts):
     """Every wheelchair of the batch through prepare, mode, score and debrief (see ``DWAController.compute``).
 
     Args:
         poses, velocities, goals: ``(B, 3)``, ``(B, 2)``, ``(B, 3)`` map frame.
-        linear: ``(B,)`` [m/s] a linear velocity given per wheelchair (driven by someone else: the controller
-            chooses the angular alone, turning on the spot where the given linear is at most the goal
-            checker's stopped speed), nan: the controller's own choice.
         path_xy, path_start: the paths stacked, ``(sum K, 2)`` [m], and their ``(B + 1,)`` row offsets.
         grid: ``(field (H, W) [m], frame (5,), grid_params (2,), circles (n, 3))``: the obstacle model (see
             ``DWAController.obstacle_model``).
@@ -602,21 +591,15 @@ def dwa_batch(poses, velocities, linear, path_xy, path_start, goals, grid, limit
         # Starting closer than the margin, a rollout may move but must not get any closer (a recovery's cue).
         threshold = min(margin, clearance_now)
         between = 0.5 if clearance_now >= margin else 0.0
-        v_given = linear[b]
-        given = v_given == v_given  # not nan
-        standing = given and abs(v_given) <= p.stopped_speed
-        v_fixed = v_given if given and not standing else np.nan
         rotate, mode_b, target_yaw, turn, blocked, heading_error = choose_mode(
             x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, p, obstacle,
-            threshold, standing)
-        if rotate and v_fixed == v_fixed:  # given a linear that moves: no turn on the spot
-            rotate, mode_b, turn, blocked = False, MODE_FOLLOW, 0.0, False
+            threshold)
         mode[b] = mode_b
         now = (x0, y0, yaw0, v_now, w_now, threshold, between)
         # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
         # drive instead.
         best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle,
-                                           scoring, scratch, commands, critic_costs, v_fixed)
+                                           scoring, scratch, commands, critic_costs)
         if rotate and not (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
             # At the goal's position already facing within the tolerance: settle (driving on to the goal's
             # exact point, centimetres to one side, would only spin the wheelchair round).
@@ -624,7 +607,7 @@ def dwa_batch(poses, velocities, linear, path_xy, path_start, goals, grid, limit
                 rotate = False  # no turn on the spot gets closer to the target heading
                 mode[b] = MODE_FOLLOW
                 best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path,
-                                                   obstacle, scoring, scratch, commands, critic_costs, v_fixed)
+                                                   obstacle, scoring, scratch, commands, critic_costs)
         admissible[b] = count
         if best < np.inf:
             status[b] = _OK
