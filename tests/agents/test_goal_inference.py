@@ -115,3 +115,39 @@ def test_its_config_names_a_bad_value():
         GoalInferenceConfig(approach_speed=0.0)
     with pytest.raises(ConfigError, match="beta_heading"):
         GoalInferenceConfig(beta_heading=-1.0)
+
+
+def _ahead_reference(fields: CandidateFields, xy: np.ndarray, distance: float, step: float = 0.25) -> np.ndarray:
+    """The way ahead to each goal written with numpy: every point descends its own goal's field by ``step``
+    against the central-difference gradient (two cells apart), never past the goal; ``(N, G, 2)`` [m]."""
+    n, g = len(xy), len(fields.goal_ids)
+    points = np.repeat(xy[:, None, :], g, axis=1)
+    h = fields.grid.resolution
+    own, rows = np.arange(n * g) % g, np.arange(n * g)
+    for _ in range(int(round(distance / step))):
+        flat = points.reshape(-1, 2)
+        dx = fields.at(flat + [h, 0.0])[rows, own] - fields.at(flat - [h, 0.0])[rows, own]
+        dy = fields.at(flat + [0.0, h])[rows, own] - fields.at(flat - [0.0, h])[rows, own]
+        grad = np.stack([dx, dy], axis=-1).reshape(n, g, 2)
+        norm = np.linalg.norm(grad, axis=-1, keepdims=True)
+        move = np.where(norm > 1e-12, -grad / np.maximum(norm, 1e-12), 0.0)
+        left = np.linalg.norm(fields.goal_poses[None, :, :2] - points, axis=-1, keepdims=True)
+        points = points + move * np.minimum(step, left)
+    return points
+
+
+@pytest.mark.parametrize("distance", [1.0, 3.0])
+def test_the_way_ahead_kernel_walks_each_field_as_the_numpy_reference_does(junction, distance):
+    """``descend_fields`` (the kernel behind ``CandidateFields.ahead``) equals the numpy reference bit for bit
+    over random starts in and around the T (off the grid too), and starts at the goals stay there."""
+    from lad.agents.goal_inference import descend_fields
+
+    fields = CandidateFields(junction, [1, 2, 3], ARTA.footprint)
+    rng = np.random.default_rng(7)
+    xy = np.vstack([rng.uniform(-1.0, 11.0, size=(300, 2)), fields.goal_poses[:, :2]])
+    np.testing.assert_array_equal(fields.ahead(xy, distance), _ahead_reference(fields, xy, distance))
+    origin = fields.grid.origin
+    frame = np.array([origin.x, origin.y, np.cos(origin.yaw), np.sin(origin.yaw), fields.grid.resolution])
+    at_goals = descend_fields(fields.values, fields.goal_poses[:, :2].copy(), fields.goal_poses[:, :2].copy(), frame,
+                              4, 0.25)
+    np.testing.assert_array_equal(at_goals[np.arange(3), np.arange(3)], fields.goal_poses[:, :2])

@@ -43,6 +43,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -115,6 +116,42 @@ def predict_positions(poses: np.ndarray, twists: np.ndarray, horizon: float, ste
     return predict_poses(poses, twists, horizon, steps)[:, :2]
 
 
+@nb.njit(cache=True)
+def descend_fields(values, goal_xy, xy, frame, steps, step):
+    """Each start of ``xy (N, 2)`` [m] walked ``steps`` times ``step`` [m] down each field of ``values (G, H, W)``
+    [m] (the unit central-difference gradient, two cells apart; never past the field's goal ``goal_xy (G, 2)``):
+    ``(N, G, 2)`` [m]. ``frame``: the grid's ``[origin x, origin y, cos yaw, sin yaw, resolution]``; a point off
+    the grid reads the nearest edge cell (as :meth:`CandidateFields.at`)."""
+    ox, oy, c, s, resolution = frame[0], frame[1], frame[2], frame[3], frame[4]
+    _, height, width = values.shape
+    out = np.empty((xy.shape[0], goal_xy.shape[0], 2))
+    for n in range(xy.shape[0]):
+        for g in range(goal_xy.shape[0]):
+            x, y = xy[n, 0], xy[n, 1]
+            for _ in range(steps):
+                east = _field_at(values, g, x + resolution, y + 0.0, ox, oy, c, s, resolution, height, width)
+                west = _field_at(values, g, x - resolution, y - 0.0, ox, oy, c, s, resolution, height, width)
+                north = _field_at(values, g, x + 0.0, y + resolution, ox, oy, c, s, resolution, height, width)
+                south = _field_at(values, g, x - 0.0, y - resolution, ox, oy, c, s, resolution, height, width)
+                dx, dy = east - west, north - south
+                norm = math.sqrt(dx * dx + dy * dy)
+                mx, my = (-dx / norm, -dy / norm) if norm > 1e-12 else (0.0, 0.0)
+                lx, ly = goal_xy[g, 0] - x, goal_xy[g, 1] - y
+                length = min(step, math.sqrt(lx * lx + ly * ly))
+                x, y = x + mx * length, y + my * length
+            out[n, g, 0], out[n, g, 1] = x, y
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _field_at(values, g, x, y, ox, oy, c, s, resolution, height, width):
+    """``values[g]`` at the map point ``(x, y)`` [m], the nearest edge cell off the grid."""
+    px, py = x - ox, y - oy
+    col = min(max(int(math.floor((c * px + s * py) / resolution)), 0), width - 1)
+    row = min(max(int(math.floor((-s * px + c * py) / resolution)), 0), height - 1)
+    return values[g, row, col]
+
+
 class CandidateFields:
     """Geodesic cost-to-go ``V_g`` [m] of candidate goals for a footprint, defined on every cell of the grid.
 
@@ -153,23 +190,13 @@ class CandidateFields:
 
     def ahead(self, xy: np.ndarray, distance: float, step: float = 0.25) -> np.ndarray:
         """The points ``distance`` [m] down each goal's field from ``xy (N, 2)``: ``(N, G, 2)`` [m] (the way to
-        each goal, as far as ``distance``; never past the goal)."""
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        n, g = len(xy), len(self.goal_ids)
-        points = np.repeat(xy[:, None, :], g, axis=1)  # (N, G, 2)
-        h = self.grid.resolution
-        own = np.arange(n * g) % g  # the field each flattened point descends
-        for _ in range(int(round(distance / step))):
-            flat = points.reshape(-1, 2)
-            rows = np.arange(n * g)
-            dx = self.at(flat + [h, 0.0])[rows, own] - self.at(flat - [h, 0.0])[rows, own]
-            dy = self.at(flat + [0.0, h])[rows, own] - self.at(flat - [0.0, h])[rows, own]
-            grad = np.stack([dx, dy], axis=-1).reshape(n, g, 2)
-            norm = np.linalg.norm(grad, axis=-1, keepdims=True)
-            move = np.where(norm > 1e-12, -grad / np.maximum(norm, 1e-12), 0.0)
-            left = np.linalg.norm(self.goal_poses[None, :, :2] - points, axis=-1, keepdims=True)
-            points = points + move * np.minimum(step, left)
-        return points
+        each goal, as far as ``distance``; never past the goal). Steps of ``step`` [m] against each field's
+        central-difference gradient (:func:`descend_fields`)."""
+        xy = np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2))
+        origin = self.grid.origin
+        frame = np.array([origin.x, origin.y, np.cos(origin.yaw), np.sin(origin.yaw), self.grid.resolution])
+        return descend_fields(self.values, np.ascontiguousarray(self.goal_poses[:, :2]), xy, frame,
+                              int(round(distance / step)), float(step))
 
 
 class GoalInference:
