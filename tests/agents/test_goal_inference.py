@@ -102,27 +102,6 @@ def test_a_turn_on_the_spot_towards_one_arm_of_a_junction_is_evidence_for_its_go
     np.testing.assert_allclose(_drive(_inference(junction, (2, 3)), poses, backing)[-1], 0.5)
 
 
-def test_while_the_assistant_steers_the_drivers_steady_push_adds_up_to_belief_in_its_goal(junction):
-    """The assistant steering (the driver's share 0), the chair standing in the junction facing north, the
-    driver pushing the stick forward for 3 s: with ``haptic_rate`` the filtered belief (what the next ticks start
-    from) comes to favour the goal up the north arm; without it, only this tick's posterior does."""
-    pose, still = np.array([[9.0, 5.0, np.pi / 2]]), np.zeros((1, 2))
-    push = ARTA.joystick_to_twist(np.array([[0.6, 0.0]]))
-    beliefs = {}
-    for rate in (0.0, 1.0):
-        inference = _inference(junction, (2, 3), GoalInferenceConfig(haptic_rate=rate))
-        for _ in range(30):
-            inference.update(pose, still, push, driver_share=0.0)
-        beliefs[rate] = (inference.filtered[0].copy(), inference.posterior[0].copy())
-    np.testing.assert_allclose(beliefs[0.0][0], 0.5)
-    assert beliefs[0.0][1][0] > 0.5  # the stick's evidence of the moment
-    assert beliefs[1.0][0][0] > 0.8
-    driving = _inference(junction, (2, 3), GoalInferenceConfig(haptic_rate=1.0))
-    for _ in range(30):  # the driver steering alone: their stick is weighed once a tick, as before
-        driving.update(pose, still, push, driver_share=1.0)
-    np.testing.assert_allclose(driving.filtered[0], 0.5)
-
-
 def test_a_reached_goal_is_left_out_of_the_next_legs_prior(aisle):
     """Standing at goal 2's pose (stopped) ends a leg: the belief restarts from the prior without goal 2."""
     inference = _inference(aisle, (2, 3))

@@ -75,7 +75,6 @@ class GoalInferenceConfig:
     approach_radius: float = 1.0  # [m] along V_g: nearer than this the chair may be arriving at the goal
     approach_speed: float = 0.3  # [m/s] slower than this the chair may be arriving (weight 1 at rest, 0 here)
     beta_haptic: float = 1.0  # [1/m] weight of the stick's implied progress
-    haptic_rate: float = 0.0  # [1/s] the stick's evidence added up per second while the assistant steers
     stick_window: float = 1.0  # [s] time constant of the stick's average
     stick_horizon: float = 1.5  # [s] where the averaged stick carries the chair
     memory: float = 20.0  # [s] how long the observer expects a driver to keep a goal (a leg lasts 20-60 s)
@@ -88,8 +87,8 @@ class GoalInferenceConfig:
 
     def __post_init__(self) -> None:
         for name in ("beta_motion", "motion_horizon", "beta_heading", "heading_lookahead", "beta_approach",
-                     "beta_haptic", "haptic_rate", "stick_window", "stick_horizon", "here_radius", "arrival_radius",
-                     "arrival_yaw", "arrival_speed", "arrival_turn_rate", "forward_speed"):
+                     "beta_haptic", "stick_window", "stick_horizon", "here_radius", "arrival_radius", "arrival_yaw",
+                     "arrival_speed", "arrival_turn_rate", "forward_speed"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("GoalInferenceConfig", name, value, "a finite number >= 0")
@@ -301,6 +300,8 @@ class GoalInference:
         # Prediction: the goal persists, or (probability dt / memory) the driver has changed their mind.
         switch = 1.0 - math.exp(-self.dt / cfg.memory)
         predicted = np.where(reached[:, None], prior, (1.0 - switch) * self.filtered + switch * prior)
+        loglik = self.evidence(poses, velocities, share)
+        self.filtered = _normalised(predicted, loglik, self._left)
         if stick_twists is not None and cfg.beta_haptic > 0:
             a = 1.0 - math.exp(-self.dt / cfg.stick_window) if cfg.stick_window > 0 else 1.0
             twists = np.asarray(stick_twists, dtype=np.float64)
@@ -308,12 +309,6 @@ class GoalInference:
             reach = fields.at(predict_positions(poses, self._stick, cfg.stick_horizon))
             pushing = (self._stick[:, 0] > cfg.forward_speed)[:, None]
             self.haptic = np.where(pushing, cfg.beta_haptic * (fields.at(poses[:, :2]) - reach), 0.0)
-        loglik = self.evidence(poses, velocities, share)
-        if cfg.haptic_rate > 0:
-            # While the assistant steers, the motion says nothing of the driver's goal, but the stick still does:
-            # the assistant feels where the driver pushes, for as long as they push (weighed by its own share).
-            loglik = loglik + (1.0 - share)[:, None] * (cfg.haptic_rate * self.dt) * self.haptic
-        self.filtered = _normalised(predicted, loglik, self._left)
         self.posterior = _normalised(self.filtered, self.haptic, self._left)
         return self.posterior
 
