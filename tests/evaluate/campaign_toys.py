@@ -50,3 +50,10 @@ def toy_laps(ctx: JobContext) -> dict:
     for lap in range(2, laps + 1):
         ctx.progress(lap, laps)
     return {"released": release.exists()}
+
+
+@register_job_kind("toy_drive", drives=True, replace=True)
+def toy_drive(ctx: JobContext) -> dict:
+    """A kind that says it drives laps (so the executor compiles the closed loop first); draws like toy_draw."""
+    _mark(ctx)
+    return {"x": float(np.random.default_rng(ctx.seed).normal())}

@@ -73,3 +73,17 @@ def test_a_failed_job_skips_its_dependents_keeps_the_rest_and_leaves_no_partial_
     assert not [p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]
     for key in store.finished_keys():
         assert json.loads((store.path(key) / "result.json").read_text())["value"]["x"] == store.load(key).value["x"]
+
+
+def test_the_closed_loop_is_compiled_in_parts_before_the_first_job_that_drives_and_only_then(tmp_path):
+    markers = tmp_path / "m"
+    drives = [Job("toy_drive", {"name": "d", "markers": str(markers)})]
+    run_graph(topological(drives, "v1"), JobStore(tmp_path / "drive"), LocalExecutor(2), version="v1")
+    events = [json.loads(line) for line in (tmp_path / "drive" / "events.jsonl").read_text().splitlines()]
+    kinds = [e["event"] for e in events]
+    assert kinds.index("warmed") < kinds.index("started")
+    assert kinds.count("warmed") == 1
+
+    run_graph(topological(_graph(markers), "v1"), JobStore(tmp_path / "draw"), LocalExecutor(2), version="v1")
+    events = (tmp_path / "draw" / "events.jsonl").read_text()
+    assert '"warmed"' not in events  # nothing drives: nothing to compile

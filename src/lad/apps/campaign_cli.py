@@ -65,8 +65,9 @@ def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ra
 
         def show(p) -> None:
             if p.event != "progress":  # a running job's laps: only the second bar moves
-                bar.update(jobs, total=p.jobs_total, completed=p.jobs_done,
-                           description=f"jobs ({p.event}: {p.job.describe()[:50]})")
+                what = ("compiling the closed loop's kernels, once for numba's cache" if p.event == "warming"
+                        else f"{p.event}: {p.job.describe()[:50]}")
+                bar.update(jobs, total=p.jobs_total, completed=p.jobs_done, description=f"jobs ({what})")
             bar.update(laps, total=p.units_total, completed=p.units_done)
 
         summary = run_campaign(spec, out, executor=executor, workers=workers, ray_address=ray_address,

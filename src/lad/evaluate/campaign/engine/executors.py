@@ -41,6 +41,8 @@ class Executor(Protocol):
 
     def close(self) -> None: ...
 
+    # Optional: ``warm()`` compiles the closed loop's kernels in parts across the workers (see LocalExecutor).
+
 
 # One job per core: without these, the libraries' own thread pools (OpenMP in scikit-learn's gradient boosting
 # and in torch, the BLAS under numpy) start a thread per core in every worker and oversubscribe the machine
@@ -140,6 +142,17 @@ class LocalExecutor:
     def submit(self, args: tuple) -> Future:
         return self._pool.submit(execute_job, *args)
 
+    def warm(self) -> None:
+        """Compile the closed loop's numba kernels once, a share in each worker at the same time
+        (:func:`lad.triad.warmup.warm`), before the first lap: otherwise every worker's first lap compiles all of
+        them, the same work once per worker. Nothing to share with one worker."""
+        if self.workers < 2:
+            return
+        from lad.triad.warmup import warm
+
+        for future in [self._pool.submit(warm, part, self.workers) for part in range(self.workers)]:
+            future.result()
+
     def wait(self, handles: list[Future], timeout: float | None = None
              ) -> list[tuple[Future, Any, BaseException | None]]:
         done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
@@ -221,10 +234,11 @@ class Progress:
     ``units_done`` counts every unit of the finished jobs plus the units that running jobs have reported so far
     (each capped at its job's units); it never decreases (a failed job's reported units stay counted: those laps
     were driven) and ends at ``units_total`` when every job finishes. A ``progress`` event is a running job
-    (``job``) that reported more units; no job started or finished.
+    (``job``) that reported more units; no job started or finished. A ``warming`` event comes before the first
+    job that drives laps (``job``), while the executor compiles the closed loop's kernels (``Executor.warm``).
     """
 
-    event: str  # "cached" | "started" | "progress" | "done" | "failed" | "skipped"
+    event: str  # "cached" | "warming" | "started" | "progress" | "done" | "failed" | "skipped"
     job: Job
     key: str
     jobs_done: int
@@ -307,6 +321,12 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     weight = _dependents(order, version)
     position = {key: i for i, (key, _) in enumerate(order)}
     pending = sorted((key for key, _ in order if key not in done), key=lambda k: (-weight[k], position[k]))
+    driving = [key for key in pending if get_job_kind(by_key[key].kind).drives]
+    if driving and hasattr(executor, "warm"):
+        started = time.monotonic()
+        report("warming", driving[0])
+        executor.warm()
+        store.log(session, "warmed", "", seconds=round(time.monotonic() - started, 3))
     running: dict[Any, str] = {}
     capacity = max(1, int(getattr(executor, "capacity", 1)))
     try:

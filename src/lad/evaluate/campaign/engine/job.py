@@ -125,26 +125,30 @@ class JobContext:
 @dataclass(frozen=True)
 class JobKind:
     """A registered stage: ``run(ctx) -> dict``; ``version`` is part of every key (bump it to redo the kind's
-    jobs); ``units(params)`` is how many progress units (laps) a job counts for."""
+    jobs); ``units(params)`` is how many progress units (laps) a job counts for; ``drives``: its jobs drive
+    closed-loop laps (the executor compiles the loop's kernels before the first of them,
+    :mod:`lad.triad.warmup`)."""
 
     name: str
     run: Callable[[JobContext], dict]
     version: str = "1"
     units: Callable[[Mapping[str, Any]], int] = field(default=lambda params: 1)
     summary: str = ""
+    drives: bool = False
 
 
 JOB_KINDS: Registry[JobKind] = Registry("job kind")
 
 
 def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping[str, Any]], int] | None = None,
-                      summary: str = "", replace: bool = False
+                      summary: str = "", drives: bool = False, replace: bool = False
                       ) -> Callable[[Callable[[JobContext], dict]], Callable[[JobContext], dict]]:
     """Decorator: register ``run(ctx) -> dict`` as the job kind ``name``.
 
     The function must be importable at module level (workers import it by name) and deterministic given
     ``ctx.params``, ``ctx.inputs`` and ``ctx.seed``. Kinds are registered on import of their module: the built-in
     ones are imported by :mod:`lad.evaluate.campaign.jobs`, which importing :mod:`lad.evaluate.campaign` imports.
+    ``drives``: the kind's jobs drive closed-loop laps (see :class:`JobKind`).
 
     Raises:
         ConfigError: ``name`` is registered already (unless ``replace``).
@@ -155,7 +159,7 @@ def register_job_kind(name: str, *, version: str = "1", units: Callable[[Mapping
             raise ConfigError("job kinds", "name", name, "a name not registered yet: " + ", ".join(sorted(JOB_KINDS)))
         doc = (run.__doc__ or "").strip().splitlines()
         JOB_KINDS.register(name, JobKind(name, run, version, units or (lambda params: 1),
-                                         summary or (doc[0] if doc else "")), replace=True)
+                                         summary or (doc[0] if doc else ""), drives), replace=True)
         return run
 
     return decorate

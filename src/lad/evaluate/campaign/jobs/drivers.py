@@ -181,7 +181,8 @@ def job_disability(ctx: JobContext) -> Composite | None:
     return None
 
 
-@register_job_kind("generate_driver", summary="a generated disability, calibrated to a severity ratio if asked")
+@register_job_kind("generate_driver", drives=True,
+                   summary="a generated disability, calibrated to a severity ratio if asked")
 def generate_driver(ctx: JobContext) -> dict:
     """``lad disability generate``'s driver: ``seed``, ``kinds``, ``name``, and with ``severity`` (a ratio) the
     calibration's ``laps``, ``courses`` (empty: the training courses), ``tolerance``, ``max_evaluations`` and

@@ -54,7 +54,7 @@ def lap_cap(reference: JobResult, factor: float) -> float:
 
 
 @register_job_kind("evaluate", units=lambda params: int(params.get("laps", 1)),
-                   summary="laps of a driver with an assistant; the assistive metrics per lap")
+                   summary="laps of a driver with an assistant; the assistive metrics per lap", drives=True)
 def evaluate(ctx: JobContext) -> dict:
     """Laps of one driver with one assistant: ``course``, ``goals`` (goal ids) or ``track``, ``driver``,
     ``assistant``, ``help_policy``, ``laps`` (side by side), ``wheelchair``, ``max_lap_time`` [s],

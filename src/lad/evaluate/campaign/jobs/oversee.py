@@ -28,7 +28,8 @@ def _laps(params: Mapping[str, Any]) -> int:
     return int(params.get("laps", 1))
 
 
-@register_job_kind("oversee", units=_laps, summary="laps assisted by a model, a demonstrator taking over")
+@register_job_kind("oversee", units=_laps, drives=True,
+                   summary="laps assisted by a model, a demonstrator taking over")
 def oversee(ctx: JobContext) -> dict:
     """Overseen laps: ``course``, ``goals`` or ``track``, ``driver``, ``demonstrator`` (``simulated`` or
     ``remote``), ``laps``, ``wheelchair``, ``help_policy``, ``max_lap_time`` [s] (or ``lap_cap_factor`` with a
@@ -125,7 +126,8 @@ def closed_loop_score(helped: list[dict], alone: list[dict], cap: float, alone_c
     return float(np.mean(ratios))
 
 
-@register_job_kind("select_closed_loop", summary="the model whose laps on the validation course assist best")
+@register_job_kind("select_closed_loop", drives=True,
+                   summary="the model whose laps on the validation course assist best")
 def select_closed_loop(ctx: JobContext) -> dict:
     """Choose among ``train`` jobs by driving: dependencies ``model-<name>`` (a train job) and ``laps-<name>``
     (its ``evaluate`` job on the validation course), and ``none`` (the driver unassisted there). The one with

@@ -20,7 +20,8 @@ def _collect_units(params: Mapping[str, Any]) -> int:
     return cells * goals * int(params.get("laps", 1))
 
 
-@register_job_kind("collect", units=_collect_units, summary="drive and record demonstrations as bags")
+@register_job_kind("collect", units=_collect_units, drives=True,
+                   summary="drive and record demonstrations as bags")
 def collect(ctx: JobContext) -> dict:
     """Record demonstrations: the parameters are :class:`lad.data.recording.Campaign`'s fields (its seed is the
     job's seed unless ``seed`` is given); the bags go to ``bags/`` in the job's directory."""
