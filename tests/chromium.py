@@ -92,7 +92,7 @@ class ChromiumError(RuntimeError):
 
 
 class _Connection:
-    """One DevTools websocket: commands wait for their answer; events go to the listeners of their session."""
+    """One DevTools websocket: commands wait for their answer; events go to the listeners of their channel."""
 
     def __init__(self, url: str):
         self._exit = contextlib.ExitStack()  # closes the websocket
@@ -105,15 +105,15 @@ class _Connection:
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
-    def send(self, method: str, session: str | None = None, timeout: float = 30.0, **params) -> dict:
+    def send(self, method: str, channel: str | None = None, timeout: float = 30.0, **params) -> dict:
         if self.closed:
             raise ChromiumError(f"{method}: {self.closed}")
         ident = next(self._ids)
         answer: queue.Queue = queue.Queue(maxsize=1)
         self._answers[ident] = answer
         message = {"id": ident, "method": method, "params": params}
-        if session is not None:
-            message["sessionId"] = session
+        if channel is not None:
+            message["sessionId"] = channel
         self._socket.send(json.dumps(message))
         try:
             reply = answer.get(timeout=timeout)
@@ -125,8 +125,8 @@ class _Connection:
             raise ChromiumError(f"{method}: {reply['error'].get('message')} {reply['error'].get('data', '')}")
         return reply["result"]
 
-    def on(self, session: str | None, event: str, listener: Callable[[dict], None]) -> None:
-        self._listeners.setdefault((session, event), []).append(listener)
+    def on(self, channel: str | None, event: str, listener: Callable[[dict], None]) -> None:
+        self._listeners.setdefault((channel, event), []).append(listener)
 
     def _read(self) -> None:
         try:
@@ -180,8 +180,8 @@ class Chromium:
         viewport = viewport or {"width": 1280, "height": 720}
         context = self._connection.send("Target.createBrowserContext")["browserContextId"]
         target = self._connection.send("Target.createTarget", url="about:blank", browserContextId=context)["targetId"]
-        session = self._connection.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
-        page = Page(self._connection, session, target, context)
+        channel = self._connection.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        page = Page(self._connection, channel, target, context)
         page.send("Page.enable")
         page.send("Runtime.enable")
         page.send("Emulation.setFocusEmulationEnabled", enabled=True)  # every page has the focus, as if in front
@@ -217,15 +217,15 @@ class Chromium:
 class Page:
     """One tab: navigation, scripts, waits, and a person's input (mouse, keyboard) as CDP input events."""
 
-    def __init__(self, connection: _Connection, session: str, target: str, context: str):
-        self._connection, self._session, self._target, self._context = connection, session, target, context
+    def __init__(self, connection: _Connection, channel: str, target: str, context: str):
+        self._connection, self._channel, self._target, self._context = connection, channel, target, context
         self._loaded = threading.Event()
-        connection.on(session, "Page.loadEventFired", lambda _: self._loaded.set())
+        connection.on(channel, "Page.loadEventFired", lambda _: self._loaded.set())
         self.keyboard = Keyboard(self)
         self.mouse = Mouse(self)
 
     def send(self, method: str, timeout: float = 30.0, **params) -> dict:
-        return self._connection.send(method, self._session, timeout, **params)
+        return self._connection.send(method, self._channel, timeout, **params)
 
     def on(self, event: str, handler: Callable[[str], None]) -> None:
         """``"pageerror"``: ``handler(message)`` for each uncaught exception or unhandled rejection on the page."""
@@ -236,7 +236,7 @@ class Page:
             details = params["exceptionDetails"]
             handler(details.get("exception", {}).get("description") or details.get("text", "error"))
 
-        self._connection.on(self._session, "Runtime.exceptionThrown", exception_thrown)
+        self._connection.on(self._channel, "Runtime.exceptionThrown", exception_thrown)
 
     def goto(self, url: str, timeout: float = 30_000) -> None:
         """Load ``url`` and wait for its load event (``timeout`` in ms, as every timeout of a page)."""

@@ -4,13 +4,19 @@
   internals of the module they test; the package may not.
 - No function takes more than 12 positional parameters, no numba kernel more than 20: beyond that, state goes
   in records (numba record arrays, NamedTuples) or keyword-only parameters (a command's options).
+- The repository's words describe the code as it is: no work-log words (see ``LOG_WORDS``) in any tracked file,
+  but in the names other projects chose (``FOREIGN_NAMES``).
 """
 
 from __future__ import annotations
 
 import ast
+import re
+import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,3 +88,41 @@ def test_the_rule_counts_positional_parameters(tmp_path, monkeypatch):
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
     assert long_signatures(tmp_path) == ["m.py:3: wide takes 13 positional parameters (at most 12)",
                                          "m.py:18: wider takes 21 positional parameters (at most 20)"]
+
+
+# Spelled in pieces so that this file passes its own rule.
+LOG_WORDS = ("ses" + "sion", "not rerun" + " since")
+FOREIGN_NAMES = ("start_new_" + "ses" + "sion",  # subprocess.Popen
+                 "ses" + "sionStorage",  # the browser's per-tab storage
+                 "Inference" + "Ses" + "sion", "Ses" + "sionOptions",  # onnxruntime
+                 "ses" + "sionId",  # the DevTools protocol's attached-target id
+                 'scope="' + "ses" + 'sion"')  # pytest's fixture scope
+
+
+def log_words(files: list[Path]) -> list[str]:
+    """``file:line: word`` for every work-log word in ``files`` outside :data:`FOREIGN_NAMES`."""
+    pattern = re.compile("|".join(re.escape(w) for w in LOG_WORDS), re.IGNORECASE)
+    found = []
+    for path in files:
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue  # a binary file (a map, a picture)
+        for number, line in enumerate(text.splitlines(), 1):
+            for name in FOREIGN_NAMES:
+                line = line.replace(name, "")
+            found += [f"{path.relative_to(ROOT)}:{number}: {m.group(0)}" for m in pattern.finditer(line)]
+    return found
+
+
+def test_no_tracked_file_uses_a_work_log_word():
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout: the tracked files are unknown")
+    assert log_words([ROOT / name for name in listed.stdout.splitlines()]) == []
+
+
+def test_the_word_rule_sees_a_word_and_spares_foreign_names(tmp_path, monkeypatch):
+    (tmp_path / "a.md").write_text("one Ses" + "sion here\nstart_new_" + "ses" + "sion=True\n")
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    assert log_words([tmp_path / "a.md"]) == ["a.md:1: Ses" + "sion"]

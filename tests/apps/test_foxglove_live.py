@@ -49,9 +49,9 @@ def test_a_foxglove_client_decodes_the_scan_and_the_map_of_a_drive():
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": k, "channelId": channels[t]["id"]} for k, t in wanted.items()]}))
             time.sleep(0.3)  # the server registers the subscriptions
-            session = triad.start_lap(course.tracks[1], seed=0, sink=lambda tick: (ticks.append(tick), view(tick)))
+            lap = triad.start_lap(course.tracks[1], seed=0, sink=lambda tick: (ticks.append(tick), view(tick)))
             for _ in range(3):
-                session.step()
+                lap.step()
             got: dict[str, list[bytes]] = {}
             deadline = time.monotonic() + 10.0
             while time.monotonic() < deadline and not all(t in got for t in wanted.values()):

@@ -1,4 +1,4 @@
-"""The study's web routes on a bare FastAPI app: tokens, sessions, trials that hide the goal, answers scored and
+"""The study's web routes on a bare FastAPI app: tokens, participants, trials that hide the goal, answers scored and
 written; and one trial completed in Debian's chromium, with the first-person 3-D view rendering a scan."""
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def test_page_and_static_files_are_served(drives, tmp_path):
 def play(client, sid: str, k: int, *, frames_before: int = 3, speed: float = 8.0) -> tuple[list[dict], dict]:
     """Play trial k over the socket, take over after ``frames_before`` frames; the frames and the reply."""
     frames = []
-    with client.websocket_connect(f"/study/api/sessions/{sid}/trials/{k}/play?token={TOKEN}&speed={speed}") as ws:
+    with client.websocket_connect(f"/study/api/participants/{sid}/trials/{k}/play?token={TOKEN}&speed={speed}") as ws:
         while len(frames) < frames_before:
             frames.append(ws.receive_json())
         ws.send_json({"type": "takeover"})
@@ -65,41 +65,41 @@ def play(client, sid: str, k: int, *, frames_before: int = 3, speed: float = 8.0
             frames.append(message)  # frames already in flight when the take-over was sent
 
 
-def test_no_token_no_session_no_playback_and_no_answer(drives, tmp_path):
+def test_no_token_no_participant_no_playback_and_no_answer(drives, tmp_path):
     from starlette.websockets import WebSocketDisconnect
 
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
-    assert client.post("/study/api/sessions").status_code == 403
-    assert client.post("/study/api/sessions", headers={"X-Lad-Token": "wrong"}).status_code == 403
-    sid = client.post("/study/api/sessions", params={"token": TOKEN}).json()["id"]
+    assert client.post("/study/api/participants").status_code == 403
+    assert client.post("/study/api/participants", headers={"X-Lad-Token": "wrong"}).status_code == 403
+    sid = client.post("/study/api/participants", params={"token": TOKEN}).json()["id"]
     with pytest.raises(WebSocketDisconnect) as closed:
-        with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token=wrong") as ws:
+        with client.websocket_connect(f"/study/api/participants/{sid}/trials/0/play?token=wrong") as ws:
             ws.receive_json()
     assert closed.value.code == 4403
     play(client, sid, 0)
-    reply = client.post(f"/study/api/sessions/{sid}/trials/0/answer", json={"goal": 9})
+    reply = client.post(f"/study/api/participants/{sid}/trials/0/answer", json={"goal": 9})
     assert reply.status_code == 403
     assert not list(tmp_path.glob("participant-*.csv"))
 
 
-def test_a_session_is_scored_and_written(drives, tmp_path):
+def test_a_participant_is_scored_and_written(drives, tmp_path):
     from starlette.websockets import WebSocketDisconnect
 
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
     headers = {"X-Lad-Token": TOKEN}
-    session = client.post("/study/api/sessions", headers=headers).json()
-    assert session["trials"] == 8 and sorted(session["combinations"]) == sorted(COMBINATIONS)
-    sid = session["id"]
-    assert client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers,
+    participant = client.post("/study/api/participants", headers=headers).json()
+    assert participant["trials"] == 8 and sorted(participant["combinations"]) == sorted(COMBINATIONS)
+    sid = participant["id"]
+    assert client.post(f"/study/api/participants/{sid}/trials/0/answer", headers=headers,
                        json={"goal": 9}).status_code == 409  # not played yet
     shown, times = {}, {}
-    for k in range(session["trials"]):
-        trial = client.get(f"/study/api/sessions/{sid}/trials/{k}", headers=headers).json()
+    for k in range(participant["trials"]):
+        trial = client.get(f"/study/api/participants/{sid}/trials/{k}", headers=headers).json()
         assert "goal" not in trial and "frames" not in trial and [g["id"] for g in trial["goals"]] == [9, 10]
         frames, reply = play(client, sid, k, frames_before=2 + k)
-        stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
+        stand = client.get(f"/study/api/participants/{sid}", headers=headers).json()
         assert stand["next"] == k and stand["takeovers"] == {str(k): reply["time"]}  # what a reloaded page resumes
         assert [f["i"] for f in frames] == list(range(len(frames)))
         assert reply["time"] == frames[-1]["t"] and not reply["ended"]  # the last frame shown is the take-over
@@ -108,18 +108,18 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
             assert len(f["pose"]) == 3 and len(f["scan"]) == 180
         shown[trial["combination"]] = trial["cues"]
         times[k] = reply["time"]
-        truth = server.sessions[sid].trials[k].goal
+        truth = server.participants[sid].trials[k].goal
         picked = truth if k % 2 == 0 else 19 - truth  # right on even trials, wrong (the other goal) on odd ones
-        answer = client.post(f"/study/api/sessions/{sid}/trials/{k}/answer", headers=headers, json={"goal": picked})
+        answer = client.post(f"/study/api/participants/{sid}/trials/{k}/answer", headers=headers, json={"goal": picked})
         assert answer.status_code == 200, answer.text
-        assert answer.json()["next"] == (k + 1 if k + 1 < session["trials"] else None)
+        assert answer.json()["next"] == (k + 1 if k + 1 < participant["trials"] else None)
     assert shown == {name: sorted(cues) for name, cues in COMBINATIONS.items()}
-    stand = client.get(f"/study/api/sessions/{sid}", headers=headers).json()
+    stand = client.get(f"/study/api/participants/{sid}", headers=headers).json()
     assert stand == {"id": sid, "trials": 8, "next": None, "takeovers": {}}
-    again = client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
+    again = client.post(f"/study/api/participants/{sid}/trials/0/answer", headers=headers, json={"goal": 9})
     assert again.status_code == 409  # answered once only
     with pytest.raises(WebSocketDisconnect) as closed:  # and played once only
-        with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token={TOKEN}") as ws:
+        with client.websocket_connect(f"/study/api/participants/{sid}/trials/0/play?token={TOKEN}") as ws:
             ws.receive_json()
     assert closed.value.code == 4409
     rows = list(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
@@ -140,24 +140,24 @@ def test_a_session_is_scored_and_written(drives, tmp_path):
 def test_bad_answers_are_refused(drives, tmp_path):
     client = TestClient(make_app(drives, tmp_path)[0])
     headers = {"X-Lad-Token": TOKEN}
-    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    sid = client.post("/study/api/participants", headers=headers).json()["id"]
     play(client, sid, 0)
-    url = f"/study/api/sessions/{sid}/trials/0/answer"
+    url = f"/study/api/participants/{sid}/trials/0/answer"
     assert client.post(url, headers=headers, json={"goal": 4}).status_code == 422  # not one of the goals
     assert client.post(url, headers=headers, json={"goal": "nine"}).status_code == 422
     assert client.post(url, headers=headers, content=b'{"goal": NaN}').status_code == 422
     assert client.post(url, headers=headers, json={}).status_code == 422
-    assert client.get(f"/study/api/sessions/{sid}/trials/99", headers=headers).status_code == 404
-    assert client.get("/study/api/sessions/nobody/trials/0", headers=headers).status_code == 404
+    assert client.get(f"/study/api/participants/{sid}/trials/99", headers=headers).status_code == 404
+    assert client.get("/study/api/participants/nobody/trials/0", headers=headers).status_code == 404
     assert client.post(url, headers=headers, json={"goal": 9}).status_code == 200
 
 
 def test_a_drive_played_to_its_end_is_taken_over_at_its_duration(drives, tmp_path):
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
-    sid = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()["id"]
-    drive = server.drives[server.sessions[sid].trials[0].drive]
-    with client.websocket_connect(f"/study/api/sessions/{sid}/trials/0/play?token={TOKEN}&speed=1000") as ws:
+    sid = client.post("/study/api/participants", headers={"X-Lad-Token": TOKEN}).json()["id"]
+    drive = server.drives[server.participants[sid].trials[0].drive]
+    with client.websocket_connect(f"/study/api/participants/{sid}/trials/0/play?token={TOKEN}&speed=1000") as ws:
         messages = [ws.receive_json() for _ in range(drive.n_ticks + 1)]
     assert [m["type"] for m in messages] == ["frame"] * drive.n_ticks + ["takeover"]
     assert messages[-1]["ended"] and messages[-1]["time"] == pytest.approx(drive.duration)
@@ -277,10 +277,11 @@ def test_one_trial_in_chromium_with_the_3d_view(live_server, chromium):
     page.wait_for_function("['answered', 'done'].includes(window.study.phase)")
     page.reload()  # a reloaded page carries on with the same participant, at the next trial
     page.wait_for_function("window.study.phase === 'ready'")
-    assert page.evaluate("[window.study.session.id, window.study.trialIndex]") == [next(iter(server.sessions)), 1]
-    assert len(server.sessions) == 1
+    resumed = page.evaluate("[window.study.participant.id, window.study.trialIndex]")
+    assert resumed == [next(iter(server.participants)), 1]
+    assert len(server.participants) == 1
     assert not errors, errors
-    sid = next(iter(server.sessions))
+    sid = next(iter(server.participants))
     rows = list(csv.DictReader((out / f"participant-{sid}.csv").open()))
     assert len(rows) == 1 and rows[0]["picked"] == "9" and rows[0]["trial"] == "0"
     assert float(rows[0]["takeover_time"]) == pytest.approx(min(takeover, server.drives[rows[0]["drive"]].duration),
@@ -295,9 +296,9 @@ def test_mount_study_without_a_server_builds_the_default_stimuli(tmp_path):
     assert mount_study(app, token=TOKEN, out_dir=tmp_path) is None
     client = TestClient(app, headers={"X-Lad-Token": TOKEN})
     assert client.get("/study/api/map").json()["cells"]
-    session = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()
-    assert session["trials"] == 20
-    trial = client.get(f"/study/api/sessions/{session['id']}/trials/0").json()
+    participant = client.post("/study/api/participants", headers={"X-Lad-Token": TOKEN}).json()
+    assert participant["trials"] == 20
+    trial = client.get(f"/study/api/participants/{participant['id']}/trials/0").json()
     assert [g["id"] for g in trial["goals"]] == [1, 2, 4, 5, 6, 7, 8, 9, 10]
     assert len(list((tmp_path / "stimuli").glob("*.npz"))) == 18
 
@@ -307,10 +308,10 @@ def test_an_answer_on_a_full_disk_is_refused_with_507_and_nothing_written_is_los
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
     headers = {"X-Lad-Token": TOKEN}
-    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    sid = client.post("/study/api/participants", headers=headers).json()["id"]
     for k in (0, 1):
         play(client, sid, k)
-    url = f"/study/api/sessions/{sid}/trials/{{k}}/answer"
+    url = f"/study/api/participants/{sid}/trials/{{k}}/answer"
     assert client.post(url.format(k=0), headers=headers, json={"goal": 9}).status_code == 200
     participant = tmp_path / f"participant-{sid}.csv"
     before = participant.read_text()
@@ -319,7 +320,7 @@ def test_an_answer_on_a_full_disk_is_refused_with_507_and_nothing_written_is_los
     reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
     assert reply.status_code == 507, reply.text
     assert str(participant) in reply.json()["detail"] and "No space left" in reply.json()["detail"]
-    assert participant.read_text() == before and 1 not in server.sessions[sid].results  # not counted
+    assert participant.read_text() == before and 1 not in server.participants[sid].results  # not counted
     full.unlink(missing_ok=True)
     (tmp_path / "summary.csv.tmp").symlink_to("/dev/full")  # room for the answer, none for the summary
     reply = client.post(url.format(k=1), headers=headers, json={"goal": 9})
@@ -332,9 +333,9 @@ def test_the_csv_has_times_to_the_millisecond(drives, tmp_path):
     app, server = make_app(drives, tmp_path)
     client = TestClient(app)
     headers = {"X-Lad-Token": TOKEN}
-    sid = client.post("/study/api/sessions", headers=headers).json()["id"]
+    sid = client.post("/study/api/participants", headers=headers).json()["id"]
     play(client, sid, 0)
-    assert client.post(f"/study/api/sessions/{sid}/trials/0/answer", headers=headers, json={"goal": 9}).is_success
+    assert client.post(f"/study/api/participants/{sid}/trials/0/answer", headers=headers, json={"goal": 9}).is_success
     row = next(csv.DictReader((tmp_path / f"participant-{sid}.csv").open()))
     for name in ("takeover_time", "duration"):
         assert len(row[name].partition(".")[2]) <= 3, row[name]  # not 34.30000000000022

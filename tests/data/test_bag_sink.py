@@ -1,4 +1,4 @@
-"""A bag streamed tick by tick while driving (the session's sink) holds the same messages as one written from
+"""A bag streamed tick by tick while driving (the lap's sink) holds the same messages as one written from
 the finished trace."""
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ def test_a_streamed_bag_equals_the_bag_of_the_trace(tmp_path, trace, course, spe
     triad = Triad(course, spec, seats, TriadConfig(max_lap_time=12.0))
     with BagRecorder(tmp_path / "streamed", spec=spec, course=course, metadata=lap_metadata(trace, 1),
                      dt=trace.dt) as recorder:
-        session = triad.start_lap(course.tracks[1], seed=3, sink=BagSink(recorder, wheelchair=1))
-        while not session.done:
-            session.step()
+        lap = triad.start_lap(course.tracks[1], seed=3, sink=BagSink(recorder, wheelchair=1))
+        while not lap.done:
+            lap.step()
     written = record_lap(trace, 1, tmp_path / "from-trace", spec=spec, course=course)
     streamed, expected = _messages(tmp_path / "streamed"), _messages(written)
     assert len(streamed) == len(expected) > 100
@@ -39,10 +39,10 @@ def test_streamed_laps_write_one_bag_a_wheelchair_with_the_trace_bags_messages_a
     seats = [Seat(driver="driver-3", assistant="simulated", help_policy=HelpPolicy(kind="threshold"))] * 2
     triad = Triad(course, spec, seats, TriadConfig(max_lap_time=12.0))
     with StreamedLaps(tmp_path / "run", 2, spec=spec, course=course, metadata={"lad.seed": "3"}) as bags:
-        session = triad.start_lap(course.tracks[1], seed=3, sink=bags.sink)
-        while not session.done:
-            session.step()
-        bags.finish(session.trace())
+        lap = triad.start_lap(course.tracks[1], seed=3, sink=bags.sink)
+        while not lap.done:
+            lap.step()
+        bags.finish(lap.trace())
     assert bags.paths == [tmp_path / "run" / "lap-1", tmp_path / "run" / "lap-2"]
     expected = record_trace(trace, tmp_path / "from-trace", spec=spec, course=course, metadata={"lad.seed": "3"})
     for streamed, written in zip(bags.paths, expected, strict=True):
@@ -53,9 +53,9 @@ def test_streamed_laps_write_one_bag_a_wheelchair_with_the_trace_bags_messages_a
 def test_an_interrupted_streamed_drive_leaves_readable_bags_marked_incomplete(tmp_path, course, spec):
     triad = Triad(course, spec, [Seat(driver="driver-3")], TriadConfig(max_lap_time=12.0))
     with pytest.raises(KeyboardInterrupt), StreamedLaps(tmp_path / "lap", 1, spec=spec, course=course) as bags:
-        session = triad.start_lap(course.tracks[1], seed=0, sink=bags.sink)
+        lap = triad.start_lap(course.tracks[1], seed=0, sink=bags.sink)
         for _ in range(30):
-            session.step()
+            lap.step()
         raise KeyboardInterrupt
     info = bag_info(tmp_path / "lap")
     assert info.custom["lad.complete"] == "false" and info.topics["/scan"].count == 30

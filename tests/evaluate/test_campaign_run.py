@@ -101,8 +101,8 @@ def test_a_campaign_killed_mid_way_resumes_without_redoing_finished_jobs(tmp_pat
     assert sum(r[2] for r in status.rows) == len(before) and sum(r[3] for r in status.rows) == 3
     summary = run_campaign(parse_spec(KILL_SPEC, str(spec_file)), out, workers=1)
     assert summary.cached == len(before) and summary.ran == 3 - len(before)
-    last = store.events()[-1]["session"]
-    rerun = {e["job"] for e in store.events() if e["session"] == last and e["event"] == "started"}
+    last = store.events()[-1]["attempt"]
+    rerun = {e["job"] for e in store.events() if e["attempt"] == last and e["event"] == "started"}
     assert rerun and not rerun & before
     assert store.finished_keys() >= before and len(store.finished_keys()) == 3
     assert not [p for p in store.jobs.iterdir() if p.name.startswith((".tmp-", ".progress-"))]

@@ -214,8 +214,8 @@ def test_the_tiny_profile_killed_after_its_first_training_resumes_without_redoin
     assert trained() and len(before) < total, process.stderr.read().decode()[-2000:]
     summary = run_campaign(load_spec("reproduce-tiny"), out, workers=2)
     assert summary.cached == len(before) and summary.ran == total - len(before)
-    last = store.events()[-1]["session"]
-    rerun = {e["job"] for e in store.events() if e["session"] == last and e["event"] == "started"}
+    last = store.events()[-1]["attempt"]
+    rerun = {e["job"] for e in store.events() if e["attempt"] == last and e["event"] == "started"}
     assert rerun and not rerun & before and len(store.finished_keys()) == total
     assert not [p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]
     assert (out / "report.html").is_file()

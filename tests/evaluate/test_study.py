@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lad.evaluate.study.participant import GoalFields, ParticipantConfig, cue_loglik, infer_goal
-from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, session_trials, williams_square
+from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, participant_trials, williams_square
 from lad.evaluate.study.scores import (
     Stat,
     TrialResult,
@@ -56,11 +56,11 @@ def test_williams_square_is_balanced(n):
     assert (off == off[0]).all() and np.trace(follows) == 0
 
 
-def test_sessions_follow_the_thesis_protocol():
+def test_participants_follow_the_thesis_protocol():
     by_goal = {g: [f"g{g}-r1", f"g{g}-r2"] for g in range(1, 10)}
     firsts = []
     for p in range(4):
-        trials = session_trials(p, by_goal, seed=7)
+        trials = participant_trials(p, by_goal, seed=7)
         assert len(trials) == 20 and [t.index for t in trials] == list(range(20))
         blocks = [trials[i:i + 5] for i in range(0, 20, 5)]
         assert sorted(b[0].combination for b in blocks) == sorted(COMBINATIONS)  # each combination once, in a block
@@ -72,14 +72,14 @@ def test_sessions_follow_the_thesis_protocol():
             assert all(t.drive in by_goal[t.goal] for t in b)
         firsts.append(blocks[0][0].combination)
     assert sorted(firsts) == sorted(COMBINATIONS)  # four participants: each combination comes first once
-    assert session_trials(2, by_goal, seed=7) == session_trials(2, by_goal, seed=7)
-    assert session_trials(2, by_goal, seed=7) != session_trials(2, by_goal, seed=8)
+    assert participant_trials(2, by_goal, seed=7) == participant_trials(2, by_goal, seed=7)
+    assert participant_trials(2, by_goal, seed=7) != participant_trials(2, by_goal, seed=8)
 
 
 def test_protocol_rejects_too_few_goals():
     with pytest.raises(Exception, match="goals"):
-        session_trials(0, {1: ["a"], 2: ["b"], 3: ["c"]}, seed=0)
-    assert len(session_trials(0, {1: ["a"], 2: ["b"]}, seed=0,
+        participant_trials(0, {1: ["a"], 2: ["b"], 3: ["c"]}, seed=0)
+    assert len(participant_trials(0, {1: ["a"], 2: ["b"]}, seed=0,
                               config=ProtocolConfig(trials_per_combination=2, analysed_goals=1))) == 8
 
 

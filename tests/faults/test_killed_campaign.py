@@ -61,8 +61,8 @@ def test_workers_die_with_a_killed_campaign_and_a_rerun_keeps_every_finished_job
     assert finished
     rerun = subprocess.run(command, capture_output=True, timeout=600)
     assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
-    last = store.events()[-1]["session"]
-    cached = {e["job"] for e in store.events() if e["session"] == last and e["event"] == "cached"}
+    last = store.events()[-1]["attempt"]
+    cached = {e["job"] for e in store.events() if e["attempt"] == last and e["event"] == "cached"}
     assert set(finished) <= cached
     for key, result in finished.items():
         assert (store.path(key) / "result.json").read_bytes() == result

@@ -13,7 +13,7 @@ from lad.data.bag_writer import record_trace
 from lad.data.dataset import LadDataset, SplitRule, build_dataset
 from lad.evaluate.metrics import lap_metrics
 from lad.learn.assistant import LearnedAssistant
-from lad.learn.export import OUTPUT, onnx_parity, onnx_session
+from lad.learn.export import OUTPUT, onnx_model, onnx_parity
 from lad.learn.inputs import load_training_data
 from lad.learn.train import TrainConfig, train_glad
 from lad.sim.spec_yaml import get_spec
@@ -56,7 +56,7 @@ def test_the_assistant_in_the_loop_sees_the_dataset_builders_features_of_its_rec
     root = build_dataset([lambda p=p: read_demonstration(p) for p in bags], tmp_path / "ds",
                          splits=SplitRule(train=("test",)))
     samples = LadDataset(root).samples("train")
-    offline = onnx_session(run / "model.onnx").run([OUTPUT], {"scan": samples["observation.scan"],
+    offline = onnx_model(run / "model.onnx").run([OUTPUT], {"scan": samples["observation.scan"],
                                                               "driver": samples["observation.driver"]})[0]
     online = np.concatenate([trace.assistant[trace.lap_ticks(b), b, 0] for b in range(2)])
     assert len(online) == len(offline) == 160

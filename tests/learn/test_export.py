@@ -13,7 +13,7 @@ from lad.apps.cli import main
 from lad.core.errors import ConfigError
 from lad.data.preprocess import PreprocessConfig, RuntimePreprocessor
 from lad.learn.assistant import LearnedAssistant
-from lad.learn.export import OUTPUT, export_onnx_arrays, onnx_session
+from lad.learn.export import OUTPUT, export_onnx_arrays, onnx_model
 from lad.learn.glad_config import GladConfig, param_shapes
 from lad.learn.inference_bench import untrained_parameters
 
@@ -91,7 +91,7 @@ def test_the_graph_is_valid_opset_17_with_a_dynamic_batch(exported):
 def test_onnxruntime_computes_what_a_numpy_glad_computes(exported, batch):
     config, arrays, path = exported
     scan, driver = _inputs(batch, np.random.default_rng(batch))
-    got = onnx_session(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
+    got = onnx_model(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
     expected = numpy_glad(arrays, config, scan, driver)
     assert got.shape == (batch,) and got.dtype == np.float32
     assert np.std(expected) > 1e-2 or batch == 1  # the outputs differ from window to window

@@ -20,7 +20,7 @@ from lad.apps.cli import main  # noqa: E402
 from lad.learn import glad_jax  # noqa: E402
 from lad.learn.assistant import LearnedAssistant  # noqa: E402
 from lad.learn.batches import epoch_batches, frame_capacity, gather, pad_batch  # noqa: E402
-from lad.learn.export import OUTPUT, onnx_session  # noqa: E402
+from lad.learn.export import OUTPUT, onnx_model  # noqa: E402
 from lad.learn.glad_config import GladConfig, param_shapes  # noqa: E402
 from lad.learn.inputs import load_training_data  # noqa: E402
 from lad.learn.run import read_params  # noqa: E402
@@ -172,7 +172,7 @@ def test_a_jax_run_writes_its_weights_exports_onnx_and_predicts_what_jax_does(ru
     assert result.summary["backend"] == "jax" and result.summary["jax_threads"] == "1"
     val = data.split("validation")
     b = val.batch(np.arange(0, 600, 3))
-    got = onnx_session(out / "model.onnx").run([OUTPUT], {"scan": b["scan"], "driver": b["driver"]})[0]
+    got = onnx_model(out / "model.onnx").run([OUTPUT], {"scan": b["scan"], "driver": b["driver"]})[0]
     np.testing.assert_allclose(got, glad_jax.forward(params, SMALL, b["scan"], b["driver"]), atol=1e-5)
     np.testing.assert_allclose(predict(result.model, val, np.arange(0, 600, 3)), got, atol=1e-5)
 

@@ -1,4 +1,4 @@
-"""A SLAM-like course of more than 40,000 segments, drawn once per test session (lad.world.slam_map), with
+"""A SLAM-like course of more than 40,000 segments, drawn once per test run (lad.world.slam_map), with
 goals placed as ``lad world slam-building --goals`` places them."""
 
 from __future__ import annotations

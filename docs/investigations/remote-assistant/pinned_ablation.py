@@ -1,6 +1,6 @@
 """The remote assistant with its belief pinned to the driver's current goal: what its hand costs without the guess.
 
-An ablation, not a tool: the harness reads the session's goal and pins the assistant to it every tick (the
+An ablation, not a tool: the harness reads the lap's goal and pins the assistant to it every tick (the
 assistant itself never reads it). One assistant object serves every seat (the triad calls one object once per
 tick for all the seats that name it; an object per seat would be called once per seat per tick, each call
 advancing the one assistant's latency queue and controller clocks).
@@ -52,7 +52,7 @@ def main() -> None:
 
         def command(self, observation):
             if not args.infer:
-                remote.pin(state["session"].goals)  # the goal the session drives each chair to
+                remote.pin(state["lap"].goals)  # the goal the lap drives each chair to
             return remote.command(observation)
 
         def act(self, observation):
@@ -63,10 +63,10 @@ def main() -> None:
     seats = [Seat(driver=d, assistant=pinned, help_policy=HelpPolicy(kind="always"))
              for d in drivers for _ in range(args.laps)]
     triad = Triad(course, spec, seats, TriadConfig(max_lap_time=args.max_lap_time, record_scans=False))
-    session = state["session"] = triad.start_lap(course.tracks[args.track][:args.legs + 1], seed=args.seed)
-    while not session.done:
-        session.step()
-    metrics = lap_metrics(session.trace())
+    lap = state["lap"] = triad.start_lap(course.tracks[args.track][:args.legs + 1], seed=args.seed)
+    while not lap.done:
+        lap.step()
+    metrics = lap_metrics(lap.trace())
     for b, seat in enumerate(seats):
         print(seat.driver, {name: round(float(np.asarray(values)[b]), 3) for name, values in metrics.items()})
 

@@ -76,7 +76,7 @@ def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ra
                   f"in {summary.seconds:.1f} s on {executor}")
     stages = stage_times(out)
     if stages:
-        console.print("time per stage (this session): " + "; ".join(
+        console.print("time per stage (this attempt): " + "; ".join(
             f"{s.kind} {s.jobs} job(s) {s.seconds:.0f} s of work over {s.span:.0f} s" for s in stages))
     console.print(f"report: {summary.report_html}\n        {summary.report_md}")
     return summary
@@ -84,7 +84,7 @@ def run_with_progress(spec, out: Path, *, executor: str, workers: int | None, ra
 
 @app.command("status")
 def status(directory: Path = typer.Argument(..., help="A campaign run directory.")) -> None:
-    """Finished jobs per experiment and kind, sessions so far, and the report if there is one.
+    """Finished jobs per experiment and kind, attempts so far, and the report if there is one.
 
     Example: lad campaign status out/campaign/assistive
     """
@@ -101,7 +101,7 @@ def status(directory: Path = typer.Argument(..., help="A campaign run directory.
     console.print(table)
     done, total = sum(r[2] for r in s.rows), sum(r[3] for r in s.rows)
     state = "complete" if done == total else f"{total - done} job(s) to run: `lad campaign run` the spec again"
-    console.print(f"{s.sessions} session(s); {s.running_or_killed} job(s) running or killed mid-way; {state}")
+    console.print(f"{s.attempts} attempt(s); {s.running_or_killed} job(s) running or killed mid-way; {state}")
     if s.report is not None:
         console.print(f"report: {s.report}")
 

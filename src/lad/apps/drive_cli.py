@@ -108,18 +108,18 @@ def drive(
 
     with Progress(*columns, console=console, transient=True) as bar, bags or contextlib.nullcontext():
         task = bar.add_task(f"{laps} lap(s) of track {track}: goals reached", total=laps * (len(goals) - 1))
-        session = triad.start_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done),
+        lap = triad.start_lap(goals, seed=seed, progress=lambda done, total: bar.update(task, completed=done),
                                   sink=sink if sinks else None)
         start = time.monotonic()
         try:
-            while not session.done:
-                session.step()
+            while not lap.done:
+                lap.step()
                 if view is not None:  # real time: tick k is shown at start + k * dt
-                    time.sleep(max(0.0, start + session.n_ticks * config.sim.dt - time.monotonic()))
+                    time.sleep(max(0.0, start + lap.n_ticks * config.sim.dt - time.monotonic()))
         finally:
             if view is not None:
                 view.close()
-        trace = session.trace()
+        trace = lap.trace()
         if bags is not None:
             bags.finish(trace)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """The live view: a drive's topics streamed to Foxglove (or Lichtblick) over the Foxglove WebSocket protocol.
 
-:class:`LiveView` is a :class:`~lad.triad.session.TriadSession` sink (``lad drive --live PORT``, ``lad serve
+:class:`LiveView` is a :class:`~lad.triad.lap.TriadLap` sink (``lad drive --live PORT``, ``lad serve
 --foxglove PORT``). Each tick it publishes one wheelchair's topics with the names and types of lad's bags
 (:data:`lad.data.messages.TOPICS`), CDR-encoded with ``ros2msg`` schemas — the bag's own bytes, so Foxglove's
 ROS panels (3D, Map, Plot, Raw Messages) read them as they read a bag: ``/scan``, ``/map`` and ``/tf_static``
@@ -56,7 +56,7 @@ class LiveView:
 
     Example:
         >>> view = LiveView(course, spec, port=8765)  # doctest: +SKIP
-        >>> session = triad.start_lap(track, seed=0, sink=view)  # doctest: +SKIP
+        >>> lap = triad.start_lap(track, seed=0, sink=view)  # doctest: +SKIP
     """
 
     def __init__(self, course, spec, *, port: int = 8765, host: str = "127.0.0.1", wheelchair: int = 0,
@@ -123,7 +123,7 @@ class LiveView:
                                                      data=np.ascontiguousarray(grid.occupancy).ravel()))
 
     def __call__(self, tick) -> None:
-        """Publish one :class:`~lad.triad.session.Tick` (the session's sink)."""
+        """Publish one :class:`~lad.triad.lap.Tick` (the lap's sink)."""
         v, b, m = tick.values, self.b, self.msg
         stamp = self._stamp(tick.time)
         self._latched(stamp)

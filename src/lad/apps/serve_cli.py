@@ -83,7 +83,7 @@ def serve(
         from lad.apps.live import LiveView
 
         teleop.live = LiveView(teleop.triad.course, teleop.triad.spec, port=foxglove, host=host,
-                               dt=teleop.session.dt)
+                               dt=teleop.lap.dt)
     token = new_token()
     hosts = AllowedHosts.for_listening(host, allow_host)
     app = create_app(teleop, token=token, study_out=study_out, hosts=hosts)

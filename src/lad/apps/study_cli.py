@@ -21,7 +21,7 @@ _GOALS = typer.Option("1,2,4,5,6,7,8,9,10", "--goals", help="Comma-separated can
 _DRIVES = typer.Option(2, "--drives", min=1, help="Generated drives per goal.")
 _DRIVER = typer.Option("driver-4", "--driver", help="The driver (lad disability list, or a disability "
                                                       "file NAME.yaml); the default has a tremor.")
-_SEED = typer.Option(0, "--seed", help="Seed of the drives and of the sessions' orders and goals.")
+_SEED = typer.Option(0, "--seed", help="Seed of the drives and of the participants' orders and goals.")
 _CACHE = typer.Option(Path("out/study/stimuli"), "--cache", help="Directory where generated drives are cached.")
 _RECORDED = typer.Option(None, "--drive", help="A recorded drive (trace .npz or bag) to use instead of generating; "
                                                "repeat for several.")

@@ -1,12 +1,12 @@
-"""Streaming a drive into a bag while it happens: a :class:`~lad.triad.session.TriadSession` sink that writes
+"""Streaming a drive into a bag while it happens: a :class:`~lad.triad.lap.TriadLap` sink that writes
 one wheelchair's ticks and plans through :class:`~lad.data.bag_writer.BagRecorder`, so a drive with people in
 the seats (``lad serve --record``) becomes the same bag a simulated lap would (``record_lap``).
 
 Example:
     >>> with BagRecorder("out/bags/web-1", spec=spec, course=course) as recorder:  # doctest: +SKIP
-    ...     session = triad.start_lap(track, seed=0, sink=BagSink(recorder))
-    ...     while not session.done:
-    ...         session.step()
+    ...     lap = triad.start_lap(track, seed=0, sink=BagSink(recorder))
+    ...     while not lap.done:
+    ...         lap.step()
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 from lad.core.errors import BagError
 from lad.data.bag_writer import BagRecorder, lap_bag_paths, lap_metadata
 from lad.sim.spec import WheelchairSpec
-from lad.triad.session import Tick
+from lad.triad.lap import Tick
 from lad.triad.trace import Trace
 from lad.world.course import Course
 
@@ -27,7 +27,7 @@ class BagSink:
 
     Args:
         recorder: an open recorder.
-        wheelchair: which wheelchair of the session's batch.
+        wheelchair: which wheelchair of the lap's batch.
     """
 
     def __init__(self, recorder: BagRecorder, wheelchair: int = 0):
@@ -57,10 +57,10 @@ class StreamedLaps:
 
     Example:
         >>> with StreamedLaps("out/bags/run", 3, spec=spec, course=course) as bags:  # doctest: +SKIP
-        ...     session = triad.start_lap(track, seed=0, sink=bags.sink)
-        ...     while not session.done:
-        ...         session.step()
-        ...     bags.finish(session.trace())
+        ...     lap = triad.start_lap(track, seed=0, sink=bags.sink)
+        ...     while not lap.done:
+        ...         lap.step()
+        ...     bags.finish(lap.trace())
 
     Raises:
         BagError: a bag path exists already.

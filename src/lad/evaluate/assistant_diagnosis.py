@@ -98,8 +98,8 @@ class Diagnosis:
         return "\n".join(lines) + "\n"
 
 
-def record_beliefs(session, assistant) -> Callable[[], None]:
-    """A callback that appends the assistant's guess, confidence and share after each ``session.step()``."""
+def record_beliefs(lap, assistant) -> Callable[[], None]:
+    """A callback that appends the assistant's guess, confidence and share after each ``lap.step()``."""
     rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     def snapshot() -> None:
@@ -195,12 +195,12 @@ def diagnose_laps(course, spec, driver: str, track: Sequence[int], *, laps: int,
     seat = Seat(driver=driver, assistant="remote", help_policy=HelpPolicy(kind="always"))
     triad = Triad(course, spec, [seat] * laps, TriadConfig(max_lap_time=max_lap_time), make_remote=make_remote)
     assistant = triad.assistants[0]
-    session = triad.start_lap(track, seed=seed, progress=progress)
-    snapshot = record_beliefs(session, assistant)
-    while not session.done:
-        session.step()
+    lap = triad.start_lap(track, seed=seed, progress=progress)
+    snapshot = record_beliefs(lap, assistant)
+    while not lap.done:
+        lap.step()
         snapshot()
-    trace = session.trace()
+    trace = lap.trace()
     rows = snapshot.rows  # type: ignore[attr-defined]
     beliefs = BeliefTrace(*(np.stack([r[k] for r in rows]) for k in range(3)))
     goals = {g: pose.as_array() for g, pose in course.goals.items()}

@@ -20,7 +20,7 @@ import numpy as np
 from lad.agents.observation import AssistantObservation
 from lad.core.errors import NotFoundError
 from lad.data.preprocess import PreprocessConfig, RuntimePreprocessor
-from lad.learn.export import OUTPUT, onnx_session
+from lad.learn.export import OUTPUT, onnx_model
 from lad.learn.run import ONNX, read_config, read_summary
 
 PREFIX = "model:"
@@ -41,7 +41,7 @@ class LearnedAssistant:
                  name: str = "model", threads: int = 1):
         self.name = name
         self.preprocess = preprocess
-        self.session = onnx_session(onnx_path, threads=threads)
+        self.runtime = onnx_model(onnx_path, threads=threads)
         self.runtime = RuntimePreprocessor(preprocess, range_max=range_max)
 
     @classmethod
@@ -63,7 +63,7 @@ class LearnedAssistant:
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular stick ``(B,)`` in [-1, 1] from the last T ticks of scans and driver sticks."""
         window = self.runtime.step(observation.robot.scans, observation.driver, None)
-        angular = self.session.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0]
+        angular = self.runtime.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0]
         return np.clip(angular.astype(np.float64), -1.0, 1.0)
 
 

@@ -151,8 +151,8 @@ def export_onnx(model, run: str | Path, *, window: int) -> Path:
     return export_onnx_arrays(arrays, model.config, run, channels=model.channels, window=window)
 
 
-def onnx_session(path: str | Path, *, threads: int = 1):
-    """An onnxruntime session on one thread (what the 10 Hz loop and the benchmark use)."""
+def onnx_model(path: str | Path, *, threads: int = 1):
+    """An onnxruntime InferenceSession on one thread (what the 10 Hz loop and the benchmark use)."""
     import onnxruntime as ort
 
     options = ort.SessionOptions()
@@ -171,5 +171,5 @@ def onnx_parity(model, path: str | Path, scan: np.ndarray, driver: np.ndarray) -
     model.eval()
     with torch.no_grad():
         expected = model(torch.from_numpy(scan), torch.from_numpy(driver)).numpy()
-    got = onnx_session(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
+    got = onnx_model(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
     return float(np.max(np.abs(expected - got)))

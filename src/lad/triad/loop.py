@@ -7,8 +7,8 @@ is a :class:`~lad.triad.state.LapState` stepped by :func:`lad.triad.stages.step`
 assist, arbitrate, filter, look, advance, instruct).
 
 :meth:`Triad.run_lap` drives a whole lap; :meth:`Triad.start_lap` returns the
-:class:`~lad.triad.session.TriadSession` that ``run_lap`` steps, for callers that drive tick by tick — with
-people in the seats (:class:`~lad.triad.session.SeatInput`), seats that change while driving, endless drives
+:class:`~lad.triad.lap.TriadLap` that ``run_lap`` steps, for callers that drive tick by tick — with
+people in the seats (:class:`~lad.triad.lap.SeatInput`), seats that change while driving, endless drives
 and a per-tick sink (``lad serve``).
 """
 
@@ -24,14 +24,14 @@ from lad.control.safety import SafetyFilter
 from lad.core.errors import InputError
 from lad.core.rng import SeedLike
 from lad.sim.spec import WheelchairSpec
+from lad.triad.lap import SeatInput, Tick, TriadLap
 from lad.triad.seats import OPTIMAL, Seat, assistant_groups, make_assistant
-from lad.triad.session import SeatInput, Tick, TriadSession
 from lad.triad.setup import TriadConfig, TriadSetup
 from lad.triad.trace import Trace
 from lad.world.course import Course
 from lad.world.reachability import ConfigurationSpace
 
-__all__ = ["OPTIMAL", "Seat", "SeatInput", "Tick", "Triad", "TriadConfig", "TriadSession"]
+__all__ = ["OPTIMAL", "Seat", "SeatInput", "Tick", "Triad", "TriadConfig", "TriadLap"]
 
 
 class Triad:
@@ -97,8 +97,8 @@ class Triad:
 
     def start_lap(self, track: Sequence[int], *, seed: SeedLike, endless: bool = False,
                   progress: Callable[[int, int], None] | None = None, sink: Callable[[Tick], None] | None = None,
-                  keep_trace: bool = True) -> TriadSession:
-        """A lap of ``track`` to drive one tick at a time (:meth:`TriadSession.step`), people in seats or not.
+                  keep_trace: bool = True) -> TriadLap:
+        """A lap of ``track`` to drive one tick at a time (:meth:`TriadLap.step`), people in seats or not.
 
         Args:
             track: goal ids; the lap starts at the first goal's pose and ends on reaching the last.
@@ -106,9 +106,9 @@ class Triad:
             endless: after the track's last goal, drive on to random goals of the course, without time limit.
             progress: called as ``progress(goals_reached, goals_total)`` when a wheelchair reaches a goal.
             sink: called with every :class:`~lad.triad.stages.Tick` (e.g. to stream a bag).
-            keep_trace: keep every tick for :meth:`TriadSession.trace` (an endless drive may not want to).
+            keep_trace: keep every tick for :meth:`TriadLap.trace` (an endless drive may not want to).
         """
-        return TriadSession(self, track, seed=seed, endless=endless, progress=progress, sink=sink,
+        return TriadLap(self, track, seed=seed, endless=endless, progress=progress, sink=sink,
                             keep_trace=keep_trace)
 
     def run_lap(self, track: Sequence[int], *, seed: SeedLike, progress: Callable[[int, int], None] | None = None
@@ -120,8 +120,8 @@ class Triad:
             seed: the run's seed (the same seed gives the same trace, bit for bit).
             progress: called as ``progress(goals_reached, goals_total)`` when a wheelchair reaches a goal.
         """
-        session = self.start_lap(track, seed=seed, progress=progress)
-        done = session.done
+        lap = self.start_lap(track, seed=seed, progress=progress)
+        done = lap.done
         while not done:
-            done = session.step().done
-        return session.trace()
+            done = lap.step().done
+        return lap.trace()

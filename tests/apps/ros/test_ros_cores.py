@@ -85,7 +85,7 @@ class Raising:
         pass
 
     def act(self, observation):
-        raise RuntimeError("onnxruntime: the session is gone")
+        raise RuntimeError("onnxruntime: the model is gone")
 
 
 class Nan(Raising):

@@ -32,15 +32,16 @@ TOKEN = "hostile-test-token"
 BASE = "http://127.0.0.1:8000"
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
-# Every route of the app, with a concrete path (`{sid}` is filled in with a real session).
+# Every route of the app, with a concrete path (`{sid}` is filled in with a real participant).
 HTTP_ROUTES = [("GET", "/"), ("GET", "/driver"), ("GET", "/assistant"), ("GET", "/view"), ("GET", "/api/status"),
                ("GET", "/static/common.js"), ("GET", "/study"), ("GET", "/study/static/study.js"),
-               ("GET", "/study/api/map"), ("POST", "/study/api/sessions"), ("GET", "/study/api/sessions/{sid}"),
-               ("GET", "/study/api/sessions/{sid}/trials/0"), ("POST", "/study/api/sessions/{sid}/trials/0/answer"),
+               ("GET", "/study/api/map"), ("POST", "/study/api/participants"),
+               ("GET", "/study/api/participants/{sid}"), ("GET", "/study/api/participants/{sid}/trials/0"),
+               ("POST", "/study/api/participants/{sid}/trials/0/answer"),
                ("GET", "/study/api/summary")]
 PUBLIC = {"/", "/driver", "/assistant", "/view", "/api/status", "/static/common.js", "/study",
           "/study/static/study.js"}
-SOCKETS = ["/ws/view", "/ws/driver", "/ws/assistant", "/study/api/sessions/{sid}/trials/0/play"]
+SOCKETS = ["/ws/view", "/ws/driver", "/ws/assistant", "/study/api/participants/{sid}/trials/0/play"]
 
 json_values = st.recursive(st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
                            lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner,
@@ -82,7 +83,7 @@ def client(app):
 
 @pytest.fixture(scope="module")
 def sid(client):
-    return client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()["id"]
+    return client.post("/study/api/participants", headers={"X-Lad-Token": TOKEN}).json()["id"]
 
 
 def routes_of(routes):
@@ -182,8 +183,8 @@ def test_the_teleoperation_sockets_survive_hostile_frames(client, path, frame, w
 @SETTINGS
 @given(frame=frames, with_token=st.booleans())
 def test_the_study_play_socket_closes_with_a_code_on_hostile_frames(client, frame, with_token):
-    sid = client.post("/study/api/sessions", headers={"X-Lad-Token": TOKEN}).json()["id"]  # trials unplayed
-    url = f"/study/api/sessions/{sid}/trials/0/play?speed=8" + (f"&token={TOKEN}" if with_token else "")
+    sid = client.post("/study/api/participants", headers={"X-Lad-Token": TOKEN}).json()["id"]  # trials unplayed
+    url = f"/study/api/participants/{sid}/trials/0/play?speed=8" + (f"&token={TOKEN}" if with_token else "")
     with ws_connect(client, url) as ws:
         first = ws.receive()
         if not with_token:
@@ -211,8 +212,9 @@ def test_the_study_play_socket_closes_with_a_code_on_hostile_frames(client, fram
                 assert isinstance(reply, dict)  # anything else is ignored and the drive plays on
 
 
-@pytest.mark.parametrize("url", ["/study/api/sessions/nobody/trials/0/play", "/study/api/sessions/{sid}/trials/x/play",
-                                 "/study/api/sessions/{sid}/trials/99999999999/play"])
+@pytest.mark.parametrize("url", ["/study/api/participants/nobody/trials/0/play",
+                                 "/study/api/participants/{sid}/trials/x/play",
+                                 "/study/api/participants/{sid}/trials/99999999999/play"])
 def test_the_play_socket_says_not_found_with_4404(client, sid, url):
     with ws_connect(client, url.replace("{sid}", sid) + f"?token={TOKEN}") as ws:
         message = ws.receive()
@@ -220,12 +222,12 @@ def test_the_play_socket_says_not_found_with_4404(client, sid, url):
 
 
 def test_an_answer_of_infinity_is_a_422_not_a_500(client, sid):
-    with ws_connect(client, f"/study/api/sessions/{sid}/trials/1/play?speed=8&token={TOKEN}") as ws:
+    with ws_connect(client, f"/study/api/participants/{sid}/trials/1/play?speed=8&token={TOKEN}") as ws:
         ws.receive_json()
         ws.send_json({"type": "takeover"})
         while ws.receive_json()["type"] != "takeover":
             pass
-    url = f"/study/api/sessions/{sid}/trials/1/answer"
+    url = f"/study/api/participants/{sid}/trials/1/answer"
     for body in (b'{"goal": 1e400}', b'{"goal": Infinity}', b'{"goal": NaN}', b'{"goal": -1e400}'):
         reply = client.post(url, content=body, headers={"x-lad-token": TOKEN})
         assert reply.status_code == 422 and "finite" in reply.text or "not a number" in reply.text, reply.text

@@ -156,7 +156,7 @@ def test_roles_are_checked_and_changed_while_driving(teleop):
         v = teleop.tick(500.0 + 0.1 * k).values
         moving.append(np.any(v["command"][0] != 0))
     assert v["steering"][0] == Steering.ASSISTANT and any(moving)  # simulated: no failsafe holds it
-    assert teleop.session.seats[0].driver == "driver-3"
+    assert teleop.lap.seats[0].driver == "driver-3"
     teleop.set_roles(Roles(driver="person", assistant="person"))
 
 

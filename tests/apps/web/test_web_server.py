@@ -67,7 +67,7 @@ def test_the_study_pages_are_served_beside_the_teleoperation_and_need_the_token(
         assert page.status == 200 and "text/html" in page.headers["content-type"]
     with urllib.request.urlopen(f"{server.base}/static/view3d.js", timeout=5) as script:
         assert b"createFirstPersonView" in script.read()
-    request = urllib.request.Request(f"{server.base}/study/api/sessions", data=b"{}", method="POST",
+    request = urllib.request.Request(f"{server.base}/study/api/participants", data=b"{}", method="POST",
                                      headers={"content-type": "application/json"})
     with pytest.raises(urllib.error.HTTPError) as refused:
         urllib.request.urlopen(request, timeout=5)

@@ -3,7 +3,7 @@
 Each tick (a complete set of the chair's scans, merged as ``lad ros assist`` merges them) the optimal driver
 plans and controls towards the track's next goal from the chair's pose (odometry; the simulator's ``map ->
 odom`` is the identity), the seat's disability distorts that intended stick into the executed one, and the
-help policy decides the button — the driver's half of :class:`lad.triad.session.TriadSession`'s tick. What
+help policy decides the button — the driver's half of :class:`lad.triad.lap.TriadLap`'s tick. What
 it publishes: the executed stick and the button as the driver's ``Joy``, the intended stick as ``Joy``
 (``/joy_intended``: the privileged signal bags carry), and the goal when it changes.
 
@@ -28,7 +28,7 @@ from lad.control.dwa import DriveLimits
 from lad.core.errors import InputError
 from lad.core.rng import spawn_rngs
 from lad.sim.spec import WheelchairSpec
-from lad.triad.session import OPTIMAL
+from lad.triad.lap import OPTIMAL
 from lad.world.course import Course
 
 

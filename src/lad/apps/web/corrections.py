@@ -34,7 +34,7 @@ log = logging.getLogger("lad.serve")
 
 @dataclass
 class _Span:
-    start: float  # [s] the tick the person took over (session time)
+    start: float  # [s] the tick the person took over (lap time)
     engaged: float  # [s] the last tick they were engaged so far
 
 
@@ -110,7 +110,7 @@ class CorrectionRecorder:
         return self.leading
 
     def ticked(self, time: float, moving: bool) -> None:
-        """The tick at session time ``time`` [s] was stepped with :meth:`lead`'s answer; ``moving``: the chair
+        """The tick at lap time ``time`` [s] was stepped with :meth:`lead`'s answer; ``moving``: the chair
         moved or was commanded to (driving time)."""
         dt = self.rule.dt
         if self.bag is not None and self._bag_start is None:

@@ -116,7 +116,7 @@ def scan_base64(scan: np.ndarray) -> str:
 
 
 class Teleop:
-    """One wheelchair's run for the web: a :class:`~lad.triad.loop.Triad` session stepped tick by tick.
+    """One wheelchair's run for the web: a :class:`~lad.triad.loop.Triad` lap stepped tick by tick.
 
     Args:
         triad: a triad of one seat (its course, wheelchair and settings).
@@ -211,9 +211,9 @@ class Teleop:
         """Start again from the track's first goal (a new bag when recording)."""
         self._close_bag()
         self.run += 1
-        self.session = self.triad.start_lap(self.track, seed=self.seed + self.run - 1, endless=True,
+        self.lap = self.triad.start_lap(self.track, seed=self.seed + self.run - 1, endless=True,
                                             keep_trace=False, sink=self._sink)
-        self.session.set_seat(0, self.roles.seat(self.models))
+        self.lap.set_seat(0, self.roles.seat(self.models))
         spec = self.triad.spec
         free_range = min((s.range_max for s in spec.scanners), default=4.0)
         self.scan_map = ScanMap.for_course(self.triad.course, free_range=free_range)
@@ -226,7 +226,7 @@ class Teleop:
         if roles == self.roles:
             return
         self.roles = roles
-        self.session.set_seat(0, roles.seat(self.models))
+        self.lap.set_seat(0, roles.seat(self.models))
         if self._recorder is not None:
             self._close_bag()
             self._open_bag()
@@ -244,7 +244,7 @@ class Teleop:
         roles = self.roles
         driver = roles.disability if roles.driver == PERSON else roles.driver
         metadata = {"lad.track": " ".join(map(str, self.track)), "lad.driver": driver,
-                    "lad.assistant": roles.assistant, "lad.dt": repr(self.session.dt), "lad.source": "lad serve",
+                    "lad.assistant": roles.assistant, "lad.dt": repr(self.lap.dt), "lad.source": "lad serve",
                     "lad.seed": str(self.seed + self.run - 1), "lad.help_policy": roles.help_policy,
                     **{f"lad.role.{k}": v for k, v in roles.as_dict().items()}}
         if self.corrections is not None:
@@ -252,7 +252,7 @@ class Teleop:
         from lad.data.bag_sink import BagSink
 
         recorder = BagRecorder(path, spec=self.triad.spec, course=self.triad.course, metadata=metadata,
-                               dt=self.session.dt)
+                               dt=self.lap.dt)
         self.bags.append(path)
         self._bag_moved = False
         try:
@@ -411,7 +411,7 @@ class Teleop:
     def tick(self, now: float) -> Tick:
         """One tick of the drive at wall-clock ``now`` [s]."""
         seat = self.seat_input(now)
-        tick = self.session.step({0: seat} if seat is not None else None)
+        tick = self.lap.step({0: seat} if seat is not None else None)
         v = tick.values
         if self.corrections is not None:
             self.corrections.ticked(tick.time, bool(np.any(v["command"][0] != 0) or np.any(v["velocity"][0] != 0)))
@@ -451,7 +451,7 @@ class Teleop:
         course, spec, grid = self.triad.course, self.triad.spec, self.triad.course.grid
         h, w = grid.occupancy.shape
         message = {"type": "hello", "role": role, "course": course.name, "wheelchair": spec.name,
-                   "dt": self.session.dt, "extent": [grid.origin.x, grid.origin.y, w * grid.resolution,
+                   "dt": self.lap.dt, "extent": [grid.origin.x, grid.origin.y, w * grid.resolution,
                                                      h * grid.resolution],
                    "footprint": [_floats(p) for p in spec.footprint], "roles": self.roles.as_dict(),
                    "choices": self.choices(), "map_mode": self.map_mode, "recording": self.recording,

@@ -125,10 +125,10 @@ class Hub:
                 client.offer(text)
 
     async def run(self) -> None:
-        """Tick at the session's rate until cancelled."""
+        """Tick at the lap's rate until cancelled."""
         loop = asyncio.get_running_loop()
         teleop = self.teleop
-        clock = TickClock(teleop.session.dt, start=loop.time())
+        clock = TickClock(teleop.lap.dt, start=loop.time())
         while True:
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self.wake.wait(), clock.delay(loop.time()))

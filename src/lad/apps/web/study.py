@@ -1,6 +1,6 @@
 """The intention-inference study in the browser: routes added to a FastAPI app by :func:`mount_study`.
 
-A participant opens ``/study?token=...``; the page asks for a session (the thesis' protocol: four interface
+A participant opens ``/study?token=...``; the page enrols them (the thesis' protocol: four interface
 combinations in a counterbalanced order, five trials each, three recurring goals scored), plays every trial's
 drive back under its combination (the map built from the scans and the wheelchair on it; the driver's stick as
 a ghost on the assistant's stick when haptic pairing is on; the seated human's head turned by the driver's gaze
@@ -12,15 +12,15 @@ Routes (all under ``/study``):
 
 - ``GET /study`` the page; ``GET /study/static/...`` its files (``study.js``, ``study.css``, ``view3d.js``);
 - ``GET /study/api/map`` the map built from the scans: occupied cells of a grid;
-- ``POST /study/api/sessions`` (token) a new participant's session: id and trial count;
-- ``GET /study/api/sessions/{id}`` where a session stands (the next unanswered trial, pending take-overs), so a
+- ``POST /study/api/participants`` (token) enrols a new participant: id and trial count;
+- ``GET /study/api/participants/{id}`` where a participant stands (the next unanswered trial, pending take-overs), so a
   reloaded page resumes instead of starting a new participant;
-- ``GET /study/api/sessions/{id}/trials/{k}`` trial ``k``: its combination, cues and the numbered goals;
-- ``WS /study/api/sessions/{id}/trials/{k}/play?token=...&speed=2`` (token) plays the drive: one frame per tick,
+- ``GET /study/api/participants/{id}/trials/{k}`` trial ``k``: its combination, cues and the numbered goals;
+- ``WS /study/api/participants/{id}/trials/{k}/play?token=...&speed=2`` (token) plays the drive: one frame per tick,
   paced to ``speed`` times real time, with only the cues the combination shows; the page sends
   ``{"type": "takeover"}`` and the server answers with the take-over time it recorded (the time of the last frame
   it sent), so no frame after the take-over — where the goal becomes obvious — ever reaches the page;
-- ``POST /study/api/sessions/{id}/trials/{k}/answer`` (token) ``{"goal": id}`` once the trial was taken over;
+- ``POST /study/api/participants/{id}/trials/{k}/answer`` (token) ``{"goal": id}`` once the trial was taken over;
 - ``GET /study/api/summary`` the summary table so far.
 
 Every ``/study/api`` route needs the token, in the ``X-Lad-Token`` header or the ``token`` query parameter
@@ -60,7 +60,7 @@ from lad.apps.web.security import (
     require_token,
     token_matches,
 )
-from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, Trial, session_trials
+from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, Trial, participant_trials
 from lad.evaluate.study.scores import (
     TrialResult,
     participants_markdown,
@@ -161,7 +161,7 @@ class Answer:
 
 
 @dataclass
-class Session:
+class Participant:
     """One participant's trials and answers."""
 
     id: str
@@ -172,14 +172,14 @@ class Session:
 
 
 class StudyServer:
-    """The study's state: drives, candidate goals, sessions, and the results written to ``out_dir``.
+    """The study's state: drives, candidate goals, participants, and the results written to ``out_dir``.
 
     Args:
         course: the course the drives were driven on.
         drives: the stimuli.
         goals: the candidate goals shown numbered (default: the drives' goals).
         out_dir: where the CSVs and the summary go.
-        seed: the study's seed (orders and goals of the sessions).
+        seed: the study's seed (orders and goals of the participants).
         protocol: trials per combination and analysed goals.
     """
 
@@ -192,7 +192,7 @@ class StudyServer:
         self.seed = seed
         self.protocol = protocol or ProtocolConfig()
         self.by_goal = drives_by_goal(drives)
-        self.sessions: dict[str, Session] = {}
+        self.participants: dict[str, Participant] = {}
         self.map = scan_map(drives, course)
         self._lock = threading.Lock()
         self._next = len(list(self.out_dir.glob("participant-*.csv"))) if self.out_dir.exists() else 0
@@ -214,56 +214,56 @@ class StudyServer:
         drives = generate_drives(spec, cache or Path(out_dir) / "stimuli")
         return cls(get_course(spec.course), drives, goals=spec.goals, out_dir=out_dir, seed=seed)
 
-    def new_session(self) -> Session:
+    def new_participant(self) -> Participant:
         """A new participant: the next row of the counterbalancing square."""
         with self._lock:
             number = self._next
             self._next += 1
             sid = f"p{number + 1:02d}-{secrets.token_hex(3)}"
-            trials = session_trials(number, self.by_goal, seed=self.seed, config=self.protocol)
-            session = self.sessions[sid] = Session(sid, number, trials)
-        return session
+            trials = participant_trials(number, self.by_goal, seed=self.seed, config=self.protocol)
+            participant = self.participants[sid] = Participant(sid, number, trials)
+        return participant
 
-    def session(self, sid: str) -> Session:
-        """The session ``sid`` (404 when unknown)."""
-        if sid not in self.sessions:
-            raise HTTPException(404, f"no session {sid!r}: start one with POST /study/api/sessions")
-        return self.sessions[sid]
+    def participant(self, sid: str) -> Participant:
+        """The participant ``sid`` (404 when unknown)."""
+        if sid not in self.participants:
+            raise HTTPException(404, f"no participant {sid!r}: start one with POST /study/api/participants")
+        return self.participants[sid]
 
-    def trial(self, sid: str, k: int) -> tuple[Session, Trial]:
-        """Trial ``k`` of a session (404 when out of range)."""
-        session = self.session(sid)
-        if not 0 <= k < len(session.trials):
-            raise HTTPException(404, f"trial {k} out of range 0..{len(session.trials) - 1}")
-        return session, session.trials[k]
+    def trial(self, sid: str, k: int) -> tuple[Participant, Trial]:
+        """Trial ``k`` of a participant (404 when out of range)."""
+        participant = self.participant(sid)
+        if not 0 <= k < len(participant.trials):
+            raise HTTPException(404, f"trial {k} out of range 0..{len(participant.trials) - 1}")
+        return participant, participant.trials[k]
 
     def take_over(self, sid: str, k: int, time: float) -> float:
         """Record the take-over of trial ``k`` at ``time`` [s of the drive] (once; the first one stands)."""
-        session, _ = self.trial(sid, k)
+        participant, _ = self.trial(sid, k)
         with self._lock:
-            return session.takeovers.setdefault(k, float(time))
+            return participant.takeovers.setdefault(k, float(time))
 
     def answer(self, sid: str, k: int, answer: Answer) -> TrialResult:
         """Score and record an answer (409 before the take-over or when answered already, 422 for a bad goal)."""
-        session, trial = self.trial(sid, k)
+        participant, trial = self.trial(sid, k)
         if answer.goal not in self.goals:
             raise HTTPException(422, f"goal {answer.goal}: expected one of {list(self.goals)}")
         drive = self.drives[trial.drive]
         with self._lock:
-            if k in session.results:
+            if k in participant.results:
                 raise HTTPException(409, f"trial {k} of {sid} is answered already")
-            if k not in session.takeovers:
+            if k not in participant.takeovers:
                 raise HTTPException(409, f"trial {k} of {sid} has not been played to its take-over yet")
             result = TrialResult(participant=sid, trial=k, combination=trial.combination, drive=trial.drive,
                                  goal=trial.goal, picked=int(answer.goal),
-                                 takeover_time=round(min(session.takeovers[k], drive.duration), 3),
+                                 takeover_time=round(min(participant.takeovers[k], drive.duration), 3),
                                  duration=drive.duration, analysed=trial.analysed)
-            session.results[k] = result
+            participant.results[k] = result
             path = self.out_dir / f"participant-{sid}.csv"
             try:
-                write_results_csv([session.results[i] for i in sorted(session.results)], path)
+                write_results_csv([participant.results[i] for i in sorted(participant.results)], path)
             except OSError as error:
-                del session.results[k]  # not counted: the participant answers again once there is room
+                del participant.results[k]  # not counted: the participant answers again once there is room
                 raise HTTPException(507, f"could not write {path}: {error.strerror or error}; the answer was "
                                          "not recorded: free some space and answer again") from None
             try:
@@ -306,7 +306,7 @@ async def play_trial(ws: WebSocket, server: StudyServer, sid: str, k: int, speed
     """Stream trial ``k``'s frames at ``speed`` times real time until the participant sends ``{"type":
     "takeover"}`` or the drive ends; the take-over time is the time of the last frame sent. Messages sent:
     ``frame`` (see :func:`frame_payloads`), then ``{"type": "takeover", "time": s, "ended": bool}``."""
-    session, trial = server.trial(sid, k)
+    participant, trial = server.trial(sid, k)
     drive = server.drives[trial.drive]
     frames = frame_payloads(trial, drive)
     loop = asyncio.get_running_loop()
@@ -363,7 +363,7 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
 
     Args:
         app: the FastAPI app.
-        token: the secret a participant's page must send to start a session and to answer.
+        token: the secret a participant's page must send to enrol a participant and to answer.
         out_dir: where the participants' CSVs and the summary are written.
         server: the study (its drives); default: the default stimuli, generated on the first request.
 
@@ -395,29 +395,29 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         s = study()
         return {**s.map, "extent": list(s.course.grid.size_m)}
 
-    @router.post("/api/sessions")
-    def post_session() -> dict:
-        session = study().new_session()
-        return {"id": session.id, "trials": len(session.trials),
-                "combinations": list(dict.fromkeys(t.combination for t in session.trials))}
+    @router.post("/api/participants")
+    def post_participant() -> dict:
+        participant = study().new_participant()
+        return {"id": participant.id, "trials": len(participant.trials),
+                "combinations": list(dict.fromkeys(t.combination for t in participant.trials))}
 
-    @router.get("/api/sessions/{sid}")
-    def get_session(sid: str) -> dict:
-        session = study().session(sid)
-        pending = [k for k in range(len(session.trials)) if k not in session.results]
-        return {"id": session.id, "trials": len(session.trials), "next": pending[0] if pending else None,
-                "takeovers": {str(k): t for k, t in session.takeovers.items() if k not in session.results}}
+    @router.get("/api/participants/{sid}")
+    def get_participant(sid: str) -> dict:
+        participant = study().participant(sid)
+        pending = [k for k in range(len(participant.trials)) if k not in participant.results]
+        return {"id": participant.id, "trials": len(participant.trials), "next": pending[0] if pending else None,
+                "takeovers": {str(k): t for k, t in participant.takeovers.items() if k not in participant.results}}
 
-    @router.get("/api/sessions/{sid}/trials/{k}")
+    @router.get("/api/participants/{sid}/trials/{k}")
     def get_trial(sid: str, k: int) -> dict:
         s = study()
-        session, trial = s.trial(sid, k)
-        return {**trial_payload(trial, s.drives[trial.drive], s.course, s.goals), "of": len(session.trials),
-                "answered": k in session.results}
+        participant, trial = s.trial(sid, k)
+        return {**trial_payload(trial, s.drives[trial.drive], s.course, s.goals), "of": len(participant.trials),
+                "answered": k in participant.results}
 
     # A WebSocket route outside the token-checking router: it is accepted first and then closed with a code
     # the page can read (a browser sees nothing of a handshake refused with HTTP 403).
-    @page_router.websocket("/api/sessions/{sid}/trials/{k}/play")
+    @page_router.websocket("/api/participants/{sid}/trials/{k}/play")
     async def play(ws: WebSocket, sid: str, k: str) -> None:
         await ws.accept()
         if not token_matches(presented_token(ws), token):
@@ -426,13 +426,13 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
         s = study()
         try:
             k = int(k) if k.isascii() and k.isdigit() and len(k) < 10 else -1
-            session, _ = s.trial(sid, k)
+            participant, _ = s.trial(sid, k)
             speed = float(ws.query_params.get("speed", "1"))
         except (HTTPException, ValueError):
-            await ws.close(code=WS_NOT_FOUND, reason=close_reason(f"no trial {k} in session {sid!r}, or a bad "
+            await ws.close(code=WS_NOT_FOUND, reason=close_reason(f"no trial {k} in participant {sid!r}, or a bad "
                                                                    "speed"))
             return
-        if k in session.takeovers:
+        if k in participant.takeovers:
             await ws.close(code=WS_CONFLICT, reason=f"trial {k} was played to its take-over already")
             return
         try:
@@ -444,13 +444,13 @@ def mount_study(app: FastAPI, *, token: str, out_dir: Path, server: StudyServer 
             return
         await ws.close()
 
-    @router.post("/api/sessions/{sid}/trials/{k}/answer")
+    @router.post("/api/participants/{sid}/trials/{k}/answer")
     async def post_answer(sid: str, k: int, request: Request) -> dict:
         answer = Answer.parse(await read_body(request))
         s = study()
         await asyncio.to_thread(s.answer, sid, k, answer)
-        session = s.session(sid)
-        return {"recorded": True, "next": k + 1 if k + 1 < len(session.trials) else None}
+        participant = s.participant(sid)
+        return {"recorded": True, "next": k + 1 if k + 1 < len(participant.trials) else None}
 
     @router.get("/api/summary")
     def get_summary() -> dict:

@@ -54,7 +54,7 @@ def williams_square(n: int) -> list[list[int]]:
 class Trial(NamedTuple):
     """One trial of one participant."""
 
-    index: int  # position in the participant's session, from 0
+    index: int  # position in the participant's trials, from 0
     combination: str  # a key of COMBINATIONS
     goal: int  # the true goal
     drive: str  # the drive's name
@@ -63,7 +63,7 @@ class Trial(NamedTuple):
 
 @dataclass(frozen=True, kw_only=True)
 class ProtocolConfig:
-    """The shape of a session.
+    """The shape of a participant.
 
     Attributes:
         trials_per_combination: trials under each combination (five in the thesis).
@@ -79,12 +79,12 @@ class ProtocolConfig:
                              f"between 1 and trials_per_combination ({self.trials_per_combination})")
 
 
-def session_trials(participant: int, drives_by_goal: dict[int, list[str]], *, seed: int,
+def participant_trials(participant: int, drives_by_goal: dict[int, list[str]], *, seed: int,
                    config: ProtocolConfig | None = None, combinations: tuple[str, ...] = tuple(COMBINATIONS)
                    ) -> list[Trial]:
     """The trials of participant ``participant`` (0, 1, ...): combinations in the order of row
     ``participant mod rows`` of a Williams square over a seeded shuffle of the combinations; goals and drives
-    drawn from ``seed`` and the participant's number (the same arguments give the same session).
+    drawn from ``seed`` and the participant's number (the same arguments give the same participant).
 
     Args:
         participant: the participant's number.

@@ -37,7 +37,7 @@ class TrialResult:
     """One answered trial: a row of the results CSV."""
 
     participant: str
-    trial: int  # position in the session, from 0
+    trial: int  # position in the participant, from 0
     combination: str
     drive: str
     goal: int  # the driver's goal

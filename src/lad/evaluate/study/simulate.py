@@ -1,4 +1,4 @@
-"""The study with simulated participants: every session of the protocol answered by Bayesian goal inference."""
+"""The study with simulated participants: every participant of the protocol answered by Bayesian goal inference."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 
 from lad.core.errors import InputError
 from lad.evaluate.study.participant import GoalFields, ParticipantConfig, belief, decide, infer_goal
-from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, session_trials
+from lad.evaluate.study.protocol import COMBINATIONS, ProtocolConfig, participant_trials
 from lad.evaluate.study.scores import CombinationSummary, TrialResult, summarise
 from lad.evaluate.study.stimuli import Drive
 from lad.world.course import Course
@@ -51,10 +51,10 @@ class StudyContext:
 def simulate_study(context: StudyContext, *, participants: int, seed: int, config: ParticipantConfig | None = None,
                    protocol: ProtocolConfig | None = None, combinations: Sequence[str] = tuple(COMBINATIONS),
                    progress: Callable[[int, int], None] | None = None, participant=None) -> list[TrialResult]:
-    """Every trial of ``participants`` simulated sessions (the thesis' protocol), answered by the participant.
+    """Every trial of ``participants`` simulated participants (the thesis' protocol), answered by the participant.
 
     Inferences are memoised per (drive, combination): a simulated participant answers a drive the same way
-    every time it sees it (it does not learn), so sessions differ by their goals, drives and orders only.
+    every time it sees it (it does not learn), so participants differ by their goals, drives and orders only.
     ``participant``: an object whose ``infer(drive, cues)`` answers instead of the Bayesian participant of
     ``config`` (e.g. :class:`lad.evaluate.study.remote_participant.RemoteParticipant`).
     """
@@ -63,7 +63,7 @@ def simulate_study(context: StudyContext, *, participants: int, seed: int, confi
     cache: dict[tuple[str, str], tuple[int, float]] = {}
     results = []
     for p in range(participants):
-        for trial in session_trials(p, by_goal, seed=seed, config=protocol, combinations=tuple(combinations)):
+        for trial in participant_trials(p, by_goal, seed=seed, config=protocol, combinations=tuple(combinations)):
             key = (trial.drive, trial.combination)
             if key not in cache:
                 inference = _answer(context, context.drives[trial.drive], trial.combination, config, participant)

@@ -11,7 +11,7 @@ const token = new URLSearchParams(location.search).get("token") || "";
 const $ = (id) => document.getElementById(id);
 const mapCanvas = $("map");
 const stickCanvas = $("stick");
-const state = { phase: "idle", session: null, trialIndex: 0, trial: null, frames: [], frame: 0, time: 0,
+const state = { phase: "idle", participant: null, trialIndex: 0, trial: null, frames: [], frame: 0, time: 0,
   takeover: null, map: null, view3dQuads: 0 };
 window.study = state;
 let view3d = null;
@@ -226,7 +226,7 @@ async function pick(goalId) {
   if (state.phase !== "picking") return;
   state.phase = "posting";
   try {
-    const reply = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}/answer`, {
+    const reply = await api(`/participants/${state.participant.id}/trials/${state.trialIndex}/answer`, {
       method: "POST", body: JSON.stringify({ goal: goalId }) });
     state.phase = "answered";
     show(["goal-buttons"], false);
@@ -248,7 +248,7 @@ const CUE_NAMES = { haptic: "haptic pairing (driver's stick)", gaze: "gaze (driv
 
 async function loadTrial() {
   show(["next"], false);
-  const trial = await api(`/sessions/${state.session.id}/trials/${state.trialIndex}`);
+  const trial = await api(`/participants/${state.participant.id}/trials/${state.trialIndex}`);
   Object.assign(state, { trial, frames: [], frame: 0, time: 0, takeover: null, phase: "ready" });
   const cues = trial.cues.map((c) => `<span class="cue">${CUE_NAMES[c]}</span>`).join("");
   $("trial-info").innerHTML = `<b>Trial ${trial.index + 1} of ${trial.of}</b><br>Interfaces: <span class="cue">map</span>${cues}`;
@@ -275,7 +275,7 @@ function play() {
   status("Playing… take over when you know the goal.");
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   const speed = Number($("speed").value) || 1;
-  const url = `${scheme}://${location.host}/study/api/sessions/${state.session.id}/trials/${state.trialIndex}/play`
+  const url = `${scheme}://${location.host}/study/api/participants/${state.participant.id}/trials/${state.trialIndex}/play`
     + `?token=${encodeURIComponent(token)}&speed=${speed}`;
   socket = new WebSocket(url);
   socket.onmessage = onMessage;
@@ -292,15 +292,15 @@ function play() {
 }
 
 // -- wiring -------------------------------------------------------------------------------------------------
-const SESSION_KEY = "lad-study-session";
+const PARTICIPANT_KEY = "lad-study-participant";
 
-// A reloaded page carries on with its participant's session (sessionStorage lives as long as the tab).
+// A reloaded page carries on as the same participant (sessionStorage lives as long as the tab).
 async function resume() {
-  const sid = sessionStorage.getItem(SESSION_KEY);
+  const sid = sessionStorage.getItem(PARTICIPANT_KEY);
   if (!sid) return false;
   let stand;
-  try { stand = await api(`/sessions/${encodeURIComponent(sid)}`); } catch (error) { sessionStorage.removeItem(SESSION_KEY); return false; }
-  state.session = stand;
+  try { stand = await api(`/participants/${encodeURIComponent(sid)}`); } catch (error) { sessionStorage.removeItem(PARTICIPANT_KEY); return false; }
+  state.participant = stand;
   show(["start"], false);
   if (stand.next === null) { state.phase = "done"; status("All trials done — thank you! Your answers are recorded."); return true; }
   state.trialIndex = stand.next;
@@ -313,8 +313,8 @@ async function resume() {
 $("start").addEventListener("click", async () => {
   $("start").disabled = true;
   try {
-    state.session = await api("/sessions", { method: "POST", body: "{}" });
-    sessionStorage.setItem(SESSION_KEY, state.session.id);
+    state.participant = await api("/participants", { method: "POST", body: "{}" });
+    sessionStorage.setItem(PARTICIPANT_KEY, state.participant.id);
     state.trialIndex = 0;
     show(["start"], false);
     await loadTrial();

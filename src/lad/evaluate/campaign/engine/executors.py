@@ -286,7 +286,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     Returns every job's result by key. Raises:
         JobFailed: a job raised; its message names the job and the first error.
     """
-    session = uuid.uuid4().hex[:12]
+    attempt = uuid.uuid4().hex[:12]
     store.jobs.mkdir(parents=True, exist_ok=True)
     store.remove_stale()
     by_key = dict(order)
@@ -316,7 +316,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     for key, _job in order:
         if store.done(key):
             done.add(key)
-            store.log(session, "cached", key)
+            store.log(attempt, "cached", key)
             report("cached", key)
     weight = _dependents(order, version)
     position = {key: i for i, (key, _) in enumerate(order)}
@@ -326,7 +326,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
         started = time.monotonic()
         report("warming", driving[0])
         executor.warm()
-        store.log(session, "warmed", "", seconds=round(time.monotonic() - started, 3))
+        store.log(attempt, "warmed", "", seconds=round(time.monotonic() - started, 3))
     running: dict[Any, str] = {}
     capacity = max(1, int(getattr(executor, "capacity", 1)))
     try:
@@ -338,7 +338,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                 if any(d in failed for d in deps):
                     failed[key] = f"skipped: a dependency failed ({failed[next(d for d in deps if d in failed)]})"
                     pending.remove(key)
-                    store.log(session, "skipped", key)
+                    store.log(attempt, "skipped", key)
                     report("skipped", key)
                 elif all(d in done for d in deps):
                     job = by_key[key]
@@ -348,7 +348,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                             inputs, job.seed, _description(key, job, version))
                     running[executor.submit(args)] = key
                     pending.remove(key)
-                    store.log(session, "started", key, kind=job.kind, label=job.label, executor=executor.name)
+                    store.log(attempt, "started", key, kind=job.kind, label=job.label, executor=executor.name)
                     report("started", key)
             if not running:
                 break
@@ -360,12 +360,12 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                 key = running.pop(handle)
                 if error is None:
                     done.add(key)
-                    store.log(session, "done", key, seconds=round(outcome[2], 3))
+                    store.log(attempt, "done", key, seconds=round(outcome[2], 3))
                     report("done", key)
                 else:
                     failed[key] = f"{type(error).__name__}: {error}"
                     store.progress_path(key).unlink(missing_ok=True)  # a worker that died could not delete it
-                    store.log(session, "failed", key, error=failed[key][:500])
+                    store.log(attempt, "failed", key, error=failed[key][:500])
                     report("failed", key)
     finally:
         executor.close()

@@ -28,7 +28,7 @@ def _wall_time(out: Path) -> tuple[float, int]:
     spans: dict[str, list[float]] = {}
     for e in JobStore(out).events():
         if e["event"] in ("started", "done"):
-            spans.setdefault(e["session"], []).append(e["time"])
+            spans.setdefault(e.get("attempt"), []).append(e["time"])
     return sum(max(t) - min(t) for t in spans.values()), len(spans)
 
 

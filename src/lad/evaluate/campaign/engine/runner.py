@@ -2,7 +2,7 @@
 
     RUN/spec.yaml        the spec as given
     RUN/campaign.json    the plan: code version, every job's key, kind, label and experiment
-    RUN/jobs/            finished jobs (see :mod:`.store`), RUN/events.jsonl what each session did
+    RUN/jobs/            finished jobs (see :mod:`.store`), RUN/events.jsonl what each attempt did
     RUN/results/         every table's data as parquet and CSV
     RUN/figures/         PNG plots
     RUN/report.md        the report; RUN/report.html the same, self-contained
@@ -159,7 +159,7 @@ def report_campaign(out: str | Path) -> tuple[dict[str, Path], list[Section]]:
 
 @dataclass(frozen=True)
 class StageTime:
-    """One kind of job in the last session of a run: how many ran, their summed run time [s] (CPU-bound jobs:
+    """One kind of job in the last attempt of a run: how many ran, their summed run time [s] (CPU-bound jobs:
     about their CPU time) and the span from the first start to the last finish [s] (wall clock)."""
 
     kind: str
@@ -169,18 +169,18 @@ class StageTime:
 
 
 def stage_times(out: str | Path) -> list[StageTime]:
-    """Per job kind, what the last session of the run directory ``out`` ran (cached jobs are not counted)."""
+    """Per job kind, what the last attempt of the run directory ``out`` ran (cached jobs are not counted)."""
     out = Path(out)
     plan = json.loads((out / PLAN).read_text(encoding="utf-8"))
     kind_of = {job["key"]: job["kind"] for job in plan["jobs"]}
     events = JobStore(out).events()
     if not events:
         return []
-    last = events[-1]["session"]
+    last = events[-1].get("attempt")
     started: dict[str, float] = {}
     rows: dict[str, list[float]] = {}
     for e in events:
-        if e["session"] != last or e["job"] not in kind_of:
+        if e.get("attempt") != last or e["job"] not in kind_of:
             continue
         if e["event"] == "started":
             started[e["job"]] = e["time"]
@@ -201,7 +201,7 @@ class CampaignStatus:
     name: str
     code_version: str
     rows: list[tuple[str, str, int, int]]  # (experiment, kind, done, total)
-    sessions: int
+    attempts: int
     running_or_killed: int
     report: Path | None
 
@@ -228,5 +228,5 @@ def campaign_status(out: str | Path) -> CampaignStatus:
     events = store.events()
     stale = len([p for p in store.jobs.iterdir() if p.name.startswith(".tmp-")]) if store.jobs.is_dir() else 0
     return CampaignStatus(plan["name"], plan["code_version"], [(e, k, d, t) for (e, k), (d, t) in counts.items()],
-                          len({e["session"] for e in events}), stale,
+                          len({e.get("attempt") for e in events}), stale,
                           out / "report.html" if (out / "report.html").is_file() else None)

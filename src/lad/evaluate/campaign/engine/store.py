@@ -9,7 +9,7 @@ Layout::
     RUN/jobs/.tmp-<key>-...      a job being run (or killed while running): ignored, removed on the next run
     RUN/jobs/.progress-<key>.json  a running job's units done, ``{"done": 3, "total": 5}``: what the progress
                                  bars read; deleted when the job commits or fails, removed on the next run
-    RUN/events.jsonl             one line per job started, finished, failed or taken from the cache, per session
+    RUN/events.jsonl             one line per job started, finished, failed or taken from the cache, per attempt
 
 A job runs in ``.tmp-<key>-<pid>-<nonce>``; once ``result.json`` is written and flushed there, the directory is
 renamed to ``<key>``, which is atomic on POSIX file systems: a job directory either is complete or does not exist.
@@ -131,13 +131,13 @@ class JobStore:
                 out[key] = (done, total)
         return out
 
-    def log(self, session: str, event: str, key: str, **extra: Any) -> None:
+    def log(self, attempt: str, event: str, key: str, **extra: Any) -> None:
         """Append one event line (small appends with O_APPEND do not interleave).
 
         Raises:
             RunDirectoryError: the file system refused the line (a full disk).
         """
-        line = json.dumps({"session": session, "event": event, "job": key, "time": round(time.time(), 3), **extra})
+        line = json.dumps({"attempt": attempt, "event": event, "job": key, "time": round(time.time(), 3), **extra})
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             with open(self.root / EVENTS, "a", encoding="utf-8") as handle:
@@ -213,7 +213,7 @@ def execute_job(root: str, key: str, kind: str, module: str, params: dict, input
     """
     importlib.import_module(module)
     store = JobStore(root)
-    if store.done(key):  # another worker (or an earlier session) finished it meanwhile
+    if store.done(key):  # another worker (or an earlier attempt) finished it meanwhile
         return key, store.load(key).value, 0.0
     job_kind = get_job_kind(kind)
     loaded = {name: JobResult(k, json.loads((Path(p) / RESULT).read_text(encoding="utf-8"))["value"], Path(p))

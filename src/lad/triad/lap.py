@@ -1,8 +1,8 @@
 """A lap of the triadic interaction one tick at a time, with people in the seats (thesis §§ 3.1–3.3, 5.1.1).
 
-:meth:`lad.triad.loop.Triad.start_lap` makes a :class:`TriadSession`: a thin holder of the triad's
+:meth:`lad.triad.loop.Triad.start_lap` makes a :class:`TriadLap`: a thin holder of the triad's
 :class:`~lad.triad.setup.TriadSetup` and the lap's :class:`~lad.triad.state.LapState`. Each
-:meth:`~TriadSession.step` turns what people do into :class:`~lad.agents.observation.Hands`, calls
+:meth:`~TriadLap.step` turns what people do into :class:`~lad.agents.observation.Hands`, calls
 :func:`lad.triad.stages.step` and keeps the new state, records the :class:`~lad.triad.stages.Tick` into the
 trace and hands it to the ``sink``. ``Triad.run_lap`` is a loop over ``step()`` and nothing else, so a lap
 without people gives the same trace, bit for bit.
@@ -23,7 +23,7 @@ People take part through a :class:`SeatInput` per seat and tick:
 The person policies of :mod:`lad.agents.person` read these; the instructor watches simulated drivers only (a
 person standing still may mean to).
 
-Who sits in a seat can change between ticks (:meth:`TriadSession.set_seat`), and an *endless* session draws a
+Who sits in a seat can change between ticks (:meth:`TriadLap.set_seat`), and an *endless* lap draws a
 random next goal whenever one is reached (free driving). A ``sink`` is called with every :class:`Tick`
 (e.g. to stream a bag while driving).
 """
@@ -56,7 +56,7 @@ from lad.triad.trace import Trace, TraceRecorder
 if TYPE_CHECKING:
     from lad.triad.loop import Triad
 
-__all__ = ["OPTIMAL", "SeatInput", "Tick", "TriadSession", "hands_of"]
+__all__ = ["OPTIMAL", "SeatInput", "Tick", "TriadLap", "hands_of"]
 
 
 def _stick(name: str, value) -> np.ndarray | None:
@@ -99,7 +99,7 @@ def hands_of(inputs: Mapping[int, SeatInput], n: int) -> Hands:
     driver_sticks, assistant_sticks, pressed = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n, dtype=bool)
     for b, seat in inputs.items():
         if not 0 <= b < n:
-            raise InputError("TriadSession.step", "inputs", b, f"wheelchair indices 0 <= b < {n}")
+            raise InputError("TriadLap.step", "inputs", b, f"wheelchair indices 0 <= b < {n}")
         if seat.driver is not None:
             driver[b], driver_sticks[b] = True, seat.driver
         if seat.assistant is not None:
@@ -118,7 +118,7 @@ def hands_of(inputs: Mapping[int, SeatInput], n: int) -> Hands:
                  off=some(off), stop=some(stop))
 
 
-class TriadSession:
+class TriadLap:
     """One lap (or an endless drive) of a :class:`~lad.triad.loop.Triad`, stepped by the caller.
 
     Made by :meth:`lad.triad.loop.Triad.start_lap`. The triad's assistants serve its laps (a remote
@@ -126,10 +126,10 @@ class TriadSession:
     state is its own (:attr:`state`).
 
     Example:
-        >>> session = triad.start_lap((1, 2), seed=0)  # doctest: +SKIP
-        >>> while not session.done:  # doctest: +SKIP
-        ...     tick = session.step({0: SeatInput(driver=[0.5, 0.0])})
-        >>> trace = session.trace()  # doctest: +SKIP
+        >>> lap = triad.start_lap((1, 2), seed=0)  # doctest: +SKIP
+        >>> while not lap.done:  # doctest: +SKIP
+        ...     tick = lap.step({0: SeatInput(driver=[0.5, 0.0])})
+        >>> trace = lap.trace()  # doctest: +SKIP
     """
 
     def __init__(self, triad: Triad, track, *, seed: SeedLike, endless: bool = False,
@@ -206,7 +206,7 @@ class TriadSession:
         stream); one already serving another seat, or this seat before, keeps its state.
         """
         if not 0 <= b < self.batch_size:
-            raise InputError("TriadSession", "wheelchair", b, f"0 <= b < {self.batch_size}")
+            raise InputError("TriadLap", "wheelchair", b, f"0 <= b < {self.batch_size}")
         state, n = self.state, self.batch_size
         event = state.streams.event
         seats = list(state.seats.seats)
@@ -230,7 +230,7 @@ class TriadSession:
     def step(self, inputs: Mapping[int, SeatInput] | None = None) -> Tick:
         """Advance one tick (``dt`` of simulated time); ``inputs`` maps wheelchair index to what people do."""
         if self.done:
-            raise InputError("TriadSession", "step", self.n_ticks, "a session whose lap is not over (session.done)")
+            raise InputError("TriadLap", "step", self.n_ticks, "a lap that is not over (lap.done is False)")
         before = self.state.progress.reached
         self.state, tick = step(self.setup, self.state, hands_of(inputs, self.batch_size) if inputs else NOBODY)
         if self._recorder is not None:
@@ -249,7 +249,7 @@ class TriadSession:
     def trace(self) -> Trace:
         """The trace of every tick so far (a lap started with ``keep_trace=False`` has none)."""
         if self._recorder is None:
-            raise InputError("TriadSession", "keep_trace", False, "a session started with keep_trace=True")
+            raise InputError("TriadLap", "keep_trace", False, "a lap started with keep_trace=True")
         return self._recorder.finish(dt=self.dt, course=self.setup.course.name, track=self.track,
                                      drivers=tuple(s.driver for s in self.seats),
                                      assistants=tuple(s.assistant_name for s in self.seats),
