@@ -41,7 +41,7 @@ class LearnedAssistant:
                  name: str = "model", threads: int = 1):
         self.name = name
         self.preprocess = preprocess
-        self.runtime = onnx_model(onnx_path, threads=threads)
+        self.model = onnx_model(onnx_path, threads=threads)
         self.runtime = RuntimePreprocessor(preprocess, range_max=range_max)
 
     @classmethod
@@ -63,7 +63,7 @@ class LearnedAssistant:
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular stick ``(B,)`` in [-1, 1] from the last T ticks of scans and driver sticks."""
         window = self.runtime.step(observation.robot.scans, observation.driver, None)
-        angular = self.runtime.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0]
+        angular = self.model.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0]
         return np.clip(angular.astype(np.float64), -1.0, 1.0)
 
 
