@@ -144,6 +144,28 @@ def test_the_learned_assistant_runs_the_exported_model_on_its_runtime_window(exp
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
 
 
+def test_the_streamed_graph_answers_what_the_whole_graph_answers_on_every_window(exported):
+    """Each frame encoded once as it arrives, and kept while it is in the window, gives at every tick (the window
+    still padded, full, and again after a reset) the whole graph's answer on the preprocessor's window."""
+    _, _, path = exported
+    assistant = LearnedAssistant(path, PreprocessConfig(), range_max=30.0, name="model:test")
+    whole = onnx_model(path)
+    runtime = RuntimePreprocessor(PreprocessConfig(), range_max=30.0)
+    rng = np.random.default_rng(8)
+    for batch, ticks in ((3, T + 5), (2, 4)):  # the second run starts over with a smaller batch
+        assistant.reset(batch, rng)
+        runtime.reset(batch)
+        for k in range(ticks):
+            scans = rng.uniform(0.3, 12.0, (batch, 720))
+            scans[rng.random((batch, 720)) < 0.05] = np.inf
+            obs = AssistantObservation(RobotObservation(0.1 * k, np.zeros((batch, 3)), np.zeros((batch, 2)), scans,
+                                                        np.zeros(batch, bool)), rng.uniform(-1, 1, (batch, 2)))
+            got = assistant.act(obs)
+            window = runtime.step(obs.robot.scans, obs.driver, None)
+            expected = np.clip(whole.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0], -1, 1)
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6, err_msg=f"tick {k} of a batch of {batch}")
+
+
 def test_parameters_of_another_architecture_fail_with_their_name(tmp_path):
     arrays = untrained_parameters(GladConfig(), K, np.random.default_rng(0))
     with pytest.raises(ConfigError, match=r"head\.0\.weight.*\(64, 48\)"):

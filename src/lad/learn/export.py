@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -151,8 +152,9 @@ def export_onnx(model, run: str | Path, *, window: int) -> Path:
     return export_onnx_arrays(arrays, model.config, run, channels=model.channels, window=window)
 
 
-def onnx_model(path: str | Path, *, threads: int = 1):
-    """An onnxruntime InferenceSession on one thread (what the 10 Hz loop and the benchmark use)."""
+def onnx_model(path, *, threads: int = 1):
+    """An onnxruntime InferenceSession on one thread (what the 10 Hz loop and the benchmark use) of the model
+    file ``path`` or of an ``onnx.ModelProto``."""
     import onnxruntime as ort
 
     options = ort.SessionOptions()
@@ -160,7 +162,35 @@ def onnx_model(path: str | Path, *, threads: int = 1):
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.log_severity_level = 3
-    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    source = path.SerializeToString() if hasattr(path, "SerializeToString") else str(path)
+    return ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
+
+
+class StreamingGlad(NamedTuple):
+    """An exported GLAD graph cut in two, for a loop that slides its window one frame a tick: the scan encoder
+    of one frame (``frames (N, 1, K)`` -> ``encoded (N, C, L)``) and the decider on a window of encoded frames
+    and sticks (``features (B, T, C L)``, ``driver (B, T, 2)`` -> ``angular (B,)``). Each frame's convolutions
+    then run once, not once per window that holds it; the two parts are the graph's own nodes, so they compute
+    what the whole graph computes, number for number (``tests/learn/test_export.py``)."""
+
+    encoder: Any  # onnxruntime.InferenceSession
+    decider: Any
+    encoded: str  # the encoder's output
+    window: int  # T
+
+
+def onnx_streaming(path: str | Path, *, threads: int = 1) -> StreamingGlad:
+    """``RUN/model.onnx`` (written by :func:`export_onnx_arrays`) as a :class:`StreamingGlad`, on ``threads``."""
+    import onnx
+    from onnx.utils import Extractor
+
+    model = onnx.shape_inference.infer_shapes(onnx.load(str(path)))
+    encoded = [n.output[0] for n in model.graph.node if n.op_type == "MaxPool"][-1]  # the last pooling's output
+    window = model.graph.input[0].type.tensor_type.shape.dim[1].dim_value
+    parts = Extractor(model)
+    return StreamingGlad(onnx_model(parts.extract_model(["frames"], [encoded]), threads=threads),
+                         onnx_model(parts.extract_model(["features", "driver"], [OUTPUT]), threads=threads),
+                         encoded, window)
 
 
 def onnx_parity(model, path: str | Path, scan: np.ndarray, driver: np.ndarray) -> float:
