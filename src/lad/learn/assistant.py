@@ -6,7 +6,8 @@ merged scan and the driver's executed stick. It feeds them to the dataset's own
 dataset builder used — and runs the network on the last ``T`` frames. The window slides one frame a tick, so
 each frame's scan encoding is computed once, when it arrives, and kept for the ``T`` ticks its frame stays in the
 window (:class:`lad.learn.export.StreamingGlad`); the network's answer is the one the whole graph gives on the
-window. It never reads the driver's intended command. The loop's tick (0.1 s) must equal the dataset's frame period, as it does for lad's simulator.
+window. It never reads the driver's intended command. The loop's tick (0.1 s) must equal the dataset's frame
+period, as it does for lad's simulator.
 
 Example:
     >>> from lad.triad.loop import Seat  # doctest: +SKIP
