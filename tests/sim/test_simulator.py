@@ -88,8 +88,6 @@ def test_config_rejects_bad_values():
 
 
 def test_step_and_simulate_tick_agree_and_check_the_command(arta):
-    from dataclasses import fields
-
     from lad.sim.simulator import SimObservation, SimState, simulate_tick
 
     sim = Simulator(ROOM, arta)
@@ -99,10 +97,10 @@ def test_step_and_simulate_tick_agree_and_check_the_command(arta):
     obs = sim.step(twist)
     state, expected = simulate_tick(start, np.array(twist), segments=ROOM, spec=arta, rig=sim.rig,
                                     config=sim.config, rng=np.random.default_rng(3))
-    # The tick's state and observation are built without __init__: they must be what __init__ would make.
+    # The tick's state and observation are immutable records, what their constructors make.
     for made, cls in ((sim.state, SimState), (obs, SimObservation), (state, SimState), (expected, SimObservation)):
         assert type(made) is cls
-        assert made == cls(*(getattr(made, f.name) for f in fields(cls)))
+        assert made == cls(*(getattr(made, name) for name in cls._fields))
         with pytest.raises(AttributeError):
             made.time = 1.0  # still frozen
     np.testing.assert_array_equal(sim.state.poses, state.poses)

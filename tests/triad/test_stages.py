@@ -91,3 +91,13 @@ def test_a_person_seated_at_the_assistants_seat():
     assert v["help"][0] and v["steering"][0] == Steering.DRIVER
     np.testing.assert_array_equal(v["arbitrated"][0], v["executed"][0])
     assert lap.trace().assistants == ("person",)
+
+
+def test_a_tick_later_the_progress_differs_in_its_tick_count_only(triad):
+    state = _fresh_state(triad, 0)
+    progress = state.progress._replace(reached=3, over=True, finish=np.array([12.5]))
+    ticked = progress.ticked()
+    assert type(ticked) is type(progress)
+    for name in progress._fields:
+        expected = progress.ticks + 1 if name == "ticks" else getattr(progress, name)
+        assert getattr(ticked, name) is expected or getattr(ticked, name) == expected, name

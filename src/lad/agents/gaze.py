@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -36,8 +37,7 @@ class GazeConfig:
                 raise ConfigError("GazeConfig", name, value, "a non-negative number")
 
 
-@dataclass(frozen=True)
-class GazeState:
+class GazeState(NamedTuple):
     """Per-wheelchair gaze state, ``(B,)`` arrays."""
 
     yaw: np.ndarray  # [rad] current gaze in base_link

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class RobotObservation:
+class RobotObservation(NamedTuple):
     """The wheelchair's sensing at one tick (localisation on the course's map is assumed, as in the thesis).
 
     Every agent — driver, assistant, a learned model — decides from this and its own memory of earlier ticks.
@@ -27,8 +25,7 @@ class RobotObservation:
         return len(self.poses)
 
 
-@dataclass(frozen=True)
-class AssistantObservation:
+class AssistantObservation(NamedTuple):
     """What an assistant receives each tick: the robot's sensing plus the driver's stick.
 
     ``intended`` is what the driver means to do; only the simulated assistant, which stands in for a perfect

@@ -265,8 +265,7 @@ def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, esc
     return True
 
 
-@dataclass(frozen=True)
-class DriverDecision:
+class DriverDecision(NamedTuple):
     """What the optimal driver decided this tick, per wheelchair."""
 
     twist: np.ndarray  # (B, 2) [m/s, rad/s] the intended command

@@ -40,6 +40,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
+from typing import NamedTuple, get_type_hints
 
 import numba as nb
 import numpy as np
@@ -122,16 +123,33 @@ class ManeuverConfig:
         if self.heuristic_weight < 1.0:
             raise ConfigError("ManeuverConfig", "heuristic_weight", self.heuristic_weight, "a weight >= 1")
 
-    def search_params(self) -> np.ndarray:
-        """The numbers :func:`hybrid_astar` takes, in the order of :data:`_SEARCH_PARAMS`."""
-        return np.array([getattr(self, name) for name in _SEARCH_PARAMS], dtype=np.float64)
+    def search_params(self) -> SearchParams:
+        """The numbers :func:`hybrid_astar` takes: this config's fields of the same names."""
+        return SearchParams(*(kind(getattr(self, name)) for name, kind in _SEARCH_FIELD_TYPES.items()))
 
 
-_SEARCH_PARAMS = ("step", "rotation_step", "cell", "heading_bins", "window", "margin", "lead", "check_spacing",
-                  "reverse_penalty", "switch_penalty", "rotation_cost", "clearance_cost", "clearance_influence",
-                  "heuristic_weight", "max_expansions", "xy_tolerance")
-(_STEP, _ROT_STEP, _CELL, _BINS, _WINDOW, _MARGIN, _LEAD, _SPACING, _REVERSE, _SWITCH, _ROT_COST, _CLEAR_COST,
- _INFLUENCE, _H_WEIGHT, _MAX_EXP, _XY_TOL) = range(len(_SEARCH_PARAMS))
+class SearchParams(NamedTuple):
+    """What :func:`hybrid_astar` reads of a :class:`ManeuverConfig` (the fields of the same names and units)."""
+
+    step: float  # [m]
+    rotation_step: float  # [rad]
+    cell: float  # [m]
+    heading_bins: int
+    window: float  # [m]
+    margin: float  # [m]
+    lead: float  # [m]
+    check_spacing: float  # [m]
+    reverse_penalty: float
+    switch_penalty: float  # [m]
+    rotation_cost: float  # [m/rad]
+    clearance_cost: float
+    clearance_influence: float  # [m]
+    heuristic_weight: float
+    max_expansions: int
+    xy_tolerance: float  # [m]
+
+
+_SEARCH_FIELD_TYPES = get_type_hints(SearchParams)  # (float or int, by field, in order)
 
 
 @dataclass(frozen=True)
@@ -227,12 +245,12 @@ def hybrid_astar(start, target, field, frame, grid_params, circles, curvatures, 
 
     Returns ``(poses (N, 3), kinds (N,), cost, expansions)``; ``N = 0`` when none was found.
     """
-    step, rot_step, cell = params[_STEP], params[_ROT_STEP], params[_CELL]
-    bins, half = int(params[_BINS]), params[_WINDOW]
-    margin, lead, spacing = params[_MARGIN], params[_LEAD], params[_SPACING]
-    reverse, switch, rot_cost = params[_REVERSE], params[_SWITCH], params[_ROT_COST]
-    clear_cost, influence, h_weight = params[_CLEAR_COST], params[_INFLUENCE], params[_H_WEIGHT]
-    max_exp, xy_tol = int(params[_MAX_EXP]), params[_XY_TOL]
+    step, rot_step, cell = params.step, params.rotation_step, params.cell
+    bins, half = params.heading_bins, params.window
+    margin, lead, spacing = params.margin, params.lead, params.check_spacing
+    reverse, switch, rot_cost = params.reverse_penalty, params.switch_penalty, params.rotation_cost
+    clear_cost, influence, h_weight = params.clearance_cost, params.clearance_influence, params.heuristic_weight
+    max_exp, xy_tol = params.max_expansions, params.xy_tolerance
     n_xy = int(math.ceil(2.0 * half / cell))
     x0, y0 = start[0] - half, start[1] - half
     n_arc = max(1, int(math.ceil((step + lead) / spacing)))

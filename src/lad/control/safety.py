@@ -52,8 +52,8 @@ from lad.control.safety_kernels import (
     SAMPLE_SPACING,
     SafetyGeometry,
     filter_batch,
-    parameter_vector,
     predict_trajectory,
+    safety_params,
     sample_buffer,
 )
 from lad.control.safety_memory import CAPACITY, SafetyMemory, blind_zone_grid, channel_windows
@@ -257,7 +257,7 @@ class SafetyFilter:
             + cfg.footprint_margin + 2 * SAMPLE_SPACING  # [m]
         mode = {SafetyMode.COLLISION_AVOIDANCE: 0, SafetyMode.OBSTACLE_AVOIDANCE: 1, SafetyMode.OFF: 2}[cfg.mode]
         box = [hull[:, 0].min(), hull[:, 0].max(), hull[:, 1].min(), hull[:, 1].max()]
-        self._params, self._params_memory = (parameter_vector(
+        self._params, self._params_memory = (safety_params(
             stop=cfg.stop_distance, slow=cfg.slow_down_distance, margin=cfg.footprint_margin,
             period=cfg.control_period, lin_dec=lin_dec, ang_dec=ang_dec, gain=cfg.avoidance_gain,
             rho=self.circumscribed_radius, mode=mode, box=box, limits=limits, memory_radius=self.memory_radius,
@@ -267,12 +267,15 @@ class SafetyFilter:
                                                                    tick_motion)
         self.windows = None if self.blind is None else channel_windows(self.blind, self.trig)  # (2, C) [m]
         # Without odometry poses, the kernel's blind zone masks nothing and its memory is empty.
-        self._geometry = SafetyGeometry(self.trig, self.halfplanes, self.hull, self.edges, self._params,
-                                        np.zeros((1, 1), np.uint8), np.zeros((1, 1), np.int8), np.zeros((1, 2)),
-                                        np.zeros((2, 1)))
-        self._geometry_memory = None if self.blind is None else SafetyGeometry(
-            self.trig, self.halfplanes, self.hull, self.edges, self._params_memory, self.blind.mask,
-            self.blind.viewer, self.blind.mounts, self.windows)
+        geometry = SafetyGeometry(self.trig, self.halfplanes, self.hull, self.edges, np.zeros((1, 1), np.uint8),
+                                  np.zeros((1, 1), np.int8), np.zeros((1, 2)), np.zeros((2, 1)))
+        geometry_memory = None if self.blind is None else SafetyGeometry(
+            self.trig, self.halfplanes, self.hull, self.edges, self.blind.mask, self.blind.viewer, self.blind.mounts,
+            self.windows)
+        # The records as filter_batch takes them (plain tuples), made once.
+        self._kernel_records = (tuple(geometry), tuple(self._params))
+        self._kernel_records_memory = None if self.blind is None else (tuple(geometry_memory),
+                                                                        tuple(self._params_memory))
 
     @classmethod
     def from_wheelchair(cls, spec, config: SafetyConfig | None = None, *, n_channels: int = 720) -> SafetyFilter:
@@ -289,7 +292,7 @@ class SafetyFilter:
         velocity = np.asarray(velocity, dtype=np.float64).reshape(2)
         command = np.asarray(command, dtype=np.float64).reshape(2)
         params = self._params
-        limits = params[-N_LIMITS:]
+        limits = params.limits
         v, w = limit_command(command[0], command[1], limits, limits[5], limits[6])
         samples = sample_buffer(params)
         count = predict_trajectory(velocity[0], velocity[1], v, w, limits, params, samples)
@@ -341,16 +344,16 @@ class SafetyFilter:
                 raise InputError("SafetyFilter.filter", "memory", memory.points.shape[0],
                                  f"the memory of a batch of {n} (debrief.memory of the previous call)")
             poses = poses.copy()  # (the new memory keeps it; the caller may change its own array)
-            geometry = self._geometry_memory
+            geometry, params = self._kernel_records_memory
             new_memory = SafetyMemory(np.empty((n, CAPACITY, 2)), np.empty(n, _INT64), np.empty(n, _INT64), poses)
         else:
             none, counts = np.empty((n, 0, 2)), np.zeros(n, _INT64)
             memory = new_memory = SafetyMemory(none, counts, counts, velocities)
-            geometry = self._geometry
+            geometry, params = self._kernel_records
         out, scale, nearest, free = np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n)
         action = np.empty(n, _INT8)
-        if not filter_batch(commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
-                            action):
+        if not filter_batch(commands, scans, velocities, geometry, params, memory, new_memory, out, scale, nearest,
+                            free, action):
             _raise_non_finite(commands, velocities, odom_poses)
         return out, SafetyDebrief(scale, nearest, free, action, None if odom_poses is None else new_memory)
 

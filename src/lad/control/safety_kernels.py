@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from lad.control.safety_memory import MIN_SHADOW_STEP, SHADOW_DEPTH, SafetyMemory, recall_one, remember_one
-from lad.core.kinematics import N_LIMITS, arc_increment, kernel_limits, limit_command, ramp
+from lad.core.kinematics import arc_increment, kernel_limits, limit_command, ramp
 
 PREDICTION_SUBSTEP = 0.02  # [s] integration step of predicted trajectories (the simulator's default)
 SAMPLE_SPACING = 0.02  # [m] the most any footprint point moves between two checked poses
@@ -28,34 +28,47 @@ _CHUNK = 8  # checked poses per bounding box
 _BISECTIONS = 8
 _SEED_STRIDE = 16  # the nearest reading's search starts from the nearest of every 16th channel
 
-# Layout of the parameter vector (see parameter_vector).
-_STOP, _SLOW, _MARGIN, _PERIOD, _LIN_DEC, _ANG_DEC, _GAIN, _RHO, _SPACING, _N_SUB = range(10)
-_MODE, _N_SAMPLES, _MEMORY, _MEMORY_RADIUS, _BOX, _LIMITS = 10, 11, 12, 13, 14, 18
-N_PARAMS = _LIMITS + N_LIMITS
 # Modes and action flags (SafetyMode / SafetyAction).
 _CA, _OA, _OFF = 0, 1, 2
 _LINEAR_LIMITED, _ANGULAR_LIMITED, _STOPPED, _BENT, _UNAVOIDABLE, _MEMORY_FULL = 1, 2, 4, 8, 16, 32
 
 
-def parameter_vector(*, stop, slow, margin, period, lin_dec, ang_dec, gain, rho, mode, box, limits,
-                     memory_radius, memory) -> np.ndarray:
-    """Everything the kernels need to know about the filter, as one float64 vector (fewer kernel arguments)."""
+class SafetyParams(NamedTuple):
+    """The numbers of a safety filter the kernels read (:func:`safety_params` makes them from its config)."""
+
+    stop: float  # [m] stop distance ahead of the footprint
+    slow: float  # [m] slow-down distance
+    margin: float  # [m] the footprint's margin
+    period: float  # [s] control period: how long a command is held before braking
+    linear_deceleration: float  # [m/s²] braking assumed by the prediction
+    angular_deceleration: float  # [rad/s²]
+    gain: float  # obstacle avoidance's bending gain
+    rho: float  # [m] the footprint's circumscribed radius
+    spacing: float  # [m] SAMPLE_SPACING
+    n_substeps: int  # integration steps of the control period
+    mode: int  # 0 collision avoidance, 1 obstacle avoidance, 2 off
+    n_samples: int  # capacity of a predicted trajectory (see sample_buffer)
+    memory: bool  # readings in blind spots are remembered
+    memory_radius: float  # [m] how far from base_link the memory keeps readings
+    box: np.ndarray  # (4,) [m] the hull's [x_min, x_max, y_min, y_max]
+    limits: np.ndarray  # (N_LIMITS,) lad.core.kinematics.kernel_limits of the wheelchair
+
+
+def safety_params(*, stop, slow, margin, period, lin_dec, ang_dec, gain, rho, mode, box, limits, memory_radius,
+                  memory) -> SafetyParams:
+    """Everything the kernels need to know about the filter (distances [m], decelerations, the mode code)."""
     n_sub = max(1, int(round(period / PREDICTION_SUBSTEP)))
-    params = np.zeros(N_PARAMS)
-    params[:_MODE] = [stop, slow, margin, period, lin_dec, ang_dec, gain, rho, SAMPLE_SPACING, n_sub]
-    params[_MODE] = mode
-    params[_N_SAMPLES] = _sample_capacity(limits, lin_dec, ang_dec, period, n_sub, rho)
-    params[_MEMORY] = 1.0 if memory else 0.0
-    params[_MEMORY_RADIUS] = memory_radius
-    params[_BOX:_BOX + 4] = box
-    params[_LIMITS:] = kernel_limits(limits)
-    params.flags.writeable = False
-    return params
+    box = np.array(box, dtype=np.float64)
+    box.flags.writeable = False
+    return SafetyParams(float(stop), float(slow), float(margin), float(period), float(lin_dec), float(ang_dec),
+                        float(gain), float(rho), SAMPLE_SPACING, n_sub, int(mode),
+                        _sample_capacity(limits, lin_dec, ang_dec, period, n_sub, rho), bool(memory),
+                        float(memory_radius), box, kernel_limits(limits))
 
 
-def sample_buffer(params: np.ndarray) -> np.ndarray:
+def sample_buffer(params: SafetyParams) -> np.ndarray:
     """Scratch ``(K, 4)`` for :func:`predict_trajectory`, as large as any trajectory of the filter can need."""
-    return np.empty((int(params[_N_SAMPLES]), 4))
+    return np.empty((params.n_samples, 4))
 
 
 def _sample_capacity(limits, lin_dec: float, ang_dec: float, period: float, n_sub: int, rho: float) -> int:
@@ -76,9 +89,9 @@ def predict_trajectory(v0, w0, vc, wc, limits, params, samples) -> int:
     Writes ``samples[k] = [x, y, cos(yaw), sin(yaw)]`` and returns their number (-1: the buffer is too small).
     Consecutive samples (and pose 0 and the first) are at most ``spacing`` of footprint motion apart.
     """
-    n_sub = int(params[_N_SUB])
-    h = params[_PERIOD] / n_sub
-    spacing, rho = params[_SPACING], params[_RHO]
+    n_sub = params.n_substeps
+    h = params.period / n_sub
+    spacing, rho = params.spacing, params.rho
     x, y, c, s = 0.0, 0.0, 1.0, 0.0
     v, w = v0, w0
     travelled = 0.0
@@ -87,7 +100,7 @@ def predict_trajectory(v0, w0, vc, wc, limits, params, samples) -> int:
         if phase == 0:
             tv, tw, dv, dw, steps = vc, wc, limits[3] * h, limits[4] * h, n_sub
         else:
-            tv, tw, dv, dw = 0.0, 0.0, params[_LIN_DEC] * h, params[_ANG_DEC] * h
+            tv, tw, dv, dw = 0.0, 0.0, params.linear_deceleration * h, params.angular_deceleration * h
             steps = int(math.ceil(max(abs(v) / dv, abs(w) / dw))) + 1
         for _ in range(steps):
             v, vm = ramp(v, tv, dv)
@@ -204,8 +217,8 @@ def _safe(vc, wc, v0, w0, px, py, n, halfplanes, hull, limits, params, r_max, sa
         return False
     # Between samples the footprint turns by at most spacing / rho, so a point at r_max from the turning
     # centre bows at most r_max * angle² / 8 off its chord (doubled for the ramps).
-    angle = params[_SPACING] / params[_RHO]
-    return not _violates(px, py, n, samples, k_count, halfplanes, hull, params[_MARGIN],
+    angle = params.spacing / params.rho
+    return not _violates(px, py, n, samples, k_count, halfplanes, hull, params.margin,
                          0.25 * r_max * angle * angle, boxes)
 
 
@@ -235,10 +248,11 @@ def _family(s, vc, wc):
 def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, params, px, py, samples, boxes):
     """One wheelchair: ``(v, w, scale_v, scale_w, nearest, free_distance, action)`` (a tuple: no array to
     allocate)."""
-    stop, slow, margin, period = params[_STOP], params[_SLOW], params[_MARGIN], params[_PERIOD]
-    lin_dec, ang_dec, rho, pad = params[_LIN_DEC], params[_ANG_DEC], params[_RHO], 0.5 * params[_SPACING]
-    mode = int(params[_MODE])
-    box, limits = params[_BOX:_BOX + 4], params[_LIMITS:_LIMITS + N_LIMITS]
+    stop, slow, margin, period = params.stop, params.slow, params.margin, params.period
+    lin_dec, ang_dec = params.linear_deceleration, params.angular_deceleration
+    rho, pad = params.rho, 0.5 * params.spacing
+    mode = params.mode
+    box, limits = params.box, params.limits
     v0, w0 = vel[0], vel[1]
     v_u, w_u = limit_command(cmd[0], cmd[1], limits, limits[5], limits[6])
     big_v, big_w = max(abs(v0), abs(v_u)), max(abs(w0), limits[2] if mode == _OA else abs(w_u))
@@ -300,7 +314,7 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
     action = 0
     v_b, w_b = v_u, w_u
     if mode == _OA and v_u != 0.0:
-        w_b = w_u - (1.0 if forward else -1.0) * params[_GAIN] * limits[2] * (push_left - push_right)
+        w_b = w_u - (1.0 if forward else -1.0) * params.gain * limits[2] * (push_left - push_right)
         w_b = min(max(w_b, -limits[2]), limits[2])
         if limits[5] > 0.0:  # wheels sharing one speed limit: turning harder leaves less speed
             v_b, w_b = limit_command(v_u, w_b, limits, limits[5], limits[6])
@@ -344,19 +358,18 @@ def _filter_one(cmd, scan, vel, extra, n_extra, trig, halfplanes, hull, edges, p
 
 
 class SafetyGeometry(NamedTuple):
-    """A safety filter's constants, as :func:`filter_batch` takes them.
+    """A safety filter's arrays, as :func:`filter_batch` takes them (its numbers are :class:`SafetyParams`).
 
     Shapes: trig ``(2, C)`` cos and sin of the channels; halfplanes ``(H, 3)`` the hull's ``[n_x, n_y, offset]``;
-    hull ``(H, 2)``; edges ``(M, 4)``; params the filter's parameter vector (see :func:`parameter_vector`); the
-    blind zone (see :class:`lad.control.safety_memory.BlindZone`): ``blind, viewer (G, G)``, ``mounts (S, 2)``;
-    ``windows (2, C)`` (see :func:`lad.control.safety_memory.channel_windows`).
+    hull ``(H, 2)``; edges ``(M, 4)``; the blind zone (see :class:`lad.control.safety_memory.BlindZone`):
+    ``blind, viewer (G, G)``, ``mounts (S, 2)``; ``windows (2, C)`` (see
+    :func:`lad.control.safety_memory.channel_windows`).
     """
 
     trig: np.ndarray
     halfplanes: np.ndarray
     hull: np.ndarray
     edges: np.ndarray
-    params: np.ndarray
     blind: np.ndarray
     viewer: np.ndarray
     mounts: np.ndarray
@@ -364,22 +377,23 @@ class SafetyGeometry(NamedTuple):
 
 
 @nb.njit(cache=True)
-def _filter_rows(lo, hi, commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
-                 action) -> bool:
+def _filter_rows(lo, hi, commands, scans, velocities, geometry, params, memory, new_memory, out, scale, nearest,
+                 free, action) -> bool:
     """Wheelchairs ``lo .. hi - 1``: recall the memory, filter, remember (see :func:`filter_batch`).
 
     Returns False (and stops) at a non-finite command, velocity or pose.
     """
-    g, old, new = SafetyGeometry(*geometry), SafetyMemory(*memory), SafetyMemory(*new_memory)
-    trig, halfplanes, hull, edges, params = g.trig, g.halfplanes, g.hull, g.edges, g.params
+    g, params = SafetyGeometry(*geometry), SafetyParams(*params)
+    old, new = SafetyMemory(*memory), SafetyMemory(*new_memory)
+    trig, halfplanes, hull, edges = g.trig, g.halfplanes, g.hull, g.edges
     blind, viewer, mounts, windows = g.blind, g.viewer, g.mounts, g.windows
     mem_points, mem_live, mem_counts, mem_poses = old.points, old.live_from, old.counts, old.poses
     new_points, new_live, new_counts, poses = new.points, new.live_from, new.counts, new.poses
-    use_memory = params[_MEMORY] != 0.0
-    radius = params[_MEMORY_RADIUS]
+    use_memory = params.memory
+    radius = params.memory_radius
     room = max(0, new_points.shape[1] - scans.shape[1])  # what the memory keeps beside a scan
-    shadow_step = max(1.5 * params[_MARGIN], MIN_SHADOW_STEP)
-    n_samples = int(params[_N_SAMPLES])
+    shadow_step = max(1.5 * params.margin, MIN_SHADOW_STEP)
+    n_samples = params.n_samples
     samples = np.empty((n_samples, 4))
     boxes = np.empty(((n_samples + _CHUNK - 1) // _CHUNK, 4))
     for b in range(lo, hi):
@@ -422,30 +436,32 @@ def _filter_rows(lo, hi, commands, scans, velocities, geometry, memory, new_memo
 
 
 @nb.njit(cache=True, parallel=True)
-def _filter_parallel(n_threads, commands, scans, velocities, geometry, memory, new_memory, out, scale, nearest, free,
-                     action) -> bool:
+def _filter_parallel(n_threads, commands, scans, velocities, geometry, params, memory, new_memory, out, scale,
+                     nearest, free, action) -> bool:
     per = (commands.shape[0] + n_threads - 1) // n_threads
     ok = np.ones(n_threads, dtype=np.bool_)
     for t in nb.prange(n_threads):
         ok[t] = _filter_rows(t * per, min(commands.shape[0], (t + 1) * per), commands, scans, velocities, geometry,
-                             memory, new_memory, out, scale, nearest, free, action)
+                             params, memory, new_memory, out, scale, nearest, free, action)
     return ok.all()
 
 
-def filter_batch(commands, scans, velocities, geometry: SafetyGeometry, memory: SafetyMemory,
+def filter_batch(commands, scans, velocities, geometry: tuple, params: tuple, memory: SafetyMemory,
                  new_memory: SafetyMemory, out, scale, nearest, free, action) -> bool:
     """Filter every wheelchair of the batch into the preallocated outputs (threads for large batches).
 
-    Shapes: commands, velocities, out, scale ``(B, 2)``; scans ``(B, C)``; ``geometry`` the filter's
-    :class:`SafetyGeometry`; ``memory`` last tick's :class:`~lad.control.safety_memory.SafetyMemory`
+    Shapes: commands, velocities, out, scale ``(B, 2)``; scans ``(B, C)``; ``geometry`` and ``params`` the
+    filter's :class:`SafetyGeometry` and :class:`SafetyParams` as plain tuples (``tuple(record)``, made once per
+    filter); ``memory`` last tick's :class:`~lad.control.safety_memory.SafetyMemory`
     (``points (B, E, 2)``, ``live_from, counts (B,)``, ``poses (B, 3)``), ``new_memory`` this tick's, written in
     place but its ``poses`` (``points (B, W, 2)``, ``live_from, counts (B,)``; unused unless the memory flag of
     the parameters is set); nearest, free ``(B,)``; action ``(B,)`` int8. Returns False when a command,
     velocity or pose is not finite (the outputs are then incomplete).
     """
     # The records go to the kernels as plain tuples, named again inside: numba types a NamedTuple argument in
-    # Python at every call, a plain tuple as fast as arrays.
-    args = (commands, scans, velocities, tuple(geometry), tuple(memory), tuple(new_memory), out, scale, nearest,
+    # Python at every call, a plain tuple as fast as arrays. (A tuple nested in one cannot cross into the threads'
+    # loop, hence the geometry and its numbers apart.)
+    args = (commands, scans, velocities, geometry, params, tuple(memory), tuple(new_memory), out, scale, nearest,
             free, action)
     if commands.shape[0] >= PARALLEL_MIN_BATCH:
         return _filter_parallel(nb.get_num_threads(), *args)

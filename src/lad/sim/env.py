@@ -379,8 +379,10 @@ class WheelchairVectorEnv(VectorEnv):
             task.plans[b] = None
             sim.teleport(int(b), task.start[b])
         state = sim.state
-        fresh = observe(SimState(state.time, state.poses[rows], state.velocities[rows]), segments=sim.segments,
-                        rig=sim.rig, config=sim.config, rng=self.np_random)  # (the noise stream sim.reset got)
+        at_rest = SimState(state.time, state.poses[rows], state.velocities[rows],
+                           np.zeros(np.count_nonzero(rows), dtype=bool))
+        fresh = observe(at_rest, segments=sim.segments, rig=sim.rig, config=sim.config,
+                        rng=self.np_random)  # (the noise stream sim.reset got)
         merged = {"scan": obs.scan.copy(), "odometry": obs.odometry.copy(), "contact": obs.contact.copy()}
         for name, values in merged.items():
             values[rows] = getattr(fresh, name)

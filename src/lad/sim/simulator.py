@@ -7,8 +7,9 @@ noise) → odometry. :func:`simulate_tick` is the pure function; :class:`Simulat
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -58,18 +59,13 @@ class SimConfig:
         return max(1, int(round(self.dt / self.substep)))
 
 
-@dataclass(frozen=True)
-class SimState:
+class SimState(NamedTuple):
     """Ground truth of a batch at one instant (the inputs are never modified; each tick makes a new state)."""
 
     time: float  # [s] since reset
     poses: np.ndarray  # (B, 3) [m, m, rad] base_link in the map frame
     velocities: np.ndarray  # (B, 2) [m/s, rad/s] actual linear and angular velocity
-    contact: np.ndarray = field(default=None)  # (B,) bool: a move was stopped at an obstacle in the last tick
-
-    def __post_init__(self) -> None:
-        if self.contact is None:
-            object.__setattr__(self, "contact", np.zeros(len(self.poses), dtype=bool))
+    contact: np.ndarray  # (B,) bool: a move was stopped at an obstacle in the last tick
 
     @property
     def batch_size(self) -> int:
@@ -77,8 +73,7 @@ class SimState:
         return len(self.poses)
 
 
-@dataclass(frozen=True)
-class SimObservation:
+class SimObservation(NamedTuple):
     """What the wheelchairs' sensors report after a tick."""
 
     time: float  # [s]
@@ -222,7 +217,7 @@ class Simulator:
                              problem=f"{self.spec.name}'s footprint overlaps an obstacle")
         v = np.zeros((len(poses), 2)) if velocities is None else np.array(velocities, dtype=np.float64)
         self._rng = make_rng(seed)
-        self._state = SimState(0.0, poses, v.reshape(len(poses), 2))
+        self._state = SimState(0.0, poses, v.reshape(len(poses), 2), np.zeros(len(poses), dtype=bool))
         return observe(self._state, segments=self._walls(), rig=self.rig, config=self.config, rng=self._rng)
 
     def _walls(self) -> SegmentIndex:
@@ -254,4 +249,4 @@ class Simulator:
         poses, velocities = state.poses.copy(), state.velocities.copy()
         poses[index] = np.asarray(pose, dtype=np.float64)
         velocities[index] = 0.0
-        self._state = replace(state, poses=poses, velocities=velocities)
+        self._state = state._replace(poses=poses, velocities=velocities)

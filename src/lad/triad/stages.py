@@ -24,7 +24,6 @@ People take part only through :class:`~lad.agents.observation.Hands` and the per
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -47,8 +46,7 @@ from lad.triad.state import LapProgress, LapState, LapStreams, goal_pose
 _BOOL = np.dtype(np.bool_)  # (a dtype object: numpy converts a type to a dtype on every call)
 
 
-@dataclass(frozen=True)
-class Tick:
+class Tick(NamedTuple):
     """What happened in one tick.
 
     Attributes:
@@ -269,7 +267,7 @@ def instruct(setup: TriadSetup, part: tuple[SimState, SimObservation, OptimalDri
         driver.moved(int(b))
         moved[b] = True
     if moved.any():
-        sim = replace(sim, poses=poses, velocities=velocities)
+        sim = sim._replace(poses=poses, velocities=velocities)
         sensed = sense(sim, segments=setup.walls, rig=setup.rig, config=setup.config.sim, rng=rng)
     return (sim, sensed), moved
 
@@ -309,7 +307,8 @@ def step(setup: TriadSetup, state: LapState, hands: Hands = NOBODY) -> tuple[Lap
         watched = setup.hands.simulated(progress.active, hands)
         (sim, sensed), moved = instruct(setup, (sim, sensed, driver, state.instructor), (watched, streams.sim))
     values["intervention"] = moved
-    progress = progress._replace(ticks=progress.ticks + 1)
+    progress = progress.ticked()
     tick = Tick(progress.ticks - 1, robot.time, values, reached, driven.plans, progress.done)
-    return state._replace(sim=sim, sensed=sensed, driver=driver, gaze=gaze, safety=safety, impairments=impairments,
-                          help_held=help_held, progress=progress), tick
+    return LapState(seats=seats, sim=sim, sensed=sensed, driver=driver, instructor=state.instructor, gaze=gaze,
+                    safety=safety, impairments=impairments, help_held=help_held, progress=progress,
+                    streams=streams), tick

@@ -54,6 +54,11 @@ class LapProgress(NamedTuple):
         """Every wheelchair finished, or the lap's time ran out."""
         return self.over or (self.max_ticks is not None and self.ticks >= self.max_ticks)
 
+    def ticked(self) -> LapProgress:
+        """This progress one tick later (``_replace(ticks=ticks + 1)``, made directly: it runs every tick)."""
+        return LapProgress(self.track, self.endless, self.goal_index, self.goal, self.active, self.finish,
+                           self.reached, self.ticks + 1, self.over, self.max_ticks)
+
 
 class LapState(NamedTuple):
     """A lap of B wheelchairs between two ticks.
@@ -115,7 +120,7 @@ def start_lap_state(setup: TriadSetup, seats: SeatGroups, track: Sequence[int], 
     if len(colliding):
         raise InputError(course.name, "track", track, "a first goal whose pose leaves the footprint clear",
                          problem=f"{setup.spec.name}'s footprint overlaps an obstacle at goal {track[0]}")
-    sim = SimState(0.0, poses, np.zeros((n, 2)))
+    sim = SimState(0.0, poses, np.zeros((n, 2)), np.zeros(n, dtype=bool))
     sensed = observe(sim, segments=setup.walls, rig=setup.rig, config=setup.config.sim, rng=streams.sim)
     goal = np.full(n, track[1], dtype=np.int64)
     driver = OptimalDriver(course, setup.limits, setup.config.driver, planner=setup.planner)
