@@ -27,7 +27,7 @@ if KERN:
                     return w
                 wrapped[key] = make(obj, key)
             setattr(m, name, wrapped[key])
-import lad.triad.stages as st, lad.triad.trace as tr, lad.triad.session as ss
+import lad.triad.stages as st, lad.triad.trace as tr, lad.triad.lap as ss
 def wrapfn(mod, name, key, top=False):
     f = getattr(mod, name)
     def w(*a, **k):

@@ -52,7 +52,7 @@ def sensing(setup: TriadSetup) -> None:
     """The lidar rig, the simulator's tick and the safety layer, called as a lap calls them."""
     pose, _ = _start(setup)
     rng = np.random.default_rng(0)
-    state = SimState(0.0, pose, np.zeros((1, 2)))
+    state = SimState(0.0, pose, np.zeros((1, 2)), np.zeros(1, dtype=bool))
     sensed = observe(state, segments=setup.walls, rig=setup.rig, config=setup.config.sim, rng=rng)
     memory = None
     for _ in range(2):  # the second call remembers the first's readings
