@@ -13,7 +13,7 @@ from lad.apps.cli import main
 from lad.core.errors import ConfigError
 from lad.data.preprocess import PreprocessConfig, RuntimePreprocessor
 from lad.learn.assistant import LearnedAssistant
-from lad.learn.export import OUTPUT, export_onnx_arrays, onnx_session
+from lad.learn.export import OUTPUT, export_onnx_arrays, onnx_model
 from lad.learn.glad_config import GladConfig, param_shapes
 from lad.learn.inference_bench import untrained_parameters
 
@@ -91,7 +91,7 @@ def test_the_graph_is_valid_opset_17_with_a_dynamic_batch(exported):
 def test_onnxruntime_computes_what_a_numpy_glad_computes(exported, batch):
     config, arrays, path = exported
     scan, driver = _inputs(batch, np.random.default_rng(batch))
-    got = onnx_session(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
+    got = onnx_model(path).run([OUTPUT], {"scan": scan, "driver": driver})[0]
     expected = numpy_glad(arrays, config, scan, driver)
     assert got.shape == (batch,) and got.dtype == np.float32
     assert np.std(expected) > 1e-2 or batch == 1  # the outputs differ from window to window
@@ -142,6 +142,28 @@ def test_the_learned_assistant_runs_the_exported_model_on_its_runtime_window(exp
     expected = np.clip(numpy_glad(arrays, config, window["scan"], window["driver"]), -1, 1)
     assert got.shape == (2,)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+
+
+def test_the_streamed_graph_answers_what_the_whole_graph_answers_on_every_window(exported):
+    """Each frame encoded once as it arrives, and kept while it is in the window, gives at every tick (the window
+    still padded, full, and again after a reset) the whole graph's answer on the preprocessor's window."""
+    _, _, path = exported
+    assistant = LearnedAssistant(path, PreprocessConfig(), range_max=30.0, name="model:test")
+    whole = onnx_model(path)
+    runtime = RuntimePreprocessor(PreprocessConfig(), range_max=30.0)
+    rng = np.random.default_rng(8)
+    for batch, ticks in ((3, T + 5), (2, 4)):  # the second run starts over with a smaller batch
+        assistant.reset(batch, rng)
+        runtime.reset(batch)
+        for k in range(ticks):
+            scans = rng.uniform(0.3, 12.0, (batch, 720))
+            scans[rng.random((batch, 720)) < 0.05] = np.inf
+            obs = AssistantObservation(RobotObservation(0.1 * k, np.zeros((batch, 3)), np.zeros((batch, 2)), scans,
+                                                        np.zeros(batch, bool)), rng.uniform(-1, 1, (batch, 2)))
+            got = assistant.act(obs)
+            window = runtime.step(obs.robot.scans, obs.driver, None)
+            expected = np.clip(whole.run([OUTPUT], {"scan": window["scan"], "driver": window["driver"]})[0], -1, 1)
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-6, err_msg=f"tick {k} of a batch of {batch}")
 
 
 def test_parameters_of_another_architecture_fail_with_their_name(tmp_path):

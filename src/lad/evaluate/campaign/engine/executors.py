@@ -41,6 +41,8 @@ class Executor(Protocol):
 
     def close(self) -> None: ...
 
+    # Optional: ``warm()`` compiles the closed loop's kernels in parts across the workers (see LocalExecutor).
+
 
 # One job per core: without these, the libraries' own thread pools (OpenMP in scikit-learn's gradient boosting
 # and in torch, the BLAS under numpy) start a thread per core in every worker and oversubscribe the machine
@@ -140,6 +142,17 @@ class LocalExecutor:
     def submit(self, args: tuple) -> Future:
         return self._pool.submit(execute_job, *args)
 
+    def warm(self) -> None:
+        """Compile the closed loop's numba kernels once, a share in each worker at the same time
+        (:func:`lad.triad.warmup.warm`), before the first lap: otherwise every worker's first lap compiles all of
+        them, the same work once per worker. Nothing to share with one worker."""
+        if self.workers < 2:
+            return
+        from lad.triad.warmup import warm
+
+        for future in [self._pool.submit(warm, part, self.workers) for part in range(self.workers)]:
+            future.result()
+
     def wait(self, handles: list[Future], timeout: float | None = None
              ) -> list[tuple[Future, Any, BaseException | None]]:
         done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
@@ -221,10 +234,11 @@ class Progress:
     ``units_done`` counts every unit of the finished jobs plus the units that running jobs have reported so far
     (each capped at its job's units); it never decreases (a failed job's reported units stay counted: those laps
     were driven) and ends at ``units_total`` when every job finishes. A ``progress`` event is a running job
-    (``job``) that reported more units; no job started or finished.
+    (``job``) that reported more units; no job started or finished. A ``warming`` event comes before the first
+    job that drives laps (``job``), while the executor compiles the closed loop's kernels (``Executor.warm``).
     """
 
-    event: str  # "cached" | "started" | "progress" | "done" | "failed" | "skipped"
+    event: str  # "cached" | "warming" | "started" | "progress" | "done" | "failed" | "skipped"
     job: Job
     key: str
     jobs_done: int
@@ -272,7 +286,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     Returns every job's result by key. Raises:
         JobFailed: a job raised; its message names the job and the first error.
     """
-    session = uuid.uuid4().hex[:12]
+    attempt = uuid.uuid4().hex[:12]
     store.jobs.mkdir(parents=True, exist_ok=True)
     store.remove_stale()
     by_key = dict(order)
@@ -302,11 +316,17 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
     for key, _job in order:
         if store.done(key):
             done.add(key)
-            store.log(session, "cached", key)
+            store.log(attempt, "cached", key)
             report("cached", key)
     weight = _dependents(order, version)
     position = {key: i for i, (key, _) in enumerate(order)}
     pending = sorted((key for key, _ in order if key not in done), key=lambda k: (-weight[k], position[k]))
+    driving = [key for key in pending if get_job_kind(by_key[key].kind).drives]
+    if driving and hasattr(executor, "warm"):
+        started = time.monotonic()
+        report("warming", driving[0])
+        executor.warm()
+        store.log(attempt, "warmed", "", seconds=round(time.monotonic() - started, 3))
     running: dict[Any, str] = {}
     capacity = max(1, int(getattr(executor, "capacity", 1)))
     try:
@@ -318,7 +338,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                 if any(d in failed for d in deps):
                     failed[key] = f"skipped: a dependency failed ({failed[next(d for d in deps if d in failed)]})"
                     pending.remove(key)
-                    store.log(session, "skipped", key)
+                    store.log(attempt, "skipped", key)
                     report("skipped", key)
                 elif all(d in done for d in deps):
                     job = by_key[key]
@@ -328,7 +348,7 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                             inputs, job.seed, _description(key, job, version))
                     running[executor.submit(args)] = key
                     pending.remove(key)
-                    store.log(session, "started", key, kind=job.kind, label=job.label, executor=executor.name)
+                    store.log(attempt, "started", key, kind=job.kind, label=job.label, executor=executor.name)
                     report("started", key)
             if not running:
                 break
@@ -340,12 +360,12 @@ def run_graph(order: list[tuple[str, Job]], store: JobStore, executor: Executor,
                 key = running.pop(handle)
                 if error is None:
                     done.add(key)
-                    store.log(session, "done", key, seconds=round(outcome[2], 3))
+                    store.log(attempt, "done", key, seconds=round(outcome[2], 3))
                     report("done", key)
                 else:
                     failed[key] = f"{type(error).__name__}: {error}"
                     store.progress_path(key).unlink(missing_ok=True)  # a worker that died could not delete it
-                    store.log(session, "failed", key, error=failed[key][:500])
+                    store.log(attempt, "failed", key, error=failed[key][:500])
                     report("failed", key)
     finally:
         executor.close()
