@@ -46,6 +46,7 @@ from lad.sim.lidar_sweep import (
     U_TOLERANCE,
     as_poses,
     as_segments,
+    beam_bins,
     beam_directions,
     cast_scans,
     fast_atan2,
@@ -61,7 +62,8 @@ __all__ = ["LidarRig", "all_finite", "body_occlusion_mask", "cast_scans", "chann
 _MX, _MY, _MYAW, _ANGLE_MIN, _INCREMENT, _RANGE_MIN, _RANGE_MAX = range(7)  # scanner table (S, 7)
 _COS, _SIN, _BX, _BY, _DX, _DY, _STD = range(7)  # beam table (7, T): beam, base_link mount and direction
 _CHANNEL, _NOISE = range(2)  # beam index table (2, T): no-return channel, noise column (-1: blocked)
-_LO, _HI, _FIRST, _LAST = range(4)  # span table (S, 4): the scanner's beams lo:hi, cast first..last of them
+# span table (S, 6): the scanner's beams lo:hi, cast first..last of them, its beam_bins table bin_table[b0:b1]
+_LO, _HI, _FIRST, _LAST, _BINS_LO, _BINS_HI = range(6)
 _NO_NOISE = np.empty(0, dtype=np.uint64)
 _NO_RAW = np.empty((0, 0))
 _INVALID, _UNSETTLED = -1, -2  # first-pass channels of the merge: a nan beam, a hit to settle with libm
@@ -119,8 +121,8 @@ def all_finite(a) -> bool:
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry, stamps,
-             stamp):
+def _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, dirx,
+             diry, stamps, stamp):
     """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,).
 
     ``stamps`` and ``stamp`` as :func:`sweep_beams_indexed` takes them (each scanner takes the next stamp);
@@ -139,8 +141,10 @@ def _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_bac
         row[:] = np.inf
         range_min, range_max = scanners[k, _RANGE_MIN], scanners[k, _RANGE_MAX]
         stamp = next_stamp(stamps, stamp)
-        sweep_beams_indexed(index, sx, sy, syaw, dirx[:n], diry[:n], scanners[k, _ANGLE_MIN],
-                            scanners[k, _INCREMENT], range_max, cull_back_faces, first, last, row, stamps, stamp)
+        base = syaw + scanners[k, _ANGLE_MIN]  # [rad] the scan's first beam, map frame
+        sweep_beams_indexed(index, sx, sy, math.cos(base), math.sin(base),
+                            bin_table[spans[k, _BINS_LO]:spans[k, _BINS_HI]], dirx[:n], diry[:n], range_max,
+                            cull_back_faces, first, last, row, stamps, stamp)
         columns, stds = beam_index[_NOISE, lo:hi], beams[_STD, lo:hi]
         if noisy:
             key = keys[b]
@@ -194,10 +198,10 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
 
 
 @nb.njit(cache=True, inline="always")
-def _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
+def _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, merged,
              identity_merge, dirx, diry, stamps, stamp):
-    stamp = _raw_row(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, dirx, diry,
-                     stamps, stamp)
+    stamp = _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
+                     dirx, diry, stamps, stamp)
     if identity_merge:
         merged[b, :] = raw[b, :]
     elif merged.shape[0] > 0:
@@ -206,7 +210,7 @@ def _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_bac
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, keys,
+def _rig_serial(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, bin_table, keys,
                 cull_back_faces, raw, merged, identity_merge):
     index = SegmentIndex(segments, frame, starts, items, slots)
     if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
@@ -216,14 +220,14 @@ def _rig_serial(segments, frame, starts, items, slots, poses, scanners, spans, b
     dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
     stamps, stamp = np.zeros(int(frame[6]), dtype=np.uint8), 0
     for b in range(raw.shape[0]):
-        stamp = _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                         identity_merge, dirx, diry, stamps, stamp)
+        stamp = _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
+                         merged, identity_merge, dirx, diry, stamps, stamp)
     return True
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, keys,
-                  cull_back_faces, raw, merged, identity_merge):
+def _rig_parallel(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, bin_table,
+                  keys, cull_back_faces, raw, merged, identity_merge):
     index = SegmentIndex(segments, frame, starts, items, slots)
     if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
         return False
@@ -232,8 +236,8 @@ def _rig_parallel(segments, frame, starts, items, slots, poses, scanners, spans,
     for b in nb.prange(raw.shape[0]):
         dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
         stamps = np.zeros(int(frame[6]), dtype=np.uint8)
-        _rig_one(b, index, poses, scanners, spans, beams, beam_index, keys, cull_back_faces, raw, merged,
-                 identity_merge, dirx, diry, stamps, 0)
+        _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
+                 merged, identity_merge, dirx, diry, stamps, 0)
     return True
 
 
@@ -319,8 +323,12 @@ class LidarRig:
         self.blocked = np.concatenate(blocked)  # (T,) bool, beams the body occludes
         # Each scanner's beams lo:hi in the raw scans, and first..last, those it casts: the body blocks the rest.
         clear = [np.flatnonzero(~mask) for mask in blocked]
-        self.spans = np.array([[lo, hi, beams[0], beams[-1]] for lo, hi, beams
-                               in zip(self.offsets[:-1], self.offsets[1:], clear, strict=True)], dtype=np.int64)
+        tables = [beam_bins(sc.angle_increment, sc.n_beams) for sc in self.scanners]
+        self.bin_table = np.concatenate(tables)  # each scanner's beam_bins, one after the other
+        bins_at = np.cumsum([0] + [len(t) for t in tables])
+        self.spans = np.array([[lo, hi, beams[0], beams[-1], b0, b1] for lo, hi, beams, b0, b1
+                               in zip(self.offsets[:-1], self.offsets[1:], clear, bins_at[:-1], bins_at[1:],
+                                      strict=True)], dtype=np.int64)
         self.scanner_table = np.array([[s.x, s.y, s.yaw, s.angle_min, s.angle_increment, s.range_min,
                                         s.range_max] for s in self.scanners])  # (S, 7), columns _MX.._RANGE_MAX
         per_beam = np.repeat(self.scanner_table, counts, axis=0)  # (T, 7)
@@ -342,7 +350,7 @@ class LidarRig:
                                and only.n_beams == self.n_channels and only.angle_min == 0.0
                                and only.x == 0.0 and only.y == 0.0 and only.yaw == 0.0)
         for table in (self.offsets, self.spans, self.blocked, self.scanner_table, self.beam_table,
-                      self.beam_index, self.footprint):
+                      self.beam_index, self.bin_table, self.footprint):
             if table is not None:
                 table.flags.writeable = False  # static geometry, shared by every call
 
@@ -420,8 +428,8 @@ class LidarRig:
         raw = np.empty((n_batch, int(self.offsets[-1]))) if keep_raw else _NO_RAW  # the kernel's scratch then
         merged = np.empty((n_batch if merge else 0, self.n_channels))
         kernel = _rig_parallel if n_batch >= PARALLEL_MIN_BATCH else _rig_serial
-        if not kernel(*index, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index, keys,
-                      self.cull_back_faces, raw, merged, self.identity_merge and merge):
+        if not kernel(*index, poses, self.scanner_table, self.spans, self.beam_table, self.beam_index,
+                      self.bin_table, keys, self.cull_back_faces, raw, merged, self.identity_merge and merge):
             bad = "segments" if not np.isfinite(index.segments).all() else "poses_map"
             raise InputError("LidarRig.scan", bad, "non-finite values", "finite coordinates [m, rad]")
         return merged, raw

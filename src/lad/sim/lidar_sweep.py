@@ -19,13 +19,17 @@ A beam reads the smallest ``t`` with ``0 < t <= range_max`` and ``-U_TOLERANCE <
 ``+inf`` when there is none (REP 117). A ray that starts exactly on a segment does not see that segment.
 
 Beam directions are the beams' unit vectors in the scanner frame (cos/sin computed once per layout) rotated
-by the scanner's yaw, as the reference computes them. The interval of beams a segment may hit comes from a
-cheap polynomial atan2 (:func:`fast_atan2`) widened by a slack that bounds its error; the inner loop over
-those beams is written to vectorise (see :func:`_test_beams`).
+by the scanner's yaw, as the reference computes them. Which beams a segment (or a cell of the index) may hit
+is found without a transcendental: its endpoints (corners) are turned into the frame of the scan's first beam
+and given a *pseudo-angle* (:func:`pseudo_angle`, one division, monotone in the angle), and a table of the
+beams' own pseudo-angles, computed once per beam layout (:func:`beam_bins`), maps that interval to beam
+indices. The interval is widened by a slack far above the rounding, so the beams found are a superset of
+those the exact test can accept; the inner loop over them is written to vectorise (see :func:`_test_beams`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba as nb
@@ -37,12 +41,15 @@ from lad.core.segment_index import SegmentIndex, build_segment_index, grid_frame
 U_TOLERANCE = 1e-12  # slack on the segment parameter u, so a ray through a shared vertex never leaks
 ATAN2_APPROX_ERROR = 1.7e-6  # [rad] bound on the error of fast_atan2 (checked in the tests)
 _TWO_PI = 2.0 * math.pi
-# [rad] slack on the angular interval of a segment: bounds the error of fast_atan2 plus the rounding of the
-# angle arithmetic and the angle the u tolerance adds (see _NEAR_ENDPOINT).
-_ANGLE_SLACK = 1e-5
+# Slack on the pseudo-angle interval of a segment or a cell: it covers an angle of at least this many radians
+# (a pseudo-angle changes at most as fast as the angle), far above the rounding of the rotation and the
+# division, and above the angle the u tolerance adds (see _NEAR_ENDPOINT).
+_PSEUDO_SLACK = 1e-5
+_QUARTER_TURN = 1.0  # a quarter turn in pseudo-angle units (a full turn is 4)
 # An origin closer to a segment's endpoint than this fraction of the segment's length tests all the beams the
-# segment could reach: there the u tolerance alone can move a hit by more than _ANGLE_SLACK.
+# segment could reach: there the u tolerance alone can move a hit by more than _PSEUDO_SLACK.
 _NEAR_ENDPOINT = 1e-6
+BINS_PER_BEAM = 8  # bins of a beam layout's table per beam of a full turn (a bin then holds at most one beam)
 
 
 @nb.njit(cache=True, inline="always")
@@ -77,6 +84,65 @@ def fast_atan2(y: float, x: float) -> float:
 
 
 @nb.njit(cache=True, inline="always")
+def pseudo_angle(x: float, y: float) -> float:
+    """A pseudo-angle of direction ``(x, y)`` in ``[0, 4)``: increasing with ``atan2(y, x)`` taken in
+    ``[0, 2 pi)``, 0 along +x, 1 along +y, 2 along -x, 3 along -y (the "diamond angle").
+
+    One division and no transcendental. It changes between half as fast and as fast as the angle
+    (``d pseudo / d angle = 1 / (|cos| + |sin|)^2``), so a slack of ``s`` pseudo-angle units covers at least
+    ``s`` radians. ``(0, 0)`` gives 0.
+
+    Example:
+        >>> [pseudo_angle(1.0, 0.0), pseudo_angle(1.0, 1.0), pseudo_angle(-1.0, 0.0), pseudo_angle(1.0, -1.0)]
+        [0.0, 0.5, 2.0, 3.5]
+    """
+    s = abs(x) + abs(y)
+    t = y / s if s > 0.0 else 0.0  # in [-1, 1]
+    p = t if x >= 0.0 else 2.0 - t  # in [-1, 3]
+    return p + 4.0 if p < 0.0 else p
+
+
+@functools.lru_cache(maxsize=64)
+def beam_bins(angle_increment: float, n_beams: int) -> np.ndarray:
+    """The table that turns a pseudo-angle interval into beam indices, for beams ``k = 0 .. n_beams - 1`` at
+    ``k * angle_increment`` [rad] from the scan's first beam: ``(K + 1,)`` int64, ``K`` bins of ``4 / K``
+    pseudo-angle units.
+
+    ``bins[b]`` counts the beams whose pseudo-angle (:func:`pseudo_angle` of the beam's direction in the frame
+    of the first beam) is below ``b * 4 / K``; so the beams of pseudo-angles within ``[lo, hi]`` are among
+    ``bins[bin(lo)] .. bins[bin(hi) + 1] - 1`` with ``bin(p) = floor(p * K / 4)``. ``K`` is
+    ``BINS_PER_BEAM`` bins per beam of a full turn, so that range holds at most one beam more at each end.
+    One read-only table per layout, kept (a cast of one scan at a time would otherwise spend most of its time
+    here).
+    """
+    k = np.arange(int(n_beams), dtype=np.float64) * float(angle_increment)
+    x, y = np.cos(k), np.sin(k)
+    t = y / (np.abs(x) + np.abs(y))
+    p = np.where(x >= 0.0, t, 2.0 - t)
+    p = np.where(p < 0.0, p + 4.0, p)  # (n_beams,) as pseudo_angle computes them
+    if not (np.diff(p) >= 0.0).all():  # (beams within a turn: they are, up to rounding far below a bin)
+        raise InputError("lidar", "angle_increment", angle_increment, "beams within one turn")
+    n_bins = BINS_PER_BEAM * max(1, math.ceil(_TWO_PI / float(angle_increment) - 1e-9))
+    edges = np.arange(n_bins + 1, dtype=np.float64) * (4.0 / n_bins)
+    bins = np.searchsorted(p, edges, side="left").astype(np.int64)
+    bins.flags.writeable = False
+    return bins
+
+
+@nb.njit(cache=True, inline="always")
+def _beams_within(lo, hi, bins, first, last):
+    """Beams ``j0, j1`` (clipped to ``first..last``) whose pseudo-angles may lie in ``[lo, hi]``, where
+    ``0 <= lo`` and ``hi <= 4``; empty (``j0 > j1``) when ``hi < lo``."""
+    if hi < lo:
+        return first, first - 1
+    n_bins = bins.shape[0] - 1
+    scale = n_bins * 0.25
+    b_lo = min(int(lo * scale), n_bins - 1)
+    b_hi = min(int(hi * scale), n_bins - 1)
+    return max(first, bins[b_lo]), min(last, bins[b_hi + 1] - 1)
+
+
+@nb.njit(cache=True, inline="always")
 def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
     """Exact test of beams ``j0..j1`` (inclusive) against one segment, keeping minima in ``best``.
 
@@ -100,8 +166,8 @@ def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
-                first, last, best):
+def sweep_beams(segments, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces, first, last,
+                best):
     """Cast beams ``first..last`` (inclusive) of one scan from ``(ox, oy)`` [m] into ``best`` (n_beams,),
     testing every segment: the brute-force caster :func:`sweep_beams_indexed` is held to.
 
@@ -111,34 +177,35 @@ def sweep_beams(segments, ox, oy, yaw, dirx, diry, angle_min, angle_increment, r
     Args:
         segments: (N, 4) float64 ``[x0, y0, x1, y1]`` [m], map frame.
         ox, oy: scanner position [m], map frame.
-        yaw: scanner heading [rad]; only used to pick which beams a segment may hit.
+        base_cos, base_sin: cos and sin of the direction of the scan's first beam in the map frame (the
+            scanner's yaw plus its ``angle_min``); only used to pick which beams a segment may hit.
+        bins: the beam layout's table, :func:`beam_bins` ``(angle_increment, n_beams)``.
         dirx, diry: (n_beams,) unit beam directions in the map frame, beam ``k`` at
             ``yaw + angle_min + k * angle_increment``.
-        angle_min, angle_increment: beam layout [rad] in the scanner frame.
         range_max: [m] farthest hit reported.
         cull_back_faces: skip segments whose left (obstacle) side faces the scanner.
         first, last: the beams to cast, ``0 <= first``, ``last < n_beams``.
         best: (n_beams,) output ranges [m], +inf where nothing is within ``range_max``.
     """
     for i in range(segments.shape[0]):
-        _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
-                       cull_back_faces, first, last, best)
+        _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
+                       True, first, last, best)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
-                        first, last, best, stamps, stamp):
+def sweep_beams_indexed(index, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces, first,
+                        last, best, stamps, stamp):
     """:func:`sweep_beams` through a :class:`~lad.core.segment_index.SegmentIndex`: the same ranges, bit for
     bit, from the segments of the cells a beam can reach before it has hit something.
 
     Cells are visited ring by ring (Chebyshev rings of cells around the scanner's cell), so nearer cells come
     first. A cell is skipped when it is farther than ``range_max``, or when every cast beam that can pass
     through it already reads less than the cell's distance (no segment in it can give a nearer hit: a hit's
-    range is at least the distance to the cell). The sweep stops at the first ring nearer than which every
-    cast beam has already hit. A segment is tested once per scan (``stamps (S,)`` uint8 marks the segments
-    listed in several cells, by their slot, tested with ``stamp``, which must differ from every value
-    ``stamps`` holds); its test is
-    :func:`sweep_beams`' own, so a beam reads the same minimum over the same candidates.
+    range is at least the distance to the cell, and the cell holding the hit point lists the segment). The
+    sweep stops at the first ring nearer than which every cast beam has already hit. A segment is tested once
+    per scan (``stamps (S,)`` uint8 marks the segments listed in several cells, by their slot, tested with
+    ``stamp``, which must differ from every value ``stamps`` holds); its test is :func:`sweep_beams`' own, so a
+    beam reads the same minimum over the same candidates.
 
     Args:
         index: the segments and their grid.
@@ -171,8 +238,8 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
                 if 0 <= c < nx:
                     k = r * nx + c
                     if starts[k] < starts[k + 1]:
-                        _sweep_cell(index, k, x0 + c * cell, y0 + r * cell, ox, oy, yaw, dirx, diry, angle_min,
-                                    angle_increment, range_max, cull_back_faces, first, last, best, stamps, stamp,
+                        _sweep_cell(index, k, x0 + c * cell, y0 + r * cell, ox, oy, base_cos, base_sin, bins,
+                                    dirx, diry, range_max, cull_back_faces, first, last, best, stamps, stamp,
                                     farthest)
                 if ring == 0:
                     break
@@ -180,41 +247,40 @@ def sweep_beams_indexed(index, ox, oy, yaw, dirx, diry, angle_min, angle_increme
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
-                cull_back_faces, first, last, best, stamps, stamp, farthest):
+def _sweep_cell(index, k, bx0, by0, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
+                first, last, best, stamps, stamp, farthest):
     """Test the segments of cell ``k`` (lower-left corner ``(bx0, by0)`` [m]) not yet tested, unless the cell
     is out of range or hidden behind what every beam through it has already hit (``farthest`` [m] bounds the
     longest reading of any beam)."""
     cell = index.frame[2]
-    half_diagonal = cell * (0.5 * math.sqrt(2.0))
-    period = _TWO_PI / angle_increment
-    margin = _ANGLE_SLACK / angle_increment
-    base = yaw + angle_min
-    reach = range_max * (1.0 + 1e-12)
-    dx = max(bx0 - ox, 0.0, ox - (bx0 + cell))
-    dy = max(by0 - oy, 0.0, oy - (by0 + cell))
+    bx1, by1 = bx0 + cell, by0 + cell
+    dx = max(bx0 - ox, 0.0, ox - bx1)
+    dy = max(by0 - oy, 0.0, oy - by1)
     distance = math.sqrt(dx * dx + dy * dy)  # [m] from the scanner to the cell
-    if distance > reach or farthest < distance * (1.0 - 1e-9) - 1e-12:  # out of range, or behind every hit
-        return
-    mx = bx0 + 0.5 * cell - ox
-    my = by0 + 0.5 * cell - oy
-    centre = math.sqrt(mx * mx + my * my)
-    if centre > half_diagonal * (1.0 + 1e-9) + 1e-12:
-        # The beams through the cell lie within asin(half diagonal / centre distance) of its centre's bearing.
-        half = math.asin(min(half_diagonal / centre, 1.0)) + _ANGLE_SLACK
-        lo = fast_atan2(my, mx) - half - base
-        lo -= _TWO_PI * math.floor(lo / _TWO_PI)
-        k_lo = lo / angle_increment - margin
-        k_hi = (lo + 2.0 * half) / angle_increment + margin
+    if distance > range_max * (1.0 + 1e-12) or farthest < distance * (1.0 - 1e-9) - 1e-12:
+        return  # out of range, or behind every hit
+    if distance > 1e-3 * cell:  # the scanner is outside the cell: the cell subtends less than half a turn
+        # The directions through a square seen from outside lie between those of its two silhouette corners:
+        # (cx0, cy0) the clockwise one, (cx1, cy1) the counter-clockwise one.
+        if ox < bx0:
+            cx0, cy0, cx1, cy1 = (bx1, by0, bx0, by1) if oy < by0 else (bx0, by0, bx1 if oy > by1 else bx0, by1)
+        elif ox > bx1:
+            cx0, cy0, cx1, cy1 = (bx1, by1, bx0, by0) if oy < by0 else (bx0 if oy > by1 else bx1, by1, bx1, by0)
+        else:
+            cx0, cy0, cx1, cy1 = (bx1, by0, bx0, by0) if oy < by0 else (bx0, by1, bx1, by1)
+        lo = _pseudo_angle_in_scan(cx0 - ox, cy0 - oy, base_cos, base_sin)
+        hi = _pseudo_angle_in_scan(cx1 - ox, cy1 - oy, base_cos, base_sin)
+        hi = hi + 4.0 if hi < lo else hi
+        lo -= _PSEUDO_SLACK
+        hi += _PSEUDO_SLACK
         nearest_open = -1.0  # the longest reading among the beams through the cell
-        for m in range(-1, 2):
-            shift = m * period
-            j0 = max(first, int(math.ceil(k_lo - shift)))
-            j1 = min(last, int(math.floor(k_hi - shift)))
+        for m in range(-1, 2):  # the parts of [lo, hi] in each turn
+            j0, j1 = _beams_within(max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0), bins, first, last)
             for j in range(j0, j1 + 1):
                 nearest_open = max(nearest_open, best[j])
         if nearest_open < distance * (1.0 - 1e-9) - 1e-12:
             return
+    in_range = (max(bx1 - ox, ox - bx0) ** 2 + max(by1 - oy, oy - by0) ** 2 <= range_max * range_max)
     segments = index.segments
     for q in range(index.starts[k], index.starts[k + 1]):
         i = index.items[q]
@@ -223,19 +289,23 @@ def _sweep_cell(index, k, bx0, by0, ox, oy, yaw, dirx, diry, angle_min, angle_in
             if stamps[slot] == stamp:
                 continue
             stamps[slot] = stamp
-        _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max,
-                       cull_back_faces, first, last, best)
+        _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
+                       not in_range, first, last, best)
+
+
+@nb.njit(cache=True, inline="always")
+def _pseudo_angle_in_scan(x, y, base_cos, base_sin):
+    """:func:`pseudo_angle` of map-frame direction ``(x, y)`` in the frame of the scan's first beam."""
+    return pseudo_angle(base_cos * x + base_sin * y, base_cos * y - base_sin * x)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increment, range_max, cull_back_faces,
-                   first, last, best):
-    """Test segment ``i`` against the beams it may hit (see :func:`sweep_beams`), keeping minima in ``best``."""
-    period = _TWO_PI / angle_increment  # [beams] per turn, not an integer for partial scanners
-    margin = _ANGLE_SLACK / angle_increment  # [beams]
-    near2 = _NEAR_ENDPOINT * _NEAR_ENDPOINT
-    base = yaw + angle_min
-    reach2 = range_max * range_max * (1.0 + 1e-12)
+def _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
+                   check_range, first, last, best):
+    """Test segment ``i`` against the beams it may hit (see :func:`sweep_beams`), keeping minima in ``best``.
+
+    ``check_range=False`` skips the segment's distance test, for a cell that lies wholly within range (the
+    test only saves work: the beams' own test keeps hits within ``range_max``)."""
     ax = segments[i, 0]
     ay = segments[i, 1]
     ex = segments[i, 2] - ax
@@ -248,39 +318,34 @@ def _sweep_segment(segments, i, ox, oy, yaw, dirx, diry, angle_min, angle_increm
     ee = ex * ex + ey * ey
     if ee == 0.0:
         return
-    # Distance from o to the segment, to skip segments out of range.
-    p = -(wx * ex + wy * ey) / ee
-    p = min(max(p, 0.0), 1.0)
-    cx = wx + p * ex
-    cy = wy + p * ey
-    if cx * cx + cy * cy > reach2:
-        return
-    theta_a = fast_atan2(wy, wx)
-    theta_b = fast_atan2(wy + ey, wx + ex)
-    # Seen from o a front face runs clockwise (b is counter-clockwise-first), a back face the other way.
-    if tn < 0.0:
-        lo = theta_b
-        span = theta_a - theta_b
-    else:
-        lo = theta_a
-        span = theta_b - theta_a
-    span -= _TWO_PI * math.floor(span / _TWO_PI)
-    lo -= base
-    lo -= _TWO_PI * math.floor(lo / _TWO_PI)
-    k_lo = lo / angle_increment - margin
-    k_hi = (lo + span) / angle_increment + margin
+    if check_range:  # distance from o to the segment, to skip segments out of range
+        p = -(wx * ex + wy * ey) / ee
+        p = min(max(p, 0.0), 1.0)
+        cx = wx + p * ex
+        cy = wy + p * ey
+        if cx * cx + cy * cy > range_max * range_max * (1.0 + 1e-12):
+            return
     bx = wx + ex
     by = wy + ey
-    if min(wx * wx + wy * wy, bx * bx + by * by) < near2 * ee:
-        k_lo -= 0.25 * period  # up to a quarter turn either way: well past any rounding
-        k_hi += 0.25 * period
-    # The interval [k_lo, k_hi] in unwrapped beam units; beams repeat every `period`.
-    for m in range(-1, 2):
-        shift = m * period
-        j0 = max(first, int(math.ceil(k_lo - shift)))
-        j1 = min(last, int(math.floor(k_hi - shift)))
+    pa = _pseudo_angle_in_scan(wx, wy, base_cos, base_sin)
+    pb = _pseudo_angle_in_scan(bx, by, base_cos, base_sin)
+    # Seen from o a front face runs clockwise (b is counter-clockwise-first), a back face the other way.
+    lo = pb if tn < 0.0 else pa
+    hi = pa if tn < 0.0 else pb
+    hi = hi + 4.0 if hi < lo else hi
+    near = min(wx * wx + wy * wy, bx * bx + by * by) < _NEAR_ENDPOINT * _NEAR_ENDPOINT * ee
+    pad = _QUARTER_TURN if near else _PSEUDO_SLACK  # a quarter turn either way: well past any rounding
+    lo -= pad
+    hi += pad
+    if lo >= 0.0 and hi < 4.0:
+        j0, j1 = _beams_within(lo, hi, bins, first, last)
         if j0 <= j1:
             _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
+    else:
+        for m in range(-1, 2):  # the parts of [lo, hi] in each turn
+            j0, j1 = _beams_within(max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0), bins, first, last)
+            if j0 <= j1:
+                _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
 
 
 @nb.njit(cache=True, inline="always")
@@ -302,18 +367,18 @@ def next_stamp(stamps, stamp):
 
 
 @nb.njit(cache=True)
-def _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
-                     range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp):
+def _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin, range_max,
+                     cull_back_faces, out, b, dirx, diry, stamps, stamp):
     beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
     row = out[b]
     row[:] = np.inf
-    sweep_beams_indexed(index, origins[b, 0], origins[b, 1], origins[b, 2], dirx, diry, angle_min,
-                        angle_increment, range_max, cull_back_faces, 0, row.shape[0] - 1, row, stamps, stamp)
+    sweep_beams_indexed(index, origins[b, 0], origins[b, 1], base_cos[b], base_sin[b], bins, dirx, diry,
+                        range_max, cull_back_faces, 0, row.shape[0] - 1, row, stamps, stamp)
 
 
 @nb.njit(cache=True)
-def _cast_scans_serial(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
-                       angle_min, angle_increment, range_max, cull_back_faces, out):
+def _cast_scans_serial(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins,
+                       beam_cos, beam_sin, range_max, cull_back_faces, out):
     index = SegmentIndex(segments, frame, starts, items, slots)
     dirx = np.empty(beam_cos.shape[0])
     diry = np.empty(beam_cos.shape[0])
@@ -321,19 +386,19 @@ def _cast_scans_serial(segments, frame, starts, items, slots, origins, cos_yaw, 
     stamp = 0
     for b in range(origins.shape[0]):
         stamp = next_stamp(stamps, stamp)
-        _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+        _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin,
                          range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp)
 
 
 @nb.njit(cache=True, parallel=True)
-def _cast_scans_parallel(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, beam_cos, beam_sin,
-                         angle_min, angle_increment, range_max, cull_back_faces, out):
+def _cast_scans_parallel(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, base_cos, base_sin,
+                         bins, beam_cos, beam_sin, range_max, cull_back_faces, out):
     index = SegmentIndex(segments, frame, starts, items, slots)
     for b in nb.prange(origins.shape[0]):
         dirx = np.empty(beam_cos.shape[0])
         diry = np.empty(beam_cos.shape[0])
         stamps = np.zeros(int(frame[6]), dtype=np.uint8)
-        _cast_one_origin(index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment,
+        _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin,
                          range_max, cull_back_faces, out, b, dirx, diry, stamps, 1)
 
 
@@ -429,6 +494,8 @@ def cast_scans_into(index, origins, beam_cos, beam_sin, angle_min, angle_increme
     the segments in their :class:`~lad.core.segment_index.SegmentIndex`."""
     cos_yaw = np.cos(origins[:, 2])
     sin_yaw = np.sin(origins[:, 2])
+    base = origins[:, 2] + angle_min  # (B,) [rad] each scan's first beam in the map frame
+    bins = beam_bins(float(angle_increment), int(beam_cos.shape[0]))
     kernel = _cast_scans_parallel if origins.shape[0] >= PARALLEL_MIN_BATCH else _cast_scans_serial
-    kernel(*index, origins, cos_yaw, sin_yaw, beam_cos, beam_sin, angle_min, angle_increment, range_max,
+    kernel(*index, origins, cos_yaw, sin_yaw, np.cos(base), np.sin(base), bins, beam_cos, beam_sin, range_max,
            cull_back_faces, out)
