@@ -130,16 +130,13 @@ def beam_bins(angle_increment: float, n_beams: int) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
-def _beams_within(lo, hi, bins, first, last):
-    """Beams ``j0, j1`` (clipped to ``first..last``) whose pseudo-angles may lie in ``[lo, hi]``, where
-    ``0 <= lo`` and ``hi <= 4``; empty (``j0 > j1``) when ``hi < lo``."""
-    if hi < lo:
-        return first, first - 1
-    n_bins = bins.shape[0] - 1
-    scale = n_bins * 0.25
-    b_lo = min(int(lo * scale), n_bins - 1)
-    b_hi = min(int(hi * scale), n_bins - 1)
-    return max(first, bins[b_lo]), min(last, bins[b_hi + 1] - 1)
+def _bin_of(p, n_bins):
+    """The bin of pseudo-angle ``p`` (``0 <= p <= 4``) in a :func:`beam_bins` table of ``n_bins`` bins: the beams
+    of pseudo-angles within ``[lo, hi]`` are among ``bins[_bin_of(lo)] .. bins[_bin_of(hi) + 1] - 1``.
+
+    (The callers index the table themselves: an array handed to an inlined helper costs a reference count
+    on every call, which here was a quarter of the caster's time.)"""
+    return min(int(p * (n_bins * 0.25)), n_bins - 1)
 
 
 @nb.njit(cache=True, inline="always")
@@ -151,18 +148,15 @@ def _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best):
     """
     u_lo = -U_TOLERANCE
     u_hi = 1.0 + U_TOLERANCE
-    dxs = dirx[j0:j1 + 1]
-    dys = diry[j0:j1 + 1]
-    bs = best[j0:j1 + 1]
-    for k in range(j1 + 1 - j0):
-        dx = dxs[k]
-        dy = dys[k]
+    for j in range(j0, j1 + 1):
+        dx = dirx[j]
+        dy = diry[j]
         denom = dx * ey - dy * ex
         t = tn / denom
         u = (wx * dy - wy * dx) / denom
-        b = bs[k]
+        b = best[j]
         hit = (t > 0.0) & (t <= range_max) & (u >= u_lo) & (u <= u_hi) & (t < b)
-        bs[k] = t if hit else b
+        best[j] = t if hit else b
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -274,17 +268,19 @@ def _sweep_cell(index, k, bx0, by0, ox, oy, base_cos, base_sin, bins, dirx, diry
         lo -= _PSEUDO_SLACK
         hi += _PSEUDO_SLACK
         nearest_open = -1.0  # the longest reading among the beams through the cell
+        n_bins = bins.shape[0] - 1
         for m in range(-1, 2):  # the parts of [lo, hi] in each turn
-            j0, j1 = _beams_within(max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0), bins, first, last)
-            for j in range(j0, j1 + 1):
-                nearest_open = max(nearest_open, best[j])
+            a, b = max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0)
+            if a <= b:
+                for j in range(max(first, bins[_bin_of(a, n_bins)]), min(last, bins[_bin_of(b, n_bins) + 1] - 1) + 1):
+                    nearest_open = max(nearest_open, best[j])
         if nearest_open < distance * (1.0 - 1e-9) - 1e-12:
             return
     in_range = (max(bx1 - ox, ox - bx0) ** 2 + max(by1 - oy, oy - by0) ** 2 <= range_max * range_max)
-    segments = index.segments
+    segments, items, slots = index.segments, index.items, index.slots
     for q in range(index.starts[k], index.starts[k + 1]):
-        i = index.items[q]
-        slot = index.slots[i]
+        i = items[q]
+        slot = slots[i]
         if slot >= 0:  # listed in other cells too: test it once
             if stamps[slot] == stamp:
                 continue
@@ -337,13 +333,12 @@ def _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, ra
     pad = _QUARTER_TURN if near else _PSEUDO_SLACK  # a quarter turn either way: well past any rounding
     lo -= pad
     hi += pad
-    if lo >= 0.0 and hi < 4.0:
-        j0, j1 = _beams_within(lo, hi, bins, first, last)
-        if j0 <= j1:
-            _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
-    else:
-        for m in range(-1, 2):  # the parts of [lo, hi] in each turn
-            j0, j1 = _beams_within(max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0), bins, first, last)
+    n_bins = bins.shape[0] - 1
+    for m in range(-1, 2):  # the parts of [lo, hi] in each turn
+        a, b = max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0)
+        if a <= b:
+            j0 = max(first, bins[_bin_of(a, n_bins)])
+            j1 = min(last, bins[_bin_of(b, n_bins) + 1] - 1)
             if j0 <= j1:
                 _test_beams(j0, j1, dirx, diry, wx, wy, ex, ey, tn, range_max, best)
 
