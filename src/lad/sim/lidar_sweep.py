@@ -49,7 +49,7 @@ _QUARTER_TURN = 1.0  # a quarter turn in pseudo-angle units (a full turn is 4)
 # An origin closer to a segment's endpoint than this fraction of the segment's length tests all the beams the
 # segment could reach: there the u tolerance alone can move a hit by more than _PSEUDO_SLACK.
 _NEAR_ENDPOINT = 1e-6
-BINS_PER_BEAM = 8  # bins of a beam layout's table per beam of a full turn (a bin then holds at most one beam)
+BINS_PER_BEAM = 2  # bins of a beam layout's table per beam of a full turn
 
 
 @nb.njit(cache=True, inline="always")
@@ -124,7 +124,7 @@ def beam_bins(angle_increment: float, n_beams: int) -> np.ndarray:
         raise InputError("lidar", "angle_increment", angle_increment, "beams within one turn")
     n_bins = BINS_PER_BEAM * max(1, math.ceil(_TWO_PI / float(angle_increment) - 1e-9))
     edges = np.arange(n_bins + 1, dtype=np.float64) * (4.0 / n_bins)
-    bins = np.searchsorted(p, edges, side="left").astype(np.int64)
+    bins = np.searchsorted(p, edges, side="left").astype(np.int32)
     bins.flags.writeable = False
     return bins
 
