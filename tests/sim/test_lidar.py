@@ -25,7 +25,14 @@ from lad.core.geometry import (
 from lad.sim.lidar import LidarRig, all_finite, cast_scans, channel_of
 from lad.sim.lidar_bench import corridor_scene, free_poses
 from lad.sim.lidar_reference import reference_body_mask, reference_merge, reference_rig_scan, reference_scans
-from lad.sim.lidar_sweep import ATAN2_APPROX_ERROR, beam_unit_vectors, fast_atan2, sweep_beams
+from lad.sim.lidar_sweep import (
+    ATAN2_APPROX_ERROR,
+    beam_bins,
+    beam_unit_vectors,
+    fast_atan2,
+    pseudo_angle,
+    sweep_beams,
+)
 from lad.sim.scanner import ScannerSpec
 
 TWO_PI = 2.0 * math.pi
@@ -142,8 +149,9 @@ def test_sweeping_some_beams_gives_them_the_whole_scans_values(seed, layout, dat
     beam_cos, beam_sin = beam_unit_vectors(angle_min, increment, n_beams)
     c, s = np.cos(origin[2]), np.sin(origin[2])  # as cast_scans rotates the beams
     some = np.full(n_beams, np.inf)
-    sweep_beams(segments, origin[0], origin[1], origin[2], c * beam_cos - s * beam_sin, s * beam_cos + c * beam_sin,
-                angle_min, increment, range_max, False, first, last, some)
+    base = origin[2] + angle_min  # the first beam's direction, as cast_scans gives it
+    sweep_beams(segments, origin[0], origin[1], math.cos(base), math.sin(base), beam_bins(increment, n_beams),
+                c * beam_cos - s * beam_sin, s * beam_cos + c * beam_sin, range_max, False, first, last, some)
     np.testing.assert_array_equal(some[first:last + 1], whole[first:last + 1])
     assert np.isposinf(some[:first]).all() and np.isposinf(some[last + 1:]).all()
 
@@ -193,6 +201,35 @@ def test_fast_atan2_is_within_its_stated_error():
         worst = max(abs(fast_atan2(radius * math.sin(a), radius * math.cos(a)) - math.atan2(
             radius * math.sin(a), radius * math.cos(a))) for a in angles[:-1])
         assert worst < ATAN2_APPROX_ERROR
+
+
+def test_pseudo_angle_grows_with_the_angle_no_faster_than_it():
+    # The caster widens a segment's pseudo-angle interval by a slack meant in radians: that holds only if a
+    # pseudo-angle never changes faster than the angle, and picking beams by it needs it increasing.
+    angles = np.linspace(0.0, TWO_PI, 200001)[:-1]
+    for radius in (1e-3, 1.0, 37.0):
+        p = np.array([pseudo_angle(radius * math.cos(a), radius * math.sin(a)) for a in angles])
+        assert p[0] == 0.0 and (p >= 0.0).all() and (p < 4.0).all()
+        step, dp = angles[1] - angles[0], np.diff(p)
+        assert (dp > 0.0).all()
+        assert dp.max() <= step * (1 + 1e-6) and dp.min() >= 0.5 * step * (1 - 1e-3)
+    assert [pseudo_angle(0.0, 1.0), pseudo_angle(-2.0, 0.0), pseudo_angle(0.0, -3.0)] == [1.0, 2.0, 3.0]
+
+
+@FAST
+@given(layout=layouts(), lo=st.floats(0.0, 4.0), width=st.floats(0.0, 4.0))
+def test_beam_bins_hold_every_beam_of_a_pseudo_angle_interval(layout, lo, width):
+    angle_min, increment, n_beams, _ = layout
+    hi = min(lo + width, 4.0)
+    bins = beam_bins(increment, n_beams)
+    n_bins = len(bins) - 1
+    relative = np.arange(n_beams) * increment  # [rad] from the first beam
+    p = np.array([pseudo_angle(math.cos(a), math.sin(a)) for a in relative])
+    inside = np.flatnonzero((p >= lo) & (p <= hi))
+    j0 = bins[min(int(lo * n_bins / 4), n_bins - 1)]
+    j1 = bins[min(int(hi * n_bins / 4), n_bins - 1) + 1] - 1
+    assert all(j0 <= j <= j1 for j in inside)
+    assert j1 - j0 + 1 <= len(inside) + 4  # at most two beams more at each end (two bins a beam)
 
 
 @pytest.mark.parametrize("kwargs, field", [

@@ -11,9 +11,12 @@ from hypothesis import strategies as st
 
 from lad.core.geometry import rectangle, solid_outline
 from lad.core.segment_index import build_segment_index, count_near, segments_near
+from lad.evaluate.wander import wander_twist
 from lad.sim.dynamics import step_dynamics
 from lad.sim.lidar import LidarRig
-from lad.sim.lidar_sweep import beam_unit_vectors, cast_scans, sweep_beams
+from lad.sim.lidar_reference import reference_scans
+from lad.sim.lidar_sweep import beam_bins, beam_unit_vectors, cast_scans, sweep_beams
+from lad.sim.simulator import Simulator
 from lad.sim.spec import get_spec
 
 TWO_PI = 2.0 * math.pi
@@ -27,8 +30,9 @@ def brute_force_scans(segments, origins, angle_min, increment, n_beams, range_ma
     out = np.full((len(origins), n_beams), np.inf)
     for b, (x, y, yaw) in enumerate(origins):
         c, s = math.cos(yaw), math.sin(yaw)
-        sweep_beams(segments, x, y, yaw, c * beam_cos - s * beam_sin, s * beam_cos + c * beam_sin, angle_min,
-                    increment, range_max, cull, 0, n_beams - 1, out[b])
+        sweep_beams(segments, x, y, math.cos(yaw + angle_min), math.sin(yaw + angle_min),
+                    beam_bins(increment, n_beams), c * beam_cos - s * beam_sin, s * beam_cos + c * beam_sin,
+                    range_max, cull, 0, n_beams - 1, out[b])
     return out
 
 
@@ -80,6 +84,39 @@ def test_indexed_rig_equals_brute_force_on_a_big_traced_map(slam_course):
                           scanner.range_max)
         np.testing.assert_array_equal(fast, ranges)
         assert np.isfinite(ranges).mean() > 0.3  # the scanner sees walls
+
+
+def wandering_poses(course, n_runs: int, ticks: int) -> np.ndarray:
+    """Poses ``(n_runs * ticks, 3)`` of ARTA wandering from the course's first goals (lad bench sim's rule)."""
+    sim = Simulator(course.segments, ARTA)
+    angles = TWO_PI * np.arange(sim.rig.n_channels) / sim.rig.n_channels
+    starts = np.array([g.as_array() for g in course.goals.values()])[:n_runs]
+    obs, poses = sim.reset(starts, seed=0), []
+    for _ in range(ticks):
+        obs = sim.step(wander_twist(obs.scan, angles, ARTA.circumscribed_radius, sim.range_max))
+        poses.append(obs.poses)
+    return np.concatenate(poses)
+
+
+def test_every_scanner_on_the_big_traced_map_equals_the_numpy_reference(slam_course):
+    # The caster picks beams by pseudo-angles, cells by their silhouettes: at the poses a wandering chair
+    # drives through on the building, every scanner reads what every beam against every segment in reach reads.
+    segments = slam_course.segments
+    rig = LidarRig.from_wheelchair(ARTA)
+    index = build_segment_index(segments)
+    poses = wandering_poses(slam_course, 4, 40)[::4]  # (40, 3)
+    for scanner, scanner_poses in zip(rig.scanners, np.moveaxis(rig.scanner_poses(poses), 1, 0), strict=True):
+        layout = (scanner.angle_min, scanner.angle_increment, scanner.n_beams, scanner.range_max)
+        fast = cast_scans(index, scanner_poses, *layout)
+        for (x, y, yaw), ranges in zip(scanner_poses, fast, strict=True):
+            reach = scanner.range_max + 1.0  # every segment that can be hit, and some more
+            near = ((np.minimum(segments[:, 0], segments[:, 2]) <= x + reach)
+                    & (np.maximum(segments[:, 0], segments[:, 2]) >= x - reach)
+                    & (np.minimum(segments[:, 1], segments[:, 3]) <= y + reach)
+                    & (np.maximum(segments[:, 1], segments[:, 3]) >= y - reach))
+            slow = reference_scans(segments[near], [x, y, yaw], *layout, cull_back_faces=True)[0]
+            np.testing.assert_array_equal(ranges, slow)
+        assert np.isfinite(fast).mean() > 0.3  # the scanners see walls
 
 
 @settings(max_examples=40, deadline=None)
