@@ -11,6 +11,10 @@ ReLU and inverted dropout (kept units scaled by ``1 / (1 - p)``). :func:`adam_up
 (``weight_decay`` added to the gradient as an L2 term before the moments, bias-corrected, ``eps`` outside the
 square root).
 
+On a frame batch (:func:`forward_frames`) everything that depends on one frame alone is computed once per
+distinct frame, however many windows hold it: the convolutions (as matrix products over unfolded patches, see
+:func:`scan_features`) and the scan GRU's input gates ``W_ih x + b_ih``; only the recurrences run per window.
+
 Everything here is traceable by :func:`jax.jit` with the config static (:class:`GladConfig` is frozen and
 hashable). The functions take numpy or JAX arrays and return JAX arrays.
 
@@ -59,27 +63,40 @@ def _conv_layers(config: GladConfig) -> list[tuple[str, int, int]]:
 
 def scan_features(params: Mapping[str, jax.Array], config: GladConfig, frames: jax.Array) -> jax.Array:
     """The scan path's per-frame features: ``frames (N, K) -> (N, C L)`` (C filters at L final positions,
-    flattened channel-major as torch flattens ``(N, C, L)``)."""
-    x = jnp.asarray(frames)[:, None, :]  # (N, 1, K)
+    flattened channel-major as torch flattens ``(N, C, L)``).
+
+    Each convolution is one matrix product over unfolded patches (im2col): the circularly padded input
+    ``(N, K', C)`` (channels last) is unfolded into ``(N, K', kernel C)`` and multiplied by the weight laid out as
+    ``(kernel C, C')``. XLA's CPU convolution at these sizes is slow, its backward most of all (about 8x its
+    forward); as matrix products the forward and both gradients are plain GEMMs.
+    """
+    x = jnp.asarray(frames)[:, :, None]  # (N, K, 1): positions, then channels
     for name, kernel, pool in _conv_layers(config):
         pad = kernel // 2
-        if pad:
-            x = jnp.concatenate([x[..., -pad:], x, x[..., :pad]], axis=-1)
-        x = jax.lax.conv_general_dilated(x, params[f"{name}.weight"], (1,), "VALID",
-                                         dimension_numbers=("NCH", "OIH", "NCH"))
-        x = jax.nn.relu(x + params[f"{name}.bias"][None, :, None])  # (N, C, K')
-        n, c, length = x.shape
-        x = x[..., :length // pool * pool].reshape(n, c, length // pool, pool).max(axis=-1)
-    return x.reshape(x.shape[0], -1)
+        weight = params[f"{name}.weight"]  # (C', C, kernel), torch's layout
+        length = x.shape[1]
+        padded = jnp.concatenate([x[:, -pad:], x, x[:, :pad]], axis=1) if pad else x  # (N, K' + 2 pad, C)
+        patches = jnp.concatenate([padded[:, j:j + length] for j in range(kernel)], axis=-1)  # (N, K', kernel C)
+        taps = jnp.transpose(weight, (2, 1, 0)).reshape(kernel * weight.shape[1], weight.shape[0])  # (kernel C, C')
+        x = jax.nn.relu(patches @ taps + params[f"{name}.bias"])  # (N, K', C')
+        n, length, channels = x.shape
+        x = x[:, :length // pool * pool].reshape(n, length // pool, pool, channels).max(axis=2)
+    return jnp.swapaxes(x, 1, 2).reshape(x.shape[0], -1)
 
 
-def gru_last_state(params: Mapping[str, jax.Array], name: str, inputs: jax.Array) -> jax.Array:
-    """The last hidden state ``(B, H)`` of GRU ``name`` (``scan_gru`` or ``driver_gru``) over ``inputs (B, T, n)``,
-    from a zero state, with torch's gate equations."""
-    w_ih, w_hh = params[f"{name}.weight_ih_l0"], params[f"{name}.weight_hh_l0"]
-    b_ih, b_hh = params[f"{name}.bias_ih_l0"], params[f"{name}.bias_hh_l0"]
+def gru_input_gates(params: Mapping[str, jax.Array], name: str, inputs: jax.Array) -> jax.Array:
+    """The input's part of GRU ``name``'s gates, ``W_ih x + b_ih``: ``inputs (..., n) -> (..., 3H)``.
+
+    It depends on one step's input only, so for windows of shared frames it is computed once per frame
+    (:func:`forward_frames`) and gathered, as the scan features are."""
+    return inputs @ params[f"{name}.weight_ih_l0"].T + params[f"{name}.bias_ih_l0"]
+
+
+def gru_recurrence(params: Mapping[str, jax.Array], name: str, gates_in: jax.Array) -> jax.Array:
+    """The last hidden state ``(B, H)`` of GRU ``name`` from a zero state, given its input gates time-major,
+    ``gates_in (T, B, 3H)`` (:func:`gru_input_gates`), with torch's gate equations."""
+    w_hh, b_hh = params[f"{name}.weight_hh_l0"], params[f"{name}.bias_hh_l0"]
     hidden = w_hh.shape[1]
-    gates_in = jnp.swapaxes(inputs @ w_ih.T + b_ih, 0, 1)  # (T, B, 3H): the input's part of every step at once
 
     def step(h, gate_in):
         gate_h = h @ w_hh.T + b_hh  # (B, 3H)
@@ -88,17 +105,24 @@ def gru_last_state(params: Mapping[str, jax.Array], name: str, inputs: jax.Array
         n = jnp.tanh(gate_in[:, 2 * hidden:] + r * gate_h[:, 2 * hidden:])
         return (1 - z) * n + z * h, None
 
-    h, _ = jax.lax.scan(step, jnp.zeros((inputs.shape[0], hidden), inputs.dtype), gates_in)
+    h, _ = jax.lax.scan(step, jnp.zeros((gates_in.shape[1], hidden), gates_in.dtype), gates_in)
     return h
 
 
-def decide(params: Mapping[str, jax.Array], config: GladConfig, features: jax.Array, driver: jax.Array,
+def gru_last_state(params: Mapping[str, jax.Array], name: str, inputs: jax.Array) -> jax.Array:
+    """The last hidden state ``(B, H)`` of GRU ``name`` (``scan_gru`` or ``driver_gru``) over ``inputs (B, T, n)``,
+    from a zero state, with torch's gate equations."""
+    return gru_recurrence(params, name, jnp.swapaxes(gru_input_gates(params, name, jnp.asarray(inputs)), 0, 1))
+
+
+def decide(params: Mapping[str, jax.Array], config: GladConfig, scan_gates: jax.Array, driver: jax.Array,
            dropout_key: jax.Array | None = None) -> jax.Array:
-    """The rest of the network: ``features (B, T, C L)``, ``driver (B, T, 2) -> (B,)`` angular stick.
+    """The rest of the network: the scan GRU's input gates ``scan_gates (T, B, 3H_s)`` (time-major,
+    :func:`gru_input_gates` of the scan features) and ``driver (B, T, 2) -> (B,)`` angular stick.
 
     ``dropout_key``: a :func:`jax.random.key` to train with dropout (one mask per dense layer); None: eval."""
-    merged = jnp.concatenate([gru_last_state(params, "scan_gru", features),
-                              gru_last_state(params, "driver_gru", jnp.asarray(driver))], axis=-1)  # (B, H_s + H_d)
+    merged = jnp.concatenate([gru_recurrence(params, "scan_gru", scan_gates),
+                              gru_last_state(params, "driver_gru", driver)], axis=-1)  # (B, H_s + H_d)
     keys = jax.random.split(dropout_key, len(config.dense)) if dropout_key is not None else None
     for i in range(len(config.dense)):
         merged = jax.nn.relu(merged @ params[f"head.{3 * i}.weight"].T + params[f"head.{3 * i}.bias"])
@@ -114,13 +138,14 @@ def forward(params: Mapping[str, jax.Array], config: GladConfig, scan: jax.Array
     """``scan (B, T, K)``, ``driver (B, T, 2) -> (B,)``: every window's frames convolved on their own."""
     b, t, k = scan.shape
     features = scan_features(params, config, jnp.asarray(scan).reshape(b * t, k)).reshape(b, t, -1)
-    return decide(params, config, features, driver, dropout_key)
+    gates = jnp.swapaxes(gru_input_gates(params, "scan_gru", features), 0, 1)  # (T, B, 3H_s)
+    return decide(params, config, gates, driver, dropout_key)
 
 
 def forward_frames(params: Mapping[str, jax.Array], config: GladConfig, frames: jax.Array, windows: jax.Array,
                    driver: jax.Array, dropout_key: jax.Array | None = None) -> jax.Array:
     """The output for windows given as rows of distinct frames (as :meth:`GladNet.forward_frames`): each frame
-    convolved once; equal to ``forward(frames[windows], driver)``.
+    convolved, and its scan GRU input gates computed, once; equal to ``forward(frames[windows], driver)``.
 
     Args:
         frames: ``(U, K)`` the scans of the frames the windows use.
@@ -128,7 +153,8 @@ def forward_frames(params: Mapping[str, jax.Array], config: GladConfig, frames: 
         driver: ``(B, T, 2)`` the driver's stick over each window.
         dropout_key: as in :func:`decide`.
     """
-    return decide(params, config, scan_features(params, config, frames)[windows], driver, dropout_key)
+    gates = gru_input_gates(params, "scan_gru", scan_features(params, config, frames))  # (U, 3H_s)
+    return decide(params, config, gates[jnp.asarray(windows).T], driver, dropout_key)  # (T, B, 3H_s) gathered
 
 
 def batch_loss(params: Mapping[str, jax.Array], config: GladConfig, frames: jax.Array, windows: jax.Array,
