@@ -95,7 +95,12 @@ def gru_input_gates(params: Mapping[str, jax.Array], name: str, inputs: jax.Arra
 def gru_recurrence(params: Mapping[str, jax.Array], name: str, gates_in: jax.Array) -> jax.Array:
     """The last hidden state ``(B, H)`` of GRU ``name`` from a zero state, given its input gates time-major,
     ``gates_in (T, B, 3H)`` (:func:`gru_input_gates`), with torch's gate equations."""
-    w_hh, b_hh = params[f"{name}.weight_hh_l0"], params[f"{name}.bias_hh_l0"]
+    return _recurrence(params[f"{name}.weight_hh_l0"], params[f"{name}.bias_hh_l0"], gates_in)
+
+
+def _recurrence_states(w_hh: jax.Array, b_hh: jax.Array, gates_in: jax.Array):
+    """The recurrence ``h' = (1 - z) n + z h`` from ``h = 0`` over ``gates_in (T, B, 3H)``: the last state
+    ``(B, H)`` and, per step, what its gradient needs: ``(h, r, z, n, W_hn h + b_hn)``, each ``(T, B, H)``."""
     hidden = w_hh.shape[1]
 
     def step(h, gate_in):
@@ -103,10 +108,43 @@ def gru_recurrence(params: Mapping[str, jax.Array], name: str, gates_in: jax.Arr
         r = jax.nn.sigmoid(gate_in[:, :hidden] + gate_h[:, :hidden])
         z = jax.nn.sigmoid(gate_in[:, hidden:2 * hidden] + gate_h[:, hidden:2 * hidden])
         n = jnp.tanh(gate_in[:, 2 * hidden:] + r * gate_h[:, 2 * hidden:])
-        return (1 - z) * n + z * h, None
+        return (1 - z) * n + z * h, (h, r, z, n, gate_h[:, 2 * hidden:])
 
-    h, _ = jax.lax.scan(step, jnp.zeros((gates_in.shape[1], hidden), gates_in.dtype), gates_in)
-    return h
+    return jax.lax.scan(step, jnp.zeros((gates_in.shape[1], hidden), gates_in.dtype), gates_in)
+
+
+@jax.custom_vjp
+def _recurrence(w_hh: jax.Array, b_hh: jax.Array, gates_in: jax.Array) -> jax.Array:
+    return _recurrence_states(w_hh, b_hh, gates_in)[0]
+
+
+def _recurrence_forward(w_hh, b_hh, gates_in):
+    h, saved = _recurrence_states(w_hh, b_hh, gates_in)
+    return h, (w_hh, saved)
+
+
+def _recurrence_backward(residuals, grad_h):
+    """Backpropagation through time by hand: the reverse scan carries only ``dL/dh`` and emits each step's gate
+    gradients; the weight gradients are then one matrix product over all steps (autodiff of the scan instead
+    accumulates ``dL/dW_hh`` inside the loop, a second small product per step)."""
+    w_hh, (h_prev, r, z, n, gate_h_new) = residuals
+
+    def step(grad, saved):
+        h, r, z, n, gh_n = saved
+        grad_new = grad * (1 - z) * (1 - n * n)  # through n = tanh(.)
+        grad_update = grad * (h - n) * z * (1 - z)  # through z = sigmoid(.)
+        grad_reset = grad_new * gh_n * r * (1 - r)  # through r = sigmoid(.)
+        grad_gate_h = jnp.concatenate([grad_reset, grad_update, grad_new * r], axis=-1)  # (B, 3H)
+        grad_gate_in = jnp.concatenate([grad_reset, grad_update, grad_new], axis=-1)  # (B, 3H)
+        return grad * z + grad_gate_h @ w_hh, (grad_gate_in, grad_gate_h)
+
+    _, (grad_gates_in, grad_gates_h) = jax.lax.scan(step, grad_h, (h_prev, r, z, n, gate_h_new), reverse=True)
+    steps, batch, gates = grad_gates_h.shape
+    grad_w_hh = grad_gates_h.reshape(steps * batch, gates).T @ h_prev.reshape(steps * batch, -1)  # (3H, H)
+    return grad_w_hh, grad_gates_h.sum(axis=(0, 1)), grad_gates_in
+
+
+_recurrence.defvjp(_recurrence_forward, _recurrence_backward)
 
 
 def gru_last_state(params: Mapping[str, jax.Array], name: str, inputs: jax.Array) -> jax.Array:
