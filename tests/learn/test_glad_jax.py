@@ -106,6 +106,87 @@ def test_the_loss_and_every_gradient_equal_torchs_on_a_batch(data, run_length):
         np.testing.assert_allclose(grads2[name], grads[name], rtol=1e-5, atol=1e-8, err_msg=name)
 
 
+def _loss_convolving_every_window(params, config, batch, dropout_key):
+    """The objective as the training step computed it before frame batches were shared beyond the convolution:
+    XLA's convolution of every window's T frames, the scan GRU's input gates per window step, autodiff through
+    both GRUs' scans (a second implementation to compare with, written from torch's equations)."""
+    scan = jnp.asarray(batch.frames)[jnp.asarray(batch.windows)]  # (B, T, K)
+    b, t, k = scan.shape
+    x = scan.reshape(b * t, 1, k)
+    for i, (kernel, pool) in enumerate(zip(config.conv_kernels, config.pools, strict=True)):
+        name, pad = f"scan_conv.{3 * i}.conv", kernel // 2
+        x = jnp.concatenate([x[..., -pad:], x, x[..., :pad]], axis=-1)
+        x = jax.lax.conv_general_dilated(x, params[f"{name}.weight"], (1,), "VALID",
+                                         dimension_numbers=("NCH", "OIH", "NCH"))
+        x = jax.nn.relu(x + params[f"{name}.bias"][None, :, None])
+        n, c, length = x.shape
+        x = x[..., :length // pool * pool].reshape(n, c, length // pool, pool).max(axis=-1)
+
+    def gru(name, inputs):  # (B, T, n) -> (B, H)
+        w_ih, w_hh = params[f"{name}.weight_ih_l0"], params[f"{name}.weight_hh_l0"]
+        b_ih, b_hh, hidden = params[f"{name}.bias_ih_l0"], params[f"{name}.bias_hh_l0"], w_hh.shape[1]
+
+        def step(h, x):
+            gi, gh = x @ w_ih.T + b_ih, h @ w_hh.T + b_hh
+            r = jax.nn.sigmoid(gi[:, :hidden] + gh[:, :hidden])
+            z = jax.nn.sigmoid(gi[:, hidden:2 * hidden] + gh[:, hidden:2 * hidden])
+            new = jnp.tanh(gi[:, 2 * hidden:] + r * gh[:, 2 * hidden:])
+            return (1 - z) * new + z * h, None
+
+        return jax.lax.scan(step, jnp.zeros((inputs.shape[0], hidden)), jnp.swapaxes(inputs, 0, 1))[0]
+
+    merged = jnp.concatenate([gru("scan_gru", x.reshape(b, t, -1)), gru("driver_gru", batch.driver)], axis=-1)
+    keys = jax.random.split(dropout_key, len(config.dense))
+    for i in range(len(config.dense)):
+        merged = jax.nn.relu(merged @ params[f"head.{3 * i}.weight"].T + params[f"head.{3 * i}.bias"])
+        merged = jnp.where(jax.random.bernoulli(keys[i], 1.0 - config.dropout, merged.shape),
+                           merged / (1.0 - config.dropout), 0.0)
+    last = 3 * len(config.dense)
+    prediction = (merged @ params[f"head.{last}.weight"].T + params[f"head.{last}.bias"])[:, 0]
+    return jnp.sum(batch.weight * (prediction - batch.target) ** 2) / jnp.sum(batch.weight)
+
+
+def _primitives(jaxpr) -> list:
+    """Every equation of a jaxpr, those inside scans and custom rules included."""
+    found = []
+    for eqn in jaxpr.eqns:
+        found.append(eqn)
+        for value in eqn.params.values():
+            inner = getattr(value, "jaxpr", value)
+            if hasattr(inner, "eqns"):
+                found += _primitives(inner)
+    return found
+
+
+@pytest.mark.parametrize("config", [GladConfig(), SMALL], ids=["glad", "small"])
+def test_a_training_step_computes_each_frame_once_with_the_loss_and_gradients_of_every_window(data, config):
+    # The training objective on a batch of 4 runs of 8 windows, with dropout (the same key gives both sides the
+    # same masks): each distinct frame convolved, and its scan GRU input gates computed, once; the loss and
+    # every gradient those of convolving every window's frames (relative 1e-5 on the loss, 1e-4 on gradients).
+    train = data.split("train")
+    params = {k: jnp.asarray(v) for k, v in glad_jax.init_params(config, 72, np.random.default_rng(5)).items()}
+    chunk = epoch_batches(np.arange(len(train)), np.random.default_rng(6), batch_size=32, run_length=8)[1]
+    batch = gather(train, chunk)
+    key = jax.random.key(9)
+    loss, grads = jax.value_and_grad(glad_jax.batch_loss)(params, config, *batch, key)
+    expected, expected_grads = jax.value_and_grad(_loss_convolving_every_window)(params, config, batch, key)
+    assert float(loss) == pytest.approx(float(expected), rel=1e-5)
+    for name, grad in expected_grads.items():
+        assert np.abs(grad).max() > 0, name
+        np.testing.assert_allclose(grads[name], grad, rtol=1e-4, atol=1e-6, err_msg=name)
+    # The mechanism: no convolution primitive, and the scan GRU's input product has one row per distinct frame
+    # (the batch's 108 frames, not its 32 x 20 window steps).
+    jaxpr = jax.make_jaxpr(lambda p: jax.value_and_grad(glad_jax.batch_loss)(p, config, *batch, key))(params)
+    equations = _primitives(jaxpr.jaxpr)
+    assert not [e for e in equations if e.primitive.name == "conv_general_dilated"]
+    w_ih = params["scan_gru.weight_ih_l0"].shape
+    products = [e for e in equations if e.primitive.name == "dot_general"
+                and any(getattr(v.aval, "shape", None) in (w_ih, w_ih[::-1]) for v in e.invars)]
+    assert products and all(v.aval.shape[0] == len(batch.frames) for e in products for v in e.invars
+                            if v.aval.shape not in (w_ih, w_ih[::-1]))
+    assert len(batch.frames) < batch.windows.size / 4
+
+
 def test_two_adam_steps_with_weight_decay_equal_torchs():
     torch = pytest.importorskip("torch")
     rng = np.random.default_rng(4)
