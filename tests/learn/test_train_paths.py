@@ -6,6 +6,7 @@ train` run tiny, its JSON consistent."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,15 +109,33 @@ def test_an_epoch_holds_every_sample_once_in_runs_of_consecutive_samples():
     assert [b.tolist() for b in batches] != [b.tolist() for b in other]  # the order and the cuts follow the rng
 
 
+def test_lad_bench_train_refuses_an_against_directory_without_lad(small_dataset, tmp_path):
+    from lad.core.errors import InputError
+    from lad.learn.train_bench import bench_train
+
+    with pytest.raises(InputError, match="--against"):
+        bench_train(small_dataset, epochs=1, seeds=1, against=tmp_path)
+
+
 def test_lad_bench_train_run_tiny_reports_consistent_json(small_dataset, tmp_path, capsys):
+    import lad
+
     record = tmp_path / "benchmarks.md"
     record.write_text("# Benchmarks\n\nkept\n")
+    source = str(Path(lad.__file__).resolve().parents[1])  # this checkout's src, as "another" checkout
     assert main(["bench", "train", "--dataset", str(small_dataset), "--epochs", "2", "--seeds", "2",
                  "--workers", "2", "--max-train-samples", "300", "--batch-size", "32", "--json",
-                 "--record", str(record)]) in (0, None)
+                 "--against", source, "--record", str(record)]) in (0, None)
     result = json.loads(capsys.readouterr().out)
     assert result["dataset"]["train_samples"] == 300 and not result["dataset"]["recorded"]
-    assert result["paths"] == ["reference", "torch", "jax"]
+    assert result["paths"] == ["reference", "torch", "jax", "against"]
+    # The against path's workers imported lad from that directory, and it is compared with this code's jax.
+    assert result["against"]["source"] == source and result["against"]["lad"] == [str(Path(lad.__file__).resolve())]
+    for kind in ("one_model", "sweep"):
+        assert result["speedup"]["jax_vs_against"][kind] == pytest.approx(
+            result["jax"][kind]["samples_per_s"] / result["against"][kind]["samples_per_s"])
+    # The same code, data, seeds and batches: the same validation losses.
+    assert result["against"]["sweep"]["validation"] == pytest.approx(result["jax"]["sweep"]["validation"], rel=1e-6)
     for path in result["paths"]:
         for kind, models in (("one_model", 1), ("sweep", 2)):
             entry = result[path][kind]

@@ -355,6 +355,8 @@ def train(
     run_length: int = typer.Option(None, help="Consecutive windows per run of the training paths' batches."),
     paths: str = typer.Option("reference,torch,jax", help="Comma-separated paths to time (the reference loop "
                               "always): reference, torch, jax."),
+    against: Path = typer.Option(None, help="The src directory of another checkout of lad (e.g. the commit "
+                                 "before a change, from git worktree): its jax path is timed too, side by side."),
     json_out: bool = typer.Option(False, "--json", help="Print the raw results as JSON instead of a table."),
     record_to: Path = typer.Option(None, "--record", help="Write the table into this Markdown file."),
 ) -> None:
@@ -368,6 +370,8 @@ def train(
     Example: lad bench train --record docs/benchmarks.md
 
     Only jax at batch 32: lad bench train --paths jax --batch-size 32 --run-length 8
+
+    This code's jax path against another checkout's: lad bench train --paths jax --against ../before/src
     """
     from lad.learn.train_bench import bench_train, format_train_report
 
@@ -376,7 +380,7 @@ def train(
         result = bench_train(dataset, epochs=epochs, seeds=seeds, workers=workers,
                              max_train_samples=max_train_samples, laps=laps, lap_time=lap_time,
                              batch_size=batch_size, run_length=run_length,
-                             paths=tuple(p.strip() for p in paths.split(",") if p.strip()),
+                             paths=tuple(p.strip() for p in paths.split(",") if p.strip()), against=against,
                              progress=lambda m: status.update(f"benchmarking: {escape(m)}"))
     rows = format_train_report(result)
     if json_out:
@@ -390,7 +394,8 @@ def train(
                    ("--batch-size", batch_size, None), ("--run-length", run_length, None)]
         command = " ".join(["lad bench train"] + ([f"--dataset {dataset}"] if dataset else [])
                            + [f"{f} {v:g}" for f, v, default in options if v != default]
-                           + ([f"--paths {paths}"] if paths != "reference,torch,jax" else []))
+                           + ([f"--paths {paths}"] if paths != "reference,torch,jax" else [])
+                           + ([f"--against {against}"] if against else []))
         source = (f"a dataset recorded for it ({d['laps']} laps of {d['lap_time']:g} s of {', '.join(d['courses'])}; "
                   "driver-1, simulated assistant)") if d["recorded"] else f"the dataset `{d['path']}`"
         lines = [f"Measured {date.today().isoformat()} with `{command}` on {m['cpu']}, {m['cores']} cores, "

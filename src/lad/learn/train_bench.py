@@ -25,6 +25,11 @@ The default of 12 epochs is the full profile's budget (``epochs: 12`` with early
 benchmark's dataset still improves steeply at 3 epochs and overfits after about 5-8, so the loss after a few
 epochs measures how fast a loop starts, not the model a campaign keeps.
 
+With ``against`` (the ``src`` directory of another checkout of lad, e.g. the commit before a change) the jax path
+is timed a second time, in the same run and on the same data and seeds, with that checkout's code: its workers
+are spawned with that directory first on ``sys.path`` (they report the ``lad`` they imported), and ``speedup``
+gains ``jax / against``. Its worker functions must take this module's arguments.
+
 Without ``dataset`` the benchmark records one: ``laps`` laps side by side of random goals on each training
 course and the validation course, driver-1 with the simulated assistant asking for help past a threshold.
 
@@ -41,6 +46,7 @@ import multiprocessing
 import os
 import platform
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -149,22 +155,33 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
 
 
 def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, workers: int, threads: int,
-           max_train_samples: int, batch_size: int, run_length: int, say: Callable[[str], None], label: str
-           ) -> tuple[list[tuple[float, float, list[float], float]], float]:
+           max_train_samples: int, batch_size: int, run_length: int, say: Callable[[str], None], label: str,
+           source: str | None = None) -> tuple[list[tuple[float, float, list[float], float]], float, list[str]]:
     """Train ``seeds`` on ``workers`` fresh processes of ``threads`` threads, after a warm-up in each; the
-    runs in seed order and the warm-up's longest seconds."""
+    runs in seed order, the warm-up's longest seconds and the ``lad`` package each worker imported.
+    ``source``: a directory put first on the workers' ``sys.path`` (spawned workers take the parent's)."""
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker,
-                             initargs=(threads,)) as pool:
-        warm = [f.result() for f in [pool.submit(_warm, path, root, glad, threads, batch_size, run_length)
-                                      for _ in range(workers)]]
-        futures = [pool.submit(_train_one, path, root, glad, seed, epochs, threads, max_train_samples, batch_size,
-                               run_length) for seed in seeds]
-        runs = {}
-        for done, future in enumerate(as_completed(futures), 1):
-            runs[futures.index(future)] = future.result()
-            say(f"{label}, {done}/{len(seeds)} models")
-    return [runs[k] for k in range(len(seeds))], max(warm)
+    saved = list(sys.path)
+    if source is not None:
+        sys.path.insert(0, source)
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker,
+                                 initargs=(threads,)) as pool:
+            warm = [f.result() for f in [pool.submit(_warm, path, root, glad, threads, batch_size, run_length)
+                                          for _ in range(workers)]]
+            sys.path[:] = saved  # every worker is started: the parent's own imports stay its own
+            # eval is a builtin, so a worker of another checkout can run it (its module may lack a helper)
+            imported = [f.result() for f in [pool.submit(eval, "__import__('lad').__file__")
+                                              for _ in range(workers)]]
+            futures = [pool.submit(_train_one, path, root, glad, seed, epochs, threads, max_train_samples,
+                                   batch_size, run_length) for seed in seeds]
+            runs = {}
+            for done, future in enumerate(as_completed(futures), 1):
+                runs[futures.index(future)] = future.result()
+                say(f"{label}, {done}/{len(seeds)} models")
+    finally:
+        sys.path[:] = saved
+    return [runs[k] for k in range(len(seeds))], max(warm), sorted(set(imported))
 
 
 def _spread(values: list[float]) -> tuple[float, float]:
@@ -192,7 +209,7 @@ def learns_as_well(path: dict, reference: dict) -> bool:
 
 def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: int = 10, workers: int = 2,
                 max_train_samples: int = 0, laps: int = 2, lap_time: float = 120.0, batch_size: int | None = None,
-                run_length: int | None = None, paths: tuple[str, ...] = PATHS,
+                run_length: int | None = None, paths: tuple[str, ...] = PATHS, against: str | Path | None = None,
                 progress: Callable[[str], None] | None = None) -> dict:
     """Time the reference loop and each backend's training path side by side (see the module's docstring).
 
@@ -207,6 +224,8 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
         batch_size: the training paths' batch (None: ``TrainConfig``'s); the reference loop's stays 32.
         run_length: the training paths' run length (None: ``TrainConfig``'s).
         paths: which of :data:`PATHS` to time (``reference`` always, as the yardstick).
+        against: the ``src`` directory of another checkout whose jax path is timed too (path ``against``; see
+            the module's docstring); None: none.
         progress: called with a short message as the benchmark advances.
 
     Returns:
@@ -229,6 +248,12 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
     if unknown:
         raise InputError("lad bench train", "--paths", unknown[0], f"some of {', '.join(PATHS)}")
     paths = ("reference", *(p for p in PATHS[1:] if p in paths))
+    if against is not None:
+        against = str(Path(against).resolve())
+        if not (Path(against) / "lad" / "__init__.py").is_file():
+            raise InputError("lad bench train", "--against", against, "the src directory of another checkout of "
+                             "lad (the directory holding lad/__init__.py)")
+        paths = (*paths, "against")
     say = progress or (lambda _message: None)
     loads = [round(os.getloadavg()[0], 2)]
     with tempfile.TemporaryDirectory(prefix="lad-bench-train-") as tmp:
@@ -242,13 +267,17 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
         for path in paths:
             label = f"{path}: one model, {epochs} epoch(s) on {workers} thread(s)"
             say(label)
-            runs, warm = _timed(path, str(root), glad, [0], epochs, 1, workers, max_train_samples, batch_size,
-                                run_length, say, label)
-            result[path] = {"one_model": _rate(n, epochs, runs, warm, threads=workers)}
+            backend, source = ("jax", against) if path == "against" else (path, None)
+            runs, warm, imported = _timed(backend, str(root), glad, [0], epochs, 1, workers, max_train_samples,
+                                          batch_size, run_length, say, label, source)
+            result[path] = {"one_model": _rate(n, epochs, runs, warm, threads=workers), "lad": imported}
             label = f"{path}: {seeds}-seed sweep on {workers} worker(s)"
             say(label)
-            runs, warm = _timed(path, str(root), glad, list(range(seeds)), epochs, workers, 1, max_train_samples,
-                                batch_size, run_length, say, label)
+            runs, warm, imported = _timed(backend, str(root), glad, list(range(seeds)), epochs, workers, 1,
+                                          max_train_samples, batch_size, run_length, say, label, source)
+            if path == "against" and any(not f.startswith(against) for f in imported):
+                raise InputError("lad bench train", "--against", against, "a source tree the workers import lad "
+                                 f"from (they imported {imported[0]}: is lad installed non-editable?)")
             result[path]["sweep"] = _rate(n, epochs, runs, warm, workers=workers, threads_per_worker=1)
         loads.append(round(os.getloadavg()[0], 2))
         result["reference"].update(batch_size=BATCH_SIZE, learning_rate=LEARNING_RATE, run_length=1)
@@ -258,6 +287,11 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
         result["speedup"] = {path: {kind: result[path][kind]["samples_per_s"]
                                     / result["reference"][kind]["samples_per_s"] for kind in ("one_model", "sweep")}
                              for path in paths[1:]}
+        if against is not None:
+            result["against"]["source"] = against
+            result["speedup"]["jax_vs_against"] = {kind: result["jax"][kind]["samples_per_s"]
+                                                   / result["against"][kind]["samples_per_s"]
+                                                   for kind in ("one_model", "sweep")} if "jax" in paths else {}
         result["target_speedup"] = TARGET_SPEEDUP
         result["learns_as_well"] = {path: learns_as_well(result[path]["sweep"], result["reference"]["sweep"])
                                     for path in paths[1:]}
@@ -281,7 +315,7 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
 
 
 NAMES = {"reference": "reference loop (torch, batch 32 independent windows)", "torch": "torch training path",
-         "jax": "jax training path"}
+         "jax": "jax training path", "against": "jax training path of"}
 
 
 def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
@@ -292,8 +326,9 @@ def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
 
     def name(path: str) -> str:
         entry = result[path]
+        source = f" `{entry['source']}`" if path == "against" else ""
         return NAMES[path] if path == "reference" else \
-            f"{NAMES[path]} (batch {entry['batch_size']} = runs of {entry['run_length']})"
+            f"{NAMES[path]}{source} (batch {entry['batch_size']} = runs of {entry['run_length']})"
 
     for kind, label in (("one_model", f"one model, {w} thread(s)"),
                         ("sweep", f"{s}-seed sweep, {w} worker(s) x 1 thread")):
@@ -306,6 +341,9 @@ def format_train_report(result: dict) -> list[tuple[str, str, str, str, str]]:
                 "missed" if value < target else "met" if result["learns_as_well"][path] else "missed (learns worse)")
             rows.append((f"speedup {path} / reference, {label}", "x", f"{value:.2f}",
                          "" if target is None else f">= {target:g}", verdict))
+        if result["speedup"].get("jax_vs_against"):
+            rows.append((f"speedup jax / against, {label}", "x", f"{result['speedup']['jax_vs_against'][kind]:.2f}",
+                         "", ""))
     reference = result["reference"]["sweep"]
     for path in paths:
         sweep = result[path]["sweep"]
