@@ -341,6 +341,7 @@ _MARK_BEGIN_TRAIN, _MARK_END_TRAIN = "<!-- bench:train:begin -->", "<!-- bench:t
 
 @app.command("train")
 def train(
+    *,
     dataset: Path = typer.Option(None, help="A LAD dataset with train and validation splits; default: record one "
                                  "(--laps laps of --lap-time s on each training course and the validation course)."),
     epochs: int = typer.Option(12, min=1, help="Epochs of every model (every path the same; 12: the full "

@@ -154,7 +154,7 @@ def _train_one(path: str, root: str, glad: dict, seed: int, epochs: int, threads
     return start, time.perf_counter(), [float(v) for v in validation], _peak_rss_mb()
 
 
-def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, workers: int, threads: int,
+def _timed(path: str, root: str, glad: dict, seeds: list[int], epochs: int, workers: int, threads: int, *,
            max_train_samples: int, batch_size: int, run_length: int, say: Callable[[str], None], label: str,
            source: str | None = None) -> tuple[list[tuple[float, float, list[float], float]], float, list[str]]:
     """Train ``seeds`` on ``workers`` fresh processes of ``threads`` threads, after a warm-up in each; the
@@ -268,13 +268,15 @@ def bench_train(dataset: str | Path | None = None, *, epochs: int = 12, seeds: i
             label = f"{path}: one model, {epochs} epoch(s) on {workers} thread(s)"
             say(label)
             backend, source = ("jax", against) if path == "against" else (path, None)
-            runs, warm, imported = _timed(backend, str(root), glad, [0], epochs, 1, workers, max_train_samples,
-                                          batch_size, run_length, say, label, source)
+            runs, warm, imported = _timed(backend, str(root), glad, [0], epochs, 1, workers,
+                                          max_train_samples=max_train_samples, batch_size=batch_size,
+                                          run_length=run_length, say=say, label=label, source=source)
             result[path] = {"one_model": _rate(n, epochs, runs, warm, threads=workers), "lad": imported}
             label = f"{path}: {seeds}-seed sweep on {workers} worker(s)"
             say(label)
             runs, warm, imported = _timed(backend, str(root), glad, list(range(seeds)), epochs, workers, 1,
-                                          max_train_samples, batch_size, run_length, say, label, source)
+                                          max_train_samples=max_train_samples, batch_size=batch_size,
+                                          run_length=run_length, say=say, label=label, source=source)
             if path == "against" and any(not f.startswith(against) for f in imported):
                 raise InputError("lad bench train", "--against", against, "a source tree the workers import lad "
                                  f"from (they imported {imported[0]}: is lad installed non-editable?)")
