@@ -20,7 +20,7 @@ _SCRIPT = textwrap.dedent("""
     from lad.control import rollout, safety_kernels, planner, path_conflicts
     from lad.sim import lidar, simulator
     from lad.agents import optimal_driver
-    kernels = {"dwa_batch": rollout.dwa_batch, "rig_serial": lidar._rig_serial, "rig_parallel": lidar._rig_parallel,
+    kernels = {"dwa_batch": rollout.dwa_batch, "rig_serial": lidar._rig_serial,
                "filter_rows": safety_kernels._filter_rows, "step_serial": simulator._step_serial,
                "bookkeeping": optimal_driver._bookkeeping, "finish_plan": planner._finish_plan,
                "poses_and_chords": path_conflicts._poses_and_chords}

@@ -3,8 +3,8 @@
 numba compiles a kernel at its first call and writes it to its cache, where every later process finds it. Two
 campaign workers that start on laps at once each compile every kernel of the loop (about 100 s of one core on a
 2-core laptop), the same work twice. :func:`warm` instead compiles one *part* of the loop in each of them:
-:data:`PARTS` splits the loop's kernels into the sensing side (the lidar, the dynamics, the safety layer) and the
-driving side (the planner, the optimal driver, its DWA, with the disabilities), of about equal compile time.
+:data:`PARTS` splits the loop's kernels into the sensing side (the lidar, the dynamics, the safety layer, with the
+disabilities) and the driving side (the planner, the optimal driver, its DWA), of about equal compile time.
 Each part calls the real code with the arguments a lap gives it (types, shapes and configuration as in
 :func:`lad.triad.state.start_lap_state`), so the kernels it compiles are the ones the laps then load; it drives
 nothing and returns nothing.
@@ -12,8 +12,8 @@ nothing and returns nothing.
 Example::
 
     from lad.triad.warmup import warm
-    warm(0, 2)  # in one process: the driving side
-    warm(1, 2)  # in another, at the same time: the sensing side
+    warm(0, 2)  # in one process: the sensing side
+    warm(1, 2)  # in another, at the same time: the driving side
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ import numpy as np
 from lad.agents.observation import RobotObservation
 from lad.agents.optimal_driver import OptimalDriver
 from lad.core.errors import InputError
-from lad.sim.lidar_sweep import PARALLEL_MIN_BATCH
 from lad.sim.simulator import SimState, observe, simulate_tick
 from lad.triad.setup import TriadSetup
 from lad.triad.state import goal_pose
@@ -50,13 +49,9 @@ def _start(setup: TriadSetup) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sensing(setup: TriadSetup) -> None:
-    """The lidar rig (for one wheelchair, and for the batches of laps side by side that it scans on threads),
-    the simulator's tick and the safety layer, called as a lap calls them."""
+    """The lidar rig, the simulator's tick and the safety layer, called as a lap calls them."""
     pose, _ = _start(setup)
     rng = np.random.default_rng(0)
-    side_by_side = np.repeat(pose, PARALLEL_MIN_BATCH, axis=0)
-    observe(SimState(0.0, side_by_side, np.zeros((len(side_by_side), 2)), np.zeros(len(side_by_side), dtype=bool)),
-            segments=setup.walls, rig=setup.rig, config=setup.config.sim, rng=rng)
     state = SimState(0.0, pose, np.zeros((1, 2)), np.zeros(1, dtype=bool))
     sensed = observe(state, segments=setup.walls, rig=setup.rig, config=setup.config.sim, rng=rng)
     memory = None
@@ -92,11 +87,10 @@ def driving(setup: TriadSetup) -> None:
         driver.act(robot, active)
 
 
-# The loop's kernels in shares of about equal compile time: the driving side and the disabilities (the DWA, the
-# driver's bookkeeping, the planner's path finishing and the conflict checks, the disabilities' components), then
-# the sensing side (the lidar's serial and threaded scans, the dynamics and the safety kernels).
-# ``PARTS[part::parts]`` is one share.
-PARTS: tuple[Callable[[TriadSetup], None], ...] = (driving, sensing, impairing)
+# The loop's kernels in shares of about equal compile time: the sensing side and the disabilities (the lidar,
+# dynamics and safety kernels, the disabilities' components), then the driving side (the DWA, the driver's
+# bookkeeping, the planner's path finishing and the conflict checks). ``PARTS[part::parts]`` is one share.
+PARTS: tuple[Callable[[TriadSetup], None], ...] = (sensing, driving, impairing)
 
 
 def warm(part: int, parts: int) -> None:
