@@ -3,7 +3,12 @@ benchmark lap (lapbench.py); prints each round, the medians (range) per side and
 
 Usage: python ab.py ROUNDS LAPS main=/path/to/worktree tick=/path/to/copy  (each side's src/ is put on PYTHONPATH)
 """
-import json, os, statistics, subprocess, sys
+import json
+import os
+import statistics
+import subprocess
+import sys
+
 sides = dict(arg.split("=", 1) for arg in sys.argv[3:])  # name=worktree
 rounds, laps = int(sys.argv[1]), sys.argv[2]
 res = {k: [] for k in sides}
@@ -18,7 +23,9 @@ for r in range(rounds):
         res[name] += runs
         print(r, name, [(round(a), round(b), round(c, 1)) for a, b, c in runs], flush=True)
 for name, runs in res.items():
-    wall = [a for a, _, _ in runs]; cpu = [b for _, b, _ in runs]; load = [c for _, _, c in runs]
+    wall = [a for a, _, _ in runs]
+    cpu = [b for _, b, _ in runs]
+    load = [c for _, _, c in runs]
     print(f"{name}: n={len(runs)} wall {statistics.median(wall):.0f} ({min(wall):.0f}-{max(wall):.0f}) "
           f"cpu {statistics.median(cpu):.0f} ({min(cpu):.0f}-{max(cpu):.0f}) load {min(load):.1f}-{max(load):.1f}")
 json.dump(res, open(f"ab_{os.getpid()}.json", "w"))

@@ -1,23 +1,39 @@
 """The DWA kernel called with an empty batch (hand-over and set-up alone) and a trivial kernel with its arguments."""
-import timeit, numpy as np, numba as nb
+import timeit
+
+import numba as nb
+import numpy as np
+
 nb.set_num_threads(1)
-from lad.evaluate.bench import triad_lap
-import lad.control.dwa as dwa_mod
-from lad.control.rollout import dwa_batch
+import lad.control.dwa as dwa_mod  # noqa: E402  (after the thread count)
+from lad.control.dwa import DWAResult  # noqa: E402
+from lad.control.rollout import dwa_batch  # noqa: E402
+from lad.evaluate.bench import triad_lap  # noqa: E402
+
 cap = {}
 orig = dwa_mod.DWAController.compute
+
+
 def compute(self, *a, **k):
-    cap["c"] = self; return orig(self, *a, **k)
+    cap["c"] = self
+    return orig(self, *a, **k)
+
+
 dwa_mod.DWAController.compute = compute
-lap = triad_lap(batch=1, lap_time=5.0); lap()
+lap = triad_lap(batch=1, lap_time=5.0)
+lap()
 c = cap["c"]
-from lad.control.dwa import DWAResult
 r = DWAResult.empty(0, c._weights, c.config.critic_names)
 e3, e2 = np.zeros((0, 3)), np.zeros((0, 2))
 args = (e3, e2, np.zeros((1, 2)), np.array([0, 1]), e3, c._grid, c._limits, c._params, c._critics, r.commands, r.status,
         r.cost, r.critic_costs, r.clearance, r.distance_to_goal, r.admissible, r.mode, r.rollouts)
 dwa_batch(*args)
-T = lambda f: min(timeit.repeat(f, number=20000, repeat=7)) / 20000 * 1e6
+
+
+def T(f):
+    return min(timeit.repeat(f, number=20000, repeat=7)) / 20000 * 1e6
+
+
 print("dwa_batch B=0 (dispatch + set-up)", T(lambda: dwa_batch(*args)))
 @nb.njit
 def same_args(poses, velocities, path_xy, path_start, goals, grid, limits, params, critics, commands, status, cost,

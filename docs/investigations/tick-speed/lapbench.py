@@ -1,8 +1,13 @@
 """One process: a warm-up lap, then N timed 60 s laps of the benchmark triad (B=1, 1 thread); prints JSON."""
-import json, os, sys, time
+import json
+import os
+import sys
+
 import numba as nb
+
 nb.set_num_threads(1)
-from lad.evaluate.bench import triad_lap
+from lad.evaluate.bench import triad_lap  # noqa: E402  (after the thread count)
+
 lap = triad_lap(batch=1, lap_time=60.0)
 lap()
 out = []

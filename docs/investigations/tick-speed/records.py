@@ -1,12 +1,19 @@
 """The tick's records made as the tick makes them: the code of PYTHONPATH (main's dataclasses or tick's NamedTuples)."""
-import timeit, numpy as np
-from lad.agents.observation import RobotObservation, AssistantObservation, NOBODY
-from lad.agents.optimal_driver import DriverDecision
+import timeit
+
+import numpy as np
+
 from lad.agents.gaze import GazeState
-from lad.sim.simulator import SimState, SimObservation
+from lad.agents.observation import NOBODY, AssistantObservation, RobotObservation
+from lad.agents.optimal_driver import DriverDecision
+from lad.sim.simulator import SimObservation, SimState
 from lad.triad.stages import Tick
 from lad.triad.state import LapProgress, LapState
-x = np.zeros(1); p = np.zeros((1, 3))
+
+x = np.zeros(1)
+p = np.zeros((1, 3))
+
+
 def T(f):
     return min(timeit.repeat(f, number=20000, repeat=7)) / 20000 * 1e6
 prog = LapProgress((1, 2), False, x, x, x, x, 0, 0, False, 600)
@@ -30,6 +37,7 @@ else:
                                                  help_held=7, progress=8)
 tot = 0
 for k, f in cases.items():
-    t = T(f); tot += t
+    t = T(f)
+    tot += t
     print(f"  {k:22s} {t:.3f} us")
 print(f"  total {tot:.2f} us")
