@@ -51,6 +51,7 @@ from lad.control.planner import Planner, PlannerConfig
 from lad.core.errors import ConfigError
 from lad.core.kinematics import wrap_angle
 from lad.world.course import Course
+from lad.world.grid import cell_at
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,9 +147,7 @@ def descend_fields(values, goal_xy, xy, frame, steps, step):
 @nb.njit(cache=True, inline="always")
 def _field_at(values, g, x, y, ox, oy, c, s, resolution, height, width):
     """``values[g]`` at the map point ``(x, y)`` [m], the nearest edge cell off the grid."""
-    px, py = x - ox, y - oy
-    col = min(max(int(math.floor((c * px + s * py) / resolution)), 0), width - 1)
-    row = min(max(int(math.floor((-s * px + c * py) / resolution)), 0), height - 1)
+    row, col, _ = cell_at(x, y, ox, oy, c, s, resolution, height, width)
     return values[g, row, col]
 
 

@@ -57,17 +57,24 @@ def _floor_to_int(x):
     return int(f) if -9.223372036854775808e18 <= f < 9.223372036854775808e18 else _INT_MIN
 
 
+@nb.njit(cache=True, inline="always")
+def cell_at(x, y, ox, oy, c, s, resolution, h, w):
+    """The cell ``(row, col, inside)`` of the map point ``(x, y)`` [m] on an ``h`` × ``w`` grid whose frame is
+    ``(ox, oy)`` [m], ``cos`` / ``sin`` of its yaw and ``resolution`` [m]; a point off the grid gets the nearest
+    edge cell (``inside`` False). For numba kernels, one point at a time."""
+    px, py = x - ox, y - oy
+    col = _floor_to_int((c * px + s * py) / resolution)
+    row = _floor_to_int((-s * px + c * py) / resolution)
+    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    return min(max(row, 0), h - 1), min(max(col, 0), w - 1), inside
+
+
 @nb.njit(cache=True)
 def _cell_of(points, ox, oy, c, s, resolution, h, w):
     n = points.shape[0]
     rows, cols, inside = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_)
     for i in range(n):
-        px, py = points[i, 0] - ox, points[i, 1] - oy
-        col = _floor_to_int((c * px + s * py) / resolution)
-        row = _floor_to_int((-s * px + c * py) / resolution)
-        inside[i] = (col >= 0) & (col < w) & (row >= 0) & (row < h)
-        rows[i] = min(max(row, 0), h - 1)
-        cols[i] = min(max(col, 0), w - 1)
+        rows[i], cols[i], inside[i] = cell_at(points[i, 0], points[i, 1], ox, oy, c, s, resolution, h, w)
     return rows, cols, inside
 
 
