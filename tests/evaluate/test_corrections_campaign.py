@@ -154,3 +154,29 @@ def test_a_run_killed_in_round_one_resumes_and_loses_nothing(rounds_local, tmp_p
         assert (store.path(key) / "result.json").read_bytes() == result
     assert _values(out) == _values(rounds_local)  # and the resumed rounds are the uninterrupted ones
     assert not [p for p in store.jobs.iterdir() if p.name.startswith((".tmp-", ".progress-"))]
+
+
+def test_a_round_without_corrections_keeps_the_previous_model_and_one_with_them_trains(rounds_local, tmp_path):
+    from lad.evaluate.campaign.engine.job import JobContext, JobResult
+    from lad.evaluate.campaign.jobs.train import train
+
+    trains = _jobs_of(rounds_local, "train")
+    later = [r for _, job, r in trains if job["params"].get("round")]
+    # The tiny round recorded corrections, so its trainings really trained.
+    assert later and all(not r.value.get("carried_forward") and r.value["history"] for r in later)
+    first = {key for key, job, _ in trains if not job["params"].get("round")}
+    selects = [(job, r) for _, job, r in _jobs_of(rounds_local, "select_model")
+               if set(job["deps"].values()) <= first]
+    datasets = {len(job["deps"]): r for _, job, r in _jobs_of(rounds_local, "build_dataset")}
+    round0 = datasets[min(datasets)]
+    init = selects[0][1]
+    ctx = JobContext(params={"model": "glad", "replicate": 0, "epochs": 1, "patience": 1, "round": 1},
+                     inputs={"dataset": round0, "init": init}, workdir=tmp_path, seed=7)
+    value = train(ctx)
+    assert value["carried_forward"] and value["history"] == []
+    assert value["best_validation"] == init.value["best_validation"]
+    model = next((init.path / init.value["run"]).glob("*.npz"))
+    assert (tmp_path / value["run"] / model.name).read_bytes() == model.read_bytes()
+    # The same rule with a dataset that holds round 1's frames would train: it looks at the frames of its round.
+    round1 = datasets[max(datasets)]
+    assert isinstance(round1, JobResult) and round1.value["splits"]["train"]["rounds"].get("1", 0) > 0

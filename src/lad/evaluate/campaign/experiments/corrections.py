@@ -84,11 +84,13 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
             corrected = sum(b["takeover_s"] for b in taken)
             fraction_text, fraction = interval_text(watched["lap_fractions"])
             chosen = ctx.result(p.models[(driver, k)]).value
+            carried = bool(values) and all(v.get("carried_forward") for v in values)
             rows.append([driver, str(k), f"{data['frames']:,}", f"{added:,}" + (" (round 0's demonstrations)"
                                                                                 if not k else ""),
                          f"{corrected:.1f}" if k else "—", mse_text, own_text, fraction_text,
                          format_number(watched["per_minute"], 2), f"{watched['takeovers']} in "
-                         f"{watched['driven_s']:.0f} s", f"seed {chosen['chosen'][5:]}"])
+                         f"{watched['driven_s']:.0f} s",
+                         f"round {k - 1}'s, unchanged (no corrections)" if carried else f"seed {chosen['chosen'][5:]}"])
             records.append({"driver": driver, "demonstrator": o.demonstrator, "round": k,
                             "train_frames": data["frames"], "frames_added": added,
                             "correction_seconds": corrected if k else None,
@@ -98,7 +100,9 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                             "burden_takeover_s": watched["takeover_s"], "burden_driven_s": watched["driven_s"],
                             "burden_takeovers": watched["takeovers"],
                             "burden_per_minute": watched["per_minute"] if np.isfinite(watched["per_minute"])
-                            else None, "chosen_seed_index": int(chosen["chosen"][5:])})
+                            else None, "chosen_seed_index": int(chosen["chosen"][5:]), "carried_forward": carried})
+    how = ("warm-started from round k − 1; a round that recorded no correction keeps round k − 1's model"
+           if o.warm_start else "trained from scratch")
     return Table(f"{ctx.name}-rounds", "Rounds: data, predictive MSE and the assistant's burden on the unseen test "
                  "course", ["driver", "round", "training frames", "frames added this round",
                             "corrections recorded [s]", "test MSE vs perfect assistant (help) mean ± std [95 % CI]",
@@ -106,7 +110,7 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                             "burden: time taken over [fraction] mean ± std [95 % CI]", "takeovers per minute",
                             "takeovers", "model (lowest validation loss)"], rows,
                  f"Round k's model: GLAD on round 0's demonstrations and the corrections of rounds 1..k "
-                 f"({'warm-started from round k − 1' if o.warm_start else 'trained from scratch'}), "
+                 f"({how}), "
                  f"{seeds_text(o)}; test MSE over the seeds, on the test course's help samples, against the "
                  f"perfect assistant's stick (the optimal command recorded beside every demonstration) and "
                  f"against the {o.demonstrator} demonstrator's own stick (the dataset's target)"

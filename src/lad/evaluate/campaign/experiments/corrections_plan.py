@@ -172,9 +172,11 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                 sources, train=list(o.train_courses), validation=[o.validation_course], test=[o.test_course],
                 label=f"{ctx.name}: dataset of {driver}+{o.demonstrator}" + (f", round {k}" if k else ""))
             warm = {"init": models[(driver, k - 1)]} if k and o.warm_start else None
+            # With a warm start, a round whose oversight recorded no correction keeps round k − 1's model.
             trains[(driver, k)] = [glad_job(data, replicate=s, epochs=o.epochs, patience=o.patience,
                                             learning_rate=o.learning_rate, max_train_samples=o.max_train_samples,
-                                            deps=warm, label=f"{ctx.name}: GLAD for {driver} round {k} (seed {s})")
+                                            extra={"round": k} if k else None, deps=warm,
+                                            label=f"{ctx.name}: GLAD for {driver} round {k} (seed {s})")
                                    for s in range(o.seeds_of(k))]
             models[(driver, k)] = select_job(trains[(driver, k)],
                                              label=f"{ctx.name}: select {driver}'s model of round {k}")

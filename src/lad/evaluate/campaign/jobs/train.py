@@ -102,6 +102,8 @@ def train(ctx: JobContext) -> dict:
     ``lupi_signal`` (GLAD's sample weights), ``equal_to`` (dependency names: cap the training samples to the
     smallest of their training splits), ``monitors`` (see :func:`_monitors`), ``glad`` (GladConfig fields), and a
     dependency named ``init`` (a ``train`` or ``select_model`` job: GLAD starts from its weights, a warm start);
+    with ``init``, ``round`` (a correction round k ≥ 1): when the dataset holds no frame of round k, the job
+    trains nothing and returns ``init``'s model unchanged (``carried_forward``);
     baselines: ``reducer``, ``memory``, ``max_kernel_points``, ``search_trials``.
 
     Returns the run's directory name, the training seed, samples used, the per-epoch history (GLAD) and the
@@ -111,6 +113,8 @@ def train(ctx: JobContext) -> dict:
     from lad.learn.run import read_summary
 
     p = ctx.params
+    if "init" in ctx.inputs and int(p.get("round", 0)) and not _frames_of_round(ctx, int(p["round"])):
+        return _carried_forward(ctx)
     data = load_training_data(dataset_path(ctx.inputs["dataset"]))
     seed = ctx.seed % 2**32
     cap = _train_samples(ctx)
@@ -156,6 +160,26 @@ def train(ctx: JobContext) -> dict:
     return {"run": RUN, "model": model, "seed": seed, "train_samples": used, "best_epoch": best_epoch,
             "best_validation": best_validation, "history": history, "splits": splits,
             "monitor_samples": {name: len(split) for name, split in monitors.items()}}
+
+
+def _frames_of_round(ctx: JobContext, k: int) -> int:
+    """Training frames the ``dataset`` dependency holds from correction round ``k``."""
+    return int(ctx.inputs["dataset"].value["splits"]["train"].get("rounds", {}).get(str(k), 0))
+
+
+def _carried_forward(ctx: JobContext) -> dict:
+    """A correction round that recorded no correction: its dataset is the previous round's, so there is nothing
+    to learn from, and the warm start's model (the ``init`` dependency) is this round's, unchanged. Training it
+    further on the same data would only be more epochs of round 0, not learning from corrections."""
+    from lad.learn.run import read_summary
+
+    init = ctx.inputs["init"]
+    shutil.copytree(init.path / init.value["run"], ctx.workdir / RUN)
+    summary = read_summary(ctx.workdir / RUN)
+    splits = _split_scores(summary)
+    return {"run": RUN, "model": "glad", "seed": init.value["seed"], "train_samples": splits["train"]["samples"],
+            "best_epoch": 0, "best_validation": init.value["best_validation"], "history": [], "splits": splits,
+            "monitor_samples": {}, "carried_forward": True}
 
 
 @register_job_kind("select_model", version="1", summary="the train dependency with the lowest validation loss")
