@@ -86,6 +86,25 @@ def test_indexed_rig_equals_brute_force_on_a_big_traced_map(slam_course):
         assert np.isfinite(ranges).mean() > 0.3  # the scanner sees walls
 
 
+def test_every_scanner_at_random_free_poses_of_the_building_equals_the_brute_force(slam_course):
+    # Cells are culled by what their beams have already hit, nearest first: anywhere in the free space of the
+    # building (rooms, corridors and the unknown sea outside, which nav2's thresholds read as free), each
+    # scanner reads what every beam against every segment reads, to the last bit.
+    segments = slam_course.segments
+    grid = slam_course.grid
+    index = build_segment_index(segments)
+    rng = np.random.default_rng(7)
+    centres = grid.cell_centers()[grid.distance_field > 0.1]  # (F, 2) cells at least 10 cm from obstacles
+    picked = centres[rng.choice(len(centres), 48, replace=False)]
+    for scanner in ARTA.scanners:
+        layout = (scanner.angle_min, scanner.angle_increment, scanner.n_beams, scanner.range_max)
+        origins = np.column_stack([picked + rng.uniform(-0.02, 0.02, picked.shape),
+                                   rng.uniform(-math.pi, math.pi, len(picked))])
+        fast = cast_scans(index, origins, *layout)
+        slow = brute_force_scans(segments, origins, *layout, True)
+        np.testing.assert_array_equal(fast, slow)
+        assert np.isfinite(fast).mean() > 0.2  # the scanners see walls
+
 def wandering_poses(course, n_runs: int, ticks: int) -> np.ndarray:
     """Poses ``(n_runs * ticks, 3)`` of ARTA wandering from the course's first goals (lad bench sim's rule)."""
     sim = Simulator(course.segments, ARTA)
