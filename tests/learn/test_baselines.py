@@ -103,3 +103,56 @@ def test_lad_train_runs_any_reducer_and_model(small_dataset, tmp_path, capsys):
     capsys.readouterr()
     assert main(["train", str(small_dataset), "--model", "svm", "--out", str(tmp_path / "x")]) == 2
     assert "gradient-boosting" in capsys.readouterr().err
+
+
+def _ard_problem(n: int, d: int):
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(n, d))
+    return x, np.sin(x[:, 0]) + 0.3 * x[:, 1] - 0.2 * x[:, 2] ** 2 + 0.1 * rng.normal(size=n), rng
+
+
+@pytest.mark.parametrize("length_scales", ["one per input", "one for all"])
+def test_the_ard_gp_has_scikit_learns_marginal_likelihood_and_gradient(length_scales):
+    """The contracted gradient (lad.learn.gaussian_process) against scikit-learn's own, which builds dK/dθ as an
+    (n, n, d) array: equal to rounding (relative 1e-9) at hyperparameters away from the start."""
+    from sklearn.gaussian_process import GaussianProcessRegressor, kernels
+
+    from lad.learn.gaussian_process import ArdMaternGP
+
+    x, y, rng = _ard_problem(60, 9)
+    length = np.ones(9) if length_scales == "one per input" else 1.0
+    kernel = kernels.ConstantKernel(0.1) * kernels.Matern(length, nu=1.5) + kernels.WhiteKernel(0.1)
+    reference = GaussianProcessRegressor(kernel=kernel, normalize_y=True, optimizer=None).fit(x, y)
+    contracted = ArdMaternGP(kernel=kernel, normalize_y=True, optimizer=None).fit(x, y)
+    for _ in range(4):
+        theta = reference.kernel_.theta + rng.normal(scale=0.7, size=reference.kernel_.theta.shape)
+        value, gradient = reference.log_marginal_likelihood(theta, eval_gradient=True)
+        got_value, got_gradient = contracted.log_marginal_likelihood(theta, eval_gradient=True)
+        assert got_value == pytest.approx(value, rel=1e-9)
+        np.testing.assert_allclose(got_gradient, gradient, rtol=1e-9, atol=1e-9 * np.abs(gradient).max())
+    with pytest.raises(ValueError, match="Matern"):
+        ArdMaternGP(kernel=kernels.RBF(np.ones(9)) + kernels.WhiteKernel(0.1), normalize_y=True).fit(x, y)
+
+
+def test_table_4_2s_ard_gp_fits_the_same_model_as_scikit_learns_without_its_gradient_array():
+    """gp-matern32-ard as table 4.2 fits it (make_regressor: bounded L-BFGS from the same start): the same
+    hyperparameters (relative 1e-6) and predictions (1e-6) as scikit-learn's regressor with the same settings,
+    with a peak of far less memory than the (n, n, d) gradient array scikit-learn builds (here 15 MB)."""
+    import tracemalloc
+
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    from lad.learn.baselines import make_regressor
+
+    x, y, _ = _ard_problem(80, 300)
+    fitted = make_regressor("gp-matern32-ard", {}, n_features=300, seed=0)
+    reference = GaussianProcessRegressor(**fitted.get_params(deep=False))
+    tracemalloc.start()
+    fitted.fit(x, y)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    reference.fit(x, y)
+    assert peak < 5e6, f"{peak / 1e6:.0f} MB"
+    np.testing.assert_allclose(fitted.kernel_.theta, reference.kernel_.theta, rtol=1e-6, atol=1e-6)
+    x_new = np.random.default_rng(8).normal(size=(50, 300))
+    np.testing.assert_allclose(fitted.predict(x_new), reference.predict(x_new), rtol=1e-6, atol=1e-6)

@@ -14,7 +14,8 @@ Models:
 ``gp-se``                GP, squared-exponential kernel (+ white noise), hyperparameters by
                          maximum marginal likelihood
 ``gp-matern32``          GP, Matérn 3/2
-``gp-matern32-ard``      GP, Matérn 3/2 with one length scale per input (ARD)
+``gp-matern32-ard``      GP, Matérn 3/2 with one length scale per input (ARD); its likelihood
+                         gradient contracted in closed form (:mod:`lad.learn.gaussian_process`)
 ``svr-linear`` ...       SVR with a linear, Gaussian (``svr-rbf``) or polynomial (``svr-poly``) kernel
 ``random-forest``        bootstrap trees with random feature subsets
 ``gradient-boosting``    histogram gradient-boosted shallow trees
@@ -99,6 +100,8 @@ def make_regressor(model: str, params: dict, *, n_features: int, seed: int):
     from sklearn.ensemble import HistGradientBoostingRegressor, RandomForestRegressor
     from sklearn.svm import SVR
 
+    from lad.learn.gaussian_process import ArdMaternGP
+
     p = dict(params)
     if model == "linear":
         return lm.LinearRegression(**p)
@@ -114,9 +117,11 @@ def make_regressor(model: str, params: dict, *, n_features: int, seed: int):
         shape = gp.kernels.RBF(length) if model == "gp-se" else gp.kernels.Matern(length, nu=1.5)
         noise = p.pop("noise_level", 0.1)
         kernel = gp.kernels.ConstantKernel(0.1) * shape + gp.kernels.WhiteKernel(noise)
-        return gp.GaussianProcessRegressor(**{"kernel": kernel, "normalize_y": True, "n_restarts_optimizer": 0,
-                                              "optimizer": functools.partial(_lbfgs, max_iter=GP_MAX_ITER),
-                                              "random_state": seed, **p})
+        # The ARD GP's marginal-likelihood gradient is contracted in closed form (lad.learn.gaussian_process):
+        # scikit-learn's builds an (n, n, d) array at every optimiser step. The same GP, objective and optimiser.
+        regressor = ArdMaternGP if model == "gp-matern32-ard" else gp.GaussianProcessRegressor
+        return regressor(**{"kernel": kernel, "normalize_y": True, "n_restarts_optimizer": 0,
+                            "optimizer": functools.partial(_lbfgs, max_iter=GP_MAX_ITER), "random_state": seed, **p})
     if model.startswith("svr-"):
         kernel = {"svr-linear": "linear", "svr-rbf": "rbf", "svr-poly": "poly"}[model]
         # coef0 = 1: the polynomial kernel (1 + γ x·y)^d, as the thesis' (MATLAB's); scikit-learn's default 0
