@@ -102,28 +102,6 @@ def test_a_turn_on_the_spot_towards_one_arm_of_a_junction_is_evidence_for_its_go
     np.testing.assert_allclose(_drive(_inference(junction, (2, 3)), poses, backing)[-1], 0.5)
 
 
-def test_where_the_driver_looks_at_a_junction_is_evidence_for_that_arms_goal_whoever_steers(junction):
-    """Standing still at the junction facing east, the driver's head turned left (north) for 2 s: the goal up
-    the north arm becomes the likelier, and as much while the assistant steers (the gaze is the driver's own);
-    looking right favours the south arm; without a gaze shown, or with ``kappa_gaze`` 0, nothing is learned."""
-    pose, rest = np.array([[8.6, 5.0, 0.0]]), np.zeros((1, 2))
-    for share in (1.0, 0.0):
-        inference = _inference(junction, (2, 3))
-        for _ in range(20):
-            north = inference.update(pose, rest, None, driver_share=share, gaze=np.array([np.pi / 2]))
-        assert north[0, 0] > 0.8
-    inference = _inference(junction, (2, 3))
-    for _ in range(20):
-        south = inference.update(pose, rest, None, gaze=np.array([-np.pi / 2]))
-    assert south[0, 1] > 0.8
-    inference, blind = _inference(junction, (2, 3)), _inference(junction, (2, 3), GoalInferenceConfig(kappa_gaze=0))
-    for _ in range(20):
-        unseen = inference.update(pose, rest, None)
-        ignored = blind.update(pose, rest, None, gaze=np.array([np.pi / 2]))
-    np.testing.assert_allclose(unseen, 0.5)
-    np.testing.assert_allclose(ignored, 0.5)
-
-
 def test_a_reached_goal_is_left_out_of_the_next_legs_prior(aisle):
     """Standing at goal 2's pose (stopped) ends a leg: the belief restarts from the prior without goal 2."""
     inference = _inference(aisle, (2, 3))
@@ -137,8 +115,6 @@ def test_its_config_names_a_bad_value():
         GoalInferenceConfig(approach_speed=0.0)
     with pytest.raises(ConfigError, match="beta_heading"):
         GoalInferenceConfig(beta_heading=-1.0)
-    with pytest.raises(ConfigError, match="gaze_memory"):
-        GoalInferenceConfig(gaze_memory=0.0)
 
 
 def _ahead_reference(fields: CandidateFields, xy: np.ndarray, distance: float, step: float = 0.25) -> np.ndarray:

@@ -40,7 +40,6 @@ class _Sealed:
 
     def __init__(self, observation):
         self.robot, self.driver, self.help = observation.robot, observation.driver, observation.help
-        self.gaze = observation.gaze  # the station's gaze estimate (thesis §3.2.5), not the goal
 
     def __getattr__(self, name):
         raise AssertionError(f"the remote assistant read observation.{name}")

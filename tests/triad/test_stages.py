@@ -101,38 +101,3 @@ def test_a_tick_later_the_progress_differs_in_its_tick_count_only(triad):
     for name in progress._fields:
         expected = progress.ticks + 1 if name == "ticks" else getattr(progress, name)
         assert getattr(ticked, name) is expected or getattr(ticked, name) == expected, name
-
-
-class _GazeWatcher:
-    """An assistant that leaves the steering to the driver and records the gaze its station shows."""
-
-    name = "gaze-watcher"
-
-    def __init__(self):
-        self.seen = []
-
-    def reset(self, batch_size, rng):
-        self.seen = []
-
-    def command(self, observation):
-        self.seen.append(np.array(observation.gaze))
-        return np.array(observation.driver, dtype=np.float64)
-
-    def act(self, observation):
-        return self.command(observation)[:, 1]
-
-
-def test_the_assistants_station_shows_the_last_ticks_gaze_estimate():
-    """The thesis' base station renders the driver's estimated head yaw (§3.2.5): each tick the assistant sees
-    the gaze the trace recorded the tick before (straight ahead before the first)."""
-    watcher = _GazeWatcher()
-    seats = [Seat(driver="driver-3", assistant=watcher, help_policy=HelpPolicy(kind="always"))] * 2
-    lap = Triad(get_course("test"), get_spec("arta"), seats, TriadConfig(max_lap_time=3.0)).start_lap(
-        SHORT_TRACK, seed=0)
-    while not lap.done:
-        lap.step()
-    recorded = lap.trace().arrays["gaze"]  # (T, B) [rad]
-    seen = np.stack(watcher.seen)
-    np.testing.assert_array_equal(seen[0], 0.0)
-    np.testing.assert_array_equal(seen[1:], recorded[:-1])
-    assert np.ptp(recorded) > 0.0  # the head moved: the comparison is not one of zeros

@@ -27,13 +27,6 @@ which the assistant's map shows, with their positions and headings), filtered ti
 - **haptic**: where the driver's stick, averaged over ``stick_window`` seconds, would carry the chair in
   ``stick_horizon`` seconds: ``beta_haptic * (V_g(x) - V_g(x_stick))``, the intention ahead of the motion,
   weighed once (it is a look at the intention of this moment, not evidence that adds up tick by tick).
-- **gaze** (when the station shows it: thesis §3.2.5, the driver's head yaw estimated by a camera facing them
-  and rendered as a mannequin's head; the LAD experiments of chapter 4 recorded it beside the sticks): people
-  look down the way they are about to take. A von Mises likelihood of the gaze's direction in the map frame
-  around the bearing of the point ``gaze_lookahead`` down each goal's ``V_g``, averaged over ``gaze_memory``
-  seconds (glances at near obstacles come and go): ``kappa_gaze * mean cos(gaze_map - bearing_g)``, weighed
-  once as the stick is. The gaze is the driver's own whoever steers, so it is not weighed by the driver's share.
-  The study's gaze-less conditions ("map only", "map + haptic") give no gaze.
 
 Motion the assistant caused itself is no evidence of the driver's goal: each tick's map evidence is weighed by
 the driver's share of the steering (``driver_share``). Backing up (an escape, a maneuver) says where the chair
@@ -67,10 +60,7 @@ class GoalInferenceConfig:
 
     Defaults: ``beta_motion``, ``motion_horizon``, ``beta_haptic``, ``stick_window`` and ``stick_horizon`` are the
     study's simulated participant's (:class:`lad.evaluate.study.participant.ParticipantConfig`, whose map +
-    haptic accuracy is compared with the thesis' people in §3.4), and so are ``kappa_gaze``, ``gaze_memory`` and
-    ``gaze_lookahead`` (its gaze cue with ``gaze_reference="path"``: people steering look about 1-2 s ahead
-    along their way, Land & Lee 1994, and turn their head towards a turn before making it, Grasso et al.
-    1998); ``beta_heading`` weighs a turn from facing away
+    haptic accuracy is compared with the thesis' people in §3.4); ``beta_heading`` weighs a turn from facing away
     from a goal's way to facing it (a change of 2 in the cosine) as 2 m of progress towards it (judgement: the
     same rationality as the map's); the approach cue's radius, speed and weight, ``memory`` and the radii are
     judgements (developed on the validation and training courses' study drives,
@@ -88,9 +78,6 @@ class GoalInferenceConfig:
     beta_haptic: float = 1.0  # [1/m] weight of the stick's implied progress
     stick_window: float = 1.0  # [s] time constant of the stick's average
     stick_horizon: float = 1.5  # [s] where the averaged stick carries the chair
-    kappa_gaze: float = 2.0  # [-] concentration of the gaze likelihood (0: the gaze is ignored)
-    gaze_memory: float = 3.0  # [s] time constant of the gaze's average
-    gaze_lookahead: float = 1.5  # [m] along V_g: the point of each goal's way the driver would look at
     memory: float = 20.0  # [s] how long the observer expects a driver to keep a goal (a leg lasts 20-60 s)
     here_radius: float = 1.0  # [m] a goal just reached is not the next one until the chair is this far from it
     arrival_radius: float = 0.4  # [m] at a goal's position within this ...
@@ -101,13 +88,12 @@ class GoalInferenceConfig:
 
     def __post_init__(self) -> None:
         for name in ("beta_motion", "motion_horizon", "beta_heading", "heading_lookahead", "beta_approach",
-                     "beta_haptic", "stick_window", "stick_horizon", "kappa_gaze", "gaze_lookahead",
-                     "here_radius", "arrival_radius", "arrival_yaw",
+                     "beta_haptic", "stick_window", "stick_horizon", "here_radius", "arrival_radius", "arrival_yaw",
                      "arrival_speed", "arrival_turn_rate", "forward_speed"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("GoalInferenceConfig", name, value, "a finite number >= 0")
-        for name in ("memory", "approach_radius", "approach_speed", "gaze_memory"):
+        for name in ("memory", "approach_radius", "approach_speed"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError("GoalInferenceConfig", name, value, "a finite number > 0")
@@ -215,9 +201,8 @@ class CandidateFields:
 class GoalInference:
     """A batch of beliefs over the candidate goals, filtered one tick at a time (see the module docstring).
 
-    Attributes (``(B, G)``, over ``fields.goal_ids``): ``posterior`` (the belief with this tick's stick and
-    gaze), ``haptic`` and ``gaze`` (their log-likelihoods this tick), ``filtered``
-    (the belief from the map evidence so far, which the next tick starts from).
+    Attributes (``(B, G)``, over ``fields.goal_ids``): ``posterior`` (the belief with this tick's stick),
+    ``filtered`` (the belief from the map evidence so far, which the next tick starts from).
 
     Args:
         fields: the candidate goals' cost-to-go fields.
@@ -241,8 +226,6 @@ class GoalInference:
         g = self.n_goals
         self.filtered = np.full((batch_size, g), 1.0 / max(g, 1))  # (B, G)
         self.haptic = np.zeros((batch_size, g))  # (B, G) this tick's stick evidence
-        self.gaze = np.zeros((batch_size, g))  # (B, G) this tick's gaze evidence
-        self._looking: np.ndarray | None = None  # (B, G) the averaged cos(gaze - bearing of each goal's way)
         self.posterior = self.filtered.copy()  # (B, G)
         self._ahead: np.ndarray | None = None  # (B, G) V_g at the last tick's look-ahead point
         self._facing: np.ndarray | None = None  # (B, G) cos(yaw - bearing of each goal's way) last tick
@@ -256,12 +239,10 @@ class GoalInference:
         count = allowed.sum(axis=1, keepdims=True)
         return np.where(count > 0, allowed / np.maximum(count, 1), 1.0 / max(self.n_goals, 1))
 
-    def facing(self, poses: np.ndarray, lookahead: float | None = None) -> np.ndarray:
+    def facing(self, poses: np.ndarray) -> np.ndarray:
         """``(B, G)`` the cosine of the angle between the heading of ``poses (B, 3)`` and the way to each goal
-        (the point ``lookahead`` [m], ``heading_lookahead`` by default, down ``V_g``; 1 where that point is the
-        chair's own position)."""
-        lookahead = self.config.heading_lookahead if lookahead is None else lookahead
-        points = self.fields.ahead(poses[:, :2], lookahead)  # (B, G, 2)
+        (the point ``heading_lookahead`` down ``V_g``; 1 where that point is the chair's own position)."""
+        points = self.fields.ahead(poses[:, :2], self.config.heading_lookahead)  # (B, G, 2)
         offsets = points - poses[:, None, :2]
         bearing = np.arctan2(offsets[..., 1], offsets[..., 0])
         there = np.hypot(offsets[..., 0], offsets[..., 1]) < 1e-6
@@ -289,7 +270,7 @@ class GoalInference:
         return driver_share[:, None] * loglik
 
     def update(self, poses: np.ndarray, velocities: np.ndarray, stick_twists: np.ndarray | None,
-               driver_share: np.ndarray | float = 1.0, gaze: np.ndarray | None = None) -> np.ndarray:
+               driver_share: np.ndarray | float = 1.0) -> np.ndarray:
         """One tick's evidence; returns the posterior ``(B, G)`` over ``fields.goal_ids``.
 
         Args:
@@ -299,8 +280,6 @@ class GoalInference:
                 stick the paired joystick feels), or ``None`` without the haptic cue.
             driver_share: ``(B,)`` or one number in [0, 1]: how much of the last tick's motion the driver
                 steered (1: the driver alone; 0: the assistant).
-            gaze: ``(B,)`` [rad] the driver's gaze yaw in base_link as the station shows it, or ``None``
-                without the gaze cue.
         """
         cfg, fields = self.config, self.fields
         poses, velocities = np.asarray(poses, dtype=np.float64), np.asarray(velocities, dtype=np.float64)
@@ -329,15 +308,7 @@ class GoalInference:
             reach = fields.at(predict_positions(poses, self._stick, cfg.stick_horizon))
             pushing = (self._stick[:, 0] > cfg.forward_speed)[:, None]
             self.haptic = np.where(pushing, cfg.beta_haptic * (fields.at(poses[:, :2]) - reach), 0.0)
-        if gaze is not None and cfg.kappa_gaze > 0:
-            # The gaze in the map frame against each goal's way: the chair's pose turned by the gaze's yaw.
-            gazing = poses.copy()
-            gazing[:, 2] += np.asarray(gaze, dtype=np.float64)
-            looking = self.facing(gazing, cfg.gaze_lookahead)
-            a = 1.0 - math.exp(-self.dt / cfg.gaze_memory)
-            self._looking = looking if self._looking is None else self._looking + a * (looking - self._looking)
-            self.gaze = cfg.kappa_gaze * self._looking
-        self.posterior = _normalised(self.filtered, self.haptic + self.gaze, self._left)
+        self.posterior = _normalised(self.filtered, self.haptic, self._left)
         return self.posterior
 
 

@@ -30,9 +30,7 @@ class AssistantObservation(NamedTuple):
 
     ``intended`` is what the driver means to do; only the simulated assistant, which stands in for a perfect
     assistant who knows the driver's goal, reads it. Remote and learned assistants must infer intention.
-    ``help`` is the driver's help button as the assistant's station shows it (``None``: not shown); ``gaze`` the
-    driver's head yaw as the station's gaze estimator shows it (thesis §3.2.5: a camera facing the driver, its
-    estimate rendered as a mannequin's head; ``None``: not shown).
+    ``help`` is the driver's help button as the assistant's station shows it (``None``: not shown).
     """
 
     robot: RobotObservation
@@ -40,7 +38,6 @@ class AssistantObservation(NamedTuple):
     intended: np.ndarray | None = None  # (B, 2) normalised joystick the driver intends (privileged)
     help: np.ndarray | None = None  # (B,) bool the help button
     hands: Hands | None = None  # what people do at the seats this tick (None: nobody does anything)
-    gaze: np.ndarray | None = None  # (B,) [rad] the driver's gaze yaw in base_link, estimated (last tick's)
 
 
 class Hands(NamedTuple):

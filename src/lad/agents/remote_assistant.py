@@ -1,15 +1,14 @@
 """A remote assistant who does not know the goal (thesis §3.3, §4.1): it infers it, then helps towards it.
 
 Like the thesis' human assistant at a base station, it sees the wheelchair on the course's map and how it
-moves, feels the driver's stick through the paired joystick, sees the help button and, where the station shows
-it, the driver's estimated gaze (a mannequin's head turned as a camera facing the driver estimates, thesis
-§3.2.5), but never the driver's goal or intended command. Each tick:
+moves, feels the driver's stick through the paired joystick and sees the help button, but never the driver's
+goal or intended command. Each tick:
 
 1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`, a
    Bayesian filter from a uniform prior: progress along each goal's cost-to-go and turns towards its way that
    the *driver* caused, slowing down at a goal's pose facing its heading, and where the driver's stick
-   points, and where the driver looks); its guess is the most probable goal, changed only when another is
-   clearly more probable (``switch_margin``, the guess's hysteresis);
+   points); its guess is the most probable goal, changed only when another is clearly more probable
+   (``switch_margin``, the guess's hysteresis);
 2. **decide** — it drives as the optimal driver would towards its guess (plan, local controller, maneuvers at
    doors and at a goal's heading), with a hand that is not perfectly steady (``noise_std``);
 3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is: nothing below
@@ -170,8 +169,7 @@ class RemoteAssistant:
     def _infer(self, observation: AssistantObservation) -> None:
         robot, cfg = observation.robot, self.config
         stick_twist = np.asarray(self.joystick.joystick_to_twist(observation.driver), dtype=np.float64)
-        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self._applied,
-                                          observation.gaze)
+        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self._applied)
         best = np.argmax(posterior, axis=1)
         rows = np.arange(len(best))
         current = np.where(self.guess >= 0, posterior[rows, np.clip(self.guess, 0, None)], -1.0)

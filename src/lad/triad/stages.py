@@ -129,18 +129,17 @@ def impair(setup: TriadSetup, part: tuple[SeatGroups, dict], inputs: tuple[np.nd
 
 
 def assist(setup: TriadSetup, part: tuple[SeatGroups, np.ndarray],
-           inputs: tuple[RobotObservation, Driven, np.ndarray, Hands, np.ndarray]) -> tuple[np.ndarray, Assisted]:
-    """Stage 4: the help buttons, then the assistants' sticks (the assistants see the buttons and the last
-    tick's gaze estimate ``inputs[4]`` ``(B,)`` [rad]).
+           inputs: tuple[RobotObservation, Driven, np.ndarray, Hands]) -> tuple[np.ndarray, Assisted]:
+    """Stage 4: the help buttons, then the assistants' sticks (the assistants see the buttons).
 
     ``part`` is ``(seats, help_held)``; returns the new ``help_held`` ``(B,)`` [s].
     """
     seats, held = part
-    robot, driven, executed, hands, gaze = inputs
+    robot, driven, executed, hands = inputs
     nearest = nearest_reading(robot.scans) if seats.help.uses_obstacle_distance else None
     pressed, held = seats.help.request(driven.decision.path_distance, nearest, held, robot.time, hands)
     # The simulated assistant knows what the optimal driver means, whoever holds the stick.
-    seen = AssistantObservation(robot, executed, driven.optimal, pressed, hands, gaze)
+    seen = AssistantObservation(robot, executed, driven.optimal, pressed, hands)
     return held, Assisted(pressed, seats.assistant.command(seen), seats.assistant.repeated(seen))
 
 
@@ -288,8 +287,7 @@ def step(setup: TriadSetup, state: LapState, hands: Hands = NOBODY) -> tuple[Lap
     driver, driven = drive(setup, state.driver, (robot, progress, hands))
     impairments, executed = impair(setup, (seats, state.impairments), (driven.intended, robot.time,
                                                                        streams.disability))
-    help_held, assisted = assist(setup, (seats, state.help_held),
-                                 (robot, driven, executed, hands, state.gaze_seen))
+    help_held, assisted = assist(setup, (seats, state.help_held), (robot, driven, executed, hands))
     _, (arbitrated, steering) = arbitrate(setup, None, (executed, assisted, hands))
     active = progress.active
     safety, command = filter(setup, state.safety, (arbitrated, robot, active, hands))
@@ -312,5 +310,5 @@ def step(setup: TriadSetup, state: LapState, hands: Hands = NOBODY) -> tuple[Lap
     progress = progress.ticked()
     tick = Tick(progress.ticks - 1, robot.time, values, reached, driven.plans, progress.done)
     return LapState(seats=seats, sim=sim, sensed=sensed, driver=driver, instructor=state.instructor, gaze=gaze,
-                    gaze_seen=gazed, safety=safety, impairments=impairments, help_held=help_held,
-                    progress=progress, streams=streams), tick
+                    safety=safety, impairments=impairments, help_held=help_held, progress=progress,
+                    streams=streams), tick

@@ -70,7 +70,6 @@ class LapState(NamedTuple):
         driver: the optimal driver of the batch (advanced in place).
         instructor: its watch for stuck wheelchairs (advanced in place).
         gaze: the drivers' gaze.
-        gaze_seen: ``(B,)`` [rad] the last tick's gaze estimate (base_link), which the assistants' stations show.
         safety: the safety layer's memory of readings in blind spots (``None``: nothing yet).
         impairments: each disability's state, by the drivers' names.
         help_held: ``(B,)`` [s] until when each help button stays pressed.
@@ -84,7 +83,6 @@ class LapState(NamedTuple):
     driver: OptimalDriver
     instructor: Instructor
     gaze: GazeState
-    gaze_seen: np.ndarray
     safety: SafetyMemory | None
     impairments: dict[str, DisabilityState]
     help_held: np.ndarray
@@ -136,6 +134,5 @@ def start_lap_state(setup: TriadSetup, seats: SeatGroups, track: Sequence[int], 
                            active=np.ones(n, dtype=bool), finish=np.full(n, np.nan), reached=0, ticks=0, over=False,
                            max_ticks=max_ticks)
     return LapState(seats=seats, sim=sim, sensed=sensed, driver=driver, instructor=instructor,
-                    gaze=GazeState.initial(n), gaze_seen=np.zeros(n), safety=None, impairments=impairments,
-                    help_held=np.full(n, -np.inf),
+                    gaze=GazeState.initial(n), safety=None, impairments=impairments, help_held=np.full(n, -np.inf),
                     progress=progress, streams=streams)

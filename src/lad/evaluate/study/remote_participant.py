@@ -3,9 +3,8 @@
 :class:`RemoteParticipant` plays a drive to :class:`lad.agents.goal_inference.GoalInference` — the belief the
 remote assistant steers by in the triad — tick by tick, with the driver steering alone (the study's drives
 have no assistant), and takes over when its posterior of one goal reaches the assistant's ``sure`` (where it
-steers fully), ``latency`` later. It uses the map and, where the combination shows them, the paired stick and
-the driver's gaze (the goal inference's gaze cue). The gaze-less conditions ("map only", "map + haptic") are
-answered without any gaze. A drive
+steers fully), ``latency`` later. It uses the map and, where the combination shows it, the paired stick; it
+has no gaze cue, so under ``gaze`` it answers as under ``map`` and under ``both`` as under ``haptic``. A drive
 is one leg: arriving at a goal's pose does not exclude that goal (``arrival_radius`` 0), as it would in the
 triad for the next leg.
 """
@@ -48,12 +47,10 @@ class RemoteParticipant:
         inference = GoalInference(self.fields, self.inference_config, drive.dt)
         inference.reset(1)
         twists = np.asarray(self.joystick_to_twist(drive.stick), dtype=np.float64) if "haptic" in cues else None
-        gaze = np.asarray(drive.gaze, dtype=np.float64) if "gaze" in cues else None
         out = np.empty((len(drive.time), len(self.fields.goal_ids)))
         for t in range(len(drive.time)):
             out[t] = inference.update(drive.pose[t:t + 1], drive.velocity[t:t + 1],
-                                      None if twists is None else twists[t:t + 1], 1.0,
-                                      None if gaze is None else gaze[t:t + 1])[0]
+                                      None if twists is None else twists[t:t + 1])[0]
         return out
 
     def infer(self, drive: Drive, cues: frozenset[str]) -> Inference:
