@@ -17,6 +17,8 @@ from lad.control.failures import (
     raise_for_status,
 )
 from lad.control.goal_checker import (
+    BLOCKED_STATE,
+    PROGRESS_STATE,
     BlockedChecker,
     BlockedConfig,
     GoalChecker,
@@ -113,3 +115,36 @@ def test_blocked_checker_flags_a_wheelchair_that_is_asked_to_move_but_does_not()
     assert flags[-1].tolist() == [True, True, False] and not flags[-2].any()
     assert not checker.update(np.zeros((3, 2)), measured, 0.1).any()  # asked for nothing: not blocked
     assert checker.waited.tolist() == [0.0, 0.0, 0.0]
+
+
+# A record that keeps both checkers' state beside a field of its own, as the optimal driver's does.
+HOLDER = np.dtype([("own", np.float64), ("progress", PROGRESS_STATE), ("blocked", BLOCKED_STATE)], align=True)
+
+
+def test_checkers_keeping_their_state_in_a_larger_record_flag_as_their_own_do():
+    rng = np.random.default_rng(3)
+    holder = np.zeros(3, HOLDER)
+    holder["own"] = [1.0, 2.0, 3.0]
+    config = ProgressConfig(min_progress=0.3, time_allowance=1.0)
+    kept, alone = ProgressChecker(3, config, state=holder["progress"]), ProgressChecker(3, config)
+    held, free = BlockedChecker(3, state=holder["blocked"]), BlockedChecker(3)
+    for tick in range(40):
+        distance, heading = rng.uniform(0.0, 5.0, 3) if tick % 7 == 0 else np.full(3, 1.0), rng.uniform(0, 3, 3)
+        np.testing.assert_array_equal(kept.update(distance, 0.1, heading), alone.update(distance, 0.1, heading))
+        commanded, measured = rng.normal(0.0, 0.2, (3, 2)), rng.normal(0.0, 0.01, (3, 2))
+        np.testing.assert_array_equal(held.update(commanded, measured, 0.1), free.update(commanded, measured, 0.1))
+        if tick == 20:
+            kept.restart(np.array([True, False, False]))
+            alone.restart(np.array([True, False, False]))
+    # The state is the record's: its fields hold what the checkers hold, and its own field is untouched.
+    np.testing.assert_array_equal(holder["progress"]["waited"], alone.waited)
+    np.testing.assert_array_equal(holder["progress"]["best"], alone.best)
+    np.testing.assert_array_equal(holder["blocked"]["waited"], free.waited)
+    assert alone.waited.max() > 0.0 and free.waited.max() > 0.0
+    assert holder["own"].tolist() == [1.0, 2.0, 3.0]
+
+
+@pytest.mark.parametrize("state", [np.zeros(3), np.zeros(2, PROGRESS_STATE), np.zeros(3, BLOCKED_STATE)])
+def test_a_progress_checker_refuses_a_state_of_another_shape_or_dtype(state):
+    with pytest.raises(ConfigError, match="state"):
+        ProgressChecker(3, state=state)

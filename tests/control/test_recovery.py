@@ -7,7 +7,7 @@ import pytest
 from conftest import ARTA, grid_of, walled
 
 from lad.control.failures import ControlStatus
-from lad.control.recovery import EscapeConfig, EscapeRecovery, needs_escape
+from lad.control.recovery import ESCAPE_STATE, EscapeConfig, EscapeRecovery, needs_escape
 from lad.core.errors import ConfigError
 from lad.core.geometry import rectangle
 from lad.sim.simulator import SimConfig, Simulator
@@ -106,3 +106,27 @@ def test_a_wall_behind_stops_the_escape_before_it_touches():
         assert not sim.step(command).contact[0]
     assert escape.done[0] and escape.blocked_behind[0] and not escape.timed_out[0]
     assert 0.0 < start[0] - sim.state.poses[0, 0] < 0.25
+
+
+def test_an_escape_keeping_its_state_in_a_larger_record_runs_as_its_own_does():
+    holder = np.zeros(3, np.dtype([("own", np.float64), ("escape", ESCAPE_STATE)], align=True))
+    holder["own"] = 7.0
+    config = EscapeConfig(distance=0.2, speed=0.1)
+    kept, alone = EscapeRecovery(3, config, state=holder["escape"]), EscapeRecovery(3, config)
+    poses = np.zeros((3, 3))
+    for recovery in (kept, alone):
+        recovery.start(np.array([True, False, True]), poses)
+    covered, behind = np.zeros(3, bool), np.zeros(3, bool)
+    for tick in range(6):
+        poses[:, 0] -= 0.05 * np.array([1.0, 0.0, 0.5])
+        blocked = np.array([False, False, tick == 4])
+        np.testing.assert_array_equal(kept.command(poses, blocked), alone.command(poses, blocked))
+        np.testing.assert_array_equal(kept.status(), alone.status())
+        for name in ESCAPE_STATE.names:
+            np.testing.assert_array_equal(holder["escape"][name], getattr(alone, name), err_msg=name)
+        covered |= alone.done & ~alone.blocked_behind
+        behind |= alone.blocked_behind
+    assert covered.tolist() == [True, False, False] and behind.tolist() == [False, False, True]
+    assert (holder["own"] == 7.0).all()
+    with pytest.raises(ConfigError, match="state"):
+        EscapeRecovery(3, config, state=np.zeros(3, holder.dtype))

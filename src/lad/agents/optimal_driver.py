@@ -27,6 +27,10 @@ from lad.agents.observation import RobotObservation
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController, DWAResult
 from lad.control.failures import ControlStatus
 from lad.control.goal_checker import (
+    BLOCKED_PARAMS,
+    BLOCKED_STATE,
+    PROGRESS_PARAMS,
+    PROGRESS_STATE,
     BlockedChecker,
     BlockedConfig,
     GoalChecker,
@@ -39,7 +43,14 @@ from lad.control.maneuver import ManeuverConfig, ManeuverPlanner, ManeuverTracke
 from lad.control.path_conflicts import first_conflict
 from lad.control.path_geometry import point_along_path, point_to_path_distance
 from lad.control.planner import NoPathError, Planner, PlannerConfig, Replanner
-from lad.control.recovery import EscapeConfig, EscapeRecovery, escape_step, needs_escape_one
+from lad.control.recovery import (
+    ESCAPE_PARAMS,
+    ESCAPE_STATE,
+    EscapeConfig,
+    EscapeRecovery,
+    escape_step,
+    needs_escape_one,
+)
 from lad.control.rollout import MODE_TURN_BLOCKED, MODE_TURN_TO_GOAL, back_up_clear
 from lad.core.errors import ConfigError
 from lad.core.kinematics import wrap_angle
@@ -105,163 +116,146 @@ _OK, _ARRIVED, _ESCAPING = int(ControlStatus.OK), int(ControlStatus.ARRIVED), in
 _BOOL, _INT8 = np.dtype(np.bool_), np.dtype(np.int8)
 
 
-class DriverKernelState(NamedTuple):
-    """The per-wheelchair arrays ``(B, ...)`` the driver's bookkeeping kernels read and change in place.
+#: The driver's per-wheelchair state, one element per wheelchair, which its bookkeeping kernels read and change
+#: in place: its own fields, then the progress and blocked checkers' and the escape's records (the
+#: :class:`ProgressChecker`, :class:`BlockedChecker` and :class:`EscapeRecovery` of the driver keep their
+#: state in these fields).
+DRIVER_STATE = np.dtype([
+    ("goal", np.float64, (3,)),  # [m, m, rad]
+    ("maneuvering", np.bool_),  # a maneuver runs this tick
+    ("stalled", np.bool_),  # out: a stall to recover from
+    ("turn_at_goal", np.bool_),  # out: at the goal's position and unable to turn there the short way
+    ("recovering", np.bool_),  # the maneuver running is a stall's recovery
+    ("last_twist", np.float64, (2,)),  # [m/s, rad/s] last tick's command
+    ("rest_pose", np.float64, (3,)),  # where the wheelchair has stood still since (the idle check)
+    ("rest_waited", np.float64),  # [s] how long it has stood there with the DWA OK
+    ("progress", PROGRESS_STATE),
+    ("blocked", BLOCKED_STATE),
+    ("escape", ESCAPE_STATE),
+], align=True)
 
-    Gathered once per :meth:`OptimalDriver.reset`: none of them is replaced before the next, only changed in
-    place (the driver's own, the DWA result's, the progress and blocked checkers' and the escape's).
-    """
-
-    goals: np.ndarray  # (B, 3) [m, m, rad]
-    maneuvering: np.ndarray  # (B,) bool: a maneuver runs this tick
-    stalled: np.ndarray  # (B,) bool: out, a stall to recover from
-    turn_at_goal: np.ndarray  # (B,) bool: out, at the goal's position and unable to turn there the short way
-    recovering: np.ndarray  # (B,) bool: the maneuver running is a stall's recovery
-    last_twist: np.ndarray  # (B, 2) [m/s, rad/s] last tick's command
-    rest_pose: np.ndarray  # (B, 3) where the wheelchair has stood still since (the idle check)
-    rest_waited: np.ndarray  # (B,) [s] how long it has stood there with the DWA OK
-    distance_to_goal: np.ndarray  # (B,) [m] the DWA's
-    dwa_mode: np.ndarray  # (B,) int8 the DWA's mode
-    dwa_status: np.ndarray  # (B,) int8 the DWA's ControlStatus
-    dwa_commands: np.ndarray  # (B, 2) [m/s, rad/s] the DWA's commands
-    clearance: np.ndarray  # (B,) [m] the DWA's chosen rollout's clearance
-    best: np.ndarray  # (B,) [m] the progress checker's best distance to the goal
-    best_heading: np.ndarray  # (B,) [rad] and heading error
-    progress_waited: np.ndarray  # (B,) [s]
-    blocked_waited: np.ndarray  # (B,) [s] the blocked checker's
-    escape_active: np.ndarray  # (B,) bool: the escape's state (see lad.control.recovery.escape_step)
-    start_xy: np.ndarray  # (B, 2) [m]
-    elapsed: np.ndarray  # (B,) [s]
-    done: np.ndarray  # (B,) bool
-    timed_out: np.ndarray  # (B,) bool
-    blocked_behind: np.ndarray  # (B,) bool
-
-
-class DriverKernelParams(NamedTuple):
-    """The constants of the driver's bookkeeping kernels."""
-
-    period: float  # [s] the control period
-    progress_params: np.ndarray  # ProgressChecker.as_array()
-    blocked_params: np.ndarray  # BlockedChecker.as_array()
-    goal_tolerances: np.ndarray  # [rotate_to_goal_distance, xy_tolerance, yaw_tolerance, stopped_speed]
-    rest_params: np.ndarray  # [idle_xy [m], idle_yaw [rad], idle_allowance [s]]
-    trigger_clearance: float  # [m] closer than this starts an escape
-    escape_params: np.ndarray  # EscapeConfig.as_array()
-    field: np.ndarray  # the obstacle model: DWAController.obstacle_model
-    frame: np.ndarray
-    grid_params: np.ndarray
-    circles: np.ndarray
-    resolution: float
-    margin: float
+#: The constants of the driver's bookkeeping kernels, one record (``OptimalDriver.kernel_params``).
+DRIVER_PARAMS = np.dtype([
+    ("period", np.float64),  # [s] the control period
+    ("rotate_to_goal_distance", np.float64),  # [m] the DWA's: within this of the goal it turns to its heading
+    ("xy_tolerance", np.float64),  # [m] the goal's
+    ("yaw_tolerance", np.float64),  # [rad] the goal's
+    ("stopped_speed", np.float64),  # [m/s] the goal checker's
+    ("idle_xy", np.float64),  # [m] within this of where it stood ...
+    ("idle_yaw", np.float64),  # [rad] ... and this ...
+    ("idle_allowance", np.float64),  # [s] ... for this long with the DWA OK is a stall
+    ("resolution", np.float64),  # [m] the grid's: the back-up check's step
+    ("margin", np.float64),  # [m] the DWA's clearance margin
+    ("progress", PROGRESS_PARAMS),
+    ("blocked", BLOCKED_PARAMS),
+    ("escape", ESCAPE_PARAMS),
+], align=True)
 
 
 @nb.njit(cache=True, inline="always")
-def _find_stalls(poses, velocities, active, s, p):
-    """Steps 1 of the driver's bookkeeping, per wheelchair, for the :class:`DriverKernelState` ``s`` and the
-    :class:`DriverKernelParams` ``p``: the progress and blocked checkers (their arrays updated in place),
-    ``s.stalled`` where either fires for an active wheelchair that is neither maneuvering nor escaping, or where
-    the wheelchair has stayed within ``p.rest_params[0]`` [m] and ``p.rest_params[1]`` [rad] of ``s.rest_pose``
-    for ``p.rest_params[2]`` [s] (``s.rest_waited``) while the DWA reports OK; the checkers restart for those
-    and for every wheelchair busy with a recovery. And ``s.turn_at_goal``: where the DWA turns to the goal's
-    heading (``p.goal_tolerances``: within ``rotate_to_goal_distance`` [m] of its position, or within the goal's
-    ``xy_tolerance`` [m] at rest, below the stopped speed [m/s]), not yet facing it (the ``yaw_tolerance``
-    [rad]), the DWA cannot turn the short way (it follows the path instead, its back to a wall, or turns the
-    long way round): a maneuver to the goal's pose does better. Returns whether any wheelchair is stalled or
-    turning at its goal."""
-    goals, rest_pose, rest_waited, dwa_mode = s.goals, s.rest_pose, s.rest_waited, s.dwa_mode
-    maneuvering, escaping = s.maneuvering, s.escape_active
-    goal_tolerances, rest_params = p.goal_tolerances, p.rest_params
+def _find_stalls(poses, velocities, active, state, dwa, params):
+    """Step 1 of the driver's bookkeeping, per wheelchair of the :data:`DRIVER_STATE` records ``state (B,)``, with
+    the DWA's result ``dwa (B,)`` (``DWAResult.table``) and the :data:`DRIVER_PARAMS` record ``params (1,)``:
+    the progress and blocked checkers (updated in place), ``stalled`` where either fires for an active
+    wheelchair that is neither maneuvering nor escaping, or where the wheelchair has stayed within ``idle_xy``
+    [m] and ``idle_yaw`` [rad] of ``rest_pose`` for ``idle_allowance`` [s] (``rest_waited``) while the DWA
+    reports OK; the checkers restart for those and for every wheelchair busy with a recovery. And
+    ``turn_at_goal``: where the DWA turns to the goal's heading (within ``rotate_to_goal_distance`` [m] of its
+    position, or within the goal's ``xy_tolerance`` [m] at rest, below the stopped speed [m/s]), not yet facing
+    it (the ``yaw_tolerance`` [rad]), the DWA cannot turn the short way (it follows the path instead, its back
+    to a wall, or turns the long way round): a maneuver to the goal's pose does better. Returns whether any
+    wheelchair is stalled or turning at its goal."""
+    p = params[0]
     fired = False
     for b in range(poses.shape[0]):
-        heading_error = wrap_angle(goals[b, 2] - poses[b, 2])
+        s, d = state[b], dwa[b]
+        goal, rest_pose, escaping = s.goal, s.rest_pose, s.escape.active
+        heading_error = wrap_angle(goal[2] - poses[b, 2])
         # Where the DWA itself turns to the goal's heading: near its position, or stopped within the tolerance.
-        distance = math.hypot(goals[b, 0] - poses[b, 0], goals[b, 1] - poses[b, 1])
-        at_goal = distance < goal_tolerances[0] or (distance < goal_tolerances[1]
-                                                    and abs(velocities[b, 0]) <= goal_tolerances[3])
-        long_way = dwa_mode[b] != MODE_TURN_TO_GOAL or (s.dwa_commands[b, 1] * heading_error < 0.0
-                                                       and 0.5 < abs(heading_error) < 2.5)
-        s.turn_at_goal[b] = (at_goal and abs(heading_error) > goal_tolerances[2] and long_way and active[b]
-                             and not maneuvering[b] and not escaping[b])
-        slow = progress_step(b, s.distance_to_goal[b], heading_error, True, p.period, p.progress_params, s.best,
-                             s.best_heading, s.progress_waited)
-        held = blocked_step(b, s.last_twist[b, 0], s.last_twist[b, 1], velocities[b, 0], velocities[b, 1], p.period,
-                            p.blocked_params, s.blocked_waited)
+        distance = math.hypot(goal[0] - poses[b, 0], goal[1] - poses[b, 1])
+        at_goal = distance < p.rotate_to_goal_distance or (distance < p.xy_tolerance
+                                                           and abs(velocities[b, 0]) <= p.stopped_speed)
+        long_way = d.mode != MODE_TURN_TO_GOAL or (d.commands[1] * heading_error < 0.0
+                                                   and 0.5 < abs(heading_error) < 2.5)
+        s.turn_at_goal = (at_goal and abs(heading_error) > p.yaw_tolerance and long_way and active[b]
+                          and not s.maneuvering and not escaping)
+        slow = progress_step(s.progress, d.distance_to_goal, heading_error, True, p.period, p.progress)
+        held = blocked_step(s.blocked, s.last_twist[0], s.last_twist[1], velocities[b, 0], velocities[b, 1],
+                            p.period, p.blocked)
         # The DWA itself keeping the chair in place short of the goal (dithering about zero where its turn on
         # the spot and every other rollout are refused beside a wall) is as much a stall as the safety layer
         # holding it, and noticed as soon: long before the progress checker would.
-        moved = math.hypot(poses[b, 0] - rest_pose[b, 0], poses[b, 1] - rest_pose[b, 1]) > rest_params[0] or abs(
-            wrap_angle(poses[b, 2] - rest_pose[b, 2])) > rest_params[1]
-        if moved or s.dwa_status[b] != _OK:
-            rest_pose[b, 0], rest_pose[b, 1], rest_pose[b, 2] = poses[b, 0], poses[b, 1], poses[b, 2]
-            rest_waited[b] = 0.0
+        moved = math.hypot(poses[b, 0] - rest_pose[0], poses[b, 1] - rest_pose[1]) > p.idle_xy or abs(
+            wrap_angle(poses[b, 2] - rest_pose[2])) > p.idle_yaw
+        if moved or d.status != _OK:
+            rest_pose[0], rest_pose[1], rest_pose[2] = poses[b, 0], poses[b, 1], poses[b, 2]
+            s.rest_waited = 0.0
         else:
-            rest_waited[b] += p.period
-        idle = rest_waited[b] >= rest_params[2] - 1e-9
+            s.rest_waited += p.period
+        idle = s.rest_waited >= p.idle_allowance - 1e-9
         # Turning on the spot where no way round is clear (away from the goal: there the maneuver to the goal's
         # pose above is the answer) will stall part-way: maneuver now, from here, not after the wasted turn.
-        blocked_turn = dwa_mode[b] == MODE_TURN_BLOCKED and not at_goal
-        s.stalled[b] = (slow or held or idle or blocked_turn) and active[b] and not maneuvering[b] and not escaping[b]
-        if s.stalled[b] or maneuvering[b] or escaping[b]:
-            s.best[b], s.best_heading[b], s.progress_waited[b], s.blocked_waited[b] = np.inf, np.inf, 0.0, 0.0
-            rest_waited[b] = 0.0
-        fired = fired or s.stalled[b] or s.turn_at_goal[b]
+        blocked_turn = d.mode == MODE_TURN_BLOCKED and not at_goal
+        s.stalled = (slow or held or idle or blocked_turn) and active[b] and not s.maneuvering and not escaping
+        if s.stalled or s.maneuvering or escaping:
+            s.progress.best, s.progress.best_heading, s.progress.waited = np.inf, np.inf, 0.0
+            s.blocked.waited = 0.0
+            s.rest_waited = 0.0
+        fired = fired or s.stalled or s.turn_at_goal
     return fired
 
 
 @nb.njit(cache=True, inline="always")
-def _compose_steps(active, contact, poses, s, p, twist, status, arrived, escaping):
+def _compose_steps(active, contact, poses, state, dwa, params, grid, twist, status, arrived, escaping):
     """Step 2, per wheelchair: start an escape where one is needed (a stall with no maneuver, contact, no valid
     control, too close) and the way back is clear (the footprint backed up 5 cm keeps the DWA's margin, see
-    :meth:`DWAController.can_back_up`); run the escapes (stopping where the way back is no longer clear); the
-    command ``twist`` (the escape's back-up, or the DWA's; zero once the lap is over; copied to
-    ``s.last_twist`` for the next tick's blocked checker), the status, arrival and whether a recovery is
-    running. Maneuvers' commands are filled in afterwards."""
-    maneuvering, escape_active, dwa_status, dwa_commands = s.maneuvering, s.escape_active, s.dwa_status, s.dwa_commands
+    :meth:`DWAController.can_back_up`; ``grid``: the first four of ``DWAController.obstacle_model``); run the
+    escapes (stopping where the way back is no longer clear); the command ``twist`` (the escape's back-up, or
+    the DWA's; zero once the lap is over; copied to ``last_twist`` for the next tick's blocked checker), the
+    status, arrival and whether a recovery is running. Maneuvers' commands are filled in afterwards."""
+    p = params[0]
+    field, frame, grid_params, circles = grid
     for b in range(poses.shape[0]):
-        trigger = s.stalled[b] or needs_escape_one(contact[b], dwa_status[b], s.clearance[b], p.trigger_clearance)
+        s, d = state[b], dwa[b]
+        escape = s.escape
+        trigger = s.stalled or needs_escape_one(contact[b], d.status, d.clearance, p.escape.trigger_clearance)
         # The way back matters only to an escape that may start or is running: most ticks skip the check.
         clear_behind = True
-        if escape_active[b] or (active[b] and not maneuvering[b] and trigger):
-            clear_behind = back_up_clear(poses[b:b + 1], 0.05, p.resolution, p.margin, p.field, p.frame,
-                                         p.grid_params, p.circles)[0]
-        start = active[b] and not maneuvering[b] and clear_behind and trigger
-        v = escape_step(b, start, not clear_behind, poses[b, 0], poses[b, 1], escape_active, s.start_xy, s.elapsed,
-                        s.done, s.timed_out, s.blocked_behind, p.escape_params)
+        if escape.active or (active[b] and not s.maneuvering and trigger):
+            clear_behind = back_up_clear(poses[b:b + 1], 0.05, p.resolution, p.margin, field, frame, grid_params,
+                                         circles)[0]
+        start = active[b] and not s.maneuvering and clear_behind and trigger
+        v = escape_step(escape, start, not clear_behind, poses[b, 0], poses[b, 1], p.escape)
         if not active[b]:
             twist[b, 0], twist[b, 1] = 0.0, 0.0
-        elif escape_active[b]:
+        elif escape.active:
             twist[b, 0], twist[b, 1] = v, 0.0
         else:
-            twist[b, 0], twist[b, 1] = dwa_commands[b, 0], dwa_commands[b, 1]
-        s.last_twist[b, 0], s.last_twist[b, 1] = twist[b, 0], twist[b, 1]
-        busy = escape_active[b] or maneuvering[b]
-        escaping[b] = escape_active[b] or (maneuvering[b] and s.recovering[b])
-        status[b] = _ESCAPING if busy else dwa_status[b]
-        arrived[b] = active[b] and not busy and dwa_status[b] == _ARRIVED
-
-
-# The kernels called from Python take the two records as plain tuples (``tuple(record)``) and name them again
-# inside: numba types a NamedTuple argument in Python at every call, a plain tuple as fast as arrays.
-
-@nb.njit(cache=True)
-def _compose(active, contact, poses, state, params, twist, status, arrived, escaping) -> None:
-    """Step 2 alone (:func:`_compose_steps`), for ``state`` and ``params`` as plain tuples of a
-    :class:`DriverKernelState` and a :class:`DriverKernelParams`; the tick's outputs ``twist (B, 2)``,
-    ``status (B,)`` int8, ``arrived``, ``escaping (B,)`` bool are written in place."""
-    _compose_steps(active, contact, poses, DriverKernelState(*state), DriverKernelParams(*params), twist, status,
-                   arrived, escaping)
+            twist[b, 0], twist[b, 1] = d.commands[0], d.commands[1]
+        s.last_twist[0], s.last_twist[1] = twist[b, 0], twist[b, 1]
+        busy = escape.active or s.maneuvering
+        escaping[b] = escape.active or (s.maneuvering and s.recovering)
+        status[b] = _ESCAPING if busy else d.status
+        arrived[b] = active[b] and not busy and d.status == _ARRIVED
 
 
 @nb.njit(cache=True)
-def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, state, params) -> bool:
+def _compose(active, contact, poses, state, dwa, params, grid, twist, status, arrived, escaping) -> None:
+    """Step 2 alone (:func:`_compose_steps`); the tick's outputs ``twist (B, 2)``, ``status (B,)`` int8,
+    ``arrived``, ``escaping (B,)`` bool are written in place."""
+    _compose_steps(active, contact, poses, state, dwa, params, grid, twist, status, arrived, escaping)
+
+
+@nb.njit(cache=True)
+def _bookkeeping(poses, velocities, active, contact, twist, status, arrived, escaping, state, dwa, params,
+                 grid) -> bool:
     """Steps 1 and 2 in one call (both inlined here), unless step 1 finds a wheelchair stalled or turning at its
     goal: then it returns False with step 2 not run, for the caller to plan the maneuvers and run
-    :func:`_compose` itself. True when both ran. The arguments: the tick's observation and outputs, then
-    ``state`` and ``params`` as in :func:`_compose`."""
-    s, p = DriverKernelState(*state), DriverKernelParams(*params)
-    if _find_stalls(poses, velocities, active, s, p):
+    :func:`_compose` itself. True when both ran. The arguments: the tick's observation and outputs, then the
+    records as in :func:`_find_stalls` and the obstacle model as in :func:`_compose_steps`."""
+    if _find_stalls(poses, velocities, active, state, dwa, params):
         return False
-    _compose_steps(active, contact, poses, s, p, twist, status, arrived, escaping)
+    _compose_steps(active, contact, poses, state, dwa, params, grid, twist, status, arrived, escaping)
     return True
 
 
@@ -298,29 +292,25 @@ class OptimalDriver:
         self.maneuver_planner = ManeuverPlanner(course.grid, limits.footprint, cfg.maneuver,
                                                 circle_excess=cfg.dwa.footprint_circle_excess,
                                                 circle_rows=cfg.dwa.footprint_circle_rows)
-        self._trackers: list[ManeuverTracker | None] = []
-        self.maneuvers_started = 0  # since the last reset, for the curious
-        self.maneuvers_anticipated = 0  # of those, started ahead of a conflict rather than after a stall
-        self._tried: list[list[np.ndarray]] = []  # per wheelchair: conflicts of this leg already maneuvered
-        # per wheelchair: (pose, first motion) of the last maneuver the wheelchair could not even begin
-        self._refused: list[tuple[np.ndarray, int] | None] = []
-        self.goals = np.zeros((0, 3))
-        self._replanners: list[Replanner] = []
-        self._reference: list[np.ndarray | None] = []
-        self.escape = EscapeRecovery(0, cfg.escape)
-        self.progress = ProgressChecker(0, cfg.progress)
-        self.blocked = BlockedChecker(0, cfg.blocked)
-        self._last_twist = np.zeros((0, 2))
-        self._turned_at_goal = np.zeros(0, dtype=bool)  # per wheelchair: a maneuver to this leg's goal was tried
-        self.kernel_params = DriverKernelParams(
-            cfg.dwa.control_period, self.progress.as_array(), self.blocked.as_array(),
-            np.array([cfg.dwa.rotate_to_goal_distance, cfg.goal_xy_tolerance, cfg.goal_yaw_tolerance,
-                      self.goal_checker.stopped_speed]),
-            np.array([cfg.idle_xy, cfg.idle_yaw, cfg.idle_allowance]), cfg.escape.trigger_clearance,
-            cfg.escape.as_array(), *self.controller.obstacle_model)
-        self._kernel_params = tuple(self.kernel_params)  # (see _compose)
-        self._rest_pose = np.zeros((0, 3))  # per wheelchair: where it has stood still since (the idle check)
-        self._rest_waited = np.zeros(0)  # [s] per wheelchair: how long it has stood there with the DWA OK
+        self.kernel_params = self._pack_params()  # (1,) DRIVER_PARAMS
+        self._grid = self.controller.obstacle_model[:4]  # (field, frame, grid_params, circles)
+        self.reset(np.zeros((0, 3)))
+
+    def _pack_params(self) -> np.ndarray:
+        """The ``(1,)`` :data:`DRIVER_PARAMS` record of the configuration."""
+        cfg = self.config
+        params = np.zeros(1, DRIVER_PARAMS)
+        p = params[0]
+        p["period"] = cfg.dwa.control_period
+        p["rotate_to_goal_distance"] = cfg.dwa.rotate_to_goal_distance
+        p["xy_tolerance"], p["yaw_tolerance"] = cfg.goal_xy_tolerance, cfg.goal_yaw_tolerance
+        p["stopped_speed"] = self.goal_checker.stopped_speed
+        p["idle_xy"], p["idle_yaw"], p["idle_allowance"] = cfg.idle_xy, cfg.idle_yaw, cfg.idle_allowance
+        p["resolution"], p["margin"] = self.controller.obstacle_model[4:]
+        p["progress"] = cfg.progress.as_record()[0]
+        p["blocked"] = cfg.blocked.as_record()[0]
+        p["escape"] = cfg.escape.as_record()[0]
+        return params
 
     @property
     def batch_size(self) -> int:
@@ -341,41 +331,33 @@ class OptimalDriver:
 
     def reset(self, goals: np.ndarray) -> None:
         """Start driving a batch towards ``goals (B, 3)``."""
-        self.goals = np.array(goals, dtype=np.float64).reshape(-1, 3)
-        self._replanners = [Replanner(self.planner, self.config.replan_period) for _ in range(len(self.goals))]
-        self._reference: list[np.ndarray | None] = [None] * len(self.goals)
-        self.escape = EscapeRecovery(len(self.goals), self.config.escape)
-        self.progress = ProgressChecker(len(self.goals), self.config.progress)
-        self.blocked = BlockedChecker(len(self.goals), self.config.blocked)
-        self._last_twist = np.zeros((len(self.goals), 2))
-        config = self.controller.config
-        self._dwa = DWAResult.empty(len(self.goals), config.weights, config.critic_names)  # overwritten each tick
-        self._maneuvering = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by act
-        self._stalled = np.empty(len(self.goals), dtype=bool)  # (B,) this tick's, filled by _find_stalls
-        self._turn_at_goal = np.empty(len(self.goals), dtype=bool)  # (B,) likewise
-        self._trackers = [None] * len(self.goals)
-        self._recovering = np.zeros(len(self.goals), dtype=bool)  # the maneuver running is a stall's recovery
-        self._tried = [[] for _ in range(len(self.goals))]
-        self._turned_at_goal = np.zeros(len(self.goals), dtype=bool)
-        self._refused = [None] * len(self.goals)
-        self._rest_pose = self.goals.copy()
-        self._rest_waited = np.zeros(len(self.goals))
-        self.maneuvers_started = 0
-        self.maneuvers_anticipated = 0
-        self._kernel_state = tuple(self._gather_kernel_state())  # (see _compose)
-
-    def _gather_kernel_state(self) -> DriverKernelState:
-        """The :class:`DriverKernelState` of the batch: the arrays as they are after :meth:`reset`."""
-        dwa, escape = self._dwa, self.escape
-        return DriverKernelState(
-            goals=self.goals, maneuvering=self._maneuvering, stalled=self._stalled, turn_at_goal=self._turn_at_goal,
-            recovering=self._recovering, last_twist=self._last_twist, rest_pose=self._rest_pose,
-            rest_waited=self._rest_waited, distance_to_goal=dwa.distance_to_goal, dwa_mode=dwa.mode,
-            dwa_status=dwa.status, dwa_commands=dwa.commands, clearance=dwa.clearance, best=self.progress.best,
-            best_heading=self.progress.best_heading, progress_waited=self.progress.waited,
-            blocked_waited=self.blocked.waited, escape_active=escape.active, start_xy=escape.start_xy,
-            elapsed=escape.elapsed, done=escape.done, timed_out=escape.timed_out,
-            blocked_behind=escape.blocked_behind)
+        goals = np.array(goals, dtype=np.float64).reshape(-1, 3)
+        n, cfg = len(goals), self.config
+        # The kernels' state, one record per wheelchair; the attributes below are views of its fields, changed
+        # in place only, never replaced before the next reset.
+        self.state = state = np.zeros(n, DRIVER_STATE)
+        state["goal"] = state["rest_pose"] = goals
+        self.goals = state["goal"]  # (B, 3) [m, m, rad]
+        self._maneuvering = state["maneuvering"]  # (B,) this tick's, filled by act
+        self._stalled = state["stalled"]  # (B,) this tick's, filled by _find_stalls
+        self._turn_at_goal = state["turn_at_goal"]  # (B,) likewise
+        self._recovering = state["recovering"]  # the maneuver running is a stall's recovery
+        self._last_twist = state["last_twist"]  # (B, 2) [m/s, rad/s]
+        self._rest_waited = state["rest_waited"]  # [s] how long it has stood still with the DWA OK
+        self.escape = EscapeRecovery(n, cfg.escape, state=state["escape"])
+        self.progress = ProgressChecker(n, cfg.progress, state=state["progress"])
+        self.blocked = BlockedChecker(n, cfg.blocked, state=state["blocked"])
+        self._replanners = [Replanner(self.planner, cfg.replan_period) for _ in range(n)]
+        self._reference: list[np.ndarray | None] = [None] * n
+        dwa = self.controller.config
+        self._dwa = DWAResult.empty(n, dwa.weights, dwa.critic_names)  # overwritten each tick
+        self._trackers: list[ManeuverTracker | None] = [None] * n
+        self._tried: list[list[np.ndarray]] = [[] for _ in range(n)]  # conflicts of this leg already maneuvered
+        self._turned_at_goal = np.zeros(n, dtype=bool)  # per wheelchair: a maneuver to this leg's goal was tried
+        # per wheelchair: (pose, first motion) of the last maneuver the wheelchair could not even begin
+        self._refused: list[tuple[np.ndarray, int] | None] = [None] * n
+        self.maneuvers_started = 0  # since the last reset, for the curious
+        self.maneuvers_anticipated = 0  # of those, started ahead of a conflict rather than after a stall
 
     def set_goal(self, b: int, goal: np.ndarray) -> None:
         """Wheelchair ``b`` drives to ``goal (3,)`` from now on (replans at its next tick)."""
@@ -437,8 +419,9 @@ class OptimalDriver:
         twist = np.empty((n, 2))
         status = np.empty(n, _INT8)
         arrived, escaping = np.empty(n, _BOOL), np.empty(n, _BOOL)
+        records = (self.state, self._dwa.table, self.kernel_params, self._grid)
         if not _bookkeeping(poses, velocities, active, observation.contact, twist, status, arrived, escaping,
-                            self._kernel_state, self._kernel_params):
+                            *records):
             if cfg.maneuvers:
                 for b in np.flatnonzero(turn_at_goal & ~stalled):
                     maneuvering[b] = self._maneuver_to_goal(b, poses[b])
@@ -448,8 +431,7 @@ class OptimalDriver:
                     stalled[b] = False
                 else:
                     self._replanners[b].reset()  # the next tick plans afresh from where the escape leaves it
-            _compose(active, observation.contact, poses, self._kernel_state, self._kernel_params, twist, status,
-                     arrived, escaping)
+            _compose(active, observation.contact, poses, *records, twist, status, arrived, escaping)
         if any_maneuvering or self.maneuvers_started > started:  # a maneuver is running (each start counts)
             for b in np.flatnonzero(maneuvering):
                 twist[b] = self._drive_maneuver(b, poses[b], velocities[b])

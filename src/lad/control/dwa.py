@@ -34,6 +34,7 @@ Example:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
@@ -205,12 +206,30 @@ class DWAConfig:
         return np.array([getattr(self, name) for name in CRITICS] + [w for _, w in self.critics], dtype=np.float64)
 
 
+@functools.cache
+def result_dtype(n_critics: int) -> np.dtype:
+    """The record of one wheelchair's :class:`DWAResult` with ``n_critics`` critics: what the kernel fills, one
+    element per wheelchair (the fields as in :class:`DWAResult`)."""
+    return np.dtype([
+        ("commands", np.float64, (2,)),  # [m/s, rad/s]
+        ("status", np.int8),
+        ("cost", np.float64),
+        ("critic_costs", np.float64, (n_critics,)),
+        ("clearance", np.float64),  # [m]
+        ("distance_to_goal", np.float64),  # [m]
+        ("admissible", np.int64),
+        ("mode", np.int8),
+        ("rollouts", np.float64, (ROLLOUT_WIDTH,)),
+    ], align=True)
+
+
 @dataclass(frozen=True, eq=False)
 class DWAResult:
     """What one :meth:`DWAController.compute` call decided, per wheelchair.
 
     ``critic_costs`` is the debrief: each critic's unweighted cost for the chosen rollout (nan when no rollout
-    was admissible or the wheelchair had arrived).
+    was admissible or the wheelchair had arrived). The arrays are views of the fields of ``table``, the
+    ``(B,)`` :func:`result_dtype` records the kernel fills.
     """
 
     commands: np.ndarray  # (B, 2) [m/s, rad/s]
@@ -228,15 +247,16 @@ class DWAResult:
     #   lad.control.critics.Rollout in order (nan when none was chosen); see rollout()
     weights: np.ndarray = field(repr=False)  # (C,) the weights the costs were summed with
     critic_names: tuple[str, ...] = CRITICS
+    table: np.ndarray = field(kw_only=True, repr=False)  # (B,) result_dtype(C): the arrays above are its fields
 
     @classmethod
     def empty(cls, batch_size: int, weights: np.ndarray, names: tuple[str, ...] = CRITICS) -> DWAResult:
-        """A result of ``batch_size`` wheelchairs with uninitialised arrays, for a kernel to fill; ``names`` are
-        the critics of ``weights (C,)`` (``DWAConfig.critic_names``)."""
-        b = batch_size
-        return cls(np.empty((b, 2)), np.empty(b, dtype=np.int8), np.empty(b), np.empty((b, len(weights))),
-                   np.empty(b), np.empty(b), np.empty(b, dtype=np.int64), np.empty(b, dtype=np.int8),
-                   np.empty((b, ROLLOUT_WIDTH)), weights, tuple(names))
+        """A result of ``batch_size`` wheelchairs with zeroed arrays, for the kernel to fill; ``names`` are the
+        critics of ``weights (C,)`` (``DWAConfig.critic_names``)."""
+        table = np.zeros(batch_size, result_dtype(len(weights)))
+        views = (table[name] for name in ("commands", "status", "cost", "critic_costs", "clearance",
+                                          "distance_to_goal", "admissible", "mode", "rollouts"))
+        return cls(*views, weights, tuple(names), table=table)
 
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
@@ -334,8 +354,7 @@ class DWAController:
         result = DWAResult.empty(b, self._weights, self.config.critic_names) if out is None else out
         # The kernel checks the rows are finite before it writes anything (one kernel call less a tick).
         bad = dwa_batch(poses, velocities, path_xy, path_start, goals, self._grid, self._limits, self._params,
-                        self._critics, result.commands, result.status, result.cost, result.critic_costs,
-                        result.clearance, result.distance_to_goal, result.admissible, result.mode, result.rollouts)
+                        self._critics, result.table)
         if bad >= 0:
             _check_finite(poses, velocities, goals, bad)
         return result

@@ -88,6 +88,40 @@ class ProgressConfig:
         _check("ProgressConfig", "min_turn", self.min_turn)
         _check("ProgressConfig", "time_allowance", self.time_allowance)
 
+    def as_record(self) -> np.ndarray:
+        """The ``(1,)`` :data:`PROGRESS_PARAMS` record array for the kernels (:func:`progress_step`)."""
+        return _record(PROGRESS_PARAMS, self)
+
+
+#: The per-wheelchair state of :class:`ProgressChecker`, one element per wheelchair (a field of a larger
+#: record where a driver keeps it with its own).
+PROGRESS_STATE = np.dtype([
+    ("best", np.float64),  # [m] smallest distance to go since the last progress
+    ("best_heading", np.float64),  # [rad] smallest heading error since then
+    ("waited", np.float64),  # [s] since the last progress
+], align=True)
+
+#: :class:`ProgressConfig` as the kernels read it (:meth:`ProgressConfig.as_record`).
+PROGRESS_PARAMS = np.dtype([("min_progress", np.float64), ("min_turn", np.float64), ("time_allowance", np.float64)],
+                           align=True)
+
+
+def _record(dtype: np.dtype, config) -> np.ndarray:
+    """The ``(1,)`` record array of ``dtype`` holding ``config``'s attributes of the same names."""
+    record = np.zeros(1, dtype)
+    record[0] = tuple(getattr(config, name) for name in dtype.names)
+    return record
+
+
+def _state(dtype: np.dtype, batch_size: int, state: np.ndarray | None, owner: str) -> np.ndarray:
+    """``state``, checked to be ``(batch_size,)`` of ``dtype``, or a fresh zeroed record array."""
+    if state is None:
+        return np.zeros(int(batch_size), dtype)
+    if not isinstance(state, np.ndarray) or state.dtype != dtype or state.shape != (int(batch_size),):
+        raise ConfigError(owner, "state", getattr(state, "dtype", type(state).__name__),
+                          f"a ({int(batch_size)},) record array of dtype {dtype}")
+    return state
+
 
 class ProgressChecker:
     """Flags wheelchairs that stopped getting closer to their goal, in position or in heading.
@@ -104,13 +138,18 @@ class ProgressChecker:
     Args:
         batch_size: B.
         config: thresholds; defaults to :class:`ProgressConfig`'s.
+        state: a ``(B,)`` :data:`PROGRESS_STATE` record array to keep the state in (a driver's field, say);
+            reset to no history. Omitted: the checker's own.
     """
 
-    def __init__(self, batch_size: int, config: ProgressConfig | None = None):
+    def __init__(self, batch_size: int, config: ProgressConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or ProgressConfig()
-        self.best = np.full(int(batch_size), np.inf)  # (B,) [m] smallest distance to go since the last progress
-        self.best_heading = np.full(int(batch_size), np.inf)  # (B,) [rad] smallest heading error since then
-        self.waited = np.zeros(int(batch_size))  # (B,) [s] since the last progress
+        self.state = _state(PROGRESS_STATE, batch_size, state, "ProgressChecker")
+        # Views of the state's fields, changed in place only.
+        self.best = self.state["best"]  # (B,) [m] smallest distance to go since the last progress
+        self.best_heading = self.state["best_heading"]  # (B,) [rad] smallest heading error since then
+        self.waited = self.state["waited"]  # (B,) [s] since the last progress
+        self.restart()
 
     def restart(self, mask=None) -> None:
         """Forget the history of the wheelchairs in ``mask (B,)`` (all when omitted)."""
@@ -126,56 +165,49 @@ class ProgressChecker:
         use_heading = heading_error is not None
         h = np.ascontiguousarray(heading_error if use_heading else d, dtype=np.float64).reshape(-1)
         stalled = np.empty(len(d), dtype=bool)
-        _progress_batch(d, h, use_heading, float(dt), self.as_array(), self.best, self.best_heading, self.waited,
-                        stalled)
+        _progress_batch(d, h, use_heading, float(dt), self.config.as_record(), self.state, stalled)
         return stalled
 
-    def as_array(self) -> np.ndarray:
-        """``[min_progress, min_turn, time_allowance]`` for the kernels (:func:`progress_step`)."""
-        cfg = self.config
-        return np.array([cfg.min_progress, cfg.min_turn, cfg.time_allowance])
-
 
 @nb.njit(cache=True, inline="always")
-def progress_step(b, distance, heading_error, use_heading, dt, params, best, best_heading, waited) -> bool:
-    """One wheelchair's :meth:`ProgressChecker.update` on the state arrays in place: whether it is stalled.
-    ``params``: :meth:`ProgressChecker.as_array`."""
-    improved = distance <= best[b] - params[0]
+def progress_step(state, distance, heading_error, use_heading, dt, params) -> bool:
+    """One wheelchair's :meth:`ProgressChecker.update` on its :data:`PROGRESS_STATE` record ``state`` in place:
+    whether it is stalled. ``params``: the :data:`PROGRESS_PARAMS` record."""
+    improved = distance <= state.best - params.min_progress
     h = abs(heading_error)
     if use_heading:
-        improved = improved or h <= best_heading[b] - params[1]
-    if improved or not math.isfinite(best[b]):
-        best[b] = distance
+        improved = improved or h <= state.best_heading - params.min_turn
+    if improved or not math.isfinite(state.best):
+        state.best = distance
         if use_heading:
-            best_heading[b] = h
-        waited[b] = 0.0
+            state.best_heading = h
+        state.waited = 0.0
     else:
-        waited[b] = waited[b] + dt
-    return waited[b] >= params[2] - 1e-9
+        state.waited = state.waited + dt
+    return state.waited >= params.time_allowance - 1e-9
 
 
 @nb.njit(cache=True)
-def _progress_batch(distance, heading_error, use_heading, dt, params, best, best_heading, waited, stalled):
+def _progress_batch(distance, heading_error, use_heading, dt, params, state, stalled):
     for b in range(distance.shape[0]):
-        stalled[b] = progress_step(b, distance[b], heading_error[b], use_heading, dt, params, best, best_heading,
-                                   waited)
+        stalled[b] = progress_step(state[b], distance[b], heading_error[b], use_heading, dt, params[0])
 
 
 @nb.njit(cache=True, inline="always")
-def blocked_step(b, commanded_v, commanded_w, measured_v, measured_w, dt, params, waited) -> bool:
-    """One wheelchair's :meth:`BlockedChecker.update` on ``waited`` in place: whether it is held back.
-    ``params``: :meth:`BlockedChecker.as_array`."""
-    asked = abs(commanded_v) > params[0] or abs(commanded_w) > params[1]
-    still = abs(measured_v) < params[2] and abs(measured_w) < params[2]
-    waited[b] = waited[b] + dt if asked and still else 0.0
-    return waited[b] >= params[3] - 1e-9
+def blocked_step(state, commanded_v, commanded_w, measured_v, measured_w, dt, params) -> bool:
+    """One wheelchair's :meth:`BlockedChecker.update` on its :data:`BLOCKED_STATE` record ``state`` in place:
+    whether it is held back. ``params``: the :data:`BLOCKED_PARAMS` record."""
+    asked = abs(commanded_v) > params.min_command or abs(commanded_w) > params.min_turn_command
+    still = abs(measured_v) < params.at_rest and abs(measured_w) < params.at_rest
+    state.waited = state.waited + dt if asked and still else 0.0
+    return state.waited >= params.time_allowance - 1e-9
 
 
 @nb.njit(cache=True)
-def _blocked_batch(commanded, measured, dt, params, waited, stalled):
+def _blocked_batch(commanded, measured, dt, params, state, stalled):
     for b in range(commanded.shape[0]):
-        stalled[b] = blocked_step(b, commanded[b, 0], commanded[b, 1], measured[b, 0], measured[b, 1], dt, params,
-                                  waited)
+        stalled[b] = blocked_step(state[b], commanded[b, 0], commanded[b, 1], measured[b, 0], measured[b, 1], dt,
+                                  params[0])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -191,6 +223,18 @@ class BlockedConfig:
         for name in ("min_command", "min_turn_command", "at_rest", "time_allowance"):
             _check("BlockedConfig", name, getattr(self, name))
 
+    def as_record(self) -> np.ndarray:
+        """The ``(1,)`` :data:`BLOCKED_PARAMS` record array for the kernels (:func:`blocked_step`)."""
+        return _record(BLOCKED_PARAMS, self)
+
+
+#: The per-wheelchair state of :class:`BlockedChecker`.
+BLOCKED_STATE = np.dtype([("waited", np.float64)], align=True)  # [s] commanded but at rest, without a break
+
+#: :class:`BlockedConfig` as the kernels read it (:meth:`BlockedConfig.as_record`).
+BLOCKED_PARAMS = np.dtype([("min_command", np.float64), ("min_turn_command", np.float64), ("at_rest", np.float64),
+                           ("time_allowance", np.float64)], align=True)
+
 
 class BlockedChecker:
     """Flags wheelchairs commanded to move that do not: something outside the controller holds them back.
@@ -203,11 +247,15 @@ class BlockedChecker:
     Args:
         batch_size: B.
         config: thresholds; defaults to :class:`BlockedConfig`'s.
+        state: a ``(B,)`` :data:`BLOCKED_STATE` record array to keep the state in; reset. Omitted: the checker's
+            own.
     """
 
-    def __init__(self, batch_size: int, config: BlockedConfig | None = None):
+    def __init__(self, batch_size: int, config: BlockedConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or BlockedConfig()
-        self.waited = np.zeros(int(batch_size))  # (B,) [s] commanded but at rest, without a break
+        self.state = _state(BLOCKED_STATE, batch_size, state, "BlockedChecker")
+        self.waited = self.state["waited"]  # (B,) [s] commanded but at rest, without a break (a view)
+        self.restart()
 
     def restart(self, mask=None) -> None:
         """Forget the wheelchairs in ``mask (B,)`` (all when omitted)."""
@@ -220,10 +268,5 @@ class BlockedChecker:
         commanded = np.ascontiguousarray(commanded, dtype=np.float64).reshape(-1, 2)
         measured = np.ascontiguousarray(measured, dtype=np.float64).reshape(-1, 2)
         stalled = np.empty(len(commanded), dtype=bool)
-        _blocked_batch(commanded, measured, float(dt), self.as_array(), self.waited, stalled)
+        _blocked_batch(commanded, measured, float(dt), self.config.as_record(), self.state, stalled)
         return stalled
-
-    def as_array(self) -> np.ndarray:
-        """``[min_command, min_turn_command, at_rest, time_allowance]`` for the kernels (:func:`blocked_step`)."""
-        cfg = self.config
-        return np.array([cfg.min_command, cfg.min_turn_command, cfg.at_rest, cfg.time_allowance])

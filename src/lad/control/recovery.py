@@ -49,9 +49,26 @@ class EscapeConfig:
             raise ConfigError("EscapeConfig", "timeout", self.timeout,
                               f"at least distance / speed = {self.distance / self.speed:g} s")
 
-    def as_array(self) -> np.ndarray:
-        """``[distance, speed, timeout, period]`` for the kernels (:func:`escape_step`)."""
-        return np.array([self.distance, self.speed, self.timeout, self.period])
+    def as_record(self) -> np.ndarray:
+        """The ``(1,)`` :data:`ESCAPE_PARAMS` record array for the kernels (:func:`escape_step`)."""
+        record = np.zeros(1, ESCAPE_PARAMS)
+        record[0] = tuple(getattr(self, name) for name in ESCAPE_PARAMS.names)
+        return record
+
+
+#: :class:`EscapeConfig` as the kernels read it (:meth:`EscapeConfig.as_record`).
+ESCAPE_PARAMS = np.dtype([("distance", np.float64), ("speed", np.float64), ("timeout", np.float64),
+                          ("period", np.float64), ("trigger_clearance", np.float64)], align=True)
+
+#: The per-wheelchair state of :class:`EscapeRecovery`, one element per wheelchair.
+ESCAPE_STATE = np.dtype([
+    ("active", np.bool_),  # backing up
+    ("start_xy", np.float64, (2,)),  # [m] map frame, where the back-up began
+    ("elapsed", np.float64),  # [s] since then
+    ("done", np.bool_),  # finished during the last command
+    ("timed_out", np.bool_),  # of those, gave up at the timeout
+    ("blocked_behind", np.bool_),  # of those, stopped by an obstacle behind
+], align=True)
 
 
 @nb.njit(cache=True, inline="always")
@@ -61,34 +78,33 @@ def needs_escape_one(contact, status, clearance, trigger_clearance) -> bool:
 
 
 @nb.njit(cache=True, inline="always")
-def escape_step(b, start, blocked, x, y, active, start_xy, elapsed, done, timed_out, blocked_behind, params):
+def escape_step(state, start, blocked, x, y, params):
     """One wheelchair's :meth:`EscapeRecovery.start` (when ``start``) then :meth:`EscapeRecovery.command`
-    (``blocked``: its way back is not clear), on the state arrays in place; returns the linear command [m/s]
-    (the angular one is 0). ``params``: :meth:`EscapeConfig.as_array`."""
-    distance, speed, timeout, period = params[0], params[1], params[2], params[3]
-    if start and not active[b]:
-        start_xy[b, 0], start_xy[b, 1] = x, y
-        elapsed[b] = 0.0
-        active[b] = True
-    covered = math.hypot(x - start_xy[b, 0], y - start_xy[b, 1]) >= distance - 1e-9
-    expired = elapsed[b] >= timeout - 1e-9
+    (``blocked``: its way back is not clear), on its :data:`ESCAPE_STATE` record ``state`` in place; returns
+    the linear command [m/s] (the angular one is 0). ``params``: the :data:`ESCAPE_PARAMS` record."""
+    if start and not state.active:
+        state.start_xy[0], state.start_xy[1] = x, y
+        state.elapsed = 0.0
+        state.active = True
+    covered = math.hypot(x - state.start_xy[0], y - state.start_xy[1]) >= params.distance - 1e-9
+    expired = state.elapsed >= params.timeout - 1e-9
     stopped = blocked and not covered
-    done[b] = active[b] and (covered or expired or stopped)
-    blocked_behind[b] = done[b] and stopped
-    timed_out[b] = done[b] and not covered and not stopped
-    if done[b]:
-        active[b] = False
-    if active[b]:
-        elapsed[b] = elapsed[b] + period
-        return -speed
+    done = state.active and (covered or expired or stopped)
+    state.done = done
+    state.blocked_behind = done and stopped
+    state.timed_out = done and not covered and not stopped
+    if done:
+        state.active = False
+    if state.active:
+        state.elapsed = state.elapsed + params.period
+        return -params.speed
     return 0.0
 
 
 @nb.njit(cache=True)
-def _escape_batch(start, blocked, poses, active, start_xy, elapsed, done, timed_out, blocked_behind, params, out):
+def _escape_batch(start, blocked, poses, state, params, out):
     for b in range(poses.shape[0]):
-        out[b, 0] = escape_step(b, start[b], blocked[b], poses[b, 0], poses[b, 1], active, start_xy, elapsed,
-                                done, timed_out, blocked_behind, params)
+        out[b, 0] = escape_step(state[b], start[b], blocked[b], poses[b, 0], poses[b, 1], params[0])
         out[b, 1] = 0.0
 
 
@@ -120,17 +136,27 @@ class EscapeRecovery:
     Args:
         batch_size: B.
         config: distance, speed, timeout; defaults to :class:`EscapeConfig`'s.
+        state: a ``(B,)`` :data:`ESCAPE_STATE` record array to keep the state in (a driver's field, say); reset
+            to idle. Omitted: the recovery's own.
     """
 
-    def __init__(self, batch_size: int, config: EscapeConfig | None = None):
+    def __init__(self, batch_size: int, config: EscapeConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or EscapeConfig()
         b = int(batch_size)
-        self.active = np.zeros(b, dtype=bool)  # (B,)
-        self.start_xy = np.zeros((b, 2))  # (B, 2) [m] map frame
-        self.elapsed = np.zeros(b)  # (B,) [s]
-        self.done = np.zeros(b, dtype=bool)  # (B,) finished during the last command()
-        self.timed_out = np.zeros(b, dtype=bool)  # (B,) of those, gave up at the timeout
-        self.blocked_behind = np.zeros(b, dtype=bool)  # (B,) of those, stopped by an obstacle behind
+        if state is None:
+            state = np.zeros(b, ESCAPE_STATE)
+        elif not isinstance(state, np.ndarray) or state.dtype != ESCAPE_STATE or state.shape != (b,):
+            raise ConfigError("EscapeRecovery", "state", getattr(state, "dtype", type(state).__name__),
+                              f"a ({b},) record array of dtype {ESCAPE_STATE}")
+        state[:] = np.zeros((), ESCAPE_STATE)
+        self.state = state
+        # Views of the state's fields, changed in place only.
+        self.active = state["active"]  # (B,)
+        self.start_xy = state["start_xy"]  # (B, 2) [m] map frame
+        self.elapsed = state["elapsed"]  # (B,) [s]
+        self.done = state["done"]  # (B,) finished during the last command()
+        self.timed_out = state["timed_out"]  # (B,) of those, gave up at the timeout
+        self.blocked_behind = state["blocked_behind"]  # (B,) of those, stopped by an obstacle behind
 
     def start(self, mask, poses) -> None:
         """Begin backing up the wheelchairs in ``mask (B,)`` from ``poses (B, 3)``; active ones carry on."""
@@ -156,8 +182,7 @@ class EscapeRecovery:
         n = len(poses)
         blocked = np.zeros(n, dtype=bool) if blocked is None else np.ascontiguousarray(blocked, dtype=bool)
         commands = np.empty((n, 2))
-        _escape_batch(np.zeros(n, dtype=bool), blocked, poses, self.active, self.start_xy, self.elapsed, self.done,
-                      self.timed_out, self.blocked_behind, self.config.as_array(), commands)
+        _escape_batch(np.zeros(n, dtype=bool), blocked, poses, self.state, self.config.as_record(), commands)
         return commands
 
     def status(self) -> np.ndarray:

@@ -293,8 +293,8 @@ def forward_point(local_xy, local_s, segments, n_path, xf, yf, cf, sf, travelled
 
 
 @nb.njit(cache=True, inline="always")
-def _brake(v_now, w_now, limits, period, commands, b):
-    commands[b, 0], commands[b, 1] = limit_command(approach(v_now, 0.0, limits[3] * period),
+def _brake(v_now, w_now, limits, period, commands):
+    commands[0], commands[1] = limit_command(approach(v_now, 0.0, limits[3] * period),
                                                    approach(w_now, 0.0, limits[4] * period), limits, limits[5],
                                                    limits[6])
 
@@ -399,10 +399,10 @@ def choose_mode(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local
 
 
 @nb.njit(cache=True, inline="always")
-def score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle, scoring, scratch, commands,
+def score_window(rotate, now, target_yaw, turn, limits, p, path, obstacle, scoring, scratch, commands,
                  critic_costs):
     """3. score every sample of the dynamic window (one wheelchair, one mode), keeping the cheapest in
-    ``commands[b]`` and its critics' scores in ``critic_costs[b]``.
+    ``commands (2,)`` and its critics' scores in ``critic_costs (C,)`` (the wheelchair's row of the result).
 
     ``now = (x0, y0, yaw0, v_now, w_now, threshold, between)``; ``p``: the :data:`DWA_PARAMS` record;
     ``path = (local_xy, local_s, segments, n_path, goal_arc, to_go)``; ``obstacle = (field, inv_res, offset,
@@ -495,8 +495,8 @@ def score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle, sc
             total = score_critics(critics, rollout, raw)
             if total < best:
                 best = total
-                commands[b, 0], commands[b, 1] = v, w
-                critic_costs[b, :] = raw
+                commands[0], commands[1] = v, w
+                critic_costs[:] = raw
                 chosen = rollout
     return best, admissible, chosen
 
@@ -529,8 +529,7 @@ def store_rollout(rollout, row):
 
 
 @nb.njit(cache=True)
-def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, params, critics, commands, status, cost,
-              critic_costs, clearance, remaining, admissible, mode, rollouts):
+def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, params, critics, out):
     """Every wheelchair of the batch through prepare, mode, score and debrief (see ``DWAController.compute``).
 
     Args:
@@ -542,11 +541,11 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
         params: ``(1,)`` :data:`DWA_PARAMS` record array (:func:`pack_params`).
         critics: ``(1,)`` critic table (:func:`lad.control.critics.critic_table`), ``C`` critics.
 
-    Fills the outputs ``commands (B, 2)``, ``status (B,)``, ``cost (B,)``, ``critic_costs (B, C)``,
-    ``clearance (B,)``, ``remaining (B,)``, ``admissible (B,)``, ``mode (B,)`` and ``rollouts (B, R)`` (the
-    chosen :class:`Rollout`, nan when none), and returns -1, or (writing no output) the first row of
-    ``poses``, ``velocities`` or ``goals`` holding a non-finite value (:func:`first_non_finite`, here to
-    spare the caller a kernel call every tick).
+    Fills ``out (B,)``, the :func:`lad.control.dwa.result_dtype` records of ``DWAResult.table`` (fields
+    ``commands (2,)``, ``status``, ``cost``, ``critic_costs (C,)``, ``clearance``, ``distance_to_goal``,
+    ``admissible``, ``mode`` and ``rollouts (R,)``, the chosen :class:`Rollout`, nan when none), and returns
+    -1, or (writing no output) the first row of ``poses``, ``velocities`` or ``goals`` holding a non-finite
+    value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
     """
     bad = first_non_finite(poses, velocities, goals)
     if bad >= 0:
@@ -560,8 +559,6 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
     obstacle = (field, inv_res, offset, circles, reach)
     bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
     moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
-    raw = np.empty(critic_costs.shape[1])  # (C,) each critic's score of the sample at hand
-    scratch = (bound, moves, raw, circle_reach)
     local_xy = np.empty((p.n_local, 2))
     local_s = np.empty(p.n_local)
     segments = np.zeros((p.n_local, 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
@@ -570,23 +567,27 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
     forward_critics = forward_point_weighted(critics)
     scoring = (critics, forward_critics)
     for b in range(poses.shape[0]):
+        row = out[b]
+        commands, critic_costs = row.commands, row.critic_costs  # (2,), (C,) views of the row
+        raw = np.empty_like(critic_costs)  # (C,) each critic's score of the sample at hand
+        scratch = (bound, moves, raw, circle_reach)
         v_now, w_now = velocities[b, 0], velocities[b, 1]
         n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw = prepare(b, poses, path_xy, path_start, goals, frame, p,
                                                                       local_xy, local_s, segments)
         path = (local_xy, local_s, segments, n_path, goal_arc, to_go)
-        remaining[b] = to_go
+        row.distance_to_goal = to_go
         clearance_now = footprint_clearance_at(field, inv_res, offset, circles, x0, y0, math.cos(yaw0),
                                                math.sin(yaw0))
-        clearance[b] = clearance_now
-        cost[b] = np.inf
-        critic_costs[b, :] = np.nan
-        rollouts[b, :] = np.nan
-        admissible[b] = 0
+        row.clearance = clearance_now
+        row.cost = np.inf
+        critic_costs[:] = np.nan
+        row.rollouts[:] = np.nan
+        row.admissible = 0
         if goal_reached_one(x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, p.xy_tolerance, p.yaw_tolerance,
                             p.stopped_speed, p.stopped_angular_speed):
-            status[b] = _ARRIVED
-            mode[b] = MODE_STOPPED
-            _brake(v_now, w_now, limits, period, commands, b)
+            row.status = _ARRIVED
+            row.mode = MODE_STOPPED
+            _brake(v_now, w_now, limits, period, commands)
             continue
         # Starting closer than the margin, a rollout may move but must not get any closer (a recovery's cue).
         threshold = min(margin, clearance_now)
@@ -594,36 +595,36 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
         rotate, mode_b, target_yaw, turn, blocked, heading_error = choose_mode(
             x0, y0, yaw0, v_now, w_now, gx, gy, gyaw, to_go, goal_arc, local_xy, local_s, n_path, p, obstacle,
             threshold)
-        mode[b] = mode_b
+        row.mode = mode_b
         now = (x0, y0, yaw0, v_now, w_now, threshold, between)
         # When no admissible turn on the spot gets closer to the target heading (its back against a wall, say),
         # drive instead.
-        best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path, obstacle,
-                                           scoring, scratch, commands, critic_costs)
-        if rotate and not (best < np.inf and critic_costs[b, ROTATE_TO_GOAL] < heading_error - 1e-3):
+        best, count, chosen = score_window(rotate, now, target_yaw, turn, limits, p, path, obstacle, scoring,
+                                           scratch, commands, critic_costs)
+        if rotate and not (best < np.inf and critic_costs[ROTATE_TO_GOAL] < heading_error - 1e-3):
             # At the goal's position already facing within the tolerance: settle (driving on to the goal's
             # exact point, centimetres to one side, would only spin the wheelchair round).
-            if not (best < np.inf and mode[b] == MODE_TURN_TO_GOAL and heading_error <= p.yaw_tolerance):
+            if not (best < np.inf and row.mode == MODE_TURN_TO_GOAL and heading_error <= p.yaw_tolerance):
                 rotate = False  # no turn on the spot gets closer to the target heading
-                mode[b] = MODE_FOLLOW
-                best, count, chosen = score_window(b, rotate, now, target_yaw, turn, limits, p, path,
-                                                   obstacle, scoring, scratch, commands, critic_costs)
-        admissible[b] = count
+                row.mode = MODE_FOLLOW
+                best, count, chosen = score_window(rotate, now, target_yaw, turn, limits, p, path, obstacle,
+                                                   scoring, scratch, commands, critic_costs)
+        row.admissible = count
         if best < np.inf:
-            status[b] = _OK
-            cost[b] = best
+            row.status = _OK
+            row.cost = best
             if not (rotate or forward_critics):
-                chosen = debrief(chosen, path, p, critics, critic_costs[b])
-            store_rollout(chosen, rollouts[b])
+                chosen = debrief(chosen, path, p, critics, critic_costs)
+            store_rollout(chosen, row.rollouts)
             # At rest and choosing to stay so, short of the goal: a dead end unless the path changes (a new
             # plan often finds a way out), so it is flagged, not failed.
-            if max(abs(v_now), abs(w_now), abs(commands[b, 0]), abs(commands[b, 1])) <= _AT_REST:
-                mode[b] = MODE_STOPPED
+            if max(abs(v_now), abs(w_now), abs(commands[0]), abs(commands[1])) <= _AT_REST:
+                row.mode = MODE_STOPPED
             elif rotate and blocked:  # turning, greedily, where no way round is clear: the caller's cue
-                mode[b] = MODE_TURN_BLOCKED
+                row.mode = MODE_TURN_BLOCKED
         else:
-            status[b] = _NO_VALID_CONTROL
-            mode[b] = MODE_STOPPED
-            critic_costs[b, :] = np.nan  # (a turn on the spot tried first may have left its scores)
-            _brake(v_now, w_now, limits, period, commands, b)
+            row.status = _NO_VALID_CONTROL
+            row.mode = MODE_STOPPED
+            critic_costs[:] = np.nan  # (a turn on the spot tried first may have left its scores)
+            _brake(v_now, w_now, limits, period, commands)
     return -1
