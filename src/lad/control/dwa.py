@@ -228,8 +228,9 @@ class DWAResult:
     """What one :meth:`DWAController.compute` call decided, per wheelchair.
 
     ``critic_costs`` is the debrief: each critic's unweighted cost for the chosen rollout (nan when no rollout
-    was admissible or the wheelchair had arrived). The arrays are views of the fields of ``table``, the
-    ``(B,)`` :func:`result_dtype` records the kernel fills.
+    was admissible or the wheelchair had arrived). A result made by :meth:`empty` (as :meth:`DWAController.compute`
+    makes them) also has ``table``, the ``(B,)`` :func:`result_dtype` records the kernel fills, whose fields the
+    arrays are views of.
     """
 
     commands: np.ndarray  # (B, 2) [m/s, rad/s]
@@ -247,7 +248,6 @@ class DWAResult:
     #   lad.control.critics.Rollout in order (nan when none was chosen); see rollout()
     weights: np.ndarray = field(repr=False)  # (C,) the weights the costs were summed with
     critic_names: tuple[str, ...] = CRITICS
-    table: np.ndarray = field(kw_only=True, repr=False)  # (B,) result_dtype(C): the arrays above are its fields
 
     @classmethod
     def empty(cls, batch_size: int, weights: np.ndarray, names: tuple[str, ...] = CRITICS) -> DWAResult:
@@ -256,7 +256,9 @@ class DWAResult:
         table = np.zeros(batch_size, result_dtype(len(weights)))
         views = (table[name] for name in ("commands", "status", "cost", "critic_costs", "clearance",
                                           "distance_to_goal", "admissible", "mode", "rollouts"))
-        return cls(*views, weights, tuple(names), table=table)
+        result = cls(*views, weights, tuple(names))
+        object.__setattr__(result, "table", table)  # (not a field: the fields are its views)
+        return result
 
     def debrief(self, index: int = 0) -> dict[str, float]:
         """Weighted cost of each critic for wheelchair ``index``'s chosen rollout, by critic name."""
@@ -346,6 +348,9 @@ class DWAController:
         if out is not None and len(out.commands) != b:
             raise InputError("DWAController.compute", "out", f"a result of {len(out.commands)} wheelchairs",
                              f"a result of the same batch size B = {b}, or None")
+        if out is not None and not hasattr(out, "table"):
+            raise InputError("DWAController.compute", "out", "a DWAResult made field by field",
+                             "a result of DWAResult.empty or of an earlier compute, or None")
         try:
             path_xy, path_start = _stack_paths(paths, goals)
         except InputError:
