@@ -15,6 +15,7 @@ import numpy as np
 
 from lad.core.errors import ConfigError
 from lad.core.kinematics import wrap_angle
+from lad.core.records import config_record, state_records
 
 
 def _check(owner: str, name: str, value, expected: str = "a finite number > 0") -> None:
@@ -90,7 +91,7 @@ class ProgressConfig:
 
     def as_record(self) -> np.ndarray:
         """The ``(1,)`` :data:`PROGRESS_PARAMS` record array for the kernels (:func:`progress_step`)."""
-        return _record(PROGRESS_PARAMS, self)
+        return config_record(PROGRESS_PARAMS, self)
 
 
 #: The per-wheelchair state of :class:`ProgressChecker`, one element per wheelchair (a field of a larger
@@ -104,23 +105,6 @@ PROGRESS_STATE = np.dtype([
 #: :class:`ProgressConfig` as the kernels read it (:meth:`ProgressConfig.as_record`).
 PROGRESS_PARAMS = np.dtype([("min_progress", np.float64), ("min_turn", np.float64), ("time_allowance", np.float64)],
                            align=True)
-
-
-def _record(dtype: np.dtype, config) -> np.ndarray:
-    """The ``(1,)`` record array of ``dtype`` holding ``config``'s attributes of the same names."""
-    record = np.zeros(1, dtype)
-    record[0] = tuple(getattr(config, name) for name in dtype.names)
-    return record
-
-
-def _state(dtype: np.dtype, batch_size: int, state: np.ndarray | None, owner: str) -> np.ndarray:
-    """``state``, checked to be ``(batch_size,)`` of ``dtype``, or a fresh zeroed record array."""
-    if state is None:
-        return np.zeros(int(batch_size), dtype)
-    if not isinstance(state, np.ndarray) or state.dtype != dtype or state.shape != (int(batch_size),):
-        raise ConfigError(owner, "state", getattr(state, "dtype", type(state).__name__),
-                          f"a ({int(batch_size)},) record array of dtype {dtype}")
-    return state
 
 
 class ProgressChecker:
@@ -144,7 +128,7 @@ class ProgressChecker:
 
     def __init__(self, batch_size: int, config: ProgressConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or ProgressConfig()
-        self.state = _state(PROGRESS_STATE, batch_size, state, "ProgressChecker")
+        self.state = state_records(PROGRESS_STATE, batch_size, state, "ProgressChecker")
         # Views of the state's fields, changed in place only.
         self.best = self.state["best"]  # (B,) [m] smallest distance to go since the last progress
         self.best_heading = self.state["best_heading"]  # (B,) [rad] smallest heading error since then
@@ -225,7 +209,7 @@ class BlockedConfig:
 
     def as_record(self) -> np.ndarray:
         """The ``(1,)`` :data:`BLOCKED_PARAMS` record array for the kernels (:func:`blocked_step`)."""
-        return _record(BLOCKED_PARAMS, self)
+        return config_record(BLOCKED_PARAMS, self)
 
 
 #: The per-wheelchair state of :class:`BlockedChecker`.
@@ -253,7 +237,7 @@ class BlockedChecker:
 
     def __init__(self, batch_size: int, config: BlockedConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or BlockedConfig()
-        self.state = _state(BLOCKED_STATE, batch_size, state, "BlockedChecker")
+        self.state = state_records(BLOCKED_STATE, batch_size, state, "BlockedChecker")
         self.waited = self.state["waited"]  # (B,) [s] commanded but at rest, without a break (a view)
         self.restart()
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from lad.control.failures import ControlStatus
 from lad.core.errors import ConfigError
+from lad.core.records import config_record, state_records
 
 _NO_VALID_CONTROL = int(ControlStatus.NO_VALID_CONTROL)
 
@@ -51,9 +52,7 @@ class EscapeConfig:
 
     def as_record(self) -> np.ndarray:
         """The ``(1,)`` :data:`ESCAPE_PARAMS` record array for the kernels (:func:`escape_step`)."""
-        record = np.zeros(1, ESCAPE_PARAMS)
-        record[0] = tuple(getattr(self, name) for name in ESCAPE_PARAMS.names)
-        return record
+        return config_record(ESCAPE_PARAMS, self)
 
 
 #: :class:`EscapeConfig` as the kernels read it (:meth:`EscapeConfig.as_record`).
@@ -143,11 +142,7 @@ class EscapeRecovery:
     def __init__(self, batch_size: int, config: EscapeConfig | None = None, *, state: np.ndarray | None = None):
         self.config = config or EscapeConfig()
         b = int(batch_size)
-        if state is None:
-            state = np.zeros(b, ESCAPE_STATE)
-        elif not isinstance(state, np.ndarray) or state.dtype != ESCAPE_STATE or state.shape != (b,):
-            raise ConfigError("EscapeRecovery", "state", getattr(state, "dtype", type(state).__name__),
-                              f"a ({b},) record array of dtype {ESCAPE_STATE}")
+        state = state_records(ESCAPE_STATE, b, state, "EscapeRecovery")
         state[:] = np.zeros((), ESCAPE_STATE)
         self.state = state
         # Views of the state's fields, changed in place only.
