@@ -105,6 +105,7 @@ def test_every_scanner_at_random_free_poses_of_the_building_equals_the_brute_for
         np.testing.assert_array_equal(fast, slow)
         assert np.isfinite(fast).mean() > 0.2  # the scanners see walls
 
+
 def wandering_poses(course, n_runs: int, ticks: int) -> np.ndarray:
     """Poses ``(n_runs * ticks, 3)`` of ARTA wandering from the course's first goals (lad bench sim's rule)."""
     sim = Simulator(course.segments, ARTA)

@@ -548,7 +548,7 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
     value (:func:`first_non_finite`, here to spare the caller a kernel call every tick).
     """
     bad = first_non_finite(poses, velocities, goals)
-    if bad >= 0:
+    if bad >= 0 or poses.shape[0] == 0:
         return bad
     field, frame, grid_params, circles = grid
     p = params[0]
@@ -559,6 +559,8 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
     obstacle = (field, inv_res, offset, circles, reach)
     bound = np.empty(circles.shape[0])  # (n,) [m] lower bound on each circle's clearance at the current step
     moves = np.empty(circles.shape[0])  # (n,) [m] bound on each circle's motion per step
+    raw = np.empty_like(out[0].critic_costs)  # (C,) each critic's score of the sample at hand
+    scratch = (bound, moves, raw, circle_reach)
     local_xy = np.empty((p.n_local, 2))
     local_s = np.empty(p.n_local)
     segments = np.zeros((p.n_local, 3))  # (N, 3) [dx, dy, 1 / length²] of the local path
@@ -569,8 +571,6 @@ def dwa_batch(poses, velocities, path_xy, path_start, goals, grid, limits, param
     for b in range(poses.shape[0]):
         row = out[b]
         commands, critic_costs = row.commands, row.critic_costs  # (2,), (C,) views of the row
-        raw = np.empty_like(critic_costs)  # (C,) each critic's score of the sample at hand
-        scratch = (bound, moves, raw, circle_reach)
         v_now, w_now = velocities[b, 0], velocities[b, 1]
         n_path, goal_arc, to_go, x0, y0, yaw0, gx, gy, gyaw = prepare(b, poses, path_xy, path_start, goals, frame, p,
                                                                       local_xy, local_s, segments)
