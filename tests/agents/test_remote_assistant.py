@@ -3,6 +3,8 @@ that it infers the goal a driver heads for."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -258,3 +260,35 @@ def test_it_decides_for_the_pose_it_expects_when_its_decision_arrives(corridor):
                      velocity)
     np.testing.assert_allclose(unled, now_at_seen, atol=1e-9)
     assert not np.allclose(now_at_foreseen, now_at_seen)
+
+
+def test_it_yields_to_a_driver_who_pushes_against_its_steering_for_a_while(corridor):
+    """Up the T's north arm, sure of the way, it steers; a brief push of the driver's stick against its own (a
+    jerk, a tremor) changes nothing, a sustained one gets the driver the steering back within about
+    ``resist_window + yield_time``, and it takes the steering again only gradually once the push stops. With
+    ``resist_threshold`` inf it never yields."""
+    def run(config, pushes):
+        remote = _remote(corridor, config)
+        remote.reset(1, np.random.default_rng(0))
+        outputs, shares = [], []
+        for tick, push in enumerate(pushes):
+            stick = (0.6, 0.6 if push else 0.0)  # the push: a left turn into the wall, against its straight ahead
+            pose = (9.0, 5.0 + 0.04 * tick, np.pi / 2)
+            outputs.append(remote.command(_observation(0.1 * tick, pose, (0.4, 0.0), stick))[0])
+            shares.append(remote.share[0])
+        return np.array(outputs), np.array(shares)
+
+    config = RemoteAssistantConfig(latency=0.0, noise_std=0.0, notice_time=0.0, resist_threshold=0.3)
+    never = replace(config, resist_threshold=float("inf"))
+    drive, pushed = [False] * 30, (0.6, 0.6)  # 3 s up the arm: sure the driver goes north
+    brief = drive + [True] * 4 + [False] * 10
+    np.testing.assert_array_equal(run(config, brief)[1], run(never, brief)[1])  # a 0.4 s push is no resistance
+    outputs, shares = run(config, drive + [True] * 30 + [False] * 20)
+    assert shares[29] > 0.9  # it steered before the push
+    # After 2 s of pushing it has let go: the chair gets the driver's stick.
+    np.testing.assert_allclose(outputs[50:60], np.tile(pushed, (10, 1)), atol=1e-12)
+    assert shares[59] == 0.0
+    # Once the push stops it takes the steering back, gradually.
+    assert 0.0 < shares[79] < 0.7 * shares[29]
+    outputs, _ = run(never, drive + [True] * 30)
+    assert np.abs(outputs[50:60, 1] - pushed[1]).min() > 0.3

@@ -15,7 +15,12 @@ goal or intended command. Each tick:
    ``commit`` (the paired stick lets the driver's command through), all of it from ``sure`` on. It takes none
    until it has noticed the help request (``notice_time`` after the button is pressed), and none while the
    driver's stick drives the other way (forward against its backing up, or back against its forward): its
-   angular command is meant for one direction of travel;
+   angular command is meant for one direction of travel. It **yields to a driver who resists**: through the
+   paired joystick it feels the driver's angular stick against its own; where that push, averaged over
+   ``resist_window``, stays beyond ``resist_threshold`` while it means to steer, it hands the steering back
+   (its authority, a factor of its share, falls to 0 within ``yield_time``) and takes it again only slowly
+   once the push stops (``regain_time``). While it has let go, the chair's motion is the driver's again and
+   counts as evidence of the driver's goal;
 4. **act late** — its decision (its own command and its share) reaches the wheelchair ``latency`` later, where
    it is mixed with the driver's stick of that moment. It leads that delay as a practised operator does: it
    decides for the pose and velocity it expects the chair to have when the decision arrives
@@ -75,7 +80,17 @@ class RemoteAssistantConfig:
     - ``switch_margin`` 0.15: hysteresis of the guess (judgement: people stick to a guess until it is clearly
       wrong);
     - ``conflict_deadband`` 0.15: sticks below this are not a direction of travel (judgement, above the
-      catalogue drivers' linear noise of 0.02-0.05).
+      catalogue drivers' linear noise of 0.02-0.05);
+    - ``resist_threshold`` 0.3, ``resist_window`` 1 s, ``yield_time`` 1 s, ``regain_time`` 3 s: yielding to a
+      driver who pushes against its steering, as haptic shared control shifts authority to an operator who
+      exerts force against the guidance (Abbink, Mulder & Boer 2012, "Haptic shared control: smoothly shifting
+      control authority"; Losey et al. 2018's review of arbitration in physical human-robot interaction adapts
+      the robot's share to the human's applied force). The push is the driver's angular stick minus its own,
+      averaged over the study participant's stick window (1 s); 0.3 is well above what 1 s of averaging leaves
+      of the catalogue hands' white noise and below the half stick of a deliberate turn (judgement); it lets go
+      within the time a person takes to notice and act on a cue (``notice_time``, 0.7-1.5 s, Green 2000) and
+      takes the steering back three times slower, the driver having shown it may be wrong (judgement).
+      ``resist_threshold`` ``inf`` never yields.
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
@@ -88,6 +103,10 @@ class RemoteAssistantConfig:
     route_lookahead: float = 3.0  # [m] how far along the way to each goal it looks for where the ways part
     route_tolerance: float = 0.35  # [rad] ways to two goals this close in direction are the same way here
     conflict_deadband: float = 0.15  # [-] joystick units: a linear stick beyond this is a direction of travel
+    resist_threshold: float = float("inf")  # [-] joystick units: the driver's averaged angular push it yields to
+    resist_window: float = 1.0  # [s] time constant of the averaged push (driver's angular stick minus its own)
+    yield_time: float = 1.0  # [s] from full authority to none while the driver resists
+    regain_time: float = 3.0  # [s] from no authority back to full once the resistance stops
     inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
@@ -97,6 +116,13 @@ class RemoteAssistantConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError("RemoteAssistantConfig", name, value, "a finite number >= 0")
+        if not (isinstance(self.resist_threshold, (int, float)) and self.resist_threshold >= 0):
+            raise ConfigError("RemoteAssistantConfig", "resist_threshold", self.resist_threshold,
+                              "a number >= 0 [joystick units], or inf to never yield")
+        for name in ("resist_window", "yield_time", "regain_time"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError("RemoteAssistantConfig", name, value, "a finite time > 0 [s]")
         if not 0.0 <= self.commit < self.sure <= 1.0:
             raise ConfigError("RemoteAssistantConfig", "commit/sure", (self.commit, self.sure),
                               "probabilities with 0 <= commit < sure <= 1")
@@ -113,7 +139,9 @@ class RemoteAssistant:
 
     Attributes (per tick, ``(B,)``): ``guess`` (index into ``goal_ids``, -1 for none), ``confidence`` (the
     posterior of the guess), ``agreement`` (the posterior of the goals whose way runs with the guess's for the
-    next ``route_lookahead``), ``share`` (the share of the steering decided this tick).
+    next ``route_lookahead``), ``push`` (the driver's angular stick minus its own, averaged over
+    ``resist_window``), ``authority`` (in [0, 1]: how much of its share it keeps, lowered while the driver
+    resists), ``share`` (the share of the steering decided this tick).
 
     Args:
         course: the course (its map and its goals: the candidates).
@@ -146,6 +174,8 @@ class RemoteAssistant:
         self.confidence = np.zeros(batch_size)
         self.agreement = np.zeros(batch_size)  # (B,) the posterior of the goals whose way runs with the guess's
         self.share = np.zeros(batch_size)
+        self.push = np.zeros(batch_size)  # (B,) [joystick units] the driver's averaged angular push against it
+        self.authority = np.ones(batch_size)  # (B,) [-] the factor of its share it keeps
         self.pinned = np.full(batch_size, -1, dtype=np.int64)  # (B,) goal indices fixed by pin()
         self._pressed_since = np.full(batch_size, np.inf)  # (B,) [s] when the current help request began
         self._applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
@@ -228,7 +258,8 @@ class RemoteAssistant:
         pressed = np.ones(len(own), dtype=bool) if observation.help is None else np.asarray(observation.help, bool)
         self._pressed_since = np.where(pressed, np.minimum(self._pressed_since, robot.time), np.inf)
         share = np.where(robot.time - self._pressed_since >= cfg.notice_time - 1e-9, share, 0.0)
-        self.share = np.where(self._opposed(driver, own), 0.0, share)
+        share = np.where(self._opposed(driver, own), 0.0, share)
+        self.share = share * self._yield(driver, np.clip(own, -1.0, 1.0), share)
         self._queue.append((np.clip(own, -1.0, 1.0), self.share))
         delay = int(round(cfg.latency / cfg.dt))
         if len(self._queue) > delay:
@@ -241,6 +272,17 @@ class RemoteAssistant:
         applied = np.where(self._opposed(driver, late), 0.0, applied)
         self._applied = applied
         return applied[:, None] * late + (1.0 - applied[:, None]) * driver
+
+    def _yield(self, driver: np.ndarray, own: np.ndarray, share: np.ndarray) -> np.ndarray:
+        """``(B,)`` its authority after this tick: lowered while the driver's stick ``(B, 2)`` pushes against its
+        own ``(B, 2)`` (the averaged angular difference beyond ``resist_threshold``) where it means to steer
+        (``share (B,)`` > 0), regained otherwise. With the goal pinned it knows the goal and never yields."""
+        cfg = self.config
+        self.push += (cfg.dt / cfg.resist_window) * ((driver[:, 1] - own[:, 1]) - self.push)
+        resisted = (np.abs(self.push) > cfg.resist_threshold) & (share > 0.0) & (self.pinned < 0)
+        self.authority = np.clip(np.where(resisted, self.authority - cfg.dt / cfg.yield_time,
+                                          self.authority + cfg.dt / cfg.regain_time), 0.0, 1.0)
+        return self.authority
 
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular stick ``(B,)``."""
