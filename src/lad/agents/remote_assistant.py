@@ -103,7 +103,7 @@ class RemoteAssistantConfig:
     route_lookahead: float = 3.0  # [m] how far along the way to each goal it looks for where the ways part
     route_tolerance: float = 0.35  # [rad] ways to two goals this close in direction are the same way here
     conflict_deadband: float = 0.15  # [-] joystick units: a linear stick beyond this is a direction of travel
-    resist_threshold: float = float("inf")  # [-] joystick units: the driver's averaged angular push it yields to
+    resist_threshold: float = 0.3  # [-] joystick units: the driver's averaged angular push it yields to (inf: never)
     resist_window: float = 1.0  # [s] time constant of the averaged push (driver's angular stick minus its own)
     yield_time: float = 1.0  # [s] from full authority to none while the driver resists
     regain_time: float = 3.0  # [s] from no authority back to full once the resistance stops
