@@ -38,13 +38,15 @@ class SegmentIndex(NamedTuple):
     """
 
     segments: np.ndarray  # (N, 4) float64 [x0, y0, x1, y1] [m], C-contiguous
-    frame: np.ndarray  # (7,) float64 [x0, y0, cell, nx, ny, finite, slots]: cell (0, 0)'s lower-left corner [m],
+    frame: np.ndarray  # (7,) float64 [x0, y0, cell, nx, ny, finite, most]: cell (0, 0)'s lower-left corner [m],
     #                    cell side [m], columns, rows, 1.0 when every coordinate is finite (else 0.0: checked once
-    #                    here, so the kernels need not read every segment at each call), and the slots' count
+    #                    here, so the kernels need not read every segment at each call), and the most entries
+    #                    one cell lists
     starts: np.ndarray  # (nx * ny + 1,) int64: cell k = row * nx + col lists items[starts[k]:starts[k + 1]]
     items: np.ndarray  # (M,) int64 segment ids
-    slots: np.ndarray  # (N,) int64: for a segment listed in several cells its slot 0..S-1 (a query marks the
-    #                    segments it has seen in S entries), -1 for a segment in one cell only
+    listed: np.ndarray  # (4, M) float64 rows [ax, ay, ex, ey] [m]: entry q's segment items[q] as its first point
+    #                    a and its direction e = b - a, each cell's segments side by side in memory (a loop over
+    #                    a cell reads them as contiguous rows, which the compiler vectorises)
 
     @property
     def cell(self) -> float:
@@ -74,18 +76,17 @@ def build_segment_index(segments, cell: float | None = None) -> SegmentIndex:
     if len(segments) == 0 or not finite:
         # No segment (or non-finite ones, which the callers refuse): one empty cell.
         return SegmentIndex(segments, np.array([0.0, 0.0, float(cell), 1.0, 1.0, float(finite), 0.0]),
-                            np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64),
-                            np.full(len(segments), -1, dtype=np.int64))
+                            np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((4, 0)))
     xs, ys = segments[:, [0, 2]], segments[:, [1, 3]]
     x0, y0 = float(xs.min()) - 0.5 * cell, float(ys.min()) - 0.5 * cell
     nx = int(math.floor((float(xs.max()) - x0) / cell)) + 2
     ny = int(math.floor((float(ys.max()) - y0) / cell)) + 2
     starts, items = _fill(segments, x0, y0, float(cell), nx, ny)
-    listed = np.bincount(items, minlength=len(segments))  # (N,) cells each segment is listed in
-    several = listed > 1
-    slots = np.where(several, np.cumsum(several) - 1, -1).astype(np.int64)
-    frame = np.array([x0, y0, float(cell), float(nx), float(ny), 1.0, float(np.count_nonzero(several))])
-    return SegmentIndex(segments, frame, starts, items, slots)
+    chosen = segments[items]  # (M, 4)
+    listed = np.ascontiguousarray(np.stack([chosen[:, 0], chosen[:, 1], chosen[:, 2] - chosen[:, 0],
+                                            chosen[:, 3] - chosen[:, 1]]))  # (4, M) the kernels' own e = b - a
+    frame = np.array([x0, y0, float(cell), float(nx), float(ny), 1.0, float(np.diff(starts).max())])
+    return SegmentIndex(segments, frame, starts, items, listed)
 
 
 def _extent(segments: np.ndarray) -> float:

@@ -49,8 +49,8 @@ from lad.sim.lidar_sweep import (
     beam_bins,
     beam_directions,
     cast_scans,
+    cast_scratch,
     fast_atan2,
-    next_stamp,
     sweep_beams_indexed,
 )
 from lad.sim.range_noise import gaussian
@@ -122,11 +122,10 @@ def all_finite(a) -> bool:
 
 @nb.njit(cache=True, error_model="numpy")
 def _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, dirx,
-             diry, stamps, stamp):
+             diry, cell_spans, entries):
     """Raw scans of wheelchair ``b``: cast, occlusion mask, noise and validity, into ``raw[b]`` (T,).
 
-    ``stamps`` and ``stamp`` as :func:`sweep_beams_indexed` takes them (each scanner takes the next stamp);
-    returns the last stamp used."""
+    ``cell_spans`` and ``entries``: :func:`sweep_beams_indexed`'s scratch (:func:`cast_scratch`)."""
     x, y, yaw = poses[b, 0], poses[b, 1], poses[b, 2]
     c, s = math.cos(yaw), math.sin(yaw)
     noisy = keys.shape[0] > 0
@@ -140,11 +139,10 @@ def _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, key
         row = raw[b, lo:hi]
         row[:] = np.inf
         range_min, range_max = scanners[k, _RANGE_MIN], scanners[k, _RANGE_MAX]
-        stamp = next_stamp(stamps, stamp)
         base = syaw + scanners[k, _ANGLE_MIN]  # [rad] the scan's first beam, map frame
         sweep_beams_indexed(index, sx, sy, math.cos(base), math.sin(base),
                             bin_table[spans[k, _BINS_LO]:spans[k, _BINS_HI]], dirx[:n], diry[:n], range_max,
-                            cull_back_faces, first, last, row, stamps, stamp)
+                            cull_back_faces, first, last, row, cell_spans, entries)
         columns, stds = beam_index[_NOISE, lo:hi], beams[_STD, lo:hi]
         if noisy:
             key = keys[b]
@@ -156,7 +154,6 @@ def _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, key
             r = np.nan if r < range_min else r
             r = np.inf if r > range_max else r  # (a no-return +inf stays +inf)
             row[j] = np.nan if columns[j] < 0 else r
-    return stamp
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -199,45 +196,44 @@ def _merge_row(raw_row, beams, beam_index, merged_row):
 
 @nb.njit(cache=True, inline="always")
 def _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, merged,
-             identity_merge, dirx, diry, stamps, stamp):
-    stamp = _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
-                     dirx, diry, stamps, stamp)
+             identity_merge, dirx, diry, cell_spans, entries):
+    _raw_row(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, dirx, diry,
+             cell_spans, entries)
     if identity_merge:
         merged[b, :] = raw[b, :]
     elif merged.shape[0] > 0:
         _merge_row(raw[b], beams, beam_index, merged[b])
-    return stamp
 
 
 @nb.njit(cache=True)
-def _rig_serial(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, bin_table, keys,
+def _rig_serial(segments, frame, starts, items, listed, poses, scanners, spans, beams, beam_index, bin_table, keys,
                 cull_back_faces, raw, merged, identity_merge):
-    index = SegmentIndex(segments, frame, starts, items, slots)
+    index = SegmentIndex(segments, frame, starts, items, listed)
     if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
-    stamps, stamp = np.zeros(int(frame[6]), dtype=np.uint8), 0
+    cell_spans, entries = cast_scratch(index)
     for b in range(raw.shape[0]):
-        stamp = _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
-                         merged, identity_merge, dirx, diry, stamps, stamp)
+        _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw, merged,
+                 identity_merge, dirx, diry, cell_spans, entries)
     return True
 
 
 @nb.njit(cache=True, parallel=True)
-def _rig_parallel(segments, frame, starts, items, slots, poses, scanners, spans, beams, beam_index, bin_table,
+def _rig_parallel(segments, frame, starts, items, listed, poses, scanners, spans, beams, beam_index, bin_table,
                   keys, cull_back_faces, raw, merged, identity_merge):
-    index = SegmentIndex(segments, frame, starts, items, slots)
+    index = SegmentIndex(segments, frame, starts, items, listed)
     if not (frame[5] == 1.0 and all_finite(poses)):  # (the index checked its segments once)
         return False
     if raw.shape[0] != poses.shape[0]:  # the caller wants the merged scans only
         raw = np.empty((poses.shape[0], beams.shape[1]))
     for b in nb.prange(raw.shape[0]):
         dirx, diry = np.empty(beams.shape[1]), np.empty(beams.shape[1])
-        stamps = np.zeros(int(frame[6]), dtype=np.uint8)
+        cell_spans, entries = cast_scratch(index)
         _rig_one(b, index, poses, scanners, spans, beams, beam_index, bin_table, keys, cull_back_faces, raw,
-                 merged, identity_merge, dirx, diry, stamps, 0)
+                 merged, identity_merge, dirx, diry, cell_spans, entries)
     return True
 
 

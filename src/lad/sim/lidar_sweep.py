@@ -182,13 +182,16 @@ def sweep_beams(segments, ox, oy, base_cos, base_sin, bins, dirx, diry, range_ma
         best: (n_beams,) output ranges [m], +inf where nothing is within ``range_max``.
     """
     for i in range(segments.shape[0]):
-        _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
-                       True, first, last, best)
+        ax, ay = segments[i, 0], segments[i, 1]
+        ex, ey = segments[i, 2] - ax, segments[i, 3] - ay
+        keep, lo, hi = _segment_span(ax, ay, ex, ey, ox, oy, base_cos, base_sin, range_max, cull_back_faces, True)
+        if keep:
+            _test_span(lo, hi, ax - ox, ay - oy, ex, ey, bins, dirx, diry, range_max, first, last, best)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def sweep_beams_indexed(index, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces, first,
-                        last, best, stamps, stamp):
+                        last, best, spans, entries):
     """:func:`sweep_beams` through a :class:`~lad.core.segment_index.SegmentIndex`: the same ranges, bit for
     bit, from the segments of the cells a beam can reach before it has hit something.
 
@@ -196,14 +199,15 @@ def sweep_beams_indexed(index, ox, oy, base_cos, base_sin, bins, dirx, diry, ran
     first. A cell is skipped when it is farther than ``range_max``, or when every cast beam that can pass
     through it already reads less than the cell's distance (no segment in it can give a nearer hit: a hit's
     range is at least the distance to the cell, and the cell holding the hit point lists the segment). The
-    sweep stops at the first ring nearer than which every cast beam has already hit. A segment is tested once
-    per scan (``stamps (S,)`` uint8 marks the segments listed in several cells, by their slot, tested with
-    ``stamp``, which must differ from every value ``stamps`` holds); its test is :func:`sweep_beams`' own, so a
-    beam reads the same minimum over the same candidates.
+    sweep stops at the first ring nearer than which every cast beam has already hit. A segment listed in
+    several cells may be tested once for each: a beam keeps the minimum, which a second test of the same
+    segment leaves as it is. Each test is :func:`sweep_beams`' own, so a beam reads the same minimum over the
+    same candidates.
 
     Args:
         index: the segments and their grid.
-        stamps: (S,) uint8 scratch, S the index's slots; stamp: the value marking this scan (1..255).
+        spans: (2, L) float64 and entries: (L,) int64 scratch, L at least the most entries a cell lists
+            (``index.frame[6]``).
         The other arguments as in :func:`sweep_beams`.
     """
     x0, y0, cell, nx, ny = grid_frame(index)
@@ -233,8 +237,8 @@ def sweep_beams_indexed(index, ox, oy, base_cos, base_sin, bins, dirx, diry, ran
                     k = r * nx + c
                     if starts[k] < starts[k + 1]:
                         _sweep_cell(index, k, x0 + c * cell, y0 + r * cell, ox, oy, base_cos, base_sin, bins,
-                                    dirx, diry, range_max, cull_back_faces, first, last, best, stamps, stamp,
-                                    farthest)
+                                    dirx, diry, range_max, cull_back_faces, first, last, best, farthest, spans,
+                                    entries)
                 if ring == 0:
                     break
                 c += c_step
@@ -242,10 +246,14 @@ def sweep_beams_indexed(index, ox, oy, base_cos, base_sin, bins, dirx, diry, ran
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _sweep_cell(index, k, bx0, by0, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
-                first, last, best, stamps, stamp, farthest):
-    """Test the segments of cell ``k`` (lower-left corner ``(bx0, by0)`` [m]) not yet tested, unless the cell
-    is out of range or hidden behind what every beam through it has already hit (``farthest`` [m] bounds the
-    longest reading of any beam)."""
+                first, last, best, farthest, spans, entries):
+    """Test the segments of cell ``k`` (lower-left corner ``(bx0, by0)`` [m]), unless the cell is out of range
+    or hidden behind what every beam through it has already hit (``farthest`` [m] bounds the longest reading
+    of any beam).
+
+    In two passes: every entry's :func:`_segment_span` into ``spans`` (a loop without branches over the cell's
+    contiguous rows of ``index.listed``, which the compiler vectorises), then the exact beam tests of the
+    entries kept, gathered into ``entries``."""
     cell = index.frame[2]
     bx1, by1 = bx0 + cell, by0 + cell
     dx = max(bx0 - ox, 0.0, ox - bx1)
@@ -276,17 +284,27 @@ def _sweep_cell(index, k, bx0, by0, ox, oy, base_cos, base_sin, bins, dirx, diry
                     nearest_open = max(nearest_open, best[j])
         if nearest_open < distance * (1.0 - 1e-9) - 1e-12:
             return
-    in_range = (max(bx1 - ox, ox - bx0) ** 2 + max(by1 - oy, oy - by0) ** 2 <= range_max * range_max)
-    segments, items, slots = index.segments, index.items, index.slots
-    for q in range(index.starts[k], index.starts[k + 1]):
-        i = items[q]
-        slot = slots[i]
-        if slot >= 0:  # listed in other cells too: test it once
-            if stamps[slot] == stamp:
-                continue
-            stamps[slot] = stamp
-        _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
-                       not in_range, first, last, best)
+    check_range = (max(bx1 - ox, ox - bx0) ** 2 + max(by1 - oy, oy - by0) ** 2 > range_max * range_max)
+    listed = index.listed
+    q0, q1 = index.starts[k], index.starts[k + 1]
+    for q in range(q0, q1):  # first pass: no branch, so it vectorises
+        keep, lo, hi = _segment_span(listed[0, q], listed[1, q], listed[2, q], listed[3, q], ox, oy, base_cos,
+                                     base_sin, range_max, cull_back_faces, check_range)
+        spans[0, q - q0] = lo
+        spans[1, q - q0] = hi
+        entries[q - q0] = keep
+    kept = 0
+    for q in range(q1 - q0):  # gather the kept entries in place (kept <= q)
+        keep = entries[q]
+        entries[kept] = q + q0
+        spans[0, kept] = spans[0, q]
+        spans[1, kept] = spans[1, q]
+        kept += keep
+    for n in range(kept):  # second pass: the exact beam tests of the kept ones
+        q = entries[n]
+        ax, ay = listed[0, q], listed[1, q]
+        _test_span(spans[0, n], spans[1, n], ax - ox, ay - oy, listed[2, q], listed[3, q], bins, dirx, diry,
+                   range_max, first, last, best)
 
 
 @nb.njit(cache=True, inline="always")
@@ -296,31 +314,26 @@ def _pseudo_angle_in_scan(x, y, base_cos, base_sin):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, range_max, cull_back_faces,
-                   check_range, first, last, best):
-    """Test segment ``i`` against the beams it may hit (see :func:`sweep_beams`), keeping minima in ``best``.
+def _segment_span(ax, ay, ex, ey, ox, oy, base_cos, base_sin, range_max, cull_back_faces, check_range):
+    """Whether segment ``a + u e`` [m] may shorten a beam cast from ``(ox, oy)``, and the pseudo-angle interval
+    ``[lo, hi]`` (``0 <= lo < 4``, ``hi < lo + 8``) of the beams it may hit; ``(keep, lo, hi)``.
 
-    ``check_range=False`` skips the segment's distance test, for a cell that lies wholly within range (the
-    test only saves work: the beams' own test keeps hits within ``range_max``)."""
-    ax = segments[i, 0]
-    ay = segments[i, 1]
-    ex = segments[i, 2] - ax
-    ey = segments[i, 3] - ay
+    Not kept: a segment the scanner lies on the line of (``(a - o) x e == 0``), one seen from behind when
+    ``cull_back_faces``, one of zero length, and with ``check_range`` one farther than ``range_max``
+    (``check_range=False`` skips the distance test, for a cell wholly within range: the test only saves work,
+    the beams' own test keeps hits within ``range_max``). Without a branch, so that a loop over many segments
+    vectorises: every value is computed and selects combine them.
+    """
     wx = ax - ox
     wy = ay - oy
     tn = wx * ey - wy * ex  # (a - o) x e: < 0 when o is on the right (the free side) of the segment
-    if tn == 0.0 or (cull_back_faces and tn > 0.0):
-        return
     ee = ex * ex + ey * ey
-    if ee == 0.0:
-        return
-    if check_range:  # distance from o to the segment, to skip segments out of range
-        p = -(wx * ex + wy * ey) / ee
-        p = min(max(p, 0.0), 1.0)
-        cx = wx + p * ex
-        cy = wy + p * ey
-        if cx * cx + cy * cy > range_max * range_max * (1.0 + 1e-12):
-            return
+    p = -(wx * ex + wy * ey) / ee  # distance from o to the segment, to skip segments out of range
+    p = min(max(p, 0.0), 1.0)
+    cx = wx + p * ex
+    cy = wy + p * ey
+    in_range = cx * cx + cy * cy <= range_max * range_max * (1.0 + 1e-12)
+    keep = ((tn < 0.0) | ((tn > 0.0) & (not cull_back_faces))) & (ee != 0.0) & (in_range | (not check_range))
     bx = wx + ex
     by = wy + ey
     pa = _pseudo_angle_in_scan(wx, wy, base_cos, base_sin)
@@ -331,8 +344,14 @@ def _sweep_segment(segments, i, ox, oy, base_cos, base_sin, bins, dirx, diry, ra
     hi = hi + 4.0 if hi < lo else hi
     near = min(wx * wx + wy * wy, bx * bx + by * by) < _NEAR_ENDPOINT * _NEAR_ENDPOINT * ee
     pad = _QUARTER_TURN if near else _PSEUDO_SLACK  # a quarter turn either way: well past any rounding
-    lo -= pad
-    hi += pad
+    return keep, lo - pad, hi + pad
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _test_span(lo, hi, wx, wy, ex, ey, bins, dirx, diry, range_max, first, last, best):
+    """Test the beams ``first..last`` within pseudo-angles ``[lo, hi]`` (:func:`_segment_span`) against the
+    segment ``a + u e`` with ``w = a - o`` [m], keeping minima in ``best``."""
+    tn = wx * ey - wy * ex
     n_bins = bins.shape[0] - 1
     for m in range(-1, 2):  # the parts of [lo, hi] in each turn
         a, b = max(lo + 4.0 * m, 0.0), min(hi + 4.0 * m, 4.0)
@@ -351,50 +370,46 @@ def beam_directions(cos_yaw, sin_yaw, beam_cos, beam_sin, dirx, diry):
         diry[k] = sin_yaw * beam_cos[k] + cos_yaw * beam_sin[k]
 
 
-@nb.njit(cache=True, inline="always")
-def next_stamp(stamps, stamp):
-    """The stamp that follows ``stamp`` for :func:`sweep_beams_indexed`'s ``stamps`` (uint8): ``stamp + 1``,
-    or 1 with ``stamps`` cleared after 255."""
-    if stamp >= 255:
-        stamps[:] = 0
-        return 1
-    return stamp + 1
+@nb.njit(cache=True)
+def cast_scratch(index):
+    """The scratch :func:`sweep_beams_indexed` takes for ``index``: ``spans (2, L)`` float64 and ``entries
+    (L,)`` int64, L the most entries a cell lists (numba kernels call it too)."""
+    most = int(index.frame[6])
+    return np.empty((2, most)), np.empty(most, dtype=np.int64)
 
 
 @nb.njit(cache=True)
 def _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin, range_max,
-                     cull_back_faces, out, b, dirx, diry, stamps, stamp):
+                     cull_back_faces, out, b, dirx, diry, spans, entries):
     beam_directions(cos_yaw[b], sin_yaw[b], beam_cos, beam_sin, dirx, diry)
     row = out[b]
     row[:] = np.inf
     sweep_beams_indexed(index, origins[b, 0], origins[b, 1], base_cos[b], base_sin[b], bins, dirx, diry,
-                        range_max, cull_back_faces, 0, row.shape[0] - 1, row, stamps, stamp)
+                        range_max, cull_back_faces, 0, row.shape[0] - 1, row, spans, entries)
 
 
 @nb.njit(cache=True)
-def _cast_scans_serial(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins,
+def _cast_scans_serial(segments, frame, starts, items, listed, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins,
                        beam_cos, beam_sin, range_max, cull_back_faces, out):
-    index = SegmentIndex(segments, frame, starts, items, slots)
+    index = SegmentIndex(segments, frame, starts, items, listed)
     dirx = np.empty(beam_cos.shape[0])
     diry = np.empty(beam_cos.shape[0])
-    stamps = np.zeros(int(frame[6]), dtype=np.uint8)
-    stamp = 0
+    spans, entries = cast_scratch(index)
     for b in range(origins.shape[0]):
-        stamp = next_stamp(stamps, stamp)
         _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin,
-                         range_max, cull_back_faces, out, b, dirx, diry, stamps, stamp)
+                         range_max, cull_back_faces, out, b, dirx, diry, spans, entries)
 
 
 @nb.njit(cache=True, parallel=True)
-def _cast_scans_parallel(segments, frame, starts, items, slots, origins, cos_yaw, sin_yaw, base_cos, base_sin,
+def _cast_scans_parallel(segments, frame, starts, items, listed, origins, cos_yaw, sin_yaw, base_cos, base_sin,
                          bins, beam_cos, beam_sin, range_max, cull_back_faces, out):
-    index = SegmentIndex(segments, frame, starts, items, slots)
+    index = SegmentIndex(segments, frame, starts, items, listed)
     for b in nb.prange(origins.shape[0]):
         dirx = np.empty(beam_cos.shape[0])
         diry = np.empty(beam_cos.shape[0])
-        stamps = np.zeros(int(frame[6]), dtype=np.uint8)
+        spans, entries = cast_scratch(index)
         _cast_one_origin(index, origins, cos_yaw, sin_yaw, base_cos, base_sin, bins, beam_cos, beam_sin,
-                         range_max, cull_back_faces, out, b, dirx, diry, stamps, 1)
+                         range_max, cull_back_faces, out, b, dirx, diry, spans, entries)
 
 
 PARALLEL_MIN_BATCH = 4  # below this many scans, thread start-up costs more than it saves

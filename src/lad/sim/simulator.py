@@ -116,25 +116,25 @@ def _tick(state: SimState, twist: np.ndarray, walls: SegmentIndex, spec: Wheelch
 
 
 @nb.njit(cache=True)
-def _step_serial(poses, velocities, twist, footprint, limits, segments, frame, starts, items, slots, dt, n_substeps,
+def _step_serial(poses, velocities, twist, footprint, limits, segments, frame, starts, items, listed, dt, n_substeps,
                  tolerance, out_poses, out_velocities, out_contact) -> bool:
     """:func:`step_dynamics_into` if every command is finite (else False, nothing done); the walls' index as
     its four arrays."""
     if not all_finite(twist):
         return False
-    walls = SegmentIndex(segments, frame, starts, items, slots)
+    walls = SegmentIndex(segments, frame, starts, items, listed)
     step_dynamics_into(poses, velocities, twist, footprint, limits, walls, dt, n_substeps, tolerance,
                        out_poses, out_velocities, out_contact)
     return True
 
 
 @nb.njit(cache=True)
-def _step_parallel(poses, velocities, twist, footprint, limits, segments, frame, starts, items, slots, dt, n_substeps,
+def _step_parallel(poses, velocities, twist, footprint, limits, segments, frame, starts, items, listed, dt, n_substeps,
                    tolerance, out_poses, out_velocities, out_contact) -> bool:
     """:func:`step_dynamics_into_parallel` if every command is finite (else False, nothing done)."""
     if not all_finite(twist):
         return False
-    walls = SegmentIndex(segments, frame, starts, items, slots)
+    walls = SegmentIndex(segments, frame, starts, items, listed)
     step_dynamics_into_parallel(poses, velocities, twist, footprint, limits, walls, dt, n_substeps,
                                 tolerance, out_poses, out_velocities, out_contact)
     return True
