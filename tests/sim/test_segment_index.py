@@ -167,3 +167,18 @@ def test_segments_near_selects_exactly_the_segments_within_reach(seed, cell, rea
     dx = np.maximum.reduce([segments[:, [0, 2]].min(axis=1) - x, np.zeros(300), x - segments[:, [0, 2]].max(axis=1)])
     dy = np.maximum.reduce([segments[:, [1, 3]].min(axis=1) - y, np.zeros(300), y - segments[:, [1, 3]].max(axis=1)])
     assert found == set(np.flatnonzero(dx * dx + dy * dy <= reach * reach).tolist())
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), cell=st.floats(0.05, 5.0))
+def test_each_cell_keeps_its_own_copy_of_its_segments_for_the_caster(seed, cell):
+    """The caster's first pass reads a cell's segments from ``listed``; it must be the segments themselves, as
+    first points and directions computed as the per-segment test computes them, for every cell listing them."""
+    rng = np.random.default_rng(seed)
+    segments = rng.uniform(-10, 10, size=(int(rng.integers(1, 300)), 4))
+    index = build_segment_index(segments, cell)
+    chosen = segments[index.items]  # (M, 4) each entry's segment, in cell order
+    expected = np.stack([chosen[:, 0], chosen[:, 1], chosen[:, 2] - chosen[:, 0], chosen[:, 3] - chosen[:, 1]])
+    assert index.listed.shape == (4, len(index.items)) and index.listed.flags.c_contiguous
+    assert np.array_equal(index.listed, expected)
+    assert index.frame[6] == np.diff(index.starts).max()  # the scratch a cell's two passes need
