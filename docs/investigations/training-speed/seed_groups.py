@@ -34,7 +34,7 @@ from lad.learn.batches import epoch_batches, frame_capacity, gather, pad_batch  
 from lad.learn.glad_config import GladConfig  # noqa: E402
 from lad.learn.glad_jax import adam_init, init_params  # noqa: E402
 from lad.learn.inputs import load_training_data  # noqa: E402
-from lad.learn.train import TrainConfig, score, train_glad  # noqa: E402
+from lad.learn.train import TrainConfig, make_learner, score, train_glad  # noqa: E402
 
 DATASET = "/work/runs/q28/out/jobs/ae994b29f7ed1aa63f3f/dataset"
 SEEDS = [3803414933, 4156683555, 3903142519, 2583353664, 1062611388,  # the full profile's training seeds
@@ -49,8 +49,9 @@ train_glad(data, None, train_config=TrainConfig(max_epochs=1, patience=1, max_tr
            score_splits=False)  # compiles the step of 640 frames (64 scattered samples)
 
 if arg == "1":
-    train_glad(data, None, train_config=TrainConfig(max_epochs=1, patience=1, max_train_samples=320, threads=1),
-               score_splits=False)  # ... and of 108 (runs of consecutive samples)
+    warm = make_learner(config, TrainConfig(threads=1), channels=data.channels, window=data.window)
+    float(warm.step(gather(train, np.arange(32))))  # ... and of 108 (a run of consecutive samples), as lad bench
+    warm.predict(val)  # train's warm-up does
     start = time.process_time()
     result = train_glad(data, None, train_config=TrainConfig(max_epochs=epochs, patience=epochs, seed=seeds[0],
                                                               threads=1), score_splits=False)
