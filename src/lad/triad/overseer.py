@@ -9,11 +9,20 @@ stick. Seated with the ``takeover`` arbitration and help on, the chair therefore
 demonstrator during a takeover, on both axes.
 
 The takeover rule (:class:`TakeoverRule`): while help is on, the demonstrator takes over once its own angular
-command has differed from the model's by more than ``threshold`` for more than ``hold``; it hands back once they
-have agreed (within the threshold) for ``release``. The model keeps running during a takeover (its window of
-observations stays current, and agreement is judged on it). ``takeover`` ``(B,)`` says who leads this tick, and
-:attr:`Overseer.log` keeps one such row per tick, in step with the lap's trace: the takeover segments are the
-corrections a round records (:mod:`lad.data.corrections`).
+command has differed from the model's by more than ``threshold`` *and the driver's stick has sided with it* for
+more than ``hold``; it hands back once that has not been so for ``release`` (model and demonstrator agree, or the
+driver's stick sides with the model). The model keeps running during a takeover (its window of observations stays
+current, and agreement is judged on it).
+
+Why the driver's stick: a demonstrator who knows the driver's goal (the simulated assistant) can tell the model's
+mistakes on its own; a remote one cannot, and where it disagrees with a model trained on its own average behaviour
+it is more often wrong than on average (docs/investigations/corrections.md: its takeover targets were 4-8 times
+further from the driver's intent than its demonstrations). The driver's stick is the one sign of the goal both
+see. It is the command as given, distorted by the disability, never the intended one; the rule asks only which of
+the two angular commands it is nearer to, on average over the last ``hold`` seconds, by ``driver_margin``.
+
+``takeover`` ``(B,)`` says who leads this tick, and :attr:`Overseer.log` keeps one such row per tick, in step
+with the lap's trace: the takeover segments are the corrections a round records (:mod:`lad.data.corrections`).
 """
 
 from __future__ import annotations
@@ -42,14 +51,27 @@ class TakeoverRule:
         hold: [s] how long the disagreement must last: 1.0 s is ten ticks, longer than the 0.3 s latency of a
             remote assistant and than the model's flicker at a doorway, shorter than the 2-3 s a wrong turn
             takes to bring the chair against a wall at 0.5 m/s.
-        release: [s] how long model and demonstrator must agree before the demonstrator hands back; 1.0 s,
-            so a takeover is a segment of at least that length (a correction with some context), not a flicker.
+        release: [s] how long the condition must have lapsed (model and demonstrator agree, or the driver sides
+            with the model) before the demonstrator hands back; 1.0 s, so a takeover is a segment of at least that
+            length (a correction with some context), not a flicker.
+        driver_margin: [stick units, angular] how much nearer the driver's angular stick must be to the
+            demonstrator's angular command than to the model's, averaged over the last ``hold`` seconds
+            (``|model - stick| - |demonstrator - stick|``), for the driver to side with the demonstrator;
+            ``None``: the driver's stick is not consulted (a person judging by themselves, :meth:`for_person`).
+            0.1 is the mean angular offset of the thesis' drivers' disabilities (0.098 for driver-1, 0.125 for
+            driver-2, ``lad disability show``): the stick is the intended command plus that offset, so with the
+            demonstrator right and the model wrong by more than the 0.4 threshold the difference is at least
+            0.4 - 2 × 0.1 = 0.2 on average, and with the model right at most -0.2; 0.1 sits between, and needs
+            the stick past the midpoint by more than a typical distortion, so a stick pulled sideways by the
+            disability alone does not vote. The average over the hold evens out the disability's white noise
+            (0.03 per tick).
         dt: [s] the triad's tick.
     """
 
     threshold: float = 0.4
     hold: float = 1.0
     release: float = 1.0
+    driver_margin: float | None = 0.1
     dt: float = 0.1
 
     def __post_init__(self) -> None:
@@ -59,14 +81,38 @@ class TakeoverRule:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError("TakeoverRule", name, value, "a non-negative time [s]")
+        if self.driver_margin is not None and not (math.isfinite(self.driver_margin)
+                                                   and 0 <= self.driver_margin < 2):
+            raise ConfigError("TakeoverRule", "driver_margin", self.driver_margin,
+                              "a stick difference in [0, 2), or None to leave the driver's stick out")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ConfigError("TakeoverRule", "dt", self.dt, "a positive tick [s]")
+
+    @property
+    def window(self) -> int:
+        """Ticks the driver's preference is averaged over: ``hold`` in ticks, at least one."""
+        return max(1, round(self.hold / self.dt))
+
+    def wants(self, model: np.ndarray, demonstrator: np.ndarray, preference: np.ndarray) -> np.ndarray:
+        """Whether the demonstrator wants the lead this tick, ``(B,)`` bool (before help and timing).
+
+        Args:
+            model: ``(B,)`` the model's angular command.
+            demonstrator: ``(B,)`` the demonstrator's angular command.
+            preference: ``(B,)`` the mean over the last :attr:`window` ticks of ``|model - stick| -
+                |demonstrator - stick|`` (the driver's angular stick; > 0: nearer the demonstrator). Ignored
+                when ``driver_margin`` is None.
+        """
+        disagree = np.abs(demonstrator - model) > self.threshold
+        if self.driver_margin is None:
+            return disagree
+        return disagree & (preference > self.driver_margin)
 
     def step(self, disagree: np.ndarray, taken: np.ndarray, timer: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One tick of the rule for a batch.
 
         Args:
-            disagree: ``(B,)`` bool, the commands differ by more than ``threshold`` (and help is on).
+            disagree: ``(B,)`` bool, the demonstrator wants the lead this tick (:meth:`wants`, and help is on).
             taken: ``(B,)`` bool, the demonstrator leads (before this tick).
             timer: ``(B,)`` [s] how long the condition that would switch the lead has held.
 
@@ -85,7 +131,7 @@ class TakeoverRule:
         disagreement, so they take over at the first tick they engage (``hold`` 0) and hand back once they have
         let go for ``release`` [s]. 0.2 s (two ticks) bridges a stick swept through its centre, far shorter than
         the second a person takes to see that the model drives well again."""
-        return cls(hold=0.0, release=release, dt=dt)
+        return cls(hold=0.0, release=release, driver_margin=None, dt=dt)
 
 
 def burden(driven_s: float, takeover_s: float, takeovers: int) -> tuple[float, float]:
@@ -131,6 +177,8 @@ class Overseer:
         self.model.reset(batch_size, rng)
         self.takeover = np.zeros(batch_size, dtype=bool)
         self._timer = np.zeros(batch_size)
+        self._preference = np.zeros((self.rule.window, batch_size))  # the last ticks' driver preference
+        self._ticks = 0
         self.log: list[np.ndarray] = []
 
     def command(self, observation: AssistantObservation) -> np.ndarray:
@@ -140,8 +188,12 @@ class Overseer:
         angular = np.asarray(self.model.act(observation), _FLOAT64).reshape(-1)  # (B,)
         help_on = (np.ones(len(angular), dtype=bool) if observation.help is None
                    else np.asarray(observation.help, dtype=bool))
-        disagree = help_on & (np.abs(own[:, 1] - angular) > self.rule.threshold)
-        self.takeover, self._timer = self.rule.step(disagree, self.takeover & help_on, self._timer)
+        stick = np.asarray(observation.driver, _FLOAT64)[:, 1]
+        self._preference[self._ticks % len(self._preference)] = np.abs(angular - stick) - np.abs(own[:, 1] - stick)
+        self._ticks += 1
+        preference = self._preference[:min(self._ticks, len(self._preference))].mean(axis=0)
+        wants = help_on & self.rule.wants(angular, own[:, 1], preference)
+        self.takeover, self._timer = self.rule.step(wants, self.takeover & help_on, self._timer)
         if self.keep_log:
             self.log.append(self.takeover.copy())
         model = np.stack([observation.driver[:, 0], angular], axis=1)

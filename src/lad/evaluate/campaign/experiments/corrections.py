@@ -115,10 +115,19 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                  f"perfect assistant's stick (the optimal command recorded beside every demonstration) and "
                  f"against the {o.demonstrator} demonstrator's own stick (the dataset's target)"
                  + f". Burden: the {o.demonstrator} demonstrator watching round k's model assist on {o.course} "
-                 f"(n = {o.laps} laps, takeover rule: |Δ angular| > {o.threshold:g} for > {o.hold:g} s, handed "
-                 f"back after {o.release:g} s of agreement); 'corrections recorded' is the time taken over on the "
+                 f"(n = {o.laps} laps, takeover rule: |Δ angular| > {o.threshold:g}{_driver_text(o)} for > "
+                 f"{o.hold:g} s, handed back after {o.release:g} s without); "
+                 f"'corrections recorded' is the time taken over on the "
                  f"training courses in round k ({o.correction_laps} lap(s) per course, watching round k − 1's "
                  "model).", records)
+
+
+def _driver_text(o: CorrectionsOptions) -> str:
+    """The takeover rule's condition on the driver's stick in words ("" when it is not consulted)."""
+    if o.driver_margin is None:
+        return ""
+    return (f" and the driver's angular stick is nearer the demonstrator's than the model's by more than "
+            f"{o.driver_margin:g} (mean over the last {o.hold:g} s)")
 
 
 def _choice_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan, laps: list[dict]) -> Table:
@@ -265,8 +274,9 @@ def report(o: CorrectionsOptions, ctx: ExperimentContext, jobs: list[Job]) -> Se
     text = [f"Round 0: offline LAD on the {o.demonstrator} assistant's demonstrations ({o.collect_laps} lap(s) per "
             f"course on {', '.join(o.train_courses)}). Rounds 1..{o.rounds}: the last round's model assists "
             f"{o.correction_laps} lap(s) per training course while the {o.demonstrator} demonstrator takes over "
-            f"when its angular command differs from the model's by more than {o.threshold:g} for more than "
-            f"{o.hold:g} s; the takeovers (weight × {o.correction_weight:g}, {o.context:g} s of context at weight 0) "
+            f"when its angular command differs from the model's by more than {o.threshold:g}"
+            f"{_driver_text(o)} for more than {o.hold:g} s; the takeovers "
+            f"(weight × {o.correction_weight:g}, {o.context:g} s of context at weight 0) "
             f"join all earlier data and GLAD is trained again "
             f"({'warm start' if o.warm_start else 'from scratch'}, {seeds_text(o)}, at most {o.epochs} epochs).",
             f"Assistive laps: {o.laps} per driver and round on {o.course}, {where}, {cap_text(o, optimal)}. "

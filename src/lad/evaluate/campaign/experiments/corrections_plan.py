@@ -48,8 +48,9 @@ class CorrectionsOptions(LearningOptions):
         correction_max_lap_time: [s] an overseen lap is cut then.
         correction_help_policy: when the driver asks for help in overseen laps (the model helps only then, and
             the demonstrator judges it only then).
-        threshold, hold, release: the takeover rule (:class:`lad.triad.overseer.TakeoverRule`): stick units,
-            seconds, seconds.
+        threshold, hold, release, driver_margin: the takeover rule (:class:`lad.triad.overseer.TakeoverRule`):
+            stick units, seconds, seconds, stick units (``null``: the demonstrator takes over on its own judgement,
+            without the driver's stick siding with it).
         correction_weight: factor on the corrections' sample weights (on top of help : no help).
         context: [s] history kept before each correction at weight 0 (a window: 20 frames = 1.9 s).
         warm_start: train round k from round k − 1's chosen model (default) instead of from scratch. Compared
@@ -72,6 +73,7 @@ class CorrectionsOptions(LearningOptions):
     threshold: float = 0.4
     hold: float = 1.0
     release: float = 1.0
+    driver_margin: float | None = 0.1
     correction_weight: float = 1.0
     context: float = 1.9
     warm_start: bool = True
@@ -89,6 +91,9 @@ class CorrectionsOptions(LearningOptions):
                               "round 0's seeds")
         if not 0 < self.threshold < 2:
             raise ConfigError("corrections", "threshold", self.threshold, "a stick difference in (0, 2)")
+        if self.driver_margin is not None and not 0 <= self.driver_margin < 2:
+            raise ConfigError("corrections", "driver_margin", self.driver_margin,
+                              "a stick difference in [0, 2), or null to leave the driver's stick out")
         for name in ("hold", "release", "context"):
             if getattr(self, name) < 0:
                 raise ConfigError("corrections", name, getattr(self, name), "a non-negative time [s]")
@@ -132,7 +137,7 @@ def seeds_text(o: CorrectionsOptions) -> str:
 
 
 def _rule(o: CorrectionsOptions) -> dict:
-    return {"threshold": o.threshold, "hold": o.hold, "release": o.release}
+    return {"threshold": o.threshold, "hold": o.hold, "release": o.release, "driver_margin": o.driver_margin}
 
 
 def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:

@@ -33,7 +33,8 @@ def _laps(params: Mapping[str, Any]) -> int:
 def oversee(ctx: JobContext) -> dict:
     """Overseen laps: ``course``, ``goals`` or ``track``, ``driver``, ``demonstrator`` (``simulated`` or
     ``remote``), ``laps``, ``wheelchair``, ``help_policy``, ``max_lap_time`` [s] (or ``lap_cap_factor`` with a
-    ``lap_cap`` dependency), the takeover rule's ``threshold``, ``hold`` [s], ``release`` [s]; ``record``
+    ``lap_cap`` dependency), the takeover rule's ``threshold``, ``hold`` [s], ``release`` [s], ``driver_margin``
+    (null: the driver's stick is not consulted); ``record``
     (write bags and ``corrections.json``), ``round`` and ``weight`` (of the corrections), ``context`` [s].
     The ``model`` dependency is a ``train`` or ``select_model`` job."""
     from lad.agents.assistant import SimulatedAssistant
@@ -66,8 +67,10 @@ def oversee(ctx: JobContext) -> dict:
     config = TriadConfig(arbitration=ArbitrationConfig(mode="takeover"),
                          safety=SafetyConfig(mode=p.get("safety", "collision_avoidance")),
                          max_lap_time=cap, record_scans=record)
+    margin = p.get("driver_margin", TakeoverRule.driver_margin)
     rule = TakeoverRule(threshold=float(p.get("threshold", 0.4)), hold=float(p.get("hold", 1.0)),
-                        release=float(p.get("release", 1.0)), dt=config.sim.dt)
+                        release=float(p.get("release", 1.0)),
+                        driver_margin=None if margin is None else float(margin), dt=config.sim.dt)
     overseer = Overseer(load_learned(ctx.inputs["model"], p), demonstrator, rule)
     seat = Seat(driver=p["driver"], assistant=overseer, help_policy=HelpPolicy(kind=p.get("help_policy", "always")))
     triad = Triad(course, spec, [seat] * laps, config)
