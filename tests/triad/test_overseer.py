@@ -42,8 +42,8 @@ class _Copy:
         return observation.intended[:, 1].copy()
 
 
-def _lap(model, seed=1, demonstrator=None):
-    overseer = Overseer(model, demonstrator or SimulatedAssistant())
+def _lap(model, seed=1, demonstrator=None, rule=None):
+    overseer = Overseer(model, demonstrator or SimulatedAssistant(), rule or TakeoverRule())
     seat = Seat(driver="driver-1", assistant=overseer, help_policy=HelpPolicy(kind="always"))
     triad = Triad(get_course("test"), get_spec("arta"), [seat, seat],
                   TriadConfig(arbitration=ArbitrationConfig(mode="takeover"), max_lap_time=40.0))
@@ -93,6 +93,9 @@ def test_rule_settings_are_checked():
         TakeoverRule(hold=-1.0)
 
 
+_ASKS_DRIVER = TakeoverRule(driver_margin=0.1)  # the rule that asks the driver's stick to agree
+
+
 class _Fixed:
     """An assistant steering a fixed angular command for every wheelchair."""
 
@@ -125,14 +128,14 @@ def _leads(overseer, sticks):
 def test_the_driver_stick_decides_whether_the_demonstrator_takes_over():
     # The model turns right (-0.6), the demonstrator left (+0.6). The driver pushes left, its stick distorted:
     # the demonstrator takes over after the hold's 10 ticks (1 s).
-    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6))
+    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6), _ASKS_DRIVER)
     leads = _leads(overseer, [0.3, 0.1, 0.45, 0.2, 0.35, 0.25, 0.4, 0.15, 0.3, 0.3, 0.3])
     assert not any(leads[:9]) and leads[9]
     # The same disagreement with the driver's stick on the model's side: no takeover, however long.
-    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6))
+    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6), _ASKS_DRIVER)
     assert not any(_leads(overseer, [-0.5] * 50))
     # A stick between the two, nearer the demonstrator by less than the margin (0.1), does not vote either.
-    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6))
+    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6), _ASKS_DRIVER)
     assert not any(_leads(overseer, [0.04] * 50))  # |−0.6 − 0.04| − |0.6 − 0.04| = 0.08
     # Without the driver's stick consulted (a person judging by themselves) the same disagreement takes over.
     overseer = Overseer(_Fixed(-0.6), _Fixed(0.6), TakeoverRule(driver_margin=None))
@@ -140,7 +143,7 @@ def test_the_driver_stick_decides_whether_the_demonstrator_takes_over():
 
 
 def test_the_demonstrator_hands_back_once_the_driver_sides_with_the_model():
-    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6))
+    overseer = Overseer(_Fixed(-0.6), _Fixed(0.6), _ASKS_DRIVER)
     assert _leads(overseer, [0.5] * 10)[-1]
     # The driver now steers with the model: the preference's mean over the last second falls below the margin
     # within a few ticks, and the demonstrator hands back 1 s (the release) after that.
@@ -152,7 +155,7 @@ def test_the_demonstrator_hands_back_once_the_driver_sides_with_the_model():
 def test_the_rule_stays_out_when_the_driver_sides_with_the_model_on_a_lap():
     # A demonstrator that steers the wrong way (the intended angular, negated) watching a model that copies the
     # driver's intent: they disagree in every bend, but the driver's stick is with the model.
-    trace, overseer = _lap(_Copy(), demonstrator=_Mirror())
+    trace, overseer = _lap(_Copy(), demonstrator=_Mirror(), rule=_ASKS_DRIVER)
     active = trace.arrays["active"]
     disagree = np.abs(2 * trace.arrays["intended"][..., 1]) > 0.4
     assert (disagree & active).sum() > 20  # they did disagree, for more than the hold
@@ -165,4 +168,4 @@ def test_driver_margin_is_checked_and_a_person_judges_by_themselves():
     with pytest.raises(ConfigError, match="driver_margin"):
         TakeoverRule(driver_margin=float("nan"))
     assert TakeoverRule.for_person().driver_margin is None
-    assert TakeoverRule().driver_margin == 0.1
+    assert TakeoverRule().driver_margin is None

@@ -9,17 +9,18 @@ stick. Seated with the ``takeover`` arbitration and help on, the chair therefore
 demonstrator during a takeover, on both axes.
 
 The takeover rule (:class:`TakeoverRule`): while help is on, the demonstrator takes over once its own angular
-command has differed from the model's by more than ``threshold`` *and the driver's stick has sided with it* for
-more than ``hold``; it hands back once that has not been so for ``release`` (model and demonstrator agree, or the
-driver's stick sides with the model). The model keeps running during a takeover (its window of observations stays
-current, and agreement is judged on it).
+command has differed from the model's by more than ``threshold`` for more than ``hold``; it hands back once they
+have agreed (within the threshold) for ``release``. The model keeps running during a takeover (its window of
+observations stays current, and agreement is judged on it).
 
-Why the driver's stick: a demonstrator who knows the driver's goal (the simulated assistant) can tell the model's
-mistakes on its own; a remote one cannot, and where it disagrees with a model trained on its own average behaviour
-it is more often wrong than on average (docs/investigations/corrections.md: its takeover targets were 4-8 times
-further from the driver's intent than its demonstrations). The driver's stick is the one sign of the goal both
-see. It is the command as given, distorted by the disability, never the intended one; the rule asks only which of
-the two angular commands it is nearer to, on average over the last ``hold`` seconds, by ``driver_margin``.
+Optionally (``driver_margin``) the rule also asks the driver's stick to side with the demonstrator. A demonstrator
+who knows the driver's goal (the simulated assistant) can tell the model's mistakes on its own; a remote one
+cannot, and where it disagrees with a model trained on its own average behaviour it is more often wrong than on
+average (docs/investigations/corrections.md: its takeover targets were 4-8 times further from the driver's intent
+than its demonstrations). The driver's stick is the one sign of the goal both see: the command as given,
+distorted by the disability, never the intended one. With ``driver_margin`` set, the demonstrator takes over only
+where that stick has been nearer its angular than the model's, on average over the last ``hold`` seconds, by the
+margin, and hands back once that has lapsed for ``release``.
 
 ``takeover`` ``(B,)`` says who leads this tick, and :attr:`Overseer.log` keeps one such row per tick, in step
 with the lap's trace: the takeover segments are the corrections a round records (:mod:`lad.data.corrections`).
@@ -54,24 +55,26 @@ class TakeoverRule:
         release: [s] how long the condition must have lapsed (model and demonstrator agree, or the driver sides
             with the model) before the demonstrator hands back; 1.0 s, so a takeover is a segment of at least that
             length (a correction with some context), not a flicker.
-        driver_margin: [stick units, angular] how much nearer the driver's angular stick must be to the
+        driver_margin: [stick units, angular] if set, how much nearer the driver's angular stick must be to the
             demonstrator's angular command than to the model's, averaged over the last ``hold`` seconds
-            (``|model - stick| - |demonstrator - stick|``), for the driver to side with the demonstrator;
-            ``None``: the driver's stick is not consulted (a person judging by themselves, :meth:`for_person`).
-            0.1 is the mean angular offset of the thesis' drivers' disabilities (0.098 for driver-1, 0.125 for
-            driver-2, ``lad disability show``): the stick is the intended command plus that offset, so with the
-            demonstrator right and the model wrong by more than the 0.4 threshold the difference is at least
-            0.4 - 2 × 0.1 = 0.2 on average, and with the model right at most -0.2; 0.1 sits between, and needs
-            the stick past the midpoint by more than a typical distortion, so a stick pulled sideways by the
-            disability alone does not vote. The average over the hold evens out the disability's white noise
-            (0.03 per tick).
+            (``|model - stick| - |demonstrator - stick|``), for the driver to side with the demonstrator; the
+            demonstrator then takes over only where the driver sides with it. ``None`` (the default): the driver's
+            stick is not consulted, the demonstrator judges by itself (as a person does, :meth:`for_person`).
+            0.1 is the value measured (docs/investigations/corrections.md): the mean angular offset of the
+            thesis' drivers' disabilities (0.098 for driver-1, 0.125 for driver-2, ``lad disability show``); with
+            the demonstrator right and the model wrong by more than the 0.4 threshold the difference is then at
+            least 0.4 - 2 × 0.1 = 0.2 on average, and with the model right at most -0.2, so 0.1 sits between, and
+            the average over the hold evens out the disability's white noise (0.03 per tick). At full size it
+            kept the remote demonstrator's wrong takeovers out, and nearly all others with them (0-3.5 s of
+            corrections per round instead of 5-10 % of the driving time), and the rounds assisted no better, so
+            it is not the default.
         dt: [s] the triad's tick.
     """
 
     threshold: float = 0.4
     hold: float = 1.0
     release: float = 1.0
-    driver_margin: float | None = 0.1
+    driver_margin: float | None = None
     dt: float = 0.1
 
     def __post_init__(self) -> None:

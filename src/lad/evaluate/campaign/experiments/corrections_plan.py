@@ -49,8 +49,8 @@ class CorrectionsOptions(LearningOptions):
         correction_help_policy: when the driver asks for help in overseen laps (the model helps only then, and
             the demonstrator judges it only then).
         threshold, hold, release, driver_margin: the takeover rule (:class:`lad.triad.overseer.TakeoverRule`):
-            stick units, seconds, seconds, stick units (``null``: the demonstrator takes over on its own judgement,
-            without the driver's stick siding with it).
+            stick units, seconds, seconds, stick units (``null``, the default: the demonstrator takes over on its own
+            judgement; a number: only where the driver's stick sides with it by that margin).
         correction_weight: factor on the corrections' sample weights (on top of help : no help).
         context: [s] history kept before each correction at weight 0 (a window: 20 frames = 1.9 s).
         warm_start: train round k from round k − 1's chosen model (default) instead of from scratch. Compared
@@ -73,7 +73,7 @@ class CorrectionsOptions(LearningOptions):
     threshold: float = 0.4
     hold: float = 1.0
     release: float = 1.0
-    driver_margin: float | None = 0.1
+    driver_margin: float | None = None
     correction_weight: float = 1.0
     context: float = 1.9
     warm_start: bool = True
@@ -137,7 +137,12 @@ def seeds_text(o: CorrectionsOptions) -> str:
 
 
 def _rule(o: CorrectionsOptions) -> dict:
-    return {"threshold": o.threshold, "hold": o.hold, "release": o.release, "driver_margin": o.driver_margin}
+    """The oversee jobs' takeover-rule parameters. ``driver_margin`` is named only when set, so the default rule's
+    jobs keep the parameters, and with them the seeds and draws, they had before the option existed."""
+    rule = {"threshold": o.threshold, "hold": o.hold, "release": o.release}
+    if o.driver_margin is not None:
+        rule["driver_margin"] = o.driver_margin
+    return rule
 
 
 def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
