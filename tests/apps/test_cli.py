@@ -24,6 +24,14 @@ def test_unknown_wheelchair_is_one_line_and_exit_2(capsys):
     assert err.count("\n") == 0 and err.startswith("error: ") and "arta" in err
 
 
+def test_unknown_option_is_a_usage_message_without_a_traceback():
+    done = subprocess.run([sys.executable, "-m", "lad.apps.cli", "drive", "--no-such-option"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "No such option: --no-such-option" in done.stderr and "drive --help" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
 def test_malformed_spec_file_names_file_and_field(tmp_path, capsys):
     bad = tmp_path / "chair.yaml"
     text = spec_to_yaml(get_spec("arta"))

@@ -79,6 +79,13 @@ DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)  # the file system is out 
 EXTRA_OF_MODULE = {"torch": "torch", "ray": "ray", "moviepy": "render", "pygame": "render", "irsim": "bench"}
 
 
+def _is_usage_error(error: Exception) -> bool:
+    """Whether ``error`` is click's own (a bad option or argument): click's ``ClickException``, or the copy of it
+    that newer typer releases vendor as ``typer._click``, which does not derive from click's."""
+    return any(cls.__name__ == "ClickException" and cls.__module__.endswith("click.exceptions")
+               for cls in type(error).__mro__)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used by the console script)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -112,9 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         print("aborted", file=sys.stderr)
         return 130
     except Exception as error:  # click usage errors arrive here in standalone_mode=False
-        import click
-
-        if isinstance(error, click.ClickException):
+        if _is_usage_error(error):
             error.show()
             return error.exit_code
         raise
