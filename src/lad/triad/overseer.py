@@ -96,15 +96,15 @@ class TakeoverRule:
         """Ticks the driver's preference is averaged over: ``hold`` in ticks, at least one."""
         return max(1, round(self.hold / self.dt))
 
-    def wants(self, model: np.ndarray, demonstrator: np.ndarray, preference: np.ndarray) -> np.ndarray:
+    def wants(self, model: np.ndarray, demonstrator: np.ndarray, preference: np.ndarray | None) -> np.ndarray:
         """Whether the demonstrator wants the lead this tick, ``(B,)`` bool (before help and timing).
 
         Args:
             model: ``(B,)`` the model's angular command.
             demonstrator: ``(B,)`` the demonstrator's angular command.
             preference: ``(B,)`` the mean over the last :attr:`window` ticks of ``|model - stick| -
-                |demonstrator - stick|`` (the driver's angular stick; > 0: nearer the demonstrator). Ignored
-                when ``driver_margin`` is None.
+                |demonstrator - stick|`` (the driver's angular stick; > 0: nearer the demonstrator); None
+                (not computed) when ``driver_margin`` is None.
         """
         disagree = np.abs(demonstrator - model) > self.threshold
         if self.driver_margin is None:
@@ -191,16 +191,22 @@ class Overseer:
         angular = np.asarray(self.model.act(observation), _FLOAT64).reshape(-1)  # (B,)
         help_on = (np.ones(len(angular), dtype=bool) if observation.help is None
                    else np.asarray(observation.help, dtype=bool))
-        stick = np.asarray(observation.driver, _FLOAT64)[:, 1]
-        self._preference[self._ticks % len(self._preference)] = np.abs(angular - stick) - np.abs(own[:, 1] - stick)
-        self._ticks += 1
-        preference = self._preference[:min(self._ticks, len(self._preference))].mean(axis=0)
+        preference = (None if self.rule.driver_margin is None
+                      else self._driver_preference(angular, own[:, 1], observation.driver))
         wants = help_on & self.rule.wants(angular, own[:, 1], preference)
         self.takeover, self._timer = self.rule.step(wants, self.takeover & help_on, self._timer)
         if self.keep_log:
             self.log.append(self.takeover.copy())
         model = np.stack([observation.driver[:, 0], angular], axis=1)
         return np.where(self.takeover[:, None], own, model)
+
+    def _driver_preference(self, model: np.ndarray, demonstrator: np.ndarray, driver: np.ndarray) -> np.ndarray:
+        """``(B,)`` the mean over the last :attr:`TakeoverRule.window` ticks (this one included) of ``|model -
+        stick| - |demonstrator - stick|``, the driver's angular stick taken from ``driver (B, 2)``."""
+        stick = np.asarray(driver, _FLOAT64)[:, 1]
+        self._preference[self._ticks % len(self._preference)] = np.abs(model - stick) - np.abs(demonstrator - stick)
+        self._ticks += 1
+        return self._preference[:min(self._ticks, len(self._preference))].mean(axis=0)
 
     def act(self, observation: AssistantObservation) -> np.ndarray:
         """The angular stick ``(B,)``."""
