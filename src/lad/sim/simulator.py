@@ -119,7 +119,7 @@ def _tick(state: SimState, twist: np.ndarray, walls: SegmentIndex, spec: Wheelch
 def _step_serial(poses, velocities, twist, footprint, limits, segments, frame, starts, items, listed, dt, n_substeps,
                  tolerance, out_poses, out_velocities, out_contact) -> bool:
     """:func:`step_dynamics_into` if every command is finite (else False, nothing done); the walls' index as
-    its four arrays."""
+    its five arrays."""
     if not all_finite(twist):
         return False
     walls = SegmentIndex(segments, frame, starts, items, listed)
