@@ -75,3 +75,62 @@ def test_lad_corrections_run_keeps_only_the_corrections_experiments(tmp_path):
     (_, _, ours), = plan_campaign(only, tmp_path, version)
     (_, _, lad), (_, _, corrections) = plan_campaign(spec, tmp_path, version)
     assert {k for k, _ in topological(ours, version)} == {k for k, _ in topological(corrections, version)}
+
+
+def _laps(lap_time: float) -> dict:
+    """An evaluate job's value: two finished laps of ``lap_time`` [s], the other metrics fixed."""
+    lap = {"finished": True, "lap_time": lap_time, "path_distance": 0.1, "escape_fraction": 0.2,
+           "interventions": 1.0}
+    return {"laps": [{"lap": b + 1, **lap} for b in range(2)], "max_lap_time": 400.0}
+
+
+def _accept(tmp_path, job, lap_times: dict[str, float]):
+    """Run a round's accepting job on made-up results: each model a run directory naming itself, each laps
+    dependency two laps of the given lap time (the unassisted driver's 200 s)."""
+    from lad.evaluate.campaign.engine.job import JobContext, JobResult, get_job_kind
+
+    inputs = {"none": JobResult("none", _laps(200.0), tmp_path)}
+    for name, lap_time in lap_times.items():
+        run = tmp_path / name / "run"
+        run.mkdir(parents=True, exist_ok=True)
+        (run / "name").write_text(name)
+        inputs[f"model-{name}"] = JobResult(name, {"run": "run", "seed": 1, "best_validation": 0.1}, tmp_path / name)
+        inputs[f"laps-{name}"] = JobResult(name, _laps(lap_time), tmp_path)
+    assert set(inputs) == set(job.deps)
+    workdir = tmp_path / f"chooser-{len(list(tmp_path.iterdir()))}"
+    workdir.mkdir()
+    value = get_job_kind(job.kind).run(JobContext({}, inputs, workdir, seed=0))
+    assert (workdir / "run" / "name").read_text() == value["chosen"]
+    return value["chosen"]
+
+
+def test_a_round_keeps_the_previous_model_unless_a_retrained_one_assists_better(tmp_path):
+    """Round k's model is the best on the validation course's closed-loop laps among round k − 1's model and
+    round k's retrained seeds: it is what round k + 1 warm-starts from and is watched with, and what round k's
+    test laps drive; the previous model's laps there have the candidates' parameters (the same draws)."""
+    from lad.evaluate.campaign.engine.experiment import ExperimentContext
+    from lad.evaluate.campaign.experiments.corrections_plan import plan_rounds
+    from lad.evaluate.campaign.jobs.oversee import PREVIOUS
+
+    spec = parse_spec(SPEC, "shared.yaml")
+    o = spec.experiments[1].options
+    ctx = ExperimentContext("corrections", spec.seed, spec.wheelchair, tmp_path, lambda job: None)
+    p = plan_rounds(o, ctx)
+    version = code_version()
+    for driver in o.drivers:
+        for k in (1, 2):
+            job = p.models[(driver, k)]
+            assert job.deps[f"model-{PREVIOUS}"] is p.models[(driver, k - 1)]
+            assert job.deps[f"laps-{PREVIOUS}"].params == p.select[(driver, k, 0)].params
+            assert job.deps[f"laps-{PREVIOUS}"].deps["model"] is p.models[(driver, k - 1)]
+            assert [job.deps[f"model-seed-{s:02d}"] for s in range(o.seeds_of(k))] == p.trains[(driver, k)]
+            assert all(t.deps["init"] is p.models[(driver, k - 1)] for t in p.trains[(driver, k)])
+            assert p.laps[(driver, f"LAD r{k}")].deps["model"] is job
+            assert p.burden[(driver, k)].deps["model"] is job
+            if k < o.rounds:
+                assert all(c.deps["model"].key_with(version) == job.key_with(version)
+                           for c in p.corrections[(driver, k + 1)])
+    job = p.models[("driver-1", 1)]
+    assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 170.0}) == PREVIOUS  # drives worse: kept
+    assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 130.0}) == "seed-00"  # drives better: replaced
+    assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 150.0}) == PREVIOUS  # no better: kept

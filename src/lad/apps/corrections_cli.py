@@ -116,9 +116,10 @@ def run(
     experiment's offline LAD when their settings agree); with --reuse, the jobs another run directory has
     finished are taken from it.
 
-    Finished jobs are cached, so finished rounds are kept. The report gives per round the predictive MSE, the
-    four assistive metrics and the assistant's burden, and the model chosen by validation MSE beside the one
-    chosen by a closed-loop run.
+    A round keeps the previous round's model unless one of its retrained models assists better in a short
+    closed-loop run on the validation course. Finished jobs are cached, so finished rounds are kept. The report
+    gives per round the model accepted and its validation scores, the predictive MSE, the four assistive metrics
+    and the assistant's burden, and the model chosen by validation MSE beside the one chosen by a closed-loop run.
 
     Examples:
 

@@ -6,7 +6,8 @@ round k − 1 assists the driver on every training course while the demonstrator
 takeover rule says so (``oversee`` jobs, :mod:`lad.evaluate.campaign.jobs.oversee`); the takeover spans are the
 round's corrections, aggregated with all earlier data (round 0's demonstrations and the corrections of rounds
 1..k) into round k's dataset, on which GLAD is trained again (warm-started from round k − 1's model by default,
-or from scratch).
+or from scratch). Round k keeps the retrained model only if it assists better than round k − 1's in a short
+closed-loop run on the validation course; else round k − 1's model stays (the per-round acceptance).
 
 Per round and driver it reports, on the unseen test course: the predictive MSE (help samples, the test course's
 demonstrations), the four assistive metrics of the round's model assisting alone (the ``lad`` experiment's
@@ -45,6 +46,7 @@ from lad.evaluate.campaign.experiments.tables import (
     metric_values,
     summary_table,
 )
+from lad.evaluate.campaign.jobs.oversee import PREVIOUS
 from lad.evaluate.metrics import METRICS
 
 
@@ -68,9 +70,42 @@ def _lap_rows(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) -> l
     return rows
 
 
+def accepted_models(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan, driver: str) -> list[dict]:
+    """Per round, the model the round kept and why: ``round`` and ``seed`` of the training it comes from (a
+    model kept from an earlier round names that round), ``kept`` (round k − 1's model stayed), and for rounds
+    k ≥ 1 the closed-loop scores on the validation course of round k − 1's model (``previous_score``) and of
+    each retrained seed (``seed_scores``; lower is better)."""
+    first = ctx.result(p.models[(driver, 0)]).value
+    out = [{"round": 0, "seed": int(first["chosen"][5:]), "kept": False, "previous_score": None,
+            "seed_scores": []}]
+    for k in range(1, o.rounds + 1):
+        value = ctx.result(p.models[(driver, k)]).value
+        kept = value["chosen"] == PREVIOUS
+        origin = out[-1] if kept else {"round": k, "seed": int(value["chosen"][5:])}
+        out.append({"round": origin["round"], "seed": origin["seed"], "kept": kept,
+                    "previous_score": value["scores"][PREVIOUS],
+                    "seed_scores": [value["scores"][f"seed-{s:02d}"] for s in range(o.seeds_of(k))]})
+    return out
+
+
+def _accepted_text(k: int, accepted: dict, carried: bool) -> str:
+    """The rounds table's model cell: which model round ``k`` drives with, and the validation scores that chose
+    it (``kept 0.52 vs 0.61, 0.58``: round k − 1's score against each retrained seed's)."""
+    if not k:
+        return f"round 0's seed {accepted['seed']} (lowest validation loss)"
+    if carried:
+        return f"round {accepted['round']}'s seed {accepted['seed']} (no corrections)"
+    seeds = ", ".join(format_number(v, 3) for v in accepted["seed_scores"])
+    previous = format_number(accepted["previous_score"], 3)
+    if accepted["kept"]:
+        return f"round {accepted['round']}'s seed {accepted['seed']}, kept: {previous} against seeds {seeds}"
+    return f"round {k}'s seed {accepted['seed']}: seeds {seeds} against round {k - 1}'s {previous}"
+
+
 def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) -> Table:
     rows, records = [], []
     for driver in o.drivers:
+        accepted = accepted_models(o, ctx, p, driver)
         for k in range(o.rounds + 1):
             data = ctx.result(p.datasets[(driver, k)]).value["splits"]["train"]
             added = data.get("rounds", {}).get(str(k), 0) if k else data["frames"]
@@ -83,14 +118,13 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
             taken = [_burden(ctx.result(job).value) for job in p.corrections.get((driver, k), [])]
             corrected = sum(b["takeover_s"] for b in taken)
             fraction_text, fraction = interval_text(watched["lap_fractions"])
-            chosen = ctx.result(p.models[(driver, k)]).value
             carried = bool(values) and all(v.get("carried_forward") for v in values)
             rows.append([driver, str(k), f"{data['frames']:,}", f"{added:,}" + (" (round 0's demonstrations)"
                                                                                 if not k else ""),
                          f"{corrected:.1f}" if k else "—", mse_text, own_text, fraction_text,
                          format_number(watched["per_minute"], 2), f"{watched['takeovers']} in "
                          f"{watched['driven_s']:.0f} s",
-                         f"round {k - 1}'s, unchanged (no corrections)" if carried else f"seed {chosen['chosen'][5:]}"])
+                         _accepted_text(k, accepted[k], carried)])
             records.append({"driver": driver, "demonstrator": o.demonstrator, "round": k,
                             "train_frames": data["frames"], "frames_added": added,
                             "correction_seconds": corrected if k else None,
@@ -100,7 +134,10 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                             "burden_takeover_s": watched["takeover_s"], "burden_driven_s": watched["driven_s"],
                             "burden_takeovers": watched["takeovers"],
                             "burden_per_minute": watched["per_minute"] if np.isfinite(watched["per_minute"])
-                            else None, "chosen_seed_index": int(chosen["chosen"][5:]), "carried_forward": carried})
+                            else None, "model_round": accepted[k]["round"], "model_seed": accepted[k]["seed"],
+                            "kept_previous": accepted[k]["kept"], "validation_score_previous":
+                            accepted[k]["previous_score"], "validation_score_best_retrained":
+                            min(accepted[k]["seed_scores"], default=None), "carried_forward": carried})
     how = ("warm-started from round k − 1; a round that recorded no correction keeps round k − 1's model"
            if o.warm_start else "trained from scratch")
     return Table(f"{ctx.name}-rounds", "Rounds: data, predictive MSE and the assistant's burden on the unseen test "
@@ -108,10 +145,12 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                             "corrections recorded [s]", "test MSE vs perfect assistant (help) mean ± std [95 % CI]",
                             "test MSE vs demonstrator (help)",
                             "burden: time taken over [fraction] mean ± std [95 % CI]", "takeovers per minute",
-                            "takeovers", "model (lowest validation loss)"], rows,
+                            "takeovers", "model the round drives with (closed-loop score on "
+                            f"{o.select_course})"], rows,
                  f"Round k's model: GLAD on round 0's demonstrations and the corrections of rounds 1..k "
                  f"({how}), "
-                 f"{seeds_text(o)}; test MSE over the seeds, on the test course's help samples, against the "
+                 f"{seeds_text(o)}; test MSE over round k's trained seeds (whichever model the round keeps), on "
+                 "the test course's help samples, against the "
                  f"perfect assistant's stick (the optimal command recorded beside every demonstration) and "
                  f"against the {o.demonstrator} demonstrator's own stick (the dataset's target)"
                  + f". Burden: the {o.demonstrator} demonstrator watching round k's model assist on {o.course} "
@@ -119,7 +158,16 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                  f"{o.hold:g} s, handed back after {o.release:g} s without); "
                  f"'corrections recorded' is the time taken over on the "
                  f"training courses in round k ({o.correction_laps} lap(s) per course, watching round k − 1's "
-                 "model).", records)
+                 "model). Model: round 0's has the lowest validation loss among its seeds; round k's is the "
+                 f"one among round k − 1's and round k's retrained seeds with the best closed-loop score on "
+                 f"{o.select_course} ({_select_text(o)}; ties keep round k − 1's): the model the next round's "
+                 "overseen laps and this row's test laps use.", records)
+
+
+def _select_text(o: CorrectionsOptions) -> str:
+    """The closed-loop selection's laps in words."""
+    where = f"goals {list(o.select_goals)}" if o.select_goals else f"track {o.select_track}"
+    return f"{o.select_laps} lap(s) of {where}, the mean over the four metrics of assisted ÷ unassisted mean"
 
 
 def _driver_text(o: CorrectionsOptions) -> str:
@@ -278,7 +326,9 @@ def report(o: CorrectionsOptions, ctx: ExperimentContext, jobs: list[Job]) -> Se
             f"{_driver_text(o)} for more than {o.hold:g} s; the takeovers "
             f"(weight × {o.correction_weight:g}, {o.context:g} s of context at weight 0) "
             f"join all earlier data and GLAD is trained again "
-            f"({'warm start' if o.warm_start else 'from scratch'}, {seeds_text(o)}, at most {o.epochs} epochs).",
+            f"({'warm start' if o.warm_start else 'from scratch'}, {seeds_text(o)}, at most {o.epochs} epochs); "
+            f"round k keeps the one of round k − 1's model and its retrained seeds that assists best on "
+            f"{o.select_course} ({_select_text(o)}).",
             f"Assistive laps: {o.laps} per driver and round on {o.course}, {where}, {cap_text(o, optimal)}. "
             f"Round {o.rounds}'s model improves " + ", ".join(f"{d}: {n} of {len(METRICS)}"
                                                               for d, n in significant.items())

@@ -4,10 +4,13 @@ the registration are in :mod:`.corrections`).
 Per driver: round 0 is the ``lad`` experiment's ``collect`` → ``build_dataset`` → ``train`` × seeds →
 ``select_model``; round k ≥ 1 adds ``oversee`` jobs that record on every training course with round k − 1's
 model, a dataset of every earlier source and those corrections, ``train`` × ``round_seeds`` (warm-started from
-round k − 1's model) and ``select_model``. On the test course each round's model drives an ``evaluate`` job
-(alone) and an ``oversee`` job (watched: the burden); on the validation course every (round, seed) model drives
-an ``evaluate`` job for the closed-loop model choice (``select_closed_loop``), beside ``select_model`` over every
-round's trainings; each choice drives the test laps once more.
+round k − 1's model), and a ``select_closed_loop`` job that *accepts* round k's model: round k − 1's model and
+each retrained seed drive the same laps on the validation course (``evaluate`` jobs with equal parameters, so
+equal draws), and the best assistive score wins, round k − 1's on a tie. A round whose retrained models assist
+worse keeps its predecessor's model. On the test course each round's model drives an ``evaluate`` job (alone)
+and an ``oversee`` job (watched: the burden); beside the per-round acceptance, ``select_model`` and
+``select_closed_loop`` over every (round, seed) model choose once among all rounds, and each choice drives the
+test laps once more.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from lad.evaluate.campaign.experiments.assistive import AssistiveOptions, capped
 from lad.evaluate.campaign.experiments.learned import LearningOptions
 from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job, glad_job, select_job
 from lad.evaluate.campaign.experiments.tables import OPTIMAL
+from lad.evaluate.campaign.jobs.oversee import PREVIOUS
 
 CHOICES = ("validation MSE", "closed-loop")
 
@@ -59,7 +63,8 @@ class CorrectionsOptions(LearningOptions):
             mixed (MSE 0.110 vs 0.121, burden 21 % vs 14 %). It carries the earlier rounds' epochs, which is
             part of why it wins at a fixed epoch budget.
         select_course, select_track, select_goals, select_laps: the closed-loop model selection's laps on the
-            validation course (a short run: its goals, or a track).
+            validation course (a short run: its goals, or a track), which accept each round's model and choose
+            among every round's seeds at the end.
     """
 
     drivers: tuple[str, ...] = ("driver-1", "driver-2")
@@ -119,12 +124,13 @@ class RoundsPlan:
 
     datasets: dict[tuple[str, int], Job]  # (driver, round) -> build_dataset job
     trains: dict[tuple[str, int], list[Job]]  # (driver, round) -> train jobs, one per seed
-    models: dict[tuple[str, int], Job]  # (driver, round) -> select_model job
+    models: dict[tuple[str, int], Job]  # (driver, round) -> round 0's select_model, round k's select_closed_loop
     corrections: dict[tuple[str, int], list[Job]]  # (driver, round ≥ 1) -> recording oversee jobs
     laps: dict[tuple[str, str], Job]  # (driver, assistant name) -> evaluate job on the test course
     burden: dict[tuple[str, int], Job]  # (driver, round) -> oversee job on the test course (its model watched)
     select: dict[tuple[str, int, int], Job]  # (driver, round, seed) -> evaluate job on the validation course
     select_none: dict[str, Job]  # driver -> unassisted evaluate job on the validation course
+    held: dict[tuple[str, int], Job]  # (driver, round ≥ 1) -> round k − 1's model's evaluate job there
     choosers: dict[tuple[str, str], Job]  # (driver, "validation MSE" | "closed-loop") -> the selecting job
     chosen: dict[tuple[str, str], Job]  # (driver, "validation MSE" | "closed-loop") -> its test evaluate job
 
@@ -147,7 +153,7 @@ def _rule(o: CorrectionsOptions) -> dict:
 
 def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
     datasets, trains, models, corrections, burden, select, select_none = {}, {}, {}, {}, {}, {}, {}
-    choosers, chosen = {}, {}
+    held, choosers, chosen = {}, {}, {}
     where = {"goals": list(o.goals)} if o.goals else {"track": o.track}
     base = {"course": o.course, **where, "help_policy": o.help_policy, "laps": o.laps, "max_lap_time": o.max_lap_time,
             "wheelchair": ctx.wheelchair, "campaign_seed": ctx.seed, "replicate": 0}
@@ -158,6 +164,9 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                    "max_lap_time": o.max_lap_time, "wheelchair": ctx.wheelchair, "campaign_seed": ctx.seed,
                    "replicate": 0}
     for driver in o.drivers:
+        select_none[driver] = Job("evaluate", {**select_base, "driver": driver, "assistant": "none"},
+                                  label=f"{ctx.name}: {driver} unassisted on {o.select_course}")
+        on_select = {**select_base, "driver": driver, "assistant": "learned", "model_of": driver}
         courses = [*o.train_courses, o.validation_course, o.test_course]
         collects = {f"collect-{c}": collect_job(ctx, c, driver=driver, assistant=o.demonstrator,
                                                 track=o.collect_track, random_goals=o.collect_random_goals,
@@ -188,8 +197,24 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                                             extra={"round": k} if k else None, deps=warm,
                                             label=f"{ctx.name}: GLAD for {driver} round {k} (seed {s})")
                                    for s in range(o.seeds_of(k))]
-            models[(driver, k)] = select_job(trains[(driver, k)],
-                                             label=f"{ctx.name}: select {driver}'s model of round {k}")
+            for s, train in enumerate(trains[(driver, k)]):
+                select[(driver, k, s)] = Job("evaluate", on_select, {"model": train},
+                                             label=f"{ctx.name}: {driver} + round {k} seed {s} on {o.select_course}")
+            if not k:
+                models[(driver, k)] = select_job(trains[(driver, k)],
+                                                 label=f"{ctx.name}: select {driver}'s model of round {k}")
+            else:
+                # Round k − 1's model drives the validation laps with the candidates' parameters, so with their
+                # draws: the comparison is paired, and a retrained model replaces it only if it assists better.
+                held[(driver, k)] = Job("evaluate", on_select, {"model": models[(driver, k - 1)]},
+                                        label=f"{ctx.name}: {driver} + round {k - 1}'s model on {o.select_course}")
+                models[(driver, k)] = Job(
+                    "select_closed_loop", {},
+                    {"none": select_none[driver], f"model-{PREVIOUS}": models[(driver, k - 1)],
+                     f"laps-{PREVIOUS}": held[(driver, k)],
+                     **{f"model-seed-{s:02d}": train for s, train in enumerate(trains[(driver, k)])},
+                     **{f"laps-seed-{s:02d}": select[(driver, k, s)] for s in range(o.seeds_of(k))}},
+                    label=f"{ctx.name}: accept {driver}'s model of round {k} (closed loop on {o.select_course})")
             # Like the evaluate jobs, every round's oversight keeps the same draws: rounds differ by their model.
             params, deps = capped({**base, "driver": driver, "demonstrator": o.demonstrator, **_rule(o),
                                    "record": False}, optimal, o.lap_cap_factor)
@@ -200,15 +225,8 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                                   o.lap_cap_factor)
             laps[(driver, round_name(k))] = Job("evaluate", params, {"model": models[(driver, k)], **deps},
                                                 label=f"{ctx.name}: {driver} + round {k}'s model")
-            for s, train in enumerate(trains[(driver, k)]):
-                select[(driver, k, s)] = Job("evaluate", {**select_base, "driver": driver, "assistant": "learned",
-                                                          "model_of": driver},
-                                             {"model": train}, label=f"{ctx.name}: {driver} + round {k} seed {s} "
-                                             f"on {o.select_course}")
         params, deps = capped({**base, "driver": driver, "assistant": "none"}, optimal, o.lap_cap_factor)
         laps[(driver, "none")] = Job("evaluate", params, deps, label=f"{ctx.name}: {driver} unassisted")
-        select_none[driver] = Job("evaluate", {**select_base, "driver": driver, "assistant": "none"},
-                                  label=f"{ctx.name}: {driver} unassisted on {o.select_course}")
         every = [(k, s, train) for k in range(o.rounds + 1) for s, train in enumerate(trains[(driver, k)])]
         choosers[(driver, "validation MSE")] = Job(
             "select_model", {}, {f"round-{k}-seed-{s:02d}": train for k, s, train in every},
@@ -224,7 +242,8 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                                   o.lap_cap_factor)
             chosen[(driver, how)] = Job("evaluate", params, {"model": choosers[(driver, how)], **deps},
                                         label=f"{ctx.name}: {driver} + the model chosen by {how}")
-    return RoundsPlan(datasets, trains, models, corrections, laps, burden, select, select_none, choosers, chosen)
+    return RoundsPlan(datasets, trains, models, corrections, laps, burden, select, select_none, held, choosers,
+                      chosen)
 
 
 def plan(o: CorrectionsOptions, ctx: ExperimentContext) -> list[Job]:
@@ -237,8 +256,8 @@ def plan(o: CorrectionsOptions, ctx: ExperimentContext) -> list[Job]:
 
 def round_jobs(o: CorrectionsOptions, ctx: ExperimentContext) -> list[tuple[str, int, list[Job], list[Job], Job]]:
     """Per driver and round: ``(driver, round, the jobs the round needs (its model's test laps, its oversight on
-    the test course, its trainings), its recording oversee jobs, the oversee job on the test course)`` — what
-    ``lad corrections status`` counts."""
+    the test course, its trainings; from round 1, its model's acceptance and the validation laps that decide it),
+    its recording oversee jobs, the oversee job on the test course)`` — what ``lad corrections status`` counts."""
     p = plan_rounds(o, ctx)
     out = []
     for driver in o.drivers:

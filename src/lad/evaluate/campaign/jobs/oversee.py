@@ -129,12 +129,17 @@ def closed_loop_score(helped: list[dict], alone: list[dict], cap: float, alone_c
     return float(np.mean(ratios))
 
 
+PREVIOUS = "previous"  # select_closed_loop's candidate that the others must beat (the model in use)
+
+
 @register_job_kind("select_closed_loop", drives=True,
                    summary="the model whose laps on the validation course assist best")
 def select_closed_loop(ctx: JobContext) -> dict:
-    """Choose among ``train`` jobs by driving: dependencies ``model-<name>`` (a train job) and ``laps-<name>``
-    (its ``evaluate`` job on the validation course), and ``none`` (the driver unassisted there). The one with
-    the lowest :func:`closed_loop_score` (ties: the first by name) is copied into ``run/``; every candidate's
+    """Choose among models by driving: dependencies ``model-<name>`` (a ``train``, ``select_model`` or
+    ``select_closed_loop`` job) and ``laps-<name>`` (its ``evaluate`` job on the validation course), and
+    ``none`` (the driver unassisted there). The one with the lowest :func:`closed_loop_score` is copied into
+    ``run/``; ties go to the candidate named ``previous`` (:data:`PREVIOUS`: the model in use, which a
+    correction round's retrained models must beat to replace it), else to the first by name. Every candidate's
     score and validation loss come back."""
     import math
     import shutil
@@ -147,7 +152,7 @@ def select_closed_loop(ctx: JobContext) -> dict:
     for name in names:
         laps = ctx.inputs[f"laps-{name}"].value
         scores[name] = closed_loop_score(laps["laps"], alone["laps"], laps["max_lap_time"], alone["max_lap_time"])
-    best = min(names, key=lambda n: (scores[n] if math.isfinite(scores[n]) else math.inf, n))
+    best = min(names, key=lambda n: (scores[n] if math.isfinite(scores[n]) else math.inf, n != PREVIOUS, n))
     chosen = ctx.inputs[f"model-{best}"]
     shutil.copytree(chosen.path / chosen.value["run"], ctx.workdir / "run")
     return {"run": "run", "chosen": best, "chosen_key": chosen.key, "seed": chosen.value["seed"],

@@ -14,8 +14,11 @@
 #     with the perfect and the remote demonstrator: round 0 is the `lad` / `lad-remote` experiment above (the
 #     same jobs, run once), then 3 rounds, each with 1 overseen lap of track 1 per training course cut at 300 s
 #     (the takeovers are the round's corrections), 2 warm-started seeds, the test laps of tables 5.1/5.2 and
-#     10 more watched by the demonstrator (the burden); the closed-loop model choice drives 1 lap of the
-#     validation course's first five goals per candidate;
+#     10 more watched by the demonstrator (the burden); a round keeps round k − 1's model unless one of its
+#     retrained seeds assists better in 4 laps (side by side, the same draws for every candidate) of five goals
+#     of the validation course, and the closed-loop choice among every round's seeds drives those laps too
+#     (4 laps, not 1: two models' paired one-lap scores differ with a spread of 0.10-0.46, as large as their
+#     mean differences of 0.05-0.36, and one lap picked the worse model; docs/investigations/corrections.md);
 #   - fig. 5.8: 3 seeds per training set; table 4.2: the full 14 × 11 grid on 2,000 samples (GPs and SVRs on 300)
 #     of one lap per course cut at 150 s (the chapter-4 grid, not the chapter-5 models).
 # `lad reproduce --profile full --dry-run` prints its size and a time estimate without running it. On a cluster
@@ -98,7 +101,7 @@ experiments:
     correction_laps: 1
     correction_max_lap_time: 300
     select_goals: [19, 5, 3, 14, 18]
-    select_laps: 1
+    select_laps: 4
   corrections-remote:
     kind: corrections
     demonstrator: remote
@@ -117,7 +120,7 @@ experiments:
     correction_laps: 1
     correction_max_lap_time: 300
     select_goals: [19, 5, 3, 14, 18]
-    select_laps: 1
+    select_laps: 4
   table-4.2:
     kind: reducers_grid
     max_lap_time: 150
