@@ -17,7 +17,7 @@
 #     10 more watched by the demonstrator (the burden); a round keeps round k − 1's model unless one of its
 #     retrained seeds assists better in 4 laps (side by side, the same draws for every candidate) of five goals
 #     of the validation course, and the closed-loop choice among every round's seeds drives those laps too
-#     (4 laps, not 1: two models' paired one-lap scores differ with a spread of 0.10-0.46, as large as their
+#     (4 laps, not 1: two models' paired one-lap scores differ with a spread of 0.10-0.38, as large as their
 #     mean differences of 0.05-0.36, and one lap picked the worse model; docs/investigations/corrections.md);
 #   - fig. 5.8: 3 seeds per training set; table 4.2: the full 14 × 11 grid on 2,000 samples (GPs and SVRs on 300)
 #     of one lap per course cut at 150 s (the chapter-4 grid, not the chapter-5 models).
