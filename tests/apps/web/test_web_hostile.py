@@ -195,21 +195,19 @@ def test_the_study_play_socket_closes_with_a_code_on_hostile_frames(client, fram
             ws.send_bytes(frame)
         else:
             ws.send_text(frame)
+        closing = 1003 if isinstance(frame, bytes) else 1009 if len(frame.encode()) > 4096 else None
+        if closing is not None:  # frames already in flight may come before the close
+            assert receive_until_closed_or(ws, wanted=None) == closing
+            return
         reply = receive_until_closed_or(ws, "frame")
-        if isinstance(frame, bytes):
-            assert reply == 1003
-        elif len(frame.encode()) > 4096:
-            assert reply == 1009
-        else:
-            try:
-                json.loads(frame)
-                takeover = isinstance(json.loads(frame), dict) and json.loads(frame).get("type") == "takeover"
-            except ValueError:
-                takeover = None
-            if takeover is None:
-                assert reply in (1007, 1009) or isinstance(reply, dict)  # 1007; a frame already in flight
-            elif not takeover:
-                assert isinstance(reply, dict)  # anything else is ignored and the drive plays on
+        try:
+            takeover = isinstance(json.loads(frame), dict) and json.loads(frame).get("type") == "takeover"
+        except ValueError:
+            takeover = None
+        if takeover is None:
+            assert reply in (1007, 1009) or isinstance(reply, dict)  # 1007; a frame already in flight
+        elif not takeover:
+            assert isinstance(reply, dict)  # anything else is ignored and the drive plays on
 
 
 @pytest.mark.parametrize("url", ["/study/api/participants/nobody/trials/0/play",
