@@ -31,7 +31,8 @@ def configured(settings: list[str]) -> RemoteAssistantConfig:
     names = {f.name for f in fields(GoalInferenceConfig)}
     for setting in settings:
         name, value = setting.split("=", 1)
-        (inference if name in names else assistant)[name] = float(value)
+        parsed = {"true": True, "false": False}.get(value.lower(), None)
+        (inference if name in names else assistant)[name] = float(value) if parsed is None else parsed
     config = RemoteAssistantConfig(**assistant)
     return replace(config, inference=replace(config.inference, **inference))
 

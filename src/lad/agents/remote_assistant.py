@@ -107,6 +107,7 @@ class RemoteAssistantConfig:
     resist_window: float = 1.0  # [s] time constant of the averaged push (driver's angular stick minus its own)
     yield_time: float = 1.0  # [s] from full authority to none while the driver resists
     regain_time: float = 3.0  # [s] from no authority back to full once the resistance stops
+    follow_way: bool = False  # guess the goal whose way (the next route_lookahead) the likely goals share most
     inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
@@ -126,6 +127,8 @@ class RemoteAssistantConfig:
         if not 0.0 <= self.commit < self.sure <= 1.0:
             raise ConfigError("RemoteAssistantConfig", "commit/sure", (self.commit, self.sure),
                               "probabilities with 0 <= commit < sure <= 1")
+        if not isinstance(self.follow_way, bool):
+            raise ConfigError("RemoteAssistantConfig", "follow_way", self.follow_way, "True or False")
         if not self.dt > 0:
             raise ConfigError("RemoteAssistantConfig", "dt", self.dt, "a positive tick [s]")
 
@@ -141,7 +144,8 @@ class RemoteAssistant:
     posterior of the guess), ``agreement`` (the posterior of the goals whose way runs with the guess's for the
     next ``route_lookahead``), ``push`` (the driver's angular stick minus its own, averaged over
     ``resist_window``), ``authority`` (in [0, 1]: how much of its share it keeps, lowered while the driver
-    resists), ``share`` (the share of the steering decided this tick).
+    resists), ``share`` (the share of the steering decided this tick), ``applied`` (the share that reached the
+    wheelchair this tick: the one decided ``latency`` ago, 0 where its late linear opposes the driver's).
 
     Args:
         course: the course (its map and its goals: the candidates).
@@ -178,7 +182,7 @@ class RemoteAssistant:
         self.authority = np.ones(batch_size)  # (B,) [-] the factor of its share it keeps
         self.pinned = np.full(batch_size, -1, dtype=np.int64)  # (B,) goal indices fixed by pin()
         self._pressed_since = np.full(batch_size, np.inf)  # (B,) [s] when the current help request began
-        self._applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
+        self.applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque()
         self._rng = rng
         self.driver.reset(np.repeat(self.goal_poses[:1], batch_size, axis=0))
@@ -199,23 +203,27 @@ class RemoteAssistant:
     def _infer(self, observation: AssistantObservation) -> None:
         robot, cfg = observation.robot, self.config
         stick_twist = np.asarray(self.joystick.joystick_to_twist(observation.driver), dtype=np.float64)
-        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self._applied)
-        best = np.argmax(posterior, axis=1)
-        rows = np.arange(len(best))
-        current = np.where(self.guess >= 0, posterior[rows, np.clip(self.guess, 0, None)], -1.0)
-        switch = (self.guess < 0) | (posterior[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
+        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self.applied)
+        rows = np.arange(len(posterior))
+        # Wherever the driver is going, if the likely goals' ways run together here, steering along the guess's
+        # way helps: the probability that the next stretch of the guess's way is the driver's.
+        points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
+        heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
+        together = np.abs(wrap_angle(heading[:, :, None] - heading[:, None, :])) < cfg.route_tolerance  # (B, G, G)
+        way_mass = (together * posterior[:, None, :]).sum(axis=2)  # (B, G) the posterior of the way through each goal
+        # What it chooses its guess by: the goal's posterior, or (follow_way) the posterior of the goal's way and,
+        # among goals of equal way, the goal's own (the posterior is below 1, so it only breaks ties).
+        score = way_mass + 1e-3 * posterior if cfg.follow_way else posterior  # (B, G)
+        best = np.argmax(score, axis=1)
+        current = np.where(self.guess >= 0, score[rows, np.clip(self.guess, 0, None)], -1.0)
+        switch = (self.guess < 0) | (score[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
         guess = np.where(switch, best, self.guess)
         guess = np.where(self.pinned >= 0, self.pinned, guess)
         for b in np.flatnonzero(guess != self.guess):
             self.driver.set_goal(int(b), self.goal_poses[guess[b]])
         self.guess = guess
         self.confidence = np.where(self.pinned >= 0, 1.0, posterior[rows, guess])
-        # Wherever the driver is going, if the likely goals' ways run together here, steering along the guess's
-        # way helps: the probability that the next stretch of the guess's way is the driver's.
-        points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
-        heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
-        apart = np.abs(wrap_angle(heading - heading[rows, guess][:, None]))  # (B, G)
-        self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
+        self.agreement = np.where(self.pinned >= 0, 1.0, way_mass[rows, guess])
 
     def _opposed(self, driver: np.ndarray, stick: np.ndarray) -> np.ndarray:
         """``(B,)`` where the linear of ``stick (B, 2)`` and the driver's ``(B, 2)`` are opposite directions of
@@ -270,7 +278,7 @@ class RemoteAssistant:
         # contact, or while backing up, now that the driver goes forward again) would turn the chair the wrong
         # way: where the chair mixes it with the driver's stick of this moment, the driver's stick passes.
         applied = np.where(self._opposed(driver, late), 0.0, applied)
-        self._applied = applied
+        self.applied = applied
         return applied[:, None] * late + (1.0 - applied[:, None]) * driver
 
     def _yield(self, driver: np.ndarray, own: np.ndarray, share: np.ndarray) -> np.ndarray:
