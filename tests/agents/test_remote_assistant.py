@@ -292,3 +292,35 @@ def test_it_yields_to_a_driver_who_pushes_against_its_steering_for_a_while(corri
     assert 0.0 < shares[79] < 0.7 * shares[29]
     outputs, _ = run(never, drive + [True] * 30)
     assert np.abs(outputs[50:60, 1] - pushed[1]).min() > 0.3
+
+
+def _three_goal_t() -> Course:
+    """The T of :func:`_t_corridor` with a second goal half-way up the north arm: two goals share a way."""
+    t = _t_corridor()
+    goals = {g: pose.as_array() for g, pose in t.goals.items()} | {4: np.array([9.0, 7.0, np.pi / 2])}
+    return Course.from_segments(name="t-three", segments=t.segments, goals=goals, tracks={1: (1, 2)})
+
+
+def test_following_the_way_it_steers_down_the_arm_most_of_its_belief_takes(monkeypatch):
+    """At the T's junction it believes the south goal most (0.4) but the two north goals together more (0.3 +
+    0.3). Guessing the single most probable goal it leaves the steering to the driver (0.4 is below ``commit``);
+    following the way it guesses a north goal and steers up the north arm with the share of 0.6."""
+    course = _three_goal_t()
+
+    def run(follow_way):
+        remote = _remote(course, replace(PERFECT_HAND, follow_way=follow_way))
+        remote.reset(1, np.random.default_rng(0))
+        belief = np.zeros((1, len(remote.goal_ids)))
+        belief[0, list(remote.goal_ids).index(3)] = 0.4  # south
+        belief[0, list(remote.goal_ids).index(2)] = belief[0, list(remote.goal_ids).index(4)] = 0.3  # north
+        belief[0, list(remote.goal_ids).index(1)] = 0.0
+        monkeypatch.setattr(remote.inference, "update", lambda *args, **kwargs: belief)
+        stick = remote.command(_observation(5.0, (9.0, 5.0, 0.0), (0.0, 0.0), (0.0, 0.0)))[0]
+        return int(remote.goal_ids[remote.guess[0]]), float(remote.share[0]), stick
+
+    guess, share, _ = run(False)
+    assert (guess, share) == (3, 0.0)
+    guess, share, stick = run(True)
+    assert guess in (2, 4)
+    assert share == pytest.approx((0.6 - 0.5) / (0.8 - 0.5))
+    assert stick[1] > 0.0  # facing east at the junction: a left turn, up the north arm

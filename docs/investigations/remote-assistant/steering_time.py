@@ -82,7 +82,10 @@ def main() -> None:
     guessed = np.clip(state["guess"][ticks, seat_rows].astype(int), 0, None)
     rows_n = np.arange(len(ticks))
     same_way = np.zeros(active.shape, dtype=bool)
-    same_way[ticks, seat_rows] = np.abs(wrap_angle(heading[rows_n, guessed] - heading[rows_n, true])) < cfg.route_tolerance
+    apart = np.abs(wrap_angle(heading[rows_n, guessed] - heading[rows_n, true]))  # (N,) [rad]
+    same_way[ticks, seat_rows] = apart < cfg.route_tolerance
+    errors = {name: np.abs(getattr(trace, name)[..., 1] - trace.intended[..., 1])  # (T, B) angular, joystick units
+              for name in ("arbitrated", "executed")}
 
     print(f"{args.course} track {args.track}, {args.laps} laps per driver, seed {args.seed}, cap {args.max_lap_time} s")
     for k, driver in enumerate(drivers):
@@ -93,7 +96,8 @@ def main() -> None:
         steer = state["applied"][:, cols] >= STEERS
         right = (guess_ids[:, cols] == trace.goal[:, cols])
         way = same_way[:, cols]
-        ang = lambda name: np.abs(getattr(trace, name)[:, cols, 1] - trace.intended[:, cols, 1])  # noqa: E731
+        def ang(name, cols=cols):
+            return errors[name][:, cols]
         where = on & steer
         lap_values = "  ".join(f"{m} {np.nanmean(metrics[m][cols]):.3g}" for m in METRICS)
         print(f"\n{driver}: {lap_values}")

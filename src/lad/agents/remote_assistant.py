@@ -90,7 +90,11 @@ class RemoteAssistantConfig:
       of the catalogue hands' white noise and below the half stick of a deliberate turn (judgement); it lets go
       within the time a person takes to notice and act on a cue (``notice_time``, 0.7-1.5 s, Green 2000) and
       takes the steering back three times slower, the driver having shown it may be wrong (judgement).
-      ``resist_threshold`` ``inf`` never yields.
+      ``resist_threshold`` ``inf`` never yields;
+    - ``follow_way`` False: it guesses the single most probable goal, and steers with the posterior of the goals
+      whose way runs with that goal's for the next ``route_lookahead``. True guesses instead the goal whose way
+      the most belief runs along ("I do not know which room, but they are going down this corridor"; judgement)
+      and steers with that way's posterior; the goal's own posterior only breaks ties between goals of one way.
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
