@@ -216,8 +216,9 @@ class RemoteAssistant:
         together = np.abs(wrap_angle(heading[:, :, None] - heading[:, None, :])) < cfg.route_tolerance  # (B, G, G)
         way_mass = (together * posterior[:, None, :]).sum(axis=2)  # (B, G) the posterior of the way through each goal
         # What it chooses its guess by: the goal's posterior, or (follow_way) the posterior of the goal's way and,
-        # among goals of equal way, the goal's own (the posterior is below 1, so it only breaks ties).
-        score = way_mass + 1e-3 * posterior if cfg.follow_way else posterior  # (B, G)
+        # among goals of equal way, the goal's own (the posterior is below 1, so it only breaks ties). A goal out
+        # of the candidates (just reached: posterior 0) is never the guess, whatever its way carries.
+        score = np.where(posterior > 0.0, way_mass + 1e-3 * posterior, 0.0) if cfg.follow_way else posterior
         best = np.argmax(score, axis=1)
         current = np.where(self.guess >= 0, score[rows, np.clip(self.guess, 0, None)], -1.0)
         switch = (self.guess < 0) | (score[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
