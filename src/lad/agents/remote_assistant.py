@@ -111,7 +111,7 @@ class RemoteAssistantConfig:
     resist_window: float = 1.0  # [s] time constant of the averaged push (driver's angular stick minus its own)
     yield_time: float = 1.0  # [s] from full authority to none while the driver resists
     regain_time: float = 3.0  # [s] from no authority back to full once the resistance stops
-    follow_way: bool = False  # guess the goal whose way (the next route_lookahead) the likely goals share most
+    follow_way: bool = True  # guess the goal whose way (the next route_lookahead) the likely goals share most
     inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
