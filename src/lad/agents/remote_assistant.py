@@ -7,11 +7,12 @@ goal or intended command. Each tick:
 1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`, a
    Bayesian filter from a uniform prior: progress along each goal's cost-to-go and turns towards its way that
    the *driver* caused, slowing down at a goal's pose facing its heading, and where the driver's stick
-   points); its guess is the most probable goal, changed only when another is clearly more probable
-   (``switch_margin``, the guess's hysteresis);
+   points); its guess is the goal down whose way (the next few metres) most of its belief lies
+   (``follow_way``), changed only when another way is clearly more probable (``switch_margin``, the guess's
+   hysteresis);
 2. **decide** — it drives as the optimal driver would towards its guess (plan, local controller, maneuvers at
    doors and at a goal's heading), with a hand that is not perfectly steady (``noise_std``);
-3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is: nothing below
+3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is of that way: nothing below
    ``commit`` (the paired stick lets the driver's command through), all of it from ``sure`` on. It takes none
    until it has noticed the help request (``notice_time`` after the button is pressed), and none while the
    driver's stick drives the other way (forward against its backing up, or back against its forward): its
@@ -91,10 +92,12 @@ class RemoteAssistantConfig:
       within the time a person takes to notice and act on a cue (``notice_time``, 0.7-1.5 s, Green 2000) and
       takes the steering back three times slower, the driver having shown it may be wrong (judgement).
       ``resist_threshold`` ``inf`` never yields;
-    - ``follow_way`` False: it guesses the single most probable goal, and steers with the posterior of the goals
-      whose way runs with that goal's for the next ``route_lookahead``. True guesses instead the goal whose way
-      the most belief runs along ("I do not know which room, but they are going down this corridor"; judgement)
-      and steers with that way's posterior; the goal's own posterior only breaks ties between goals of one way.
+    - ``follow_way`` True: it guesses the goal whose way (the next ``route_lookahead``) the most belief runs
+      along, and steers with that way's posterior ("I do not know which room, but they are going down this
+      corridor"; judgement; on the development courses it gave shorter laps, nearer the path and no more
+      interventions than guessing the single most probable goal, docs/investigations/remote-assistant.md); the
+      goal's own posterior only breaks ties between goals of one way. False guesses the single most probable
+      goal and steers with the posterior of the goals whose way runs with that goal's.
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
