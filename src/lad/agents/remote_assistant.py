@@ -7,11 +7,12 @@ goal or intended command. Each tick:
 1. **infer** — its belief over the course's goals (:class:`lad.agents.goal_inference.GoalInference`, a
    Bayesian filter from a uniform prior: progress along each goal's cost-to-go and turns towards its way that
    the *driver* caused, slowing down at a goal's pose facing its heading, and where the driver's stick
-   points); its guess is the most probable goal, changed only when another is clearly more probable
-   (``switch_margin``, the guess's hysteresis);
+   points); its guess is the goal down whose way (the next few metres) most of its belief lies
+   (``follow_way``), changed only when another way is clearly more probable (``switch_margin``, the guess's
+   hysteresis);
 2. **decide** — it drives as the optimal driver would towards its guess (plan, local controller, maneuvers at
    doors and at a goal's heading), with a hand that is not perfectly steady (``noise_std``);
-3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is: nothing below
+3. **hand over** — how much of the steering it takes, its *share*, grows with how sure it is of that way: nothing below
    ``commit`` (the paired stick lets the driver's command through), all of it from ``sure`` on. It takes none
    until it has noticed the help request (``notice_time`` after the button is pressed), and none while the
    driver's stick drives the other way (forward against its backing up, or back against its forward): its
@@ -90,7 +91,13 @@ class RemoteAssistantConfig:
       of the catalogue hands' white noise and below the half stick of a deliberate turn (judgement); it lets go
       within the time a person takes to notice and act on a cue (``notice_time``, 0.7-1.5 s, Green 2000) and
       takes the steering back three times slower, the driver having shown it may be wrong (judgement).
-      ``resist_threshold`` ``inf`` never yields.
+      ``resist_threshold`` ``inf`` never yields;
+    - ``follow_way`` True: it guesses the goal whose way (the next ``route_lookahead``) the most belief runs
+      along, and steers with that way's posterior ("I do not know which room, but they are going down this
+      corridor"; judgement; on the development courses it gave shorter laps, nearer the path and no more
+      interventions than guessing the single most probable goal, docs/investigations/remote-assistant.md); the
+      goal's own posterior only breaks ties between goals of one way. False guesses the single most probable
+      goal and steers with the posterior of the goals whose way runs with that goal's.
     """
 
     latency: float = 0.3  # [s] from the assistant's decision to the wheelchair
@@ -107,6 +114,7 @@ class RemoteAssistantConfig:
     resist_window: float = 1.0  # [s] time constant of the averaged push (driver's angular stick minus its own)
     yield_time: float = 1.0  # [s] from full authority to none while the driver resists
     regain_time: float = 3.0  # [s] from no authority back to full once the resistance stops
+    follow_way: bool = True  # guess the goal whose way (the next route_lookahead) the likely goals share most
     inference: GoalInferenceConfig = field(default_factory=GoalInferenceConfig)
     dt: float = 0.1  # [s] the tick
 
@@ -126,6 +134,8 @@ class RemoteAssistantConfig:
         if not 0.0 <= self.commit < self.sure <= 1.0:
             raise ConfigError("RemoteAssistantConfig", "commit/sure", (self.commit, self.sure),
                               "probabilities with 0 <= commit < sure <= 1")
+        if not isinstance(self.follow_way, bool):
+            raise ConfigError("RemoteAssistantConfig", "follow_way", self.follow_way, "True or False")
         if not self.dt > 0:
             raise ConfigError("RemoteAssistantConfig", "dt", self.dt, "a positive tick [s]")
 
@@ -141,7 +151,8 @@ class RemoteAssistant:
     posterior of the guess), ``agreement`` (the posterior of the goals whose way runs with the guess's for the
     next ``route_lookahead``), ``push`` (the driver's angular stick minus its own, averaged over
     ``resist_window``), ``authority`` (in [0, 1]: how much of its share it keeps, lowered while the driver
-    resists), ``share`` (the share of the steering decided this tick).
+    resists), ``share`` (the share of the steering decided this tick), ``applied`` (the share that reached the
+    wheelchair this tick: the one decided ``latency`` ago, 0 where its late linear opposes the driver's).
 
     Args:
         course: the course (its map and its goals: the candidates).
@@ -178,7 +189,7 @@ class RemoteAssistant:
         self.authority = np.ones(batch_size)  # (B,) [-] the factor of its share it keeps
         self.pinned = np.full(batch_size, -1, dtype=np.int64)  # (B,) goal indices fixed by pin()
         self._pressed_since = np.full(batch_size, np.inf)  # (B,) [s] when the current help request began
-        self._applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
+        self.applied = np.zeros(batch_size)  # (B,) the share that reached the wheelchair last tick
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque()
         self._rng = rng
         self.driver.reset(np.repeat(self.goal_poses[:1], batch_size, axis=0))
@@ -199,23 +210,28 @@ class RemoteAssistant:
     def _infer(self, observation: AssistantObservation) -> None:
         robot, cfg = observation.robot, self.config
         stick_twist = np.asarray(self.joystick.joystick_to_twist(observation.driver), dtype=np.float64)
-        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self._applied)
-        best = np.argmax(posterior, axis=1)
-        rows = np.arange(len(best))
-        current = np.where(self.guess >= 0, posterior[rows, np.clip(self.guess, 0, None)], -1.0)
-        switch = (self.guess < 0) | (posterior[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
+        posterior = self.inference.update(robot.poses, robot.velocities, stick_twist, 1.0 - self.applied)
+        rows = np.arange(len(posterior))
+        # Wherever the driver is going, if the likely goals' ways run together here, steering along the guess's
+        # way helps: the probability that the next stretch of the guess's way is the driver's.
+        points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
+        heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
+        together = np.abs(wrap_angle(heading[:, :, None] - heading[:, None, :])) < cfg.route_tolerance  # (B, G, G)
+        way_mass = (together * posterior[:, None, :]).sum(axis=2)  # (B, G) the posterior of the way through each goal
+        # What it chooses its guess by: the goal's posterior, or (follow_way) the posterior of the goal's way and,
+        # among goals of equal way, the goal's own (the posterior is below 1, so it only breaks ties). A goal out
+        # of the candidates (just reached: posterior 0) is never the guess, whatever its way carries.
+        score = np.where(posterior > 0.0, way_mass + 1e-3 * posterior, 0.0) if cfg.follow_way else posterior
+        best = np.argmax(score, axis=1)
+        current = np.where(self.guess >= 0, score[rows, np.clip(self.guess, 0, None)], -1.0)
+        switch = (self.guess < 0) | (score[rows, best] > current + cfg.switch_margin) | (current <= 0.0)
         guess = np.where(switch, best, self.guess)
         guess = np.where(self.pinned >= 0, self.pinned, guess)
         for b in np.flatnonzero(guess != self.guess):
             self.driver.set_goal(int(b), self.goal_poses[guess[b]])
         self.guess = guess
         self.confidence = np.where(self.pinned >= 0, 1.0, posterior[rows, guess])
-        # Wherever the driver is going, if the likely goals' ways run together here, steering along the guess's
-        # way helps: the probability that the next stretch of the guess's way is the driver's.
-        points = self.inference.fields.ahead(robot.poses[:, :2], cfg.route_lookahead)  # (B, G, 2)
-        heading = np.arctan2(points[..., 1] - robot.poses[:, None, 1], points[..., 0] - robot.poses[:, None, 0])
-        apart = np.abs(wrap_angle(heading - heading[rows, guess][:, None]))  # (B, G)
-        self.agreement = np.where(self.pinned >= 0, 1.0, (posterior * (apart < cfg.route_tolerance)).sum(axis=1))
+        self.agreement = np.where(self.pinned >= 0, 1.0, way_mass[rows, guess])
 
     def _opposed(self, driver: np.ndarray, stick: np.ndarray) -> np.ndarray:
         """``(B,)`` where the linear of ``stick (B, 2)`` and the driver's ``(B, 2)`` are opposite directions of
@@ -270,7 +286,7 @@ class RemoteAssistant:
         # contact, or while backing up, now that the driver goes forward again) would turn the chair the wrong
         # way: where the chair mixes it with the driver's stick of this moment, the driver's stick passes.
         applied = np.where(self._opposed(driver, late), 0.0, applied)
-        self._applied = applied
+        self.applied = applied
         return applied[:, None] * late + (1.0 - applied[:, None]) * driver
 
     def _yield(self, driver: np.ndarray, own: np.ndarray, share: np.ndarray) -> np.ndarray:
