@@ -57,3 +57,11 @@ def toy_drive(ctx: JobContext) -> dict:
     """A kind that says it drives laps (so the executor compiles the closed loop first); draws like toy_draw."""
     _mark(ctx)
     return {"x": float(np.random.default_rng(ctx.seed).normal())}
+
+
+@register_job_kind("toy_threads", replace=True)
+def toy_threads(ctx: JobContext) -> dict:
+    """The thread count numba's parallel kernels would use in the worker running the job."""
+    import numba
+
+    return {"numba_threads": numba.get_num_threads()}

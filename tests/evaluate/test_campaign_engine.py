@@ -75,6 +75,15 @@ def test_a_failed_job_skips_its_dependents_keeps_the_rest_and_leaves_no_partial_
         assert json.loads((store.path(key) / "result.json").read_text())["value"]["x"] == store.load(key).value["x"]
 
 
+def test_a_worker_runs_numbas_parallel_kernels_on_one_thread(tmp_path, monkeypatch):
+    # Two workers on two cores: a job whose kernels also start a thread per core waits for the one the other
+    # worker's job holds (an evaluate job of 10 laps took 4.5x the CPU time).
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    jobs = [Job("toy_threads", {"name": name}) for name in ("a", "b")]
+    results = run_graph(topological(jobs, "v1"), JobStore(tmp_path / "run"), LocalExecutor(2), version="v1")
+    assert [result.value["numba_threads"] for result in results.values()] == [1, 1]
+
+
 def test_the_closed_loop_is_compiled_in_parts_before_the_first_job_that_drives_and_only_then(tmp_path):
     markers = tmp_path / "m"
     drives = [Job("toy_drive", {"name": "d", "markers": str(markers)})]

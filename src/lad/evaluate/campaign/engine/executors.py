@@ -45,10 +45,13 @@ class Executor(Protocol):
 
 
 # One job per core: without these, the libraries' own thread pools (OpenMP in scikit-learn's gradient boosting
-# and in torch, the BLAS under numpy) start a thread per core in every worker and oversubscribe the machine
-# (measured: a 1,500-sample gradient-boosting fit took 70-110 s instead of seconds on two busy cores). A value
-# set in the environment already is kept.
-SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+# and in torch, the BLAS under numpy, numba's parallel kernels) start a thread per core in every worker and
+# oversubscribe the machine (measured: a 1,500-sample gradient-boosting fit took 70-110 s instead of seconds on two
+# busy cores; an ``evaluate`` job of 10 laps side by side, whose lidar runs threaded from 4 wheelchairs on, 28.5
+# CPU s with numba's two threads against 6.3 with one, the same laps). A value set in the environment already is
+# kept.
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                     "NUMBA_NUM_THREADS": "1"}
 
 
 PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent dies (Linux)
@@ -81,10 +84,18 @@ def die_with_parent(parent: int) -> None:
 
 
 def single_threaded_worker(parent: int | None = None) -> None:
-    """A pool worker's initializer: set :data:`SINGLE_THREAD_ENV` before any job imports numpy, torch or
-    scikit-learn, and :func:`die_with_parent` (``parent``: the pool's process id, default this worker's parent)."""
+    """A pool worker's initializer: set :data:`SINGLE_THREAD_ENV` before any job imports torch or scikit-learn,
+    numba's thread count to its ``NUMBA_NUM_THREADS``, and :func:`die_with_parent` (``parent``: the pool's process
+    id, default this worker's parent)."""
     for name, value in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(name, value)
+    # numba is imported already (this module's imports reach the job kinds) and read its thread count then: it
+    # reads it again here, before its thread pool starts, and its parallel kernels use that many.
+    import numba
+    from numba.core import config
+
+    config.reload_config()
+    numba.set_num_threads(config.NUMBA_NUM_THREADS)
     die_with_parent(os.getppid() if parent is None else parent)
 
 
