@@ -43,6 +43,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 from lad.agents.goal_inference import CandidateFields, GoalInference, GoalInferenceConfig
@@ -312,12 +313,19 @@ def foresee_motion(poses: np.ndarray, velocities: np.ndarray, twists: np.ndarray
         [[0.24, 0.45]]
     """
     poses, velocities = np.array(poses, dtype=np.float64), np.array(velocities, dtype=np.float64)
-    steps = (limits.max_linear_acceleration * dt, limits.max_angular_acceleration * dt)
-    for twist in twists:
-        for b in range(len(poses)):
-            v, v_mean = ramp(velocities[b, 0], twist[b, 0], steps[0])
-            w, w_mean = ramp(velocities[b, 1], twist[b, 1], steps[1])
-            poses[b] = diff_drive_step_one(poses[b, 0], poses[b, 1], poses[b, 2], v_mean, w_mean, dt)
-            velocities[b] = v, w
+    _foresee_into(poses, velocities, np.ascontiguousarray(twists, dtype=np.float64),
+                  float(limits.max_linear_acceleration * dt), float(limits.max_angular_acceleration * dt), float(dt))
     poses[:, 2] = wrap_angle(poses[:, 2])
     return poses, velocities
+
+
+@nb.njit(cache=True)
+def _foresee_into(poses, velocities, twists, linear_step, angular_step, dt) -> None:
+    """:func:`foresee_motion`'s ticks, in place on ``poses (B, 3)`` and ``velocities (B, 2)`` (yaw not wrapped)."""
+    for k in range(twists.shape[0]):
+        for b in range(poses.shape[0]):
+            v, v_mean = ramp(velocities[b, 0], twists[k, b, 0], linear_step)
+            w, w_mean = ramp(velocities[b, 1], twists[k, b, 1], angular_step)
+            poses[b, 0], poses[b, 1], poses[b, 2] = diff_drive_step_one(poses[b, 0], poses[b, 1], poses[b, 2],
+                                                                        v_mean, w_mean, dt)
+            velocities[b, 0], velocities[b, 1] = v, w
