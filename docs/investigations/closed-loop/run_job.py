@@ -1,5 +1,5 @@
 """Run one finished job of a campaign's store again in this process, as a campaign worker runs it, and report
-its process CPU time; optionally under cProfile, and compare its result with the stored one.
+its process CPU time; optionally under cProfile (timed in process CPU time), and compare its result with the stored one.
 
     PYTHONPATH=src python docs/investigations/closed-loop/run_job.py STORE KEY [--profile OUT.prof] [--cap S]
 
@@ -59,7 +59,8 @@ def main() -> None:
 
     if args.warm:
         run({**{k: v for k, v in params.items() if k != "lap_cap_factor"}, "max_lap_time": 5.0})
-    profiler = cProfile.Profile() if args.profile else None
+    # The profiler's clock is the process's CPU time: on a shared machine its wall clock counts other processes.
+    profiler = cProfile.Profile(time.process_time) if args.profile else None
     cpu, wall = time.process_time(), time.perf_counter()
     if profiler:
         profiler.enable()
