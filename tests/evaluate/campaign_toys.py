@@ -65,3 +65,11 @@ def toy_threads(ctx: JobContext) -> dict:
     import numba
 
     return {"numba_threads": numba.get_num_threads()}
+
+
+@register_job_kind("toy_blas", replace=True)
+def toy_blas(ctx: JobContext) -> dict:
+    """The thread counts of the BLAS libraries loaded in the worker running the job."""
+    from threadpoolctl import threadpool_info
+
+    return {"blas_threads": sorted({pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"})}

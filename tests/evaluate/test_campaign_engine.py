@@ -84,6 +84,15 @@ def test_a_worker_runs_numbas_parallel_kernels_on_one_thread(tmp_path, monkeypat
     assert [result.value["numba_threads"] for result in results.values()] == [1, 1]
 
 
+def test_a_worker_runs_the_blas_already_loaded_on_one_thread(tmp_path, monkeypatch):
+    # numpy and scipy load OpenBLAS (a thread per core) before the pool's initializer sets OPENBLAS_NUM_THREADS.
+    pytest.importorskip("threadpoolctl")
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    jobs = [Job("toy_blas", {"name": name}) for name in ("a", "b")]
+    results = run_graph(topological(jobs, "v1"), JobStore(tmp_path / "run"), LocalExecutor(2), version="v1")
+    assert [result.value["blas_threads"] for result in results.values()] == [[1], [1]]
+
+
 def test_the_closed_loop_is_compiled_in_parts_before_the_first_job_that_drives_and_only_then(tmp_path):
     markers = tmp_path / "m"
     drives = [Job("toy_drive", {"name": "d", "markers": str(markers)})]

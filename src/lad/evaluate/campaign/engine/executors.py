@@ -85,7 +85,8 @@ def die_with_parent(parent: int) -> None:
 
 def single_threaded_worker(parent: int | None = None) -> None:
     """A pool worker's initializer: set :data:`SINGLE_THREAD_ENV` before any job imports torch or scikit-learn,
-    numba's thread count to its ``NUMBA_NUM_THREADS``, and :func:`die_with_parent` (``parent``: the pool's process
+    numba's thread count to its ``NUMBA_NUM_THREADS`` and the loaded BLAS pools' to ``OPENBLAS_NUM_THREADS``, and
+    :func:`die_with_parent` (``parent``: the pool's process
     id, default this worker's parent)."""
     for name, value in SINGLE_THREAD_ENV.items():
         os.environ.setdefault(name, value)
@@ -96,6 +97,14 @@ def single_threaded_worker(parent: int | None = None) -> None:
 
     config.reload_config()
     numba.set_num_threads(config.NUMBA_NUM_THREADS)
+    # numpy's and scipy's OpenBLAS were loaded with them and started a thread per core: limit them here (a table
+    # 4.2 GP fit, the same model, took 8.2 CPU s with two BLAS threads against 2.6 with one).
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # scikit-learn's dependency: without lad's learn extra no job leans on BLAS
+        pass
+    else:
+        threadpool_limits(int(os.environ["OPENBLAS_NUM_THREADS"]), user_api="blas")
     die_with_parent(os.getppid() if parent is None else parent)
 
 
