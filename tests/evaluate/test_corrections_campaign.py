@@ -71,7 +71,13 @@ def test_the_report_has_every_round_the_burden_and_both_choices(rounds_local):
     assert [r["round"] for r in rounds] == [0, 1]
     assert all(0.0 <= r["burden_takeover_s"] <= r["burden_driven_s"] for r in rounds)
     selection = pq.read_table(rounds_local / "results" / "corrections-selection.parquet").to_pylist()
-    assert {r["chosen_by"] for r in selection} == {"validation MSE", "closed-loop"}
+    assert {r["chosen_by"] for r in selection} == {"validation MSE, round 0", "closed-loop, round 0",
+                                                    "validation MSE", "closed-loop"}
+    # Round 0 drives with its closed-loop choice; the lowest validation MSE among its seeds is beside it.
+    first = next(r for r in selection if r["chosen_by"] == "closed-loop, round 0")
+    assert (first["round"], first["seed"]) == (0, rounds[0]["model_seed"])
+    lowest = next(r for r in selection if r["chosen_by"] == "validation MSE, round 0")
+    assert lowest["validation_mse"] == min(r["validation_mse"] for r in selection if r["round"] == 0)
     assert (rounds_local / "figures" / "corrections-driver-1-rounds.png").read_bytes()[:4] == b"\x89PNG"
     laps = pq.read_table(rounds_local / "results" / "corrections-laps.parquet").to_pylist()
     assert {r["assistant"] for r in laps} == {"none", "LAD r0", "LAD r1"}

@@ -134,3 +134,38 @@ def test_a_round_keeps_the_previous_model_unless_a_retrained_one_assists_better(
     assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 170.0}) == PREVIOUS  # drives worse: kept
     assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 130.0}) == "seed-00"  # drives better: replaced
     assert _accept(tmp_path, job, {PREVIOUS: 150.0, "seed-00": 150.0}) == PREVIOUS  # no better: kept
+
+
+def test_round_zero_drives_the_seed_that_assists_best_on_the_validation_course(tmp_path):
+    """Round 0's model is the closed-loop choice among round 0's seeds on the validation laps each seed drives (the
+    laps the selection table runs anyway): round 1 warm-starts from it and is watched with it, and round 0's test
+    laps drive it; the lad experiment's lowest-validation-loss seed drives the test laps beside it."""
+    from lad.evaluate.campaign.engine.experiment import ExperimentContext
+    from lad.evaluate.campaign.experiments.corrections_plan import ROUND_0_CHOICES, plan_rounds
+
+    spec = parse_spec(SPEC, "shared.yaml")
+    o = spec.experiments[1].options
+    ctx = ExperimentContext("corrections", spec.seed, spec.wheelchair, tmp_path, lambda job: None)
+    p = plan_rounds(o, ctx)
+    version = code_version()
+    (_, _, lad), _ = plan_campaign(spec, tmp_path, version)
+    lad_jobs = dict(topological(lad, version))
+    for driver in o.drivers:
+        job = p.models[(driver, 0)]
+        assert job.kind == "select_closed_loop"
+        assert job.deps["none"] is p.select_none[driver]
+        assert [job.deps[f"model-seed-{s:02d}"] for s in range(o.seeds)] == p.trains[(driver, 0)]
+        assert [job.deps[f"laps-seed-{s:02d}"] for s in range(o.seeds)] == [p.select[(driver, 0, s)]
+                                                                             for s in range(o.seeds)]
+        assert p.laps[(driver, "LAD r0")].deps["model"] is job
+        assert p.burden[(driver, 0)].deps["model"] is job
+        assert all(t.deps["init"] is job for t in p.trains[(driver, 1)])
+        assert all(c.deps["model"] is job for c in p.corrections[(driver, 1)])
+        assert p.models[(driver, 1)].deps["model-previous"] is job
+        lowest, loop = (p.chosen[(driver, how)] for how in ROUND_0_CHOICES)
+        assert lowest.deps["model"].kind == "select_model"
+        assert lowest.key_with(version) in lad_jobs  # the lad experiment's own test laps
+        assert loop.key_with(version) == p.laps[(driver, "LAD r0")].key_with(version)  # run once
+    job = p.models[("driver-1", 0)]
+    assert _accept(tmp_path, job, {"seed-00": 170.0, "seed-01": 130.0}) == "seed-01"
+    assert _accept(tmp_path, job, {"seed-00": 130.0, "seed-01": 170.0}) == "seed-00"

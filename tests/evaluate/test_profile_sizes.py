@@ -9,6 +9,7 @@ import pytest
 from lad.evaluate.campaign import code_version, load_spec, parse_spec
 from lad.evaluate.campaign.engine.job import topological
 from lad.evaluate.campaign.engine.runner import plan_campaign
+from lad.evaluate.campaign.experiments.corrections_plan import plan_rounds
 from lad.evaluate.campaign.experiments.corrections_plan import round_jobs as corrections_rounds
 from lad.evaluate.campaign.jobs.sizing import SAMPLE_RATE, Rates, campaign_size, reference_jobs
 
@@ -42,7 +43,8 @@ def test_the_full_profile_has_the_thesis_sizes():
 def test_the_profiles_learn_from_corrections_on_their_own_offline_models(profile, rounds):
     """Requirement 5 of issue 19: drivers 1 and 2, the perfect and the remote demonstrator, 3 rounds in the full
     profile and 1 in the quick one; round 0 is the profile's own lad experiment of that demonstrator (its
-    demonstrations, datasets, trainings, chosen models and test laps are jobs of it, never run twice)."""
+    demonstrations, datasets, trainings, chosen models and test laps are jobs of it, never run twice), and drives
+    with the seed chosen among those trainings on the validation course."""
     version = code_version()
     spec = load_spec(f"reproduce-{profile}")
     planned = {ctx.name: (ctx, experiment, jobs) for ctx, experiment, jobs in plan_campaign(spec, Path("."), version)}
@@ -56,10 +58,13 @@ def test_the_profiles_learn_from_corrections_on_their_own_offline_models(profile
         lad = {key for key, _ in topological(planned[same][2], version)}
         ctx = planned[name][0]
         for driver, k, round_jobs, recording, _ in corrections_rounds(o, ctx):
-            if k == 0:  # the lad experiment's model and test laps (and all they depend on)
-                model_and_laps = [job for job in round_jobs if job.kind != "oversee"]
-                assert model_and_laps and {key for key, _ in topological(model_and_laps, version)} <= lad, driver
+            if k == 0:  # the lad experiment's trainings (and all they depend on), its model chosen by driving
+                trains = [job for job in round_jobs if job.kind == "train"]
+                assert len(trains) == o.seeds and {key for key, _ in topological(trains, version)} <= lad, driver
                 assert not recording
+                # the lad experiment's own model and test laps drive beside it (the selection table)
+                lowest = plan_rounds(o, ctx).chosen[(driver, "validation MSE, round 0")]
+                assert {key for key, _ in topological([lowest], version)} <= lad, driver
             else:  # later rounds add new trainings on the aggregated data, never round 0's again
                 trains = [job for job in round_jobs if job.kind == "train"]
                 assert len(trains) == o.seeds_of(k) and not {t.key_with(version) for t in trains} & lad

@@ -1,7 +1,9 @@
 """The ``corrections`` experiment: learning from corrections, round by round (interactive imitation, HG-DAgger).
 
 Round 0 is the offline LAD of the ``lad`` experiment, with the same jobs (the same ``collect``, ``build_dataset``,
-``train`` and ``select_model`` parameters, so a campaign running both shares them). In round k ≥ 1 the model of
+``train`` and ``select_model`` parameters, so a campaign running both shares them), except that round 0 drives
+with the seed that assists best in the closed-loop run on the validation course (the lad experiment's
+lowest-validation-loss seed drives beside it in the selection table). In round k ≥ 1 the model of
 round k − 1 assists the driver on every training course while the demonstrator watches and takes over where the
 takeover rule says so (``oversee`` jobs, :mod:`lad.evaluate.campaign.jobs.oversee`); the takeover spans are the
 round's corrections, aggregated with all earlier data (round 0's demonstrations and the corrections of rounds
@@ -28,6 +30,7 @@ from lad.evaluate.campaign.engine.job import Job, derive_seed
 from lad.evaluate.campaign.engine.report import Figure, Section, Table, format_number, format_percent
 from lad.evaluate.campaign.experiments.corrections_plan import (
     CHOICES,
+    ROUND_0_CHOICES,
     CorrectionsOptions,
     RoundsPlan,
     plan,
@@ -77,7 +80,7 @@ def accepted_models(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan
     each retrained seed (``seed_scores``; lower is better)."""
     first = ctx.result(p.models[(driver, 0)]).value
     out = [{"round": 0, "seed": int(first["chosen"][5:]), "kept": False, "previous_score": None,
-            "seed_scores": []}]
+            "seed_scores": [first["scores"][f"seed-{s:02d}"] for s in range(o.seeds_of(0))]}]
     for k in range(1, o.rounds + 1):
         value = ctx.result(p.models[(driver, k)]).value
         kept = value["chosen"] == PREVIOUS
@@ -92,7 +95,8 @@ def _accepted_text(k: int, accepted: dict, carried: bool) -> str:
     """The rounds table's model cell: which model round ``k`` drives with, and the validation scores that chose
     it (``kept 0.52 vs 0.61, 0.58``: round k − 1's score against each retrained seed's)."""
     if not k:
-        return f"round 0's seed {accepted['seed']} (lowest validation loss)"
+        seeds = ", ".join(format_number(v, 3) for v in accepted["seed_scores"])
+        return f"round 0's seed {accepted['seed']}: best of seeds {seeds}"
     if carried:
         return f"round {accepted['round']}'s seed {accepted['seed']} (no corrections)"
     seeds = ", ".join(format_number(v, 3) for v in accepted["seed_scores"])
@@ -158,9 +162,10 @@ def _rounds_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan) 
                  f"{o.hold:g} s, handed back after {o.release:g} s without); "
                  f"'corrections recorded' is the time taken over on the "
                  f"training courses in round k ({o.correction_laps} lap(s) per course, watching round k − 1's "
-                 "model). Model: round 0's has the lowest validation loss among its seeds; round k's is the "
-                 f"one among round k − 1's and round k's retrained seeds with the best closed-loop score on "
-                 f"{o.select_course} ({_select_text(o)}; ties keep round k − 1's): the model the next round's "
+                 "model). Model: the one with the best closed-loop score on "
+                 f"{o.select_course} ({_select_text(o)}) among round 0's seeds in round 0, among round k − 1's "
+                 "model and round k's retrained seeds in round k (ties keep round k − 1's): the model the next "
+                 "round's "
                  "overseen laps and this row's test laps use.", records)
 
 
@@ -183,9 +188,10 @@ def _choice_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan, 
     for driver in o.drivers:
         alone = [r for r in laps if r["driver"] == driver and r["assistant"] == "none"]
         loop = ctx.result(p.choosers[(driver, "closed-loop")]).value
-        for how in CHOICES:
+        for how in (*ROUND_0_CHOICES, *CHOICES):
             choice = ctx.result(p.choosers[(driver, how)]).value
-            name = choice["chosen"]  # round-K-seed-SS
+            name = choice["chosen"]  # round-K-seed-SS, or seed-SS among round 0's seeds
+            name = name if name.startswith("round-") else f"round-0-{name}"
             k, s = int(name.split("-")[1]), int(name.split("-")[3])
             job = p.chosen[(driver, how)]
             mine = lap_records(ctx.result(job).value, job.params)
@@ -207,7 +213,9 @@ def _choice_table(o: CorrectionsOptions, ctx: ExperimentContext, p: RoundsPlan, 
                  "by a closed-loop run on the validation course", ["driver", "chosen by", "model",
                                                                     "validation MSE", "closed-loop score",
                                                                     *(f"test: {LABELS[m]}" for m in METRICS)], rows,
-                 f"Candidates: every seed of every round ({candidates} per driver). Closed-loop score ({where}): "
+                 f"Candidates: round 0's seeds ({o.seeds_of(0)} per driver; its closed-loop choice is round 0's "
+                 f"model, the lowest validation MSE the lad experiment's), or every seed of every round "
+                 f"({candidates} per driver). Closed-loop score ({where}): "
                  f"{o.select_laps} lap(s) on {o.select_course} with the model assisting, the mean over the four "
                  "metrics of assisted ÷ unassisted mean (lower is better; 1 = no better than the driver alone). "
                  f"Test columns: the chosen model on {o.course}, mean ± std [95 % CI] over n = {o.laps} laps; p: "
@@ -327,6 +335,7 @@ def report(o: CorrectionsOptions, ctx: ExperimentContext, jobs: list[Job]) -> Se
             f"(weight × {o.correction_weight:g}, {o.context:g} s of context at weight 0) "
             f"join all earlier data and GLAD is trained again "
             f"({'warm start' if o.warm_start else 'from scratch'}, {seeds_text(o)}, at most {o.epochs} epochs); "
+            f"round 0's model is the one of its seeds that assists best on {o.select_course}, and "
             f"round k keeps the one of round k − 1's model and its retrained seeds that assists best on "
             f"{o.select_course} ({_select_text(o)}).",
             f"Assistive laps: {o.laps} per driver and round on {o.course}, {where}, {cap_text(o, optimal)}. "

@@ -1,8 +1,10 @@
 """The ``corrections`` experiment's settings and jobs (learning from corrections, round by round; the report and
 the registration are in :mod:`.corrections`).
 
-Per driver: round 0 is the ``lad`` experiment's ``collect`` → ``build_dataset`` → ``train`` × seeds →
-``select_model``; round k ≥ 1 adds ``oversee`` jobs that record on every training course with round k − 1's
+Per driver: round 0 is the ``lad`` experiment's ``collect`` → ``build_dataset`` → ``train`` × seeds, and its
+model is the seed that assists best on the validation course (a ``select_closed_loop`` job over every seed's
+``evaluate`` laps there; the ``lad`` experiment's ``select_model`` choice drives the test laps beside it, in the
+selection table); round k ≥ 1 adds ``oversee`` jobs that record on every training course with round k − 1's
 model, a dataset of every earlier source and those corrections, ``train`` × ``round_seeds`` (warm-started from
 round k − 1's model), and a ``select_closed_loop`` job that *accepts* round k's model: round k − 1's model and
 each retrained seed drive the same laps on the validation course (``evaluate`` jobs with equal parameters, so
@@ -26,7 +28,9 @@ from lad.evaluate.campaign.experiments.pipeline import collect_job, dataset_job,
 from lad.evaluate.campaign.experiments.tables import OPTIMAL
 from lad.evaluate.campaign.jobs.oversee import PREVIOUS
 
-CHOICES = ("validation MSE", "closed-loop")
+CHOICES = ("validation MSE", "closed-loop")  # among every round's seeds
+ROUND_0_CHOICES = ("validation MSE, round 0", "closed-loop, round 0")  # among round 0's seeds (the lad experiment's
+# choice, and round 0's model)
 
 
 def round_name(k: int) -> str:
@@ -124,15 +128,15 @@ class RoundsPlan:
 
     datasets: dict[tuple[str, int], Job]  # (driver, round) -> build_dataset job
     trains: dict[tuple[str, int], list[Job]]  # (driver, round) -> train jobs, one per seed
-    models: dict[tuple[str, int], Job]  # (driver, round) -> round 0's select_model, round k's select_closed_loop
+    models: dict[tuple[str, int], Job]  # (driver, round) -> its select_closed_loop job (the accepted model)
     corrections: dict[tuple[str, int], list[Job]]  # (driver, round ≥ 1) -> recording oversee jobs
     laps: dict[tuple[str, str], Job]  # (driver, assistant name) -> evaluate job on the test course
     burden: dict[tuple[str, int], Job]  # (driver, round) -> oversee job on the test course (its model watched)
     select: dict[tuple[str, int, int], Job]  # (driver, round, seed) -> evaluate job on the validation course
     select_none: dict[str, Job]  # driver -> unassisted evaluate job on the validation course
     held: dict[tuple[str, int], Job]  # (driver, round ≥ 1) -> round k − 1's model's evaluate job there
-    choosers: dict[tuple[str, str], Job]  # (driver, "validation MSE" | "closed-loop") -> the selecting job
-    chosen: dict[tuple[str, str], Job]  # (driver, "validation MSE" | "closed-loop") -> its test evaluate job
+    choosers: dict[tuple[str, str], Job]  # (driver, CHOICES or ROUND_0_CHOICES) -> the selecting job
+    chosen: dict[tuple[str, str], Job]  # (driver, CHOICES or ROUND_0_CHOICES) -> its test evaluate job
 
 
 def seeds_text(o: CorrectionsOptions) -> str:
@@ -153,7 +157,7 @@ def _rule(o: CorrectionsOptions) -> dict:
 
 def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
     datasets, trains, models, corrections, burden, select, select_none = {}, {}, {}, {}, {}, {}, {}
-    held, choosers, chosen = {}, {}, {}
+    held, choosers, chosen, lowest = {}, {}, {}, {}
     where = {"goals": list(o.goals)} if o.goals else {"track": o.track}
     base = {"course": o.course, **where, "help_policy": o.help_policy, "laps": o.laps, "max_lap_time": o.max_lap_time,
             "wheelchair": ctx.wheelchair, "campaign_seed": ctx.seed, "replicate": 0}
@@ -201,8 +205,16 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                 select[(driver, k, s)] = Job("evaluate", on_select, {"model": train},
                                              label=f"{ctx.name}: {driver} + round {k} seed {s} on {o.select_course}")
             if not k:
-                models[(driver, k)] = select_job(trains[(driver, k)],
-                                                 label=f"{ctx.name}: select {driver}'s model of round {k}")
+                # The lad experiment's choice (lowest validation loss) stays in the plan for the report; round 0
+                # drives with the seed that assists best on the validation laps every seed drives anyway.
+                lowest[driver] = select_job(trains[(driver, k)],
+                                            label=f"{ctx.name}: select {driver}'s model of round {k}")
+                models[(driver, k)] = Job(
+                    "select_closed_loop", {},
+                    {"none": select_none[driver],
+                     **{f"model-seed-{s:02d}": train for s, train in enumerate(trains[(driver, k)])},
+                     **{f"laps-seed-{s:02d}": select[(driver, k, s)] for s in range(o.seeds_of(k))}},
+                    label=f"{ctx.name}: {driver}'s model of round 0 (closed loop on {o.select_course})")
             else:
                 # Round k − 1's model drives the validation laps with the candidates' parameters, so with their
                 # draws: the comparison is paired, and a retrained model replaces it only if it assists better.
@@ -237,7 +249,9 @@ def plan_rounds(o: CorrectionsOptions, ctx: ExperimentContext) -> RoundsPlan:
                                        **{f"laps-round-{k}-seed-{s:02d}": select[(driver, k, s)]
                                           for k, s, _ in every}},
             label=f"{ctx.name}: {driver}'s model of every round that assists best on {o.select_course}")
-        for how in CHOICES:
+        choosers[(driver, ROUND_0_CHOICES[0])] = lowest[driver]
+        choosers[(driver, ROUND_0_CHOICES[1])] = models[(driver, 0)]
+        for how in (*ROUND_0_CHOICES, *CHOICES):
             params, deps = capped({**base, "driver": driver, "assistant": "learned", "model_of": driver}, optimal,
                                   o.lap_cap_factor)
             chosen[(driver, how)] = Job("evaluate", params, {"model": choosers[(driver, how)], **deps},

@@ -12,7 +12,8 @@
 #     and once with LUPI weights (privileged signal: the driver's intended, goal-aware stick);
 #   - learning from corrections (not in the thesis: HG-DAgger on its takeover arbitration) for drivers 1 and 2
 #     with the perfect and the remote demonstrator: round 0 is the `lad` / `lad-remote` experiment above (the
-#     same jobs, run once), then 3 rounds, each with 1 overseen lap of track 1 per training course cut at 300 s
+#     same jobs, run once), driving with the seed that assists best in the validation laps below (the lowest
+#     validation loss, the `lad` experiment's, drives beside it), then 3 rounds, each with 1 overseen lap of track 1 per training course cut at 300 s
 #     (the takeovers are the round's corrections), 2 warm-started seeds, the test laps of tables 5.1/5.2 and
 #     10 more watched by the demonstrator (the burden); a round keeps round k − 1's model unless one of its
 #     retrained seeds assists better in 4 laps (side by side, the same draws for every candidate) of five goals
