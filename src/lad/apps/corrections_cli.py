@@ -116,8 +116,9 @@ def run(
     experiment's offline LAD when their settings agree); with --reuse, the jobs another run directory has
     finished are taken from it.
 
-    A round keeps the previous round's model unless one of its retrained models assists better in a short
-    closed-loop run on the validation course. Finished jobs are cached, so finished rounds are kept. The report
+    Round 0 drives with the one of its trained seeds that assists best in a short closed-loop run on the
+    validation course, and a round keeps the previous round's model unless one of its retrained models assists
+    better in the same laps. Finished jobs are cached, so finished rounds are kept. The report
     gives per round the model accepted and its validation scores, the predictive MSE, the four assistive metrics
     and the assistant's burden, and the model chosen by validation MSE beside the one chosen by a closed-loop run.
 
