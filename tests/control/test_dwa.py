@@ -8,10 +8,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import ARTA, corridor, doorway, grid_of, walled
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import ARTA, corridor, doorway, grid_of, walled
 from lad.control.critics import CRITICS, cover_footprint, prepare_local_path
 from lad.control.dwa import DriveLimits, DWAConfig, DWAController
 from lad.control.failures import ControlStatus, NoValidControl

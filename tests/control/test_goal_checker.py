@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import corridor
 
+from conftest import corridor
 from lad.control.failures import (
     ControlStatus,
     FailedToMakeProgress,

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ARTA, corridor, grid_of, walled
 
+from conftest import ARTA, corridor, grid_of, walled
 from lad.control.maneuver import (
     BACKWARD,
     FORWARD,

@@ -6,8 +6,8 @@ import math
 
 import numba as nb
 import numpy as np
-from conftest import ARTA, corridor, grid_of
 
+from conftest import ARTA, corridor, grid_of
 from lad.control.maneuver import ManeuverPlanner
 from lad.control.path_conflicts import HEADING_BASE, _poses_and_chords, first_conflict, poses_along_path
 from lad.control.path_geometry import cumulative_length

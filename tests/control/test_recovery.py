@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ARTA, grid_of, walled
 
+from conftest import ARTA, grid_of, walled
 from lad.control.failures import ControlStatus
 from lad.control.recovery import ESCAPE_STATE, EscapeConfig, EscapeRecovery, needs_escape
 from lad.core.errors import ConfigError
