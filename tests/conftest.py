@@ -1,4 +1,4 @@
-"""The whole test session runs the libraries' own thread pools (OpenMP, BLAS) on one thread, as a campaign's
+"""The tests run the libraries' own thread pools (OpenMP, BLAS) on one thread, as a campaign's
 workers do (:data:`lad.evaluate.campaign.engine.executors.SINGLE_THREAD_ENV`), and so do the commands the tests
 start as subprocesses. On a busy 2-core machine a pool's spinning threads can make one test take minutes instead
 of seconds: the cross-validated gradient-boosting search took 2,093 s beside a prioritised campaign, and 17 s

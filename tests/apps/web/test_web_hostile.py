@@ -17,11 +17,12 @@ import pytest
 
 pytest.importorskip("fastapi")
 from fastapi.testclient import TestClient  # noqa: E402
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from starlette.routing import Mount, Route, WebSocketRoute  # noqa: E402
 
 from lad.apps.web.runtime import Roles, Teleop  # noqa: E402
+from lad.apps.web.security import MessageError, parse_json  # noqa: E402
 from lad.apps.web.server import create_app  # noqa: E402
 from lad.apps.web.study import StudyServer, mount_study  # noqa: E402
 from lad.evaluate.study.protocol import ProtocolConfig  # noqa: E402
@@ -182,6 +183,7 @@ def test_the_teleoperation_sockets_survive_hostile_frames(client, path, frame, w
 
 @SETTINGS
 @given(frame=frames, with_token=st.booleans())
+@example(frame='{"type": "input", "assistant": [Infinity]}', with_token=True)  # JSON to Python, not to the server
 def test_the_study_play_socket_closes_with_a_code_on_hostile_frames(client, frame, with_token):
     sid = client.post("/study/api/participants", headers={"X-Lad-Token": TOKEN}).json()["id"]  # trials unplayed
     url = f"/study/api/participants/{sid}/trials/0/play?speed=8" + (f"&token={TOKEN}" if with_token else "")
@@ -200,9 +202,10 @@ def test_the_study_play_socket_closes_with_a_code_on_hostile_frames(client, fram
             assert receive_until_closed_or(ws, wanted=None) == closing
             return
         reply = receive_until_closed_or(ws, "frame")
-        try:
-            takeover = isinstance(json.loads(frame), dict) and json.loads(frame).get("type") == "takeover"
-        except ValueError:
+        try:  # JSON as the server reads it: strict, no NaN or Infinity
+            document = parse_json(frame)
+            takeover = isinstance(document, dict) and document.get("type") == "takeover"
+        except MessageError:
             takeover = None
         if takeover is None:
             assert reply in (1007, 1009) or isinstance(reply, dict)  # 1007; a frame already in flight
